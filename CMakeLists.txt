@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(ocelli VERSION 0.1.0 LANGUAGES CXX C)
+
+# ocelli: real-time multi-camera 3-D tracker of spherical markers.
+# One CMake library per layer (src/ocelli/<layer>), each linking only to layers below.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+option(OCELLI_WERROR "Treat warnings as errors" ON)
+option(OCELLI_BUILD_TESTS "Build unit tests" ON)
+option(OCELLI_BUILD_BENCH "Build benchmarks" ON)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+include(cmake/FindDependencies.cmake)
+include(cmake/OcelliHelpers.cmake)
+
+if(OCELLI_BUILD_TESTS)
+  enable_testing()
+endif()
+
+# Where tests find the shared datasets (../shared/datasets next to the checkout).
+set(OCELLI_DATASETS_DIR "${CMAKE_SOURCE_DIR}/../shared/datasets" CACHE PATH "shared datasets")
+set(OCELLI_SOURCE_DIR "${CMAKE_SOURCE_DIR}")
+
+include_directories(${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/src)
+
+if(EXISTS ${CMAKE_SOURCE_DIR}/proto/CMakeLists.txt)
+  add_subdirectory(proto)
+endif()
+
+# Layers, bottom-up. A layer folder without CMakeLists.txt is skipped, so the tree
+# builds while a layer is being written.
+set(OCELLI_LAYERS util geometry camera sim detect calib track recon capture io cluster
+    pipeline surface server exe)
+foreach(layer ${OCELLI_LAYERS})
+  if(EXISTS ${CMAKE_SOURCE_DIR}/src/ocelli/${layer}/CMakeLists.txt)
+    add_subdirectory(src/ocelli/${layer})
+  endif()
+endforeach()
+
+if(OCELLI_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()
+if(OCELLI_BUILD_TESTS AND EXISTS ${CMAKE_SOURCE_DIR}/tests/CMakeLists.txt)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,33 @@
+# ocelli_add_library(NAME <layer> SRCS a.cc b.cc DEPS ocelli_util Eigen3::Eigen ...)
+#   Defines the static library ocelli_<layer>.
+# ocelli_add_test(NAME <layer>/foo_test SRCS foo_test.cc DEPS ocelli_<layer> ...)
+#   Defines a GoogleTest executable registered in ctest as <layer>/foo_test.
+
+set(OCELLI_WARNINGS -Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
+if(OCELLI_WERROR)
+  list(APPEND OCELLI_WARNINGS -Werror)
+endif()
+
+function(ocelli_add_library)
+  cmake_parse_arguments(ARG "" "NAME" "SRCS;DEPS" ${ARGN})
+  add_library(ocelli_${ARG_NAME} STATIC ${ARG_SRCS})
+  target_link_libraries(ocelli_${ARG_NAME} PUBLIC ${ARG_DEPS})
+  target_compile_options(ocelli_${ARG_NAME} PRIVATE ${OCELLI_WARNINGS})
+  target_include_directories(ocelli_${ARG_NAME} PUBLIC ${OCELLI_SOURCE_DIR}/src)
+endfunction()
+
+function(ocelli_add_test)
+  if(NOT OCELLI_BUILD_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "NAME" "SRCS;DEPS" ${ARGN})
+  string(REPLACE "/" "_" target ${ARG_NAME})
+  add_executable(${target} ${ARG_SRCS})
+  target_link_libraries(${target} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  target_compile_options(${target} PRIVATE ${OCELLI_WARNINGS})
+  target_compile_definitions(${target} PRIVATE
+    OCELLI_DATASETS_DIR="${OCELLI_DATASETS_DIR}"
+    OCELLI_SOURCE_DIR="${OCELLI_SOURCE_DIR}")
+  set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME ${ARG_NAME} COMMAND ${target})
+endfunction()

@@ -1,0 +1,12 @@
+# The `ocelli` executable: main.cc plus every *_command.cc here (each registers itself).
+file(GLOB OCELLI_COMMAND_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_command.cc)
+add_executable(ocelli main.cc ${OCELLI_COMMAND_SRCS})
+target_compile_options(ocelli PRIVATE ${OCELLI_WARNINGS})
+target_compile_definitions(ocelli PRIVATE OCELLI_SOURCE_DIR="${OCELLI_SOURCE_DIR}")
+# Link every layer that exists.
+foreach(layer ${OCELLI_LAYERS})
+  if(TARGET ocelli_${layer})
+    target_link_libraries(ocelli PRIVATE ocelli_${layer})
+  endif()
+endforeach()
+target_link_libraries(ocelli PRIVATE CLI11::CLI11 spdlog::spdlog)

@@ -1,0 +1,4 @@
+ocelli_add_library(NAME util
+  SRCS string_util.cc
+  DEPS Threads::Threads spdlog::spdlog)
+ocelli_add_test(NAME util/util_test SRCS util_test.cc DEPS ocelli_util)
