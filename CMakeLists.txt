@@ -39,8 +39,10 @@ endif()
 
 # Layers, bottom-up. A layer folder without CMakeLists.txt is skipped, so the tree
 # builds while a layer is being written.
-set(OCELLI_LAYERS util geometry camera sim detect calib track recon capture io cluster
-    pipeline surface server exe)
+# pipeline sits below cluster: the cluster's node and main roles run the pipeline's
+# camera-side and main-side stages, so single-process and cluster give the same result.
+set(OCELLI_LAYERS util geometry camera sim detect calib track recon capture io pipeline
+    cluster surface server exe)
 foreach(layer ${OCELLI_LAYERS})
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/ocelli/${layer}/CMakeLists.txt)
     add_subdirectory(src/ocelli/${layer})

@@ -1,0 +1,19 @@
+// A reconstructed and tracked 3-D marker in one frame set.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "ocelli/util/ids.h"
+
+namespace ocelli {
+
+struct Marker3d {
+  MarkerId id;
+  Eigen::Vector3d p_in_world = Eigen::Vector3d::Zero();  // mm
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // mm^2, from the projection Jacobians
+  int n_cameras = 0;                                     // cameras used in the triangulation
+  double residual_px = 0;                                // RMS reprojection error
+  bool predicted = false;  // coasting: not seen this frame, position is the prediction
+};
+
+}  // namespace ocelli
