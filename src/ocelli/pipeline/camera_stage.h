@@ -1,0 +1,51 @@
+// The camera-side stage of the tracker (seed 000, "2-D tracking module"): one per camera,
+// image -> detected sphere centres -> 2-D identification and tracking -> observations.
+// A camera node runs it next to its cameras; the single-process tracker runs it in-line.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "ocelli/camera/camera.h"
+#include "ocelli/detect/detection.h"
+#include "ocelli/track/observation.h"
+
+namespace ocelli {
+
+struct CameraStageOptions {
+  // "fast" (threshold + components + sub-pixel fit) or "hough" (the papers' CHT).
+  std::string detector = "fast";
+  // Radius of the spheres for the sphere-centre correction (perspective bias), mm;
+  // 0 disables the correction.
+  double sphere_radius_mm = 10.0;
+  // Largest and smallest imaged radius to accept, px.
+  double min_radius_px = 2.0;
+  double max_radius_px = 40.0;
+  std::string Validate() const;
+};
+
+class CameraStage {
+ public:
+  CameraStage(const Camera& camera, const CameraStageOptions& options);
+  ~CameraStage();
+  CameraStage(CameraStage&&) noexcept;
+  CameraStage& operator=(CameraStage&&) noexcept;
+
+  // Detects and tracks in one image (8-bit grey, the camera's size).
+  CameraObservations Process(const cv::Mat& image, int64_t sequence, double time_s,
+                             int64_t timestamp_ns);
+  // Tracks detections made elsewhere (the `detections:FILE.csv` source).
+  CameraObservations ProcessDetections(const std::vector<Detection>& detections,
+                                       int64_t sequence, double time_s, int64_t timestamp_ns);
+
+  const Camera& camera() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ocelli

@@ -1,0 +1,41 @@
+// The main-side stage (seed 000, "3-D reconstruction module"): a frame set of 2-D
+// observations from all cameras -> multi-view correspondence -> triangulation -> 3-D
+// tracks with stable IDs. The cluster's main runs it on assembled frame sets; the
+// single-process tracker runs it in-line: same input, same output.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "ocelli/camera/rig.h"
+#include "ocelli/recon/marker3d.h"
+#include "ocelli/track/observation.h"
+
+namespace ocelli {
+
+struct MainStageOptions {
+  // Fewest cameras that must see a marker for it to be reconstructed (the papers' n_min
+  // is "more than n_min": we store the inclusive count).
+  int min_cameras = 2;
+  // Frames a marker may go unseen before its track is dropped.
+  int max_coast_frames = 15;
+  std::string Validate() const;
+};
+
+class MainStage {
+ public:
+  MainStage(const Rig& rig, const MainStageOptions& options);
+  ~MainStage();
+  MainStage(MainStage&&) noexcept;
+  MainStage& operator=(MainStage&&) noexcept;
+
+  // Cameras missing from the frame set count as "not visible".
+  std::vector<Marker3d> Process(const FrameSet& frame_set);
+  const Rig& rig() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ocelli
