@@ -1,0 +1,161 @@
+// Constant-acceleration motion model: a Kalman filter whose state is position,
+// velocity and acceleration per axis, driven by white jerk noise. Seed 000, section 5
+// predicts the "estimated objects" with "constant acceleration motion assumption during
+// a short time interval"; this is that assumption made a proper filter, so the
+// prediction also carries its uncertainty and irregular frame intervals (dropped
+// frames, jittery triggers) are handled exactly.
+//
+// One template for 2-D tracks (pixels, seconds) and 3-D tracks (mm, seconds): Dim is
+// the number of position axes. The units of the options are those of the positions.
+//
+// Model (per axis, state x = [p, v, a]^T, interval T = t_new - t_old >= 0):
+//   x' = F x + w,   F = [[1, T, T^2/2], [0, 1, T], [0, 0, 1]],
+//   w ~ N(0, q Q(T)),  Q(T) = [[T^5/20, T^4/8, T^3/6], [T^4/8, T^3/3, T^2/2],
+//                             [T^3/6,  T^2/2, T]]
+// (continuous white-noise jerk of power spectral density q = process_jerk_std^2,
+// Bar-Shalom, Li & Kirubarajan, "Estimation with Applications to Tracking and
+// Navigation", 2001, sec. 6.2.3), measurement z = p + n, n ~ N(0, measurement_std^2).
+//
+// The axes share noise levels and measurement times, so their covariances are equal:
+// the filter keeps one 3x3 covariance for all axes (exact, and Dim times cheaper than a
+// 3*Dim square one).
+#pragma once
+
+#include <string>
+
+#include <Eigen/Core>
+
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+
+struct ConstantAccelerationOptions {
+  // Square root of the power spectral density of the white jerk noise, in
+  // unit/s^2.5 (unit = px or mm). A jerk j held for an interval T has roughly the
+  // effect of q = j^2 T. Default: a 100 px circle at 1 rev/s has jerk ~2.5e4 px/s^3,
+  // which at 30 Hz is q ~ (4.5e3)^2; 5000 follows that and still smooths noise.
+  double process_jerk_std = 5000.0;
+  // Standard deviation of the position measurement per axis (detector noise), in
+  // unit. Default 0.5 px: sub-pixel sphere centres (detect/) are better than that.
+  double measurement_std = 0.5;
+  // Prior standard deviations of velocity (unit/s) and acceleration (unit/s^2) when a
+  // track starts from a single position: wide, so two or three measurements decide.
+  double initial_velocity_std = 1000.0;
+  double initial_acceleration_std = 10000.0;
+
+  // Preset for 3-D tracks in mm: markers moved by hand or a robot at up to ~2 m/s,
+  // triangulated to ~0.5 mm.
+  static ConstantAccelerationOptions ForMillimetres() {
+    ConstantAccelerationOptions o;
+    o.process_jerk_std = 20000.0;
+    o.measurement_std = 0.5;
+    o.initial_velocity_std = 2000.0;
+    o.initial_acceleration_std = 20000.0;
+    return o;
+  }
+
+  // Empty when valid, otherwise the name of the first bad field and why.
+  std::string Validate() const;
+};
+
+template <int Dim>
+class ConstantAccelerationFilter {
+ public:
+  using Vec = Eigen::Matrix<double, Dim, 1>;
+  using Mat = Eigen::Matrix<double, Dim, Dim>;
+
+  // Starts a track at first_position seen at time_s, velocity and acceleration zero
+  // with the options' prior uncertainty. Throws CheckError on invalid options.
+  ConstantAccelerationFilter(const ConstantAccelerationOptions& options,
+                             const Vec& first_position, double time_s)
+      : q_(options.process_jerk_std * options.process_jerk_std),
+        r_(options.measurement_std * options.measurement_std),
+        time_s_(time_s),
+        position_(first_position),
+        velocity_(Vec::Zero()),
+        acceleration_(Vec::Zero()) {
+    const std::string error = options.Validate();
+    OCELLI_CHECK_MSG(error.empty(), error);
+    covariance_.setZero();
+    covariance_(0, 0) = r_;
+    covariance_(1, 1) = options.initial_velocity_std * options.initial_velocity_std;
+    covariance_(2, 2) = options.initial_acceleration_std * options.initial_acceleration_std;
+  }
+
+  // Position predicted at time_s >= time_s() (no state change): p + v T + a T^2 / 2.
+  Vec Predict(double time_s) const {
+    const double t = Interval(time_s);
+    return position_ + t * velocity_ + (0.5 * t * t) * acceleration_;
+  }
+
+  // Covariance of the predicted position at time_s (state uncertainty only; add
+  // measurement_std^2 * I for the covariance of the next measurement).
+  Mat PredictedCovariance(double time_s) const {
+    return PredictedAxisCovariance(Interval(time_s))(0, 0) * Mat::Identity();
+  }
+
+  // Predicts to time_s, then corrects with the measured position.
+  void Update(const Vec& measured_position, double time_s) {
+    Coast(time_s);
+    // H = [1 0 0]: the gain is the first column of P over the innovation variance.
+    const double s = covariance_(0, 0) + r_;
+    const Eigen::Vector3d k = covariance_.col(0) / s;
+    const Vec innovation = measured_position - position_;
+    position_ += k(0) * innovation;
+    velocity_ += k(1) * innovation;
+    acceleration_ += k(2) * innovation;
+    // Joseph form (I-KH) P (I-KH)^T + K r K^T keeps P symmetric positive definite.
+    Eigen::Matrix3d i_kh = Eigen::Matrix3d::Identity();
+    i_kh.col(0) -= k;
+    covariance_ = i_kh * covariance_ * i_kh.transpose() + r_ * k * k.transpose();
+    ++num_updates_;
+  }
+
+  // Predicts to time_s without a measurement (a missed detection).
+  void Coast(double time_s) {
+    const double t = Interval(time_s);
+    const Vec p = Predict(time_s);
+    velocity_ += t * acceleration_;
+    position_ = p;
+    covariance_ = PredictedAxisCovariance(t);
+    time_s_ = time_s;
+  }
+
+  const Vec& position() const { return position_; }
+  Vec velocity() const { return velocity_; }
+  Vec acceleration() const { return acceleration_; }
+  double time_s() const { return time_s_; }
+  int num_updates() const { return num_updates_; }  // measurements after the first
+  // Covariance of [p, v, a] of any one axis (all axes are equal, see above).
+  const Eigen::Matrix3d& axis_covariance() const { return covariance_; }
+
+ private:
+  double Interval(double time_s) const {
+    const double t = time_s - time_s_;
+    OCELLI_CHECK_MSG(t >= 0, "time goes backwards: " << time_s << " < " << time_s_);
+    return t;
+  }
+
+  Eigen::Matrix3d PredictedAxisCovariance(double t) const {
+    Eigen::Matrix3d f;
+    f << 1, t, 0.5 * t * t, 0, 1, t, 0, 0, 1;
+    const double t2 = t * t, t3 = t2 * t, t4 = t3 * t, t5 = t4 * t;
+    Eigen::Matrix3d q;
+    q << t5 / 20, t4 / 8, t3 / 6, t4 / 8, t3 / 3, t2 / 2, t3 / 6, t2 / 2, t;
+    return f * covariance_ * f.transpose() + q_ * q;
+  }
+
+  double q_;  // jerk power spectral density
+  double r_;  // measurement variance
+  double time_s_;
+  Vec position_;
+  Vec velocity_;
+  Vec acceleration_;
+  Eigen::Matrix3d covariance_;
+  int num_updates_ = 0;
+};
+
+using ConstantAccelerationFilter2d = ConstantAccelerationFilter<2>;
+using ConstantAccelerationFilter3d = ConstantAccelerationFilter<3>;
+
+}  // namespace ocelli
