@@ -1,0 +1,52 @@
+// The CSV files of DESIGN.md (documented in docs/file-formats.md):
+//   truth.csv       frame,time_s,marker,x_mm,y_mm,z_mm
+//   tracks.csv      frame,time_s,id,x_mm,y_mm,z_mm,n_cameras,residual_px
+//   detections.csv  frame,camera,u_px,v_px,radius_px,score
+// Readers check the header and every field and name file and line on error.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ocelli/util/status.h"
+
+namespace ocelli {
+
+struct TruthRow {
+  int64_t frame = 0;
+  double time_s = 0;
+  int64_t marker = 0;
+  Eigen::Vector3d p_mm = Eigen::Vector3d::Zero();
+};
+
+struct TrackRow {
+  int64_t frame = 0;
+  double time_s = 0;
+  int64_t id = 0;
+  Eigen::Vector3d p_mm = Eigen::Vector3d::Zero();
+  int n_cameras = 0;
+  double residual_px = 0;
+};
+
+struct DetectionRow {
+  int64_t frame = 0;
+  int64_t camera = 0;
+  double u_px = 0, v_px = 0, radius_px = 0, score = 0;
+};
+
+Result<std::vector<TruthRow>> ReadTruthCsv(const std::string& path);
+Result<std::vector<TrackRow>> ReadTracksCsv(const std::string& path);
+Result<std::vector<DetectionRow>> ReadDetectionsCsv(const std::string& path);
+
+Status WriteTruthCsv(const std::string& path, const std::vector<TruthRow>& rows);
+Status WriteTracksCsv(const std::string& path, const std::vector<TrackRow>& rows);
+Status WriteDetectionsCsv(const std::string& path, const std::vector<DetectionRow>& rows);
+
+// Formats a double so that reading it back gives the same value (17 significant digits
+// are not needed for mm; 10 decimals keep 1e-10 mm and make files diff-able).
+std::string FormatDouble(double v);
+
+}  // namespace ocelli
