@@ -181,15 +181,19 @@ Result<Rig> ReadRig(const std::string& path) {
 }
 
 Status WriteRig(const std::string& path, const Rig& rig) {
+  // Validate everything before the file is opened, so a bad rig never leaves a
+  // half-written file behind.
+  for (const Camera& cam : rig.cameras) {
+    if (std::string e = cam.Validate(); !e.empty()) {
+      return Status::InvalidArgument(path + ": camera " + std::to_string(cam.camera_id.value) +
+                                     ": " + e);
+    }
+  }
   try {
     cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened()) return Status::IoError(path + ": cannot be opened for writing");
     fs << "cameras" << "[";
     for (const Camera& cam : rig.cameras) {
-      if (std::string e = cam.Validate(); !e.empty()) {
-        return Status::InvalidArgument(path + ": camera " + std::to_string(cam.camera_id.value) +
-                                       ": " + e);
-      }
       fs << "{";
       fs << "id" << static_cast<int>(cam.camera_id.value);
       fs << "model" << std::string(CameraModelName(cam.model_id));
