@@ -84,3 +84,54 @@ TEST(Trc, WritesHeaderAndEmptyFieldsForMissingMarkers) {
 
 }  // namespace
 }  // namespace ocelli
+
+#include "ocelli/io/c3d.h"
+
+namespace ocelli {
+namespace {
+
+TEST(C3d, RoundTripThroughTheBinaryLayout) {
+  std::vector<TrackRow> rows;
+  for (int f = 0; f < 50; ++f) {
+    rows.push_back({f, f / 100.0, 3, Eigen::Vector3d(10.25 + f, -20.5, 1000.125), 4, 0.3});
+    if (f % 2 == 0) rows.push_back({f, f / 100.0, 8, Eigen::Vector3d(-5, 6.5, 7), 2, 1.2});
+  }
+  const std::string path = TempPath("t.c3d");
+  ASSERT_TRUE(WriteC3d(path, rows, 100.0).ok());
+  // The fixed parts of the layout, read byte by byte (C3D spec: header word 1 = 0x50 key,
+  // word 2 = point count, words 7-8 = float scale -1, words 11-12 = rate).
+  std::ifstream in(path, std::ios::binary);
+  std::vector<unsigned char> b((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_GE(b.size(), 1536u);
+  EXPECT_EQ(b[0], 2);
+  EXPECT_EQ(b[1], 0x50);
+  EXPECT_EQ(b[2] | (b[3] << 8), 2);                // two points
+  EXPECT_EQ(b[8] | (b[9] << 8), 50);               // last frame
+  EXPECT_EQ(b.size() % 512, 0u);
+  EXPECT_EQ(b[512 + 3], 84);                       // Intel
+  auto c = ReadC3d(path);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_DOUBLE_EQ(c->frame_rate_hz, 100.0);
+  ASSERT_EQ(c->labels.size(), 2u);
+  EXPECT_EQ(c->labels[0], "M3");
+  EXPECT_EQ(c->labels[1], "M8");
+  ASSERT_EQ(c->rows.size(), rows.size());
+  for (size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_NEAR((c->rows[i].p_mm - rows[i].p_mm).norm(), 0, 1e-3);  // float32
+    EXPECT_EQ(c->rows[i].frame, rows[i].frame);
+    EXPECT_EQ(c->rows[i].n_cameras, rows[i].n_cameras);
+    EXPECT_NEAR(c->rows[i].residual_px, rows[i].residual_px, 0.051);
+  }
+}
+
+TEST(C3d, RejectsGarbage) {
+  const std::string path = TempPath("garbage.c3d");
+  {
+    std::ofstream out(path);
+    out << "not a c3d file";
+  }
+  EXPECT_FALSE(ReadC3d(path).ok());
+}
+
+}  // namespace
+}  // namespace ocelli
