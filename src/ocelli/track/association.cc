@@ -1,0 +1,455 @@
+#include "ocelli/track/association.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Heap order: the largest key first; on equal keys the deeper node (it is closer to a
+// goal), then the older node, so results are deterministic.
+struct OpenLess {
+  template <typename E>
+  bool operator()(const E& a, const E& b) const {
+    if (a.key != b.key) return a.key < b.key;
+    if (a.depth != b.depth) return a.depth < b.depth;
+    return a.node > b.node;
+  }
+};
+
+}  // namespace
+
+std::string AssociationOptions::Validate() const {
+  if (!(std::isfinite(C) && C > 0)) {
+    return "AssociationOptions.C must be > 0 and finite, got " + std::to_string(C);
+  }
+  if (!(std::isfinite(d_max) && d_max >= 0)) {
+    return "AssociationOptions.d_max must be >= 0 and finite, got " + std::to_string(d_max);
+  }
+  if (max_goals < 1) {
+    return "AssociationOptions.max_goals must be >= 1, got " + std::to_string(max_goals);
+  }
+  if (max_nodes < 1 || max_nodes > std::numeric_limits<int32_t>::max()) {
+    return "AssociationOptions.max_nodes must be in [1, 2^31), got " + std::to_string(max_nodes);
+  }
+  return "";
+}
+
+const char* AssociationMethodName(AssociationMethod method) {
+  switch (method) {
+    case AssociationMethod::kPapersSearch: return "papers";
+    case AssociationMethod::kExact: return "exact";
+    case AssociationMethod::kHungarian: return "hungarian";
+  }
+  return "unknown";
+}
+
+bool ParseAssociationMethod(const std::string& name, AssociationMethod* method) {
+  for (AssociationMethod m : {AssociationMethod::kPapersSearch, AssociationMethod::kExact,
+                              AssociationMethod::kHungarian}) {
+    if (name == AssociationMethodName(m)) {
+      *method = m;
+      return true;
+    }
+  }
+  return false;
+}
+
+Associator::Associator(const AssociationOptions& options) : options_(options) {
+  const std::string error = options_.Validate();
+  OCELLI_CHECK_MSG(error.empty(), error);
+}
+
+AssociationResult Associator::Solve(AssociationMethod method, const Eigen::MatrixXd& distances) {
+  switch (method) {
+    case AssociationMethod::kPapersSearch: return PapersSearch(distances);
+    case AssociationMethod::kExact: return Exact(distances);
+    case AssociationMethod::kHungarian: return Hungarian(distances);
+  }
+  OCELLI_CHECK_MSG(false, "unknown association method");
+}
+
+void Associator::CheckDistances(const Eigen::MatrixXd& distances) const {
+  const int nd = static_cast<int>(distances.rows());
+  const int ne = static_cast<int>(distances.cols());
+  for (int j = 0; j < ne; ++j) {
+    for (int i = 0; i < nd; ++i) {
+      const double d = distances(i, j);
+      OCELLI_CHECK_MSG(d >= 0, "distance (" << i << ", " << j << ") = " << d
+                                            << ": must be >= 0 or +inf");
+    }
+  }
+}
+
+// Builds candidates_ (objects within d_max of each detection, in column order) and
+// checks the distances on the way.
+static void BuildCandidates(const Eigen::MatrixXd& distances, const AssociationOptions& options,
+                            std::vector<std::vector<std::pair<int, double>>>* candidates) {
+  const int nd = static_cast<int>(distances.rows());
+  const int ne = static_cast<int>(distances.cols());
+  if (static_cast<int>(candidates->size()) < nd) candidates->resize(nd);
+  for (int i = 0; i < nd; ++i) (*candidates)[i].clear();
+  for (int j = 0; j < ne; ++j) {
+    for (int i = 0; i < nd; ++i) {
+      const double d = distances(i, j);
+      OCELLI_CHECK_MSG(d >= 0, "distance (" << i << ", " << j << ") = " << d
+                                            << ": must be >= 0 or +inf");
+      if (d <= options.d_max) (*candidates)[i].emplace_back(j, options.Reward(d));
+    }
+  }
+}
+
+void Associator::MarkUsed(int32_t node, bool value) {
+  for (int32_t n = node; n >= 0; n = pool_[n].parent) {
+    if (pool_[n].object >= 0) used_[pool_[n].object] = value;
+  }
+}
+
+AssociationResult Associator::PapersSearch(const Eigen::MatrixXd& distances) {
+  const int nd = static_cast<int>(distances.rows());
+  const int ne = static_cast<int>(distances.cols());
+  BuildCandidates(distances, options_, &candidates_);
+  AssociationResult result;
+  result.object_of_detection.assign(nd, -1);
+  if (nd == 0) return result;
+  used_.assign(ne, 0);
+  pool_.clear();
+  open_.clear();
+  const double null_reward = options_.NullReward();
+
+  // 1) The initial node (phi, phi) with total reward 0.
+  pool_.push_back({0.0, -1, 0, -1});
+  open_.push_back({0.0, 0, 0});
+  int32_t best_goal = -1;
+  while (!open_.empty()) {
+    // 2) The unopened node with the largest total reward.
+    std::pop_heap(open_.begin(), open_.end(), OpenLess());
+    const int32_t n = open_.back().node;
+    open_.pop_back();
+    ++result.nodes_expanded;
+    const Node parent = pool_[n];
+    const int i = parent.depth;  // children assign detection i (D_{i+1} in the paper)
+    // 3) Children (D_{i+1}, E_m) for the null object and every unused estimated object
+    //    within d_max (the paper does not add nodes beyond d_max).
+    MarkUsed(n, true);
+    auto add_child = [&](int object, double rho) {
+      if (static_cast<int64_t>(pool_.size()) >= options_.max_nodes) {
+        result.budget_exhausted = true;
+        return;
+      }
+      const int32_t c = static_cast<int32_t>(pool_.size());
+      // 4) Total reward of the child, equation (1).
+      pool_.push_back({parent.reward + rho, n, i + 1, object});
+      if (i + 1 == nd) {
+        // 5) Goal, marked opened.
+        ++result.goals_found;
+        if (best_goal < 0 || pool_[c].reward > pool_[best_goal].reward) best_goal = c;
+      } else {
+        open_.push_back({pool_[c].reward, i + 1, c});
+        std::push_heap(open_.begin(), open_.end(), OpenLess());
+      }
+    };
+    add_child(-1, null_reward);
+    for (const auto& [object, rho] : candidates_[i]) {
+      if (!used_[object]) add_child(object, rho);
+    }
+    MarkUsed(n, false);
+    // 6) Stop at no open node or at the maximum number of goals.
+    if (result.goals_found >= options_.max_goals || result.budget_exhausted) break;
+  }
+  // 7) The best goal, traced up its ancestors. Without any goal (budget ran out), the
+  // partial path whose completion with null objects earns the most.
+  int32_t end = best_goal;
+  if (end < 0) {
+    double best = -kInf;
+    for (int32_t m = 0; m < static_cast<int32_t>(pool_.size()); ++m) {
+      const double completed = pool_[m].reward + (nd - pool_[m].depth) * null_reward;
+      if (completed > best) {
+        best = completed;
+        end = m;
+      }
+    }
+  }
+  for (int32_t m = end; m > 0; m = pool_[m].parent) {
+    result.object_of_detection[pool_[m].depth - 1] = pool_[m].object;
+  }
+  result.total_reward = pool_[end].reward + (nd - pool_[end].depth) * null_reward;
+  result.nodes_generated = static_cast<int64_t>(pool_.size());
+  return result;
+}
+
+bool Associator::SearchComponent(const Eigen::MatrixXd& distances, const std::vector<int>& rows,
+                                 AssociationResult* result) {
+  const int r = static_cast<int>(rows.size());
+  const double null_reward = options_.NullReward();
+  // Admissible bound on what is left after depth k: each remaining detection's best
+  // reward ignoring conflicts. It is also consistent (a child's reward never exceeds
+  // its detection's best), so the first goal popped is optimal.
+  bound_suffix_.assign(r + 1, 0.0);
+  for (int k = r - 1; k >= 0; --k) {
+    double best = null_reward;
+    for (const auto& c : candidates_[rows[k]]) best = std::max(best, c.second);
+    bound_suffix_[k] = bound_suffix_[k + 1] + best;
+  }
+  pool_.clear();
+  open_.clear();
+  pool_.push_back({0.0, -1, 0, -1});
+  open_.push_back({bound_suffix_[0], 0, 0});
+  while (!open_.empty()) {
+    std::pop_heap(open_.begin(), open_.end(), OpenLess());
+    const int32_t n = open_.back().node;
+    open_.pop_back();
+    const Node parent = pool_[n];
+    if (parent.depth == r) {
+      ++result->goals_found;
+      for (int32_t m = n; m > 0; m = pool_[m].parent) {
+        result->object_of_detection[rows[pool_[m].depth - 1]] = pool_[m].object;
+      }
+      result->nodes_generated += static_cast<int64_t>(pool_.size());
+      return true;
+    }
+    if (static_cast<int64_t>(pool_.size()) + 1 +
+            static_cast<int64_t>(candidates_[rows[parent.depth]].size()) >
+        options_.max_nodes) {
+      result->nodes_generated += static_cast<int64_t>(pool_.size());
+      return false;
+    }
+    ++result->nodes_expanded;
+    const int k = parent.depth;
+    MarkUsed(n, true);
+    auto add_child = [&](int object, double rho) {
+      const int32_t c = static_cast<int32_t>(pool_.size());
+      const double reward = parent.reward + rho;
+      pool_.push_back({reward, n, k + 1, object});
+      open_.push_back({reward + bound_suffix_[k + 1], k + 1, c});
+      std::push_heap(open_.begin(), open_.end(), OpenLess());
+    };
+    add_child(-1, null_reward);
+    for (const auto& [object, rho] : candidates_[rows[k]]) {
+      if (!used_[object]) add_child(object, rho);
+    }
+    MarkUsed(n, false);
+  }
+  OCELLI_CHECK_MSG(false, "A* ran out of nodes without a goal: impossible, null is always open");
+}
+
+AssociationResult Associator::Exact(const Eigen::MatrixXd& distances) {
+  const int nd = static_cast<int>(distances.rows());
+  const int ne = static_cast<int>(distances.cols());
+  BuildCandidates(distances, options_, &candidates_);
+  AssociationResult result;
+  result.object_of_detection.assign(nd, -1);
+  if (nd == 0) return result;
+  used_.assign(ne, 0);
+
+  // Connected components of detections and objects linked by pairs within d_max.
+  parent_.resize(nd + ne);
+  std::iota(parent_.begin(), parent_.end(), 0);
+  auto find = [this](int x) {
+    while (parent_[x] != x) {
+      parent_[x] = parent_[parent_[x]];
+      x = parent_[x];
+    }
+    return x;
+  };
+  for (int i = 0; i < nd; ++i) {
+    for (const auto& c : candidates_[i]) {
+      const int a = find(i), b = find(nd + c.first);
+      if (a != b) parent_[a] = b;
+    }
+  }
+  // Detections with candidates, grouped by component (sorted by root, then index).
+  std::vector<int>& order = component_rows_;
+  order.clear();
+  for (int i = 0; i < nd; ++i) {
+    if (!candidates_[i].empty()) order.push_back(i);
+  }
+  std::vector<int> roots(nd, -1);
+  for (int i : order) roots[i] = find(i);
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return roots[a] != roots[b] ? roots[a] < roots[b] : a < b;
+  });
+  std::vector<int> rows, cols;
+  for (size_t begin = 0; begin < order.size();) {
+    size_t end = begin;
+    while (end < order.size() && roots[order[end]] == roots[order[begin]]) ++end;
+    rows.assign(order.begin() + begin, order.begin() + end);
+    if (!SearchComponent(distances, rows, &result)) {
+      result.budget_exhausted = true;
+      cols.clear();
+      for (int j = 0; j < ne; ++j) {
+        if (find(nd + j) == roots[rows[0]]) cols.push_back(j);
+      }
+      HungarianOn(distances, rows, cols, &result.object_of_detection);
+    }
+    begin = end;
+  }
+  result.total_reward = AssignmentReward(distances, result.object_of_detection, options_);
+  return result;
+}
+
+void Associator::HungarianOn(const Eigen::MatrixXd& distances, const std::vector<int>& rows,
+                             const std::vector<int>& cols, std::vector<int>* object_of_detection) {
+  // Minimise sum(1 - reward) over an n x m matrix, m = |cols| + n (n null columns);
+  // the constant shift keeps every cost >= 0. A forbidden pair costs 1 (reward 0),
+  // worse than a null column, which is always free: the optimum never uses one.
+  const int n = static_cast<int>(rows.size());
+  const int ne = static_cast<int>(cols.size());
+  const int m = ne + n;
+  if (n == 0) return;
+  const double null_cost = 1.0 - options_.NullReward();
+  cost_.resize(static_cast<size_t>(n) * m);
+  for (int a = 0; a < n; ++a) {
+    double* row = &cost_[static_cast<size_t>(a) * m];
+    for (int b = 0; b < ne; ++b) {
+      const double d = distances(rows[a], cols[b]);
+      row[b] = d <= options_.d_max ? 1.0 - options_.Reward(d) : 1.0;
+    }
+    std::fill(row + ne, row + m, null_cost);
+  }
+  // Shortest augmenting paths with potentials (Kuhn 1955, Munkres 1957; the O(n^2 m)
+  // form of Jonker & Volgenant). Index 0 is a sentinel row/column, so 1-based.
+  u_.assign(n + 1, 0.0);
+  v_.assign(m + 1, 0.0);
+  p_.assign(m + 1, 0);
+  way_.assign(m + 1, 0);
+  for (int i = 1; i <= n; ++i) {
+    p_[0] = i;
+    int j0 = 0;
+    minv_.assign(m + 1, kInf);
+    visited_.assign(m + 1, 0);
+    do {
+      visited_[j0] = 1;
+      const int i0 = p_[j0];
+      const double* row = &cost_[static_cast<size_t>(i0 - 1) * m];
+      double delta = kInf;
+      int j1 = 0;
+      for (int j = 1; j <= m; ++j) {
+        if (visited_[j]) continue;
+        const double cur = row[j - 1] - u_[i0] - v_[j];
+        if (cur < minv_[j]) {
+          minv_[j] = cur;
+          way_[j] = j0;
+        }
+        if (minv_[j] < delta) {
+          delta = minv_[j];
+          j1 = j;
+        }
+      }
+      for (int j = 0; j <= m; ++j) {
+        if (visited_[j]) {
+          u_[p_[j]] += delta;
+          v_[j] -= delta;
+        } else {
+          minv_[j] -= delta;
+        }
+      }
+      j0 = j1;
+    } while (p_[j0] != 0);
+    do {
+      const int j1 = way_[j0];
+      p_[j0] = p_[j1];
+      j0 = j1;
+    } while (j0 != 0);
+  }
+  for (int j = 1; j <= ne; ++j) {
+    if (p_[j] == 0) continue;
+    const int det = rows[p_[j] - 1];
+    // A forbidden pair can only tie with null when d_max makes the null reward 0; it
+    // cannot (C > 0), but keep the output feasible regardless.
+    (*object_of_detection)[det] = distances(det, cols[j - 1]) <= options_.d_max ? cols[j - 1] : -1;
+  }
+}
+
+AssociationResult Associator::Hungarian(const Eigen::MatrixXd& distances) {
+  const int nd = static_cast<int>(distances.rows());
+  const int ne = static_cast<int>(distances.cols());
+  CheckDistances(distances);
+  AssociationResult result;
+  result.object_of_detection.assign(nd, -1);
+  std::vector<int> rows(nd), cols(ne);
+  std::iota(rows.begin(), rows.end(), 0);
+  std::iota(cols.begin(), cols.end(), 0);
+  HungarianOn(distances, rows, cols, &result.object_of_detection);
+  result.total_reward = AssignmentReward(distances, result.object_of_detection, options_);
+  result.goals_found = nd > 0 ? 1 : 0;
+  return result;
+}
+
+AssociationResult Associate(AssociationMethod method, const Eigen::MatrixXd& distances,
+                            const AssociationOptions& options) {
+  Associator associator(options);
+  return associator.Solve(method, distances);
+}
+
+AssociationResult AssociateBruteForce(const Eigen::MatrixXd& distances,
+                                      const AssociationOptions& options) {
+  const std::string error = options.Validate();
+  OCELLI_CHECK_MSG(error.empty(), error);
+  const int nd = static_cast<int>(distances.rows());
+  const int ne = static_cast<int>(distances.cols());
+  OCELLI_CHECK_MSG(nd <= 10, "brute force is for tests: " << nd << " detections");
+  std::vector<std::vector<std::pair<int, double>>> candidates;
+  BuildCandidates(distances, options, &candidates);
+  AssociationResult best;
+  best.total_reward = -kInf;
+  std::vector<int> current(nd, -1);
+  std::vector<uint8_t> used(ne, 0);
+  const double null_reward = options.NullReward();
+  // Depth-first over every feasible assignment; keeps the first strictly best one.
+  auto recurse = [&](auto&& self, int i, double reward) -> void {
+    if (i == nd) {
+      ++best.goals_found;
+      if (reward > best.total_reward) {
+        best.total_reward = reward;
+        best.object_of_detection = current;
+      }
+      return;
+    }
+    ++best.nodes_expanded;
+    current[i] = -1;
+    self(self, i + 1, reward + null_reward);
+    for (const auto& [object, rho] : candidates[i]) {
+      if (used[object]) continue;
+      used[object] = 1;
+      current[i] = object;
+      self(self, i + 1, reward + rho);
+      used[object] = 0;
+    }
+    current[i] = -1;
+  };
+  recurse(recurse, 0, 0.0);
+  return best;
+}
+
+double AssignmentReward(const Eigen::MatrixXd& distances, const std::vector<int>& assignment,
+                        const AssociationOptions& options) {
+  const int nd = static_cast<int>(distances.rows());
+  const int ne = static_cast<int>(distances.cols());
+  OCELLI_CHECK_EQ(static_cast<int>(assignment.size()), nd);
+  std::vector<uint8_t> used(ne, 0);
+  double total = 0;
+  for (int i = 0; i < nd; ++i) {
+    const int j = assignment[i];
+    if (j < 0) {
+      total += options.NullReward();
+      continue;
+    }
+    OCELLI_CHECK_LT(j, ne);
+    OCELLI_CHECK_MSG(!used[j], "estimated object " << j << " used twice");
+    used[j] = 1;
+    const double d = distances(i, j);
+    OCELLI_CHECK_MSG(d <= options.d_max, "pair (" << i << ", " << j << ") beyond d_max: " << d);
+    total += options.Reward(d);
+  }
+  return total;
+}
+
+}  // namespace ocelli
