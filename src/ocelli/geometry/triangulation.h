@@ -1,0 +1,177 @@
+// Point triangulation from N >= 2 views, and ray geometry.
+//
+// Camera-free on purpose: geometry sits below camera in the layer order, so this file
+// works on normalised undistorted image coordinates (x/z, y/z) and poses, and its LM
+// takes the projection as a callable. recon/triangulate.h binds it to Camera (distortion
+// included) for pixels.
+//
+// Conventions: world in mm; P_i = [R_i | t_i] is cam_from_world as a 3x4 matrix, so a
+// world point X projects to x_i ~ P_i X with x_i = (x/z, y/z, 1) normalised (K and the
+// distortion already removed).
+#pragma once
+
+#include <cmath>
+#include <optional>
+#include <span>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include "ocelli/geometry/rigid3.h"
+#include "ocelli/util/status.h"
+
+namespace ocelli {
+
+using Matrix34d = Eigen::Matrix<double, 3, 4>;
+using Matrix23d = Eigen::Matrix<double, 2, 3>;
+
+// Linear least-squares triangulation, seed 001 section 4.3 (Hartley & Zisserman,
+// "Multiple View Geometry", 2nd ed., sec. 12.2): x_i cross (P_i X) = 0 gives two
+// independent rows per view, x p3^T - p1^T and y p3^T - p2^T; X is the right singular
+// vector of the stacked 2N x 4 matrix L with the smallest singular value (computed as
+// the smallest eigenvector of the 4x4 L^T L, which is the same vector and needs no
+// heap). "Normalised": the image points are already normalised coordinates, and the
+// world is shifted to the mean camera centre and scaled by the mean centre distance,
+// so the columns of L are of one order of magnitude.
+//
+// Degenerate (Status kDegenerate): fewer than 2 views, sizes that differ, a null space
+// of dimension > 1 (all views from one centre), a solution at infinity (parallel rays),
+// or a point behind any of the cameras.
+Result<Eigen::Vector3d> TriangulateDlt(std::span<const Matrix34d> cam_from_world,
+                                       std::span<const Eigen::Vector2d> xy_normalized);
+
+// Levenberg-Marquardt on a 3-parameter point (Nocedal & Wright, "Numerical
+// Optimization", sec. 10.3, with Marquardt's diagonal scaling). The residual function
+//   bool residual(int view, const Eigen::Vector3d& X, Eigen::Vector2d* r, Matrix23d* J)
+// returns r = projection(X) - measurement and J = d r / d X for one view, and false if X
+// is not in front of that view's camera (the step is then rejected). Templated so the
+// callable inlines; no heap allocation.
+struct PointLmOptions {
+  int max_iterations = 30;
+  // Initial damping relative to the mean diagonal of J^T J.
+  double initial_lambda = 1e-4;
+  // Stop when the step is below this, relative to |X| + 1 (mm for world points).
+  double step_tolerance = 1e-10;
+  // Stop when the relative decrease of the cost is below this.
+  double cost_tolerance = 1e-14;
+  std::string Validate() const;
+};
+
+struct PointLmSummary {
+  double initial_cost = 0;  // 0.5 * sum |r|^2 at the start
+  double final_cost = 0;
+  int iterations = 0;
+  bool converged = false;  // a tolerance was met (else max_iterations or no descent)
+  // sum_i J_i^T J_i at the solution: the Fisher information times sigma^2.
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+};
+
+template <typename ResidualFn>
+bool RefinePointLm(int num_views, ResidualFn&& residual, const PointLmOptions& options,
+                   Eigen::Vector3d* X, PointLmSummary* summary);
+
+// (J^T J / sigma^2)^-1 from the information sum_i J_i^T J_i of the projection
+// Jacobians (pixels per mm) and the 2-D noise sigma (px, per coordinate): the
+// Cramer-Rao bound of the point, and the covariance of the LM estimate to first order.
+// nullopt if the information is not positive definite.
+std::optional<Eigen::Matrix3d> PointCovarianceFromInformation(const Eigen::Matrix3d& information,
+                                                              double sigma_px);
+
+// The papers' "intersection of a pair of vectors" (seed 000, section 6): the midpoint of
+// the closest points of two rays. nullopt if the rays are parallel (sine of their angle
+// below min_sin_angle) or the closest points lie behind either origin.
+struct RayPairClosest {
+  Eigen::Vector3d midpoint;
+  double distance = 0;  // between the two closest points
+  double s = 0, t = 0;  // ray parameters of the closest points (a.origin + s a.direction)
+};
+std::optional<RayPairClosest> ClosestPointsOfRays(const Ray3d& a, const Ray3d& b,
+                                                  double min_sin_angle = 1e-9);
+inline std::optional<Eigen::Vector3d> RayPairMidpoint(const Ray3d& a, const Ray3d& b,
+                                                      double min_sin_angle = 1e-9) {
+  const auto c = ClosestPointsOfRays(a, b, min_sin_angle);
+  if (!c) return std::nullopt;
+  return c->midpoint;
+}
+
+// Distance of p to the ray (a half-line: points behind the origin are measured to the
+// origin). The direction must be of unit length.
+inline double RayPointDistance(const Ray3d& ray, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d d = p - ray.origin;
+  const double s = d.dot(ray.direction);
+  if (s <= 0) return d.norm();
+  return (d - s * ray.direction).norm();
+}
+
+// ---------------------------------------------------------------------------------
+// Implementation of the template.
+
+template <typename ResidualFn>
+bool RefinePointLm(int num_views, ResidualFn&& residual, const PointLmOptions& options,
+                   Eigen::Vector3d* X, PointLmSummary* summary) {
+  // Accumulates J^T J, J^T r and the cost at x; false if x is behind a camera.
+  auto linearize = [&](const Eigen::Vector3d& x, Eigen::Matrix3d* jtj, Eigen::Vector3d* jtr,
+                       double* cost) {
+    jtj->setZero();
+    jtr->setZero();
+    *cost = 0;
+    Eigen::Vector2d r;
+    Matrix23d J;
+    for (int i = 0; i < num_views; ++i) {
+      if (!residual(i, x, &r, &J)) return false;
+      jtj->noalias() += J.transpose() * J;
+      jtr->noalias() += J.transpose() * r;
+      *cost += 0.5 * r.squaredNorm();
+    }
+    return true;
+  };
+
+  Eigen::Vector3d x = *X;
+  Eigen::Matrix3d jtj;
+  Eigen::Vector3d jtr;
+  double cost = 0;
+  *summary = PointLmSummary{};
+  if (!linearize(x, &jtj, &jtr, &cost)) return false;
+  summary->initial_cost = cost;
+  double lambda = options.initial_lambda * jtj.trace() / 3.0;
+  Eigen::Matrix3d jtj_new;
+  Eigen::Vector3d jtr_new;
+  int it = 0;
+  for (; it < options.max_iterations; ++it) {
+    Eigen::Matrix3d a = jtj;
+    a.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-12 * jtj.trace());
+    const Eigen::Vector3d step = a.ldlt().solve(-jtr);
+    if (!step.allFinite()) break;
+    const Eigen::Vector3d x_new = x + step;
+    double cost_new = 0;
+    const bool in_front = linearize(x_new, &jtj_new, &jtr_new, &cost_new);
+    if (in_front && cost_new <= cost) {
+      const double decrease = cost - cost_new;
+      x = x_new;
+      jtj = jtj_new;
+      jtr = jtr_new;
+      cost = cost_new;
+      lambda = std::max(lambda * (1.0 / 3.0), 1e-20);
+      if (step.norm() < options.step_tolerance * (x.norm() + 1.0) ||
+          decrease <= options.cost_tolerance * cost_new) {
+        summary->converged = true;
+        ++it;
+        break;
+      }
+    } else {
+      lambda *= 4.0;
+      if (step.norm() < options.step_tolerance * (x.norm() + 1.0)) {
+        summary->converged = true;
+        ++it;
+        break;
+      }
+    }
+  }
+  *X = x;
+  summary->final_cost = cost;
+  summary->iterations = it;
+  summary->information = jtj;
+  return true;
+}
+
+}  // namespace ocelli
