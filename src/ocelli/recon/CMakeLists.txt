@@ -1,0 +1,7 @@
+# ocelli_recon: multi-view correspondence (seed 000, section 6), triangulation (seed 001,
+# section 4.3), 3-D marker tracks, and the reconstruction benchmark.
+ocelli_add_library(NAME recon
+  SRCS triangulate.cc synthetic.cc
+  DEPS ocelli_camera ocelli_geometry ocelli_track ocelli_util Eigen3::Eigen Ceres::ceres
+       nlohmann_json::nlohmann_json)
+ocelli_add_test(NAME recon/triangulate_test SRCS triangulate_test.cc DEPS ocelli_recon)

@@ -1,0 +1,119 @@
+#include "ocelli/recon/synthetic.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+namespace {
+
+Camera MakeCamera(int id, CameraModelId model, const SyntheticRigOptions& o, double k1,
+                  const Rigid3d& cam_from_world) {
+  Camera c;
+  c.camera_id = CameraId(id);
+  c.model_id = model;
+  c.width = o.width;
+  c.height = o.height;
+  const double cx = 0.5 * (o.width - 1), cy = 0.5 * (o.height - 1);
+  switch (model) {
+    case CameraModelId::kPinhole:
+      c.params = {o.focal_px, o.focal_px, cx, cy};
+      break;
+    case CameraModelId::kOpenCV:
+      c.params = {o.focal_px, o.focal_px, cx, cy, k1, 0.0, 0.0, 0.0, 0.0};
+      break;
+    case CameraModelId::kZhangInverse:
+    case CameraModelId::kZhang:
+      c.params = {o.focal_px, o.focal_px, 0.0, cx, cy, k1, 0.0};
+      break;
+    default:
+      OCELLI_CHECK_MSG(false, "synthetic rigs use pinhole, opencv or zhang models");
+  }
+  c.cam_from_world = cam_from_world;
+  return c;
+}
+
+}  // namespace
+
+Rig MakeRingRig(const SyntheticRigOptions& o) {
+  OCELLI_CHECK_GE(o.num_cameras, 1);
+  Rig rig;
+  for (int i = 0; i < o.num_cameras; ++i) {
+    const double a = 2 * M_PI * i / o.num_cameras;
+    const double h = (i % 2 == 0 ? 1.0 : -0.6) * o.height_mm;
+    const double r = std::sqrt(std::max(o.distance_mm * o.distance_mm - h * h, 1.0));
+    const Eigen::Vector3d eye(r * std::cos(a), r * std::sin(a), h);
+    const Rigid3d pose = LookAt(eye, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
+    rig.cameras.push_back(MakeCamera(i, o.k1 != 0 ? CameraModelId::kOpenCV : CameraModelId::kPinhole,
+                                     o, o.k1, pose));
+  }
+  return rig;
+}
+
+Rig MakeRandomRig(int num_cameras, const SyntheticRigOptions& o, std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  Rig rig;
+  for (int i = 0; i < num_cameras; ++i) {
+    const double azimuth = 2 * M_PI * u01(*rng);
+    const double elevation = (-30.0 + 90.0 * u01(*rng)) * M_PI / 180.0;
+    const double dist = o.distance_mm * (0.8 + 0.7 * u01(*rng));
+    const Eigen::Vector3d eye = dist * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                                                       std::cos(elevation) * std::sin(azimuth),
+                                                       std::sin(elevation));
+    const Eigen::Vector3d target(100 * (2 * u01(*rng) - 1), 100 * (2 * u01(*rng) - 1),
+                                 100 * (2 * u01(*rng) - 1));
+    const double roll = 2 * M_PI * u01(*rng);
+    const Eigen::Vector3d up(std::cos(roll), std::sin(roll), 1.0);
+    const Rigid3d pose = LookAt(eye, target, up);
+    const int kind = static_cast<int>(3 * u01(*rng));
+    if (kind == 0) {
+      rig.cameras.push_back(MakeCamera(i, CameraModelId::kPinhole, o, 0.0, pose));
+    } else if (kind == 1) {
+      rig.cameras.push_back(MakeCamera(i, CameraModelId::kOpenCV, o, -0.3 + 0.4 * u01(*rng), pose));
+    } else {
+      rig.cameras.push_back(MakeCamera(i, CameraModelId::kZhangInverse, o, 0.2 * u01(*rng), pose));
+    }
+  }
+  return rig;
+}
+
+FrameSet MakeSyntheticFrameSet(const Rig& rig, std::span<const Eigen::Vector3d> points,
+                               std::span<const int64_t> track_ids, int64_t sequence,
+                               double time_s, const SyntheticObservationOptions& options,
+                               std::mt19937_64* rng,
+                               const std::vector<std::vector<int>>& hidden) {
+  OCELLI_CHECK_EQ(points.size(), track_ids.size());
+  OCELLI_CHECK(hidden.empty() || hidden.size() == points.size());
+  std::normal_distribution<double> noise(0.0, options.noise_px);
+  FrameSet fs;
+  fs.sequence = sequence;
+  fs.time_s = time_s;
+  for (int c = 0; c < static_cast<int>(rig.cameras.size()); ++c) {
+    const Camera& cam = rig.cameras[c];
+    CameraObservations co;
+    co.camera_id = cam.camera_id;
+    co.sequence = sequence;
+    co.timestamp_ns = static_cast<int64_t>(std::llround(time_s * 1e9));
+    for (size_t k = 0; k < points.size(); ++k) {
+      if (!hidden.empty() &&
+          std::find(hidden[k].begin(), hidden[k].end(), c) != hidden[k].end()) {
+        continue;
+      }
+      const auto uv = cam.ImgFromWorld(points[k]);
+      if (!uv) continue;
+      Observation2d o;
+      o.uv_px = *uv + Eigen::Vector2d(noise(*rng), noise(*rng));
+      if (options.clip_to_image && !cam.InImage(o.uv_px)) continue;
+      o.radius_px = 5.0;
+      o.score = 1.0;
+      o.track_id = Track2dId(track_ids[k]);
+      co.observations.push_back(o);
+    }
+    if (options.shuffle) std::shuffle(co.observations.begin(), co.observations.end(), *rng);
+    fs.cameras.push_back(std::move(co));
+  }
+  return fs;
+}
+
+}  // namespace ocelli

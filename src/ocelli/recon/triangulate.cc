@@ -1,0 +1,148 @@
+#include "ocelli/recon/triangulate.h"
+
+#include <array>
+#include <cmath>
+
+#include <ceres/jet.h>
+
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+
+CameraProjector::CameraProjector(const Camera& camera) : camera_(&camera) {
+  OCELLI_CHECK_EQ(static_cast<int>(camera.params.size()), CameraModelNumParams(camera.model_id));
+  OCELLI_CHECK_LE(static_cast<int>(camera.params.size()), kMaxParams);
+  rotation_ = camera.cam_from_world.RotationMatrix();
+  translation_ = camera.cam_from_world.translation;
+  cam_from_world_.leftCols<3>() = rotation_;
+  cam_from_world_.col(3) = translation_;
+  world_from_cam_rotation_ = rotation_.transpose();
+  center_ = -world_from_cam_rotation_ * translation_;
+}
+
+bool CameraProjector::ProjectWithJacobian(const Eigen::Vector3d& p_in_world, Eigen::Vector2d* uv,
+                                          Matrix23d* J) const {
+  using Jet = ceres::Jet<double, 3>;
+  const Eigen::Vector3d p = rotation_ * p_in_world + translation_;
+  if (!(p.z() > 0)) return false;
+  const int n = static_cast<int>(camera_->params.size());
+  std::array<Jet, kMaxParams> params;
+  for (int i = 0; i < n; ++i) params[i] = Jet(camera_->params[i]);
+  Jet x(p.x()), y(p.y()), z(p.z());
+  // d p_in_cam / d p_in_world = R.
+  for (int k = 0; k < 3; ++k) {
+    x.v[k] = rotation_(0, k);
+    y.v[k] = rotation_(1, k);
+    z.v[k] = rotation_(2, k);
+  }
+  Jet u, v;
+  CameraModelImgFromCam(camera_->model_id, params.data(), x, y, z, &u, &v);
+  uv->x() = u.a;
+  uv->y() = v.a;
+  J->row(0) = u.v.transpose();
+  J->row(1) = v.v.transpose();
+  return true;
+}
+
+Ray3d CameraProjector::WorldRay(const Eigen::Vector2d& uv) const {
+  const Eigen::Vector2d xy = camera_->CamFromImg(uv);
+  Ray3d ray;
+  ray.origin = center_;
+  ray.direction = (world_from_cam_rotation_ * Eigen::Vector3d(xy.x(), xy.y(), 1.0)).normalized();
+  return ray;
+}
+
+std::vector<CameraProjector> MakeProjectors(const Rig& rig) {
+  std::vector<CameraProjector> out;
+  out.reserve(rig.cameras.size());
+  for (const Camera& c : rig.cameras) out.emplace_back(c);
+  return out;
+}
+
+std::string TriangulationOptions::Validate() const {
+  if (!(sigma_px > 0)) return "sigma_px must be > 0";
+  const std::string e = lm.Validate();
+  if (!e.empty()) return "lm: " + e;
+  return "";
+}
+
+Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* const> views,
+                                           std::span<const Eigen::Vector2d> uv_px,
+                                           const TriangulationOptions& options) {
+  const int n = static_cast<int>(views.size());
+  OCELLI_CHECK_EQ(n, static_cast<int>(uv_px.size()));
+  OCELLI_CHECK_LE(n, kMaxTriangulationViews);
+  if (n < 2) return Status::Degenerate("triangulation needs at least 2 views");
+  std::array<Matrix34d, kMaxTriangulationViews> poses;
+  std::array<Eigen::Vector2d, kMaxTriangulationViews> xy;
+  for (int i = 0; i < n; ++i) {
+    poses[i] = views[i]->cam_from_world();
+    xy[i] = views[i]->camera().CamFromImg(uv_px[i]);
+  }
+  Result<Eigen::Vector3d> dlt = TriangulateDlt(std::span(poses.data(), n), std::span(xy.data(), n));
+  if (!dlt.ok()) return dlt.status();
+
+  TriangulatedPoint out;
+  out.p_dlt = *dlt;
+  out.n_views = n;
+  Eigen::Vector3d X = *dlt;
+  auto residual = [&](int i, const Eigen::Vector3d& x, Eigen::Vector2d* r, Matrix23d* J) {
+    Eigen::Vector2d uv;
+    if (!views[i]->ProjectWithJacobian(x, &uv, J)) return false;
+    *r = uv - uv_px[i];
+    return true;
+  };
+  PointLmSummary summary;
+  if (options.refine_lm) {
+    if (!RefinePointLm(n, residual, options.lm, &X, &summary)) {
+      return Status::Degenerate("triangulation: DLT point behind a camera");
+    }
+    out.lm_iterations = summary.iterations;
+  } else {
+    // Information and cost at the DLT point, for the covariance and the residual.
+    Eigen::Vector2d r;
+    Matrix23d J;
+    for (int i = 0; i < n; ++i) {
+      if (!residual(i, X, &r, &J)) return Status::Degenerate("triangulation: point behind a camera");
+      summary.information.noalias() += J.transpose() * J;
+      summary.final_cost += 0.5 * r.squaredNorm();
+    }
+  }
+  out.p_in_world = X;
+  out.rms_px = std::sqrt(2.0 * summary.final_cost / n);
+  const auto cov = PointCovarianceFromInformation(summary.information, options.sigma_px);
+  if (!cov) return Status::Degenerate("triangulation: singular information (parallel rays)");
+  out.covariance = *cov;
+  return out;
+}
+
+Result<TriangulatedPoint> TriangulatePoint(const Rig& rig, std::span<const int> camera_indices,
+                                           std::span<const Eigen::Vector2d> uv_px,
+                                           const TriangulationOptions& options) {
+  std::vector<CameraProjector> projectors;
+  std::vector<const CameraProjector*> views;
+  projectors.reserve(camera_indices.size());
+  for (int i : camera_indices) {
+    if (i < 0 || i >= static_cast<int>(rig.cameras.size())) {
+      return Status::InvalidArgument("camera index " + std::to_string(i) + " not in the rig");
+    }
+    projectors.emplace_back(rig.cameras[i]);
+  }
+  for (const CameraProjector& p : projectors) views.push_back(&p);
+  return TriangulatePoint(views, uv_px, options);
+}
+
+std::optional<Eigen::Matrix3d> PointCramerRaoBound(std::span<const CameraProjector* const> views,
+                                                   const Eigen::Vector3d& p_in_world,
+                                                   double sigma_px) {
+  Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
+  Eigen::Vector2d uv;
+  Matrix23d J;
+  for (const CameraProjector* v : views) {
+    if (!v->ProjectWithJacobian(p_in_world, &uv, &J)) return std::nullopt;
+    info.noalias() += J.transpose() * J;
+  }
+  return PointCovarianceFromInformation(info, sigma_px);
+}
+
+}  // namespace ocelli

@@ -1,0 +1,101 @@
+// Triangulation of one marker from calibrated cameras, in pixels of the images as
+// captured (distorted): normalised DLT (geometry/triangulation.h, seed 001 section 4.3)
+// on the undistorted normalised coordinates from Camera::CamFromImg, then
+// Levenberg-Marquardt on the reprojection error in distorted pixels, then the
+// covariance (J^T J / sigma^2)^-1 from the projection Jacobians at the solution.
+//
+// This binds geometry's camera-free solvers to Camera; it lives in recon because
+// geometry sits below camera in the layer order.
+#pragma once
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ocelli/camera/camera.h"
+#include "ocelli/camera/rig.h"
+#include "ocelli/geometry/triangulation.h"
+#include "ocelli/util/status.h"
+
+namespace ocelli {
+
+// A camera with its pose cached as matrices, for repeated projection without
+// quaternion conversion or heap allocation. Holds a pointer: the Camera must outlive it.
+class CameraProjector {
+ public:
+  static constexpr int kMaxParams = 16;
+
+  explicit CameraProjector(const Camera& camera);
+
+  const Camera& camera() const { return *camera_; }
+  const Matrix34d& cam_from_world() const { return cam_from_world_; }
+  const Eigen::Matrix3d& rotation() const { return rotation_; }
+  const Eigen::Vector3d& center_in_world() const { return center_; }
+
+  // Distorted pixel of a world point and d(u,v)/d(p_in_world) (2x3, px/mm), by forward
+  // autodiff through the model with the Jets on the stack. The same numbers as
+  // Camera::ImgFromWorld / ImgFromWorldJacobian, which allocate a Jet vector per call.
+  // false if the point is not in front of the camera (z <= 0).
+  bool ProjectWithJacobian(const Eigen::Vector3d& p_in_world, Eigen::Vector2d* uv,
+                           Matrix23d* J) const;
+  // Pixel -> world ray (unit direction from the centre); as Camera::WorldRayFromImg.
+  Ray3d WorldRay(const Eigen::Vector2d& uv) const;
+
+ private:
+  const Camera* camera_;
+  Matrix34d cam_from_world_;
+  Eigen::Matrix3d rotation_;
+  Eigen::Vector3d translation_;
+  Eigen::Matrix3d world_from_cam_rotation_;
+  Eigen::Vector3d center_;
+};
+
+// One projector per camera of a rig, in rig order.
+std::vector<CameraProjector> MakeProjectors(const Rig& rig);
+
+struct TriangulationOptions {
+  // Refine the DLT estimate by LM on the distorted reprojection error. Without it the
+  // result is the DLT point (the papers' "LS"; with it their "LM").
+  bool refine_lm = true;
+  PointLmOptions lm;
+  // 2-D noise of the observations, px per coordinate: scales the covariance.
+  // Default 0.3 px: a sub-pixel sphere centre.
+  double sigma_px = 0.3;
+  std::string Validate() const;
+};
+
+struct TriangulatedPoint {
+  Eigen::Vector3d p_in_world = Eigen::Vector3d::Zero();  // mm (LM, or DLT without LM)
+  Eigen::Vector3d p_dlt = Eigen::Vector3d::Zero();       // the linear estimate
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // mm^2 at p_in_world
+  double rms_px = 0;  // RMS reprojection error over the views, sqrt(sum |r|^2 / n)
+  int n_views = 0;
+  int lm_iterations = 0;
+};
+
+// The largest number of views one triangulation takes (stack buffers).
+inline constexpr int kMaxTriangulationViews = 64;
+
+// views[i] sees the marker at uv_px[i] (distorted pixels). Degenerate (Status) when
+// fewer than 2 views, parallel rays, or the point is behind a camera. No heap
+// allocation on success.
+Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* const> views,
+                                           std::span<const Eigen::Vector2d> uv_px,
+                                           const TriangulationOptions& options);
+
+// Convenience for callers with a rig and camera indices into rig.cameras (allocates the
+// projectors; use the span form in loops).
+Result<TriangulatedPoint> TriangulatePoint(const Rig& rig, std::span<const int> camera_indices,
+                                           std::span<const Eigen::Vector2d> uv_px,
+                                           const TriangulationOptions& options);
+
+// The Cramer-Rao bound of a point seen by `views` with isotropic Gaussian 2-D noise
+// sigma_px: (sum_i J_i^T J_i / sigma^2)^-1 with J_i the projection Jacobians at the true
+// point. nullopt if the point is behind a camera or the information is singular.
+std::optional<Eigen::Matrix3d> PointCramerRaoBound(std::span<const CameraProjector* const> views,
+                                                   const Eigen::Vector3d& p_in_world,
+                                                   double sigma_px);
+
+}  // namespace ocelli

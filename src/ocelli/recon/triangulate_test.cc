@@ -1,0 +1,150 @@
+#include "ocelli/recon/triangulate.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "ocelli/recon/synthetic.h"
+
+namespace ocelli {
+namespace {
+
+TEST(CameraProjector, MatchesCameraProjectionAndJacobian) {
+  std::mt19937_64 rng(7);
+  const Rig rig = MakeRandomRig(12, SyntheticRigOptions{}, &rng);
+  const auto projectors = MakeProjectors(rig);
+  const Eigen::Vector3d X(40, -25, 60);
+  for (size_t i = 0; i < rig.cameras.size(); ++i) {
+    Eigen::Vector2d uv;
+    Matrix23d J;
+    ASSERT_TRUE(projectors[i].ProjectWithJacobian(X, &uv, &J));
+    EXPECT_LT((uv - *rig.cameras[i].ImgFromWorld(X)).norm(), 1e-9);
+    EXPECT_LT((J - rig.cameras[i].ImgFromWorldJacobian(X)).norm(), 1e-9);
+    const Ray3d a = projectors[i].WorldRay(uv), b = rig.cameras[i].WorldRayFromImg(uv);
+    EXPECT_LT((a.origin - b.origin).norm(), 1e-9);
+    EXPECT_LT((a.direction - b.direction).norm(), 1e-12);
+    EXPECT_LT(RayPointDistance(a, X), 1e-6);
+  }
+}
+
+TEST(TriangulatePoint, ExactWithDistortionAndDegenerate) {
+  SyntheticRigOptions o;
+  o.k1 = -0.25;  // strong barrel distortion: the DLT must work on undistorted coordinates
+  const Rig rig = MakeRingRig(o);
+  const Eigen::Vector3d X(80, -60, 50);
+  std::vector<int> idx = {0, 1, 2, 3};
+  std::vector<Eigen::Vector2d> uv;
+  for (int i : idx) uv.push_back(*rig.cameras[i].ImgFromWorld(X));
+  const auto r = TriangulatePoint(rig, idx, uv, TriangulationOptions{});
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_LT((r->p_dlt - X).norm(), 1e-7);
+  EXPECT_LT((r->p_in_world - X).norm(), 1e-7);
+  EXPECT_LT(r->rms_px, 1e-8);
+  EXPECT_EQ(r->n_views, 4);
+  // One view: degenerate, not garbage.
+  const auto one = TriangulatePoint(rig, std::span(idx).first(1), std::span(uv).first(1),
+                                    TriangulationOptions{});
+  EXPECT_EQ(one.status().code(), StatusCode::kDegenerate);
+  // The same camera twice: one centre, a rank-deficient system.
+  std::vector<int> twice = {1, 1};
+  std::vector<Eigen::Vector2d> uv2 = {uv[1], uv[1]};
+  EXPECT_EQ(TriangulatePoint(rig, twice, uv2, TriangulationOptions{}).status().code(),
+            StatusCode::kDegenerate);
+}
+
+// Done when of issue 5: with injected Gaussian noise sigma, 10,000 random points and 2-8
+// cameras on random rigs, the LM estimate's mean squared error matches the mean trace
+// of the Cramer-Rao bound (sum J^T J / sigma^2)^-1 at the true points within 5 % in
+// RMSE; the ratio for the DLT is reported. Ground truth: the points themselves.
+TEST(TriangulatePoint, LmAttainsCramerRaoBound) {
+  constexpr int kPoints = 10000;
+  constexpr double kSigmaPx = 0.5;
+  std::mt19937_64 rng(20261213);
+  std::uniform_real_distribution<double> u(-150.0, 150.0);
+  std::uniform_int_distribution<int> ncam(2, 8);
+  std::normal_distribution<double> noise(0.0, kSigmaPx);
+  double sq_lm = 0, sq_dlt = 0, trace_crb = 0;
+  std::array<double, 9> sq_lm_n{}, trace_n{}, count_n{};
+  int failures = 0;
+  int narrow = 0;
+  TriangulationOptions options;
+  options.sigma_px = kSigmaPx;
+  TriangulationOptions dlt_only = options;
+  dlt_only.refine_lm = false;
+  int done = 0;
+  while (done < kPoints) {
+    const int n = ncam(rng);
+    const Rig rig = MakeRandomRig(n, SyntheticRigOptions{}, &rng);
+    const auto projectors = MakeProjectors(rig);
+    std::vector<const CameraProjector*> views;
+    for (const auto& p : projectors) views.push_back(&p);
+    // One point per rig (so the average runs over rigs); it must be in every image.
+    for (int k = 0; k < 1 && done < kPoints; ++k) {
+      const Eigen::Vector3d X(u(rng), u(rng), u(rng));
+      std::vector<Eigen::Vector2d> uv;
+      bool visible = true;
+      for (const Camera& c : rig.cameras) {
+        const auto p = c.ImgFromWorld(X);
+        if (!p || !c.InImage(*p)) {
+          visible = false;
+          break;
+        }
+        uv.push_back(*p + Eigen::Vector2d(noise(rng), noise(rng)));
+      }
+      if (!visible) continue;
+      // A rig that triangulates at all: some pair of rays at 20..160 degrees. Below that
+      // the depth error is so large that the problem is not in the linear regime the
+      // Cramer-Rao bound describes (ML is then biased and heavy-tailed).
+      double max_sin_angle = 0;
+      for (int a = 0; a < n; ++a) {
+        for (int b = a + 1; b < n; ++b) {
+          const Eigen::Vector3d da = (X - projectors[a].center_in_world()).normalized();
+          const Eigen::Vector3d db = (X - projectors[b].center_in_world()).normalized();
+          max_sin_angle = std::max(max_sin_angle, da.cross(db).norm());
+        }
+      }
+      if (max_sin_angle < std::sin(20.0 * M_PI / 180.0)) {
+        ++narrow;
+        continue;
+      }
+      const auto crb = PointCramerRaoBound(views, X, kSigmaPx);
+      ASSERT_TRUE(crb.has_value());
+      const auto lm = TriangulatePoint(views, uv, options);
+      const auto dlt = TriangulatePoint(views, uv, dlt_only);
+      if (!lm.ok() || !dlt.ok()) {
+        ++failures;
+        continue;
+      }
+      const double e_lm = (lm->p_in_world - X).squaredNorm();
+      sq_lm += e_lm;
+      sq_dlt += (dlt->p_in_world - X).squaredNorm();
+      trace_crb += crb->trace();
+      sq_lm_n[n] += e_lm;
+      trace_n[n] += crb->trace();
+      count_n[n] += 1;
+      ++done;
+    }
+  }
+  const double ratio_lm = std::sqrt(sq_lm / trace_crb);
+  const double ratio_dlt = std::sqrt(sq_dlt / trace_crb);
+  std::printf("sigma %.2f px, %d points: RMSE/CRB  LM %.4f  DLT %.4f  (CRB RMS %.4f mm), %d failed, %d narrow "
+              "draws skipped\n",
+              kSigmaPx, done, ratio_lm, ratio_dlt, std::sqrt(trace_crb / done), failures, narrow);
+  for (int n = 2; n <= 8; ++n) {
+    std::printf("  %d cameras: %5.0f points, LM RMSE %.4f mm, CRB %.4f mm, ratio %.4f\n", n,
+                count_n[n], std::sqrt(sq_lm_n[n] / count_n[n]), std::sqrt(trace_n[n] / count_n[n]),
+                std::sqrt(sq_lm_n[n] / trace_n[n]));
+  }
+  for (int n = 2; n <= 8; ++n) {
+    // ~1,400 points each: the RMSE ratio's sampling error is ~1.2 %.
+    EXPECT_NEAR(std::sqrt(sq_lm_n[n] / trace_n[n]), 1.0, 0.06) << n << " cameras";
+  }
+  EXPECT_EQ(failures, 0);
+  EXPECT_NEAR(ratio_lm, 1.0, 0.05);
+  EXPECT_GE(ratio_dlt, ratio_lm - 0.01);  // the linear estimate is not better than ML
+}
+
+}  // namespace
+}  // namespace ocelli
