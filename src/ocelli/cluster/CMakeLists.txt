@@ -8,3 +8,4 @@ ocelli_add_library(NAME cluster SRCS ${OCELLI_CLUSTER_SRCS} DEPS ${OCELLI_CLUSTE
 
 ocelli_add_test(NAME cluster/messages_test SRCS messages_test.cc DEPS ocelli_cluster)
 ocelli_add_test(NAME cluster/assembler_test SRCS assembler_test.cc DEPS ocelli_cluster)
+ocelli_add_test(NAME cluster/cluster_test SRCS cluster_test.cc DEPS ocelli_cluster)

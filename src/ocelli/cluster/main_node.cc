@@ -349,8 +349,11 @@ void Main::IoLoop() {
       }
       const std::vector<CameraId> online = OnlineCameras();
       bool ready = !online.empty();
-      for (CameraId c : options_.wait_for_cameras) {
-        if (!std::binary_search(online.begin(), online.end(), c)) ready = false;
+      if (!triggering_started_) {  // wait_for_cameras only holds back the first trigger
+        for (CameraId c : options_.wait_for_cameras) {
+          if (!std::binary_search(online.begin(), online.end(), c)) ready = false;
+        }
+        triggering_started_ = ready;
       }
       if (options_.trigger_mode == TriggerMode::kSequence) {
         const bool more = options_.num_frames == 0 || next_sequence_ < options_.num_frames;

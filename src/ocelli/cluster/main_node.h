@@ -180,6 +180,7 @@ class Main {
   int64_t next_trigger_ns_ = 0;      // I/O thread
   int64_t released_total_ = 0;       // I/O thread
   bool free_running_started_ = false;
+  bool triggering_started_ = false;
   int64_t free_start_wall_ns_ = 0;
 
   mutable std::mutex mutex_;         // guards everything below

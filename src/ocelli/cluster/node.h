@@ -56,7 +56,7 @@ struct NodeOptions {
   // and the node registers again (every register_retry_ms) until it answers.
   int heartbeat_ms = 100;
   int main_timeout_ms = 1000;
-  int register_retry_ms = 250;
+  int register_retry_ms = 100;
   int status_interval_ms = 1000;
   // One thumbnail per camera every this many ms (0: none); long side at most this, px.
   int thumbnail_interval_ms = 0;

@@ -1,0 +1,364 @@
+// Node and Main in one process over loopback TCP: the frame sets the main assembles are
+// bit-identical to what the nodes' cameras produced; CURVE lets only allow-listed keys
+// in; plaintext is refused off loopback; malformed frames are counted and the main
+// keeps going; a node that stops is shown offline and the others keep flowing.
+#include <sys/stat.h>
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "ocelli/cluster/main_node.h"
+#include "ocelli/cluster/node.h"
+#include "ocelli/cluster/security.h"
+#include "ocelli/proto/ocelli.pb.h"
+#include "ocelli/util/time.h"
+
+namespace ocelli {
+namespace {
+
+// Deterministic stand-in for capture + CameraStage: observations are a function of
+// (camera, sequence), so the main's frame sets can be checked against them exactly.
+CameraObservations Synthetic(CameraId camera, int64_t sequence) {
+  CameraObservations o;
+  o.camera_id = camera;
+  o.sequence = sequence;
+  o.timestamp_ns = 1'000'000 * sequence;
+  o.exposure_us = 500;
+  for (int i = 0; i < 3; ++i) {
+    Observation2d d;
+    d.uv_px = Eigen::Vector2d(100.0 / 3 + camera.value * 7.1 + sequence * 0.37 + i * 41.0 / 7,
+                              200.0 / 7 + i * 1e-9 - sequence * 0.11);
+    d.radius_px = 5 + i / 3.0;
+    d.score = 0.9;
+    d.track_id = Track2dId(i);
+    o.observations.push_back(d);
+  }
+  return o;
+}
+
+class SyntheticCameras : public NodeCameras {
+ public:
+  explicit SyntheticCameras(std::vector<int64_t> ids) {
+    for (int64_t id : ids) cameras_.push_back({CameraId(id), 640, 480});
+  }
+  std::vector<CameraInfo> cameras() const override { return cameras_; }
+  int64_t num_frames() const override { return -1; }
+  Output Process(int64_t sequence, double time_s, bool) override {
+    Output out;
+    for (const CameraInfo& c : cameras_) out.observations.push_back({Synthetic(c.camera_id, sequence), time_s});
+    return out;
+  }
+
+ private:
+  std::vector<CameraInfo> cameras_;
+};
+
+struct Collected {
+  std::mutex mutex;
+  std::map<int64_t, AssembledSet> sets;
+};
+
+int FreePort() {
+  // Bind port 0 with ZeroMQ, read the port back, release it.
+  zmq::context_t ctx;
+  zmq::socket_t s(ctx, zmq::socket_type::router);
+  s.bind("tcp://127.0.0.1:*");
+  const std::string ep = s.get(zmq::sockopt::last_endpoint);
+  return std::stoi(ep.substr(ep.rfind(':') + 1));
+}
+
+MainOptions InsecureMain(int port, int64_t frames) {
+  MainOptions o;
+  o.bind_endpoints = {"tcp://127.0.0.1:" + std::to_string(port)};
+  o.insecure = true;
+  o.rate_hz = 200;
+  o.num_frames = frames;
+  o.assembler.deadline_ns = 200'000'000;
+  return o;
+}
+
+NodeOptions InsecureNode(int port, int64_t id) {
+  NodeOptions o;
+  o.node_id = NodeId(id);
+  o.main_endpoint = "tcp://127.0.0.1:" + std::to_string(port);
+  o.insecure = true;
+  return o;
+}
+
+bool WaitFor(const std::function<bool()>& cond, double seconds) {
+  const int64_t until = MonotonicNs() + static_cast<int64_t>(seconds * 1e9);
+  while (MonotonicNs() < until) {
+    if (cond()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return cond();
+}
+
+TEST(Cluster, TwoNodesDeliverBitIdenticalFrameSets) {
+  const int port = FreePort();
+  Collected got;
+  MainOptions mo = InsecureMain(port, 60);
+  mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2), CameraId(3)};
+  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
+            [&](const AssembledSet& s, const std::vector<Marker3d>&) {
+              std::lock_guard<std::mutex> lock(got.mutex);
+              got.sets[s.frame_set.sequence] = s;
+            });
+  ASSERT_TRUE(main.Start().ok());
+  Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0, 1}));
+  Node b(InsecureNode(port, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{2, 3}));
+  ASSERT_TRUE(a.Start().ok());
+  ASSERT_TRUE(b.Start().ok());
+  ASSERT_TRUE(main.WaitFinished(20)) << ToJson(main.status()).dump(2);
+  std::lock_guard<std::mutex> lock(got.mutex);
+  ASSERT_EQ(got.sets.size(), 60u);
+  for (const auto& [seq, set] : got.sets) {
+    ASSERT_TRUE(set.complete) << "sequence " << seq;
+    ASSERT_EQ(set.frame_set.cameras.size(), 4u);
+    EXPECT_DOUBLE_EQ(set.frame_set.time_s, seq / 30.0);
+    for (int c = 0; c < 4; ++c) {
+      const CameraObservations want = Synthetic(CameraId(c), seq);
+      const CameraObservations& have = set.frame_set.cameras[c];
+      EXPECT_EQ(have.camera_id, want.camera_id);
+      ASSERT_EQ(have.observations.size(), want.observations.size());
+      for (size_t i = 0; i < want.observations.size(); ++i) {
+        EXPECT_EQ(have.observations[i].uv_px, want.observations[i].uv_px);  // bit for bit
+        EXPECT_EQ(have.observations[i].radius_px, want.observations[i].radius_px);
+        EXPECT_EQ(have.observations[i].track_id, want.observations[i].track_id);
+      }
+    }
+  }
+  const MainStatus st = main.status();
+  EXPECT_EQ(st.rejected, 0u);
+  EXPECT_EQ(st.process_drops, 0u);
+  EXPECT_EQ(st.assembler.complete, 60u);
+  EXPECT_GE(a.counters().sent, 120u);
+}
+
+TEST(Cluster, PlaintextOffLoopbackIsRefused) {
+  MainOptions mo = InsecureMain(7999, 1);
+  mo.bind_endpoints = {"tcp://0.0.0.0:7999"};
+  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; });
+  Status s = main.Start();
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("refusing plaintext"), std::string::npos) << s.message();
+  NodeOptions no = InsecureNode(7999, 1);
+  no.main_endpoint = "tcp://10.1.2.3:7999";
+  Node node(no, std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
+  s = node.Start();
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("10.1.2.3"), std::string::npos) << s.message();
+}
+
+class KeyDir : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("ocelli_keys_" + std::to_string(::getpid()) + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  CurveKeyPair Make(const std::string& sub, const std::string& name) {
+    Result<CurveKeyPair> k = GenerateCurveKeyPair();
+    EXPECT_TRUE(k.ok());
+    EXPECT_TRUE(WriteKeyPair((dir_ / sub).string(), name, *k).ok());
+    return *k;
+  }
+  std::filesystem::path dir_;
+};
+
+TEST_F(KeyDir, KeyFilesRoundTripWithPrivateMode) {
+  const CurveKeyPair k = Make("a", "node1");
+  struct stat st {};
+  ASSERT_EQ(::stat((dir_ / "a/node1.key").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  Result<CurveKeyPair> back = ReadKeyPair((dir_ / "a/node1.key").string());
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->public_z85, k.public_z85);
+  EXPECT_EQ(back->secret_z85, k.secret_z85);
+  EXPECT_EQ(*ReadPublicKey((dir_ / "a/node1.pub").string()), k.public_z85);
+  EXPECT_FALSE(WriteKeyPair((dir_ / "a").string(), "node1", k).ok());  // never overwrites
+  Result<std::vector<AllowedKey>> allow = ReadAllowList((dir_ / "a").string());
+  ASSERT_TRUE(allow.ok());
+  ASSERT_EQ(allow->size(), 1u);
+  EXPECT_EQ((*allow)[0].name, "node1");
+  EXPECT_FALSE(ReadKeyPair((dir_ / "a/node1.pub").string()).ok());
+}
+
+TEST_F(KeyDir, CurveAdmitsAllowListedNodesOnlyAndWrongKeysGetNothingThrough) {
+  const CurveKeyPair main_keys = Make("main", "main");
+  Make("allowed", "node1");
+  const CurveKeyPair node1 = *ReadKeyPair((dir_ / "allowed/node1.key").string());
+  const CurveKeyPair intruder = Make("other", "intruder");
+  const int port = FreePort();
+  MainOptions mo = InsecureMain(port, 0);
+  mo.insecure = false;
+  mo.keys = main_keys;
+  mo.allowed_nodes = *ReadAllowList((dir_ / "allowed").string());
+  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; });
+  ASSERT_TRUE(main.Start().ok());
+  auto node_options = [&](int64_t id, const CurveKeyPair& keys) {
+    NodeOptions o = InsecureNode(port, id);
+    o.insecure = false;
+    o.keys = keys;
+    o.main_public_key = main_keys.public_z85;
+    return o;
+  };
+  Node bad(node_options(2, intruder), std::make_unique<SyntheticCameras>(std::vector<int64_t>{1}));
+  ASSERT_TRUE(bad.Start().ok());
+  Node good(node_options(1, node1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
+  ASSERT_TRUE(good.Start().ok());
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 20; }, 10));
+  ASSERT_TRUE(WaitFor([&] { return main.status().refused_keys >= 1; }, 5));
+  const MainStatus st = main.status();
+  ASSERT_EQ(st.nodes.size(), 1u) << ToJson(st).dump(2);  // the intruder never registered
+  EXPECT_EQ(st.nodes[0].node_id, NodeId(1));
+  EXPECT_EQ(st.nodes[0].user, "node1");
+  EXPECT_EQ(st.rejected_unknown_peer, 0u);
+  EXPECT_EQ(st.rejected, 0u);
+  EXPECT_FALSE(bad.counters().registered);
+  EXPECT_EQ(bad.counters().sent, 0u);
+  EXPECT_NE(st.recent_refusals.at(0).find(intruder.public_z85), std::string::npos);
+  // A client that does not even know the main's key (plaintext) gets nowhere either.
+  NodeOptions plain = InsecureNode(port, 3);
+  Node plain_node(plain, std::make_unique<SyntheticCameras>(std::vector<int64_t>{2}));
+  ASSERT_TRUE(plain_node.Start().ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(main.status().nodes.size(), 1u);
+  EXPECT_FALSE(plain_node.counters().registered);
+}
+
+TEST(Cluster, MalformedMessagesAreCountedAndTheMainKeepsRunning) {
+  const int port = FreePort();
+  Main main(InsecureMain(port, 0), [](const FrameSet&) { return std::vector<Marker3d>{}; });
+  ASSERT_TRUE(main.Start().ok());
+  Node good(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
+  ASSERT_TRUE(good.Start().ok());
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 5; }, 10));
+
+  // A hostile peer: registers properly as node 7, then sends junk of every kind.
+  zmq::context_t ctx;
+  zmq::socket_t evil(ctx, zmq::socket_type::dealer);
+  evil.set(zmq::sockopt::linger, 0);
+  evil.connect("tcp://127.0.0.1:" + std::to_string(port));
+  auto send = [&](const std::string& bytes) { evil.send(zmq::buffer(bytes), zmq::send_flags::none); };
+  send(Encode(Message{NodeId(7), 1, 0, RegisterMsg{{{CameraId(5), 640, 480}}, "evil", ""}}));
+  ASSERT_TRUE(WaitFor([&] { return main.status().nodes.size() == 2; }, 5));
+  std::vector<std::string> junk;
+  junk.push_back("garbage that is not protobuf at all \xff\xfe");
+  const std::string obs = Encode(Message{NodeId(7), 2, 0, ObservationsMsg{Synthetic(CameraId(5), 3), 0.1}});
+  junk.push_back(obs.substr(0, obs.size() / 2));  // truncated
+  wire::Envelope e;
+  e.ParseFromString(obs);
+  e.set_protocol_version(99);
+  junk.push_back(e.SerializeAsString());  // wrong version
+  e.set_protocol_version(kProtocolVersion);
+  e.mutable_observations()->mutable_detections(0)->set_u_px(std::nan(""));
+  junk.push_back(e.SerializeAsString());  // NaN
+  e.mutable_observations()->mutable_detections(0)->set_u_px(1);
+  for (int i = 0; i < 10001; ++i) e.mutable_observations()->add_detections();
+  junk.push_back(e.SerializeAsString());  // absurd count
+  junk.push_back(std::string(5u << 20, 'x'));  // > 4 MiB
+  junk.push_back(Encode(Message{NodeId(7), 3, 0, ObservationsMsg{Synthetic(CameraId(0), 3), 0.1}}));  // not its camera
+  junk.push_back(Encode(Message{NodeId(1), 4, 0, HeartbeatMsg{1}}));  // impersonating node 1
+  junk.push_back(Encode(Message{NodeId(7), 5, 0, TriggerMsg{1, 0, 0, true}}));  // nodes don't trigger
+  for (const std::string& j : junk) send(j);
+  ASSERT_TRUE(WaitFor([&] { return main.status().rejected >= junk.size(); }, 5)) << ToJson(main.status()).dump(2);
+  const uint64_t before = main.status().frame_sets_processed;
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= before + 10; }, 5));
+  const MainStatus st = main.status();
+  EXPECT_EQ(st.rejected, junk.size());
+  for (const NodeState& n : st.nodes) {
+    if (n.node_id == NodeId(7)) {
+      EXPECT_EQ(n.rejected, junk.size());
+    }
+    if (n.node_id == NodeId(1)) {
+      EXPECT_EQ(n.rejected, 0u);
+    }
+  }
+  EXPECT_NE(st.last_reject.find("node 7"), std::string::npos) << st.last_reject;
+}
+
+TEST(Cluster, StoppedNodeGoesOfflineOthersContinueAndItComesBack) {
+  const int port = FreePort();
+  std::mutex mutex;
+  std::map<int64_t, size_t> cameras_in_set;
+  MainOptions mo = InsecureMain(port, 0);
+  mo.rate_hz = 100;
+  mo.assembler.deadline_ns = 50'000'000;
+  mo.wait_for_cameras = {CameraId(0), CameraId(1)};
+  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
+            [&](const AssembledSet& s, const std::vector<Marker3d>&) {
+              std::lock_guard<std::mutex> lock(mutex);
+              cameras_in_set[s.frame_set.sequence] = s.frame_set.cameras.size();
+            });
+  ASSERT_TRUE(main.Start().ok());
+  Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
+  auto b = std::make_unique<Node>(InsecureNode(port, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{1}));
+  ASSERT_TRUE(a.Start().ok());
+  ASSERT_TRUE(b->Start().ok());
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 20; }, 10));
+  b.reset();  // node 2 gone
+  const int64_t stopped = MonotonicNs();
+  auto node2 = [&]() {
+    for (const NodeState& n : main.status().nodes) if (n.node_id == NodeId(2)) return n;
+    return NodeState();
+  };
+  ASSERT_TRUE(WaitFor([&] { return !node2().online; }, 3));
+  const double offline_after_s = (MonotonicNs() - stopped) * 1e-9;
+  EXPECT_LT(offline_after_s, 1.0);
+  const uint64_t at_offline = main.status().frame_sets_processed;
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= at_offline + 20; }, 3));
+  b = std::make_unique<Node>(InsecureNode(port, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{1}));
+  const int64_t restarted = MonotonicNs();
+  ASSERT_TRUE(b->Start().ok());
+  ASSERT_TRUE(WaitFor([&] { return node2().online; }, 2.0));
+  // Used again: a complete frame set after the restart, within 2 s.
+  const int64_t seq_now = main.status().next_sequence;
+  ASSERT_TRUE(WaitFor([&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    for (auto it = cameras_in_set.lower_bound(seq_now); it != cameras_in_set.end(); ++it) {
+      if (it->second == 2) return true;
+    }
+    return false;
+  }, 2.0));
+  EXPECT_LT((MonotonicNs() - restarted) * 1e-9, 2.0);
+  const NodeState n2 = node2();
+  ASSERT_EQ(n2.offline_periods.size(), 1u);
+  EXPECT_GT(n2.offline_periods[0].to_wall_ns, n2.offline_periods[0].from_wall_ns);
+  EXPECT_GE(n2.offline_periods[0].frame_sets_missed, 20);
+  EXPECT_EQ(n2.registrations, 2u);
+  // Tracking never stopped: every sequence up to now was processed, in order.
+  std::lock_guard<std::mutex> lock(mutex);
+  int64_t expect = cameras_in_set.begin()->first;
+  for (const auto& [seq, n] : cameras_in_set) EXPECT_EQ(seq, expect++);
+}
+
+TEST(Cluster, NodesReconnectWhenTheMainRestarts) {
+  const int port = FreePort();
+  auto make_main = [&] {
+    auto m = std::make_unique<Main>(InsecureMain(port, 0), [](const FrameSet&) { return std::vector<Marker3d>{}; });
+    EXPECT_TRUE(m->Start().ok());
+    return m;
+  };
+  auto main = make_main();
+  Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
+  ASSERT_TRUE(a.Start().ok());
+  ASSERT_TRUE(WaitFor([&] { return main->status().frame_sets_processed >= 10; }, 10));
+  main.reset();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  main = make_main();
+  const int64_t t0 = MonotonicNs();
+  ASSERT_TRUE(WaitFor([&] { return main->status().frame_sets_processed >= 10; }, 5))
+      << ToJson(main->status()).dump(2);
+  EXPECT_LT((MonotonicNs() - t0) * 1e-9, 3.0);
+  EXPECT_EQ(a.counters().registrations, 2u);
+}
+
+}  // namespace
+}  // namespace ocelli
