@@ -1,0 +1,242 @@
+// The built-in scenarios (names in DESIGN.md): the papers' rig and motions, the board
+// for the accuracy table, and three harder ones.
+#include <cmath>
+#include <sstream>
+
+#include "ocelli/sim/scenario.h"
+
+namespace ocelli {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+// The papers' cameras: PixeLINK PL-A741 (6.7 um pixels) with an 8 mm lens.
+constexpr double kPaperFocalPx = 8.0 / 0.0067;
+constexpr double kPaperDistanceMm = 1200;
+constexpr double kPaperElevationDeg = 45;
+
+const char* const kPaperMotions[] = {"scurve-y", "circle-xy", "circle-yz", "circle-zx",
+                                     "helix-x",  "helix-y",   "helix-z"};
+
+// The papers' targets: one sphere of 20 mm diameter, or three in a line 50 mm apart on
+// one rigid body (the line along world x, which no camera of the rig looks along).
+SphereBody PaperBody(int n) {
+  SphereBody body;
+  body.radius_mm = 10;
+  if (n == 1) {
+    body.offsets_mm = {Eigen::Vector3d::Zero()};
+  } else {
+    body.offsets_mm = {Eigen::Vector3d(-50, 0, 0), Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(50, 0, 0)};
+  }
+  for (size_t i = 0; i < body.offsets_mm.size(); ++i) body.markers.push_back(MarkerId(i));
+  return body;
+}
+
+Trajectory PaperMotion(const std::string& motion) {
+  Trajectory tr;
+  if (motion == "scurve-y") {
+    tr.type = Trajectory::Type::kSCurve;
+    tr.position_mm = Eigen::Vector3d(0, -150, 0);
+    tr.direction = Eigen::Vector3d::UnitY();
+    tr.distance_mm = 300;
+    tr.cruise_mm_per_s = 40;
+    tr.accel_mm_per_s2 = 20;
+  } else if (motion.rfind("circle-", 0) == 0) {
+    tr.type = Trajectory::Type::kCircle;
+    tr.plane = motion.substr(7);
+    tr.radius_mm = 100;
+    tr.rad_per_s = 0.05;
+  } else {
+    tr.type = Trajectory::Type::kHelix;
+    tr.plane = motion.substr(6);  // the axis
+    tr.radius_mm = 100;
+    tr.rad_per_s = 0.05;
+    tr.axial_mm_per_s = 2.5;
+    tr.length_mm = 200;
+  }
+  return tr;
+}
+
+Scenario PaperBase(const std::string& name) {
+  Scenario s;
+  s.name = "builtin:" + name;
+  s.rig = PaperRig();
+  s.fps = 30;
+  s.render.appearance = Appearance::kRetroReflective;
+  s.render.noise_sigma = 1.0;
+  return s;
+}
+
+Scenario PaperMotionScenario(const std::string& motion, int n) {
+  Scenario s = PaperBase("paper-" + motion + "-" + std::to_string(n));
+  SphereBody body = PaperBody(n);
+  body.trajectory = PaperMotion(motion);
+  s.duration_s = body.trajectory.Duration();
+  s.bodies.push_back(body);
+  return s;
+}
+
+Eigen::Quaterniond RotationXYZDeg(double rx, double ry, double rz) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(rz * kDeg, Eigen::Vector3d::UnitZ()) *
+                            Eigen::AngleAxisd(ry * kDeg, Eigen::Vector3d::UnitY()) *
+                            Eigen::AngleAxisd(rx * kDeg, Eigen::Vector3d::UnitX()));
+}
+
+// The board lying face up near the origin, tilted and turned: every camera of the rig
+// sees it at 30-60 degrees from its normal, where corner detection still works.
+Scenario PaperBoard() {
+  Scenario s = PaperBase("paper-board");
+  s.render.noise_sigma = 1.0;
+  s.render.background = 40;
+  struct Pose {
+    double rx, ry, rz, x, y, z;
+  };
+  const Pose poses[] = {
+      {0, 0, 0, 0, 0, 0},        {12, 0, 15, 30, -20, 10},   {-12, 0, -20, -30, 20, -10},
+      {0, 12, 40, 20, 30, 20},   {0, -12, -35, -20, -30, 0}, {8, 8, 70, 0, 40, -20},
+      {-8, 10, 110, 40, 0, 15},  {10, -8, 160, -40, 10, 5},
+  };
+  for (const Pose& p : poses) {
+    // Rotate about the board's centre, which sits at (x, y, z) in the world.
+    const ChessboardSpec& b = s.board;
+    const Eigen::Vector3d centre_in_board(0.5 * (b.squares_x - 2) * b.square_mm,
+                                          0.5 * (b.squares_y - 2) * b.square_mm, 0);
+    const Eigen::Quaterniond R = RotationXYZDeg(p.rx, p.ry, p.rz);
+    s.board_poses.push_back(Rigid3d(R, Eigen::Vector3d(p.x, p.y, p.z) - (R * centre_in_board)));
+  }
+  s.duration_s = (s.board_poses.size() - 1) / s.fps;
+  return s;
+}
+
+// Twelve single spheres swinging (amplitude 150 mm, 0.8 rad/s) along horizontal lines:
+// six pairs, each pair at its own height (30 mm apart) with its two lines crossing at
+// 60 degrees on the vertical axis, a quarter period out of step. Paths cross in 3-D
+// (within a pair) and images cross in every camera (across pairs), yet no two spheres
+// ever come closer than 30 mm, centre to centre.
+Scenario Crossing12() {
+  Scenario s = PaperBase("crossing-12");
+  s.duration_s = 20;
+  for (int k = 0; k < 12; ++k) {
+    const int pair = k / 2, member = k % 2;
+    SphereBody body;
+    body.radius_mm = 10;
+    body.offsets_mm = {Eigen::Vector3d::Zero()};
+    body.markers = {MarkerId(k)};
+    const double az = (pair * 30 + member * 60) * kDeg;
+    const Eigen::Vector3d d(std::cos(az), std::sin(az), 0);
+    body.trajectory.type = Trajectory::Type::kLissajous;
+    body.trajectory.center_mm = Eigen::Vector3d(0, 0, (pair - 2.5) * 30);
+    // A line is a Lissajous figure with one frequency and one phase on all axes.
+    body.trajectory.amplitude_mm = 150 * d;
+    body.trajectory.rad_per_s3 = Eigen::Vector3d::Constant(0.8);
+    body.trajectory.phase3_rad = Eigen::Vector3d::Constant(pair * M_PI / 6 + member * M_PI / 2);
+    s.bodies.push_back(body);
+  }
+  return s;
+}
+
+// The papers' three-sphere body on a 100 mm circle (0.5 rad/s), with a dark box between
+// camera 0 and one stretch of the path and a dark ball between camera 2 and another:
+// markers vanish from one camera for a while and come back.
+Scenario Occlusion3() {
+  Scenario s = PaperBase("occlusion-3");
+  SphereBody body = PaperBody(3);
+  body.trajectory.type = Trajectory::Type::kCircle;
+  body.trajectory.plane = "xy";
+  body.trajectory.radius_mm = 100;
+  body.trajectory.rad_per_s = 0.5;
+  s.duration_s = body.trajectory.Duration();
+  s.bodies.push_back(body);
+  const Eigen::Vector3d eye0 = s.rig.cameras[0].CenterInWorld();
+  const Eigen::Vector3d eye2 = s.rig.cameras[2].CenterInWorld();
+  Occluder box;
+  box.shape = Occluder::Shape::kBox;
+  const Eigen::Vector3d p0(100, 0, 0);  // the path's point at angle 0
+  box.center_in_world = eye0 + 0.6 * (p0 - eye0);
+  box.half_extents_mm = Eigen::Vector3d(35, 35, 35);
+  box.world_from_box = RotationXYZDeg(0, 0, 45);
+  s.occluders.push_back(box);
+  Occluder ball;
+  ball.shape = Occluder::Shape::kSphere;
+  const Eigen::Vector3d p2(0, 100, 0);  // the path's point at angle pi/2
+  ball.center_in_world = eye2 + 0.6 * (p2 - eye2);
+  ball.radius_mm = 40;
+  s.occluders.push_back(ball);
+  return s;
+}
+
+// Fast motion: the three-sphere body whirled on a 120 mm circle at 8 rad/s (the body
+// turning with it, so the spheres run at 0.6-1.4 m/s), 400 fps, 2 ms exposure: streaks
+// of about 3 px.
+Scenario Fast3() {
+  Scenario s = PaperBase("fast-3");
+  SphereBody body = PaperBody(3);
+  body.trajectory.type = Trajectory::Type::kCircle;
+  body.trajectory.plane = "xy";
+  body.trajectory.radius_mm = 120;
+  body.trajectory.rad_per_s = 8;
+  body.spin_axis = Eigen::Vector3d::UnitZ();
+  body.spin_rad_per_s = 8;
+  s.bodies.push_back(body);
+  s.fps = 400;
+  s.duration_s = 2;
+  s.render.exposure_s = 0.002;
+  s.render.noise_sigma = 2.0;
+  return s;
+}
+
+}  // namespace
+
+Rig PaperRig() {
+  Rig rig;
+  // Small per-camera differences, so no two cameras are identical.
+  const double dcx[] = {3.1, -2.4, 1.7, -4.2}, dcy[] = {-1.8, 2.6, -3.3, 1.2};
+  const double k1[] = {-0.08, -0.07, -0.09, -0.075}, k2[] = {0.05, 0.04, 0.06, 0.045};
+  const double p1[] = {4e-4, -3e-4, 2e-4, -1e-4}, p2[] = {-2e-4, 1e-4, 3e-4, -4e-4};
+  for (int k = 0; k < 4; ++k) {
+    Camera cam;
+    cam.camera_id = CameraId(k);
+    cam.model_id = CameraModelId::kOpenCV;
+    cam.width = 640;
+    cam.height = 480;
+    cam.params = {kPaperFocalPx, kPaperFocalPx * 1.0004, 319.5 + dcx[k], 239.5 + dcy[k],
+                  k1[k], k2[k], p1[k], p2[k], 0.0};
+    const double az = (45 + 90 * k) * kDeg, el = kPaperElevationDeg * kDeg;
+    const Eigen::Vector3d eye = kPaperDistanceMm * Eigen::Vector3d(std::cos(el) * std::cos(az),
+                                                                   std::cos(el) * std::sin(az),
+                                                                   std::sin(el));
+    cam.cam_from_world = LookAt(eye, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
+    rig.cameras.push_back(cam);
+  }
+  return rig;
+}
+
+std::vector<std::string> BuiltinScenarioNames() {
+  std::vector<std::string> names;
+  for (const char* m : kPaperMotions) {
+    for (int n : {1, 3}) names.push_back(std::string("paper-") + m + "-" + std::to_string(n));
+  }
+  for (const char* n : {"paper-board", "crossing-12", "occlusion-3", "fast-3"}) names.push_back(n);
+  return names;
+}
+
+Result<Scenario> BuiltinScenario(const std::string& name) {
+  for (const char* m : kPaperMotions) {
+    for (int n : {1, 3}) {
+      if (name == std::string("paper-") + m + "-" + std::to_string(n)) {
+        return PaperMotionScenario(m, n);
+      }
+    }
+  }
+  if (name == "paper-board") return PaperBoard();
+  if (name == "crossing-12") return Crossing12();
+  if (name == "occlusion-3") return Occlusion3();
+  if (name == "fast-3") return Fast3();
+  std::ostringstream os;
+  os << "unknown built-in scenario '" << name << "' (";
+  const std::vector<std::string> names = BuiltinScenarioNames();
+  for (size_t i = 0; i < names.size(); ++i) os << (i ? ", " : "") << names[i];
+  os << ")";
+  return Status::NotFound(os.str());
+}
+
+}  // namespace ocelli

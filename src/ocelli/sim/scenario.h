@@ -1,0 +1,118 @@
+// Scenarios: everything the simulator needs to make a recording with known truth — a
+// rig, rigid bodies carrying spheres and their motion (or marker trajectories replayed
+// from a CSV), dark occluders, the frame rate and duration, and how images look. Or, for
+// calibration, the chessboard in a list of poses.
+//
+// A scenario is a YAML file (docs/scenario-format.md) or a built-in (`builtin:NAME`,
+// BuiltinScenarioNames()). Frame k is at time start_time_s + k / fps; a frame's images
+// are deterministic in (seed, frame, camera) so any frame or camera can be rendered
+// alone and nodes rendering different cameras of one scenario agree.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "ocelli/camera/rig.h"
+#include "ocelli/sim/chessboard.h"
+#include "ocelli/sim/render.h"
+#include "ocelli/sim/trajectory.h"
+#include "ocelli/util/status.h"
+
+namespace ocelli {
+
+// A rigid body: spheres at fixed offsets from its origin, moved by a trajectory and
+// optionally spinning about an axis through its origin.
+struct SphereBody {
+  std::vector<MarkerId> markers;              // one per sphere, unique in the scenario
+  std::vector<Eigen::Vector3d> offsets_mm;    // sphere centres in the body frame
+  double radius_mm = 10;                      // the papers' spheres: 20 mm diameter
+  Trajectory trajectory;                      // of the body origin, in world mm
+  Eigen::Quaterniond world_from_body0 = Eigen::Quaterniond::Identity();  // at t = 0
+  Eigen::Vector3d spin_axis = Eigen::Vector3d::UnitZ();                   // world frame
+  double spin_rad_per_s = 0;
+  // Seconds added to the scenario time before evaluating the trajectory (so bodies can
+  // share a motion shape but not be in step).
+  double time_offset_s = 0;
+};
+
+struct SimFrame {
+  int64_t index = 0;
+  double time_s = 0;
+  std::vector<SphereInstance> spheres;  // with velocities (for motion blur)
+};
+
+// Ground truth of one sphere in one camera for one frame.
+struct SphereTruth2d {
+  int64_t frame = 0;
+  CameraId camera;
+  MarkerId marker;
+  std::optional<Eigen::Vector2d> uv_px;  // the projected 3-D centre; nullopt if behind
+  SphereVisibility visibility;
+};
+
+struct Scenario {
+  std::string name;
+  Rig rig;
+  std::vector<SphereBody> bodies;
+  // Replay: markers from a recorded truth.csv, each a sphere of replay_radius_mm.
+  std::optional<RecordedMotion> replay;
+  double replay_radius_mm = 10;
+  std::vector<Occluder> occluders;
+  double fps = 30;            // frames per second
+  double start_time_s = 0;    // time of frame 0
+  double duration_s = 10;     // frames span [start, start + duration]
+  RenderOptions render;       // appearance, noise, supersampling, exposure
+  // Calibration scenarios: when board_poses is non-empty frame k shows the board at
+  // board_poses[k] (and no spheres), NumFrames() = board_poses.size().
+  ChessboardSpec board;
+  std::vector<Rigid3d> board_poses;  // world_from_board
+
+  bool IsBoard() const { return !board_poses.empty(); }
+  int NumFrames() const;
+  double FrameTime(int k) const { return start_time_s + k / fps; }
+  // The spheres at frame k (k may exceed NumFrames(); motion continues or holds).
+  SimFrame Frame(int k) const;
+  // One 8-bit grey image per camera of `rig`, in rig order.
+  std::vector<cv::Mat> RenderFrame(int k, uint64_t seed) const;
+  // The image of rig.cameras[camera_index] alone (what a node with that camera renders).
+  cv::Mat RenderCamera(int k, int camera_index, uint64_t seed) const;
+  // Projected centres and visibility of every sphere in every camera at frame k.
+  std::vector<SphereTruth2d> Truth2d(int k) const;
+  // Board scenarios: the 49 corners of the board at frame k in world mm (index order of
+  // chessboard.h).
+  std::vector<Eigen::Vector3d> BoardCornersInWorld(int k) const;
+  // "" if consistent, else what is wrong.
+  std::string Validate() const;
+};
+
+// The noise seed of one camera's image of one frame: a hash of the three, so every
+// frame and camera can be rendered on its own and agree with a full run.
+uint64_t FrameCameraSeed(uint64_t seed, int64_t frame, CameraId camera);
+
+// `builtin:NAME` or a YAML file path. Errors name the file, the line and the key
+// ("walk.yaml:12: bodies[0].trajectory: missing key 'radius_mm'"); never throws.
+Result<Scenario> LoadScenario(const std::string& spec);
+// Parses scenario YAML text; `name` is used in messages, `base_dir` resolves relative
+// paths (rig files, replay CSVs).
+Result<Scenario> ParseScenarioYaml(const std::string& text, const std::string& name,
+                                   const std::string& base_dir);
+std::vector<std::string> BuiltinScenarioNames();
+// The built-in by name (without "builtin:"); NotFound listing the names if unknown.
+Result<Scenario> BuiltinScenario(const std::string& name);
+// The papers' rig of four 640x480 cameras (8 mm lens, 6.7 um pixels: f = 1194 px), 1.2 m
+// from the working volume's centre (the world origin, z up), at azimuths 45, 135, 225,
+// 315 degrees and 45 degrees elevation, with mild OpenCV distortion (k1, k2, p1, p2).
+Rig PaperRig();
+
+// Writes DIR/rig.yaml, DIR/cam<id>/<frame:06d>.png, DIR/truth.csv
+// (frame,time_s,marker,x_mm,y_mm,z_mm), DIR/truth_2d.csv
+// (frame,camera,marker,u_px,v_px,visible) and for board scenarios DIR/board_truth.csv
+// (frame,corner,x_mm,y_mm,z_mm). max_frames < 0: all frames.
+Status WriteSimulation(const Scenario& scenario, const std::string& out_dir, int max_frames,
+                       uint64_t seed);
+
+}  // namespace ocelli

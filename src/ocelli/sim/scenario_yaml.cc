@@ -1,0 +1,463 @@
+// Scenario YAML (docs/scenario-format.md). Every error names the file, the line and the
+// key path, e.g. "walk.yaml:14: bodies[0].trajectory.radius_mm: expected a number".
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "ocelli/sim/scenario.h"
+#include "ocelli/util/string_util.h"
+
+namespace ocelli {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+class Parser {
+ public:
+  Parser(std::string name, std::string base_dir) : name_(std::move(name)), base_dir_(std::move(base_dir)) {}
+
+  // The first error wins; later calls are no-ops once one is recorded.
+  bool ok() const { return error_.empty(); }
+  const std::string& error() const { return error_; }
+
+  void Fail(const YAML::Node& node, const std::string& key, const std::string& what) {
+    if (!ok()) return;
+    std::ostringstream os;
+    os << name_;
+    if (node.IsDefined() && node.Mark().line >= 0) os << ":" << node.Mark().line + 1;
+    os << ": " << (key.empty() ? "" : key + ": ") << what;
+    error_ = os.str();
+  }
+
+  // Rejects keys not in `allowed` (typos would otherwise be silently ignored).
+  bool CheckKeys(const YAML::Node& map, const std::string& path, const std::set<std::string>& allowed) {
+    if (!map.IsMap()) {
+      Fail(map, path, "expected a mapping");
+      return false;
+    }
+    for (const auto& kv : map) {
+      const std::string key = kv.first.as<std::string>();
+      if (!allowed.count(key)) {
+        std::string list;
+        for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        Fail(kv.first, Join(path, key), "unknown key (expected one of: " + list + ")");
+        return false;
+      }
+    }
+    return true;
+  }
+
+  static std::string Join(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+
+  bool Has(const YAML::Node& map, const char* key) const { return map[key].IsDefined() && !map[key].IsNull(); }
+
+  // Scalars. `required` false leaves *out untouched when the key is absent.
+  void Double(const YAML::Node& map, const std::string& path, const char* key, double* out, bool required) {
+    if (!ok()) return;
+    const YAML::Node n = map[key];
+    if (!n.IsDefined() || n.IsNull()) {
+      if (required) Fail(map, Join(path, key), "missing key");
+      return;
+    }
+    if (!n.IsScalar()) return Fail(n, Join(path, key), "expected a number");
+    try {
+      const double v = n.as<double>();
+      if (!std::isfinite(v)) return Fail(n, Join(path, key), "must be finite");
+      *out = v;
+    } catch (const YAML::Exception&) {
+      Fail(n, Join(path, key), "expected a number, got '" + n.Scalar() + "'");
+    }
+  }
+
+  void Int(const YAML::Node& map, const std::string& path, const char* key, int64_t* out, bool required) {
+    if (!ok()) return;
+    const YAML::Node n = map[key];
+    if (!n.IsDefined() || n.IsNull()) {
+      if (required) Fail(map, Join(path, key), "missing key");
+      return;
+    }
+    try {
+      if (!n.IsScalar()) throw YAML::Exception(n.Mark(), "");
+      *out = n.as<int64_t>();
+    } catch (const YAML::Exception&) {
+      Fail(n, Join(path, key), "expected an integer");
+    }
+  }
+
+  void String(const YAML::Node& map, const std::string& path, const char* key, std::string* out, bool required) {
+    if (!ok()) return;
+    const YAML::Node n = map[key];
+    if (!n.IsDefined() || n.IsNull()) {
+      if (required) Fail(map, Join(path, key), "missing key");
+      return;
+    }
+    if (!n.IsScalar()) return Fail(n, Join(path, key), "expected a string");
+    *out = n.Scalar();
+  }
+
+  void Vec3(const YAML::Node& map, const std::string& path, const char* key, Eigen::Vector3d* out, bool required) {
+    if (!ok()) return;
+    const YAML::Node n = map[key];
+    if (!n.IsDefined() || n.IsNull()) {
+      if (required) Fail(map, Join(path, key), "missing key");
+      return;
+    }
+    Vec3Node(n, Join(path, key), out);
+  }
+
+  void Vec3Node(const YAML::Node& n, const std::string& path, Eigen::Vector3d* out) {
+    if (!ok()) return;
+    if (!n.IsSequence() || n.size() != 3) return Fail(n, path, "expected a list of 3 numbers");
+    Eigen::Vector3d v;
+    for (int k = 0; k < 3; ++k) {
+      try {
+        if (!n[k].IsScalar()) throw YAML::Exception(n.Mark(), "");
+        v[k] = n[k].as<double>();
+      } catch (const YAML::Exception&) {
+        return Fail(n, path, "expected a list of 3 numbers");
+      }
+    }
+    if (!v.allFinite()) return Fail(n, path, "must be finite");
+    *out = v;
+  }
+
+  // rotation_deg: [rx, ry, rz], applied about the fixed axes x, then y, then z.
+  void RotationDeg(const YAML::Node& map, const std::string& path, const char* key, Eigen::Quaterniond* out) {
+    Eigen::Vector3d r = Eigen::Vector3d::Zero();
+    if (!Has(map, key)) return;
+    Vec3(map, path, key, &r, true);
+    *out = Eigen::Quaterniond(Eigen::AngleAxisd(r.z() * kDeg, Eigen::Vector3d::UnitZ()) *
+                              Eigen::AngleAxisd(r.y() * kDeg, Eigen::Vector3d::UnitY()) *
+                              Eigen::AngleAxisd(r.x() * kDeg, Eigen::Vector3d::UnitX()));
+  }
+
+  std::string Resolve(const std::string& p) const {
+    namespace fs = std::filesystem;
+    if (p.empty() || fs::path(p).is_absolute() || base_dir_.empty()) return p;
+    return (fs::path(base_dir_) / p).string();
+  }
+
+  void Trajectory(const YAML::Node& n, const std::string& path, ocelli::Trajectory* tr) {
+    if (!ok()) return;
+    if (!n.IsMap()) return Fail(n, path, "expected a mapping");
+    std::string type;
+    String(n, path, "type", &type, true);
+    if (!ok()) return;
+    using T = ocelli::Trajectory::Type;
+    if (type == "static") {
+      if (!CheckKeys(n, path, {"type", "position_mm"})) return;
+      tr->type = T::kStatic;
+      Vec3(n, path, "position_mm", &tr->position_mm, true);
+    } else if (type == "linear") {
+      if (!CheckKeys(n, path, {"type", "start_mm", "velocity_mm_per_s"})) return;
+      tr->type = T::kLinear;
+      Vec3(n, path, "start_mm", &tr->position_mm, true);
+      Vec3(n, path, "velocity_mm_per_s", &tr->velocity_mm_per_s, true);
+    } else if (type == "scurve") {
+      if (!CheckKeys(n, path, {"type", "start_mm", "direction", "distance_mm", "cruise_mm_per_s",
+                               "accel_mm_per_s2"})) {
+        return;
+      }
+      tr->type = T::kSCurve;
+      Vec3(n, path, "start_mm", &tr->position_mm, true);
+      Vec3(n, path, "direction", &tr->direction, true);
+      Double(n, path, "distance_mm", &tr->distance_mm, true);
+      Double(n, path, "cruise_mm_per_s", &tr->cruise_mm_per_s, true);
+      Double(n, path, "accel_mm_per_s2", &tr->accel_mm_per_s2, true);
+    } else if (type == "circle") {
+      if (!CheckKeys(n, path, {"type", "center_mm", "radius_mm", "plane", "rad_per_s", "phase_rad"})) return;
+      tr->type = T::kCircle;
+      Vec3(n, path, "center_mm", &tr->center_mm, false);
+      Double(n, path, "radius_mm", &tr->radius_mm, true);
+      String(n, path, "plane", &tr->plane, true);
+      Double(n, path, "rad_per_s", &tr->rad_per_s, true);
+      Double(n, path, "phase_rad", &tr->phase_rad, false);
+    } else if (type == "helix") {
+      if (!CheckKeys(n, path, {"type", "center_mm", "radius_mm", "axis", "rad_per_s", "phase_rad",
+                               "axial_mm_per_s", "length_mm"})) {
+        return;
+      }
+      tr->type = T::kHelix;
+      Vec3(n, path, "center_mm", &tr->center_mm, false);
+      Double(n, path, "radius_mm", &tr->radius_mm, true);
+      String(n, path, "axis", &tr->plane, true);
+      Double(n, path, "rad_per_s", &tr->rad_per_s, true);
+      Double(n, path, "phase_rad", &tr->phase_rad, false);
+      Double(n, path, "axial_mm_per_s", &tr->axial_mm_per_s, true);
+      Double(n, path, "length_mm", &tr->length_mm, true);
+    } else if (type == "lissajous") {
+      if (!CheckKeys(n, path, {"type", "center_mm", "amplitude_mm", "rad_per_s", "phase_rad"})) return;
+      tr->type = T::kLissajous;
+      Vec3(n, path, "center_mm", &tr->center_mm, false);
+      Vec3(n, path, "amplitude_mm", &tr->amplitude_mm, true);
+      Vec3(n, path, "rad_per_s", &tr->rad_per_s3, true);
+      Vec3(n, path, "phase_rad", &tr->phase3_rad, false);
+    } else {
+      return Fail(n["type"], Join(path, "type"),
+                  "unknown trajectory type '" + type + "' (static, linear, scurve, circle, helix, lissajous)");
+    }
+    if (!ok()) return;
+    const std::string e = tr->Validate();
+    if (!e.empty()) Fail(n, path, e);
+  }
+
+  void Body(const YAML::Node& n, const std::string& path, int64_t* next_marker, SphereBody* body) {
+    if (!CheckKeys(n, path, {"radius_mm", "markers", "offsets_mm", "orientation_deg", "spin",
+                             "time_offset_s", "trajectory"})) {
+      return;
+    }
+    Double(n, path, "radius_mm", &body->radius_mm, true);
+    if (ok() && !(body->radius_mm > 0)) Fail(n["radius_mm"], Join(path, "radius_mm"), "must be > 0");
+    body->offsets_mm = {Eigen::Vector3d::Zero()};
+    if (Has(n, "offsets_mm")) {
+      const YAML::Node o = n["offsets_mm"];
+      if (!o.IsSequence() || o.size() == 0) return Fail(o, Join(path, "offsets_mm"), "expected a list of [x, y, z]");
+      body->offsets_mm.clear();
+      for (size_t i = 0; i < o.size() && ok(); ++i) {
+        Eigen::Vector3d v;
+        Vec3Node(o[i], Join(path, "offsets_mm") + "[" + std::to_string(i) + "]", &v);
+        body->offsets_mm.push_back(v);
+      }
+    }
+    if (!ok()) return;
+    if (Has(n, "markers")) {
+      const YAML::Node m = n["markers"];
+      if (!m.IsSequence() || m.size() != body->offsets_mm.size()) {
+        return Fail(m, Join(path, "markers"), "expected a list of " +
+                                                 std::to_string(body->offsets_mm.size()) +
+                                                 " integer ids (one per offset)");
+      }
+      for (size_t i = 0; i < m.size(); ++i) {
+        try {
+          const int64_t id = m[i].as<int64_t>();
+          if (id < 0) throw YAML::Exception(m.Mark(), "");
+          body->markers.push_back(MarkerId(id));
+          *next_marker = std::max(*next_marker, id + 1);
+        } catch (const YAML::Exception&) {
+          return Fail(m, Join(path, "markers"), "ids must be integers >= 0");
+        }
+      }
+    } else {
+      for (size_t i = 0; i < body->offsets_mm.size(); ++i) body->markers.push_back(MarkerId((*next_marker)++));
+    }
+    RotationDeg(n, path, "orientation_deg", &body->world_from_body0);
+    Double(n, path, "time_offset_s", &body->time_offset_s, false);
+    if (Has(n, "spin")) {
+      const YAML::Node s = n["spin"];
+      const std::string sp = Join(path, "spin");
+      if (!CheckKeys(s, sp, {"axis", "rad_per_s"})) return;
+      Vec3(s, sp, "axis", &body->spin_axis, true);
+      Double(s, sp, "rad_per_s", &body->spin_rad_per_s, true);
+      if (ok() && body->spin_axis.norm() < 1e-12) Fail(s, Join(sp, "axis"), "must be non-zero");
+    }
+    if (!ok()) return;
+    if (!Has(n, "trajectory")) return Fail(n, Join(path, "trajectory"), "missing key");
+    Trajectory(n["trajectory"], Join(path, "trajectory"), &body->trajectory);
+  }
+
+  void Render(const YAML::Node& n, const std::string& path, RenderOptions* r) {
+    if (!CheckKeys(n, path, {"appearance", "noise_sigma", "supersamples_per_axis", "background",
+                             "foreground", "limb_darkening", "ambient", "occluder_grey",
+                             "exposure_s", "light_in_cam"})) {
+      return;
+    }
+    std::string appearance;
+    String(n, path, "appearance", &appearance, false);
+    if (appearance == "retro_reflective") {
+      r->appearance = Appearance::kRetroReflective;
+    } else if (appearance == "lit_ball") {
+      r->appearance = Appearance::kLitBall;
+    } else if (!appearance.empty()) {
+      return Fail(n["appearance"], Join(path, "appearance"),
+                  "unknown appearance '" + appearance + "' (retro_reflective, lit_ball)");
+    }
+    Double(n, path, "noise_sigma", &r->noise_sigma, false);
+    int64_t ss = r->supersamples_per_axis;
+    Int(n, path, "supersamples_per_axis", &ss, false);
+    r->supersamples_per_axis = static_cast<int>(ss);
+    Double(n, path, "background", &r->background, false);
+    Double(n, path, "foreground", &r->foreground, false);
+    Double(n, path, "limb_darkening", &r->limb_darkening, false);
+    Double(n, path, "ambient", &r->ambient, false);
+    Double(n, path, "occluder_grey", &r->occluder_grey, false);
+    Double(n, path, "exposure_s", &r->exposure_s, false);
+    Vec3(n, path, "light_in_cam", &r->light_in_cam, false);
+    if (!ok()) return;
+    const std::string e = r->Validate();
+    if (!e.empty()) Fail(n, path, e);
+  }
+
+  void OccluderNode(const YAML::Node& n, const std::string& path, Occluder* o) {
+    if (!CheckKeys(n, path, {"shape", "center_mm", "radius_mm", "half_extents_mm", "rotation_deg"})) return;
+    std::string shape;
+    String(n, path, "shape", &shape, true);
+    if (!ok()) return;
+    Vec3(n, path, "center_mm", &o->center_in_world, true);
+    if (shape == "sphere") {
+      o->shape = Occluder::Shape::kSphere;
+      Double(n, path, "radius_mm", &o->radius_mm, true);
+      if (ok() && !(o->radius_mm > 0)) Fail(n["radius_mm"], Join(path, "radius_mm"), "must be > 0");
+    } else if (shape == "box") {
+      o->shape = Occluder::Shape::kBox;
+      Vec3(n, path, "half_extents_mm", &o->half_extents_mm, true);
+      if (ok() && !(o->half_extents_mm.minCoeff() > 0)) {
+        Fail(n["half_extents_mm"], Join(path, "half_extents_mm"), "must be > 0");
+      }
+      RotationDeg(n, path, "rotation_deg", &o->world_from_box);
+    } else {
+      Fail(n["shape"], Join(path, "shape"), "unknown shape '" + shape + "' (sphere, box)");
+    }
+  }
+
+  void Board(const YAML::Node& n, const std::string& path, Scenario* s) {
+    if (!CheckKeys(n, path, {"squares_x", "squares_y", "square_mm", "margin_mm", "mark", "poses"})) return;
+    int64_t sx = s->board.squares_x, sy = s->board.squares_y;
+    Int(n, path, "squares_x", &sx, false);
+    Int(n, path, "squares_y", &sy, false);
+    s->board.squares_x = static_cast<int>(sx);
+    s->board.squares_y = static_cast<int>(sy);
+    Double(n, path, "square_mm", &s->board.square_mm, false);
+    Double(n, path, "margin_mm", &s->board.margin_mm, false);
+    if (Has(n, "mark")) {
+      try {
+        s->board.has_mark = n["mark"].as<bool>();
+      } catch (const YAML::Exception&) {
+        return Fail(n["mark"], Join(path, "mark"), "expected true or false");
+      }
+    }
+    if (!ok()) return;
+    if (!Has(n, "poses")) return Fail(n, Join(path, "poses"), "missing key");
+    const YAML::Node poses = n["poses"];
+    if (!poses.IsSequence() || poses.size() == 0) return Fail(poses, Join(path, "poses"), "expected a list");
+    for (size_t i = 0; i < poses.size() && ok(); ++i) {
+      const std::string pp = Join(path, "poses") + "[" + std::to_string(i) + "]";
+      if (!CheckKeys(poses[i], pp, {"rotation_deg", "translation_mm"})) return;
+      Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+      Eigen::Vector3d t = Eigen::Vector3d::Zero();
+      RotationDeg(poses[i], pp, "rotation_deg", &q);
+      Vec3(poses[i], pp, "translation_mm", &t, true);
+      s->board_poses.push_back(Rigid3d(q, t));
+    }
+  }
+
+  void Top(const YAML::Node& root, Scenario* s) {
+    if (!CheckKeys(root, "", {"name", "rig", "fps", "duration_s", "start_time_s", "render",
+                              "bodies", "occluders", "replay", "board"})) {
+      return;
+    }
+    String(root, "", "name", &s->name, false);
+    std::string rig = "builtin:paper";
+    String(root, "", "rig", &rig, false);
+    if (!ok()) return;
+    if (rig == "builtin:paper") {
+      s->rig = PaperRig();
+    } else if (StartsWith(rig, "builtin:")) {
+      return Fail(root["rig"], "rig", "unknown built-in rig '" + rig + "' (builtin:paper)");
+    } else {
+      Result<Rig> r = ReadRig(Resolve(rig));
+      if (!r.ok()) return Fail(root["rig"], "rig", r.status().message());
+      s->rig = std::move(r).value();
+    }
+    Double(root, "", "fps", &s->fps, false);
+    if (ok() && !(s->fps > 0)) return Fail(root["fps"], "fps", "must be > 0");
+    Double(root, "", "start_time_s", &s->start_time_s, false);
+    if (Has(root, "render")) Render(root["render"], "render", &s->render);
+    int64_t next_marker = 0;
+    if (Has(root, "bodies")) {
+      const YAML::Node b = root["bodies"];
+      if (!b.IsSequence()) return Fail(b, "bodies", "expected a list");
+      for (size_t i = 0; i < b.size() && ok(); ++i) {
+        SphereBody body;
+        Body(b[i], "bodies[" + std::to_string(i) + "]", &next_marker, &body);
+        s->bodies.push_back(body);
+      }
+    }
+    if (Has(root, "occluders")) {
+      const YAML::Node o = root["occluders"];
+      if (!o.IsSequence()) return Fail(o, "occluders", "expected a list");
+      for (size_t i = 0; i < o.size() && ok(); ++i) {
+        Occluder occ;
+        OccluderNode(o[i], "occluders[" + std::to_string(i) + "]", &occ);
+        s->occluders.push_back(occ);
+      }
+    }
+    if (Has(root, "replay")) {
+      const YAML::Node r = root["replay"];
+      if (!CheckKeys(r, "replay", {"csv", "radius_mm"})) return;
+      std::string csv;
+      String(r, "replay", "csv", &csv, true);
+      Double(r, "replay", "radius_mm", &s->replay_radius_mm, false);
+      if (!ok()) return;
+      Result<RecordedMotion> m = RecordedMotion::Load(Resolve(csv));
+      if (!m.ok()) return Fail(r["csv"], "replay.csv", m.status().message());
+      s->replay = std::move(m).value();
+    }
+    if (Has(root, "board")) Board(root["board"], "board", s);
+    if (!ok()) return;
+    // Duration: as given, else the longest bounded motion, the replay's span, or 10 s.
+    double natural = 0;
+    for (const SphereBody& b : s->bodies) natural = std::max(natural, b.trajectory.Duration());
+    if (s->replay) {
+      if (!Has(root, "start_time_s")) s->start_time_s = s->replay->start_time_s();
+      natural = std::max(natural, s->replay->end_time_s() - s->start_time_s);
+    }
+    s->duration_s = natural > 0 ? natural : 10.0;
+    Double(root, "", "duration_s", &s->duration_s, false);
+    if (ok() && !(s->duration_s >= 0)) return Fail(root["duration_s"], "duration_s", "must be >= 0");
+    if (ok() && s->bodies.empty() && !s->replay && s->board_poses.empty()) {
+      Fail(root, "", "nothing to simulate: give 'bodies', 'replay' or 'board'");
+    }
+    if (!ok()) return;
+    const std::string e = s->Validate();
+    if (!e.empty()) Fail(root, "", e);
+  }
+
+ private:
+  std::string name_;
+  std::string base_dir_;
+  std::string error_;
+};
+
+}  // namespace
+
+Result<Scenario> ParseScenarioYaml(const std::string& text, const std::string& name,
+                                   const std::string& base_dir) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    std::ostringstream os;
+    os << name << ":" << e.mark.line + 1 << ": not valid YAML: " << e.msg;
+    return Status::InvalidArgument(os.str());
+  }
+  if (!root.IsMap()) return Status::InvalidArgument(name + ": expected a YAML mapping at the top");
+  Scenario s;
+  s.name = name;
+  Parser parser(name, base_dir);
+  try {
+    parser.Top(root, &s);
+  } catch (const YAML::Exception& e) {
+    // Anything yaml-cpp still throws (an odd node type) becomes an error, not a crash.
+    std::ostringstream os;
+    os << name << ":" << e.mark.line + 1 << ": " << e.msg;
+    return Status::InvalidArgument(os.str());
+  }
+  if (!parser.ok()) return Status::InvalidArgument(parser.error());
+  return s;
+}
+
+Result<Scenario> LoadScenario(const std::string& spec) {
+  if (StartsWith(spec, "builtin:")) return BuiltinScenario(spec.substr(8));
+  std::string text;
+  if (!ReadTextFile(spec, &text)) {
+    return Status::NotFound(spec + ": cannot read the scenario file (or use builtin:NAME; see `ocelli sim --list`)");
+  }
+  return ParseScenarioYaml(text, spec, std::filesystem::path(spec).parent_path().string());
+}
+
+}  // namespace ocelli

@@ -1,0 +1,267 @@
+#include "ocelli/sim/trajectory.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include "ocelli/util/string_util.h"
+
+namespace ocelli {
+namespace {
+
+// Distance along the s-curve after t seconds: accelerate to the cruise speed, cruise,
+// decelerate to rest at distance_mm; a triangle profile when the run is too short to
+// reach cruise speed.
+double SCurveDistance(const Trajectory& tr, double t) {
+  const double a = tr.accel_mm_per_s2, d = tr.distance_mm;
+  double v = tr.cruise_mm_per_s;
+  double ta = v / a;
+  if (a * ta * ta > d) {  // never reaches cruise speed
+    ta = std::sqrt(d / a);
+    v = a * ta;
+  }
+  const double da = 0.5 * a * ta * ta;
+  const double tc = (d - 2 * da) / v;
+  const double total = 2 * ta + tc;
+  if (t <= 0) return 0;
+  if (t >= total) return d;
+  if (t < ta) return 0.5 * a * t * t;
+  if (t < ta + tc) return da + v * (t - ta);
+  const double td = total - t;
+  return d - 0.5 * a * td * td;
+}
+
+// The two in-plane axes (first, second) of a circle plane, or of the plane normal to a
+// helix axis, and the axis itself.
+bool PlaneAxes(const std::string& plane, int* first, int* second) {
+  if (plane == "xy") { *first = 0; *second = 1; return true; }
+  if (plane == "yz") { *first = 1; *second = 2; return true; }
+  if (plane == "zx") { *first = 2; *second = 0; return true; }
+  return false;
+}
+
+bool HelixAxes(const std::string& axis, int* ax, int* first, int* second) {
+  if (axis == "z") { *ax = 2; *first = 0; *second = 1; return true; }
+  if (axis == "x") { *ax = 0; *first = 1; *second = 2; return true; }
+  if (axis == "y") { *ax = 1; *first = 2; *second = 0; return true; }
+  return false;
+}
+
+}  // namespace
+
+Eigen::Vector3d Trajectory::PositionAt(double t) const {
+  switch (type) {
+    case Type::kStatic:
+      return position_mm;
+    case Type::kLinear:
+      return position_mm + velocity_mm_per_s * t;
+    case Type::kSCurve:
+      return position_mm + direction.normalized() * SCurveDistance(*this, t);
+    case Type::kCircle: {
+      int a = 0, b = 1;
+      PlaneAxes(plane, &a, &b);
+      const double ang = rad_per_s * t + phase_rad;
+      Eigen::Vector3d p = center_mm;
+      p[a] += radius_mm * std::cos(ang);
+      p[b] += radius_mm * std::sin(ang);
+      return p;
+    }
+    case Type::kHelix: {
+      int ax = 2, a = 0, b = 1;
+      HelixAxes(plane, &ax, &a, &b);
+      const double tt = std::clamp(t, 0.0, Duration());
+      const double ang = rad_per_s * tt + phase_rad;
+      Eigen::Vector3d p = center_mm;
+      p[a] += radius_mm * std::cos(ang);
+      p[b] += radius_mm * std::sin(ang);
+      p[ax] += -0.5 * length_mm + axial_mm_per_s * tt;
+      return p;
+    }
+    case Type::kLissajous: {
+      Eigen::Vector3d p = center_mm;
+      for (int k = 0; k < 3; ++k) p[k] += amplitude_mm[k] * std::sin(rad_per_s3[k] * t + phase3_rad[k]);
+      return p;
+    }
+  }
+  return position_mm;
+}
+
+double Trajectory::Duration() const {
+  switch (type) {
+    case Type::kSCurve: {
+      double v = cruise_mm_per_s, ta = v / accel_mm_per_s2;
+      if (accel_mm_per_s2 * ta * ta > distance_mm) {
+        ta = std::sqrt(distance_mm / accel_mm_per_s2);
+        v = accel_mm_per_s2 * ta;
+      }
+      return 2 * ta + (distance_mm - accel_mm_per_s2 * ta * ta) / v;
+    }
+    case Type::kCircle:
+      return 2 * M_PI / std::abs(rad_per_s);
+    case Type::kHelix:
+      return length_mm / std::abs(axial_mm_per_s);
+    default:
+      return 0;
+  }
+}
+
+std::string Trajectory::Validate() const {
+  auto finite = [](const Eigen::Vector3d& v) { return v.allFinite(); };
+  if (!finite(position_mm) || !finite(velocity_mm_per_s) || !finite(center_mm) ||
+      !finite(amplitude_mm) || !finite(rad_per_s3) || !finite(phase3_rad)) {
+    return "vectors must be finite";
+  }
+  int a, b, c;
+  switch (type) {
+    case Type::kSCurve:
+      if (!(direction.norm() > 1e-12)) return "direction must be non-zero";
+      if (!(distance_mm > 0)) return "distance_mm must be > 0";
+      if (!(cruise_mm_per_s > 0)) return "cruise_mm_per_s must be > 0";
+      if (!(accel_mm_per_s2 > 0)) return "accel_mm_per_s2 must be > 0";
+      break;
+    case Type::kCircle:
+      if (!PlaneAxes(plane, &a, &b)) return "plane must be xy, yz or zx, got '" + plane + "'";
+      if (!(radius_mm >= 0)) return "radius_mm must be >= 0";
+      if (!(std::abs(rad_per_s) > 0) || !std::isfinite(rad_per_s)) return "rad_per_s must be non-zero";
+      break;
+    case Type::kHelix:
+      if (!HelixAxes(plane, &a, &b, &c)) return "axis must be x, y or z, got '" + plane + "'";
+      if (!(radius_mm >= 0)) return "radius_mm must be >= 0";
+      if (!(length_mm > 0)) return "length_mm must be > 0";
+      if (!(std::abs(axial_mm_per_s) > 0) || !std::isfinite(axial_mm_per_s)) {
+        return "axial_mm_per_s must be non-zero";
+      }
+      if (!std::isfinite(rad_per_s)) return "rad_per_s must be finite";
+      break;
+    default:
+      break;
+  }
+  return "";
+}
+
+Result<RecordedMotion> RecordedMotion::Load(const std::string& path) {
+  std::string text;
+  if (!ReadTextFile(path, &text)) return Status::NotFound(path + ": cannot read the motion CSV");
+  return Parse(text, path);
+}
+
+Result<RecordedMotion> RecordedMotion::Parse(const std::string& text, const std::string& name) {
+  RecordedMotion motion;
+  std::istringstream in(text);
+  std::string line;
+  int line_no = 0;
+  bool header_seen = false;
+  std::map<int64_t, double> frame_times;
+  struct Row {
+    int64_t frame;
+    double t;
+    MarkerId marker;
+    Eigen::Vector3d p;
+  };
+  std::vector<Row> rows;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string trimmed = Trim(line);
+    if (trimmed.empty() || trimmed[0] == '#') continue;
+    const std::vector<std::string> f = Split(trimmed, ',');
+    const std::string where = name + ":" + std::to_string(line_no) + ": ";
+    if (!header_seen) {
+      header_seen = true;
+      if (f.size() >= 6 && Trim(f[0]) == "frame") {
+        const char* want[] = {"frame", "time_s", "marker", "x_mm", "y_mm", "z_mm"};
+        for (int k = 0; k < 6; ++k) {
+          if (Trim(f[k]) != want[k]) {
+            return Status::InvalidArgument(where + "header column " + std::to_string(k + 1) +
+                                           " must be '" + want[k] + "', got '" + Trim(f[k]) + "'");
+          }
+        }
+        continue;
+      }
+      return Status::InvalidArgument(where + "missing header 'frame,time_s,marker,x_mm,y_mm,z_mm'");
+    }
+    if (f.size() != 6) {
+      return Status::InvalidArgument(where + "expected 6 fields, got " + std::to_string(f.size()));
+    }
+    Row r;
+    try {
+      size_t pos = 0;
+      r.frame = std::stoll(f[0], &pos);
+      r.t = std::stod(f[1]);
+      r.marker = MarkerId(std::stoll(f[2]));
+      r.p = Eigen::Vector3d(std::stod(f[3]), std::stod(f[4]), std::stod(f[5]));
+    } catch (const std::exception&) {
+      return Status::InvalidArgument(where + "a field is not a number");
+    }
+    if (!std::isfinite(r.t) || !r.p.allFinite()) {
+      return Status::InvalidArgument(where + "time_s and coordinates must be finite");
+    }
+    if (!r.marker.valid() || r.marker.value < 0) {
+      return Status::InvalidArgument(where + "marker must be >= 0");
+    }
+    auto [it, inserted] = frame_times.emplace(r.frame, r.t);
+    if (!inserted && std::abs(it->second - r.t) > 1e-9) {
+      return Status::InvalidArgument(where + "frame " + std::to_string(r.frame) +
+                                     " has two different time_s values");
+    }
+    rows.push_back(r);
+  }
+  if (rows.empty()) return Status::InvalidArgument(name + ": no samples");
+  // Frames in time order; times must increase with the frame order.
+  std::vector<std::pair<double, int64_t>> order;
+  for (const auto& [frame, t] : frame_times) order.emplace_back(t, frame);
+  std::sort(order.begin(), order.end());
+  for (size_t i = 1; i < order.size(); ++i) {
+    if (order[i].first == order[i - 1].first) {
+      return Status::InvalidArgument(name + ": frames " + std::to_string(order[i - 1].second) +
+                                     " and " + std::to_string(order[i].second) +
+                                     " have the same time_s");
+    }
+  }
+  std::map<int64_t, int64_t> ordinal;
+  for (size_t i = 0; i < order.size(); ++i) ordinal[order[i].second] = static_cast<int64_t>(i);
+  for (const Row& r : rows) {
+    motion.samples_[r.marker].push_back({r.t, r.p, ordinal[r.frame]});
+  }
+  for (auto& [marker, s] : motion.samples_) {
+    std::sort(s.begin(), s.end(), [](const Sample& a, const Sample& b) { return a.time_s < b.time_s; });
+    for (size_t i = 1; i < s.size(); ++i) {
+      if (s[i].frame_ordinal == s[i - 1].frame_ordinal) {
+        return Status::InvalidArgument(name + ": marker " + std::to_string(marker.value) +
+                                       " appears twice in one frame");
+      }
+    }
+  }
+  motion.start_time_s_ = order.front().first;
+  motion.end_time_s_ = order.back().first;
+  return motion;
+}
+
+std::vector<MarkerId> RecordedMotion::Markers() const {
+  std::vector<MarkerId> out;
+  for (const auto& [m, s] : samples_) out.push_back(m);
+  return out;
+}
+
+bool RecordedMotion::PositionAt(MarkerId marker, double t, Eigen::Vector3d* p_mm) const {
+  auto it = samples_.find(marker);
+  if (it == samples_.end()) return false;
+  const std::vector<Sample>& s = it->second;
+  // First sample with time > t.
+  auto hi = std::upper_bound(s.begin(), s.end(), t,
+                             [](double tt, const Sample& x) { return tt < x.time_s; });
+  if (hi == s.begin()) return false;
+  const Sample& a = *(hi - 1);
+  if (std::abs(a.time_s - t) <= 1e-9) {
+    *p_mm = a.p_mm;
+    return true;
+  }
+  if (hi == s.end()) return false;
+  const Sample& b = *hi;
+  if (b.frame_ordinal != a.frame_ordinal + 1) return false;  // gone in between
+  const double w = (t - a.time_s) / (b.time_s - a.time_s);
+  *p_mm = (1 - w) * a.p_mm + w * b.p_mm;
+  return true;
+}
+
+}  // namespace ocelli
