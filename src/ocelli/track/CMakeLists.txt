@@ -1,8 +1,7 @@
 # ocelli_track: motion models, best-first association (seed 000, section 5), 2-D tracks.
+# Only detect/detection.h (a plain struct, header-only) is used from detect, so the
+# library does not link ocelli_detect; the scenario test below does.
 set(OCELLI_TRACK_DEPS ocelli_util Eigen3::Eigen)
-if(TARGET ocelli_detect)
-  list(APPEND OCELLI_TRACK_DEPS ocelli_detect)  # detection.h; header-only until detect builds
-endif()
 ocelli_add_library(NAME track
   SRCS motion_model.cc association.cc tracker2d.cc benchmark.cc
   DEPS ${OCELLI_TRACK_DEPS})
