@@ -23,9 +23,11 @@ std::vector<ViewResidual> ComputeViewResiduals(const Camera& camera,
       const Eigen::Vector2d d = uv - views[i].pixels[k];
       r.residuals_px.push_back(d);
       sse += d.squaredNorm();
+      r.mean_px += d.norm();
       r.max_px = std::max(r.max_px, d.norm());
     }
     r.rms_px = r.num_points > 0 ? std::sqrt(sse / r.num_points) : 0.0;
+    if (r.num_points > 0) r.mean_px /= r.num_points;
     out.push_back(std::move(r));
   }
   return out;
@@ -66,6 +68,7 @@ nlohmann::json CalibrationJson(const CalibrationResult& result) {
     if (i < result.views.size()) {
       v["name"] = result.views[i].name;
       v["rms_px"] = result.views[i].rms_px;
+      v["mean_px"] = result.views[i].mean_px;
       v["max_px"] = result.views[i].max_px;
     }
     j["views"].push_back(v);

@@ -22,6 +22,7 @@ struct ViewResidual {
   std::string name;
   int num_points = 0;
   double rms_px = 0;
+  double mean_px = 0;  // mean of |r| (Willson's "mean distorted image plane error")
   double max_px = 0;
   // projected - observed, per point, in the order of the view's correspondences.
   std::vector<Eigen::Vector2d> residuals_px;
