@@ -72,14 +72,23 @@ Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* cons
   const int n = static_cast<int>(views.size());
   OCELLI_CHECK_EQ(n, static_cast<int>(uv_px.size()));
   OCELLI_CHECK_LE(n, kMaxTriangulationViews);
+  std::array<Eigen::Vector2d, kMaxTriangulationViews> xy;
+  for (int i = 0; i < n; ++i) xy[i] = views[i]->camera().CamFromImg(uv_px[i]);
+  return TriangulatePoint(views, uv_px, std::span(xy.data(), n), options);
+}
+
+Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* const> views,
+                                           std::span<const Eigen::Vector2d> uv_px,
+                                           std::span<const Eigen::Vector2d> xy_normalized,
+                                           const TriangulationOptions& options) {
+  const int n = static_cast<int>(views.size());
+  OCELLI_CHECK_EQ(n, static_cast<int>(uv_px.size()));
+  OCELLI_CHECK_EQ(n, static_cast<int>(xy_normalized.size()));
+  OCELLI_CHECK_LE(n, kMaxTriangulationViews);
   if (n < 2) return Status::Degenerate("triangulation needs at least 2 views");
   std::array<Matrix34d, kMaxTriangulationViews> poses;
-  std::array<Eigen::Vector2d, kMaxTriangulationViews> xy;
-  for (int i = 0; i < n; ++i) {
-    poses[i] = views[i]->cam_from_world();
-    xy[i] = views[i]->camera().CamFromImg(uv_px[i]);
-  }
-  Result<Eigen::Vector3d> dlt = TriangulateDlt(std::span(poses.data(), n), std::span(xy.data(), n));
+  for (int i = 0; i < n; ++i) poses[i] = views[i]->cam_from_world();
+  Result<Eigen::Vector3d> dlt = TriangulateDlt(std::span(poses.data(), n), xy_normalized);
   if (!dlt.ok()) return dlt.status();
 
   TriangulatedPoint out;

@@ -85,6 +85,14 @@ Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* cons
                                            std::span<const Eigen::Vector2d> uv_px,
                                            const TriangulationOptions& options);
 
+// The same with the normalised undistorted coordinates of the observations already
+// known (Camera::CamFromImg of uv_px), which saves the iterated undistortion of some
+// models.
+Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* const> views,
+                                           std::span<const Eigen::Vector2d> uv_px,
+                                           std::span<const Eigen::Vector2d> xy_normalized,
+                                           const TriangulationOptions& options);
+
 // Convenience for callers with a rig and camera indices into rig.cameras (allocates the
 // projectors; use the span form in loops).
 Result<TriangulatedPoint> TriangulatePoint(const Rig& rig, std::span<const int> camera_indices,

@@ -1,0 +1,400 @@
+#include "ocelli/recon/correspondence.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "ocelli/geometry/triangulation.h"
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+}  // namespace
+
+std::string CorrespondenceOptions::Validate() const {
+  std::ostringstream os;
+  if (!(c_mm > 0)) os << "c_mm must be > 0 (got " << c_mm << ")";
+  else if (!(d_max_mm > 0)) os << "d_max_mm must be > 0 (got " << d_max_mm << ")";
+  else if (max_goals < 1) os << "max_goals must be >= 1 (got " << max_goals << ")";
+  else if (!(goal_distance_threshold_mm > 0))
+    os << "goal_distance_threshold_mm must be > 0 (got " << goal_distance_threshold_mm << ")";
+  else if (n_min_cameras < 1) os << "n_min_cameras must be >= 1 (got " << n_min_cameras << ")";
+  else if (n_min_cameras_new < 1)
+    os << "n_min_cameras_new must be >= 1 (got " << n_min_cameras_new << ")";
+  else if (!(min_ray_sin_angle >= 0 && min_ray_sin_angle < 1))
+    os << "min_ray_sin_angle must be in [0, 1) (got " << min_ray_sin_angle << ")";
+  return os.str();
+}
+
+void CorrespondenceResult::Clear() {
+  groups.clear();
+  members.clear();
+  member_xy.clear();
+  nodes = 0;
+  goals = 0;
+  unknown_cameras = 0;
+  unused_observations = 0;
+}
+
+MultiViewCorrespondence::MultiViewCorrespondence(const Rig& rig, const CorrespondenceOptions& options)
+    : rig_(rig), options_(options), projectors_(MakeProjectors(rig)) {
+  const std::string error = options.Validate();
+  OCELLI_CHECK_MSG(error.empty(), error);
+  num_cameras_ = static_cast<int>(rig.cameras.size());
+  OCELLI_CHECK_LE(num_cameras_, kMaxTriangulationViews);
+  cam_begin_.resize(num_cameras_ + 1);
+}
+
+const Ray3d& MultiViewCorrespondence::RayOf(const ObservationRef& ref) const {
+  return dets_[cam_begin_[ref.rig_camera] + ref.observation].ray;
+}
+
+const Eigen::Vector2d& MultiViewCorrespondence::NormalizedOf(const ObservationRef& ref) const {
+  return dets_[cam_begin_[ref.rig_camera] + ref.observation].xy;
+}
+
+void MultiViewCorrespondence::Prepare(const FrameSet& frame_set,
+                                      std::span<const PredictedMarker> predicted,
+                                      CorrespondenceResult* result) {
+  result->Clear();
+  predicted_ = predicted;
+  id_index_.clear();
+  for (int i = 0; i < static_cast<int>(predicted.size()); ++i) {
+    OCELLI_CHECK_MSG(predicted[i].id.valid(), "predicted marker " << i << " has no id");
+    id_index_.emplace_back(predicted[i].id.value, i);
+  }
+  std::sort(id_index_.begin(), id_index_.end());
+  for (size_t i = 1; i < id_index_.size(); ++i) {
+    OCELLI_CHECK_MSG(id_index_[i].first != id_index_[i - 1].first,
+                     "predicted marker id " << id_index_[i].first << " appears twice");
+  }
+
+  // Frame-set cameras by rig index; cameras the rig does not know are ignored.
+  for (const CameraObservations& co : frame_set.cameras) {
+    if (rig_.IndexOf(co.camera_id) < 0) ++result->unknown_cameras;
+  }
+  dets_.clear();
+  for (int c = 0; c < num_cameras_; ++c) {
+    cam_begin_[c] = static_cast<int>(dets_.size());
+    int f = -1;
+    for (int k = 0; k < static_cast<int>(frame_set.cameras.size()); ++k) {
+      if (frame_set.cameras[k].camera_id == rig_.cameras[c].camera_id) {
+        f = k;
+        break;
+      }
+    }
+    if (f < 0) continue;
+    const CameraProjector& proj = projectors_[c];
+    const Eigen::Matrix3d world_from_cam = proj.rotation().transpose();
+    const auto& obs = frame_set.cameras[f].observations;
+    for (int o = 0; o < static_cast<int>(obs.size()); ++o) {
+      Det d;
+      d.xy = proj.camera().CamFromImg(obs[o].uv_px);
+      d.ray.origin = proj.center_in_world();
+      d.ray.direction = (world_from_cam * Eigen::Vector3d(d.xy.x(), d.xy.y(), 1.0)).normalized();
+      d.ref = ObservationRef{c, f, o};
+      if (obs[o].marker_id.valid()) {
+        auto it = std::lower_bound(id_index_.begin(), id_index_.end(),
+                                   std::pair<int64_t, int>(obs[o].marker_id.value, -1));
+        if (it != id_index_.end() && it->first == obs[o].marker_id.value) d.estimate = it->second;
+      }
+      dets_.push_back(d);
+    }
+  }
+  cam_begin_[num_cameras_] = static_cast<int>(dets_.size());
+
+  // The detection of each estimated object in each camera. Two detections of one camera
+  // carrying the same id (a 2-D tracker's mistake) leave the one nearer the prediction.
+  estimate_det_.assign(predicted.size() * num_cameras_, -1);
+  for (int i = 0; i < static_cast<int>(dets_.size()); ++i) {
+    const Det& d = dets_[i];
+    if (d.estimate < 0) continue;
+    int& slot = estimate_det_[d.estimate * num_cameras_ + d.ref.rig_camera];
+    if (slot < 0) {
+      slot = i;
+    } else {
+      const Eigen::Vector3d& p = predicted[d.estimate].p_in_world;
+      if (RayPointDistance(d.ray, p) < RayPointDistance(dets_[slot].ray, p)) slot = i;
+    }
+  }
+  estimate_used_.assign(predicted.size(), 0);
+  goals_.clear();
+  goal_dets_.clear();
+}
+
+void MultiViewCorrespondence::AddRay(Path* path, int det) const {
+  const Ray3d& r = dets_[det].ray;
+  for (int i = 0; i < path->n_rays; ++i) {
+    const auto c = ClosestPointsOfRays(dets_[path->dets[i]].ray, r, options_.min_ray_sin_angle);
+    if (c) {
+      path->sum_midpoints += c->midpoint;
+      ++path->n_pairs;
+    }
+  }
+  path->dets[path->n_rays++] = det;
+}
+
+bool MultiViewCorrespondence::Intersection(const Path& path, int origin, Eigen::Vector3d* p) const {
+  if (path.n_pairs > 0) {
+    *p = path.sum_midpoints / path.n_pairs;
+    return true;
+  }
+  if (origin >= 0) {
+    *p = predicted_[origin].p_in_world;
+    return true;
+  }
+  return false;
+}
+
+double MultiViewCorrespondence::DistanceToPath(const Path& path, int origin, int det) const {
+  Eigen::Vector3d p;
+  if (Intersection(path, origin, &p)) return RayPointDistance(dets_[det].ray, p);
+  if (path.n_rays == 0) return options_.d_max_mm;  // the null object's first ray
+  // The null object with rays but no valid pair yet: the closest approach to them.
+  double best = kInf;
+  for (int i = 0; i < path.n_rays; ++i) {
+    const auto c = ClosestPointsOfRays(dets_[path.dets[i]].ray, dets_[det].ray,
+                                       options_.min_ray_sin_angle);
+    if (c) best = std::min(best, c->distance);
+  }
+  return best;
+}
+
+bool MultiViewCorrespondence::EvaluateGoal(const Path& path, int origin, Goal* goal) {
+  goal->origin = origin;
+  goal->total = path.total;
+  goal->n_rays = path.n_rays;
+  goal->mean_distance = kInf;
+  if (path.n_rays == 0 || !Intersection(path, origin, &goal->p)) return false;
+  double sum = 0;
+  for (int i = 0; i < path.n_rays; ++i) sum += RayPointDistance(dets_[path.dets[i]].ray, goal->p);
+  goal->mean_distance = sum / path.n_rays;
+  const int n_min = origin >= 0 ? options_.n_min_cameras : options_.n_min_cameras_new;
+  return path.n_rays > n_min && goal->mean_distance < options_.goal_distance_threshold_mm;
+}
+
+void MultiViewCorrespondence::Emit(const Goal& goal, CorrespondenceResult* result) {
+  CorrespondenceGroup g;
+  g.marker_id = goal.origin >= 0 ? predicted_[goal.origin].id : MarkerId::Invalid();
+  g.begin = static_cast<int>(result->members.size());
+  g.total_reward = goal.total;
+  g.mean_distance_mm = goal.mean_distance;
+  g.intersection = goal.p;
+  int* first = goal_dets_.data() + goal.first_det;
+  std::sort(first, first + goal.n_rays);  // dets are stored by rig camera
+  for (int i = 0; i < goal.n_rays; ++i) {
+    dets_[first[i]].used = true;
+    result->members.push_back(dets_[first[i]].ref);
+    result->member_xy.push_back(dets_[first[i]].xy);
+  }
+  g.end = static_cast<int>(result->members.size());
+  if (goal.origin >= 0) estimate_used_[goal.origin] = 1;
+  result->groups.push_back(g);
+}
+
+void MultiViewCorrespondence::PathOfNode(int node, Path* path) const {
+  int chain[kMaxTriangulationViews];
+  int n = 0;
+  for (int k = node; k >= 0; k = nodes_[k].parent) {
+    if (nodes_[k].det >= 0) chain[n++] = nodes_[k].det;
+  }
+  path->n_rays = 0;
+  path->n_pairs = 0;
+  path->sum_midpoints.setZero();
+  path->total = nodes_[node].total;
+  for (int i = n - 1; i >= 0; --i) AddRay(path, chain[i]);
+}
+
+void MultiViewCorrespondence::ComputePaper(CorrespondenceResult* result) {
+  nodes_.clear();
+  heap_.clear();
+  // Heap order: the largest total reward first; ties to the older node.
+  auto lower = [this](int a, int b) {
+    if (nodes_[a].total != nodes_[b].total) return nodes_[a].total < nodes_[b].total;
+    return a > b;
+  };
+  auto push = [&](const Node& n) {
+    nodes_.push_back(n);
+    heap_.push_back(static_cast<int>(nodes_.size()) - 1);
+    std::push_heap(heap_.begin(), heap_.end(), lower);
+  };
+  // 1) The initial nodes: every estimated object and the null object, reward zero.
+  for (int i = 0; i < static_cast<int>(predicted_.size()); ++i) {
+    Node n;
+    n.origin = i;
+    push(n);
+  }
+  push(Node{});
+  const double rho_phi = Reward(options_.d_max_mm);
+  Path path;
+  Goal goal;
+  int reached = 0;
+  while (!heap_.empty() && reached < options_.max_goals) {
+    // 2) The unopened node with the largest total reward.
+    std::pop_heap(heap_.begin(), heap_.end(), lower);
+    const int n = heap_.back();
+    heap_.pop_back();
+    const Node parent = nodes_[n];
+    const int c = parent.depth;
+    PathOfNode(n, &path);
+    const bool last = c + 1 == num_cameras_;
+    // 3), 4) Children in camera c with their total reward; 5) goals at the last camera.
+    auto child = [&](int det) {
+      const double rho = det >= 0 ? Reward(DistanceToPath(path, parent.origin, det)) : rho_phi;
+      if (last) {
+        Path p = path;
+        if (det >= 0) AddRay(&p, det);
+        p.total = parent.total + rho;
+        goal.first_det = static_cast<int>(goal_dets_.size());
+        if (EvaluateGoal(p, parent.origin, &goal)) {
+          goal_dets_.insert(goal_dets_.end(), p.dets, p.dets + p.n_rays);
+          goals_.push_back(goal);
+        }
+        ++reached;
+      } else {
+        Node k;
+        k.parent = n;
+        k.det = det;
+        k.depth = c + 1;
+        k.origin = parent.origin;
+        k.total = parent.total + rho;
+        push(k);
+      }
+    };
+    if (parent.origin >= 0) {
+      child(estimate_det_[parent.origin * num_cameras_ + c]);  // its id's detection, or phi
+    } else {
+      for (int d = cam_begin_[c]; d < cam_begin_[c + 1]; ++d) child(d);
+      child(-1);
+    }
+  }
+  result->nodes = static_cast<int>(nodes_.size());
+  result->goals = reached;
+
+  // 7) The valid goals, greedily by total reward, each detection and object once.
+  order_.resize(goals_.size());
+  for (size_t i = 0; i < goals_.size(); ++i) order_[i] = static_cast<int>(i);
+  std::stable_sort(order_.begin(), order_.end(), [this](int a, int b) {
+    if (goals_[a].total != goals_[b].total) return goals_[a].total > goals_[b].total;
+    return (goals_[a].origin >= 0) > (goals_[b].origin >= 0);
+  });
+  for (int gi : order_) {
+    const Goal& g = goals_[gi];
+    if (g.origin >= 0 && estimate_used_[g.origin]) continue;
+    bool free = true;
+    for (int i = 0; i < g.n_rays && free; ++i) free = !dets_[goal_dets_[g.first_det + i]].used;
+    if (free) Emit(g, result);
+  }
+}
+
+void MultiViewCorrespondence::ComputeFast(CorrespondenceResult* result) {
+  const double rho_phi = Reward(options_.d_max_mm);
+  const double d_max = options_.d_max_mm;
+  Path path;
+  Goal goal;
+  int grown = 0, reached = 0;
+  // (1) Estimated objects: the unique path of each, its goal taken when valid.
+  for (int e = 0; e < static_cast<int>(predicted_.size()); ++e) {
+    path = Path{};
+    for (int c = 0; c < num_cameras_; ++c) {
+      const int det = estimate_det_[e * num_cameras_ + c];
+      if (det >= 0) {
+        path.total += Reward(DistanceToPath(path, e, det));
+        AddRay(&path, det);
+      } else {
+        path.total += rho_phi;
+      }
+    }
+    ++grown;
+    ++reached;
+    goal.first_det = static_cast<int>(goal_dets_.size());
+    if (EvaluateGoal(path, e, &goal)) {
+      goal_dets_.insert(goal_dets_.end(), path.dets, path.dets + path.n_rays);
+      Emit(goal, result);
+    }
+  }
+
+  // (2) New markers grown from seed ray pairs among the unused detections.
+  Goal best;
+  for (int a = 0; a < num_cameras_; ++a) {
+    for (int s = cam_begin_[a]; s < cam_begin_[a + 1]; ++s) {
+      if (dets_[s].used) continue;
+      for (int b = a + 1; b < num_cameras_ && !dets_[s].used; ++b) {
+        bool have_best = false;
+        for (int t = cam_begin_[b]; t < cam_begin_[b + 1]; ++t) {
+          if (dets_[t].used) continue;
+          const auto pair = ClosestPointsOfRays(dets_[s].ray, dets_[t].ray, options_.min_ray_sin_angle);
+          if (!pair || pair->distance > d_max) continue;
+          path = Path{};
+          path.total = rho_phi;  // the first ray has no reference: d = d_max
+          AddRay(&path, s);
+          path.total += Reward(pair->distance);
+          AddRay(&path, t);
+          ++grown;
+          for (int c = 0; c < num_cameras_; ++c) {
+            if (c == a || c == b) continue;
+            Eigen::Vector3d p = Eigen::Vector3d::Zero();
+            Intersection(path, -1, &p);  // a valid pair exists
+            // Cheap pre-test in normalised coordinates: a ray within d_max of p has
+            // |xy - xy_p| <= d_max |(xy_p, 1)| / (z - d_max) (see docs/reconstruction.md).
+            const CameraProjector& proj = projectors_[c];
+            const Eigen::Vector3d pc = proj.rotation() * p + proj.cam_from_world().col(3);
+            const bool far = pc.z() > 2 * d_max;
+            Eigen::Vector2d xy_p = Eigen::Vector2d::Zero();
+            double r2 = kInf;
+            if (far) {
+              xy_p = pc.head<2>() / pc.z();
+              const double r = d_max * std::sqrt(1.0 + xy_p.squaredNorm()) / (pc.z() - d_max);
+              r2 = r * r;
+            }
+            int best_det = -1;
+            double best_d = d_max;
+            for (int k = cam_begin_[c]; k < cam_begin_[c + 1]; ++k) {
+              if (dets_[k].used) continue;
+              if ((dets_[k].xy - xy_p).squaredNorm() > r2) continue;
+              const double d = RayPointDistance(dets_[k].ray, p);
+              if (d <= best_d) {
+                if (d == best_d && best_det >= 0) continue;
+                best_d = d;
+                best_det = k;
+              }
+            }
+            if (best_det >= 0) {
+              path.total += Reward(best_d);
+              AddRay(&path, best_det);
+            } else {
+              path.total += rho_phi;
+            }
+          }
+          ++reached;
+          goal.first_det = static_cast<int>(goal_dets_.size());
+          if (EvaluateGoal(path, -1, &goal) && (!have_best || goal.total > best.total)) {
+            goal_dets_.insert(goal_dets_.end(), path.dets, path.dets + path.n_rays);
+            best = goal;
+            have_best = true;
+          }
+        }
+        if (have_best) Emit(best, result);
+      }
+    }
+  }
+  result->nodes = grown;
+  result->goals = reached;
+}
+
+void MultiViewCorrespondence::Compute(const FrameSet& frame_set,
+                                      std::span<const PredictedMarker> predicted,
+                                      CorrespondenceResult* result) {
+  Prepare(frame_set, predicted, result);
+  if (options_.method == CorrespondenceOptions::Method::kPaper) {
+    ComputePaper(result);
+  } else {
+    ComputeFast(result);
+  }
+  for (const Det& d : dets_) result->unused_observations += d.used ? 0 : 1;
+}
+
+}  // namespace ocelli

@@ -1,0 +1,210 @@
+#include "ocelli/recon/correspondence.h"
+
+#include <map>
+#include <random>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "ocelli/recon/synthetic.h"
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+namespace {
+
+using Method = CorrespondenceOptions::Method;
+
+std::vector<Eigen::Vector3d> RandomPoints(int n, double half_extent_mm, double min_spacing_mm,
+                                          std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> u(-half_extent_mm, half_extent_mm);
+  std::vector<Eigen::Vector3d> pts;
+  while (static_cast<int>(pts.size()) < n) {
+    const Eigen::Vector3d p(u(*rng), u(*rng), u(*rng));
+    bool ok = true;
+    for (const auto& q : pts) ok = ok && (p - q).norm() >= min_spacing_mm;
+    if (ok) pts.push_back(p);
+  }
+  return pts;
+}
+
+std::vector<int64_t> Iota(int n) {
+  std::vector<int64_t> v(n);
+  for (int i = 0; i < n; ++i) v[i] = i;
+  return v;
+}
+
+// The truth of a group: the 2-D track ids of its members, which the synthetic frame set
+// sets to the marker index. A pure group has one id; returns -1 otherwise.
+int64_t GroupTruth(const FrameSet& fs, const CorrespondenceResult& r, const CorrespondenceGroup& g) {
+  std::set<int64_t> ids;
+  for (const ObservationRef& m : r.Members(g)) {
+    ids.insert(fs.cameras[m.frame_camera].observations[m.observation].track_id.value);
+  }
+  return ids.size() == 1 ? *ids.begin() : -1;
+}
+
+// Every marker of the truth in exactly one group, every group pure and complete (all
+// the cameras that see the marker).
+void ExpectPerfectGrouping(const FrameSet& fs, const CorrespondenceResult& r, int n_markers) {
+  std::map<int64_t, int> seen_by;  // marker -> number of observations in the frame set
+  for (const auto& co : fs.cameras) {
+    for (const auto& o : co.observations) ++seen_by[o.track_id.value];
+  }
+  std::set<int64_t> found;
+  for (const auto& g : r.groups) {
+    const int64_t truth = GroupTruth(fs, r, g);
+    ASSERT_GE(truth, 0) << "impure group";
+    EXPECT_TRUE(found.insert(truth).second) << "marker " << truth << " twice";
+    EXPECT_EQ(g.size(), seen_by[truth]) << "marker " << truth << " incomplete";
+  }
+  EXPECT_EQ(static_cast<int>(found.size()), n_markers);
+  EXPECT_EQ(r.unused_observations, 0);
+}
+
+class CorrespondenceMethods : public ::testing::TestWithParam<Method> {};
+
+TEST_P(CorrespondenceMethods, NewMarkersFromScratch) {
+  for (int n : {3, 12}) {
+    std::mt19937_64 rng(11);
+    const Rig rig = MakeRingRig(SyntheticRigOptions{});
+    const auto pts = RandomPoints(n, 150, 30, &rng);
+    const auto ids = Iota(n);
+    const FrameSet fs =
+        MakeSyntheticFrameSet(rig, pts, ids, 0, 0.0, SyntheticObservationOptions{}, &rng);
+    CorrespondenceOptions o;
+    o.method = GetParam();
+    MultiViewCorrespondence corr(rig, o);
+    CorrespondenceResult r;
+    corr.Compute(fs, {}, &r);
+    std::printf("%s form, %d new markers, 4 cameras: %zu found in one frame set, %d nodes, %d goals\n",
+                GetParam() == Method::kPaper ? "paper" : "fast", n, r.groups.size(), r.nodes, r.goals);
+    if (GetParam() == Method::kPaper && n > 3) {
+      // The paper's single search stops at max_goals inside the subtree of the first
+      // detections: few new markers per frame set. Those it returns must be right.
+      for (const auto& g : r.groups) EXPECT_GE(GroupTruth(fs, r, g), 0);
+      EXPECT_GE(r.groups.size(), 1u);
+    } else {
+      // 3 markers x 4 cameras: the whole tree has 4^4 = 256 goals, below max_goals.
+      ExpectPerfectGrouping(fs, r, n);
+    }
+    for (const auto& g : r.groups) {
+      EXPECT_FALSE(g.marker_id.valid());
+      const int64_t truth = GroupTruth(fs, r, g);
+      if (truth >= 0) {
+        EXPECT_LT((g.intersection - pts[truth]).norm(), 2.0);
+      }
+    }
+  }
+}
+
+TEST_P(CorrespondenceMethods, EstimatedObjectsTakeTheirIds) {
+  std::mt19937_64 rng(12);
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  const auto pts = RandomPoints(12, 150, 30, &rng);
+  const auto ids = Iota(12);
+  FrameSet fs = MakeSyntheticFrameSet(rig, pts, ids, 0, 0.0, SyntheticObservationOptions{}, &rng);
+  // The tracker knows markers 100 + k near (3 mm off) their truth; the 2-D tracks of
+  // markers 0..9 carry the ids, those of 10 and 11 do not (new 2-D tracks).
+  std::vector<PredictedMarker> predicted;
+  for (int k = 0; k < 10; ++k) {
+    predicted.push_back({MarkerId(100 + k), pts[k] + Eigen::Vector3d(3, 0, 0)});
+  }
+  for (auto& co : fs.cameras) {
+    for (auto& ob : co.observations) {
+      if (ob.track_id.value < 10) ob.marker_id = MarkerId(100 + ob.track_id.value);
+    }
+  }
+  CorrespondenceOptions o;
+  o.method = GetParam();
+  MultiViewCorrespondence corr(rig, o);
+  CorrespondenceResult r;
+  corr.Compute(fs, predicted, &r);
+  if (GetParam() == Method::kFast) {
+    ExpectPerfectGrouping(fs, r, 12);
+  } else {
+    // The paper's null object takes every detection, the identified ones too, so its
+    // first max_goals goals may all lie under an identified detection: the known
+    // markers are all found, the new ones when the search reaches them.
+    int known = 0;
+    for (const auto& g : r.groups) known += g.marker_id.valid() ? 1 : 0;
+    EXPECT_EQ(known, 10);
+  }
+  for (const auto& g : r.groups) {
+    ASSERT_GE(GroupTruth(fs, r, g), 0);
+    const int64_t truth = GroupTruth(fs, r, g);
+    if (truth < 10) {
+      EXPECT_EQ(g.marker_id, MarkerId(100 + truth));
+    } else {
+      EXPECT_FALSE(g.marker_id.valid());
+    }
+  }
+}
+
+TEST_P(CorrespondenceMethods, HiddenCamerasAndMinimumCameras) {
+  std::mt19937_64 rng(13);
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  const auto pts = RandomPoints(3, 150, 50, &rng);
+  const auto ids = Iota(3);
+  // Marker 0 seen by all 4, marker 1 by 3 (camera 2 hidden), marker 2 by 2 only.
+  std::vector<std::vector<int>> hidden = {{}, {2}, {0, 3}};
+  FrameSet fs = MakeSyntheticFrameSet(rig, pts, ids, 0, 0.0, SyntheticObservationOptions{}, &rng,
+                                      hidden);
+  CorrespondenceOptions o;
+  o.method = GetParam();
+  MultiViewCorrespondence corr(rig, o);
+  CorrespondenceResult r;
+  corr.Compute(fs, {}, &r);
+  // A new marker needs more than n_min_cameras_new = 2 cameras: marker 2 is not one.
+  std::set<int64_t> found;
+  for (const auto& g : r.groups) found.insert(GroupTruth(fs, r, g));
+  EXPECT_EQ(found, (std::set<int64_t>{0, 1}));
+  // Known marker 2 (its 2-D tracks carry id 7) goes on with two cameras.
+  for (auto& co : fs.cameras) {
+    for (auto& ob : co.observations) {
+      if (ob.track_id.value == 2) ob.marker_id = MarkerId(7);
+    }
+  }
+  std::vector<PredictedMarker> predicted = {{MarkerId(7), pts[2]}};
+  corr.Compute(fs, predicted, &r);
+  found.clear();
+  for (const auto& g : r.groups) {
+    found.insert(GroupTruth(fs, r, g));
+    if (GroupTruth(fs, r, g) == 2) {
+      EXPECT_EQ(g.marker_id, MarkerId(7));
+    }
+  }
+  EXPECT_EQ(found, (std::set<int64_t>{0, 1, 2}));
+}
+
+INSTANTIATE_TEST_SUITE_P(Forms, CorrespondenceMethods,
+                         ::testing::Values(Method::kPaper, Method::kFast),
+                         [](const auto& info) { return info.param == Method::kPaper ? "Paper" : "Fast"; });
+
+TEST(Correspondence, ManyMarkersManyCamerasFast) {
+  std::mt19937_64 rng(14);
+  SyntheticRigOptions ro;
+  ro.num_cameras = 16;
+  ro.distance_mm = 2500;
+  ro.focal_px = 1000;
+  const Rig rig = MakeRingRig(ro);
+  const auto pts = RandomPoints(100, 400, 30, &rng);
+  const auto ids = Iota(100);
+  const FrameSet fs = MakeSyntheticFrameSet(rig, pts, ids, 0, 0.0, SyntheticObservationOptions{}, &rng);
+  CorrespondenceOptions o;
+  MultiViewCorrespondence corr(rig, o);
+  CorrespondenceResult r;
+  corr.Compute(fs, {}, &r);
+  ExpectPerfectGrouping(fs, r, 100);
+}
+
+TEST(Correspondence, OptionsValidate) {
+  CorrespondenceOptions o;
+  EXPECT_EQ(o.Validate(), "");
+  o.d_max_mm = 0;
+  EXPECT_NE(o.Validate().find("d_max_mm"), std::string::npos);
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  EXPECT_THROW({ MultiViewCorrespondence c(rig, o); }, CheckError);
+}
+
+}  // namespace
+}  // namespace ocelli

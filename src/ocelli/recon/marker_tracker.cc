@@ -1,0 +1,187 @@
+#include "ocelli/recon/marker_tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+
+std::string MarkerTrackerOptions::Validate() const {
+  std::ostringstream os;
+  std::string e;
+  if (!(e = correspondence.Validate()).empty()) os << "correspondence: " << e;
+  else if (!(e = reconstruction.Validate()).empty()) os << "reconstruction: " << e;
+  else if (!(e = motion.Validate()).empty()) os << "motion: " << e;
+  else if (max_coast_frames < 0) os << "max_coast_frames must be >= 0 (got " << max_coast_frames << ")";
+  else if (!(reacquire_distance_mm >= 0))
+    os << "reacquire_distance_mm must be >= 0 (got " << reacquire_distance_mm << ")";
+  else if (!(reacquire_sigmas >= 0)) os << "reacquire_sigmas must be >= 0 (got " << reacquire_sigmas << ")";
+  else if (!(max_reacquire_distance_mm >= reacquire_distance_mm))
+    os << "max_reacquire_distance_mm must be >= reacquire_distance_mm (got "
+       << max_reacquire_distance_mm << ")";
+  else if (id_map_ttl_frames < 1) os << "id_map_ttl_frames must be >= 1 (got " << id_map_ttl_frames << ")";
+  return os.str();
+}
+
+namespace {
+const MarkerTrackerOptions& Checked(const MarkerTrackerOptions& o) {
+  const std::string error = o.Validate();
+  OCELLI_CHECK_MSG(error.empty(), "MarkerTrackerOptions: " << error);
+  return o;
+}
+}  // namespace
+
+MarkerTracker3d::MarkerTracker3d(const Rig& rig, const MarkerTrackerOptions& options)
+    : rig_(rig),
+      options_(Checked(options)),
+      correspondence_(rig, options.correspondence),
+      reconstructor_(rig, options.reconstruction),
+      id_maps_(rig.cameras.size()) {}
+
+int MarkerTracker3d::TrackIndex(MarkerId id) const {
+  auto it = std::lower_bound(tracks_.begin(), tracks_.end(), id,
+                             [](const Track& t, MarkerId v) { return t.id < v; });
+  if (it == tracks_.end() || it->id != id) return -1;
+  return static_cast<int>(it - tracks_.begin());
+}
+
+void MarkerTracker3d::AnnotateMarkerIds(FrameSet* frame_set) const {
+  for (CameraObservations& co : frame_set->cameras) {
+    const int c = rig_.IndexOf(co.camera_id);
+    if (c < 0) continue;
+    const auto& map = id_maps_[c];
+    if (map.empty()) continue;
+    for (Observation2d& o : co.observations) {
+      if (!o.track_id.valid()) continue;
+      auto it = map.find(o.track_id.value);
+      if (it == map.end() || TrackIndex(it->second.marker) < 0) continue;
+      o.marker_id = it->second.marker;
+    }
+  }
+}
+
+std::vector<Marker3d> MarkerTracker3d::Process(FrameSet frame_set) {
+  std::vector<Marker3d> markers;
+  Process(&frame_set, &markers);
+  return markers;
+}
+
+void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
+  const double t = frame_set->time_s;
+  OCELLI_CHECK_MSG(t >= last_time_s_, "frame set " << frame_set->sequence << " at " << t
+                                                   << " s is older than the last, " << last_time_s_);
+  last_time_s_ = t;
+  ++frames_;
+
+  // 1. Annotate, 2. correspond against the predictions, 3. reconstruct.
+  AnnotateMarkerIds(frame_set);
+  predicted_.clear();
+  for (Track& tr : tracks_) {
+    predicted_.push_back(PredictedMarker{tr.id, tr.filter.Predict(t)});
+    tr.marker = -1;
+  }
+  correspondence_.Compute(*frame_set, predicted_, &correspondence_result_);
+  reconstructor_.Reconstruct(*frame_set, correspondence_result_, &reconstruction_result_);
+  std::vector<Marker3d>& markers = reconstruction_result_.markers;
+
+  // 4. Update. Markers of known tracks first.
+  new_markers_.clear();
+  for (int i = 0; i < static_cast<int>(markers.size()); ++i) {
+    if (markers[i].id.valid()) {
+      const int ti = TrackIndex(markers[i].id);
+      OCELLI_CHECK_GE(ti, 0);
+      tracks_[ti].marker = i;
+    } else {
+      new_markers_.push_back(i);
+    }
+  }
+  // New markers near the prediction of an unseen track take its id, nearest pairs first.
+  reacquire_pairs_.clear();
+  for (int k : new_markers_) {
+    for (int ti = 0; ti < static_cast<int>(tracks_.size()); ++ti) {
+      if (tracks_[ti].marker >= 0) continue;
+      const double sigma = std::sqrt(tracks_[ti].filter.PredictedCovariance(t)(0, 0));
+      const double gate = std::min(options_.reacquire_distance_mm + options_.reacquire_sigmas * sigma,
+                                   options_.max_reacquire_distance_mm);
+      const double d = (predicted_[ti].p_in_world - markers[k].p_in_world).norm();
+      if (d <= gate) reacquire_pairs_.push_back({d, {k, ti}});
+    }
+  }
+  std::sort(reacquire_pairs_.begin(), reacquire_pairs_.end());
+  for (const auto& [d, km] : reacquire_pairs_) {
+    const auto [k, ti] = km;
+    if (markers[k].id.valid() || tracks_[ti].marker >= 0) continue;
+    markers[k].id = tracks_[ti].id;
+    tracks_[ti].marker = k;
+  }
+  // Filters of the tracks seen, coasting of the others.
+  for (Track& tr : tracks_) {
+    if (tr.marker >= 0) {
+      tr.filter.Update(markers[tr.marker].p_in_world, t);
+      tr.missed = 0;
+    } else {
+      tr.filter.Coast(t);
+      ++tr.missed;
+    }
+  }
+  // The rest are new tracks (ids increase, so tracks_ stays ordered by id).
+  for (int k : new_markers_) {
+    if (markers[k].id.valid()) continue;
+    markers[k].id = MarkerId(next_id_++);
+    tracks_.push_back(Track{markers[k].id,
+                            ConstantAccelerationFilter3d(options_.motion, markers[k].p_in_world, t),
+                            0, k});
+  }
+  std::erase_if(tracks_, [this](const Track& tr) { return tr.missed > options_.max_coast_frames; });
+
+  LearnIds(*frame_set);
+  if (frames_ % 16 == 0) ForgetIds();
+
+  out->clear();
+  for (const Track& tr : tracks_) {
+    if (tr.marker >= 0) {
+      out->push_back(markers[tr.marker]);
+    } else if (options_.output_coasting) {
+      Marker3d m;
+      m.id = tr.id;
+      m.p_in_world = tr.filter.position();
+      m.covariance = tr.filter.PredictedCovariance(t);
+      m.n_cameras = 0;
+      m.residual_px = 0;
+      m.predicted = true;
+      out->push_back(m);
+    }
+  }
+}
+
+void MarkerTracker3d::LearnIds(const FrameSet& frame_set) {
+  // The 2-D tracks of the observations used in a marker now belong to that marker (the
+  // newest association wins).
+  const ReconstructionResult& rec = reconstruction_result_;
+  const CorrespondenceResult& corr = correspondence_result_;
+  for (int i = 0; i < static_cast<int>(rec.markers.size()); ++i) {
+    const CorrespondenceGroup& g = corr.groups[rec.group_of_marker[i]];
+    for (int m = g.begin; m < g.end; ++m) {
+      if (!rec.member_inlier[m]) continue;
+      const ObservationRef& ref = corr.members[m];
+      const Observation2d& o = frame_set.cameras[ref.frame_camera].observations[ref.observation];
+      if (!o.track_id.valid()) continue;
+      IdEntry& e = id_maps_[ref.rig_camera][o.track_id.value];
+      e.marker = rec.markers[i].id;
+      e.last_frame = frames_;
+    }
+  }
+}
+
+void MarkerTracker3d::ForgetIds() {
+  for (auto& map : id_maps_) {
+    std::erase_if(map, [this](const auto& kv) {
+      return frames_ - kv.second.last_frame > options_.id_map_ttl_frames ||
+             TrackIndex(kv.second.marker) < 0;
+    });
+  }
+}
+
+}  // namespace ocelli

@@ -1,0 +1,117 @@
+// 3-D marker tracks: the main side of seed 000 sections 5-6 for one frame set,
+//
+//   annotate -> correspond -> reconstruct -> update tracks
+//
+//   1. annotate: the 2-D observations get the MarkerId their 2-D track had last frame
+//      (the tracker keeps, per camera, Track2dId -> MarkerId, learned from the groups),
+//      so the estimated objects of the correspondence search find "the detection whose
+//      2-D track carries its ID" without the camera nodes knowing anything of 3-D;
+//   2. correspond (recon/correspondence.h) with the tracks' constant-acceleration
+//      predictions as the estimated objects;
+//   3. reconstruct (recon/reconstructor.h): DLT + LM + covariance, outliers dropped;
+//   4. update: a reconstructed marker updates its track's filter
+//      (track/motion_model.h, ConstantAccelerationFilter3d); a new marker near the
+//      prediction of a track that was not seen takes that track's id (a marker that
+//      comes back after being hidden, or whose 2-D tracks restarted), else it gets a new
+//      MarkerId; a track not seen coasts on its prediction for max_coast_frames frame
+//      sets, then ends.
+//
+// Deterministic: the same frame sets in give the same markers out, bit for bit. The
+// steady state (the same markers frame after frame) allocates nothing in the
+// pointer form of Process.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "ocelli/camera/rig.h"
+#include "ocelli/recon/correspondence.h"
+#include "ocelli/recon/marker3d.h"
+#include "ocelli/recon/reconstructor.h"
+#include "ocelli/track/motion_model.h"
+#include "ocelli/track/observation.h"
+
+namespace ocelli {
+
+struct MarkerTrackerOptions {
+  CorrespondenceOptions correspondence;
+  ReconstructorOptions reconstruction;
+  ConstantAccelerationOptions motion = ConstantAccelerationOptions::ForMillimetres();
+  // A track not reconstructed keeps its id this many frame sets, then ends.
+  int max_coast_frames = 15;
+  // Output coasting tracks (predicted = true, position = prediction, n_cameras = 0).
+  bool output_coasting = false;
+  // A new marker takes the id of an unseen track when it is within
+  //   min(reacquire_distance_mm + reacquire_sigmas * sigma_prediction, max_reacquire_distance_mm)
+  // of the track's prediction (sigma_prediction: the filter's predicted position std).
+  double reacquire_distance_mm = 20.0;
+  double reacquire_sigmas = 3.0;
+  double max_reacquire_distance_mm = 150.0;
+  // A 2-D track -> marker entry not confirmed for this many frame sets is forgotten.
+  int id_map_ttl_frames = 60;
+  std::string Validate() const;
+};
+
+class MarkerTracker3d {
+ public:
+  // Keeps a reference to the rig: it must outlive the tracker. Throws CheckError on
+  // invalid options (the message names the field).
+  MarkerTracker3d(const Rig& rig, const MarkerTrackerOptions& options);
+
+  // One frame set; returns its markers ordered by id. frame_set.time_s must not go back.
+  std::vector<Marker3d> Process(FrameSet frame_set);
+  // The same, annotating *frame_set in place and writing into *markers (buffers reused:
+  // no allocation in the steady state).
+  void Process(FrameSet* frame_set, std::vector<Marker3d>* markers);
+
+  // Sets Observation2d::marker_id from the learned Track2dId -> MarkerId map of each
+  // camera (observations without a known 2-D track are left as they are).
+  void AnnotateMarkerIds(FrameSet* frame_set) const;
+
+  // The last frame set's intermediate results (for metrics and tests).
+  const CorrespondenceResult& last_correspondence() const { return correspondence_result_; }
+  const ReconstructionResult& last_reconstruction() const { return reconstruction_result_; }
+  int num_tracks() const { return static_cast<int>(tracks_.size()); }
+  // Ids handed out so far (the next new marker gets this one).
+  int64_t next_marker_id() const { return next_id_; }
+  const MarkerTrackerOptions& options() const { return options_; }
+
+ private:
+  struct Track {
+    MarkerId id;
+    ConstantAccelerationFilter3d filter;
+    int missed = 0;   // consecutive frame sets not reconstructed
+    int marker = -1;  // this frame set: index into the reconstruction's markers, or -1
+  };
+  struct IdEntry {
+    MarkerId marker;
+    int64_t last_frame = 0;
+  };
+  int TrackIndex(MarkerId id) const;  // binary search; tracks_ are ordered by id
+  void LearnIds(const FrameSet& frame_set);
+  void ForgetIds();
+
+  const Rig& rig_;
+  MarkerTrackerOptions options_;
+  MultiViewCorrespondence correspondence_;
+  Reconstructor reconstructor_;
+  std::vector<Track> tracks_;
+  int64_t next_id_ = 0;
+  int64_t frames_ = 0;
+  double last_time_s_ = -std::numeric_limits<double>::infinity();
+  // Per rig camera: Track2dId value -> marker.
+  std::vector<std::unordered_map<int64_t, IdEntry>> id_maps_;
+
+  // Per frame-set buffers.
+  std::vector<PredictedMarker> predicted_;
+  CorrespondenceResult correspondence_result_;
+  ReconstructionResult reconstruction_result_;
+  std::vector<int> new_markers_;
+  std::vector<std::pair<double, std::pair<int, int>>> reacquire_pairs_;
+  std::vector<MarkerId> final_ids_;  // per reconstructed marker
+};
+
+}  // namespace ocelli

@@ -1,0 +1,58 @@
+// From correspondence groups to 3-D markers: each group is triangulated (normalised DLT,
+// LM on the distorted reprojection error, covariance; recon/triangulate.h), then the
+// observation with the largest reprojection error is dropped while it exceeds
+// max_reprojection_error_px and at least min_cameras remain, re-triangulating each time.
+// Seed 000 section 6 step 8 ("recalculated reconstruction positions ... using linear
+// triangulation") with seed 001's LM refinement.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "ocelli/camera/rig.h"
+#include "ocelli/recon/correspondence.h"
+#include "ocelli/recon/marker3d.h"
+#include "ocelli/recon/triangulate.h"
+#include "ocelli/track/observation.h"
+
+namespace ocelli {
+
+struct ReconstructorOptions {
+  TriangulationOptions triangulation;
+  // An observation farther than this from its reprojection is an outlier, px. 2 px:
+  // ~7 sigma of a sub-pixel detector, well below a wrong match (> d_max ~ 20 px).
+  double max_reprojection_error_px = 2.0;
+  // Fewest cameras a marker is triangulated from (>= 2).
+  int min_cameras = 2;
+  std::string Validate() const;
+};
+
+struct ReconstructionResult {
+  std::vector<Marker3d> markers;    // one per group that triangulated, in group order
+  std::vector<int> group_of_marker; // index into CorrespondenceResult::groups
+  // Per CorrespondenceResult::members: whether it is in its marker's final triangulation.
+  std::vector<char> member_inlier;
+  int rejected_observations = 0;    // outliers dropped
+  int failed_groups = 0;            // degenerate, or inconsistent with < min_cameras left
+  void Clear();
+};
+
+class Reconstructor {
+ public:
+  // Keeps a reference to the rig. Throws CheckError on invalid options.
+  Reconstructor(const Rig& rig, const ReconstructorOptions& options);
+
+  // Marker ids come from the groups (invalid for new markers). `result` is overwritten,
+  // its buffers reused.
+  void Reconstruct(const FrameSet& frame_set, const CorrespondenceResult& groups,
+                   ReconstructionResult* result) const;
+
+  const ReconstructorOptions& options() const { return options_; }
+
+ private:
+  const Rig& rig_;
+  ReconstructorOptions options_;
+  std::vector<CameraProjector> projectors_;
+};
+
+}  // namespace ocelli
