@@ -2,8 +2,10 @@
 # section 4.3), 3-D marker tracks, and the reconstruction benchmark.
 ocelli_add_library(NAME recon
   SRCS triangulate.cc synthetic.cc correspondence.cc reconstructor.cc marker_tracker.cc
+       benchmark.cc
   DEPS ocelli_camera ocelli_geometry ocelli_track ocelli_util Eigen3::Eigen Ceres::ceres
        nlohmann_json::nlohmann_json)
 ocelli_add_test(NAME recon/triangulate_test SRCS triangulate_test.cc DEPS ocelli_recon)
 ocelli_add_test(NAME recon/correspondence_test SRCS correspondence_test.cc DEPS ocelli_recon)
 ocelli_add_test(NAME recon/marker_tracker_test SRCS marker_tracker_test.cc DEPS ocelli_recon)
+ocelli_add_test(NAME recon/reconstructor_test SRCS reconstructor_test.cc DEPS ocelli_recon)

@@ -1,0 +1,142 @@
+#include "ocelli/recon/benchmark.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <random>
+#include <vector>
+
+#include "ocelli/recon/marker_tracker.h"
+#include "ocelli/recon/synthetic.h"
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+namespace {
+
+struct Trajectory {
+  Eigen::Vector3d centre, u, v;
+  double radius = 0, omega = 0, phase = 0;
+  Eigen::Vector3d At(double t) const {
+    const double a = omega * t + phase;
+    return centre + radius * (std::cos(a) * u + std::sin(a) * v);
+  }
+};
+
+nlohmann::json RunForm(const Rig& rig, const std::vector<FrameSet>& frame_sets,
+                       const std::vector<std::vector<Eigen::Vector3d>>& truth,
+                       CorrespondenceOptions::Method method) {
+  MarkerTrackerOptions options;
+  options.correspondence.method = method;
+  MarkerTracker3d tracker(rig, options);
+  std::vector<Marker3d> out;
+  out.reserve(truth.empty() ? 0 : 2 * truth[0].size());
+  std::vector<double> latency_us;
+  latency_us.reserve(frame_sets.size());
+  double first_us = 0, found = 0, sq = 0;
+  int matched = 0, switches = 0;
+  std::map<int, int64_t> last_id;
+  FrameSet fs;
+  for (size_t f = 0; f < frame_sets.size(); ++f) {
+    fs = frame_sets[f];  // copied outside the timing (Process annotates in place)
+    const auto t0 = std::chrono::steady_clock::now();
+    tracker.Process(&fs, &out);
+    const auto t1 = std::chrono::steady_clock::now();
+    const double us = std::chrono::duration<double, std::micro>(t1 - t0).count();
+    if (f == 0) first_us = us; else latency_us.push_back(us);
+    for (int k = 0; k < static_cast<int>(truth[f].size()); ++k) {
+      const Marker3d* best = nullptr;
+      double best_d = 5.0;
+      for (const Marker3d& m : out) {
+        const double d = (m.p_in_world - truth[f][k]).norm();
+        if (d < best_d) {
+          best_d = d;
+          best = &m;
+        }
+      }
+      if (!best) continue;
+      found += 1;
+      ++matched;
+      sq += best_d * best_d;
+      if (last_id.count(k) && last_id[k] != best->id.value) ++switches;
+      last_id[k] = best->id.value;
+    }
+  }
+  std::vector<double> sorted = latency_us;
+  std::sort(sorted.begin(), sorted.end());
+  double total = 0;
+  for (double v : latency_us) total += v;
+  auto pct = [&](double p) {
+    if (sorted.empty()) return 0.0;
+    return sorted[std::min(sorted.size() - 1, static_cast<size_t>(p * (sorted.size() - 1) + 0.5))];
+  };
+  nlohmann::json j;
+  j["framesets_per_s"] = sorted.empty() ? 0.0 : 1e6 * sorted.size() / total;
+  j["latency_p50_us"] = pct(0.5);
+  j["latency_p99_us"] = pct(0.99);
+  j["first_frameset_us"] = first_us;
+  j["markers_found_mean"] = found / frame_sets.size();
+  j["id_switches"] = switches;
+  j["rmse_mm"] = matched ? std::sqrt(sq / matched) : 0.0;
+  return j;
+}
+
+}  // namespace
+
+nlohmann::json BenchmarkReconstruction(int markers, int cameras, int frames, uint64_t seed) {
+  OCELLI_CHECK_GE(markers, 1);
+  OCELLI_CHECK_GE(cameras, 2);
+  OCELLI_CHECK_GE(frames, 2);
+  std::mt19937_64 rng(seed);
+  SyntheticRigOptions ro;
+  ro.num_cameras = cameras;
+  double half_extent = 150;
+  if (cameras > 4 || markers > 12) {
+    ro.distance_mm = 2500;
+    ro.focal_px = 1000;
+    half_extent = 400;
+  }
+  const Rig rig = MakeRingRig(ro);
+  // Circles of 10..50 mm radius at 0.2..1 rev/s, no two closer than 20 mm at any time
+  // (|c1 - c2| > r1 + r2 + 20).
+  std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+  std::vector<Trajectory> traj;
+  for (int draw = 0; static_cast<int>(traj.size()) < markers; ++draw) {
+    OCELLI_CHECK_MSG(draw < 1000000, markers << " markers do not fit the volume");
+    Trajectory t;
+    t.radius = 10 + 40 * u01(rng);
+    t.centre = (half_extent - t.radius) * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    bool ok = true;
+    for (const auto& o : traj) ok = ok && (o.centre - t.centre).norm() > o.radius + t.radius + 20;
+    if (!ok) continue;
+    const Eigen::Vector3d n = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    t.u = n.unitOrthogonal();
+    t.v = n.cross(t.u);
+    t.omega = 2 * M_PI * (0.2 + 0.8 * u01(rng));
+    t.phase = 2 * M_PI * u01(rng);
+    traj.push_back(t);
+  }
+  std::vector<int64_t> track_ids(markers);
+  for (int k = 0; k < markers; ++k) track_ids[k] = k;
+  std::vector<FrameSet> frame_sets;
+  std::vector<std::vector<Eigen::Vector3d>> truth;
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / 60.0;
+    std::vector<Eigen::Vector3d> pts;
+    for (const auto& tr : traj) pts.push_back(tr.At(t));
+    frame_sets.push_back(
+        MakeSyntheticFrameSet(rig, pts, track_ids, f, t, SyntheticObservationOptions{}, &rng));
+    truth.push_back(pts);
+  }
+  nlohmann::json j;
+  j["markers"] = markers;
+  j["cameras"] = cameras;
+  j["frames"] = frames;
+  j["seed"] = seed;
+  j["fast"] = RunForm(rig, frame_sets, truth, CorrespondenceOptions::Method::kFast);
+  j["paper"] = RunForm(rig, frame_sets, truth, CorrespondenceOptions::Method::kPaper);
+  j["framesets_per_s"] = j["fast"]["framesets_per_s"];
+  return j;
+}
+
+}  // namespace ocelli
