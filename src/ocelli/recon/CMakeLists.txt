@@ -9,3 +9,7 @@ ocelli_add_test(NAME recon/triangulate_test SRCS triangulate_test.cc DEPS ocelli
 ocelli_add_test(NAME recon/correspondence_test SRCS correspondence_test.cc DEPS ocelli_recon)
 ocelli_add_test(NAME recon/marker_tracker_test SRCS marker_tracker_test.cc DEPS ocelli_recon)
 ocelli_add_test(NAME recon/reconstructor_test SRCS reconstructor_test.cc DEPS ocelli_recon)
+if(TARGET recon_reconstructor_test)
+  # The test replaces global operator new/delete (malloc/free) to count allocations.
+  target_compile_options(recon_reconstructor_test PRIVATE -Wno-mismatched-new-delete)
+endif()
