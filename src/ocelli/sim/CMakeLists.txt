@@ -1,5 +1,5 @@
 ocelli_add_library(NAME sim
-  SRCS render.cc trajectory.cc scenario.cc scenario_yaml.cc builtin_scenarios.cc
+  SRCS render.cc trajectory.cc scenario.cc scenario_yaml.cc builtin_scenarios.cc benchmark.cc
   DEPS ocelli_camera ocelli_geometry ocelli_util Eigen3::Eigen opencv_core opencv_imgproc
        opencv_imgcodecs yaml-cpp)
 

@@ -369,17 +369,86 @@ void TraceScene(const Camera& cam, const SceneInCam& scene, const RenderOptions&
   }
 }
 
-cv::Mat FinishWithNoise(cv::Mat f32, const RenderOptions& opts, std::mt19937_64* rng) {
+// Gaussian pixel noise, fast: one 64-bit draw of xoshiro256** gives four 16-bit
+// indices into a table of the standard normal's quantiles at (i + 0.5) / 65536, i.e. an
+// exact inverse-CDF sampler of N(0, 1) quantised to 65536 levels (tails cut at 4.17
+// sigma). About 1 ns per pixel, against ~15 ns for std::normal_distribution, so noisy
+// frames cost little more than clean ones.
+class FastGaussian {
+ public:
+  explicit FastGaussian(uint64_t seed) {
+    for (uint64_t& s : s_) {
+      seed += 0x9e3779b97f4a7c15ULL;
+      uint64_t z = seed;
+      z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+      z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+      s = z ^ (z >> 31);
+    }
+  }
+  float Next() {
+    if (left_ == 0) {
+      bits_ = NextU64();
+      left_ = 4;
+    }
+    const float z = Table()[bits_ & 0xffff];
+    bits_ >>= 16;
+    --left_;
+    return z;
+  }
+
+ private:
+  static uint64_t Rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  uint64_t NextU64() {
+    const uint64_t result = Rotl(s_[1] * 5, 7) * 9;
+    const uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = Rotl(s_[3], 45);
+    return result;
+  }
+  static const std::vector<float>& Table() {
+    static const std::vector<float> table = [] {
+      // Invert Phi(z) = erfc(-z / sqrt 2) / 2 by walking a fine grid of z (monotone).
+      std::vector<float> t(65536);
+      const double dz = 1e-4;
+      double z = -6.0, phi = 0.5 * std::erfc(-z / std::sqrt(2.0));
+      for (int i = 0; i < 65536; ++i) {
+        const double p = (i + 0.5) / 65536.0;
+        double phi_next = 0.5 * std::erfc(-(z + dz) / std::sqrt(2.0));
+        while (phi_next < p) {
+          z += dz;
+          phi = phi_next;
+          phi_next = 0.5 * std::erfc(-(z + dz) / std::sqrt(2.0));
+        }
+        t[i] = static_cast<float>(z + dz * (p - phi) / (phi_next - phi));
+      }
+      return t;
+    }();
+    return table;
+  }
+  uint64_t s_[4];
+  uint64_t bits_ = 0;
+  int left_ = 0;
+};
+
+// Float image + noise -> 8-bit (rounded, saturated).
+cv::Mat FinishWithNoise(const cv::Mat& f32, const RenderOptions& opts, std::mt19937_64* rng) {
+  cv::Mat out(f32.size(), CV_8U);
   if (opts.noise_sigma > 0) {
     OCELLI_CHECK_MSG(rng != nullptr, "noise_sigma > 0 needs an rng");
-    // cv::RNG is portable and fast; seeded by one draw so the caller's rng fixes the image.
-    cv::RNG cv_rng(static_cast<uint64_t>((*rng)()));
-    cv::Mat noise(f32.size(), CV_32F);
-    cv_rng.fill(noise, cv::RNG::NORMAL, 0.0, opts.noise_sigma);
-    f32 += noise;
+    FastGaussian noise((*rng)());
+    const float sigma = static_cast<float>(opts.noise_sigma);
+    for (int y = 0; y < f32.rows; ++y) {
+      const float* in = f32.ptr<float>(y);
+      uchar* o = out.ptr<uchar>(y);
+      for (int x = 0; x < f32.cols; ++x) o[x] = cv::saturate_cast<uchar>(in[x] + sigma * noise.Next());
+    }
+  } else {
+    f32.convertTo(out, CV_8U);
   }
-  cv::Mat out;
-  f32.convertTo(out, CV_8U);  // rounds and saturates
   return out;
 }
 
@@ -427,16 +496,30 @@ cv::Mat RenderSpheresFloat(const Camera& cam, const std::vector<SphereInstance>&
 cv::Mat RenderScene(const Camera& cam, const std::vector<SphereInstance>& spheres,
                     const std::vector<Occluder>& occluders, const RenderOptions& opts,
                     std::mt19937_64* rng) {
-  if (opts.noise_sigma > 0) {
-    return FinishWithNoise(RenderSceneFloat(cam, spheres, occluders, opts), opts, rng);
-  }
-  // Noise-free: write the 8-bit image directly (no float image of the whole frame).
   CheckCamera(cam);
   CheckOptions(opts);
-  cv::Mat img(cam.height, cam.width, CV_8U, cv::Scalar(cv::saturate_cast<uchar>(opts.background)));
   const SceneInCam scene = BuildScene(cam, spheres, occluders, opts);
-  TraceScene(cam, scene, opts,
-             [&img](int x, int y, double v) { img.at<uchar>(y, x) = cv::saturate_cast<uchar>(v); });
+  cv::Mat img(cam.height, cam.width, CV_8U);
+  if (opts.noise_sigma > 0) {
+    OCELLI_CHECK_MSG(rng != nullptr, "noise_sigma > 0 needs an rng");
+    // Two passes straight into the 8-bit image, no float frame: background plus noise
+    // everywhere, then the traced pixels with fresh noise draws (each pixel still gets
+    // one independent N(0, sigma^2) on top of its noise-free value).
+    FastGaussian noise((*rng)());
+    const float sigma = static_cast<float>(opts.noise_sigma);
+    const float bg = static_cast<float>(opts.background);
+    for (int y = 0; y < img.rows; ++y) {
+      uchar* o = img.ptr<uchar>(y);
+      for (int x = 0; x < img.cols; ++x) o[x] = cv::saturate_cast<uchar>(bg + sigma * noise.Next());
+    }
+    TraceScene(cam, scene, opts, [&](int x, int y, double v) {
+      img.at<uchar>(y, x) = cv::saturate_cast<uchar>(static_cast<float>(v) + sigma * noise.Next());
+    });
+  } else {
+    img.setTo(cv::Scalar(cv::saturate_cast<uchar>(opts.background)));
+    TraceScene(cam, scene, opts,
+               [&img](int x, int y, double v) { img.at<uchar>(y, x) = cv::saturate_cast<uchar>(v); });
+  }
   return img;
 }
 

@@ -75,7 +75,9 @@ struct RenderOptions {
   double ambient = 0.2;
   // Grey level of occluders (dark, opaque).
   double occluder_grey = 4;
-  // Standard deviation of additive Gaussian pixel noise, grey levels; 0 = none.
+  // Standard deviation of additive Gaussian pixel noise, grey levels; 0 = none. Drawn
+  // per pixel by inverse CDF from 65536 quantiles (tails cut at 4.17 sigma), then the
+  // sum is rounded and saturated to [0, 255].
   double noise_sigma = 0;
   // Motion blur: > 0 integrates over [t - exposure/2, t + exposure/2] with each sphere's
   // velocity (so a blurred sphere's centroid stays at its frame-time position).

@@ -256,6 +256,31 @@ TEST(RenderTest, NoiseIsDeterministicForASeed) {
   cv::meanStdDev(a(cv::Rect(0, 0, 100, 100)), mean, sd);
   EXPECT_NEAR(mean[0], opts.background, 0.1);
   EXPECT_NEAR(sd[0], 2.0, 0.15);  // rounding to integers adds 1/12 to the variance
+
+  // The noise is Gaussian: on a mid-grey background with sigma 20 (rounding negligible)
+  // the moments of 307200 pixels are those of N(128, 400) to within sampling error.
+  RenderOptions grey;
+  grey.background = 128;
+  grey.noise_sigma = 20;
+  std::mt19937_64 r4(7);
+  const cv::Mat g = RenderSpheres(cam, {}, grey, &r4);
+  double m1 = 0, m2 = 0, m3 = 0, m4 = 0;
+  const double n = static_cast<double>(g.total());
+  for (int y = 0; y < g.rows; ++y) {
+    for (int x = 0; x < g.cols; ++x) m1 += g.at<uchar>(y, x) / n;
+  }
+  for (int y = 0; y < g.rows; ++y) {
+    for (int x = 0; x < g.cols; ++x) {
+      const double d = g.at<uchar>(y, x) - m1;
+      m2 += d * d / n;
+      m3 += d * d * d / n;
+      m4 += d * d * d * d / n;
+    }
+  }
+  EXPECT_NEAR(m1, 128.0, 0.2);
+  EXPECT_NEAR(std::sqrt(m2), 20.0, 0.1);
+  EXPECT_NEAR(m3 / std::pow(m2, 1.5), 0.0, 0.03);  // skewness
+  EXPECT_NEAR(m4 / (m2 * m2), 3.0, 0.05);          // kurtosis
 }
 
 TEST(RenderTest, OptionsValidate) {
