@@ -240,6 +240,25 @@ occluders:
   ASSERT_EQ(s.occluders.size(), 1u);
 }
 
+// The example in docs/scenario-format.md is a valid scenario and means what it says.
+TEST(ScenarioTest, DocsExampleParses) {
+  std::string doc;
+  ASSERT_TRUE(ReadTextFile(std::string(OCELLI_SOURCE_DIR) + "/docs/scenario-format.md", &doc));
+  const size_t begin = doc.find("```yaml\n");
+  ASSERT_NE(begin, std::string::npos);
+  const size_t end = doc.find("```", begin + 8);
+  const std::string yaml = doc.substr(begin + 8, end - begin - 8);
+  Result<Scenario> r = ParseScenarioYaml(yaml, "scenario-format.md", "");
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->name, "two-wands");
+  EXPECT_EQ(r->NumFrames(), 241);  // 4 s at 60 fps
+  ASSERT_EQ(r->bodies.size(), 2u);
+  EXPECT_EQ(r->bodies[1].markers, std::vector<MarkerId>{MarkerId(3)});
+  EXPECT_EQ(r->occluders.size(), 2u);
+  EXPECT_DOUBLE_EQ(r->render.exposure_s, 0.004);
+  EXPECT_EQ(r->Frame(10).spheres.size(), 4u);
+}
+
 // Each bad file gives one message naming the file, the line and the key.
 TEST(ScenarioTest, YamlErrorsNameFileLineAndKey) {
   const std::string dir = TempDir("yamlerr");
