@@ -72,6 +72,8 @@ nlohmann::json RunForm(const Rig& rig, const std::vector<FrameSet>& frame_sets,
   };
   nlohmann::json j;
   j["framesets_per_s"] = sorted.empty() ? 0.0 : 1e6 * sorted.size() / total;
+  // The median's rate: robust to other processes taking the CPU now and then.
+  j["framesets_per_s_at_p50"] = pct(0.5) > 0 ? 1e6 / pct(0.5) : 0.0;
   j["latency_p50_us"] = pct(0.5);
   j["latency_p99_us"] = pct(0.99);
   j["first_frameset_us"] = first_us;
