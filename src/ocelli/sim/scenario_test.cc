@@ -240,6 +240,31 @@ occluders:
   ASSERT_EQ(s.occluders.size(), 1u);
 }
 
+// `base:` derives from a built-in: scalars and render keys override, lists replace.
+TEST(ScenarioTest, YamlBaseOverridesABuiltin) {
+  Result<Scenario> r = ParseScenarioYaml(
+      "base: builtin:paper-circle-xy-3\nfps: 100\nrender: {noise_sigma: 3}\n", "derived.yaml", "");
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const Scenario base = Builtin("paper-circle-xy-3");
+  EXPECT_EQ(r->name, "derived.yaml");
+  EXPECT_DOUBLE_EQ(r->fps, 100);
+  EXPECT_DOUBLE_EQ(r->render.noise_sigma, 3);
+  EXPECT_EQ(r->render.supersamples_per_axis, base.render.supersamples_per_axis);
+  EXPECT_DOUBLE_EQ(r->duration_s, base.duration_s);
+  EXPECT_EQ((r->Frame(500).spheres[1].center_in_world - base.Frame(500 * 30 / 100).spheres[1].center_in_world).norm(), 0.0);
+  r = ParseScenarioYaml(
+      "base: builtin:occlusion-3\nbodies:\n  - {radius_mm: 5, trajectory: {type: static, position_mm: [0, 0, 0]}}\n",
+      "d2.yaml", "");
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->Frame(0).spheres.size(), 1u);
+  EXPECT_EQ(r->occluders.size(), 2u);  // kept
+  EXPECT_DOUBLE_EQ(r->duration_s, 10.0);
+  r = ParseScenarioYaml("base: builtin:nope\n", "d3.yaml", "");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("d3.yaml:1: base: unknown built-in scenario 'nope'"), std::string::npos)
+      << r.status().message();
+}
+
 // The example in docs/scenario-format.md is a valid scenario and means what it says.
 TEST(ScenarioTest, DocsExampleParses) {
   std::string doc;

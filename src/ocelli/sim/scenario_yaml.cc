@@ -346,15 +346,32 @@ class Parser {
   }
 
   void Top(const YAML::Node& root, Scenario* s) {
-    if (!CheckKeys(root, "", {"name", "rig", "fps", "duration_s", "start_time_s", "render",
-                              "bodies", "occluders", "replay", "board"})) {
+    if (!CheckKeys(root, "", {"base", "name", "rig", "fps", "duration_s", "start_time_s",
+                              "render", "bodies", "occluders", "replay", "board"})) {
       return;
     }
+    // `base: builtin:NAME` starts from a built-in: scalars and render keys given here
+    // override it, lists given here (bodies, occluders, board poses) replace its lists.
+    bool has_base = false;
+    if (Has(root, "base")) {
+      std::string base;
+      String(root, "", "base", &base, true);
+      if (!ok()) return;
+      if (!StartsWith(base, "builtin:")) return Fail(root["base"], "base", "must be builtin:NAME");
+      Result<Scenario> b = BuiltinScenario(base.substr(8));
+      if (!b.ok()) return Fail(root["base"], "base", b.status().message());
+      const std::string name = s->name;
+      *s = std::move(b).value();
+      s->name = name;
+      has_base = true;
+    }
     String(root, "", "name", &s->name, false);
-    std::string rig = "builtin:paper";
+    std::string rig = has_base ? "" : "builtin:paper";
     String(root, "", "rig", &rig, false);
     if (!ok()) return;
-    if (rig == "builtin:paper") {
+    if (rig.empty()) {
+      // keep the base's rig
+    } else if (rig == "builtin:paper") {
       s->rig = PaperRig();
     } else if (StartsWith(rig, "builtin:")) {
       return Fail(root["rig"], "rig", "unknown built-in rig '" + rig + "' (builtin:paper)");
@@ -363,6 +380,9 @@ class Parser {
       if (!r.ok()) return Fail(root["rig"], "rig", r.status().message());
       s->rig = std::move(r).value();
     }
+    if (Has(root, "bodies")) s->bodies.clear();
+    if (Has(root, "occluders")) s->occluders.clear();
+    if (Has(root, "board")) s->board_poses.clear();
     Double(root, "", "fps", &s->fps, false);
     if (ok() && !(s->fps > 0)) return Fail(root["fps"], "fps", "must be > 0");
     Double(root, "", "start_time_s", &s->start_time_s, false);
@@ -399,14 +419,17 @@ class Parser {
     }
     if (Has(root, "board")) Board(root["board"], "board", s);
     if (!ok()) return;
-    // Duration: as given, else the longest bounded motion, the replay's span, or 10 s.
-    double natural = 0;
-    for (const SphereBody& b : s->bodies) natural = std::max(natural, b.trajectory.Duration());
-    if (s->replay) {
-      if (!Has(root, "start_time_s")) s->start_time_s = s->replay->start_time_s();
-      natural = std::max(natural, s->replay->end_time_s() - s->start_time_s);
+    // Duration: as given, else the base's (unless its motion was replaced), else the
+    // longest bounded motion, the replay's span, or 10 s.
+    if (!has_base || Has(root, "bodies") || Has(root, "replay")) {
+      double natural = 0;
+      for (const SphereBody& b : s->bodies) natural = std::max(natural, b.trajectory.Duration());
+      if (s->replay) {
+        if (!Has(root, "start_time_s")) s->start_time_s = s->replay->start_time_s();
+        natural = std::max(natural, s->replay->end_time_s() - s->start_time_s);
+      }
+      s->duration_s = natural > 0 ? natural : 10.0;
     }
-    s->duration_s = natural > 0 ? natural : 10.0;
     Double(root, "", "duration_s", &s->duration_s, false);
     if (ok() && !(s->duration_s >= 0)) return Fail(root["duration_s"], "duration_s", "must be >= 0");
     if (ok() && s->bodies.empty() && !s->replay && s->board_poses.empty()) {
