@@ -8,3 +8,8 @@ ocelli_add_library(NAME track
 ocelli_add_test(NAME track/motion_model_test SRCS motion_model_test.cc DEPS ocelli_track)
 ocelli_add_test(NAME track/association_test SRCS association_test.cc DEPS ocelli_track)
 ocelli_add_test(NAME track/tracker2d_test SRCS tracker2d_test.cc DEPS ocelli_track)
+# End to end on rendered scenarios (simulator + detector), once both layers build.
+if(TARGET ocelli_sim AND TARGET ocelli_detect)
+  ocelli_add_test(NAME track/scenario_tracking_test SRCS scenario_tracking_test.cc
+    DEPS ocelli_track ocelli_sim ocelli_detect)
+endif()

@@ -33,9 +33,11 @@ struct Tracker2dOptions {
   // kExact (optimal, default), kPapersSearch (as published) or kHungarian (optimal).
   AssociationMethod method = AssociationMethod::kExact;
   // k: a track that misses this many frames in a row still coasts (keeps its id and
-  // is predicted); at one miss more it is deleted. Default 5: at 30 Hz a marker may be
-  // hidden for 1/6 s (a crossing, a hand passing) and come back under its id.
-  int max_coast_frames = 5;
+  // is predicted); at one miss more it is deleted. Default 15: at 30 Hz a marker may be
+  // hidden for 1/2 s (another sphere passing in front, a hand) and come back under its
+  // id. On crossing-12 k = 5 / 10 / 15 / 20 gave 45 / 35 / 19 / 17 ID switches in
+  // camera 0 (docs/tracking.md); longer coasting extrapolates too far to help more.
+  int max_coast_frames = 15;
   // Detections flagged `merged` (several touching spheres in one blob) are not used to
   // correct a track (its centre is between spheres) but still get a track id from the
   // association; they never start a new track. Default true.
