@@ -24,6 +24,8 @@ std::string CorrespondenceOptions::Validate() const {
   else if (n_min_cameras < 1) os << "n_min_cameras must be >= 1 (got " << n_min_cameras << ")";
   else if (n_min_cameras_new < 1)
     os << "n_min_cameras_new must be >= 1 (got " << n_min_cameras_new << ")";
+  else if (!(adopt_distance_mm >= 0))
+    os << "adopt_distance_mm must be >= 0 (got " << adopt_distance_mm << ")";
   else if (!(min_ray_sin_angle >= 0 && min_ray_sin_angle < 1))
     os << "min_ray_sin_angle must be in [0, 1) (got " << min_ray_sin_angle << ")";
   return os.str();
@@ -296,22 +298,45 @@ void MultiViewCorrespondence::ComputeFast(CorrespondenceResult* result) {
   Path path;
   Goal goal;
   int grown = 0, reached = 0;
-  // (1) Estimated objects: the unique path of each, its goal taken when valid.
+  // (1) Estimated objects: the unique path of each, its goal taken when valid. A goal
+  // that misses the distance threshold loses its farthest ray while it has more than
+  // n_min + 1 (a 2-D track that took another marker's detection), the dropped
+  // detections left for the new markers.
+  int dropped[kMaxTriangulationViews];
   for (int e = 0; e < static_cast<int>(predicted_.size()); ++e) {
-    path = Path{};
-    for (int c = 0; c < num_cameras_; ++c) {
-      const int det = estimate_det_[e * num_cameras_ + c];
-      if (det >= 0) {
-        path.total += Reward(DistanceToPath(path, e, det));
-        AddRay(&path, det);
-      } else {
-        path.total += rho_phi;
+    int n_dropped = 0;
+    bool valid = false;
+    while (true) {
+      path = Path{};
+      for (int c = 0; c < num_cameras_; ++c) {
+        const int det = estimate_det_[e * num_cameras_ + c];
+        if (det >= 0 && std::find(dropped, dropped + n_dropped, det) == dropped + n_dropped) {
+          path.total += Reward(DistanceToPath(path, e, det));
+          AddRay(&path, det);
+        } else {
+          path.total += rho_phi;
+        }
       }
+      ++grown;
+      ++reached;
+      goal.first_det = static_cast<int>(goal_dets_.size());
+      valid = EvaluateGoal(path, e, &goal);
+      if (valid || !options_.drop_estimated_outliers || path.n_rays <= options_.n_min_cameras + 1 ||
+          !std::isfinite(goal.mean_distance)) {
+        break;
+      }
+      int worst = -1;
+      double worst_d = -1;
+      for (int i = 0; i < path.n_rays; ++i) {
+        const double d = RayPointDistance(dets_[path.dets[i]].ray, goal.p);
+        if (d > worst_d) {
+          worst_d = d;
+          worst = path.dets[i];
+        }
+      }
+      dropped[n_dropped++] = worst;
     }
-    ++grown;
-    ++reached;
-    goal.first_det = static_cast<int>(goal_dets_.size());
-    if (EvaluateGoal(path, e, &goal)) {
+    if (valid) {
       goal_dets_.insert(goal_dets_.end(), path.dets, path.dets + path.n_rays);
       Emit(goal, result);
     }
@@ -385,6 +410,45 @@ void MultiViewCorrespondence::ComputeFast(CorrespondenceResult* result) {
   result->goals = reached;
 }
 
+void MultiViewCorrespondence::AdoptOrphans(CorrespondenceResult* result) {
+  if (!(options_.adopt_distance_mm > 0)) return;
+  members_swap_.clear();
+  xy_swap_.clear();
+  int slot[kMaxTriangulationViews];
+  for (CorrespondenceGroup& g : result->groups) {
+    for (int c = 0; c < num_cameras_; ++c) slot[c] = -1;
+    for (int m = g.begin; m < g.end; ++m) slot[result->members[m].rig_camera] = m;
+    const int begin = static_cast<int>(members_swap_.size());
+    for (int c = 0; c < num_cameras_; ++c) {
+      if (slot[c] >= 0) {
+        members_swap_.push_back(result->members[slot[c]]);
+        xy_swap_.push_back(result->member_xy[slot[c]]);
+        continue;
+      }
+      if (!g.marker_id.valid()) continue;
+      int best = -1;
+      double best_d = options_.adopt_distance_mm;
+      for (int k = cam_begin_[c]; k < cam_begin_[c + 1]; ++k) {
+        if (dets_[k].used || dets_[k].estimate >= 0) continue;
+        const double d = RayPointDistance(dets_[k].ray, g.intersection);
+        if (d < best_d) {
+          best_d = d;
+          best = k;
+        }
+      }
+      if (best >= 0) {
+        dets_[best].used = true;
+        members_swap_.push_back(dets_[best].ref);
+        xy_swap_.push_back(dets_[best].xy);
+      }
+    }
+    g.begin = begin;
+    g.end = static_cast<int>(members_swap_.size());
+  }
+  std::swap(result->members, members_swap_);
+  std::swap(result->member_xy, xy_swap_);
+}
+
 void MultiViewCorrespondence::Compute(const FrameSet& frame_set,
                                       std::span<const PredictedMarker> predicted,
                                       CorrespondenceResult* result) {
@@ -394,6 +458,7 @@ void MultiViewCorrespondence::Compute(const FrameSet& frame_set,
   } else {
     ComputeFast(result);
   }
+  AdoptOrphans(result);
   for (const Det& d : dets_) result->unused_observations += d.used ? 0 : 1;
 }
 

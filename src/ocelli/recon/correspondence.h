@@ -19,6 +19,7 @@
 //   - p(M) before a path has two rays: the prediction for an estimated object; for the
 //     null object the second ray's d is its closest distance to the first ray, and the
 //     first ray has no reference (d = d_max, the reward of phi; ties go to the ray).
+//   - Known markers adopt orphan detections near them (adopt_distance_mm, an addition).
 //   - Each detection is used at most once: the valid goals are taken greedily by total
 //     reward, skipping a goal that reuses a detection (or an estimated object) of a
 //     goal already taken.
@@ -30,8 +31,9 @@
 //   kFast   the same rules, computed without the search where it has no choice, and
 //           seeded where it has: (1) an estimated object's path is unique (one child
 //           per camera), so it is built directly; its goal is taken when valid (ids are
-//           trusted first). (2) New markers grow from the unused detections: for a seed
-//           ray in camera a, each unused ray of a later camera b within d_max of it
+//           trusted first), after dropping its farthest rays while it misses the
+//           distance threshold (drop_estimated_outliers). (2) New markers grow from
+//           the unused detections: for a seed ray in camera a, each unused ray of a later camera b within d_max of it
 //           starts a path; the other cameras add the nearest unused ray within d_max of
 //           p(M), else phi (the best child of the paper's step 4), with children beyond
 //           d_max pruned as in section 5. The best valid goal of the first camera b
@@ -73,6 +75,16 @@ struct CorrespondenceOptions {
   // markers two rays almost always cross somewhere (epipolar ambiguity), so a new
   // marker takes a third camera by default; a known marker keeps going with two.
   int n_min_cameras_new = 2;
+  // kFast: an estimated object's goal over the distance threshold drops its farthest
+  // ray (while it has more than n_min + 1) instead of failing as a whole: one 2-D track
+  // that took another marker's detection does not lose the marker.
+  bool drop_estimated_outliers = true;
+  // Both forms, after the search: a known marker not seen in a camera adopts that
+  // camera's nearest unused detection carrying no known id within this distance (mm) of
+  // its p(M); 0 turns it off. Without it a 2-D track that restarts (new Track2dId)
+  // would never join its marker again: a lone detection cannot make a new marker and
+  // an estimated object only takes detections with its id.
+  double adopt_distance_mm = 4.0;
   // Ray pairs closer to parallel than this sine of their angle give no midpoint.
   double min_ray_sin_angle = 0.02;
   std::string Validate() const;
@@ -185,6 +197,7 @@ class MultiViewCorrespondence {
   void ComputePaper(CorrespondenceResult* result);
   void ComputeFast(CorrespondenceResult* result);
   void PathOfNode(int node, Path* path) const;
+  void AdoptOrphans(CorrespondenceResult* result);
 
   const Rig& rig_;
   CorrespondenceOptions options_;
@@ -203,6 +216,8 @@ class MultiViewCorrespondence {
   std::vector<int> goal_dets_;
   std::vector<int> order_;
   std::vector<char> estimate_used_;
+  std::vector<ObservationRef> members_swap_;
+  std::vector<Eigen::Vector2d> xy_swap_;
 };
 
 }  // namespace ocelli

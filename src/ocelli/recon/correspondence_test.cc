@@ -176,6 +176,37 @@ TEST_P(CorrespondenceMethods, HiddenCamerasAndMinimumCameras) {
   EXPECT_EQ(found, (std::set<int64_t>{0, 1, 2}));
 }
 
+// The 2-D tracks of markers 0 and 1 in camera 2 swapped ids (a 2-D tracker's mistake
+// where their images crossed). Ground truth: the track ids. The fast form drops the
+// swapped rays from both known markers and keeps them, with their ids, on 3 cameras.
+TEST(Correspondence, FastFormDropsASwappedTwoDTrack) {
+  std::mt19937_64 rng(15);
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  const auto pts = RandomPoints(3, 150, 60, &rng);
+  const auto ids = Iota(3);
+  FrameSet fs = MakeSyntheticFrameSet(rig, pts, ids, 0, 0.0, SyntheticObservationOptions{}, &rng);
+  std::vector<PredictedMarker> predicted;
+  for (int k = 0; k < 3; ++k) predicted.push_back({MarkerId(k), pts[k]});
+  for (int c = 0; c < 4; ++c) {
+    for (auto& ob : fs.cameras[c].observations) {
+      int64_t id = ob.track_id.value;
+      if (c == 2 && id < 2) id = 1 - id;
+      ob.marker_id = MarkerId(id);
+    }
+  }
+  MultiViewCorrespondence corr(rig, CorrespondenceOptions{});
+  CorrespondenceResult r;
+  corr.Compute(fs, predicted, &r);
+  ASSERT_EQ(r.groups.size(), 3u);
+  for (const auto& g : r.groups) {
+    const int64_t truth = GroupTruth(fs, r, g);
+    ASSERT_GE(truth, 0);
+    EXPECT_EQ(g.marker_id, MarkerId(truth));
+    EXPECT_EQ(g.size(), truth < 2 ? 3 : 4);
+  }
+  EXPECT_EQ(r.unused_observations, 2);
+}
+
 INSTANTIATE_TEST_SUITE_P(Forms, CorrespondenceMethods,
                          ::testing::Values(Method::kPaper, Method::kFast),
                          [](const auto& info) { return info.param == Method::kPaper ? "Paper" : "Fast"; });

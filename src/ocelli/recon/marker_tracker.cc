@@ -173,6 +173,21 @@ void MarkerTracker3d::LearnIds(const FrameSet& frame_set) {
       e.last_frame = frames_;
     }
   }
+  // A 2-D track that carried a marker id but was not used for that marker (dropped as
+  // an outlier: it follows something else now) loses the id, so that next frame set it
+  // is free to be adopted by, or to start, the marker it really sees.
+  for (const CameraObservations& co : frame_set.cameras) {
+    const int c = rig_.IndexOf(co.camera_id);
+    if (c < 0) continue;
+    auto& map = id_maps_[c];
+    for (const Observation2d& o : co.observations) {
+      if (!o.marker_id.valid() || !o.track_id.valid()) continue;
+      auto it = map.find(o.track_id.value);
+      if (it == map.end() || it->second.last_frame == frames_) continue;
+      const int ti = TrackIndex(it->second.marker);
+      if (ti >= 0 && tracks_[ti].marker >= 0) map.erase(it);  // its marker was seen without it
+    }
+  }
 }
 
 void MarkerTracker3d::ForgetIds() {

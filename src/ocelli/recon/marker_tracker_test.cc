@@ -191,6 +191,49 @@ TEST(MarkerTracker3d, TwelveCrossingMarkersCounted) {
   EXPECT_LT(rmse, 0.5);
 }
 
+// The 2-D trackers make mistakes; ground truth: the synthetic 2-D track ids. From
+// frame 30, (a) camera 1's 2-D track of marker 0 restarts with a new id, (b) camera 2's
+// 2-D tracks of markers 1 and 2 swap ids for good. Within two frame sets every marker is
+// triangulated from all 4 cameras again, with the ids it had.
+TEST(MarkerTracker3d, RecoversFromRestartedAndSwappedTwoDTracks) {
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  std::mt19937_64 rng(21);
+  MarkerTracker3d tracker(rig, MarkerTrackerOptions{});
+  std::map<int, int64_t> id_of;
+  std::vector<Marker3d> out;
+  for (int f = 0; f < 60; ++f) {
+    std::vector<Eigen::Vector3d> pts;
+    std::vector<int64_t> tids;
+    for (int k = 0; k < 3; ++k) {
+      pts.push_back(CirclePoint(k, f));
+      tids.push_back(k);
+    }
+    FrameSet fs = MakeSyntheticFrameSet(rig, pts, tids, f, f / kFps, SyntheticObservationOptions{}, &rng);
+    if (f >= 30) {
+      for (auto& o : fs.cameras[1].observations) {
+        if (o.track_id.value == 0) o.track_id = Track2dId(100);
+      }
+      for (auto& o : fs.cameras[2].observations) {
+        if (o.track_id.value == 1 || o.track_id.value == 2) o.track_id = Track2dId(3 - o.track_id.value);
+      }
+    }
+    tracker.Process(&fs, &out);
+    ASSERT_EQ(out.size(), 3u) << "frame " << f;
+    for (const Marker3d& m : out) {
+      int k = 0;
+      for (int j = 1; j < 3; ++j) {
+        if ((pts[j] - m.p_in_world).norm() < (pts[k] - m.p_in_world).norm()) k = j;
+      }
+      EXPECT_LT((pts[k] - m.p_in_world).norm(), 2.0);
+      if (f == 0) id_of[k] = m.id.value;
+      EXPECT_EQ(m.id.value, id_of[k]) << "frame " << f;
+      if (f < 30 || f >= 32) {
+        EXPECT_EQ(m.n_cameras, 4) << "frame " << f << " marker " << k;
+      }
+    }
+  }
+}
+
 TEST(MarkerTracker3d, AnnotatesMarkerIdsFromLearnedTracks) {
   const Rig rig = MakeRingRig(SyntheticRigOptions{});
   std::mt19937_64 rng(9);
