@@ -266,12 +266,10 @@ SceneInCam BuildScene(const Camera& cam, const std::vector<SphereInstance>& sphe
       p.c = cam.cam_from_world * (spheres[i].center_in_world + dt * spheres[i].velocity_mm_per_s);
       p.r = spheres[i].radius_mm;
       prims.push_back(p);
-      // The box of the union over the exposure: the first, the last and (to bound the
-      // path) the middle slice.
-      if (s == 0 || s == n_t - 1 || s == n_t / 2) {
-        std::optional<cv::Rect> b = SphereBoxInCam(cam, p.c, p.r);
-        if (b) boxes[i] = boxes[i] ? (*boxes[i] | *b) : *b;
-      }
+      // The box of the union over the exposure: every slice's box, so a curved path
+      // is covered too.
+      std::optional<cv::Rect> b = SphereBoxInCam(cam, p.c, p.r);
+      if (b) boxes[i] = boxes[i] ? (*boxes[i] | *b) : *b;
     }
     for (size_t j = 0; j < occluders.size(); ++j) {
       const Occluder& o = occluders[j];
@@ -292,8 +290,6 @@ SceneInCam BuildScene(const Camera& cam, const std::vector<SphereInstance>& sphe
       }
     }
   }
-  // Blurred boxes: the sphere may sweep a path wider than three samples show under
-  // distortion; the 2 px margin covers the mild distortions we simulate.
   scene.boxes.resize(boxes.size());
   for (size_t i = 0; i < boxes.size(); ++i) scene.boxes[i] = boxes[i] ? *boxes[i] : cv::Rect();
   return scene;

@@ -279,6 +279,9 @@ class Parser {
     Double(n, path, "noise_sigma", &r->noise_sigma, false);
     int64_t ss = r->supersamples_per_axis;
     Int(n, path, "supersamples_per_axis", &ss, false);
+    if (ok() && (ss < 1 || ss > 64)) {
+      return Fail(n["supersamples_per_axis"], Join(path, "supersamples_per_axis"), "must be in [1, 64]");
+    }
     r->supersamples_per_axis = static_cast<int>(ss);
     Double(n, path, "background", &r->background, false);
     Double(n, path, "foreground", &r->foreground, false);
@@ -319,6 +322,9 @@ class Parser {
     int64_t sx = s->board.squares_x, sy = s->board.squares_y;
     Int(n, path, "squares_x", &sx, false);
     Int(n, path, "squares_y", &sy, false);
+    if (ok() && (sx < 2 || sy < 2 || sx > 100 || sy > 100)) {
+      return Fail(n, path, "squares_x and squares_y must be in [2, 100]");
+    }
     s->board.squares_x = static_cast<int>(sx);
     s->board.squares_y = static_cast<int>(sy);
     Double(n, path, "square_mm", &s->board.square_mm, false);
