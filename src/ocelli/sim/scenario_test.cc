@@ -323,6 +323,25 @@ TEST(ScenarioTest, YamlErrorsNameFileLineAndKey) {
   EXPECT_NE(none.status().message().find("does_not_exist.yaml"), std::string::npos);
 }
 
+// Odd shapes of YAML are errors, never crashes or exceptions.
+TEST(ScenarioTest, OddYamlNeverThrows) {
+  const std::vector<std::string> texts = {
+      "bodies: 5\n", "render: [1]\n", "bodies: [{radius_mm: 10, trajectory: 7}]\n",
+      "? [a, b]\n: 1\n", "board: {poses: [{}]}\n", "occluders: [{shape: box}]\n",
+      "bodies: [{radius_mm: 10, markers: [a], trajectory: {type: static, position_mm: [0,0,0]}}]\n",
+      "fps: -3\nbodies: []\n", "[1, 2, 3]\n", "", "bodies: [{radius_mm: .nan}]\n",
+      "render: {supersamples_per_axis: 10000000000}\n", "board: {squares_x: -1, poses: []}\n",
+      "replay: {csv: [1]}\n", "bodies:\n  - radius_mm: 1\n    spin: {axis: [0, 0, 0], rad_per_s: 1}\n"};
+  for (const std::string& t : texts) {
+    Result<Scenario> r = Scenario();
+    EXPECT_NO_THROW(r = ParseScenarioYaml(t, "odd.yaml", "")) << t;
+    EXPECT_FALSE(r.ok()) << t;
+    if (!r.ok()) {
+      EXPECT_EQ(r.status().message().rfind("odd.yaml", 0), 0u) << r.status().message();
+    }
+  }
+}
+
 // Truth: a hand-made recording with irregular time stamps, a marker that leaves and one
 // that arrives; positions in between are the linear interpolation.
 TEST(ScenarioTest, ReplaysRecordedMotion) {
