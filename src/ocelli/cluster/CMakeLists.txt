@@ -1,9 +1,14 @@
-# The cluster: wire messages, CURVE security, transport, frame-set assembly, and the
-# node and main roles. The pipeline adapters (pipeline_cameras.*) are built when the
-# pipeline layer exists.
-set(OCELLI_CLUSTER_SRCS messages.cc security.cc transport.cc assembler.cc node.cc main_node.cc)
+# The cluster: wire messages, CURVE security, transport, frame-set assembly, the node
+# and main roles; with the pipeline layer also the pipeline's stages in those roles,
+# config files and running the roles (run.h), and child processes.
+set(OCELLI_CLUSTER_SRCS messages.cc security.cc transport.cc assembler.cc node.cc main_node.cc
+    process.cc)
 set(OCELLI_CLUSTER_DEPS ocelli_proto ocelli_util PkgConfig::ZMQ nlohmann_json::nlohmann_json
     opencv_core opencv_imgproc opencv_imgcodecs yaml-cpp Eigen3::Eigen)
+if(TARGET ocelli_pipeline AND TARGET ocelli_capture)
+  list(APPEND OCELLI_CLUSTER_SRCS pipeline_roles.cc config.cc run.cc)
+  list(APPEND OCELLI_CLUSTER_DEPS ocelli_pipeline ocelli_capture ocelli_sim ocelli_io)
+endif()
 ocelli_add_library(NAME cluster SRCS ${OCELLI_CLUSTER_SRCS} DEPS ${OCELLI_CLUSTER_DEPS})
 
 ocelli_add_test(NAME cluster/messages_test SRCS messages_test.cc DEPS ocelli_cluster)

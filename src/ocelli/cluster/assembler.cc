@@ -75,6 +75,8 @@ bool FrameSetAssembler::Add(CameraObservations observations, double time_s,
     }
     slot.set.last_sent_wall_ns = std::max(slot.set.last_sent_wall_ns, sent_wall_ns);
   }
+  // The scene time the cameras report is authoritative (the trigger only estimates it).
+  if (slot.received.empty()) slot.set.frame_set.time_s = time_s;
   slot.received.emplace(camera, std::move(observations));
   return true;
 }

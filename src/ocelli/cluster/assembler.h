@@ -52,7 +52,7 @@ class FrameSetAssembler {
 
   // Opens the set `sequence`, expecting `cameras`. Ignored if already open or released.
   void Open(int64_t sequence, double time_s, std::vector<CameraId> cameras, int64_t now_ns);
-  // Adds one camera's observations. If the set is not open yet and `open_with` is given
+  // Adds one camera's observations (the first one's time_s becomes the set's). If the set is not open yet and `open_with` is given
   // (free-running), it is opened with those cameras. Returns true if used.
   bool Add(CameraObservations observations, double time_s, int64_t sent_wall_ns,
            int64_t now_ns, const std::vector<CameraId>* open_with = nullptr);

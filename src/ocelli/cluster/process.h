@@ -1,0 +1,42 @@
+// Child processes of the `ocelli` binary (the demo's and the tests' nodes and mains):
+// started with fork + exec, killed by their parent's death (PR_SET_PDEATHSIG) so none
+// outlives a crashed demo or test, stopped by pid only.
+#pragma once
+
+#include <sys/types.h>
+
+#include <string>
+#include <vector>
+
+#include "ocelli/util/status.h"
+
+namespace ocelli {
+
+class ChildProcess {
+ public:
+  ChildProcess() = default;
+  ~ChildProcess();  // kills (SIGKILL) and reaps if still running
+  ChildProcess(ChildProcess&& other) noexcept;
+  ChildProcess& operator=(ChildProcess&& other) noexcept;
+
+  // argv[0] is the program path. stdout/stderr go to `log_path` (appended) if given.
+  static Result<ChildProcess> Spawn(const std::vector<std::string>& argv,
+                                    const std::string& log_path = "");
+  pid_t pid() const { return pid_; }
+  bool running();
+  // Sends `signal` (SIGTERM, SIGKILL, ...) to this child only.
+  void Signal(int signal);
+  // Waits up to timeout_s; returns the exit code, 128 + signal, or -1 on timeout.
+  int Wait(double timeout_s);
+  // Peak resident set size (VmHWM) while it runs, bytes; -1 if unknown.
+  int64_t PeakRssBytes() const;
+
+ private:
+  pid_t pid_ = -1;
+  int status_ = -1;
+};
+
+// Path of the running executable (/proc/self/exe).
+std::string SelfExecutable();
+
+}  // namespace ocelli
