@@ -21,7 +21,8 @@ std::function<int()> SetupSim(CLI::App* app) {
   app->add_flag("--list", a->list, "print the built-in scenarios, one per line");
   app->add_option("--scenario", a->scenario, "builtin:NAME or a scenario YAML file");
   app->add_option("--out", a->out, "output directory");
-  app->add_option("--frames", a->frames, "write at most N frames (default: the whole scenario)");
+  app->add_option("--frames", a->frames, "write at most N frames (default: the whole scenario)")
+      ->check(CLI::NonNegativeNumber);
   app->add_option("--seed", a->seed, "noise seed (default 1)");
   app->add_option("--fps", a->fps, "override the scenario's frame rate");
   return [a]() {
