@@ -1,5 +1,6 @@
 ocelli_add_library(NAME calib
   SRCS correspondences.cc calibration_result.cc zhang.cc tsai.cc board_detector.cc
+       rig_calibration.cc residual_plot.cc
   DEPS ocelli_camera ocelli_geometry ocelli_util Eigen3::Eigen Ceres::ceres
        nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs)
 
@@ -8,3 +9,5 @@ ocelli_add_test(NAME calib/zhang_test SRCS zhang_test.cc
 ocelli_add_test(NAME calib/tsai_test SRCS tsai_test.cc DEPS ocelli_calib)
 ocelli_add_test(NAME calib/board_detector_test SRCS board_detector_test.cc
   DEPS ocelli_calib ocelli_sim opencv_core opencv_imgcodecs)
+ocelli_add_test(NAME calib/rig_calibration_test SRCS rig_calibration_test.cc
+  DEPS ocelli_calib ocelli_sim opencv_core)
