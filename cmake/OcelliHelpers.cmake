@@ -3,7 +3,8 @@
 # ocelli_add_test(NAME <layer>/foo_test SRCS foo_test.cc DEPS ocelli_<layer> ...)
 #   Defines a GoogleTest executable registered in ctest as <layer>/foo_test.
 
-set(OCELLI_WARNINGS -Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
+# -Wno-restrict: GCC 12 reports false positives inside std::string at -O3 (GCC bug 105329).
+set(OCELLI_WARNINGS -Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers -Wno-restrict)
 if(OCELLI_WERROR)
   list(APPEND OCELLI_WARNINGS -Werror)
 endif()
