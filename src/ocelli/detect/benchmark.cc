@@ -1,0 +1,170 @@
+#include "ocelli/detect/benchmark.h"
+
+#include <chrono>
+#include <cmath>
+#include <functional>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "ocelli/detect/blob_detector.h"
+#include "ocelli/detect/hough_detector.h"
+#include "ocelli/detect/sphere_center.h"
+#include "ocelli/detect/synthetic.h"
+
+namespace ocelli {
+
+namespace {
+
+// Runs fn over the frames (cycling) until `seconds` have passed, at least one pass.
+double FramesPerSecond(int n_frames, double seconds, const std::function<void(int)>& fn) {
+  using Clock = std::chrono::steady_clock;
+  for (int i = 0; i < std::min(n_frames, 5); ++i) fn(i);  // warm-up (buffers, caches)
+  const auto t0 = Clock::now();
+  int64_t done = 0;
+  double elapsed = 0;
+  while (true) {
+    for (int i = 0; i < n_frames; ++i) fn(i);
+    done += n_frames;
+    elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (elapsed >= seconds) break;
+  }
+  return done / elapsed;
+}
+
+struct Accuracy {
+  double se = 0;
+  int64_t n = 0, truths = 0, matched = 0, false_pos = 0;
+  void Add(const std::vector<Eigen::Vector2d>& found, const std::vector<Eigen::Vector2d>& truth) {
+    std::vector<bool> used(found.size(), false);
+    for (const Eigen::Vector2d& t : truth) {
+      ++truths;
+      int best = -1;
+      double bd = 3.0;  // a match is within 3 px
+      for (size_t k = 0; k < found.size(); ++k) {
+        const double d = (found[k] - t).norm();
+        if (!used[k] && d < bd) {
+          bd = d;
+          best = static_cast<int>(k);
+        }
+      }
+      if (best < 0) continue;
+      used[best] = true;
+      ++matched;
+      se += bd * bd;
+      ++n;
+    }
+    for (bool u : used) false_pos += u ? 0 : 1;
+  }
+  double Rmse() const { return n ? std::sqrt(se / n) : -1; }
+  double Recall() const { return truths ? double(matched) / truths : 0; }
+};
+
+}  // namespace
+
+nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
+  SyntheticFramesOptions so;
+  so.seed = options.seed;
+  const Camera cam = SyntheticCamera(so);
+  const std::vector<SyntheticFrame> frames = RenderSyntheticFrames(cam, so, options.frames);
+  const int n = static_cast<int>(frames.size());
+  const int prev_threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+
+  BlobDetectorOptions bo;
+  bo.min_radius_px = so.min_radius_px - 1;
+  bo.max_radius_px = so.max_radius_px + 2;
+  HoughDetectorOptions ho;
+  ho.min_radius_px = bo.min_radius_px;
+  ho.max_radius_px = bo.max_radius_px;
+  BlobDetector blob(bo);
+  HoughDetector hough(ho);
+  std::vector<Detection> dets;
+  std::vector<cv::Vec3f> circles;
+  const int cv_min_r = static_cast<int>(std::floor(ho.min_radius_px));
+  const int cv_max_r = static_cast<int>(std::ceil(ho.max_radius_px));
+  auto opencv_hough = [&](const cv::Mat& img) {
+    // HOUGH_GRADIENT: Canny (high threshold param1) + gradient voting; param2 is the
+    // accumulator threshold, set as low as gives full recall on these frames.
+    cv::HoughCircles(img, circles, cv::HOUGH_GRADIENT, 1.0, 2.0 * cv_min_r, 100, 12, cv_min_r,
+                     cv_max_r);
+  };
+
+  // Accuracy pass (not timed).
+  Accuracy acc_fast, acc_blob, acc_hough, acc_cv;
+  int64_t fast_false = 0;
+  for (const SyntheticFrame& f : frames) {
+    std::vector<Eigen::Vector2d> proj, sil, found;
+    for (const auto& s : f.spheres) {
+      proj.push_back(s.projected_center_px);
+      sil.push_back(s.silhouette.centroid_px);
+    }
+    blob.Detect(f.image, &dets);
+    found.clear();
+    for (const auto& d : dets) found.push_back(d.uv_px);
+    acc_blob.Add(found, sil);
+    CorrectSphereCenters(cam, so.sphere_radius_mm, &dets);
+    found.clear();
+    for (const auto& d : dets) found.push_back(d.uv_px);
+    const int64_t fp_before = acc_fast.false_pos;
+    acc_fast.Add(found, proj);
+    fast_false += acc_fast.false_pos - fp_before;
+    hough.Detect(f.image, &dets);
+    CorrectSphereCenters(cam, so.sphere_radius_mm, &dets);
+    found.clear();
+    for (const auto& d : dets) found.push_back(d.uv_px);
+    acc_hough.Add(found, proj);
+    opencv_hough(f.image);
+    found.clear();
+    for (const auto& c : circles) found.emplace_back(c[0], c[1]);
+    acc_cv.Add(found, proj);
+  }
+
+  // Speed, one method after the other on the same frames.
+  const double secs = options.seconds;
+  volatile uint64_t sink = 0;
+  const double read_fps = FramesPerSecond(n, secs, [&](int i) {
+    const cv::Mat& img = frames[i].image;
+    uint64_t total = 0;
+    for (int y = 0; y < img.rows; ++y) {
+      const uint8_t* p = img.ptr<uint8_t>(y);
+      uint32_t row = 0;
+      for (int x = 0; x < img.cols; ++x) row += p[x];
+      total += row;
+    }
+    sink = sink + total;
+  });
+  const double fast_fps = FramesPerSecond(n, secs, [&](int i) { blob.Detect(frames[i].image, &dets); });
+  const double hough_fps = FramesPerSecond(n, secs, [&](int i) { hough.Detect(frames[i].image, &dets); });
+  const double cv_fps = FramesPerSecond(n, secs, [&](int i) { opencv_hough(frames[i].image); });
+  cv::setNumThreads(prev_threads);
+
+  nlohmann::json j;
+  j["frames"] = n;
+  j["image_width_px"] = so.width;
+  j["image_height_px"] = so.height;
+  j["spheres_per_frame"] = so.spheres_per_frame;
+  j["radius_range_px"] = {so.min_radius_px, so.max_radius_px};
+  j["noise_sigma_grey"] = so.noise_sigma;
+  j["threads"] = 1;
+  j["detect_frames_per_s"] = fast_fps;
+  j["hough_frames_per_s"] = hough_fps;
+  j["opencv_hough_frames_per_s"] = cv_fps;
+  j["read_pass_frames_per_s"] = read_fps;
+  j["speedup_vs_opencv_hough"] = fast_fps / cv_fps;
+  j["speedup_vs_hough"] = fast_fps / hough_fps;
+  j["read_pass_ratio"] = read_fps / fast_fps;
+  j["center_rmse_px"] = acc_fast.Rmse();
+  j["blob_center_rmse_px"] = acc_blob.Rmse();
+  j["hough_center_rmse_px"] = acc_hough.Rmse();
+  j["opencv_center_rmse_px"] = acc_cv.Rmse();
+  j["recall"] = acc_fast.Recall();
+  j["hough_recall"] = acc_hough.Recall();
+  j["opencv_recall"] = acc_cv.Recall();
+  j["false_per_1000_frames"] = 1000.0 * fast_false / n;
+  j["hough_false_per_1000_frames"] = 1000.0 * acc_hough.false_pos / n;
+  j["opencv_false_per_1000_frames"] = 1000.0 * acc_cv.false_pos / n;
+  return j;
+}
+
+}  // namespace ocelli

@@ -1,0 +1,613 @@
+#include "ocelli/detect/blob_detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Eigenvalues>
+
+#include "ocelli/detect/ellipse_fit.h"
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+
+namespace {
+
+constexpr int kChunk = 32;  // bytes per vectorised max (two SSE2 / one AVX2 register)
+
+// Max of a full chunk: a fixed trip count the compiler turns into pmaxub.
+inline uint8_t ChunkMax(const uint8_t* p) {
+  uint8_t m = 0;
+  for (int i = 0; i < kChunk; ++i) m = std::max(m, p[i]);
+  return m;
+}
+
+inline uint8_t SpanMax(const uint8_t* p, int n) {
+  uint8_t m = 0;
+  for (int i = 0; i < n; ++i) m = std::max(m, p[i]);
+  return m;
+}
+
+// Sum of x and x^2 over the integers in [x0, x1).
+inline double SumX(int x0, int x1) { return 0.5 * (x1 - x0) * (double(x0) + x1 - 1); }
+inline double SumX2(int x0, int x1) {
+  auto f = [](double m) { return m * (m + 1) * (2 * m + 1) / 6.0; };
+  return f(x1 - 1) - f(x0 - 1);
+}
+
+inline int32_t Find(std::vector<int32_t>& parent, int32_t i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];  // path halving
+    i = parent[i];
+  }
+  return i;
+}
+
+inline void Union(std::vector<int32_t>& parent, int32_t a, int32_t b) {
+  a = Find(parent, a);
+  b = Find(parent, b);
+  if (a == b) return;
+  if (a < b) {
+    parent[b] = a;
+  } else {
+    parent[a] = b;
+  }
+}
+
+// Median and MAD of a 256-bin histogram.
+void MedianMad(const uint32_t* hist, double* median, double* mad) {
+  uint64_t total = 0;
+  for (int i = 0; i < 256; ++i) total += hist[i];
+  if (total == 0) {
+    *median = 0;
+    *mad = 0;
+    return;
+  }
+  const uint64_t half = (total + 1) / 2;
+  uint64_t acc = 0;
+  int med = 0;
+  for (; med < 256; ++med) {
+    acc += hist[med];
+    if (acc >= half) break;
+  }
+  acc = hist[med];
+  int d = 0;
+  while (acc < half && d < 256) {
+    ++d;
+    if (med - d >= 0) acc += hist[med - d];
+    if (med + d < 256) acc += hist[med + d];
+  }
+  *median = med;
+  *mad = d;
+}
+
+inline double Bilinear(const cv::Mat& img, double u, double v, bool* inside) {
+  const int x0 = static_cast<int>(std::floor(u)), y0 = static_cast<int>(std::floor(v));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= img.cols || y0 + 1 >= img.rows) {
+    *inside = false;
+    return 0;
+  }
+  const double fx = u - x0, fy = v - y0;
+  const uint8_t* r0 = img.ptr<uint8_t>(y0) + x0;
+  const uint8_t* r1 = img.ptr<uint8_t>(y0 + 1) + x0;
+  return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+}
+
+}  // namespace
+
+void BlobDetectorOptions::Check() const {
+  OCELLI_CHECK_MSG(fixed_threshold >= 0 && fixed_threshold < 255, "fixed_threshold " << fixed_threshold);
+  OCELLI_CHECK_MSG(auto_k_sigma >= 0, "auto_k_sigma " << auto_k_sigma);
+  OCELLI_CHECK_MSG(min_contrast > 0 && min_contrast < 255, "min_contrast " << min_contrast);
+  OCELLI_CHECK_MSG(sample_step >= 1, "sample_step " << sample_step);
+  OCELLI_CHECK_MSG(adaptive_tile_px >= kChunk && adaptive_tile_px % kChunk == 0,
+                   "adaptive_tile_px must be a positive multiple of 32: " << adaptive_tile_px);
+  OCELLI_CHECK_MSG(min_radius_px >= 1 && max_radius_px > min_radius_px,
+                   "radius range [" << min_radius_px << ", " << max_radius_px << "]");
+  OCELLI_CHECK_MSG(min_roundness > 0 && min_roundness <= 1, "min_roundness " << min_roundness);
+  OCELLI_CHECK_MSG(merged_min_area_factor >= 1, "merged_min_area_factor " << merged_min_area_factor);
+  OCELLI_CHECK_MSG(window_margin_px >= 1, "window_margin_px " << window_margin_px);
+  OCELLI_CHECK_MSG(saturation_fraction <= 1, "saturation_fraction " << saturation_fraction);
+  OCELLI_CHECK_MSG(centroid_iterations >= 1, "centroid_iterations " << centroid_iterations);
+  OCELLI_CHECK_MSG(max_runs > 0 && max_detections > 0, "max_runs / max_detections");
+}
+
+BlobDetector::BlobDetector(const BlobDetectorOptions& options) : options_(options) {
+  options_.Check();
+  histogram_.assign(256, 0);
+}
+
+int BlobDetector::TileThreshold(int x, int y) const {
+  return tile_threshold_[(y / tile_px_) * tiles_x_ + (x / tile_px_)];
+}
+
+void BlobDetector::ComputeThresholds(const cv::Mat& image) {
+  const int W = image.cols, H = image.rows, step = options_.sample_step;
+  const bool adaptive = options_.threshold_mode == ThresholdMode::kAdaptive;
+  tile_px_ = adaptive ? options_.adaptive_tile_px : std::max(W, H) + kChunk;
+  tiles_x_ = (W + tile_px_ - 1) / tile_px_;
+  tiles_y_ = (H + tile_px_ - 1) / tile_px_;
+  const int n_tiles = tiles_x_ * tiles_y_;
+  tile_threshold_.assign(n_tiles, 255);
+  tile_background_.assign(n_tiles, 0);
+
+  // Whole-frame sample: the background is the median grey; the noise comes from the
+  // differences of horizontal neighbours (sigma = 1.4826 * median|d| / sqrt(2)), which a
+  // smooth background (a ramp, vignetting) leaves alone.
+  std::fill(histogram_.begin(), histogram_.end(), 0);
+  diff_histogram_.assign(256, 0);
+  for (int y = step / 2; y < H; y += step) {
+    const uint8_t* p = image.ptr<uint8_t>(y);
+    for (int x = step / 2; x + 1 < W; x += step) {
+      ++histogram_[p[x]];
+      ++diff_histogram_[std::abs(int(p[x + 1]) - int(p[x]))];
+    }
+  }
+  double median = 0, mad = 0, diff_median = 0;
+  MedianMad(histogram_.data(), &median, &mad);
+  MedianMad(diff_histogram_.data(), &diff_median, &mad);
+  noise_sigma_ = 1.4826 * diff_median / std::sqrt(2.0);
+  stats_.background = median;
+  stats_.noise_sigma = noise_sigma_;
+  const double offset = std::max(options_.auto_k_sigma * noise_sigma_, options_.min_contrast);
+
+  auto clamp_threshold = [](double t) {
+    return static_cast<uint8_t>(std::clamp(std::lround(std::floor(t)), 0L, 254L));
+  };
+  if (options_.threshold_mode == ThresholdMode::kFixed) {
+    std::fill(tile_threshold_.begin(), tile_threshold_.end(),
+              static_cast<uint8_t>(options_.fixed_threshold));
+    std::fill(tile_background_.begin(), tile_background_.end(), median);
+    stats_.threshold = options_.fixed_threshold;
+    return;
+  }
+  if (!adaptive) {
+    std::fill(tile_threshold_.begin(), tile_threshold_.end(), clamp_threshold(median + offset));
+    std::fill(tile_background_.begin(), tile_background_.end(), median);
+    stats_.threshold = median + offset;
+    return;
+  }
+  // Adaptive: the median of each tile's sample. A marker can fill a tile and lift its
+  // median; such a tile (median above the lowest of its 3x3 neighbours by more than half
+  // the offset) takes that lowest neighbour's background instead. An even ramp keeps
+  // each tile's own median.
+  std::vector<double>& med = tile_background_;
+  std::vector<uint32_t>& h = tile_histogram_;
+  h.resize(256);
+  for (int ty = 0; ty < tiles_y_; ++ty) {
+    for (int tx = 0; tx < tiles_x_; ++tx) {
+      std::fill(h.begin(), h.end(), 0);
+      const int x_end = std::min(W, (tx + 1) * tile_px_), y_end = std::min(H, (ty + 1) * tile_px_);
+      for (int y = ty * tile_px_ + step / 2; y < y_end; y += step) {
+        const uint8_t* p = image.ptr<uint8_t>(y);
+        for (int x = tx * tile_px_ + step / 2; x < x_end; x += step) ++h[p[x]];
+      }
+      double m = 0, d = 0;
+      MedianMad(h.data(), &m, &d);
+      med[ty * tiles_x_ + tx] = m;
+    }
+  }
+  std::vector<double>& low = tile_low_;
+  low.resize(n_tiles);
+  for (int ty = 0; ty < tiles_y_; ++ty) {
+    for (int tx = 0; tx < tiles_x_; ++tx) {
+      double m = 255;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x = tx + dx, y = ty + dy;
+          if (x < 0 || y < 0 || x >= tiles_x_ || y >= tiles_y_) continue;
+          m = std::min(m, med[y * tiles_x_ + x]);
+        }
+      }
+      const double own = med[ty * tiles_x_ + tx];
+      low[ty * tiles_x_ + tx] = own > m + 0.5 * offset ? m : own;
+    }
+  }
+  for (int i = 0; i < n_tiles; ++i) tile_threshold_[i] = clamp_threshold(low[i] + offset);
+  med.swap(low);  // tile_background_ now holds the backgrounds used
+  low = med;
+  std::nth_element(low.begin(), low.begin() + n_tiles / 2, low.end());
+  stats_.threshold = low[n_tiles / 2] + offset;
+}
+
+void BlobDetector::ExtractRuns(const cv::Mat& image) {
+  const int W = image.cols, H = image.rows;
+  runs_.clear();
+  row_begin_.resize(H + 1);
+  stats_.gave_up = false;
+  const int full_chunks = W / kChunk;
+  for (int y = 0; y < H; ++y) {
+    row_begin_[y] = static_cast<int32_t>(runs_.size());
+    const uint8_t* p = image.ptr<uint8_t>(y);
+    const uint8_t* tthr = &tile_threshold_[(y / tile_px_) * tiles_x_];
+    int open = -1;  // start of the run being built, -1 if none
+    for (int c = 0; c <= full_chunks; ++c) {
+      const int x0 = c * kChunk;
+      const int n = std::min(kChunk, W - x0);
+      if (n <= 0) break;
+      const uint8_t t = tthr[x0 / tile_px_];
+      const uint8_t m = (n == kChunk) ? ChunkMax(p + x0) : SpanMax(p + x0, n);
+      if (m <= t) {
+        if (open >= 0) {
+          runs_.push_back({open, x0, y});
+          open = -1;
+        }
+        continue;
+      }
+      for (int x = x0; x < x0 + n; ++x) {
+        const bool bright = p[x] > t;
+        if (bright && open < 0) {
+          open = x;
+        } else if (!bright && open >= 0) {
+          runs_.push_back({open, x, y});
+          open = -1;
+        }
+      }
+    }
+    if (open >= 0) runs_.push_back({open, W, y});
+    if (static_cast<int>(runs_.size()) > options_.max_runs) {
+      stats_.gave_up = true;
+      runs_.clear();
+      std::fill(row_begin_.begin(), row_begin_.end(), 0);
+      return;
+    }
+  }
+  row_begin_[H] = static_cast<int32_t>(runs_.size());
+}
+
+void BlobDetector::LabelRuns() {
+  const int n = static_cast<int>(runs_.size());
+  parent_.resize(n);
+  for (int i = 0; i < n; ++i) parent_[i] = i;
+  const int H = static_cast<int>(row_begin_.size()) - 1;
+  for (int y = 1; y < H; ++y) {
+    int i = row_begin_[y - 1];
+    const int i_end = row_begin_[y];
+    int j = row_begin_[y];
+    const int j_end = row_begin_[y + 1];
+    // 8-connectivity: [a.x0, a.x1) and [b.x0, b.x1) touch when a.x0 <= b.x1 and
+    // b.x0 <= a.x1 (x1 exclusive, so diagonal neighbours count).
+    while (i < i_end && j < j_end) {
+      const Run& a = runs_[i];
+      const Run& b = runs_[j];
+      if (a.x1 < b.x0) {
+        ++i;
+        continue;
+      }
+      if (b.x1 < a.x0) {
+        ++j;
+        continue;
+      }
+      Union(parent_, i, j);
+      if (a.x1 < b.x1) {
+        ++i;
+      } else {
+        ++j;
+      }
+    }
+  }
+  comp_of_root_.assign(n, -1);
+  comps_.clear();
+  for (int k = 0; k < n; ++k) {
+    const int32_t root = Find(parent_, k);
+    int32_t& ci = comp_of_root_[root];
+    const Run& r = runs_[k];
+    if (ci < 0) {
+      ci = static_cast<int32_t>(comps_.size());
+      Component c;
+      c.x_min = r.x0;
+      c.x_max = r.x1 - 1;
+      c.y_min = c.y_max = r.y;
+      comps_.push_back(c);
+    }
+    Component& c = comps_[ci];
+    const double len = r.x1 - r.x0, sx = SumX(r.x0, r.x1), y = r.y;
+    c.area += len;
+    c.sx += sx;
+    c.sy += len * y;
+    c.sxx += SumX2(r.x0, r.x1);
+    c.syy += len * y * y;
+    c.sxy += sx * y;
+    c.x_min = std::min(c.x_min, r.x0);
+    c.x_max = std::max(c.x_max, r.x1 - 1);
+    c.y_min = std::min(c.y_min, r.y);
+    c.y_max = std::max(c.y_max, r.y);
+  }
+}
+
+Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c,
+                                              double r0, double r1) const {
+  // Least-squares plane b0 + gx (x - cx) + gy (y - cy) through the ring
+  // r0 <= |p - c| < r1, leaving out pixels above the threshold (other markers): a
+  // background gradient under the blob would otherwise pull the centroid towards its
+  // bright side. A constant if the ring is too one-sided for a plane (the border), the
+  // tile background if it is empty.
+  const int W = image.cols, H = image.rows;
+  const int y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - r1)));
+  const int y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + r1)));
+  const double r0s = r0 * r0, r1s = r1 * r1;
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+  for (int y = y_lo; y <= y_hi; ++y) {
+    const double dy = y - c.y();
+    const double half = std::sqrt(std::max(0.0, r1s - dy * dy));
+    const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
+    const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
+    const uint8_t* p = image.ptr<uint8_t>(y);
+    const int t = TileThreshold(std::clamp(static_cast<int>(c.x()), 0, W - 1), y);
+    for (int x = x_lo; x <= x_hi; ++x) {
+      const double dx = x - c.x();
+      if (dx * dx + dy * dy < r0s) continue;
+      if (p[x] > t) continue;
+      const Eigen::Vector3d row(1.0, dx, dy);
+      ata += row * row.transpose();
+      atb += row * static_cast<double>(p[x]);
+    }
+  }
+  const double n = ata(0, 0);
+  if (n < 1) {
+    const int tx = std::clamp(static_cast<int>(c.x()), 0, W - 1) / tile_px_;
+    const int ty = std::clamp(static_cast<int>(c.y()), 0, H - 1) / tile_px_;
+    return Eigen::Vector3d(tile_background_[ty * tiles_x_ + tx], 0, 0);
+  }
+  // A full ring has mean dx, dy = 0 and spread r^2 / 2 per axis; ask for a good part of it.
+  const double spread = 0.25 * r0s * n;
+  const Eigen::Vector3d mean_only(atb(0) / n, 0, 0);
+  if (ata(1, 1) < spread || ata(2, 2) < spread) return mean_only;
+  const Eigen::Vector3d plane = ata.ldlt().solve(atb);
+  if (!plane.allFinite()) return mean_only;
+  // Keep the gradient only where it is significant against the pixel noise (chi^2 of
+  // the two slopes > 16): on a flat background a fitted plane only adds noise
+  // (measured: centre RMSE 0.011 instead of 0.009 px).
+  const double s2 = std::max(noise_sigma_ * noise_sigma_, 0.25);
+  const double chi2 = (plane(1) * plane(1) * ata(1, 1) + plane(2) * plane(2) * ata(2, 2)) / s2;
+  return chi2 > 16.0 ? plane : mean_only;
+}
+
+BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image, const Component& comp) const {
+  const int W = image.cols, H = image.rows;
+  Refined out;
+  Eigen::Vector2d c(comp.sx / comp.area, comp.sy / comp.area);
+  double r = std::sqrt(comp.area / std::numbers::pi) + 0.5;
+  double cov_xx = 0, cov_yy = 0, cov_xy = 0;
+  for (int it = 0; it < options_.centroid_iterations; ++it) {
+    const double rw = r + options_.window_margin_px;
+    const Eigen::Vector3d plane = LocalBackground(image, c, rw, rw + 2.0);
+    const double b = plane(0);
+    // Core level: mean of the inner half of the blob.
+    double core_sum = 0;
+    int core_n = 0;
+    const double rc = std::max(1.0, 0.5 * r);
+    {
+      const int y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rc)));
+      const int y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rc)));
+      for (int y = y_lo; y <= y_hi; ++y) {
+        const double dy = y - c.y();
+        const double half = std::sqrt(std::max(0.0, rc * rc - dy * dy));
+        const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
+        const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
+        const uint8_t* p = image.ptr<uint8_t>(y);
+        for (int x = x_lo; x <= x_hi; ++x) core_sum += p[x];
+        core_n += std::max(0, x_hi - x_lo + 1);
+      }
+    }
+    const double core = core_n > 0 ? core_sum / core_n : b + options_.min_contrast;
+    const double contrast = std::max(core - b, 1.0);
+    const float sat = options_.saturation_fraction > 0
+                          ? static_cast<float>(options_.saturation_fraction * contrast)
+                          : 1e30f;
+    const double unit = options_.saturation_fraction > 0 ? sat : contrast;
+    // Weighted sums over the disc window, coordinates relative to the integer centre
+    // so float accumulation per row stays exact enough.
+    const int cx = static_cast<int>(std::lround(c.x())), cy = static_cast<int>(std::lround(c.y()));
+    out.window_clipped = c.x() - rw < -0.5 || c.y() - rw < -0.5 || c.x() + rw > W - 0.5 ||
+                         c.y() + rw > H - 0.5;
+    const int y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rw)));
+    const int y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rw)));
+    double s0 = 0, s1x = 0, s1y = 0, s2xx = 0, s2yy = 0, s2xy = 0;
+    // Background plane in the integer-centred frame: b(x, y) = b_row + gx * (x - cx).
+    const float gx = static_cast<float>(plane(1));
+    for (int y = y_lo; y <= y_hi; ++y) {
+      const double dy = y - c.y();
+      const double half = std::sqrt(std::max(0.0, rw * rw - dy * dy));
+      const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
+      const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
+      const uint8_t* p = image.ptr<uint8_t>(y);
+      const float bf = static_cast<float>(plane(0) + plane(1) * (cx - c.x()) + plane(2) * dy);
+      float w0 = 0, w1 = 0, w2 = 0;
+      // Vectorisable: no branches, float accumulators.
+      for (int x = x_lo; x <= x_hi; ++x) {
+        const float fx = static_cast<float>(x - cx);
+        const float w = std::min(static_cast<float>(p[x]) - bf - gx * fx, sat);
+        w0 += w;
+        w1 += w * fx;
+        w2 += w * fx * fx;
+      }
+      const double ry = y - cy;
+      s0 += w0;
+      s1x += w1;
+      s1y += w0 * ry;
+      s2xx += w2;
+      s2yy += w0 * ry * ry;
+      s2xy += w1 * ry;
+    }
+    if (s0 <= 0) return out;
+    const double mx = s1x / s0, my = s1y / s0;
+    c = Eigen::Vector2d(cx + mx, cy + my);
+    cov_xx = s2xx / s0 - mx * mx;
+    cov_yy = s2yy / s0 - my * my;
+    cov_xy = s2xy / s0 - mx * my;
+    r = std::sqrt(s0 / unit / std::numbers::pi);
+    out.contrast = contrast;
+  }
+  // Roundness from the eigenvalues of the weighted covariance.
+  const double tr = cov_xx + cov_yy;
+  const double det = cov_xx * cov_yy - cov_xy * cov_xy;
+  const double disc = std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
+  const double l1 = 0.5 * tr + disc, l2 = std::max(0.0, 0.5 * tr - disc);
+  if (l1 <= 0) return out;
+  out.center = c;
+  out.radius = r;
+  out.roundness = std::sqrt(l2 / l1);
+  out.minor_radius = 2.0 * std::sqrt(l2);  // a disc of radius r has variance r^2 / 4
+  out.ok = std::isfinite(c.x()) && std::isfinite(c.y()) && std::isfinite(r);
+  return out;
+}
+
+bool BlobDetector::RefineEdgeEllipse(const cv::Mat& image, Refined* r) const {
+  const double rw = r->radius + options_.window_margin_px;
+  const double b = LocalBackground(image, r->center, rw, rw + 2.0)(0);
+  const double rim = options_.saturation_fraction > 0 ? options_.saturation_fraction * r->contrast
+                                                      : r->contrast;
+  const double level = b + 0.5 * rim;
+  const int n_rays = std::clamp(static_cast<int>(2 * std::numbers::pi * r->radius), 12, 128);
+  edge_points_.clear();
+  const double step = 0.25;
+  for (int k = 0; k < n_rays; ++k) {
+    const double th = 2 * std::numbers::pi * k / n_rays;
+    const Eigen::Vector2d dir(std::cos(th), std::sin(th));
+    double prev_v = -1, prev_rho = 0;
+    bool inside = true;
+    for (double rho = r->radius + 2.0; rho >= std::max(0.5, r->radius - 2.0); rho -= step) {
+      const Eigen::Vector2d p = r->center + rho * dir;
+      const double v = Bilinear(image, p.x(), p.y(), &inside);
+      if (!inside) break;
+      if (prev_v >= 0 && prev_v < level && v >= level) {
+        const double t = (level - prev_v) / (v - prev_v);
+        edge_points_.push_back(r->center + (prev_rho + t * (rho - prev_rho)) * dir);
+        break;
+      }
+      prev_v = v;
+      prev_rho = rho;
+    }
+  }
+  if (static_cast<int>(edge_points_.size()) < std::max(6, n_rays * 3 / 4)) return false;
+  const std::optional<Ellipse> e = FitEllipse(edge_points_);
+  if (!e) return false;
+  if ((e->center - r->center).norm() > 1.0) return false;
+  r->center = e->center;
+  r->radius = std::sqrt(e->semi_major * e->semi_minor);
+  r->roundness = e->semi_minor / e->semi_major;
+  return true;
+}
+
+void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detections) {
+  OCELLI_CHECK_MSG(image.type() == CV_8UC1, "BlobDetector wants CV_8UC1, got type " << image.type());
+  OCELLI_CHECK(detections != nullptr);
+  detections->clear();
+  stats_ = BlobDetectorStats();
+  if (image.empty()) return;
+  const int W = image.cols, H = image.rows;
+  if (runs_.capacity() == 0) {
+    // Sized once for a busy frame (8 runs per row), so ordinary frames never grow them.
+    const size_t n = std::min<size_t>(options_.max_runs + 1, 8 * static_cast<size_t>(H) + 1024);
+    runs_.reserve(n);
+    parent_.reserve(n);
+    comp_of_root_.reserve(n);
+    comps_.reserve(1024);
+    edge_points_.reserve(256);
+  }
+  ComputeThresholds(image);
+  ExtractRuns(image);
+  stats_.num_runs = static_cast<int>(runs_.size());
+  if (stats_.gave_up) return;
+  LabelRuns();
+  stats_.num_components = static_cast<int>(comps_.size());
+
+  const double pi = std::numbers::pi;
+  const double area_min = 0.5 * pi * options_.min_radius_px * options_.min_radius_px;
+  const double area_max = 4.0 * pi * options_.max_radius_px * options_.max_radius_px;
+  const double noise = std::max(noise_sigma_, 0.5);
+  for (const Component& comp : comps_) {
+    if (comp.area < area_min || comp.area > area_max) {
+      ++stats_.num_rejected;
+      continue;
+    }
+    Refined ref = RefineCentroid(image, comp);
+    if (!ref.ok) {
+      ++stats_.num_rejected;
+      continue;
+    }
+    const bool round = ref.roundness >= options_.min_roundness;
+    if (round && options_.center_method == BlobCenterMethod::kEdgeEllipseFit) {
+      RefineEdgeEllipse(image, &ref);  // keeps the centroid if the fit fails
+    }
+    const bool touches_border =
+        comp.x_min == 0 || comp.y_min == 0 || comp.x_max == W - 1 || comp.y_max == H - 1;
+    // The anti-aliased rim reaches about one pixel beyond the blob's radius.
+    const double reach = ref.radius + 1.0;
+    const bool clipped = touches_border || ref.center.x() - reach < -0.5 ||
+                         ref.center.y() - reach < -0.5 || ref.center.x() + reach > W - 0.5 ||
+                         ref.center.y() + reach > H - 0.5;
+    bool merged = false;
+    if (!round) {
+      const double minor_area = pi * ref.minor_radius * ref.minor_radius;
+      if (comp.area >= options_.merged_min_area_factor * minor_area &&
+          ref.minor_radius >= options_.min_radius_px && ref.minor_radius <= options_.max_radius_px) {
+        merged = true;
+      } else if (!clipped) {
+        ++stats_.num_rejected;
+        continue;
+      }
+    }
+    if (!merged && (ref.radius < options_.min_radius_px || ref.radius > options_.max_radius_px)) {
+      if (!(clipped && ref.radius < options_.max_radius_px)) {
+        ++stats_.num_rejected;
+        continue;
+      }
+    }
+    if ((clipped && !options_.report_clipped) || (merged && !options_.report_merged)) continue;
+    Detection d;
+    d.uv_px = ref.center;
+    d.radius_px = ref.radius;
+    const double q_round =
+        std::clamp((ref.roundness - options_.min_roundness) / (1.0 - options_.min_roundness + 1e-12),
+                   0.0, 1.0);
+    const double q_contrast = ref.contrast / (ref.contrast + 10.0 * noise);
+    d.score = merged ? 0.25 * q_contrast : (0.5 + 0.5 * q_round) * q_contrast;
+    if (clipped) d.score *= 0.5;
+    d.clipped = clipped;
+    d.merged = merged;
+    detections->push_back(d);
+    if (static_cast<int>(detections->size()) >= options_.max_detections) break;
+  }
+}
+
+std::string_view ThresholdModeName(ThresholdMode m) {
+  switch (m) {
+    case ThresholdMode::kFixed: return "fixed";
+    case ThresholdMode::kAuto: return "auto";
+    case ThresholdMode::kAdaptive: return "adaptive";
+  }
+  return "?";
+}
+
+bool ThresholdModeFromName(std::string_view name, ThresholdMode* m) {
+  for (ThresholdMode t : {ThresholdMode::kFixed, ThresholdMode::kAuto, ThresholdMode::kAdaptive}) {
+    if (name == ThresholdModeName(t)) {
+      *m = t;
+      return true;
+    }
+  }
+  return false;
+}
+
+std::string_view BlobCenterMethodName(BlobCenterMethod m) {
+  switch (m) {
+    case BlobCenterMethod::kWeightedCentroid: return "centroid";
+    case BlobCenterMethod::kEdgeEllipseFit: return "ellipse";
+  }
+  return "?";
+}
+
+bool BlobCenterMethodFromName(std::string_view name, BlobCenterMethod* m) {
+  for (BlobCenterMethod t : {BlobCenterMethod::kWeightedCentroid, BlobCenterMethod::kEdgeEllipseFit}) {
+    if (name == BlobCenterMethodName(t)) {
+      *m = t;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace ocelli

@@ -1,0 +1,181 @@
+// The default (fast) sphere detector: threshold, run-length connected components over
+// the bright pixels only, and a sub-pixel centre per blob.
+//
+// Why not the papers' circular Hough transform (hough_detector.h) on the hot path: the
+// CHT touches every pixel several times (gradients, votes over a radius range) while the
+// markers cover well under 1 % of a frame. Here the frame is read once, 32 bytes at a
+// time (a vectorised max per chunk); only chunks holding a pixel above the threshold are
+// scanned for runs, and only the pixels around each blob are read again for the centre.
+//
+// Pipeline per frame:
+//   1. threshold T: fixed, automatic (background median + noise from a sparse sample of
+//      the frame) or adaptive (the same per 64x64 tile, the lowest neighbouring tile's
+//      background so a large marker does not raise its own tile's threshold);
+//   2. runs of pixels > T per row, joined into 8-connected components by union-find
+//      (Haralick-Shapiro run-length labelling); area, bounding box, moments per component;
+//   3. per component within the size range: the sub-pixel centre (see BlobCenterMethod)
+//      over a disc window around the blob, the radius, the roundness (minor/major axis
+//      ratio from the second moments), a score;
+//   4. flags: `clipped` when the blob or its window touches the image border (its centre
+//      would be biased: the caller decides), `merged` when a blob is too elongated for one
+//      sphere but has the area of several (touching spheres).
+//
+// Pixel convention: the centre of pixel (col, row) is (u, v) = (col, row).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "ocelli/detect/detection.h"
+#include "ocelli/detect/sphere_detector.h"
+
+namespace ocelli {
+
+enum class ThresholdMode {
+  kFixed,     // pixels > fixed_threshold
+  kAuto,      // pixels > background + max(k_sigma * noise, min_contrast), whole frame
+  kAdaptive,  // the same per tile (uneven background, vignetting)
+};
+
+enum class BlobCenterMethod {
+  // Intensity-weighted centroid over a disc window around the blob, the local
+  // background (a ring outside the window) subtracted and no clipping of the weights,
+  // so noise stays unbiased. For an anti-aliased disc this is its area centroid, the
+  // quantity sphere_center.h corrects exactly. Measured best on rendered frames (see
+  // docs/detection.md), the default.
+  kWeightedCentroid,
+  // Sub-pixel edge points (half-level crossings along rays from the centroid) and a
+  // direct least-squares ellipse fit (Fitzgibbon et al. 1999, Halir-Flusser form).
+  // Less sensitive to uneven shading (lit balls), noisier on small blobs.
+  kEdgeEllipseFit,
+};
+
+struct BlobDetectorOptions {
+  ThresholdMode threshold_mode = ThresholdMode::kAuto;
+  // kFixed: grey level; pixels strictly above it are bright.
+  int fixed_threshold = 60;
+  // kAuto / kAdaptive: threshold = background + max(auto_k_sigma * noise_sigma,
+  // min_contrast). Background: the median of a sparse sample (every sample_step-th
+  // pixel of every sample_step-th row); noise: from the differences of horizontal
+  // neighbours at the same places (blind to smooth background changes).
+  double auto_k_sigma = 8.0;
+  double min_contrast = 20.0;
+  int sample_step = 8;
+  // kAdaptive: tile side in pixels (a multiple of 32).
+  int adaptive_tile_px = 64;
+
+  // Accepted radius range of one sphere's image, pixels.
+  double min_radius_px = 3.0;
+  double max_radius_px = 40.0;
+  // Minor/major axis ratio from the second moments. A sphere 20 degrees off the optical
+  // axis images as an ellipse of ratio about cos(20 deg) = 0.94; two touching equal
+  // discs give 0.45.
+  double min_roundness = 0.75;
+  // A blob rounder than min_roundness is one sphere; one less round but with an area of
+  // at least merged_min_area_factor discs of its minor radius is flagged `merged`
+  // (touching spheres); anything else is rejected.
+  double merged_min_area_factor = 1.5;
+  // Report clipped / merged blobs (flagged) rather than dropping them.
+  bool report_clipped = true;
+  bool report_merged = true;
+
+  BlobCenterMethod center_method = BlobCenterMethod::kWeightedCentroid;
+  // The centre window is a disc of radius (blob radius + window_margin_px): it must hold
+  // the anti-aliased rim (one pixel) and some background.
+  double window_margin_px = 2.5;
+  // > 0: weights (grey - background) are clamped at saturation_fraction * (core -
+  // background), core = the mean grey of the blob's inner half, so a limb-darkened or
+  // shaded blob weighs like a flat disc. Measured slightly worse than no clamping on the
+  // simulator's retro-reflective markers (0.0118 vs 0.0094 px RMSE), hence off (0).
+  double saturation_fraction = 0;
+  // Refinement passes of the centroid (the window is re-centred each time).
+  int centroid_iterations = 2;
+
+  // Safety caps: a frame with more runs than this (a light pointed at the camera, a
+  // white frame) is given up (no detections) instead of taking unbounded time.
+  int max_runs = 200000;
+  int max_detections = 512;
+
+  // Throws CheckError naming the field if a value is out of range.
+  void Check() const;
+};
+
+// Per-frame figures, for diagnostics and tests.
+struct BlobDetectorStats {
+  double background = 0;   // grey level (kAuto/kFixed: whole frame; kAdaptive: median tile)
+  double noise_sigma = 0;  // grey levels
+  double threshold = 0;    // kAdaptive: median tile threshold
+  int num_runs = 0;
+  int num_components = 0;
+  int num_rejected = 0;    // components outside the size range or not round
+  bool gave_up = false;    // more than max_runs runs
+};
+
+class BlobDetector final : public SphereDetector {
+ public:
+  explicit BlobDetector(const BlobDetectorOptions& options = {});
+
+  void Detect(const cv::Mat& image, std::vector<Detection>* detections) override;
+  std::string_view Name() const override { return "fast"; }
+
+  const BlobDetectorOptions& options() const { return options_; }
+  const BlobDetectorStats& last_stats() const { return stats_; }
+
+ private:
+  struct Run {
+    int32_t x0, x1, y;  // [x0, x1) on row y
+  };
+  struct Component {
+    double area = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    int x_min = 0, x_max = 0, y_min = 0, y_max = 0;
+  };
+  struct Refined {
+    Eigen::Vector2d center = Eigen::Vector2d::Zero();
+    double radius = 0;
+    double roundness = 0;
+    double minor_radius = 0;
+    double contrast = 0;
+    bool window_clipped = false;
+    bool ok = false;
+  };
+
+  void ComputeThresholds(const cv::Mat& image);
+  void ExtractRuns(const cv::Mat& image);
+  void LabelRuns();
+  Refined RefineCentroid(const cv::Mat& image, const Component& c) const;
+  bool RefineEdgeEllipse(const cv::Mat& image, Refined* r) const;
+  // (b0, gx, gy): the background plane around c, b = b0 + gx (x - cx) + gy (y - cy).
+  Eigen::Vector3d LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c, double r0,
+                                  double r1) const;
+  int TileThreshold(int x, int y) const;
+
+  BlobDetectorOptions options_;
+  BlobDetectorStats stats_;
+  // Work buffers, reused frame after frame.
+  std::vector<Run> runs_;
+  std::vector<int32_t> row_begin_;   // index of the first run of each row (+1 sentinel)
+  std::vector<int32_t> parent_;      // union-find over runs
+  std::vector<int32_t> comp_of_root_;
+  std::vector<Component> comps_;
+  std::vector<uint32_t> histogram_;
+  std::vector<uint32_t> diff_histogram_;
+  std::vector<uint8_t> tile_threshold_;  // per tile (all tiles equal unless kAdaptive)
+  std::vector<double> tile_background_;
+  std::vector<uint32_t> tile_histogram_;
+  std::vector<double> tile_low_;
+  int tiles_x_ = 0, tiles_y_ = 0, tile_px_ = 0;
+  mutable std::vector<Eigen::Vector2d> edge_points_;
+  double noise_sigma_ = 0;
+};
+
+std::string_view ThresholdModeName(ThresholdMode m);
+bool ThresholdModeFromName(std::string_view name, ThresholdMode* m);
+std::string_view BlobCenterMethodName(BlobCenterMethod m);
+bool BlobCenterMethodFromName(std::string_view name, BlobCenterMethod* m);
+
+}  // namespace ocelli

@@ -1,0 +1,492 @@
+// Detector tests on frames rendered by the simulator (sim/render.h). Ground truth per
+// sphere (synthetic.h): its projected centre (the camera model applied to the 3-D
+// centre) and its silhouette's area centroid (the exact cone integral of
+// sphere_center.h, itself checked here against the analytic pinhole conic).
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <new>
+#include <random>
+#include <sstream>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "ocelli/camera/rig.h"
+#include "ocelli/detect/blob_detector.h"
+#include "ocelli/detect/ellipse_fit.h"
+#include "ocelli/detect/folder_detection.h"
+#include "ocelli/detect/frame_set_detector.h"
+#include "ocelli/detect/hough_detector.h"
+#include "ocelli/detect/sphere_center.h"
+#include "ocelli/detect/synthetic.h"
+#include "ocelli/util/check.h"
+
+// The replacement operator new/delete below pair malloc and free themselves; GCC cannot
+// see that through inlined allocators.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+// Counts heap allocations, to check that the fast detector allocates nothing per frame
+// after warm-up.
+static std::atomic<int64_t> g_allocations{0};
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace ocelli {
+namespace {
+
+struct Score {
+  int truths = 0, matched = 0, false_pos = 0, clipped = 0;
+  double se = 0;
+  int n_err = 0;
+  double Rmse() const { return std::sqrt(se / std::max(n_err, 1)); }
+  double Recall() const { return truths ? double(matched) / truths : 0; }
+};
+
+// Matches detections to truth (nearest within 2 px). With `correct`, detections get the
+// sphere-centre correction and are compared with the projected centres, otherwise
+// with the silhouette centroids.
+Score Evaluate(SphereDetector& det, const Camera& cam, const std::vector<SyntheticFrame>& frames,
+               bool correct, double radius_mm) {
+  Score s;
+  std::vector<Detection> out;
+  for (const SyntheticFrame& f : frames) {
+    det.Detect(f.image, &out);
+    if (correct) CorrectSphereCenters(cam, radius_mm, &out);
+    std::vector<bool> used(out.size(), false);
+    for (const SyntheticSphere& t : f.spheres) {
+      ++s.truths;
+      const Eigen::Vector2d truth = correct ? t.projected_center_px : t.silhouette.centroid_px;
+      int best = -1;
+      double bd = 2.0;
+      for (size_t k = 0; k < out.size(); ++k) {
+        const double d = (out[k].uv_px - truth).norm();
+        if (d < bd && !used[k]) {
+          bd = d;
+          best = static_cast<int>(k);
+        }
+      }
+      if (best < 0) continue;
+      used[best] = true;
+      ++s.matched;
+      if (out[best].clipped) ++s.clipped;
+      s.se += bd * bd;
+      ++s.n_err;
+    }
+    for (bool u : used) s.false_pos += u ? 0 : 1;
+  }
+  return s;
+}
+
+// The test set of the issue: noise sigma = 2, radii 4-25 px, 3 spheres a frame, the
+// papers' camera with mild distortion. 300 frames = 900 spheres.
+const std::vector<SyntheticFrame>& StandardFrames(Camera* cam) {
+  static SyntheticFramesOptions o;
+  static const Camera c = SyntheticCamera(o);
+  static const std::vector<SyntheticFrame> frames = RenderSyntheticFrames(c, o, 300);
+  *cam = c;
+  return frames;
+}
+
+BlobDetectorOptions StandardBlobOptions() {
+  BlobDetectorOptions o;
+  o.min_radius_px = 3;
+  o.max_radius_px = 27;
+  return o;
+}
+
+TEST(BlobDetector, AccuracyRecallAndFalseDetectionsOnRenderedFrames) {
+  Camera cam;
+  const auto& frames = StandardFrames(&cam);
+  BlobDetector det(StandardBlobOptions());
+  const Score raw = Evaluate(det, cam, frames, false, 10);
+  const Score cor = Evaluate(det, cam, frames, true, 10);
+  std::printf("fast: recall %d/%d, false %d in %zu frames, rmse vs silhouette %.4f px, "
+              "corrected vs projected centre %.4f px\n",
+              cor.matched, cor.truths, cor.false_pos, frames.size(), raw.Rmse(), cor.Rmse());
+  EXPECT_GE(cor.Recall(), 0.999);
+  // <= 1 false detection per 1000 frames: none in 300.
+  EXPECT_EQ(cor.false_pos, 0);
+  EXPECT_EQ(cor.clipped, 0);
+  EXPECT_LE(cor.Rmse(), 0.05);
+  EXPECT_LE(raw.Rmse(), 0.05);
+}
+
+TEST(BlobDetector, EllipseFitCentreIsSelectableAndAccurate) {
+  Camera cam;
+  const auto& frames = StandardFrames(&cam);
+  BlobDetectorOptions o = StandardBlobOptions();
+  o.center_method = BlobCenterMethod::kEdgeEllipseFit;
+  BlobDetector det(o);
+  const std::vector<SyntheticFrame> sub(frames.begin(), frames.begin() + 100);
+  const Score cor = Evaluate(det, cam, sub, true, 10);
+  std::printf("fast/ellipse: recall %d/%d, corrected rmse %.4f px\n", cor.matched, cor.truths,
+              cor.Rmse());
+  EXPECT_GE(cor.Recall(), 0.999);
+  EXPECT_LE(cor.Rmse(), 0.05);
+}
+
+TEST(HoughDetector, AccuracyAndRecallOnRenderedFrames) {
+  Camera cam;
+  const auto& frames = StandardFrames(&cam);
+  HoughDetectorOptions o;
+  o.min_radius_px = 3;
+  o.max_radius_px = 27;
+  HoughDetector det(o);
+  const std::vector<SyntheticFrame> sub(frames.begin(), frames.begin() + 100);
+  const Score cor = Evaluate(det, cam, sub, true, 10);
+  std::printf("hough (CHT): recall %d/%d, false %d, corrected rmse %.4f px\n", cor.matched,
+              cor.truths, cor.false_pos, cor.Rmse());
+  EXPECT_GE(cor.Recall(), 0.99);
+  EXPECT_LE(cor.false_pos, 1);
+  EXPECT_LE(cor.Rmse(), 0.1);
+}
+
+// Truth: the analytic image conic of a sphere in a pinhole camera, C = K^-T Q K^-1 with
+// Q = c c^T - (|c|^2 - R^2) I (the tangent cone); its centre is -A^-1 b.
+Eigen::Vector2d AnalyticEllipseCentre(const Camera& cam, const Eigen::Vector3d& c, double r) {
+  const Eigen::Matrix3d K = cam.CalibrationMatrix();
+  const Eigen::Matrix3d Q = c * c.transpose() - (c.squaredNorm() - r * r) * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d Kinv = K.inverse();
+  const Eigen::Matrix3d C = Kinv.transpose() * Q * Kinv;
+  return -C.topLeftCorner<2, 2>().inverse() * C.topRightCorner<2, 1>();
+}
+
+// The papers' rig: 640x480, f = 1190 px, a 20 mm sphere at 1.2 m seen in the image corner.
+TEST(SphereCenter, CornerBiasOfThePapersRigIsRemovedExactly) {
+  SyntheticFramesOptions o;
+  o.distortion = false;
+  const Camera pinhole = SyntheticCamera(o);
+  o.distortion = true;
+  const Camera distorted = SyntheticCamera(o);
+  const double R = 10, D = 1200;
+  for (const Camera* cam : {&pinhole, &distorted}) {
+    for (const Eigen::Vector2d& corner : {Eigen::Vector2d(15, 15), Eigen::Vector2d(624, 15),
+                                         Eigen::Vector2d(15, 464), Eigen::Vector2d(624, 464)}) {
+      const Eigen::Vector2d xy = cam->CamFromImg(corner);
+      const Eigen::Vector3d c = D * Eigen::Vector3d(xy.x(), xy.y(), 1).normalized();
+      const Eigen::Vector2d proj = cam->ImgFromCam(c);
+      const auto sil = ProjectSphereSilhouette(*cam, c, R);
+      ASSERT_TRUE(sil.has_value());
+      const double raw_bias = (sil->centroid_px - proj).norm();
+      if (cam == &pinhole) {
+        // The Green-integral silhouette centroid is the analytic conic's centre.
+        EXPECT_LT((sil->centroid_px - AnalyticEllipseCentre(*cam, c, R)).norm(), 1e-7);
+        EXPECT_GT(raw_bias, 0.025);  // the bias is real: about 0.03 px at the corner
+      }
+      EXPECT_GT(raw_bias, 0.01);
+      const Result<SphereCenterResult> r = CorrectSphereCenter(*cam, R, sil->centroid_px, sil->radius_px);
+      ASSERT_TRUE(r.ok()) << r.status().message();
+      EXPECT_LT((r->uv_px - proj).norm(), 1e-6) << "raw bias " << raw_bias;
+      EXPECT_NEAR(r->distance_mm, D, 1e-3);
+      std::printf("%s corner (%.0f, %.0f): raw bias %.4f px, after correction %.1e px\n",
+                  cam == &pinhole ? "pinhole" : "distorted", corner.x(), corner.y(), raw_bias,
+                  (r->uv_px - proj).norm());
+    }
+  }
+}
+
+// On rendered, noisy frames: the mean error at each image corner after detection and
+// correction (the residual bias) is <= 0.005 px, where the uncorrected mean is > 0.01.
+// Positions jitter by +-3 px so pixel-phase errors average out and only bias remains.
+TEST(SphereCenter, ResidualBiasAtImageCornersOnRenderedFrames) {
+  SyntheticFramesOptions o;
+  const Camera cam = SyntheticCamera(o);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> jit(-3.0, 3.0);
+  RenderOptions ro;
+  ro.noise_sigma = 2;
+  const double R = 10, D = 1200;
+  BlobDetector det(StandardBlobOptions());
+  for (int corner = 0; corner < 4; ++corner) {
+    Eigen::Vector2d sum_raw = Eigen::Vector2d::Zero(), sum_cor = Eigen::Vector2d::Zero();
+    int n = 0;
+    for (int i = 0; i < 60; ++i) {
+      const double u = (corner % 2 ? o.width - 1 - 20 : 20) + jit(rng);
+      const double v = (corner / 2 ? o.height - 1 - 20 : 20) + jit(rng);
+      const Eigen::Vector2d xy = cam.CamFromImg(Eigen::Vector2d(u, v));
+      const Eigen::Vector3d c = D * Eigen::Vector3d(xy.x(), xy.y(), 1).normalized();
+      const SyntheticFrame f = RenderSyntheticFrame(cam, {c}, R, ro, &rng);
+      std::vector<Detection> d;
+      det.Detect(f.image, &d);
+      ASSERT_EQ(d.size(), 1u);
+      ASSERT_FALSE(d[0].clipped);
+      const Eigen::Vector2d p = f.spheres[0].projected_center_px;
+      sum_raw += d[0].uv_px - p;
+      ASSERT_EQ(CorrectSphereCenters(cam, R, &d), 1);
+      sum_cor += d[0].uv_px - p;
+      ++n;
+    }
+    const Eigen::Vector2d raw = sum_raw / n, cor = sum_cor / n;
+    std::printf("corner %d: mean error raw (%.4f, %.4f) px, corrected (%.4f, %.4f) px\n", corner,
+                raw.x(), raw.y(), cor.x(), cor.y());
+    EXPECT_GT(raw.norm(), 0.01);
+    EXPECT_LE(cor.norm(), 0.005);
+  }
+}
+
+TEST(BlobDetector, FlagsSpheresClippedByTheBorder) {
+  SyntheticFramesOptions o;
+  const Camera cam = SyntheticCamera(o);
+  RenderOptions ro;
+  ro.noise_sigma = 2;
+  std::mt19937_64 rng(3);
+  const double R = 10, D = 600;  // ~20 px radius
+  auto centre_at = [&](double u, double v) {
+    const Eigen::Vector2d xy = cam.CamFromImg(Eigen::Vector2d(u, v));
+    return Eigen::Vector3d(D * Eigen::Vector3d(xy.x(), xy.y(), 1).normalized());
+  };
+  // Half outside the left border, a third outside the bottom, and one fully inside.
+  const SyntheticFrame f =
+      RenderSyntheticFrame(cam, {centre_at(2, 200), centre_at(300, 472), centre_at(320, 150)}, R, ro, &rng);
+  BlobDetector det(StandardBlobOptions());
+  std::vector<Detection> d;
+  det.Detect(f.image, &d);
+  int clipped = 0, clean = 0;
+  for (const Detection& x : d) {
+    if (x.clipped) {
+      ++clipped;
+    } else {
+      ++clean;
+      EXPECT_LT((x.uv_px - f.spheres[2].silhouette.centroid_px).norm(), 0.05);
+    }
+  }
+  EXPECT_EQ(clipped, 2);
+  EXPECT_EQ(clean, 1);
+  // Dropped on request.
+  BlobDetectorOptions no = StandardBlobOptions();
+  no.report_clipped = false;
+  BlobDetector det2(no);
+  det2.Detect(f.image, &d);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_FALSE(d[0].clipped);
+}
+
+TEST(BlobDetector, FlagsTouchingSpheresAsMerged) {
+  SyntheticFramesOptions o;
+  const Camera cam = SyntheticCamera(o);
+  RenderOptions ro;
+  ro.noise_sigma = 2;
+  std::mt19937_64 rng(5);
+  // Two 20 mm spheres 20.5 mm apart at 1 m (about 12 px radius, touching images), and
+  // one alone.
+  const Eigen::Vector3d a(-10.25, 0, 1000), b(10.25, 0, 1000), c(150, 80, 1000);
+  const SyntheticFrame f = RenderSyntheticFrame(cam, {a, b, c}, 10, ro, &rng);
+  BlobDetector det(StandardBlobOptions());
+  std::vector<Detection> d;
+  det.Detect(f.image, &d);
+  ASSERT_EQ(d.size(), 2u);
+  int merged = 0;
+  for (const Detection& x : d) {
+    if (x.merged) {
+      ++merged;
+      const Eigen::Vector2d mid = 0.5 * (f.spheres[0].projected_center_px + f.spheres[1].projected_center_px);
+      EXPECT_LT((x.uv_px - mid).norm(), 1.0);
+      EXPECT_LT(x.score, 0.5);
+    } else {
+      EXPECT_LT((x.uv_px - f.spheres[2].silhouette.centroid_px).norm(), 0.05);
+    }
+  }
+  EXPECT_EQ(merged, 1);
+}
+
+TEST(BlobDetector, RejectsShapesThatAreNotSpheres) {
+  cv::Mat img(480, 640, CV_8UC1, cv::Scalar(12));
+  cv::rectangle(img, cv::Rect(100, 100, 80, 4), cv::Scalar(230), cv::FILLED);  // a bar
+  cv::rectangle(img, cv::Rect(300, 300, 2, 2), cv::Scalar(230), cv::FILLED);   // a speck
+  cv::rectangle(img, cv::Rect(400, 50, 150, 150), cv::Scalar(230), cv::FILLED); // too big
+  cv::circle(img, cv::Point(500, 400), 10, cv::Scalar(230), cv::FILLED);        // a sphere
+  BlobDetector det(StandardBlobOptions());
+  std::vector<Detection> d;
+  det.Detect(img, &d);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_NEAR(d[0].uv_px.x(), 500, 0.05);
+  EXPECT_NEAR(d[0].uv_px.y(), 400, 0.05);
+  EXPECT_NEAR(d[0].radius_px, 10.5, 0.5);
+}
+
+TEST(BlobDetector, ThresholdModes) {
+  Camera cam;
+  const auto& frames = StandardFrames(&cam);
+  const std::vector<SyntheticFrame> sub(frames.begin(), frames.begin() + 50);
+  // Fixed threshold.
+  BlobDetectorOptions fixed = StandardBlobOptions();
+  fixed.threshold_mode = ThresholdMode::kFixed;
+  fixed.fixed_threshold = 40;
+  BlobDetector df(fixed);
+  const Score sf = Evaluate(df, cam, sub, true, 10);
+  EXPECT_GE(sf.Recall(), 0.999);
+  EXPECT_LE(sf.Rmse(), 0.05);
+  // Adaptive, on frames with a strong background ramp (vignetting-like: 12 .. 92 grey):
+  // a global threshold set from the median would cut the bright side.
+  std::vector<SyntheticFrame> ramp = sub;
+  for (SyntheticFrame& f : ramp) {
+    cv::Mat bg(f.image.size(), CV_8UC1);
+    for (int x = 0; x < bg.cols; ++x) bg.col(x).setTo(cv::Scalar(80.0 * x / bg.cols));
+    cv::Mat sum;
+    cv::add(f.image, bg, sum);  // a new image: the shared frames stay as they are
+    f.image = sum;
+  }
+  BlobDetectorOptions ad = StandardBlobOptions();
+  ad.threshold_mode = ThresholdMode::kAdaptive;
+  BlobDetector da(ad);
+  const Score sa = Evaluate(da, cam, ramp, false, 10);
+  EXPECT_GE(sa.Recall(), 0.999);
+  EXPECT_LE(sa.Rmse(), 0.05);
+  EXPECT_EQ(sa.false_pos, 0);
+  BlobDetector dauto(StandardBlobOptions());
+  const Score sg = Evaluate(dauto, cam, ramp, false, 10);
+  EXPECT_GT(sg.false_pos + (sg.truths - sg.matched), sa.false_pos + (sa.truths - sa.matched));
+}
+
+TEST(BlobDetector, NoAllocationPerFrameAfterWarmUp) {
+  Camera cam;
+  const auto& frames = StandardFrames(&cam);
+  BlobDetector det(StandardBlobOptions());
+  std::vector<Detection> d;
+  d.reserve(64);
+  for (int i = 0; i < 20; ++i) det.Detect(frames[i].image, &d);  // warm-up
+  const int64_t before = g_allocations.load();
+  for (int i = 20; i < 120; ++i) det.Detect(frames[i].image, &d);
+  EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+TEST(FrameSetDetector, ParallelCamerasGiveTheSequentialResult) {
+  Camera cam;
+  const auto& frames = StandardFrames(&cam);
+  FrameSetDetector fsd(4, DetectMethod::kFast, StandardBlobOptions(), {}, 4);
+  EXPECT_EQ(fsd.num_threads(), 4);
+  std::vector<BlobDetector> seq(4, BlobDetector(StandardBlobOptions()));
+  std::vector<std::vector<Detection>> par;
+  std::vector<Detection> one;
+  for (int set = 0; set < 20; ++set) {
+    std::vector<cv::Mat> images;
+    for (int k = 0; k < 4; ++k) images.push_back(frames[set * 4 + k].image);
+    images[3] = (set % 5 == 0) ? cv::Mat() : images[3];  // a camera without an image
+    fsd.DetectFrameSet(images, &par);
+    ASSERT_EQ(par.size(), 4u);
+    for (int k = 0; k < 4; ++k) {
+      if (images[k].empty()) {
+        EXPECT_TRUE(par[k].empty());
+        continue;
+      }
+      seq[k].Detect(images[k], &one);
+      ASSERT_EQ(par[k].size(), one.size());
+      for (size_t i = 0; i < one.size(); ++i) EXPECT_EQ(par[k][i].uv_px, one[i].uv_px);
+    }
+  }
+  // A bad image in one camera is a CheckError raised in the caller.
+  std::vector<cv::Mat> bad(4, frames[0].image);
+  bad[2] = cv::Mat(10, 10, CV_32F, cv::Scalar(0));
+  EXPECT_THROW(fsd.DetectFrameSet(bad, &par), CheckError);
+}
+
+TEST(EllipseFit, RecoversAnEllipseAndACircle) {
+  std::vector<Eigen::Vector2d> pts;
+  for (int k = 0; k < 40; ++k) {
+    const double t = 2 * M_PI * k / 40;
+    const Eigen::Vector2d p(8 * std::cos(t), 5 * std::sin(t));
+    const double a = 0.3;
+    pts.emplace_back(100 + std::cos(a) * p.x() - std::sin(a) * p.y(),
+                     50 + std::sin(a) * p.x() + std::cos(a) * p.y());
+  }
+  const auto e = FitEllipse(pts);
+  ASSERT_TRUE(e.has_value());
+  EXPECT_NEAR(e->center.x(), 100, 1e-9);
+  EXPECT_NEAR(e->center.y(), 50, 1e-9);
+  EXPECT_NEAR(e->semi_major, 8, 1e-9);
+  EXPECT_NEAR(e->semi_minor, 5, 1e-9);
+  std::vector<Eigen::Vector2d> arc;
+  for (int k = 0; k < 20; ++k) {
+    const double t = M_PI * k / 20;  // half a circle only
+    arc.emplace_back(3 + 7 * std::cos(t), -2 + 7 * std::sin(t));
+  }
+  const auto c = FitCircle(arc);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_NEAR(c->center.x(), 3, 1e-9);
+  EXPECT_NEAR(c->center.y(), -2, 1e-9);
+  EXPECT_NEAR(c->radius, 7, 1e-9);
+}
+
+TEST(FolderDetection, DetectsAFolderAndReportsBadImagesByName) {
+  namespace fs = std::filesystem;
+  Camera cam;
+  const auto& frames = StandardFrames(&cam);
+  const fs::path dir = fs::temp_directory_path() / ("ocelli_detect_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "cam0");
+  fs::create_directories(dir / "cam1");
+  char name[32];
+  for (int f = 0; f < 3; ++f) {
+    std::snprintf(name, sizeof(name), "%06d.png", f);
+    cv::imwrite((dir / "cam0" / name).string(), frames[f].image);
+    cv::imwrite((dir / "cam1" / name).string(), frames[3 + f].image);
+  }
+  std::ofstream(dir / "cam1" / "000003.png") << "not a png";
+  cv::imwrite((dir / "cam0" / "000003.png").string(), cv::Mat(100, 100, CV_8UC1, cv::Scalar(0)));
+  Rig rig;
+  Camera c1 = cam;
+  c1.camera_id = CameraId(1);
+  rig.cameras = {cam, c1};
+  ASSERT_TRUE(WriteRig((dir / "rig.yaml").string(), rig).ok());
+
+  FolderDetectionOptions o;
+  o.in_dir = dir.string();
+  o.out_csv = (dir / "det.csv").string();
+  o.blob = StandardBlobOptions();
+  o.rig_path = (dir / "rig.yaml").string();
+  o.sphere_radius_mm = 10;
+  const Result<FolderDetectionSummary> s = DetectFolder(o);
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  EXPECT_EQ(s->num_cameras, 2);
+  EXPECT_EQ(s->num_frames, 4);
+  EXPECT_EQ(s->images_read, 6);
+  EXPECT_EQ(s->images_failed, 2);
+  ASSERT_EQ(s->errors.size(), 2u);
+  std::string all = s->errors[0] + "\n" + s->errors[1];
+  EXPECT_NE(all.find("cam1/000003.png: cannot read"), std::string::npos) << all;
+  EXPECT_NE(all.find("cam0/000003.png: size 100x100, expected 640x480"), std::string::npos) << all;
+  EXPECT_EQ(s->detections, 18);
+  EXPECT_EQ(s->corrected, 18);
+  // Rows: frame,camera,u,v,r,score, corrected centres = the projected centres.
+  std::ifstream in(o.out_csv);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "frame,camera,u_px,v_px,radius_px,score");
+  int rows = 0;
+  double worst = 0;
+  while (std::getline(in, line)) {
+    long long frame, camera;
+    double u, v, r, score;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lld,%lld,%lf,%lf,%lf,%lf", &frame, &camera, &u, &v, &r, &score), 6);
+    const SyntheticFrame& truth = frames[camera == 0 ? frame : 3 + frame];
+    double best = 1e9;
+    for (const auto& t : truth.spheres) best = std::min(best, (t.projected_center_px - Eigen::Vector2d(u, v)).norm());
+    worst = std::max(worst, best);
+    ++rows;
+  }
+  EXPECT_EQ(rows, 18);
+  EXPECT_LT(worst, 0.1);
+  // Bad options are an error, not a crash.
+  FolderDetectionOptions bad = o;
+  bad.sphere_radius_mm = 0;
+  EXPECT_FALSE(DetectFolder(bad).ok());
+  bad = o;
+  bad.in_dir = (dir / "missing").string();
+  EXPECT_EQ(DetectFolder(bad).status().code(), StatusCode::kNotFound);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace ocelli
