@@ -14,6 +14,7 @@ std::string MarkerTrackerOptions::Validate() const {
   if (!(e = correspondence.Validate()).empty()) os << "correspondence: " << e;
   else if (!(e = reconstruction.Validate()).empty()) os << "reconstruction: " << e;
   else if (!(e = motion.Validate()).empty()) os << "motion: " << e;
+  else if (confirm_frames < 1) os << "confirm_frames must be >= 1 (got " << confirm_frames << ")";
   else if (max_coast_frames < 0) os << "max_coast_frames must be >= 0 (got " << max_coast_frames << ")";
   else if (!(reacquire_distance_mm >= 0))
     os << "reacquire_distance_mm must be >= 0 (got " << reacquire_distance_mm << ")";
@@ -121,6 +122,7 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
     if (tr.marker >= 0) {
       tr.filter.Update(markers[tr.marker].p_in_world, t);
       tr.missed = 0;
+      ++tr.seen;
     } else {
       tr.filter.Coast(t);
       ++tr.missed;
@@ -132,15 +134,19 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
     markers[k].id = MarkerId(next_id_++);
     tracks_.push_back(Track{markers[k].id,
                             ConstantAccelerationFilter3d(options_.motion, markers[k].p_in_world, t),
-                            0, k});
+                            0, 1, k});
   }
-  std::erase_if(tracks_, [this](const Track& tr) { return tr.missed > options_.max_coast_frames; });
+  std::erase_if(tracks_, [this](const Track& tr) {
+    return tr.missed > options_.max_coast_frames ||
+           (tr.missed > 0 && tr.seen < options_.confirm_frames);
+  });
 
   LearnIds(*frame_set);
   if (frames_ % 16 == 0) ForgetIds();
 
   out->clear();
   for (const Track& tr : tracks_) {
+    if (tr.seen < options_.confirm_frames) continue;
     if (tr.marker >= 0) {
       out->push_back(markers[tr.marker]);
     } else if (options_.output_coasting) {

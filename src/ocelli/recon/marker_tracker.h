@@ -42,6 +42,10 @@ struct MarkerTrackerOptions {
   ConstantAccelerationOptions motion = ConstantAccelerationOptions::ForMillimetres();
   // A track not reconstructed keeps its id this many frame sets, then ends.
   int max_coast_frames = 15;
+  // A new track is output from its confirm_frames-th consecutive frame set on; a track
+  // not yet confirmed ends at its first miss. 1: at once. 2 removes almost all ghosts
+  // (false detections that happen to meet in 3 cameras) at one frame set of delay.
+  int confirm_frames = 1;
   // Output coasting tracks (predicted = true, position = prediction, n_cameras = 0).
   bool output_coasting = false;
   // A new marker takes the id of an unseen track when it is within
@@ -84,6 +88,7 @@ class MarkerTracker3d {
     MarkerId id;
     ConstantAccelerationFilter3d filter;
     int missed = 0;   // consecutive frame sets not reconstructed
+    int seen = 1;     // frame sets reconstructed
     int marker = -1;  // this frame set: index into the reconstruction's markers, or -1
   };
   struct IdEntry {

@@ -234,6 +234,53 @@ TEST(MarkerTracker3d, RecoversFromRestartedAndSwappedTwoDTracks) {
   }
 }
 
+// 3 markers and 10 false detections per camera per frame set (ground truth: the
+// markers). All markers found with stable ids; ghost markers (outputs farther than 5 mm
+// from every truth) counted and bounded.
+TEST(MarkerTracker3d, ClutterMakesFewGhosts) {
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  for (int confirm : {1, 2}) {
+  std::mt19937_64 rng(31);
+  MarkerTrackerOptions options;
+  options.confirm_frames = confirm;
+  MarkerTracker3d tracker(rig, options);
+  SyntheticObservationOptions so;
+  so.clutter_per_camera = 10;
+  std::map<int, int64_t> id_of;
+  int ghosts = 0, found = 0, switches = 0;
+  std::vector<Marker3d> out;
+  for (int f = 0; f < 200; ++f) {
+    std::vector<Eigen::Vector3d> pts;
+    std::vector<int64_t> tids;
+    for (int k = 0; k < 3; ++k) {
+      pts.push_back(CirclePoint(k, f));
+      tids.push_back(k);
+    }
+    FrameSet fs = MakeSyntheticFrameSet(rig, pts, tids, f, f / kFps, so, &rng);
+    tracker.Process(&fs, &out);
+    for (const Marker3d& m : out) {
+      int k = -1;
+      for (int j = 0; j < 3; ++j) {
+        if ((pts[j] - m.p_in_world).norm() < 5.0) k = j;
+      }
+      if (k < 0) {
+        ++ghosts;
+        continue;
+      }
+      ++found;
+      if (id_of.count(k) && id_of[k] != m.id.value) ++switches;
+      id_of[k] = m.id.value;
+    }
+  }
+  std::printf("3 markers + 10 clutter detections per camera, 200 frames, confirm_frames %d: "
+              "found %d/600, %d ghost marker-frames, %d id switches\n", confirm, found, ghosts,
+              switches);
+  EXPECT_GE(found, 600 - 3 * (confirm - 1));  // the first frame set waits for confirmation
+  EXPECT_EQ(switches, 0);
+  EXPECT_LE(ghosts, confirm == 1 ? 20 : 2);  // < 0.1 per frame set; ~0 when confirmed
+  }
+}
+
 TEST(MarkerTracker3d, AnnotatesMarkerIdsFromLearnedTracks) {
   const Rig rig = MakeRingRig(SyntheticRigOptions{});
   std::mt19937_64 rng(9);

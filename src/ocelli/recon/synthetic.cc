@@ -110,6 +110,15 @@ FrameSet MakeSyntheticFrameSet(const Rig& rig, std::span<const Eigen::Vector3d> 
       o.track_id = Track2dId(track_ids[k]);
       co.observations.push_back(o);
     }
+    std::uniform_real_distribution<double> uu(0.0, cam.width - 1.0), uv(0.0, cam.height - 1.0);
+    for (int k = 0; k < options.clutter_per_camera; ++k) {
+      Observation2d o;
+      o.uv_px = Eigen::Vector2d(uu(*rng), uv(*rng));
+      o.radius_px = 5.0;
+      o.score = 0.5;
+      o.track_id = Track2dId(1000000000 + (sequence * rig.cameras.size() + c) * options.clutter_per_camera + k);
+      co.observations.push_back(o);
+    }
     if (options.shuffle) std::shuffle(co.observations.begin(), co.observations.end(), *rng);
     fs.cameras.push_back(std::move(co));
   }

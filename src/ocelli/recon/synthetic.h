@@ -43,6 +43,9 @@ struct SyntheticObservationOptions {
   bool shuffle = true;    // randomise the order of observations within a camera
   // Points outside the image (or behind the camera) are not observed.
   bool clip_to_image = true;
+  // False detections per camera, uniform over the image, each with a 2-D track id of
+  // its own (>= 1'000'000'000, new every frame set): reflections, noise blobs.
+  int clutter_per_camera = 0;
 };
 
 // One frame set: marker k at points[k] seen by every camera that sees it (and is not
