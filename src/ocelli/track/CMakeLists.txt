@@ -13,3 +13,4 @@ if(TARGET ocelli_sim AND TARGET ocelli_detect)
   ocelli_add_test(NAME track/scenario_tracking_test SRCS scenario_tracking_test.cc
     DEPS ocelli_track ocelli_sim ocelli_detect)
 endif()
+ocelli_add_test(NAME track/benchmark_test SRCS benchmark_test.cc DEPS ocelli_track)
