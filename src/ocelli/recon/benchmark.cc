@@ -37,13 +37,23 @@ nlohmann::json RunForm(const Rig& rig, const std::vector<FrameSet>& frame_sets,
   int matched = 0, switches = 0;
   std::map<int, int64_t> last_id;
   FrameSet fs;
+  double stage_us[4] = {0, 0, 0, 0};
   for (size_t f = 0; f < frame_sets.size(); ++f) {
     fs = frame_sets[f];  // copied outside the timing (Process annotates in place)
     const auto t0 = std::chrono::steady_clock::now();
     tracker.Process(&fs, &out);
     const auto t1 = std::chrono::steady_clock::now();
     const double us = std::chrono::duration<double, std::micro>(t1 - t0).count();
-    if (f == 0) first_us = us; else latency_us.push_back(us);
+    if (f == 0) {
+      first_us = us;
+    } else {
+      latency_us.push_back(us);
+      const MarkerTrackerTiming& tm = tracker.last_timing();
+      stage_us[0] += tm.annotate_us;
+      stage_us[1] += tm.correspond_us;
+      stage_us[2] += tm.reconstruct_us;
+      stage_us[3] += tm.update_us;
+    }
     for (int k = 0; k < static_cast<int>(truth[f].size()); ++k) {
       const Marker3d* best = nullptr;
       double best_d = 5.0;
@@ -77,6 +87,11 @@ nlohmann::json RunForm(const Rig& rig, const std::vector<FrameSet>& frame_sets,
   j["latency_p50_us"] = pct(0.5);
   j["latency_p99_us"] = pct(0.99);
   j["first_frameset_us"] = first_us;
+  const double n = std::max<double>(1.0, latency_us.size());
+  j["annotate_mean_us"] = stage_us[0] / n;
+  j["correspondence_mean_us"] = stage_us[1] / n;
+  j["reconstruction_mean_us"] = stage_us[2] / n;
+  j["track_update_mean_us"] = stage_us[3] / n;
   j["markers_found_mean"] = found / frame_sets.size();
   j["id_switches"] = switches;
   j["rmse_mm"] = matched ? std::sqrt(sq / matched) : 0.0;

@@ -1,6 +1,7 @@
 #include "ocelli/recon/marker_tracker.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <sstream>
 
@@ -76,15 +77,23 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
   last_time_s_ = t;
   ++frames_;
 
+  using Clock = std::chrono::steady_clock;
+  auto us = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::micro>(b - a).count();
+  };
+  const Clock::time_point t0 = Clock::now();
   // 1. Annotate, 2. correspond against the predictions, 3. reconstruct.
   AnnotateMarkerIds(frame_set);
+  const Clock::time_point t1 = Clock::now();
   predicted_.clear();
   for (Track& tr : tracks_) {
     predicted_.push_back(PredictedMarker{tr.id, tr.filter.Predict(t)});
     tr.marker = -1;
   }
   correspondence_.Compute(*frame_set, predicted_, &correspondence_result_);
+  const Clock::time_point t2 = Clock::now();
   reconstructor_.Reconstruct(*frame_set, correspondence_result_, &reconstruction_result_);
+  const Clock::time_point t3 = Clock::now();
   std::vector<Marker3d>& markers = reconstruction_result_.markers;
 
   // 4. Update. Markers of known tracks first.
@@ -160,6 +169,8 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
       out->push_back(m);
     }
   }
+  const Clock::time_point t4 = Clock::now();
+  timing_ = MarkerTrackerTiming{us(t0, t1), us(t1, t2), us(t2, t3), us(t3, t4)};
 }
 
 void MarkerTracker3d::LearnIds(const FrameSet& frame_set) {

@@ -59,6 +59,14 @@ struct MarkerTrackerOptions {
   std::string Validate() const;
 };
 
+// Wall time of the steps of the last Process, microseconds.
+struct MarkerTrackerTiming {
+  double annotate_us = 0;
+  double correspond_us = 0;
+  double reconstruct_us = 0;
+  double update_us = 0;  // filters, ids, output
+};
+
 class MarkerTracker3d {
  public:
   // Keeps a reference to the rig: it must outlive the tracker. Throws CheckError on
@@ -78,6 +86,7 @@ class MarkerTracker3d {
   // The last frame set's intermediate results (for metrics and tests).
   const CorrespondenceResult& last_correspondence() const { return correspondence_result_; }
   const ReconstructionResult& last_reconstruction() const { return reconstruction_result_; }
+  const MarkerTrackerTiming& last_timing() const { return timing_; }
   int num_tracks() const { return static_cast<int>(tracks_.size()); }
   // Ids handed out so far (the next new marker gets this one).
   int64_t next_marker_id() const { return next_id_; }
@@ -116,7 +125,7 @@ class MarkerTracker3d {
   ReconstructionResult reconstruction_result_;
   std::vector<int> new_markers_;
   std::vector<std::pair<double, std::pair<int, int>>> reacquire_pairs_;
-  std::vector<MarkerId> final_ids_;  // per reconstructed marker
+  MarkerTrackerTiming timing_;
 };
 
 }  // namespace ocelli
