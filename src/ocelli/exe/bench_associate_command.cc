@@ -41,7 +41,8 @@ nlohmann::json RunAssociate(const BenchContext& ctx) {
             {"clutter_rate", options.clutter_rate},
             {"C_px", options.association.C},
             {"d_max_px", options.association.d_max},
-            {"max_nodes", options.association.max_nodes}}}};
+            {"max_nodes", options.association.max_nodes},
+            {"exact_max_nodes", options.association.exact_max_nodes}}}};
 }
 
 OCELLI_REGISTER_BENCH("associate",

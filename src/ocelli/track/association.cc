@@ -39,6 +39,10 @@ std::string AssociationOptions::Validate() const {
   if (max_nodes < 1 || max_nodes > std::numeric_limits<int32_t>::max()) {
     return "AssociationOptions.max_nodes must be in [1, 2^31), got " + std::to_string(max_nodes);
   }
+  if (exact_max_nodes < 1 || exact_max_nodes > std::numeric_limits<int32_t>::max()) {
+    return "AssociationOptions.exact_max_nodes must be in [1, 2^31), got " +
+           std::to_string(exact_max_nodes);
+  }
   return "";
 }
 
@@ -189,19 +193,19 @@ bool Associator::SearchComponent(const Eigen::MatrixXd& distances, const std::ve
                                  AssociationResult* result) {
   const int r = static_cast<int>(rows.size());
   const double null_reward = options_.NullReward();
-  // Admissible bound on what is left after depth k: each remaining detection's best
-  // reward ignoring conflicts. It is also consistent (a child's reward never exceeds
-  // its detection's best), so the first goal popped is optimal.
-  bound_suffix_.assign(r + 1, 0.0);
-  for (int k = r - 1; k >= 0; --k) {
-    double best = null_reward;
-    for (const auto& c : candidates_[rows[k]]) best = std::max(best, c.second);
-    bound_suffix_[k] = bound_suffix_[k + 1] + best;
-  }
+  // Upper bound on what is left below a node: every remaining detection takes its best
+  // reward among the objects still free on the path (or null), ignoring conflicts
+  // between the remaining detections. It is admissible and consistent (a child's
+  // reward never exceeds its detection's best free reward, and taking an object only
+  // lowers the others' bounds), so the first goal popped is optimal. Per expansion it
+  // is computed once (best and second-best free reward of each remaining detection);
+  // the child that takes object j loses, for every remaining detection whose best was
+  // j, the difference to its second best (penalty_[j]).
+  if (penalty_.size() < used_.size()) penalty_.assign(used_.size(), 0.0);
   pool_.clear();
   open_.clear();
   pool_.push_back({0.0, -1, 0, -1});
-  open_.push_back({bound_suffix_[0], 0, 0});
+  open_.push_back({0.0, 0, 0});  // the root is alone: its key does not matter
   while (!open_.empty()) {
     std::pop_heap(open_.begin(), open_.end(), OpenLess());
     const int32_t n = open_.back().node;
@@ -217,24 +221,46 @@ bool Associator::SearchComponent(const Eigen::MatrixXd& distances, const std::ve
     }
     if (static_cast<int64_t>(pool_.size()) + 1 +
             static_cast<int64_t>(candidates_[rows[parent.depth]].size()) >
-        options_.max_nodes) {
+        options_.exact_max_nodes) {
       result->nodes_generated += static_cast<int64_t>(pool_.size());
       return false;
     }
     ++result->nodes_expanded;
     const int k = parent.depth;
     MarkUsed(n, true);
-    auto add_child = [&](int object, double rho) {
+    double rest = 0;
+    touched_.clear();
+    for (int kk = k + 1; kk < r; ++kk) {
+      double best1 = null_reward, best2 = null_reward;
+      int arg1 = -1;
+      for (const auto& [object, rho] : candidates_[rows[kk]]) {
+        if (used_[object]) continue;
+        if (rho > best1) {
+          best2 = best1;
+          best1 = rho;
+          arg1 = object;
+        } else if (rho > best2) {
+          best2 = rho;
+        }
+      }
+      rest += best1;
+      if (arg1 >= 0) {
+        penalty_[arg1] += best1 - best2;
+        touched_.push_back(arg1);
+      }
+    }
+    auto add_child = [&](int object, double rho, double bound) {
       const int32_t c = static_cast<int32_t>(pool_.size());
       const double reward = parent.reward + rho;
       pool_.push_back({reward, n, k + 1, object});
-      open_.push_back({reward + bound_suffix_[k + 1], k + 1, c});
+      open_.push_back({reward + bound, k + 1, c});
       std::push_heap(open_.begin(), open_.end(), OpenLess());
     };
-    add_child(-1, null_reward);
+    add_child(-1, null_reward, rest);
     for (const auto& [object, rho] : candidates_[rows[k]]) {
-      if (!used_[object]) add_child(object, rho);
+      if (!used_[object]) add_child(object, rho, rest - penalty_[object]);
     }
+    for (int object : touched_) penalty_[object] = 0.0;
     MarkUsed(n, false);
   }
   OCELLI_CHECK_MSG(false, "A* ran out of nodes without a goal: impossible, null is always open");
@@ -248,6 +274,7 @@ AssociationResult Associator::Exact(const Eigen::MatrixXd& distances) {
   result.object_of_detection.assign(nd, -1);
   if (nd == 0) return result;
   used_.assign(ne, 0);
+  penalty_.assign(ne, 0.0);
 
   // Connected components of detections and objects linked by pairs within d_max.
   parent_.resize(nd + ne);

@@ -17,7 +17,7 @@
 //    conflicts), so the first goal popped is optimal. Run per connected component of
 //    the "within d_max" graph (the reward is a sum, so components are independent),
 //    which keeps large scenes small. Falls back to the Hungarian solver on a component
-//    whose search exceeds max_nodes (flagged in the result), so it is always optimal.
+//    whose search exceeds exact_max_nodes (flagged in the result), so it is always optimal.
 //  - kHungarian: Kuhn-Munkres (shortest augmenting paths with potentials, O(n^2 m)) on
 //    the n_d x (n_e + n_d) reward matrix whose last n_d columns are null objects.
 //  - AssociateBruteForce: enumerates every assignment; for tests (n <= ~9).
@@ -45,10 +45,16 @@ struct AssociationOptions {
   // The papers' search stops once this many goals exist (step 6) and returns the best
   // one. Larger is closer to optimal and slower (docs/tracking.md has the rates).
   int max_goals = 10;
-  // Node budget of one search (both best-first searches): the papers' search returns
-  // its best goal so far (or completes its best partial path with null objects); the
-  // exact search falls back to the Hungarian solver. Either way the result says so.
-  int64_t max_nodes = 2'000'000;
+  // Node budget of the papers' search (a safety cap: as published it has none). When
+  // it is hit the search returns its best goal so far (or completes its best partial
+  // path with null objects) and the result says so.
+  int64_t max_nodes = 1'000'000;
+  // Node budget of the exact search, per connected component. Past it the component
+  // is solved by Hungarian instead (same optimum, polynomial), flagged in the result.
+  // Default 4096 (well under a millisecond): normal scenes need about one node per
+  // detection, but dozens of markers all within d_max of each other make A* grow
+  // exponentially, and such a frame must not stall the camera.
+  int64_t exact_max_nodes = 4096;
 
   // Empty when valid, otherwise which field is wrong and why.
   std::string Validate() const;
@@ -69,7 +75,7 @@ struct AssociationResult {
   int64_t nodes_generated = 0;           // search nodes created (pool size)
   int goals_found = 0;                   // goals created (papers) / popped (exact: one
                                          // per component searched)
-  bool budget_exhausted = false;         // max_nodes was hit (see AssociationOptions)
+  bool budget_exhausted = false;         // max_nodes / exact_max_nodes was hit
 };
 
 // Owns the node pools and buffers, so repeated calls (one per frame) do not allocate
@@ -113,7 +119,8 @@ class Associator {
   std::vector<uint8_t> used_;    // per estimated object, along the path being expanded
   // Candidates of each detection: objects within d_max, as (object, reward).
   std::vector<std::vector<std::pair<int, double>>> candidates_;
-  std::vector<double> bound_suffix_;
+  std::vector<double> penalty_;  // per object, see SearchComponent
+  std::vector<int> touched_;
   // Components (union-find over detections 0..nd-1 and objects nd..nd+ne-1).
   std::vector<int> parent_;
   std::vector<int> component_rows_, component_cols_;

@@ -101,6 +101,7 @@ TEST(Association, PapersSearchOptimalityRate) {
   for (int g : max_goals) {
     AssociationOptions o = base;
     o.max_goals = g;
+    o.max_nodes = std::numeric_limits<int32_t>::max();  // no budget: the published search
     searches.emplace_back(o);
   }
   Associator exact(base);
@@ -194,6 +195,10 @@ TEST(Association, OptionsValidate) {
   o = {};
   o.max_goals = 0;
   EXPECT_NE(o.Validate().find("max_goals"), std::string::npos);
+  o = {};
+  o.exact_max_nodes = 0;
+  EXPECT_NE(o.Validate().find("exact_max_nodes"), std::string::npos);
+  o.max_goals = 0;
   EXPECT_THROW(Associator{o}, CheckError);
   AssociationMethod m;
   EXPECT_TRUE(ParseAssociationMethod("hungarian", &m));
@@ -206,6 +211,7 @@ TEST(Association, OptionsValidate) {
 TEST(Association, BudgetExhaustedStaysFeasibleAndExactStaysOptimal) {
   AssociationOptions o = TestOptions();
   o.max_nodes = 5;
+  o.exact_max_nodes = 5;
   o.max_goals = 1000;
   std::mt19937_64 rng(3);
   int exhausted = 0;
@@ -244,6 +250,30 @@ TEST(Association, ExactEqualsHungarianOnLargeScenes) {
     const AssociationResult hungarian = associator.Hungarian(d);
     EXPECT_NEAR(exact.total_reward, hungarian.total_reward, 1e-9);
     EXPECT_FALSE(exact.budget_exhausted);
+  }
+}
+
+// Pathological crowding (30 and 50 markers in a 40 px square, all within d_max of each
+// other): A* would grow exponentially; the node budget hands the component to Hungarian,
+// the result stays optimal (truth: Hungarian) and the budget is reported.
+TEST(Association, CrowdedScenesFallBackToHungarianAndStayOptimal) {
+  const AssociationOptions o = TestOptions();
+  Associator associator(o);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 4.0);
+  for (int n : {30, 50}) {
+    std::vector<Eigen::Vector2d> objects(n);
+    for (auto& p : objects) p = Eigen::Vector2d(40 * unit(rng), 40 * unit(rng));
+    Eigen::MatrixXd d(n, n);
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector2d det = objects[i] + Eigen::Vector2d(noise(rng), noise(rng));
+      for (int j = 0; j < n; ++j) d(i, j) = (det - objects[j]).norm();
+    }
+    const AssociationResult exact = associator.Exact(d);
+    EXPECT_NEAR(exact.total_reward, associator.Hungarian(d).total_reward, 1e-9);
+    EXPECT_TRUE(exact.budget_exhausted) << n;
+    EXPECT_LE(exact.nodes_generated, o.exact_max_nodes);
   }
 }
 
