@@ -298,12 +298,14 @@ AssociationResult Associator::Exact(const Eigen::MatrixXd& distances) {
   for (int i = 0; i < nd; ++i) {
     if (!candidates_[i].empty()) order.push_back(i);
   }
-  std::vector<int> roots(nd, -1);
+  std::vector<int>& roots = roots_;
+  roots.assign(nd, -1);
   for (int i : order) roots[i] = find(i);
   std::sort(order.begin(), order.end(), [&](int a, int b) {
     return roots[a] != roots[b] ? roots[a] < roots[b] : a < b;
   });
-  std::vector<int> rows, cols;
+  std::vector<int>& rows = rows_;
+  std::vector<int>& cols = component_cols_;
   for (size_t begin = 0; begin < order.size();) {
     size_t end = begin;
     while (end < order.size() && roots[order[end]] == roots[order[begin]]) ++end;
@@ -401,10 +403,11 @@ AssociationResult Associator::Hungarian(const Eigen::MatrixXd& distances) {
   CheckDistances(distances);
   AssociationResult result;
   result.object_of_detection.assign(nd, -1);
-  std::vector<int> rows(nd), cols(ne);
-  std::iota(rows.begin(), rows.end(), 0);
-  std::iota(cols.begin(), cols.end(), 0);
-  HungarianOn(distances, rows, cols, &result.object_of_detection);
+  rows_.resize(nd);
+  component_cols_.resize(ne);
+  std::iota(rows_.begin(), rows_.end(), 0);
+  std::iota(component_cols_.begin(), component_cols_.end(), 0);
+  HungarianOn(distances, rows_, component_cols_, &result.object_of_detection);
   result.total_reward = AssignmentReward(distances, result.object_of_detection, options_);
   result.goals_found = nd > 0 ? 1 : 0;
   return result;

@@ -123,7 +123,7 @@ class Associator {
   std::vector<int> touched_;
   // Components (union-find over detections 0..nd-1 and objects nd..nd+ne-1).
   std::vector<int> parent_;
-  std::vector<int> component_rows_, component_cols_;
+  std::vector<int> component_rows_, component_cols_, rows_, roots_;
   // Hungarian buffers.
   std::vector<double> cost_, u_, v_, minv_;
   std::vector<int> p_, way_;
