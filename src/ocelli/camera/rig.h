@@ -16,7 +16,11 @@
 //                                           # authoritative when present
 //
 // When `parameters` is absent the model's parameters are taken from camera_matrix and
-// distortion_coefficients (pinhole, opencv, zhang).
+// distortion_coefficients (pinhole, opencv, zhang); zhang_inverse and tsai need it.
+// Parameter names per model: CameraModelParamNames (camera_models.h), e.g. opencv
+// fx fy cx cy k1 k2 p1 p2 k3, zhang alpha beta gamma u0 v0 k1 k2, tsai f_mm kappa1 cx cy
+// sx dx_mm dy_mm ncx nfx. cam_from_world's 3x3 part must be a rotation (to 1e-6).
+// WriteRig validates every camera before it opens the file (no half-written files).
 #pragma once
 
 #include <string>
