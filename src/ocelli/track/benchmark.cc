@@ -1,8 +1,9 @@
 #include "ocelli/track/benchmark.h"
 
-#include <chrono>
 #include <cmath>
 #include <random>
+
+#include <time.h>
 
 #include "ocelli/util/check.h"
 
@@ -29,6 +30,14 @@ Eigen::MatrixXd RandomScene(int n, const AssociateBenchOptions& o, std::mt19937_
     for (int j = 0; j < d.cols(); ++j) d(i, j) = (detections[i] - objects[j]).norm();
   }
   return d;
+}
+
+// CPU time of the calling thread: the machine is shared (builds, other benchmarks), and
+// wall time would charge their work to ours.
+double ThreadCpuSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 }  // namespace
@@ -70,7 +79,6 @@ AssociateBenchResult RunAssociateBench(const AssociateBenchOptions& options) {
   std::vector<std::vector<double>> times(solvers.size());
   std::vector<double> counts;
   std::mt19937_64 rng(options.seed);
-  using Clock = std::chrono::steady_clock;
   for (int n : options.marker_counts) {
     std::vector<Eigen::MatrixXd> scenes;
     for (int s = 0; s < options.scenes_per_count; ++s) scenes.push_back(RandomScene(n, options, rng));
@@ -83,12 +91,12 @@ AssociateBenchResult RunAssociateBench(const AssociateBenchOptions& options) {
       AssociateBenchRow row;
       row.method = solvers[k].name;
       row.markers = n;
-      // Scenes in turn until the time budget is spent (at least one); the first pass
+      // Whole passes over the scenes until the time budget is spent; the first pass
       // over the scenes also measures quality against Hungarian.
       double nodes = 0, checksum = 0, elapsed = 0;
       int optimal = 0, evaluated = 0;
       int64_t calls = 0;
-      const Clock::time_point start = Clock::now();
+      const double start = ThreadCpuSeconds();
       do {
         const size_t s = static_cast<size_t>(calls % static_cast<int64_t>(scenes.size()));
         const AssociationResult r = associator.Solve(solvers[k].method, scenes[s]);
@@ -100,7 +108,8 @@ AssociateBenchResult RunAssociateBench(const AssociateBenchOptions& options) {
           row.budget_exhausted += r.budget_exhausted;
         }
         ++calls;
-        elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+        // The clock is a system call: read it once per pass over the scenes.
+        if (calls % static_cast<int64_t>(scenes.size()) == 0) elapsed = ThreadCpuSeconds() - start;
       } while (elapsed < options.seconds_per_item);
       OCELLI_CHECK(std::isfinite(checksum));  // keeps the calls from being optimised away
       row.scenes = evaluated;

@@ -31,8 +31,8 @@ struct AssociateBenchOptions {
 struct AssociateBenchRow {
   std::string method;     // "papers(max_goals=10)", "exact", "hungarian"
   int markers = 0;
-  double associations_per_s = 0;
-  double mean_time_us = 0;
+  double associations_per_s = 0;  // per second of the thread's CPU time
+  double mean_time_us = 0;        // thread CPU time per association
   double mean_nodes_expanded = 0;
   double optimal_fraction = 0;  // scenes where the reward equals Hungarian's (1e-9)
   int budget_exhausted = 0;     // scenes that hit AssociationOptions::max_nodes
