@@ -25,7 +25,8 @@ nlohmann::json RunRender(const BenchContext& ctx) {
           {"ray_table_build_ms", r.ray_table_build_ms}};
 }
 
-OCELLI_REGISTER_BENCH("render", "simulator: 640x480 frames/s (3 spheres, 1 camera) vs clearing the image",
+OCELLI_REGISTER_BENCH("render",
+                      "simulator: 640x480 frames/s (3 spheres, 1 camera) vs clearing the image",
                       RunRender);
 
 }  // namespace

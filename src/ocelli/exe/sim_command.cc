@@ -53,9 +53,10 @@ std::function<int()> SetupSim(CLI::App* app) {
       return st.code() == StatusCode::kInvalidArgument ? kExitBadInput : kExitFailure;
     }
     const int n = a->frames >= 0 ? std::min(a->frames, s->NumFrames()) : s->NumFrames();
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::cout << "wrote " << n << " frames x " << s->rig.cameras.size() << " cameras of "
-              << s->name << " to " << a->out << " (" << secs << " s)\n";
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::cout << "wrote " << n << " frames x " << s->rig.cameras.size() << " cameras of " << s->name
+              << " to " << a->out << " (" << secs << " s)\n";
     return kExitOk;
   };
 }

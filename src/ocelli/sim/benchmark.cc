@@ -71,8 +71,8 @@ RenderBenchmarkResult RunRenderBenchmark(const RenderBenchmarkOptions& options) 
   });
   const Scenario board = *BuiltinScenario("paper-board");
   r.board_frames_per_s = Rate(budget, options.quick ? 1 : 5, [&](int i) {
-    const cv::Mat img = RenderBoard(cam, board.board, board.board_poses[i % board.board_poses.size()],
-                                    board.render, &rng);
+    const cv::Mat img = RenderBoard(
+        cam, board.board, board.board_poses[i % board.board_poses.size()], board.render, &rng);
     sink = sink + img.data[0];
   });
   r.memset_frames_per_s = Rate(budget, min_iters, [&](int i) {

@@ -25,7 +25,8 @@ SphereBody PaperBody(int n) {
   if (n == 1) {
     body.offsets_mm = {Eigen::Vector3d::Zero()};
   } else {
-    body.offsets_mm = {Eigen::Vector3d(-50, 0, 0), Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(50, 0, 0)};
+    body.offsets_mm = {Eigen::Vector3d(-50, 0, 0), Eigen::Vector3d(0, 0, 0),
+                       Eigen::Vector3d(50, 0, 0)};
   }
   for (size_t i = 0; i < body.offsets_mm.size(); ++i) body.markers.push_back(MarkerId(i));
   return body;
@@ -91,9 +92,9 @@ Scenario PaperBoard() {
     double rx, ry, rz, x, y, z;
   };
   const Pose poses[] = {
-      {0, 0, 0, 0, 0, 0},        {12, 0, 15, 30, -20, 10},   {-12, 0, -20, -30, 20, -10},
-      {0, 12, 40, 20, 30, 20},   {0, -12, -35, -20, -30, 0}, {8, 8, 70, 0, 40, -20},
-      {-8, 10, 110, 40, 0, 15},  {10, -8, 160, -40, 10, 5},
+      {0, 0, 0, 0, 0, 0},       {12, 0, 15, 30, -20, 10},   {-12, 0, -20, -30, 20, -10},
+      {0, 12, 40, 20, 30, 20},  {0, -12, -35, -20, -30, 0}, {8, 8, 70, 0, 40, -20},
+      {-8, 10, 110, 40, 0, 15}, {10, -8, 160, -40, 10, 5},
   };
   for (const Pose& p : poses) {
     // Rotate about the board's centre, which sits at (x, y, z) in the world.
@@ -198,12 +199,19 @@ Rig PaperRig() {
     cam.model_id = CameraModelId::kOpenCV;
     cam.width = 640;
     cam.height = 480;
-    cam.params = {kPaperFocalPx, kPaperFocalPx * 1.0004, 319.5 + dcx[k], 239.5 + dcy[k],
-                  k1[k], k2[k], p1[k], p2[k], 0.0};
+    cam.params = {kPaperFocalPx,
+                  kPaperFocalPx * 1.0004,
+                  319.5 + dcx[k],
+                  239.5 + dcy[k],
+                  k1[k],
+                  k2[k],
+                  p1[k],
+                  p2[k],
+                  0.0};
     const double az = (45 + 90 * k) * kDeg, el = kPaperElevationDeg * kDeg;
-    const Eigen::Vector3d eye = kPaperDistanceMm * Eigen::Vector3d(std::cos(el) * std::cos(az),
-                                                                   std::cos(el) * std::sin(az),
-                                                                   std::sin(el));
+    const Eigen::Vector3d eye =
+        kPaperDistanceMm *
+        Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
     cam.cam_from_world = LookAt(eye, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
     rig.cameras.push_back(cam);
   }

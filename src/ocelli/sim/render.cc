@@ -193,7 +193,8 @@ std::optional<cv::Rect> SphereBoxInCam(const Camera& cam, const Eigen::Vector3d&
   constexpr int kN = 32;
   // 1/cos(pi/N) makes the N-gon of samples circumscribe the circle; the rest is slack for
   // the distortion's curvature between samples.
-  const std::vector<Eigen::Vector3d> pts = SilhouettePoints(c, r, kN, 1.0 / std::cos(M_PI / kN) + 0.01);
+  const std::vector<Eigen::Vector3d> pts =
+      SilhouettePoints(c, r, kN, 1.0 / std::cos(M_PI / kN) + 0.01);
   if (pts.empty()) return FullImage(cam);  // straddles the camera plane: trace everything
   std::vector<Eigen::Vector2d> uv;
   uv.reserve(pts.size() + 1);
@@ -285,8 +286,8 @@ SceneInCam BuildScene(const Camera& cam, const std::vector<SphereInstance>& sphe
       }
       prims.push_back(p);
       if (s == 0) {
-        boxes[spheres.size() + j] = p.kind == Prim::kOccluderBox ? BoxBoxInCam(cam, p)
-                                                                 : SphereBoxInCam(cam, p.c, p.r);
+        boxes[spheres.size() + j] =
+            p.kind == Prim::kOccluderBox ? BoxBoxInCam(cam, p) : SphereBoxInCam(cam, p.c, p.r);
       }
     }
   }
@@ -301,8 +302,12 @@ template <typename Sink>
 void TraceScene(const Camera& cam, const SceneInCam& scene, const RenderOptions& opts,
                 Sink&& sink) {
   const std::shared_ptr<const RayTable> table = GetRayTable(cam);
-  ShadeParams sp{opts.background, opts.foreground, opts.occluder_grey, opts.limb_darkening,
-                 opts.ambient, opts.appearance == Appearance::kLitBall,
+  ShadeParams sp{opts.background,
+                 opts.foreground,
+                 opts.occluder_grey,
+                 opts.limb_darkening,
+                 opts.ambient,
+                 opts.appearance == Appearance::kLitBall,
                  opts.light_in_cam.normalized()};
   const int S = opts.supersamples_per_axis;
   const int n_t = static_cast<int>(scene.slices.size());
@@ -440,7 +445,8 @@ cv::Mat FinishWithNoise(const cv::Mat& f32, const RenderOptions& opts, std::mt19
     for (int y = 0; y < f32.rows; ++y) {
       const float* in = f32.ptr<float>(y);
       uchar* o = out.ptr<uchar>(y);
-      for (int x = 0; x < f32.cols; ++x) o[x] = cv::saturate_cast<uchar>(in[x] + sigma * noise.Next());
+      for (int x = 0; x < f32.cols; ++x)
+        o[x] = cv::saturate_cast<uchar>(in[x] + sigma * noise.Next());
     }
   } else {
     f32.convertTo(out, CV_8U);
@@ -513,8 +519,9 @@ cv::Mat RenderScene(const Camera& cam, const std::vector<SphereInstance>& sphere
     });
   } else {
     img.setTo(cv::Scalar(cv::saturate_cast<uchar>(opts.background)));
-    TraceScene(cam, scene, opts,
-               [&img](int x, int y, double v) { img.at<uchar>(y, x) = cv::saturate_cast<uchar>(v); });
+    TraceScene(cam, scene, opts, [&img](int x, int y, double v) {
+      img.at<uchar>(y, x) = cv::saturate_cast<uchar>(v);
+    });
   }
   return img;
 }
@@ -524,9 +531,8 @@ cv::Mat RenderSpheres(const Camera& cam, const std::vector<SphereInstance>& sphe
   return RenderScene(cam, spheres, {}, opts, rng);
 }
 
-cv::Mat RenderBoard(const Camera& cam, const ChessboardSpec& board,
-                    const Rigid3d& world_from_board, const RenderOptions& opts,
-                    std::mt19937_64* rng) {
+cv::Mat RenderBoard(const Camera& cam, const ChessboardSpec& board, const Rigid3d& world_from_board,
+                    const RenderOptions& opts, std::mt19937_64* rng) {
   CheckCamera(cam);
   CheckOptions(opts);
   const Rigid3d cam_from_board = cam.cam_from_world * world_from_board;
@@ -549,7 +555,8 @@ cv::Mat RenderBoard(const Camera& cam, const ChessboardSpec& board,
       const double f = static_cast<double>(k) / kPerEdge;
       for (const Eigen::Vector3d& q :
            {Eigen::Vector3d(x0 + f * (x1 - x0), y0, 0), Eigen::Vector3d(x0 + f * (x1 - x0), y1, 0),
-            Eigen::Vector3d(x0, y0 + f * (y1 - y0), 0), Eigen::Vector3d(x1, y0 + f * (y1 - y0), 0)}) {
+            Eigen::Vector3d(x0, y0 + f * (y1 - y0), 0),
+            Eigen::Vector3d(x1, y0 + f * (y1 - y0), 0)}) {
         const Eigen::Vector3d pc = cam_from_board * q;
         if (pc.z() <= 1e-6) {
           behind = true;
@@ -600,7 +607,8 @@ cv::Mat RenderBoard(const Camera& cam, const ChessboardSpec& board,
   return FinishWithNoise(f32, opts, rng);
 }
 
-std::optional<Eigen::Vector2d> ProjectedCenter(const Camera& cam, const Eigen::Vector3d& p_in_world) {
+std::optional<Eigen::Vector2d> ProjectedCenter(const Camera& cam,
+                                               const Eigen::Vector3d& p_in_world) {
   return cam.ImgFromWorld(p_in_world);
 }
 
@@ -644,8 +652,8 @@ SphereVisibility ComputeSphereVisibility(const Camera& cam,
     const double theta = alpha * 0.999 * std::sqrt((ring + 0.5) / kRings);
     for (int k = 0; k < kPerRing; ++k) {
       const double phi = 2 * M_PI * (k + 0.5 * ring) / kPerRing;
-      const Eigen::Vector3d d = std::cos(theta) * axis +
-                                std::sin(theta) * (std::cos(phi) * e1 + std::sin(phi) * e2);
+      const Eigen::Vector3d d =
+          std::cos(theta) * axis + std::sin(theta) * (std::cos(phi) * e1 + std::sin(phi) * e2);
       const double t_self = HitPrim(prims[index], d);
       ++total;
       for (int j = 0; j < static_cast<int>(prims.size()); ++j) {

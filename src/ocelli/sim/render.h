@@ -19,13 +19,12 @@
 // the centre of the top-left pixel (so the image spans [-0.5, W - 0.5] x [-0.5, H - 0.5]).
 #pragma once
 
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
 
 #include "ocelli/camera/camera.h"
 #include "ocelli/geometry/rigid3.h"
@@ -49,8 +48,8 @@ struct Occluder {
   enum class Shape { kSphere, kBox };
   Shape shape = Shape::kSphere;
   Eigen::Vector3d center_in_world = Eigen::Vector3d::Zero();
-  double radius_mm = 50.0;                                          // kSphere
-  Eigen::Vector3d half_extents_mm = Eigen::Vector3d(50, 50, 50);    // kBox, in its own axes
+  double radius_mm = 50.0;                                             // kSphere
+  Eigen::Vector3d half_extents_mm = Eigen::Vector3d(50, 50, 50);       // kBox, in its own axes
   Eigen::Quaterniond world_from_box = Eigen::Quaterniond::Identity();  // kBox orientation
 };
 
@@ -111,19 +110,19 @@ cv::Mat RenderSceneFloat(const Camera& cam, const std::vector<SphereInstance>& s
 // The chessboard (chessboard.h) at world_from_board, by ray-plane intersection,
 // supersampled; reflectance r in [0, 1] becomes grey 20 + 215 r, off the board the
 // background. Noise as in RenderSpheres. 8-bit grey.
-cv::Mat RenderBoard(const Camera& cam, const ChessboardSpec& board,
-                    const Rigid3d& world_from_board, const RenderOptions& opts,
-                    std::mt19937_64* rng);
+cv::Mat RenderBoard(const Camera& cam, const ChessboardSpec& board, const Rigid3d& world_from_board,
+                    const RenderOptions& opts, std::mt19937_64* rng);
 constexpr double kBoardBlackGrey = 20;
 constexpr double kBoardWhiteGrey = 235;
 
 // The projected centre of a sphere (the image of its 3-D centre, what detectors report
 // and truth_2d.csv holds); nullopt if behind the camera.
-std::optional<Eigen::Vector2d> ProjectedCenter(const Camera& cam, const Eigen::Vector3d& p_in_world);
+std::optional<Eigen::Vector2d> ProjectedCenter(const Camera& cam,
+                                               const Eigen::Vector3d& p_in_world);
 
 struct SphereVisibility {
-  bool in_front = false;       // the whole sphere is in front of the camera
-  bool inside_image = false;   // its silhouette lies fully inside the image
+  bool in_front = false;      // the whole sphere is in front of the camera
+  bool inside_image = false;  // its silhouette lies fully inside the image
   // Fraction of the silhouette's rays (sampled over the disc) that hit a nearer sphere or
   // occluder first, in [0, 1].
   double occluded_fraction = 0;

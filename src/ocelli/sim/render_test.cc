@@ -1,8 +1,8 @@
 #include "ocelli/sim/render.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -36,7 +36,8 @@ struct Ellipse {
 };
 Ellipse SphereEllipse(const Camera& cam, const Eigen::Vector3d& c, double r) {
   const Eigen::Matrix3d K = cam.CalibrationMatrix();
-  const Eigen::Matrix3d Q = c * c.transpose() - (c.squaredNorm() - r * r) * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d Q =
+      c * c.transpose() - (c.squaredNorm() - r * r) * Eigen::Matrix3d::Identity();
   const Eigen::Matrix3d Kinv = K.inverse();
   Eigen::Matrix3d C = Kinv.transpose() * Q * Kinv;
   const Eigen::Matrix2d A = C.topLeftCorner<2, 2>();
@@ -103,44 +104,63 @@ TEST(RenderTest, CentroidMatchesAnalyticEllipseCentre) {
 
 // Truth: the same scene traced with one exact CamFromImg per supersample (no table),
 // for a distorted camera; the table's interpolation must not move the centroid.
+std::vector<Camera> DistortedCameras() {
+  std::vector<Camera> cams = {OpenCVCamera()};
+  Camera zhang = PinholeCamera();
+  zhang.model_id = CameraModelId::kZhang;
+  zhang.params = {1190.0, 1188.0, 0.5, 321.0, 238.0, -0.1, 0.05};
+  cams.push_back(zhang);
+  Camera inverse = zhang;
+  inverse.model_id = CameraModelId::kZhangInverse;
+  inverse.params = {1190.0, 1188.0, 0.0, 321.0, 238.0, 0.1, 0.02};
+  cams.push_back(inverse);
+  Camera tsai = PinholeCamera();
+  tsai.model_id = CameraModelId::kTsai;
+  tsai.params = {8.0, 1e-3, 320.0, 240.0, 1.0, 0.0067, 0.0067, 640, 640};
+  cams.push_back(tsai);
+  return cams;
+}
+
 TEST(RenderTest, DistortedRaysMatchExactUndistortion) {
-  const Camera cam = OpenCVCamera();
-  const int S = 8;
-  const RenderOptions opts = CoverageOptions(S);
-  const Eigen::Vector3d c(260, 170, 1150);
-  const double r = 10;
-  SphereInstance s;
-  s.center_in_world = c;
-  s.radius_mm = r;
-  const cv::Mat img = RenderSpheresFloat(cam, {s}, opts);
-  cv::Mat exact(cam.height, cam.width, CV_32F, cv::Scalar(0));
-  const std::optional<cv::Rect> box = SphereImageBox(cam, c, r);
-  ASSERT_TRUE(box.has_value());
-  for (int y = box->y; y < box->y + box->height; ++y) {
-    for (int x = box->x; x < box->x + box->width; ++x) {
-      int hits = 0;
-      for (int b = 0; b < S; ++b) {
-        for (int a = 0; a < S; ++a) {
-          const Eigen::Vector2d xy =
-              cam.CamFromImg(Eigen::Vector2d(x - 0.5 + (a + 0.5) / S, y - 0.5 + (b + 0.5) / S));
-          const Eigen::Vector3d d = Eigen::Vector3d(xy.x(), xy.y(), 1).normalized();
-          const double t = d.dot(c);
-          if ((c - t * d).squaredNorm() <= r * r) ++hits;
+  for (const Camera& cam : DistortedCameras()) {
+    SCOPED_TRACE(std::string(CameraModelName(cam.model_id)));
+    const int S = 8;
+    const RenderOptions opts = CoverageOptions(S);
+    const Eigen::Vector3d c(260, 170, 1150);
+    const double r = 10;
+    SphereInstance s;
+    s.center_in_world = c;
+    s.radius_mm = r;
+    const cv::Mat img = RenderSpheresFloat(cam, {s}, opts);
+    cv::Mat exact(cam.height, cam.width, CV_32F, cv::Scalar(0));
+    const std::optional<cv::Rect> box = SphereImageBox(cam, c, r);
+    ASSERT_TRUE(box.has_value());
+    for (int y = box->y; y < box->y + box->height; ++y) {
+      for (int x = box->x; x < box->x + box->width; ++x) {
+        int hits = 0;
+        for (int b = 0; b < S; ++b) {
+          for (int a = 0; a < S; ++a) {
+            const Eigen::Vector2d xy =
+                cam.CamFromImg(Eigen::Vector2d(x - 0.5 + (a + 0.5) / S, y - 0.5 + (b + 0.5) / S));
+            const Eigen::Vector3d d = Eigen::Vector3d(xy.x(), xy.y(), 1).normalized();
+            const double t = d.dot(c);
+            if ((c - t * d).squaredNorm() <= r * r) ++hits;
+          }
         }
+        exact.at<float>(y, x) = static_cast<float>(hits) / (S * S);
       }
-      exact.at<float>(y, x) = static_cast<float>(hits) / (S * S);
     }
+    Eigen::Vector2d c1, c2;
+    double m1, m2;
+    Centroid(img, 0, &c1, &m1);
+    Centroid(exact, 0, &c2, &m2);
+    EXPECT_LE((c1 - c2).norm(), 1e-3);
+    EXPECT_NEAR(m1, m2, 1e-3 * m2);
+    // Everything rendered lies inside the box (nothing was clipped by a too small box).
+    EXPECT_NEAR(cv::sum(img(*box))[0], m1, 1e-6);
+    // And the silhouette is where the model projects the sphere: centre within 0.2 px.
+    EXPECT_LE((c1 - *ProjectedCenter(cam, c)).norm(), 0.2);
   }
-  Eigen::Vector2d c1, c2;
-  double m1, m2;
-  Centroid(img, 0, &c1, &m1);
-  Centroid(exact, 0, &c2, &m2);
-  EXPECT_LE((c1 - c2).norm(), 1e-3);
-  EXPECT_NEAR(m1, m2, 1e-3 * m2);
-  // Everything rendered lies inside the box (nothing was clipped by a too small box).
-  EXPECT_NEAR(cv::sum(img(*box))[0], m1, 1e-6);
-  // And the silhouette is where the model projects the sphere: centre within 0.2 px.
-  EXPECT_LE((c1 - *ProjectedCenter(cam, c)).norm(), 0.2);
 }
 
 TEST(RenderTest, ClippedAtTheBorderAndNearestWins) {

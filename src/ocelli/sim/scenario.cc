@@ -4,10 +4,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <sstream>
-
-#include <opencv2/imgcodecs.hpp>
 
 #include "ocelli/util/check.h"
 
@@ -23,7 +22,8 @@ uint64_t SplitMix64(uint64_t x) {
 
 Eigen::Quaterniond BodyRotation(const SphereBody& body, double t) {
   if (body.spin_rad_per_s == 0) return body.world_from_body0;
-  return Eigen::Quaterniond(Eigen::AngleAxisd(body.spin_rad_per_s * t, body.spin_axis.normalized())) *
+  return Eigen::Quaterniond(
+             Eigen::AngleAxisd(body.spin_rad_per_s * t, body.spin_axis.normalized())) *
          body.world_from_body0;
 }
 
@@ -165,9 +165,11 @@ std::string Scenario::Validate() const {
     }
     if (body.offsets_mm.empty()) return where + "no spheres";
     if (!(body.radius_mm > 0)) return where + "radius_mm must be > 0";
-    if (!body.spin_axis.allFinite() || body.spin_axis.norm() < 1e-12) return where + "spin axis must be non-zero";
+    if (!body.spin_axis.allFinite() || body.spin_axis.norm() < 1e-12)
+      return where + "spin axis must be non-zero";
     for (MarkerId m : body.markers) {
-      if (!markers.insert(m).second) return where + "marker " + std::to_string(m.value) + " used twice";
+      if (!markers.insert(m).second)
+        return where + "marker " + std::to_string(m.value) + " used twice";
     }
     e = body.trajectory.Validate();
     if (!e.empty()) return where + "trajectory: " + e;
@@ -175,7 +177,8 @@ std::string Scenario::Validate() const {
   if (replay) {
     if (!(replay_radius_mm > 0)) return "replay: radius_mm must be > 0";
     for (MarkerId m : replay->Markers()) {
-      if (markers.count(m)) return "replay: marker " + std::to_string(m.value) + " is also on a body";
+      if (markers.count(m))
+        return "replay: marker " + std::to_string(m.value) + " is also on a body";
     }
   }
   if (board.squares_x < 2 || board.squares_y < 2 || !(board.square_mm > 0)) {
@@ -211,7 +214,8 @@ Status WriteSimulation(const Scenario& scenario, const std::string& out_dir, int
   if (scenario.IsBoard()) {
     board_truth.open((fs::path(out_dir) / "board_truth.csv").string());
     board_truth2d.open((fs::path(out_dir) / "board_truth_2d.csv").string());
-    if (!board_truth || !board_truth2d) return Status::IoError(out_dir + ": cannot write board_truth.csv");
+    if (!board_truth || !board_truth2d)
+      return Status::IoError(out_dir + ": cannot write board_truth.csv");
     board_truth << "frame,corner,x_mm,y_mm,z_mm\n";
     board_truth2d << "frame,camera,corner,u_px,v_px,visible\n";
   }

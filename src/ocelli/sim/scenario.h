@@ -10,11 +10,10 @@
 #pragma once
 
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/sim/chessboard.h"
@@ -27,12 +26,12 @@ namespace ocelli {
 // A rigid body: spheres at fixed offsets from its origin, moved by a trajectory and
 // optionally spinning about an axis through its origin.
 struct SphereBody {
-  std::vector<MarkerId> markers;              // one per sphere, unique in the scenario
-  std::vector<Eigen::Vector3d> offsets_mm;    // sphere centres in the body frame
-  double radius_mm = 10;                      // the papers' spheres: 20 mm diameter
-  Trajectory trajectory;                      // of the body origin, in world mm
+  std::vector<MarkerId> markers;            // one per sphere, unique in the scenario
+  std::vector<Eigen::Vector3d> offsets_mm;  // sphere centres in the body frame
+  double radius_mm = 10;                    // the papers' spheres: 20 mm diameter
+  Trajectory trajectory;                    // of the body origin, in world mm
   Eigen::Quaterniond world_from_body0 = Eigen::Quaterniond::Identity();  // at t = 0
-  Eigen::Vector3d spin_axis = Eigen::Vector3d::UnitZ();                   // world frame
+  Eigen::Vector3d spin_axis = Eigen::Vector3d::UnitZ();                  // world frame
   double spin_rad_per_s = 0;
   // Seconds added to the scenario time before evaluating the trajectory (so bodies can
   // share a motion shape but not be in step).
@@ -62,10 +61,10 @@ struct Scenario {
   std::optional<RecordedMotion> replay;
   double replay_radius_mm = 10;
   std::vector<Occluder> occluders;
-  double fps = 30;            // frames per second
-  double start_time_s = 0;    // time of frame 0
-  double duration_s = 10;     // frames span [start, start + duration]
-  RenderOptions render;       // appearance, noise, supersampling, exposure
+  double fps = 30;          // frames per second
+  double start_time_s = 0;  // time of frame 0
+  double duration_s = 10;   // frames span [start, start + duration]
+  RenderOptions render;     // appearance, noise, supersampling, exposure
   // Calibration scenarios: when board_poses is non-empty frame k shows the board at
   // board_poses[k] (and no spheres), NumFrames() = board_poses.size().
   ChessboardSpec board;

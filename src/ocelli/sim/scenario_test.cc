@@ -1,10 +1,10 @@
 #include "ocelli/sim/scenario.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -46,7 +46,8 @@ TEST(ScenarioTest, BuiltinsAllLoadAndValidate) {
   }
   Result<Scenario> bad = LoadScenario("builtin:paper-circle-xx-3");
   ASSERT_FALSE(bad.ok());
-  EXPECT_NE(bad.status().message().find("unknown built-in scenario 'paper-circle-xx-3'"), std::string::npos);
+  EXPECT_NE(bad.status().message().find("unknown built-in scenario 'paper-circle-xx-3'"),
+            std::string::npos);
   EXPECT_NE(bad.status().message().find("paper-helix-z-1"), std::string::npos);  // lists the names
 }
 
@@ -60,7 +61,8 @@ TEST(ScenarioTest, PaperMotionsHaveThePapersParameters) {
   EXPECT_NEAR((b - a).norm(), 300.0, 1e-6);
   EXPECT_NEAR((b - a).normalized().y(), 1.0, 1e-12);
   double vmax = 0;
-  for (int k = 0; k < sc.NumFrames(); ++k) vmax = std::max(vmax, sc.Frame(k).spheres[0].velocity_mm_per_s.norm());
+  for (int k = 0; k < sc.NumFrames(); ++k)
+    vmax = std::max(vmax, sc.Frame(k).spheres[0].velocity_mm_per_s.norm());
   EXPECT_NEAR(vmax, 40.0, 1e-3);
   // Acceleration 20 mm/s^2 during the ramp: v(1 s) = 20 mm/s.
   EXPECT_NEAR(sc.Frame(30).spheres[0].velocity_mm_per_s.norm(), 20.0, 1e-3);
@@ -124,8 +126,8 @@ TEST(ScenarioTest, PaperMotionsVisibleInAllCameras) {
     const int step = std::max(1, s.NumFrames() / 40);
     for (int k = 0; k < s.NumFrames(); k += step) {
       for (const SphereTruth2d& t : s.Truth2d(k)) {
-        EXPECT_TRUE(t.visibility.visible) << n << " frame " << k << " camera " << t.camera
-                                          << " marker " << t.marker;
+        EXPECT_TRUE(t.visibility.visible)
+            << n << " frame " << k << " camera " << t.camera << " marker " << t.marker;
       }
     }
   }
@@ -141,7 +143,8 @@ TEST(ScenarioTest, HarderScenariosDoWhatTheySay) {
     ASSERT_EQ(f.spheres.size(), 12u);
     for (size_t i = 0; i < f.spheres.size(); ++i) {
       for (size_t j = i + 1; j < f.spheres.size(); ++j) {
-        min_sep = std::min(min_sep, (f.spheres[i].center_in_world - f.spheres[j].center_in_world).norm());
+        min_sep =
+            std::min(min_sep, (f.spheres[i].center_in_world - f.spheres[j].center_in_world).norm());
       }
     }
     for (const SphereTruth2d& t : c.Truth2d(k)) {
@@ -150,9 +153,9 @@ TEST(ScenarioTest, HarderScenariosDoWhatTheySay) {
       if (!t.visibility.visible) ++invisible;
     }
   }
-  EXPECT_GT(min_sep, 29.0);                // 3 radii: the spheres never touch
-  EXPECT_GT(invisible, 0);                 // images do overlap sometimes
-  EXPECT_LT(invisible, total / 5);         // but not most of the time
+  EXPECT_GT(min_sep, 29.0);         // 3 radii: the spheres never touch
+  EXPECT_GT(invisible, 0);          // images do overlap sometimes
+  EXPECT_LT(invisible, total / 5);  // but not most of the time
 
   // occlusion-3: each occluder hides markers from one camera for a while, but every
   // marker stays visible in at least two cameras (so it can be reconstructed).
@@ -178,7 +181,8 @@ TEST(ScenarioTest, HarderScenariosDoWhatTheySay) {
   EXPECT_GE(fast.fps, 300);
   EXPECT_GT(fast.render.exposure_s, 0);
   double vmax = 0;
-  for (const SphereInstance& s : fast.Frame(5).spheres) vmax = std::max(vmax, s.velocity_mm_per_s.norm());
+  for (const SphereInstance& s : fast.Frame(5).spheres)
+    vmax = std::max(vmax, s.velocity_mm_per_s.norm());
   EXPECT_GT(vmax, 1000.0);
   EXPECT_NEAR(vmax, 8.0 * 170.0, 1.0);  // outer sphere at 170 mm from the centre
 }
@@ -230,13 +234,15 @@ occluders:
   ASSERT_EQ(s.bodies.size(), 2u);
   EXPECT_EQ(s.bodies[0].markers, (std::vector<MarkerId>{MarkerId(7), MarkerId(9)}));
   EXPECT_EQ(s.bodies[1].markers, (std::vector<MarkerId>{MarkerId(10)}));  // next free id
-  const SimFrame f = s.Frame(50);  // t = 1 s
+  const SimFrame f = s.Frame(50);                                         // t = 1 s
   ASSERT_EQ(f.spheres.size(), 3u);
   EXPECT_NEAR((f.spheres[2].center_in_world - Eigen::Vector3d(10, 0, 0)).norm(), 0, 1e-9);
   // Body 0: helix at t = 1 plus the offset turned by the spin (1 rad).
   const Eigen::Vector3d origin(50 * std::cos(0.5), 50 * std::sin(0.5), -50 + 10);
   EXPECT_NEAR((f.spheres[1].center_in_world - origin -
-               40 * Eigen::Vector3d(std::cos(1.0), std::sin(1.0), 0)).norm(), 0, 1e-9);
+               40 * Eigen::Vector3d(std::cos(1.0), std::sin(1.0), 0))
+                  .norm(),
+              0, 1e-9);
   ASSERT_EQ(s.occluders.size(), 1u);
 }
 
@@ -251,9 +257,13 @@ TEST(ScenarioTest, YamlBaseOverridesABuiltin) {
   EXPECT_DOUBLE_EQ(r->render.noise_sigma, 3);
   EXPECT_EQ(r->render.supersamples_per_axis, base.render.supersamples_per_axis);
   EXPECT_DOUBLE_EQ(r->duration_s, base.duration_s);
-  EXPECT_EQ((r->Frame(500).spheres[1].center_in_world - base.Frame(500 * 30 / 100).spheres[1].center_in_world).norm(), 0.0);
+  EXPECT_EQ((r->Frame(500).spheres[1].center_in_world -
+             base.Frame(500 * 30 / 100).spheres[1].center_in_world)
+                .norm(),
+            0.0);
   r = ParseScenarioYaml(
-      "base: builtin:occlusion-3\nbodies:\n  - {radius_mm: 5, trajectory: {type: static, position_mm: [0, 0, 0]}}\n",
+      "base: builtin:occlusion-3\nbodies:\n  - {radius_mm: 5, trajectory: {type: static, "
+      "position_mm: [0, 0, 0]}}\n",
       "d2.yaml", "");
   ASSERT_TRUE(r.ok()) << r.status().message();
   EXPECT_EQ(r->Frame(0).spheres.size(), 1u);
@@ -261,7 +271,8 @@ TEST(ScenarioTest, YamlBaseOverridesABuiltin) {
   EXPECT_DOUBLE_EQ(r->duration_s, 10.0);
   r = ParseScenarioYaml("base: builtin:nope\n", "d3.yaml", "");
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("d3.yaml:1: base: unknown built-in scenario 'nope'"), std::string::npos)
+  EXPECT_NE(r.status().message().find("d3.yaml:1: base: unknown built-in scenario 'nope'"),
+            std::string::npos)
       << r.status().message();
 }
 
@@ -306,7 +317,8 @@ TEST(ScenarioTest, YamlErrorsNameFileLineAndKey) {
       {"replay: {csv: nothere.csv}\n", "bad.yaml:1: replay.csv: "},
       {"bodies: [\n", "bad.yaml:"},
       {"fps: 30\n", "nothing to simulate"},
-      {"bodies:\n  - radius_mm: 10\n    trajectory: {type: circle, radius_mm: 5, plane: xw, rad_per_s: 1}\n",
+      {"bodies:\n  - radius_mm: 10\n    trajectory: {type: circle, radius_mm: 5, plane: xw, "
+       "rad_per_s: 1}\n",
        "bad.yaml:3: bodies[0].trajectory: plane must be xy, yz or zx"},
   };
   for (const Case& c : cases) {
@@ -326,12 +338,21 @@ TEST(ScenarioTest, YamlErrorsNameFileLineAndKey) {
 // Odd shapes of YAML are errors, never crashes or exceptions.
 TEST(ScenarioTest, OddYamlNeverThrows) {
   const std::vector<std::string> texts = {
-      "bodies: 5\n", "render: [1]\n", "bodies: [{radius_mm: 10, trajectory: 7}]\n",
-      "? [a, b]\n: 1\n", "board: {poses: [{}]}\n", "occluders: [{shape: box}]\n",
+      "bodies: 5\n",
+      "render: [1]\n",
+      "bodies: [{radius_mm: 10, trajectory: 7}]\n",
+      "? [a, b]\n: 1\n",
+      "board: {poses: [{}]}\n",
+      "occluders: [{shape: box}]\n",
       "bodies: [{radius_mm: 10, markers: [a], trajectory: {type: static, position_mm: [0,0,0]}}]\n",
-      "fps: -3\nbodies: []\n", "[1, 2, 3]\n", "", "bodies: [{radius_mm: .nan}]\n",
-      "render: {supersamples_per_axis: 10000000000}\n", "board: {squares_x: -1, poses: []}\n",
-      "replay: {csv: [1]}\n", "bodies:\n  - radius_mm: 1\n    spin: {axis: [0, 0, 0], rad_per_s: 1}\n"};
+      "fps: -3\nbodies: []\n",
+      "[1, 2, 3]\n",
+      "",
+      "bodies: [{radius_mm: .nan}]\n",
+      "render: {supersamples_per_axis: 10000000000}\n",
+      "board: {squares_x: -1, poses: []}\n",
+      "replay: {csv: [1]}\n",
+      "bodies:\n  - radius_mm: 1\n    spin: {axis: [0, 0, 0], rad_per_s: 1}\n"};
   for (const std::string& t : texts) {
     Result<Scenario> r = Scenario();
     EXPECT_NO_THROW(r = ParseScenarioYaml(t, "odd.yaml", "")) << t;
@@ -352,12 +373,13 @@ TEST(ScenarioTest, ReplaysRecordedMotion) {
             "0,0.00,2,100,0,0\n"
             "1,0.13,1,13,0,0\n"
             "1,0.13,2,100,13,0\n"
-            "2,0.20,1,20,0,0\n"      // marker 2 gone from frame 2 on
+            "2,0.20,1,20,0,0\n"  // marker 2 gone from frame 2 on
             "3,0.41,1,41,0,-21\n"
-            "3,0.41,5,0,50,0\n"      // marker 5 arrives
+            "3,0.41,5,0,50,0\n"  // marker 5 arrives
             "4,0.50,1,50,0,-30\n"
             "4,0.50,5,0,59,0\n");
-  const std::string path = WriteFile(dir, "replay.yaml", "fps: 20\nreplay: {csv: rec.csv, radius_mm: 6}\n");
+  const std::string path =
+      WriteFile(dir, "replay.yaml", "fps: 20\nreplay: {csv: rec.csv, radius_mm: 6}\n");
   Result<Scenario> r = LoadScenario(path);
   ASSERT_TRUE(r.ok()) << r.status().message();
   const Scenario& s = *r;
@@ -403,7 +425,8 @@ TEST(ScenarioTest, WriteSimulationWritesImagesAndTruth) {
   EXPECT_EQ(rig->cameras.size(), 4u);
   const std::vector<cv::Mat> expect = s.RenderFrame(2, 11);
   for (int c = 0; c < 4; ++c) {
-    const cv::Mat img = cv::imread(dir + "/cam" + std::to_string(c) + "/000002.png", cv::IMREAD_UNCHANGED);
+    const cv::Mat img =
+        cv::imread(dir + "/cam" + std::to_string(c) + "/000002.png", cv::IMREAD_UNCHANGED);
     ASSERT_FALSE(img.empty());
     EXPECT_EQ(img.type(), CV_8UC1);
     EXPECT_EQ(cv::norm(img, expect[c], cv::NORM_INF), 0.0);
@@ -441,8 +464,9 @@ TEST(ScenarioTest, PaperBoardDetectableInEveryView) {
     ASSERT_EQ(corners.size(), 49u);
     for (size_t c = 0; c < images.size(); ++c) {
       std::vector<cv::Point2f> found;
-      const bool ok = cv::findChessboardCorners(images[c], cv::Size(7, 7), found,
-                                                cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+      const bool ok =
+          cv::findChessboardCorners(images[c], cv::Size(7, 7), found,
+                                    cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
       EXPECT_TRUE(ok) << "pose " << k << " camera " << c;
       if (!ok) continue;
       cv::cornerSubPix(images[c], found, cv::Size(2, 2), cv::Size(-1, -1),

@@ -1,11 +1,11 @@
 // Scenario YAML (docs/scenario-format.md). Every error names the file, the line and the
 // key path, e.g. "walk.yaml:14: bodies[0].trajectory.radius_mm: expected a number".
+#include <yaml-cpp/yaml.h>
+
 #include <cmath>
 #include <filesystem>
 #include <set>
 #include <sstream>
-
-#include <yaml-cpp/yaml.h>
 
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/string_util.h"
@@ -17,7 +17,8 @@ constexpr double kDeg = M_PI / 180.0;
 
 class Parser {
  public:
-  Parser(std::string name, std::string base_dir) : name_(std::move(name)), base_dir_(std::move(base_dir)) {}
+  Parser(std::string name, std::string base_dir)
+      : name_(std::move(name)), base_dir_(std::move(base_dir)) {}
 
   // The first error wins; later calls are no-ops once one is recorded.
   bool ok() const { return error_.empty(); }
@@ -33,7 +34,8 @@ class Parser {
   }
 
   // Rejects keys not in `allowed` (typos would otherwise be silently ignored).
-  bool CheckKeys(const YAML::Node& map, const std::string& path, const std::set<std::string>& allowed) {
+  bool CheckKeys(const YAML::Node& map, const std::string& path,
+                 const std::set<std::string>& allowed) {
     if (!map.IsMap()) {
       Fail(map, path, "expected a mapping");
       return false;
@@ -54,10 +56,13 @@ class Parser {
     return path.empty() ? key : path + "." + key;
   }
 
-  bool Has(const YAML::Node& map, const char* key) const { return map[key].IsDefined() && !map[key].IsNull(); }
+  bool Has(const YAML::Node& map, const char* key) const {
+    return map[key].IsDefined() && !map[key].IsNull();
+  }
 
   // Scalars. `required` false leaves *out untouched when the key is absent.
-  void Double(const YAML::Node& map, const std::string& path, const char* key, double* out, bool required) {
+  void Double(const YAML::Node& map, const std::string& path, const char* key, double* out,
+              bool required) {
     if (!ok()) return;
     const YAML::Node n = map[key];
     if (!n.IsDefined() || n.IsNull()) {
@@ -74,7 +79,8 @@ class Parser {
     }
   }
 
-  void Int(const YAML::Node& map, const std::string& path, const char* key, int64_t* out, bool required) {
+  void Int(const YAML::Node& map, const std::string& path, const char* key, int64_t* out,
+           bool required) {
     if (!ok()) return;
     const YAML::Node n = map[key];
     if (!n.IsDefined() || n.IsNull()) {
@@ -89,7 +95,8 @@ class Parser {
     }
   }
 
-  void String(const YAML::Node& map, const std::string& path, const char* key, std::string* out, bool required) {
+  void String(const YAML::Node& map, const std::string& path, const char* key, std::string* out,
+              bool required) {
     if (!ok()) return;
     const YAML::Node n = map[key];
     if (!n.IsDefined() || n.IsNull()) {
@@ -100,7 +107,8 @@ class Parser {
     *out = n.Scalar();
   }
 
-  void Vec3(const YAML::Node& map, const std::string& path, const char* key, Eigen::Vector3d* out, bool required) {
+  void Vec3(const YAML::Node& map, const std::string& path, const char* key, Eigen::Vector3d* out,
+            bool required) {
     if (!ok()) return;
     const YAML::Node n = map[key];
     if (!n.IsDefined() || n.IsNull()) {
@@ -127,7 +135,8 @@ class Parser {
   }
 
   // rotation_deg: [rx, ry, rz], applied about the fixed axes x, then y, then z.
-  void RotationDeg(const YAML::Node& map, const std::string& path, const char* key, Eigen::Quaterniond* out) {
+  void RotationDeg(const YAML::Node& map, const std::string& path, const char* key,
+                   Eigen::Quaterniond* out) {
     Eigen::Vector3d r = Eigen::Vector3d::Zero();
     if (!Has(map, key)) return;
     Vec3(map, path, key, &r, true);
@@ -159,8 +168,9 @@ class Parser {
       Vec3(n, path, "start_mm", &tr->position_mm, true);
       Vec3(n, path, "velocity_mm_per_s", &tr->velocity_mm_per_s, true);
     } else if (type == "scurve") {
-      if (!CheckKeys(n, path, {"type", "start_mm", "direction", "distance_mm", "cruise_mm_per_s",
-                               "accel_mm_per_s2"})) {
+      if (!CheckKeys(n, path,
+                     {"type", "start_mm", "direction", "distance_mm", "cruise_mm_per_s",
+                      "accel_mm_per_s2"})) {
         return;
       }
       tr->type = T::kSCurve;
@@ -170,7 +180,9 @@ class Parser {
       Double(n, path, "cruise_mm_per_s", &tr->cruise_mm_per_s, true);
       Double(n, path, "accel_mm_per_s2", &tr->accel_mm_per_s2, true);
     } else if (type == "circle") {
-      if (!CheckKeys(n, path, {"type", "center_mm", "radius_mm", "plane", "rad_per_s", "phase_rad"})) return;
+      if (!CheckKeys(n, path,
+                     {"type", "center_mm", "radius_mm", "plane", "rad_per_s", "phase_rad"}))
+        return;
       tr->type = T::kCircle;
       Vec3(n, path, "center_mm", &tr->center_mm, false);
       Double(n, path, "radius_mm", &tr->radius_mm, true);
@@ -178,8 +190,9 @@ class Parser {
       Double(n, path, "rad_per_s", &tr->rad_per_s, true);
       Double(n, path, "phase_rad", &tr->phase_rad, false);
     } else if (type == "helix") {
-      if (!CheckKeys(n, path, {"type", "center_mm", "radius_mm", "axis", "rad_per_s", "phase_rad",
-                               "axial_mm_per_s", "length_mm"})) {
+      if (!CheckKeys(n, path,
+                     {"type", "center_mm", "radius_mm", "axis", "rad_per_s", "phase_rad",
+                      "axial_mm_per_s", "length_mm"})) {
         return;
       }
       tr->type = T::kHelix;
@@ -191,7 +204,8 @@ class Parser {
       Double(n, path, "axial_mm_per_s", &tr->axial_mm_per_s, true);
       Double(n, path, "length_mm", &tr->length_mm, true);
     } else if (type == "lissajous") {
-      if (!CheckKeys(n, path, {"type", "center_mm", "amplitude_mm", "rad_per_s", "phase_rad"})) return;
+      if (!CheckKeys(n, path, {"type", "center_mm", "amplitude_mm", "rad_per_s", "phase_rad"}))
+        return;
       tr->type = T::kLissajous;
       Vec3(n, path, "center_mm", &tr->center_mm, false);
       Vec3(n, path, "amplitude_mm", &tr->amplitude_mm, true);
@@ -199,7 +213,8 @@ class Parser {
       Vec3(n, path, "phase_rad", &tr->phase3_rad, false);
     } else {
       return Fail(n["type"], Join(path, "type"),
-                  "unknown trajectory type '" + type + "' (static, linear, scurve, circle, helix, lissajous)");
+                  "unknown trajectory type '" + type +
+                      "' (static, linear, scurve, circle, helix, lissajous)");
     }
     if (!ok()) return;
     const std::string e = tr->Validate();
@@ -207,16 +222,19 @@ class Parser {
   }
 
   void Body(const YAML::Node& n, const std::string& path, int64_t* next_marker, SphereBody* body) {
-    if (!CheckKeys(n, path, {"radius_mm", "markers", "offsets_mm", "orientation_deg", "spin",
-                             "time_offset_s", "trajectory"})) {
+    if (!CheckKeys(n, path,
+                   {"radius_mm", "markers", "offsets_mm", "orientation_deg", "spin",
+                    "time_offset_s", "trajectory"})) {
       return;
     }
     Double(n, path, "radius_mm", &body->radius_mm, true);
-    if (ok() && !(body->radius_mm > 0)) Fail(n["radius_mm"], Join(path, "radius_mm"), "must be > 0");
+    if (ok() && !(body->radius_mm > 0))
+      Fail(n["radius_mm"], Join(path, "radius_mm"), "must be > 0");
     body->offsets_mm = {Eigen::Vector3d::Zero()};
     if (Has(n, "offsets_mm")) {
       const YAML::Node o = n["offsets_mm"];
-      if (!o.IsSequence() || o.size() == 0) return Fail(o, Join(path, "offsets_mm"), "expected a list of [x, y, z]");
+      if (!o.IsSequence() || o.size() == 0)
+        return Fail(o, Join(path, "offsets_mm"), "expected a list of [x, y, z]");
       body->offsets_mm.clear();
       for (size_t i = 0; i < o.size() && ok(); ++i) {
         Eigen::Vector3d v;
@@ -228,9 +246,9 @@ class Parser {
     if (Has(n, "markers")) {
       const YAML::Node m = n["markers"];
       if (!m.IsSequence() || m.size() != body->offsets_mm.size()) {
-        return Fail(m, Join(path, "markers"), "expected a list of " +
-                                                 std::to_string(body->offsets_mm.size()) +
-                                                 " integer ids (one per offset)");
+        return Fail(m, Join(path, "markers"),
+                    "expected a list of " + std::to_string(body->offsets_mm.size()) +
+                        " integer ids (one per offset)");
       }
       for (size_t i = 0; i < m.size(); ++i) {
         try {
@@ -243,7 +261,8 @@ class Parser {
         }
       }
     } else {
-      for (size_t i = 0; i < body->offsets_mm.size(); ++i) body->markers.push_back(MarkerId((*next_marker)++));
+      for (size_t i = 0; i < body->offsets_mm.size(); ++i)
+        body->markers.push_back(MarkerId((*next_marker)++));
     }
     RotationDeg(n, path, "orientation_deg", &body->world_from_body0);
     Double(n, path, "time_offset_s", &body->time_offset_s, false);
@@ -261,9 +280,10 @@ class Parser {
   }
 
   void Render(const YAML::Node& n, const std::string& path, RenderOptions* r) {
-    if (!CheckKeys(n, path, {"appearance", "noise_sigma", "supersamples_per_axis", "background",
-                             "foreground", "limb_darkening", "ambient", "occluder_grey",
-                             "exposure_s", "light_in_cam"})) {
+    if (!CheckKeys(
+            n, path,
+            {"appearance", "noise_sigma", "supersamples_per_axis", "background", "foreground",
+             "limb_darkening", "ambient", "occluder_grey", "exposure_s", "light_in_cam"})) {
       return;
     }
     std::string appearance;
@@ -280,7 +300,8 @@ class Parser {
     int64_t ss = r->supersamples_per_axis;
     Int(n, path, "supersamples_per_axis", &ss, false);
     if (ok() && (ss < 1 || ss > 64)) {
-      return Fail(n["supersamples_per_axis"], Join(path, "supersamples_per_axis"), "must be in [1, 64]");
+      return Fail(n["supersamples_per_axis"], Join(path, "supersamples_per_axis"),
+                  "must be in [1, 64]");
     }
     r->supersamples_per_axis = static_cast<int>(ss);
     Double(n, path, "background", &r->background, false);
@@ -296,7 +317,8 @@ class Parser {
   }
 
   void OccluderNode(const YAML::Node& n, const std::string& path, Occluder* o) {
-    if (!CheckKeys(n, path, {"shape", "center_mm", "radius_mm", "half_extents_mm", "rotation_deg"})) return;
+    if (!CheckKeys(n, path, {"shape", "center_mm", "radius_mm", "half_extents_mm", "rotation_deg"}))
+      return;
     std::string shape;
     String(n, path, "shape", &shape, true);
     if (!ok()) return;
@@ -318,7 +340,8 @@ class Parser {
   }
 
   void Board(const YAML::Node& n, const std::string& path, Scenario* s) {
-    if (!CheckKeys(n, path, {"squares_x", "squares_y", "square_mm", "margin_mm", "mark", "poses"})) return;
+    if (!CheckKeys(n, path, {"squares_x", "squares_y", "square_mm", "margin_mm", "mark", "poses"}))
+      return;
     int64_t sx = s->board.squares_x, sy = s->board.squares_y;
     Int(n, path, "squares_x", &sx, false);
     Int(n, path, "squares_y", &sy, false);
@@ -339,7 +362,8 @@ class Parser {
     if (!ok()) return;
     if (!Has(n, "poses")) return Fail(n, Join(path, "poses"), "missing key");
     const YAML::Node poses = n["poses"];
-    if (!poses.IsSequence() || poses.size() == 0) return Fail(poses, Join(path, "poses"), "expected a list");
+    if (!poses.IsSequence() || poses.size() == 0)
+      return Fail(poses, Join(path, "poses"), "expected a list");
     for (size_t i = 0; i < poses.size() && ok(); ++i) {
       const std::string pp = Join(path, "poses") + "[" + std::to_string(i) + "]";
       if (!CheckKeys(poses[i], pp, {"rotation_deg", "translation_mm"})) return;
@@ -352,8 +376,9 @@ class Parser {
   }
 
   void Top(const YAML::Node& root, Scenario* s) {
-    if (!CheckKeys(root, "", {"base", "name", "rig", "fps", "duration_s", "start_time_s",
-                              "render", "bodies", "occluders", "replay", "board"})) {
+    if (!CheckKeys(root, "",
+                   {"base", "name", "rig", "fps", "duration_s", "start_time_s", "render", "bodies",
+                    "occluders", "replay", "board"})) {
       return;
     }
     // `base: builtin:NAME` starts from a built-in: scalars and render keys given here
@@ -437,7 +462,8 @@ class Parser {
       s->duration_s = natural > 0 ? natural : 10.0;
     }
     Double(root, "", "duration_s", &s->duration_s, false);
-    if (ok() && !(s->duration_s >= 0)) return Fail(root["duration_s"], "duration_s", "must be >= 0");
+    if (ok() && !(s->duration_s >= 0))
+      return Fail(root["duration_s"], "duration_s", "must be >= 0");
     if (ok() && s->bodies.empty() && !s->replay && s->board_poses.empty()) {
       Fail(root, "", "nothing to simulate: give 'bodies', 'replay' or 'board'");
     }
@@ -484,7 +510,8 @@ Result<Scenario> LoadScenario(const std::string& spec) {
   if (StartsWith(spec, "builtin:")) return BuiltinScenario(spec.substr(8));
   std::string text;
   if (!ReadTextFile(spec, &text)) {
-    return Status::NotFound(spec + ": cannot read the scenario file (or use builtin:NAME; see `ocelli sim --list`)");
+    return Status::NotFound(
+        spec + ": cannot read the scenario file (or use builtin:NAME; see `ocelli sim --list`)");
   }
   return ParseScenarioYaml(text, spec, std::filesystem::path(spec).parent_path().string());
 }

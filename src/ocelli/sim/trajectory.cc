@@ -35,16 +35,43 @@ double SCurveDistance(const Trajectory& tr, double t) {
 // The two in-plane axes (first, second) of a circle plane, or of the plane normal to a
 // helix axis, and the axis itself.
 bool PlaneAxes(const std::string& plane, int* first, int* second) {
-  if (plane == "xy") { *first = 0; *second = 1; return true; }
-  if (plane == "yz") { *first = 1; *second = 2; return true; }
-  if (plane == "zx") { *first = 2; *second = 0; return true; }
+  if (plane == "xy") {
+    *first = 0;
+    *second = 1;
+    return true;
+  }
+  if (plane == "yz") {
+    *first = 1;
+    *second = 2;
+    return true;
+  }
+  if (plane == "zx") {
+    *first = 2;
+    *second = 0;
+    return true;
+  }
   return false;
 }
 
 bool HelixAxes(const std::string& axis, int* ax, int* first, int* second) {
-  if (axis == "z") { *ax = 2; *first = 0; *second = 1; return true; }
-  if (axis == "x") { *ax = 0; *first = 1; *second = 2; return true; }
-  if (axis == "y") { *ax = 1; *first = 2; *second = 0; return true; }
+  if (axis == "z") {
+    *ax = 2;
+    *first = 0;
+    *second = 1;
+    return true;
+  }
+  if (axis == "x") {
+    *ax = 0;
+    *first = 1;
+    *second = 2;
+    return true;
+  }
+  if (axis == "y") {
+    *ax = 1;
+    *first = 2;
+    *second = 0;
+    return true;
+  }
   return false;
 }
 
@@ -80,7 +107,8 @@ Eigen::Vector3d Trajectory::PositionAt(double t) const {
     }
     case Type::kLissajous: {
       Eigen::Vector3d p = center_mm;
-      for (int k = 0; k < 3; ++k) p[k] += amplitude_mm[k] * std::sin(rad_per_s3[k] * t + phase3_rad[k]);
+      for (int k = 0; k < 3; ++k)
+        p[k] += amplitude_mm[k] * std::sin(rad_per_s3[k] * t + phase3_rad[k]);
       return p;
     }
   }
@@ -123,7 +151,8 @@ std::string Trajectory::Validate() const {
     case Type::kCircle:
       if (!PlaneAxes(plane, &a, &b)) return "plane must be xy, yz or zx, got '" + plane + "'";
       if (!(radius_mm >= 0)) return "radius_mm must be >= 0";
-      if (!(std::abs(rad_per_s) > 0) || !std::isfinite(rad_per_s)) return "rad_per_s must be non-zero";
+      if (!(std::abs(rad_per_s) > 0) || !std::isfinite(rad_per_s))
+        return "rad_per_s must be non-zero";
       break;
     case Type::kHelix:
       if (!HelixAxes(plane, &a, &b, &c)) return "axis must be x, y or z, got '" + plane + "'";
@@ -224,7 +253,8 @@ Result<RecordedMotion> RecordedMotion::Parse(const std::string& text, const std:
     motion.samples_[r.marker].push_back({r.t, r.p, ordinal[r.frame]});
   }
   for (auto& [marker, s] : motion.samples_) {
-    std::sort(s.begin(), s.end(), [](const Sample& a, const Sample& b) { return a.time_s < b.time_s; });
+    std::sort(s.begin(), s.end(),
+              [](const Sample& a, const Sample& b) { return a.time_s < b.time_s; });
     for (size_t i = 1; i < s.size(); ++i) {
       if (s[i].frame_ordinal == s[i - 1].frame_ordinal) {
         return Status::InvalidArgument(name + ": marker " + std::to_string(marker.value) +

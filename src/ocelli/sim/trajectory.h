@@ -10,11 +10,10 @@
 // speed; we read it as the trapezoidal speed profile those two numbers define.
 #pragma once
 
+#include <Eigen/Core>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/util/ids.h"
 #include "ocelli/util/status.h"
@@ -45,13 +44,13 @@ struct Trajectory {
   // cyclic order (z: xy, x: yz, y: zx) and the axial coordinate runs from -length/2 to
   // +length/2 about center_mm.
   std::string plane = "xy";
-  double rad_per_s = 0.05;         // kCircle, kHelix
-  double phase_rad = 0;            // kCircle, kHelix
-  double axial_mm_per_s = 2.5;     // kHelix
-  double length_mm = 200;          // kHelix
-  Eigen::Vector3d amplitude_mm = Eigen::Vector3d::Zero();   // kLissajous
-  Eigen::Vector3d rad_per_s3 = Eigen::Vector3d::Zero();     // kLissajous
-  Eigen::Vector3d phase3_rad = Eigen::Vector3d::Zero();     // kLissajous
+  double rad_per_s = 0.05;                                 // kCircle, kHelix
+  double phase_rad = 0;                                    // kCircle, kHelix
+  double axial_mm_per_s = 2.5;                             // kHelix
+  double length_mm = 200;                                  // kHelix
+  Eigen::Vector3d amplitude_mm = Eigen::Vector3d::Zero();  // kLissajous
+  Eigen::Vector3d rad_per_s3 = Eigen::Vector3d::Zero();    // kLissajous
+  Eigen::Vector3d phase3_rad = Eigen::Vector3d::Zero();    // kLissajous
 
   // Position at time t (s, from the start of the motion). Before 0 and after Duration()
   // the bounded motions (s-curve, helix) hold their end points.
