@@ -24,6 +24,8 @@ std::string CorrespondenceOptions::Validate() const {
   else if (n_min_cameras < 1) os << "n_min_cameras must be >= 1 (got " << n_min_cameras << ")";
   else if (n_min_cameras_new < 1)
     os << "n_min_cameras_new must be >= 1 (got " << n_min_cameras_new << ")";
+  else if (!(anchor_distance_mm >= 0))
+    os << "anchor_distance_mm must be >= 0 (got " << anchor_distance_mm << ")";
   else if (!(adopt_distance_mm >= 0))
     os << "adopt_distance_mm must be >= 0 (got " << adopt_distance_mm << ")";
   else if (!(min_ray_sin_angle >= 0 && min_ray_sin_angle < 1))
@@ -292,6 +294,84 @@ void MultiViewCorrespondence::ComputePaper(CorrespondenceResult* result) {
   }
 }
 
+void MultiViewCorrespondence::CompletePath(Path* path, int a, int b, int origin) const {
+  const double d_max = options_.d_max_mm;
+  const double rho_phi = Reward(d_max);
+  for (int c = 0; c < num_cameras_; ++c) {
+    if (c == a || c == b) continue;
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    Intersection(*path, origin, &p);  // a valid pair exists
+    // Cheap pre-test in normalised coordinates: a ray within d_max of p has
+    // |xy - xy_p| <= d_max |(xy_p, 1)| / (z - d_max) (see docs/reconstruction.md).
+    const CameraProjector& proj = projectors_[c];
+    const Eigen::Vector3d pc = proj.rotation() * p + proj.cam_from_world().col(3);
+    const bool far = pc.z() > 2 * d_max;
+    Eigen::Vector2d xy_p = Eigen::Vector2d::Zero();
+    double r2 = kInf;
+    if (far) {
+      xy_p = pc.head<2>() / pc.z();
+      const double r = d_max * std::sqrt(1.0 + xy_p.squaredNorm()) / (pc.z() - d_max);
+      r2 = r * r;
+    }
+    int best_det = -1;
+    double best_d = d_max;
+    for (int k = cam_begin_[c]; k < cam_begin_[c + 1]; ++k) {
+      if (dets_[k].used) continue;
+      if (origin >= 0 && dets_[k].estimate >= 0 && dets_[k].estimate != origin) continue;
+      if ((dets_[k].xy - xy_p).squaredNorm() > r2) continue;
+      const double d = RayPointDistance(dets_[k].ray, p);
+      if (d < best_d || (d == best_d && best_det < 0)) {
+        best_d = d;
+        best_det = k;
+      }
+    }
+    if (best_det >= 0) {
+      path->total += Reward(best_d);
+      AddRay(path, best_det);
+    } else {
+      path->total += rho_phi;
+    }
+  }
+}
+
+bool MultiViewCorrespondence::AnchoredGoal(int e, Goal* best) {
+  // Rays near the prediction, carrying no other estimated object's id.
+  const Eigen::Vector3d& pred = predicted_[e].p_in_world;
+  const double gate = options_.anchor_distance_mm;
+  auto candidate = [&](int k) {
+    const Det& d = dets_[k];
+    return !d.used && (d.estimate < 0 || d.estimate == e) && RayPointDistance(d.ray, pred) <= gate;
+  };
+  bool have = false;
+  Path path;
+  Goal goal;
+  for (int a = 0; a < num_cameras_; ++a) {
+    for (int s = cam_begin_[a]; s < cam_begin_[a + 1]; ++s) {
+      if (!candidate(s)) continue;
+      for (int b = a + 1; b < num_cameras_; ++b) {
+        for (int t = cam_begin_[b]; t < cam_begin_[b + 1]; ++t) {
+          if (!candidate(t)) continue;
+          const auto pair = ClosestPointsOfRays(dets_[s].ray, dets_[t].ray, options_.min_ray_sin_angle);
+          if (!pair || pair->distance > options_.d_max_mm || (pair->midpoint - pred).norm() > gate) continue;
+          path = Path{};
+          path.total += Reward(DistanceToPath(path, e, s));
+          AddRay(&path, s);
+          path.total += Reward(DistanceToPath(path, e, t));
+          AddRay(&path, t);
+          CompletePath(&path, a, b, e);
+          goal.first_det = static_cast<int>(goal_dets_.size());
+          if (EvaluateGoal(path, e, &goal) && (!have || goal.total > best->total)) {
+            goal_dets_.insert(goal_dets_.end(), path.dets, path.dets + path.n_rays);
+            *best = goal;
+            have = true;
+          }
+        }
+      }
+    }
+  }
+  return have;
+}
+
 void MultiViewCorrespondence::ComputeFast(CorrespondenceResult* result) {
   const double rho_phi = Reward(options_.d_max_mm);
   const double d_max = options_.d_max_mm;
@@ -341,6 +421,16 @@ void MultiViewCorrespondence::ComputeFast(CorrespondenceResult* result) {
       Emit(goal, result);
     }
   }
+  // (1b) An estimated object without a valid goal (its 2-D tracks lost their ids, e.g.
+  // restarted in several cameras at once) takes the best path of rays near its
+  // prediction, with its own n_min: a marker seen again by 2 cameras keeps its id.
+  if (options_.anchor_distance_mm > 0) {
+    for (int e = 0; e < static_cast<int>(predicted_.size()); ++e) {
+      if (estimate_used_[e]) continue;
+      Goal anchored;
+      if (AnchoredGoal(e, &anchored)) Emit(anchored, result);
+    }
+  }
 
   // (2) New markers grown from seed ray pairs among the unused detections.
   Goal best;
@@ -359,41 +449,7 @@ void MultiViewCorrespondence::ComputeFast(CorrespondenceResult* result) {
           path.total += Reward(pair->distance);
           AddRay(&path, t);
           ++grown;
-          for (int c = 0; c < num_cameras_; ++c) {
-            if (c == a || c == b) continue;
-            Eigen::Vector3d p = Eigen::Vector3d::Zero();
-            Intersection(path, -1, &p);  // a valid pair exists
-            // Cheap pre-test in normalised coordinates: a ray within d_max of p has
-            // |xy - xy_p| <= d_max |(xy_p, 1)| / (z - d_max) (see docs/reconstruction.md).
-            const CameraProjector& proj = projectors_[c];
-            const Eigen::Vector3d pc = proj.rotation() * p + proj.cam_from_world().col(3);
-            const bool far = pc.z() > 2 * d_max;
-            Eigen::Vector2d xy_p = Eigen::Vector2d::Zero();
-            double r2 = kInf;
-            if (far) {
-              xy_p = pc.head<2>() / pc.z();
-              const double r = d_max * std::sqrt(1.0 + xy_p.squaredNorm()) / (pc.z() - d_max);
-              r2 = r * r;
-            }
-            int best_det = -1;
-            double best_d = d_max;
-            for (int k = cam_begin_[c]; k < cam_begin_[c + 1]; ++k) {
-              if (dets_[k].used) continue;
-              if ((dets_[k].xy - xy_p).squaredNorm() > r2) continue;
-              const double d = RayPointDistance(dets_[k].ray, p);
-              if (d <= best_d) {
-                if (d == best_d && best_det >= 0) continue;
-                best_d = d;
-                best_det = k;
-              }
-            }
-            if (best_det >= 0) {
-              path.total += Reward(best_d);
-              AddRay(&path, best_det);
-            } else {
-              path.total += rho_phi;
-            }
-          }
+          CompletePath(&path, a, b, -1);
           ++reached;
           goal.first_det = static_cast<int>(goal_dets_.size());
           if (EvaluateGoal(path, -1, &goal) && (!have_best || goal.total > best.total)) {

@@ -32,7 +32,9 @@
 //           seeded where it has: (1) an estimated object's path is unique (one child
 //           per camera), so it is built directly; its goal is taken when valid (ids are
 //           trusted first), after dropping its farthest rays while it misses the
-//           distance threshold (drop_estimated_outliers). (2) New markers grow from
+//           distance threshold (drop_estimated_outliers); one without a valid goal
+//           takes the best path of rays near its prediction (anchor_distance_mm).
+//           (2) New markers grow from
 //           the unused detections: for a seed ray in camera a, each unused ray of a later camera b within d_max of it
 //           starts a path; the other cameras add the nearest unused ray within d_max of
 //           p(M), else phi (the best child of the paper's step 4), with children beyond
@@ -79,6 +81,11 @@ struct CorrespondenceOptions {
   // ray (while it has more than n_min + 1) instead of failing as a whole: one 2-D track
   // that took another marker's detection does not lose the marker.
   bool drop_estimated_outliers = true;
+  // kFast: an estimated object without a valid goal takes the best path of rays within
+  // this distance (mm) of its prediction, with its n_min (0 turns it off). A marker
+  // whose 2-D tracks all restarted (after a merge in the images, say) keeps its id even
+  // when only 2 cameras see it.
+  double anchor_distance_mm = 30.0;
   // Both forms, after the search: a known marker not seen in a camera adopts that
   // camera's nearest unused detection carrying no known id within this distance (mm) of
   // its p(M); 0 turns it off. Without it a 2-D track that restarts (new Track2dId)
@@ -198,6 +205,10 @@ class MultiViewCorrespondence {
   void ComputeFast(CorrespondenceResult* result);
   void PathOfNode(int node, Path* path) const;
   void AdoptOrphans(CorrespondenceResult* result);
+  // Adds to a path with rays in cameras a and b the nearest unused ray within d_max of
+  // p(M) in every other camera (phi if none); origin >= 0 skips other objects' ids.
+  void CompletePath(Path* path, int a, int b, int origin) const;
+  bool AnchoredGoal(int estimate, Goal* best);
 
   const Rig& rig_;
   CorrespondenceOptions options_;

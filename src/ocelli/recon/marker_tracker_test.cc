@@ -234,6 +234,24 @@ TEST(MarkerTracker3d, RecoversFromRestartedAndSwappedTwoDTracks) {
   }
 }
 
+// Marker 0's 2-D tracks all restart (new ids) at frame 30 while cameras 2 and 3 lose it
+// for 20 frames: two cameras, no ids. Ground truth: the points. It keeps its id
+// (anchored at its prediction) instead of waiting for a third camera as a new marker.
+TEST(MarkerTracker3d, KeepsIdWithTwoCamerasAfterAllTwoDTracksRestart) {
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  auto hidden = [](int k, int f) {
+    return (k == 0 && f >= 30 && f < 50) ? std::vector<int>{2, 3} : std::vector<int>{};
+  };
+  auto track_id = [](int k, int f) { return static_cast<int64_t>(k + ((k == 0 && f >= 30) ? 100 : 0)); };
+  const SequenceStats s = RunSequence(rig, MarkerTrackerOptions{}, 3, 80, CirclePoint, hidden,
+                                      track_id, 0.2, 4);
+  std::printf("2-D tracks restart, 2 cameras left: found %d/%d, %d id switches\n", s.found,
+              s.marker_frames, s.id_switches);
+  EXPECT_EQ(s.found, s.marker_frames);
+  EXPECT_EQ(s.id_switches, 0);
+  for (const auto& [k, ids] : s.ids_of_truth) EXPECT_EQ(ids.size(), 1u) << "marker " << k;
+}
+
 // 3 markers and 10 false detections per camera per frame set (ground truth: the
 // markers). All markers found with stable ids; ghost markers (outputs farther than 5 mm
 // from every truth) counted and bounded.
