@@ -67,7 +67,8 @@ class Tracker2d {
 
   // One frame at time_s (non-decreasing across calls; CheckError otherwise). Returns one
   // observation per detection, in the order of `detections`, with its track id and the
-  // marker id of that track.
+  // marker id of that track. The only detections without a track id are `merged` ones
+  // that no track claimed (with skip_merged_updates).
   std::vector<Observation2d> Update(const std::vector<Detection>& detections, double time_s);
 
   // Ties a track to a 3-D marker (the 3-D stage's decision). False if the track does
