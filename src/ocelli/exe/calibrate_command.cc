@@ -1,0 +1,450 @@
+// `ocelli calibrate intrinsics|rig|convert`: camera calibration (the work is in
+// src/ocelli/calib; this file parses flags, reads images, prints and writes).
+//
+//   ocelli calibrate intrinsics --method zhang|tsai
+//       (--images GLOB --board CxR --square MM | --correspondences FILE.csv --image-size WxH)
+//       [--tsai-sensor DX_MM,DY_MM,NCX,NFX] [--model zhang|zhang_inverse] --out FILE.yaml
+//       [--json] [--residual-plot FILE.png]
+//   ocelli calibrate rig --images DIR --board CxR --square MM --out RIG.yaml [--json]
+//   ocelli calibrate convert (--zhang-model Model.txt --zhang-data a.txt,b.txt,.. |
+//       --willson FILE.dat) --out FILE.csv
+// --board counts inner corners (OpenCV's convention): 7x7 is the papers' 8x8-square board,
+// which has the orientation mark (--no-mark to ignore it); other sizes have none.
+#include <glob.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <regex>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "ocelli/calib/board_detector.h"
+#include "ocelli/calib/calibration_result.h"
+#include "ocelli/calib/correspondences.h"
+#include "ocelli/calib/residual_plot.h"
+#include "ocelli/calib/rig_calibration.h"
+#include "ocelli/calib/tsai.h"
+#include "ocelli/calib/zhang.h"
+#include "ocelli/camera/rig.h"
+#include "ocelli/exe/command.h"
+#include "ocelli/util/string_util.h"
+
+namespace ocelli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct BoardFlags {
+  std::string board = "7x7";
+  double square_mm = 20.0;
+  bool no_mark = false;
+};
+
+void AddBoardFlags(CLI::App* app, BoardFlags* b) {
+  app->add_option("--board", b->board,
+                  "inner corners CxR (7x7: the papers' 8x8-square board with its mark)")
+      ->capture_default_str();
+  app->add_option("--square", b->square_mm, "square size, mm")->capture_default_str();
+  app->add_flag("--no-mark", b->no_mark, "the board has no orientation mark");
+}
+
+bool ParseSize(const std::string& s, int* a, int* b) {
+  const std::vector<std::string> f = Split(s, 'x');
+  if (f.size() != 2) return false;
+  try {
+    size_t p0, p1;
+    *a = std::stoi(f[0], &p0);
+    *b = std::stoi(f[1], &p1);
+    return p0 == f[0].size() && p1 == f[1].size() && *a > 0 && *b > 0;
+  } catch (...) {
+    return false;
+  }
+}
+
+Result<ChessboardSpec> MakeBoard(const BoardFlags& f) {
+  int c, r;
+  if (!ParseSize(f.board, &c, &r) || c < 2 || r < 2) {
+    return Status::InvalidArgument("--board '" + f.board + "': expected inner corners CxR, e.g. 7x7");
+  }
+  if (!(f.square_mm > 0)) return Status::InvalidArgument("--square must be positive");
+  ChessboardSpec b;
+  b.squares_x = c + 1;
+  b.squares_y = r + 1;
+  b.square_mm = f.square_mm;
+  b.mark_radius_mm = 0.3 * f.square_mm;
+  b.has_mark = !f.no_mark && c == 7 && r == 7;
+  return b;
+}
+
+// Writes through a temporary file renamed into place, so a failure never leaves a
+// partial or wrong file at `path`.
+Status WriteRigAtomically(const std::string& path, const Rig& rig) {
+  const std::string tmp = path + ".tmp.yaml";
+  if (Status s = WriteRig(tmp, rig); !s.ok()) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    return s;
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) return Status::IoError(path + ": cannot be written (" + ec.message() + ")");
+  return Status::Ok();
+}
+
+std::vector<std::string> Glob(const std::string& pattern) {
+  std::vector<std::string> out;
+  glob_t g;
+  if (glob(pattern.c_str(), 0, nullptr, &g) == 0) {
+    for (size_t i = 0; i < g.gl_pathc; ++i) out.emplace_back(g.gl_pathv[i]);
+  }
+  globfree(&g);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+int Fail(const Status& s) {
+  std::cerr << "ocelli calibrate: " << s.message() << "\n";
+  return s.code() == StatusCode::kDegenerate || s.code() == StatusCode::kInternal ? kExitFailure
+                                                                                 : kExitBadInput;
+}
+
+// ---- intrinsics ---------------------------------------------------------------------
+
+struct IntrinsicsFlags {
+  std::string method;
+  std::string images;
+  BoardFlags board;
+  std::string correspondences;
+  std::string image_size;
+  std::string tsai_sensor = "0.023,0.023,576,576";
+  std::string tsai_center;
+  std::string model = "zhang";
+  bool fix_skew = false;
+  std::string out;
+  bool json = false;
+  std::string residual_plot;
+};
+
+int RunIntrinsics(const IntrinsicsFlags& f) {
+  std::vector<ViewCorrespondences> views;
+  std::vector<std::string> skipped;
+  int width = 0, height = 0;
+  if (!f.images.empty() == !f.correspondences.empty()) {
+    return Fail(Status::InvalidArgument("give either --images or --correspondences"));
+  }
+  if (!f.correspondences.empty()) {
+    if (!ParseSize(f.image_size, &width, &height)) {
+      return Fail(Status::InvalidArgument("--correspondences needs --image-size WxH"));
+    }
+    Result<std::vector<ViewCorrespondences>> v = ReadCorrespondencesCsv(f.correspondences);
+    if (!v.ok()) return Fail(v.status());
+    views = std::move(*v);
+  } else {
+    Result<ChessboardSpec> board = MakeBoard(f.board);
+    if (!board.ok()) return Fail(board.status());
+    const std::vector<std::string> files = Glob(f.images);
+    if (files.empty()) return Fail(Status::NotFound("--images '" + f.images + "' matches no file"));
+    BoardDetectorOptions dopts;
+    dopts.board = *board;
+    int index = 0;
+    for (const std::string& file : files) {
+      const cv::Mat img = cv::imread(file, cv::IMREAD_GRAYSCALE);
+      if (img.empty()) return Fail(Status::InvalidArgument(file + ": not a readable image"));
+      if (width == 0) {
+        width = img.cols;
+        height = img.rows;
+      } else if (img.cols != width || img.rows != height) {
+        return Fail(Status::InvalidArgument(file + ": " + std::to_string(img.cols) + "x" +
+                                            std::to_string(img.rows) + ", the others are " +
+                                            std::to_string(width) + "x" + std::to_string(height)));
+      }
+      Result<BoardDetection> d = DetectBoard(img, dopts);
+      if (!d.ok()) {
+        skipped.push_back(file + ": " + d.status().message());
+        continue;
+      }
+      ViewCorrespondences v;
+      v.view = index++;
+      v.name = fs::path(file).filename().string();
+      v.points = board->CornersInBoard();
+      v.pixels = d->corners;
+      views.push_back(std::move(v));
+    }
+    for (const std::string& s : skipped) std::cerr << "skipped " << s << "\n";
+  }
+  if (!f.images.empty() && !f.image_size.empty()) {
+    return Fail(Status::InvalidArgument("--image-size goes with --correspondences only"));
+  }
+
+  Result<CalibrationResult> result = Status::Internal("no method");
+  if (f.method == "zhang") {
+    ZhangOptions z;
+    if (!CameraModelFromName(f.model, &z.model) ||
+        (z.model != CameraModelId::kZhang && z.model != CameraModelId::kZhangInverse)) {
+      return Fail(Status::InvalidArgument("--model must be zhang or zhang_inverse"));
+    }
+    z.fix_skew = f.fix_skew;
+    result = CalibrateZhang(views, width, height, z);
+  } else if (f.method == "tsai") {
+    TsaiOptions t;
+    const std::vector<std::string> s = Split(f.tsai_sensor, ',');
+    double v[4];
+    bool ok = s.size() == 4;
+    for (int k = 0; ok && k < 4; ++k) {
+      try {
+        v[k] = std::stod(s[k]);
+      } catch (...) {
+        ok = false;
+      }
+    }
+    if (!ok) return Fail(Status::InvalidArgument("--tsai-sensor: expected DX_MM,DY_MM,NCX,NFX"));
+    t.sensor = {v[0], v[1], v[2], v[3]};
+    if (!f.tsai_center.empty()) {
+      const std::vector<std::string> c = Split(f.tsai_center, ',');
+      try {
+        if (c.size() != 2) throw 0;
+        t.initial_cx = std::stod(c[0]);
+        t.initial_cy = std::stod(c[1]);
+      } catch (...) {
+        return Fail(Status::InvalidArgument("--tsai-center: expected CX,CY"));
+      }
+    }
+    result = CalibrateTsai(views, width, height, t);
+  } else {
+    return Fail(Status::InvalidArgument("--method must be zhang or tsai"));
+  }
+  if (!result.ok()) return Fail(result.status());
+
+  std::cout << ResidualTable(result->views);
+  Rig rig;
+  rig.cameras.push_back(result->camera);
+  rig.cameras[0].camera_id = CameraId(0);
+  if (Status s = WriteRigAtomically(f.out, rig); !s.ok()) return Fail(s);
+  if (!f.residual_plot.empty()) {
+    const cv::Mat plot = DrawResidualPlot(width, height, views, result->views);
+    if (!cv::imwrite(f.residual_plot, plot)) {
+      return Fail(Status::IoError(f.residual_plot + ": cannot be written"));
+    }
+  }
+  if (f.json) {
+    nlohmann::json j = CalibrationJson(*result);
+    j["skipped"] = skipped;
+    j["out"] = f.out;
+    std::cout << j.dump() << "\n";
+  } else {
+    const auto& names = CameraModelParamNames(result->camera.model_id);
+    std::cout << f.method << " (" << CameraModelName(result->camera.model_id) << "), "
+              << views.size() << " views, rms " << result->rms_px << " px\n";
+    for (size_t k = 0; k < names.size(); ++k) {
+      std::cout << "  " << names[k] << " = " << result->camera.params[k];
+      if (!result->param_stddev.empty() && result->param_stddev[k] > 0) {
+        std::cout << " +- " << result->param_stddev[k];
+      }
+      std::cout << "\n";
+    }
+    std::cout << "wrote " << f.out << "\n";
+  }
+  return kExitOk;
+}
+
+// ---- rig ----------------------------------------------------------------------------
+
+struct RigFlags {
+  std::string images;
+  BoardFlags board;
+  std::string model = "opencv";
+  int reference_frame = -1;
+  std::string out;
+  bool json = false;
+};
+
+int RunRig(const RigFlags& f) {
+  Result<ChessboardSpec> board = MakeBoard(f.board);
+  if (!board.ok()) return Fail(board.status());
+  if (!fs::is_directory(f.images)) {
+    return Fail(Status::NotFound("--images '" + f.images + "' is not a directory"));
+  }
+  // DIR/cam<k>/<frame>.png, as `ocelli sim` writes.
+  std::map<int, fs::path> cam_dirs;
+  const std::regex cam_re("cam([0-9]+)");
+  for (const auto& e : fs::directory_iterator(f.images)) {
+    std::smatch m;
+    const std::string name = e.path().filename().string();
+    if (e.is_directory() && std::regex_match(name, m, cam_re)) cam_dirs[std::stoi(m[1])] = e.path();
+  }
+  if (cam_dirs.empty()) {
+    return Fail(Status::NotFound(f.images + ": no cam<k> directories"));
+  }
+  RigCalibrationOptions opts;
+  opts.board = *board;
+  opts.reference_frame = f.reference_frame;
+  if (!CameraModelFromName(f.model, &opts.model)) {
+    return Fail(Status::InvalidArgument("--model '" + f.model + "' is not a camera model"));
+  }
+  BoardDetectorOptions dopts;
+  dopts.board = *board;
+  std::vector<RigCameraInput> cameras;
+  std::vector<BoardObservation> obs;
+  std::vector<std::string> skipped;
+  const std::regex frame_re("([0-9]+)\\.(png|jpg|jpeg|tif|tiff|bmp|pgm)", std::regex::icase);
+  for (const auto& [k, dir] : cam_dirs) {
+    RigCameraInput cam{CameraId(k), 0, 0};
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(dir)) files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    for (const fs::path& file : files) {
+      std::smatch m;
+      const std::string name = file.filename().string();
+      if (!std::regex_match(name, m, frame_re)) continue;
+      const cv::Mat img = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+      if (img.empty()) return Fail(Status::InvalidArgument(file.string() + ": not a readable image"));
+      if (cam.width == 0) {
+        cam.width = img.cols;
+        cam.height = img.rows;
+      } else if (img.cols != cam.width || img.rows != cam.height) {
+        return Fail(Status::InvalidArgument(file.string() + ": image size differs from the "
+                                            "camera's other images"));
+      }
+      Result<BoardDetection> d = DetectBoard(img, dopts);
+      if (!d.ok()) {
+        skipped.push_back(file.string() + ": " + d.status().message());
+        continue;
+      }
+      obs.push_back({static_cast<int>(cameras.size()), std::stoi(m[1]),
+                     "cam" + std::to_string(k) + "/" + name, d->corners});
+    }
+    if (cam.width == 0) return Fail(Status::NotFound(dir.string() + ": no images"));
+    cameras.push_back(cam);
+  }
+  for (const std::string& s : skipped) std::cerr << "skipped " << s << "\n";
+  Result<RigCalibrationResult> res = CalibrateRig(cameras, obs, opts);
+  if (!res.ok()) return Fail(res.status());
+
+  std::printf("%-8s %6s %10s\n", "camera", "views", "rms_px");
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    std::printf("%-8lld %6d %10.4f\n", static_cast<long long>(cameras[c].id.value),
+                res->camera_num_views[c], res->camera_rms_px[c]);
+  }
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    std::cout << "camera " << cameras[c].id.value << ":\n" << ResidualTable(res->camera_views[c]);
+  }
+  if (Status s = WriteRigAtomically(f.out, res->rig); !s.ok()) return Fail(s);
+  if (f.json) {
+    nlohmann::json j;
+    j["method"] = "rig";
+    j["rms_px"] = res->rms_px;
+    j["reference_frame"] = res->reference_frame;
+    j["out"] = f.out;
+    j["skipped"] = skipped;
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      const Camera& cam = res->rig.cameras[c];
+      const auto& names = CameraModelParamNames(cam.model_id);
+      nlohmann::json intr;
+      for (size_t k = 0; k < names.size(); ++k) intr[std::string(names[k])] = cam.params[k];
+      const Eigen::Vector3d centre = cam.CenterInWorld();
+      j["cameras"].push_back({{"id", cam.camera_id.value},
+                              {"model", std::string(CameraModelName(cam.model_id))},
+                              {"views", res->camera_num_views[c]},
+                              {"rms_px", res->camera_rms_px[c]},
+                              {"intrinsics", intr},
+                              {"center_mm", {centre.x(), centre.y(), centre.z()}}});
+    }
+    std::cout << j.dump() << "\n";
+  } else {
+    std::cout << "rms " << res->rms_px << " px, world = board at frame " << res->reference_frame
+              << "; wrote " << f.out << "\n";
+  }
+  return kExitOk;
+}
+
+// ---- convert ------------------------------------------------------------------------
+
+struct ConvertFlags {
+  std::string zhang_model;
+  std::string zhang_data;
+  std::string willson;
+  std::string out;
+};
+
+int RunConvert(const ConvertFlags& f) {
+  std::vector<ViewCorrespondences> views;
+  if (!f.willson.empty() == !f.zhang_model.empty()) {
+    return Fail(Status::InvalidArgument("give either --willson or --zhang-model/--zhang-data"));
+  }
+  if (!f.willson.empty()) {
+    Result<ViewCorrespondences> v = ReadWillsonCd(f.willson);
+    if (!v.ok()) return Fail(v.status());
+    views.push_back(std::move(*v));
+  } else {
+    std::vector<std::string> data;
+    for (const std::string& s : Split(f.zhang_data, ',')) {
+      if (!Trim(s).empty()) data.push_back(Trim(s));
+    }
+    if (data.empty()) return Fail(Status::InvalidArgument("--zhang-data needs the data files"));
+    Result<std::vector<ViewCorrespondences>> v = ReadZhangData(f.zhang_model, data);
+    if (!v.ok()) return Fail(v.status());
+    views = std::move(*v);
+  }
+  if (Status s = WriteCorrespondencesCsv(f.out, views); !s.ok()) return Fail(s);
+  size_t n = 0;
+  for (const auto& v : views) n += v.points.size();
+  std::cout << "wrote " << f.out << ": " << views.size() << " views, " << n << " points\n";
+  return kExitOk;
+}
+
+std::function<int()> SetupCalibrate(CLI::App* app) {
+  auto in = std::make_shared<IntrinsicsFlags>();
+  auto rig = std::make_shared<RigFlags>();
+  auto conv = std::make_shared<ConvertFlags>();
+
+  CLI::App* a = app->add_subcommand("intrinsics", "one camera by Zhang's or Tsai's method");
+  a->add_option("--method", in->method, "zhang | tsai")->required();
+  a->add_option("--images", in->images, "glob of board images, e.g. 'cam0/*.png'");
+  AddBoardFlags(a, &in->board);
+  a->add_option("--correspondences", in->correspondences, "CSV view,x,y,z,u,v");
+  a->add_option("--image-size", in->image_size, "WxH, with --correspondences");
+  a->add_option("--tsai-sensor", in->tsai_sensor, "Tsai: DX_MM,DY_MM,NCX,NFX")
+      ->capture_default_str();
+  a->add_option("--tsai-center", in->tsai_center,
+                "Tsai: image centre CX,CY for the first stage (default: the image centre)");
+  a->add_option("--model", in->model, "Zhang: zhang | zhang_inverse (the papers' modified model)")
+      ->capture_default_str();
+  a->add_flag("--fix-skew", in->fix_skew, "Zhang: gamma = 0 (as OpenCV)");
+  a->add_option("--out", in->out, "camera file (YAML, rig format)")->required();
+  a->add_flag("--json", in->json, "print one JSON object");
+  a->add_option("--residual-plot", in->residual_plot, "PNG of the residual vectors");
+
+  CLI::App* r = app->add_subcommand("rig", "every camera in one world frame from board images");
+  r->add_option("--images", rig->images, "directory with cam<k>/<frame>.png (as ocelli sim writes)")
+      ->required();
+  AddBoardFlags(r, &rig->board);
+  r->add_option("--model", rig->model, "opencv | zhang | zhang_inverse")->capture_default_str();
+  r->add_option("--reference-frame", rig->reference_frame,
+                "the frame whose board pose is the world (default: seen by the most cameras)");
+  r->add_option("--out", rig->out, "rig file (YAML)")->required();
+  r->add_flag("--json", rig->json, "print one JSON object");
+
+  CLI::App* c = app->add_subcommand("convert", "Zhang's or Willson's data files to correspondences CSV");
+  c->add_option("--zhang-model", conv->zhang_model, "Zhang's Model.txt");
+  c->add_option("--zhang-data", conv->zhang_data, "Zhang's data files, comma-separated");
+  c->add_option("--willson", conv->willson, "Willson's *_cd.dat");
+  c->add_option("--out", conv->out, "correspondences CSV")->required();
+
+  app->require_subcommand(1);
+  return [=]() {
+    if (a->parsed()) return RunIntrinsics(*in);
+    if (r->parsed()) return RunRig(*rig);
+    return RunConvert(*conv);
+  };
+}
+
+OCELLI_REGISTER_COMMAND("calibrate", "calibrate cameras (Zhang, Tsai) and the rig", SetupCalibrate);
+
+}  // namespace
+}  // namespace ocelli
