@@ -165,13 +165,15 @@ Result<BoardDetection> OrderBoardCorners(const cv::Mat& gray, const ChessboardSp
   const double r_disc = 0.5 * board.mark_radius_mm / board.square_mm;
   const double r_ring = 0.5 * (board.mark_radius_mm / board.square_mm + 0.5);
   double best = -std::numeric_limits<double>::infinity(), second = best;
-  int best_k = -1;
+  int best_k = -1, outside = 0;
   for (int k : ks) {
     const Eigen::Vector2d c = map(k, mx, my);
     const double disc = MeanDisc(gray, H, c.x(), c.y(), r_disc);
     const double ring = MeanRing(gray, H, c.x(), c.y(), r_ring);
     // A candidate square outside the image cannot be checked: it counts as no mark.
-    const double score = (std::isnan(disc) || std::isnan(ring)) ? 0.0 : disc - ring;
+    const bool out = std::isnan(disc) || std::isnan(ring);
+    outside += out ? 1 : 0;
+    const double score = out ? 0.0 : disc - ring;
     if (score > best) {
       second = best;
       best = score;
@@ -182,9 +184,11 @@ Result<BoardDetection> OrderBoardCorners(const cv::Mat& gray, const ChessboardSp
   }
   if (best_k < 0 || best < min_mark_margin * contrast ||
       best - second < min_mark_margin * contrast) {
-    return Status::Degenerate("board found but its mark is not clear (best " +
-                              std::to_string(best) + ", next " + std::to_string(second) +
-                              ", contrast " + std::to_string(contrast) + ")");
+    return Status::Degenerate(
+        std::string("board found but its mark is not clear") +
+        (outside > 0 ? " (a corner square is outside the image)" : "") + " (best " +
+        std::to_string(best) + ", next " + std::to_string(second) + ", contrast " +
+        std::to_string(contrast) + ")");
   }
   out.corners.resize(g.size());
   for (int i = 0; i < nr; ++i) {
