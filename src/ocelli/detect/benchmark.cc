@@ -85,8 +85,9 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
   const int cv_max_r = static_cast<int>(std::ceil(ho.max_radius_px));
   auto opencv_hough = [&](const cv::Mat& img) {
     // HOUGH_GRADIENT: Canny (high threshold param1) + gradient voting; param2 is the
-    // accumulator threshold, set as low as gives full recall on these frames.
-    cv::HoughCircles(img, circles, cv::HOUGH_GRADIENT, 1.0, 2.0 * cv_min_r, 100, 12, cv_min_r,
+    // accumulator threshold. Measured on these frames (100 frames, 300 spheres):
+    // 12 -> recall 1.0 with 23 false circles, 16 -> recall 1.0 and none, 20 -> 0.967.
+    cv::HoughCircles(img, circles, cv::HOUGH_GRADIENT, 1.0, 2.0 * cv_min_r, 100, 16, cv_min_r,
                      cv_max_r);
   };
 

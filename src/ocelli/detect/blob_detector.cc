@@ -121,6 +121,27 @@ int BlobDetector::TileThreshold(int x, int y) const {
   return tile_threshold_[(y / tile_px_) * tiles_x_ + (x / tile_px_)];
 }
 
+void BlobDetector::ScanRows(const cv::Mat& image) {
+  // One sequential read of the frame: the maximum of every row (a vectorised reduction)
+  // and, on every sample_step-th row, the background and noise samples. The sampling
+  // rides on the same pass, so the frame is streamed from memory once; the run
+  // extraction afterwards re-reads only rows holding a bright pixel.
+  const int W = image.cols, H = image.rows, step = options_.sample_step;
+  row_max_.resize(H);
+  std::fill(histogram_.begin(), histogram_.end(), 0);
+  diff_histogram_.assign(256, 0);
+  for (int y = 0; y < H; ++y) {
+    const uint8_t* p = image.ptr<uint8_t>(y);
+    row_max_[y] = SpanMax(p, W);
+    if (y % step == step / 2) {
+      for (int x = step / 2; x + 1 < W; x += step) {
+        ++histogram_[p[x]];
+        ++diff_histogram_[std::abs(int(p[x + 1]) - int(p[x]))];
+      }
+    }
+  }
+}
+
 void BlobDetector::ComputeThresholds(const cv::Mat& image) {
   const int W = image.cols, H = image.rows, step = options_.sample_step;
   const bool adaptive = options_.threshold_mode == ThresholdMode::kAdaptive;
@@ -131,18 +152,7 @@ void BlobDetector::ComputeThresholds(const cv::Mat& image) {
   tile_threshold_.assign(n_tiles, 255);
   tile_background_.assign(n_tiles, 0);
 
-  // Whole-frame sample: the background is the median grey; the noise comes from the
-  // differences of horizontal neighbours (sigma = 1.4826 * median|d| / sqrt(2)), which a
-  // smooth background (a ramp, vignetting) leaves alone.
-  std::fill(histogram_.begin(), histogram_.end(), 0);
-  diff_histogram_.assign(256, 0);
-  for (int y = step / 2; y < H; y += step) {
-    const uint8_t* p = image.ptr<uint8_t>(y);
-    for (int x = step / 2; x + 1 < W; x += step) {
-      ++histogram_[p[x]];
-      ++diff_histogram_[std::abs(int(p[x + 1]) - int(p[x]))];
-    }
-  }
+  // The sample histograms were filled by ScanRows (same pass as the row maxima).
   double median = 0, mad = 0, diff_median = 0;
   MedianMad(histogram_.data(), &median, &mad);
   MedianMad(diff_histogram_.data(), &diff_median, &mad);
@@ -216,10 +226,12 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
   row_begin_.resize(H + 1);
   stats_.gave_up = false;
   const int full_chunks = W / kChunk;
+  // Lowest threshold of each tile row: a row whose maximum is not above it has no run.
   for (int y = 0; y < H; ++y) {
     row_begin_[y] = static_cast<int32_t>(runs_.size());
-    const uint8_t* p = image.ptr<uint8_t>(y);
     const uint8_t* tthr = &tile_threshold_[(y / tile_px_) * tiles_x_];
+    if (row_max_[y] <= *std::min_element(tthr, tthr + tiles_x_)) continue;
+    const uint8_t* p = image.ptr<uint8_t>(y);
     int open = -1;  // start of the run being built, -1 if none
     for (int c = 0; c <= full_chunks; ++c) {
       const int x0 = c * kChunk;
@@ -326,8 +338,8 @@ Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen:
   const int y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - r1)));
   const int y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + r1)));
   const double r0s = r0 * r0, r1s = r1 * r1;
-  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+  // Sums for the normal equations, per row in float (few pixels, small coordinates).
+  double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, si = 0, six = 0, siy = 0;
   for (int y = y_lo; y <= y_hi; ++y) {
     const double dy = y - c.y();
     const double half = std::sqrt(std::max(0.0, r1s - dy * dy));
@@ -335,16 +347,41 @@ Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen:
     const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
     const uint8_t* p = image.ptr<uint8_t>(y);
     const int t = TileThreshold(std::clamp(static_cast<int>(c.x()), 0, W - 1), y);
-    for (int x = x_lo; x <= x_hi; ++x) {
-      const double dx = x - c.x();
-      if (dx * dx + dy * dy < r0s) continue;
-      if (p[x] > t) continue;
-      const Eigen::Vector3d row(1.0, dx, dy);
-      ata += row * row.transpose();
-      atb += row * static_cast<double>(p[x]);
-    }
+    const float fdy = static_cast<float>(dy), fcx = static_cast<float>(c.x());
+    const float inner = static_cast<float>(r0s) - fdy * fdy;
+    float rn = 0, rx = 0, rxx = 0, ri = 0, rix = 0;
+    // Only the ring: the two segments of the row outside the inner disc.
+    const double in_half = inner > 0 ? std::sqrt(static_cast<double>(inner)) : -1.0;
+    const int seg_end_left = in_half < 0 ? x_hi : std::min(x_hi, static_cast<int>(std::ceil(c.x() - in_half)));
+    const int seg_begin_right = in_half < 0 ? x_hi + 1 : std::max(seg_end_left + 1, static_cast<int>(std::floor(c.x() + in_half)));
+    auto segment = [&](int a, int b) {
+      for (int x = a; x <= b; ++x) {
+        const float dx = static_cast<float>(x) - fcx;
+        const bool use = dx * dx >= inner && p[x] <= t;
+        const float m = use ? 1.0f : 0.0f;
+        const float v = m * static_cast<float>(p[x]);
+        rn += m;
+        rx += m * dx;
+        rxx += m * dx * dx;
+        ri += v;
+        rix += v * dx;
+      }
+    };
+    segment(x_lo, seg_end_left);
+    segment(seg_begin_right, x_hi);
+    n += rn;
+    sx += rx;
+    sy += rn * dy;
+    sxx += rxx;
+    syy += rn * dy * dy;
+    sxy += rx * dy;
+    si += ri;
+    six += rix;
+    siy += ri * dy;
   }
-  const double n = ata(0, 0);
+  Eigen::Matrix3d ata;
+  ata << n, sx, sy, sx, sxx, sxy, sy, sxy, syy;
+  const Eigen::Vector3d atb(si, six, siy);
   if (n < 1) {
     const int tx = std::clamp(static_cast<int>(c.x()), 0, W - 1) / tile_px_;
     const int ty = std::clamp(static_cast<int>(c.y()), 0, H - 1) / tile_px_;
@@ -370,33 +407,38 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image, const C
   Eigen::Vector2d c(comp.sx / comp.area, comp.sy / comp.area);
   double r = std::sqrt(comp.area / std::numbers::pi) + 0.5;
   double cov_xx = 0, cov_yy = 0, cov_xy = 0;
+  // Background plane and core level once, around the threshold centroid: the
+  // refinement moves the centre by a fraction of a pixel, which changes neither.
+  const double rw0 = r + options_.window_margin_px;
+  const Eigen::Vector3d plane = LocalBackground(image, c, rw0, rw0 + 2.0);
+  const Eigen::Vector2d c_bg = c;
+  const double b = plane(0);
+  // Core level: mean of the inner half of the blob.
+  double core_sum = 0;
+  int core_n = 0;
+  {
+    const double rc = std::max(1.0, 0.5 * r);
+    const int y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rc)));
+    const int y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rc)));
+    for (int y = y_lo; y <= y_hi; ++y) {
+      const double dy = y - c.y();
+      const double half = std::sqrt(std::max(0.0, rc * rc - dy * dy));
+      const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
+      const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
+      const uint8_t* p = image.ptr<uint8_t>(y);
+      for (int x = x_lo; x <= x_hi; ++x) core_sum += p[x];
+      core_n += std::max(0, x_hi - x_lo + 1);
+    }
+  }
+  const double core = core_n > 0 ? core_sum / core_n : b + options_.min_contrast;
+  const double contrast = std::max(core - b, 1.0);
+  const float sat = options_.saturation_fraction > 0
+                        ? static_cast<float>(options_.saturation_fraction * contrast)
+                        : 1e30f;
+  const double unit = options_.saturation_fraction > 0 ? sat : contrast;
+  const bool clamp = options_.saturation_fraction > 0;
   for (int it = 0; it < options_.centroid_iterations; ++it) {
     const double rw = r + options_.window_margin_px;
-    const Eigen::Vector3d plane = LocalBackground(image, c, rw, rw + 2.0);
-    const double b = plane(0);
-    // Core level: mean of the inner half of the blob.
-    double core_sum = 0;
-    int core_n = 0;
-    const double rc = std::max(1.0, 0.5 * r);
-    {
-      const int y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rc)));
-      const int y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rc)));
-      for (int y = y_lo; y <= y_hi; ++y) {
-        const double dy = y - c.y();
-        const double half = std::sqrt(std::max(0.0, rc * rc - dy * dy));
-        const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
-        const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
-        const uint8_t* p = image.ptr<uint8_t>(y);
-        for (int x = x_lo; x <= x_hi; ++x) core_sum += p[x];
-        core_n += std::max(0, x_hi - x_lo + 1);
-      }
-    }
-    const double core = core_n > 0 ? core_sum / core_n : b + options_.min_contrast;
-    const double contrast = std::max(core - b, 1.0);
-    const float sat = options_.saturation_fraction > 0
-                          ? static_cast<float>(options_.saturation_fraction * contrast)
-                          : 1e30f;
-    const double unit = options_.saturation_fraction > 0 ? sat : contrast;
     // Weighted sums over the disc window, coordinates relative to the integer centre
     // so float accumulation per row stays exact enough.
     const int cx = static_cast<int>(std::lround(c.x())), cy = static_cast<int>(std::lround(c.y()));
@@ -413,15 +455,53 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image, const C
       const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
       const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
       const uint8_t* p = image.ptr<uint8_t>(y);
-      const float bf = static_cast<float>(plane(0) + plane(1) * (cx - c.x()) + plane(2) * dy);
-      float w0 = 0, w1 = 0, w2 = 0;
-      // Vectorisable: no branches, float accumulators.
-      for (int x = x_lo; x <= x_hi; ++x) {
-        const float fx = static_cast<float>(x - cx);
-        const float w = std::min(static_cast<float>(p[x]) - bf - gx * fx, sat);
-        w0 += w;
-        w1 += w * fx;
-        w2 += w * fx * fx;
+      const float bf = static_cast<float>(plane(0) + plane(1) * (cx - c_bg.x()) +
+                                          plane(2) * (y - c_bg.y()));
+      double w0 = 0, w1 = 0, w2 = 0;
+      if (clamp) {
+        float f0 = 0, f1 = 0, f2 = 0;
+        for (int x = x_lo; x <= x_hi; ++x) {
+          const float fx = static_cast<float>(x - cx);
+          const float w = std::min(static_cast<float>(p[x]) - bf - gx * fx, sat);
+          f0 += w;
+          f1 += w * fx;
+          f2 += w * fx * fx;
+        }
+        w0 = f0;
+        w1 = f1;
+        w2 = f2;
+      } else if (x_hi >= x_lo) {
+        // Integer moments of the grey levels (a reduction GCC vectorises without
+        // -ffast-math), then the background plane's share in closed form.
+        int32_t i0 = 0, i1 = 0, i2 = 0;
+        const int a = x_lo - cx, n_px = x_hi - x_lo + 1;
+        const uint8_t* q = p + x_lo;
+        for (int k = 0; k < n_px; ++k) {
+          const int32_t fx = a + k, v = q[k];
+          i0 += v;
+          i1 += v * fx;
+          i2 += v * fx * fx;
+        }
+        const double b1 = x_hi - cx;
+        auto p1 = [](double m) { return m * (m + 1) / 2; };
+        auto p2 = [](double m) { return m * (m + 1) * (2 * m + 1) / 6; };
+        auto p3 = [&](double m) { return p1(m) * p1(m); };
+        // Sums of fx^k over the integers [a, b1] (signed, via sums from 0 with mirror).
+        auto sum_pow = [&](int k, double lo, double hi) {
+          auto f = [&](double m) {  // sum_{j=1..|m|} j^k with the sign of m^k
+            const double am = std::abs(m);
+            const double v = k == 1 ? p1(am) : k == 2 ? p2(am) : p3(am);
+            return (m < 0 && (k % 2 == 1)) ? -v : v;
+          };
+          // sum over [lo, hi] = F(hi) - F(lo - 1) for lo >= 1; split at zero otherwise.
+          if (lo >= 1) return f(hi) - f(lo - 1);
+          if (hi <= -1) return f(lo) - f(hi + 1);
+          return f(hi) + f(lo);  // lo <= 0 <= hi: positive part plus negative part
+        };
+        const double s1 = sum_pow(1, a, b1), s2 = sum_pow(2, a, b1), s3 = sum_pow(3, a, b1);
+        w0 = i0 - n_px * static_cast<double>(bf) - gx * s1;
+        w1 = i1 - bf * s1 - gx * s2;
+        w2 = i2 - bf * s2 - gx * s3;
       }
       const double ry = y - cy;
       s0 += w0;
@@ -507,6 +587,7 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
     comps_.reserve(1024);
     edge_points_.reserve(256);
   }
+  ScanRows(image);
   ComputeThresholds(image);
   ExtractRuns(image);
   stats_.num_runs = static_cast<int>(runs_.size());

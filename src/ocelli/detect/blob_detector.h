@@ -144,6 +144,7 @@ class BlobDetector final : public SphereDetector {
     bool ok = false;
   };
 
+  void ScanRows(const cv::Mat& image);
   void ComputeThresholds(const cv::Mat& image);
   void ExtractRuns(const cv::Mat& image);
   void LabelRuns();
@@ -158,6 +159,7 @@ class BlobDetector final : public SphereDetector {
   BlobDetectorStats stats_;
   // Work buffers, reused frame after frame.
   std::vector<Run> runs_;
+  std::vector<uint8_t> row_max_;
   std::vector<int32_t> row_begin_;   // index of the first run of each row (+1 sentinel)
   std::vector<int32_t> parent_;      // union-find over runs
   std::vector<int32_t> comp_of_root_;
