@@ -534,27 +534,37 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image, const C
   return out;
 }
 
-bool BlobDetector::RefineEdgeEllipse(const cv::Mat& image, Refined* r) const {
-  const double rw = r->radius + options_.window_margin_px;
-  const double b = LocalBackground(image, r->center, rw, rw + 2.0)(0);
-  const double rim = options_.saturation_fraction > 0 ? options_.saturation_fraction * r->contrast
-                                                      : r->contrast;
-  const double level = b + 0.5 * rim;
-  const int n_rays = std::clamp(static_cast<int>(2 * std::numbers::pi * r->radius), 12, 128);
+bool BlobDetector::RefineEdgeEllipse(const cv::Mat& image, const Component& comp,
+                                     Refined* r) const {
+  // Rays start at the binary (thresholded) blob's centroid with its equivalent radius:
+  // unlike the intensity centroid they do not lean towards a lit side. Each ray finds
+  // the crossing of its own half level, halfway between the background and the grey
+  // 1.5 px inside the edge on that ray, so uneven shading around the rim (a lit ball,
+  // limb darkening) does not move the edge points.
+  const Eigen::Vector2d c0(comp.sx / comp.area, comp.sy / comp.area);
+  const double r0 = std::sqrt(comp.area / std::numbers::pi);
+  const double rw = r0 + options_.window_margin_px;
+  const double b = LocalBackground(image, c0, rw, rw + 2.0)(0);
+  const int n_rays = std::clamp(static_cast<int>(2 * std::numbers::pi * r0), 12, 128);
   edge_points_.clear();
   const double step = 0.25;
+  const double rho_in = std::max(0.5, r0 - 1.5);
   for (int k = 0; k < n_rays; ++k) {
     const double th = 2 * std::numbers::pi * k / n_rays;
     const Eigen::Vector2d dir(std::cos(th), std::sin(th));
-    double prev_v = -1, prev_rho = 0;
     bool inside = true;
-    for (double rho = r->radius + 2.0; rho >= std::max(0.5, r->radius - 2.0); rho -= step) {
-      const Eigen::Vector2d p = r->center + rho * dir;
+    const Eigen::Vector2d pin = c0 + rho_in * dir;
+    const double v_in = Bilinear(image, pin.x(), pin.y(), &inside);
+    if (!inside || v_in - b < 0.5 * options_.min_contrast) continue;
+    const double level = b + 0.5 * (v_in - b);
+    double prev_v = -1, prev_rho = 0;
+    for (double rho = r0 + 2.5; rho >= rho_in; rho -= step) {
+      const Eigen::Vector2d p = c0 + rho * dir;
       const double v = Bilinear(image, p.x(), p.y(), &inside);
       if (!inside) break;
       if (prev_v >= 0 && prev_v < level && v >= level) {
         const double t = (level - prev_v) / (v - prev_v);
-        edge_points_.push_back(r->center + (prev_rho + t * (rho - prev_rho)) * dir);
+        edge_points_.push_back(c0 + (prev_rho + t * (rho - prev_rho)) * dir);
         break;
       }
       prev_v = v;
@@ -564,7 +574,7 @@ bool BlobDetector::RefineEdgeEllipse(const cv::Mat& image, Refined* r) const {
   if (static_cast<int>(edge_points_.size()) < std::max(6, n_rays * 3 / 4)) return false;
   const std::optional<Ellipse> e = FitEllipse(edge_points_);
   if (!e) return false;
-  if ((e->center - r->center).norm() > 1.0) return false;
+  if ((e->center - c0).norm() > 1.5) return false;
   r->center = e->center;
   r->radius = std::sqrt(e->semi_major * e->semi_minor);
   r->roundness = e->semi_minor / e->semi_major;
@@ -611,7 +621,7 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
     }
     const bool round = ref.roundness >= options_.min_roundness;
     if (round && options_.center_method == BlobCenterMethod::kEdgeEllipseFit) {
-      RefineEdgeEllipse(image, &ref);  // keeps the centroid if the fit fails
+      RefineEdgeEllipse(image, comp, &ref);  // keeps the centroid if the fit fails
     }
     const bool touches_border =
         comp.x_min == 0 || comp.y_min == 0 || comp.x_max == W - 1 || comp.y_max == H - 1;

@@ -149,7 +149,7 @@ class BlobDetector final : public SphereDetector {
   void ExtractRuns(const cv::Mat& image);
   void LabelRuns();
   Refined RefineCentroid(const cv::Mat& image, const Component& c) const;
-  bool RefineEdgeEllipse(const cv::Mat& image, Refined* r) const;
+  bool RefineEdgeEllipse(const cv::Mat& image, const Component& comp, Refined* r) const;
   // (b0, gx, gy): the background plane around c, b = b0 + gx (x - cx) + gy (y - cy).
   Eigen::Vector3d LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c, double r0,
                                   double r1) const;

@@ -137,6 +137,25 @@ TEST(BlobDetector, EllipseFitCentreIsSelectableAndAccurate) {
   EXPECT_LE(cor.Rmse(), 0.05);
 }
 
+// The lit-ball look (Lambertian, one light, 20 % ambient): the intensity centroid leans
+// towards the light, the per-ray half-level edge points + ellipse fit do not.
+TEST(BlobDetector, EllipseFitHandlesLitBalls) {
+  SyntheticFramesOptions o;
+  o.render.appearance = Appearance::kLitBall;
+  o.seed = 11;
+  const Camera cam = SyntheticCamera(o);
+  const std::vector<SyntheticFrame> frames = RenderSyntheticFrames(cam, o, 60);
+  BlobDetectorOptions bo = StandardBlobOptions();
+  bo.center_method = BlobCenterMethod::kEdgeEllipseFit;
+  BlobDetector det(bo);
+  const Score s = Evaluate(det, cam, frames, false, 10);
+  std::printf("lit ball, ellipse: recall %d/%d false %d rmse %.4f px\n", s.matched, s.truths,
+              s.false_pos, s.Rmse());
+  EXPECT_GE(s.Recall(), 0.999);
+  EXPECT_EQ(s.false_pos, 0);
+  EXPECT_LE(s.Rmse(), 0.15);
+}
+
 TEST(HoughDetector, AccuracyAndRecallOnRenderedFrames) {
   Camera cam;
   const auto& frames = StandardFrames(&cam);
