@@ -235,7 +235,9 @@ TEST_F(KeyDir, CurveAdmitsAllowListedNodesOnlyAndWrongKeysGetNothingThrough) {
 
 TEST(Cluster, MalformedMessagesAreCountedAndTheMainKeepsRunning) {
   const int port = FreePort();
-  Main main(InsecureMain(port, 0), [](const FrameSet&) { return std::vector<Marker3d>{}; });
+  MainOptions mo = InsecureMain(port, 0);
+  mo.offline_after_ms = 30000;  // the hostile peer sends no heartbeats; keep it registered
+  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; });
   ASSERT_TRUE(main.Start().ok());
   Node good(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
   ASSERT_TRUE(good.Start().ok());

@@ -321,6 +321,7 @@ void Main::SendTrigger(int64_t now) {
     SendTo(r->second, TriggerMsg{sequence, time_s, wall, fire});
   }
   ++in_flight_;
+  if (counters_.triggers_sent == 0) counters_.first_trigger_wall_ns = wall;
   ++counters_.triggers_sent;
   counters_.next_sequence = next_sequence_;
 }
@@ -459,6 +460,7 @@ void Main::ProcessLoop() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       ++counters_.frame_sets_processed;
+      counters_.last_output_wall_ns = done_wall;
       if (set->last_sent_wall_ns > 0) {
         const double ms = (done_wall - set->last_sent_wall_ns) * 1e-6;
         if (latencies_ms_.size() < kLatencyWindow) {
@@ -522,6 +524,8 @@ nlohmann::json ToJson(const MainStatus& s) {
   j["triggers_sent"] = s.triggers_sent;
   j["frame_sets_processed"] = s.frame_sets_processed;
   j["frame_sets_per_s"] = s.fps;
+  j["first_trigger_wall_ns"] = s.first_trigger_wall_ns;
+  j["last_output_wall_ns"] = s.last_output_wall_ns;
   j["latency_p50_ms"] = s.latency_p50_ms;
   j["latency_p99_ms"] = s.latency_p99_ms;
   j["process_drops"] = s.process_drops;

@@ -115,6 +115,8 @@ struct MainStatus {
   std::string last_reject;         // the last rejection's message
   AssemblerStats assembler;
   double fps = 0;                  // frame sets per second over the last second
+  int64_t first_trigger_wall_ns = 0;  // when triggering began
+  int64_t last_output_wall_ns = 0;    // when the newest frame set left the processor
   double latency_p50_ms = 0;       // node send (last camera) -> 3-D output, last 1000 sets
   double latency_p99_ms = 0;
   std::vector<NodeState> nodes;

@@ -1,0 +1,167 @@
+#include "ocelli/cluster/benchmark.h"
+
+#include <csignal>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "ocelli/camera/rig.h"
+#include "ocelli/cluster/process.h"
+#include "ocelli/cluster/security.h"
+#include "ocelli/pipeline/run_tracking.h"
+#include "ocelli/sim/scenario.h"
+#include "ocelli/util/time.h"
+
+namespace ocelli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// 16 (or n) cameras: the paper rig's intrinsics, azimuths spread and elevations from 30
+// to 60 degrees, all 1.2 m from the origin looking at it.
+Rig ManyCameraRig(int n) {
+  const Rig paper = PaperRig();
+  Rig rig;
+  const double deg = M_PI / 180;
+  for (int i = 0; i < n; ++i) {
+    Camera cam = paper.cameras[i % 4];
+    cam.camera_id = CameraId(i);
+    const double az = (45 + 90 * (i % 4) + 22.5 * (i / 4)) * deg;
+    const double el = (30 + 10 * ((i / 4) % 4)) * deg;
+    const Eigen::Vector3d eye = 1200.0 * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+    cam.cam_from_world = LookAt(eye, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
+    rig.cameras.push_back(cam);
+  }
+  return rig;
+}
+
+int64_t RssOf(pid_t pid, const char* key) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  const std::string k = std::string(key) + ":";
+  while (std::getline(in, line)) {
+    if (line.rfind(k, 0) == 0) return std::stoll(line.substr(k.size())) * 1024;
+  }
+  return -1;
+}
+
+}  // namespace
+
+nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
+  ClusterBenchOptions o = in;
+  if (o.quick) {
+    o.cameras_per_node = 1;
+    o.frames = 60;
+  }
+  const int n_cameras = o.nodes * o.cameras_per_node;
+  nlohmann::json j;
+  const fs::path dir = fs::temp_directory_path() / ("ocelli-bench-cluster-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "keys/allowed");
+  std::string scenario = "builtin:paper-circle-xy-3";
+  if (n_cameras != 4) {
+    if (Status s = WriteRig((dir / "rig.yaml").string(), ManyCameraRig(n_cameras)); !s.ok()) {
+      return {{"error", s.message()}};
+    }
+    std::ofstream sc(dir / "scenario.yaml");
+    sc << "base: builtin:paper-circle-xy-3\nrig: rig.yaml\n";
+    scenario = (dir / "scenario.yaml").string();
+  }
+  auto keys = [&](const std::string& name) {
+    CurveKeyPair k = *GenerateCurveKeyPair();
+    WriteKeyPair((dir / "keys").string(), name, k);
+  };
+  keys("main");
+  const std::string ep = "tcp://127.0.0.1:" + std::to_string(7400 + ::getpid() % 500);
+  for (int n = 0; n < o.nodes; ++n) {
+    const std::string name = "node" + std::to_string(n + 1);
+    keys(name);
+    fs::copy_file(dir / "keys" / (name + ".pub"), dir / "keys/allowed" / (name + ".pub"));
+    std::ofstream cfg(dir / (name + ".yaml"));
+    cfg << "node_id: " << n + 1 << "\nmain: " << ep << "\nsource: sim:" << scenario << "\ncameras: [";
+    for (int c = 0; c < o.cameras_per_node; ++c) cfg << (c ? ", " : "") << n * o.cameras_per_node + c;
+    cfg << "]\nreplay_frames: " << o.frames << "\nkey: keys/" << name << ".key\nmain_public_key: keys/main.pub\n"
+        << "trigger_queue: 64\nsend_queue: 1024\n";
+  }
+  {
+    std::ofstream cfg(dir / "main.yaml");
+    cfg << "bind: " << ep << "\nscenario: " << scenario << "\nframes: " << o.frames
+        << "\nstatus_out: status.json\ndeadline_ms: 1000\nkey: keys/main.key\nallowed_keys: keys/allowed\n"
+        << "trigger: {rate_hz: 0, max_in_flight: 16}\nwait_for_cameras: [";
+    for (int c = 0; c < n_cameras; ++c) cfg << (c ? ", " : "") << c;
+    cfg << "]\n";
+  }
+  std::vector<ChildProcess> nodes;
+  for (int n = 0; n < o.nodes; ++n) {
+    const std::string name = "node" + std::to_string(n + 1);
+    Result<ChildProcess> child = ChildProcess::Spawn({o.exe, "node", "--config", (dir / (name + ".yaml")).string()},
+                                                     (dir / (name + ".log")).string());
+    if (!child.ok()) return {{"error", child.status().message()}};
+    nodes.push_back(std::move(child.value()));
+  }
+  Result<ChildProcess> main = ChildProcess::Spawn({o.exe, "main", "--config", (dir / "main.yaml").string()},
+                                                  (dir / "main.log").string());
+  if (!main.ok()) return {{"error", main.status().message()}};
+  // Sample the main's RSS while it runs (is memory flat?).
+  std::vector<int64_t> main_rss;
+  const int64_t until = MonotonicNs() + 600'000'000'000;
+  while (main->running() && MonotonicNs() < until) {
+    const int64_t r = RssOf(main->pid(), "VmRSS");
+    if (r > 0) main_rss.push_back(r);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  std::vector<int64_t> node_peak;
+  for (ChildProcess& n : nodes) node_peak.push_back(n.PeakRssBytes());
+  for (ChildProcess& n : nodes) n.Signal(SIGTERM);
+  for (ChildProcess& n : nodes) n.Wait(5);
+  const int rc = main->Wait(5);
+  std::ifstream st(dir / "status.json");
+  nlohmann::json status;
+  try {
+    status = nlohmann::json::parse(st);
+  } catch (const std::exception& e) {
+    return {{"error", std::string("main status unreadable (exit ") + std::to_string(rc) + "): " + e.what()},
+            {"dir", dir.string()}};
+  }
+  const double span_s = (status["last_output_wall_ns"].get<int64_t>() - status["first_trigger_wall_ns"].get<int64_t>()) * 1e-9;
+  const int64_t processed = status["frame_sets_processed"].get<int64_t>();
+  j["nodes"] = o.nodes;
+  j["cameras"] = n_cameras;
+  j["frames"] = o.frames;
+  j["security"] = "CURVE";
+  j["cluster_framesets_per_s"] = span_s > 0 ? processed / span_s : 0.0;
+  j["cluster_frame_sets_processed"] = processed;
+  j["cluster_frame_sets_complete"] = status["assembler"]["complete"];
+  j["cluster_latency_p50_ms"] = status["latency_p50_ms"];
+  j["cluster_latency_p99_ms"] = status["latency_p99_ms"];
+  j["main_peak_rss_mb"] = status["peak_rss_bytes"].get<int64_t>() / 1e6;
+  if (!main_rss.empty()) {
+    j["main_rss_mb_at_10pct"] = main_rss[main_rss.size() / 10] / 1e6;
+    j["main_rss_mb_at_end"] = main_rss.back() / 1e6;
+  }
+  j["node_peak_rss_mb"] = nlohmann::json::array();
+  for (int64_t r : node_peak) j["node_peak_rss_mb"].push_back(r / 1e6);
+
+  // Same run, single process: the same stages over the same scenario and frames.
+  TrackRunOptions t;
+  t.source = "sim:" + scenario;
+  t.max_frames = o.frames;
+  Result<TrackRunResult> single = RunTracking(t);
+  if (single.ok()) {
+    j["single_process_framesets_per_s"] = single->summary["framesets_per_s"];
+    const double main_ms = single->summary["main_stage_ms_mean"].get<double>();
+    j["single_process_main_stage_ms_mean"] = main_ms;
+    j["single_process_main_stage_framesets_per_s"] = main_ms > 0 ? 1e3 / main_ms : 0.0;
+    j["single_process_camera_stage_ms_mean"] = single->summary["camera_stage_ms_mean"];
+  } else {
+    j["single_process_error"] = single.status().message();
+  }
+  j["goal_node_rss_mb"] = 100;
+  j["goal_main_rss_mb"] = 200;
+  fs::remove_all(dir);
+  return j;
+}
+
+}  // namespace ocelli

@@ -1,0 +1,257 @@
+#include "ocelli/cluster/config.h"
+
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "ocelli/capture/sim_source.h"
+#include "ocelli/cluster/pipeline_roles.h"
+#include "ocelli/util/string_util.h"
+
+namespace ocelli {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Reads typed values from a YAML map, remembering which keys were used, so that the
+// leftovers can be reported as unknown.
+class ConfigReader {
+ public:
+  ConfigReader(std::string file, YAML::Node root) : file_(std::move(file)), root_(std::move(root)) {}
+
+  const std::string& error() const { return error_; }
+  bool ok() const { return error_.empty(); }
+
+  YAML::Node Child(const YAML::Node& map, const std::string& prefix, const std::string& key) {
+    used_.insert(prefix + key);
+    return map[key];
+  }
+
+  template <typename T>
+  void Get(const YAML::Node& map, const std::string& prefix, const std::string& key, T* out,
+           bool required = false) {
+    if (!ok()) return;
+    YAML::Node n = Child(map, prefix, key);
+    if (!n) {
+      if (required) Fail(prefix + key, "missing (required)");
+      return;
+    }
+    try {
+      *out = n.as<T>();
+    } catch (const YAML::Exception&) {
+      Fail(prefix + key, std::string("expected ") + Expected<T>() + ", got '" + Text(n) + "'");
+    }
+  }
+
+  void GetPath(const YAML::Node& map, const std::string& prefix, const std::string& key,
+               std::string* out, bool required = false) {
+    Get(map, prefix, key, out, required);
+    if (ok() && !out->empty() && !StartsWith(*out, "builtin:") && fs::path(*out).is_relative()) {
+      *out = (fs::path(file_).parent_path() / *out).lexically_normal().string();
+    }
+  }
+
+  void GetStrings(const YAML::Node& map, const std::string& prefix, const std::string& key,
+                  std::vector<std::string>* out) {
+    if (!ok()) return;
+    YAML::Node n = Child(map, prefix, key);
+    if (!n) return;
+    if (n.IsScalar()) {
+      *out = {n.as<std::string>()};
+      return;
+    }
+    Get(map, prefix, key, out);
+  }
+
+  void GetCameras(const YAML::Node& map, const std::string& prefix, const std::string& key,
+                  std::vector<CameraId>* out) {
+    std::vector<int64_t> ids;
+    Get(map, prefix, key, &ids);
+    for (int64_t id : ids) {
+      if (id < 0) return Fail(prefix + key, "camera ids must be >= 0");
+      out->push_back(CameraId(id));
+    }
+  }
+
+  void Fail(const std::string& key, const std::string& what) {
+    if (error_.empty()) error_ = file_ + ": " + key + ": " + what;
+  }
+
+  // Reports the first key of `map` (under `prefix`) that was never asked for.
+  void CheckUnknown(const YAML::Node& map, const std::string& prefix) {
+    if (!ok() || !map.IsMap()) return;
+    for (const auto& kv : map) {
+      const std::string key = prefix + kv.first.as<std::string>();
+      if (used_.count(key) == 0) return Fail(key, "unknown key");
+    }
+  }
+
+ private:
+  template <typename T>
+  static const char* Expected() {
+    if constexpr (std::is_same_v<T, bool>) return "true or false";
+    else if constexpr (std::is_integral_v<T>) return "an integer";
+    else if constexpr (std::is_floating_point_v<T>) return "a number";
+    else if constexpr (std::is_same_v<T, std::string>) return "a string";
+    else return "a list";
+  }
+  static std::string Text(const YAML::Node& n) {
+    if (n.IsScalar()) return n.Scalar();
+    std::ostringstream os;
+    os << n;
+    return os.str();
+  }
+
+  std::string file_;
+  YAML::Node root_;
+  std::set<std::string> used_;
+  std::string error_;
+};
+
+Result<YAML::Node> Load(const std::string& path) {
+  if (!fs::exists(path)) return Status::NotFound(path + ": no such config file");
+  try {
+    YAML::Node root = YAML::LoadFile(path);
+    if (!root.IsMap()) return Status::InvalidArgument(path + ": expected a YAML map of settings");
+    return root;
+  } catch (const YAML::Exception& e) {
+    return Status::InvalidArgument(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+}
+
+}  // namespace
+
+Result<NodeConfig> ReadNodeConfig(const std::string& path) {
+  Result<YAML::Node> root = Load(path);
+  if (!root.ok()) return root.status();
+  const YAML::Node& y = *root;
+  ConfigReader r(path, y);
+  NodeConfig c;
+  int64_t node_id = -1;
+  r.Get(y, "", "node_id", &node_id, true);
+  c.node.node_id = NodeId(node_id);
+  r.Get(y, "", "main", &c.node.main_endpoint, true);
+  r.Get(y, "", "insecure", &c.node.insecure);
+  std::string key_path, main_pub_path;
+  r.GetPath(y, "", "key", &key_path);
+  r.GetPath(y, "", "main_public_key", &main_pub_path);
+  r.GetPath(y, "", "source", &c.source, true);
+  r.GetCameras(y, "", "cameras", &c.cameras);
+  r.Get(y, "", "seed", &c.seed);
+  r.Get(y, "", "sphere_radius_mm", &c.sphere_radius_mm);
+  r.Get(y, "", "heartbeat_ms", &c.node.heartbeat_ms);
+  r.Get(y, "", "main_timeout_ms", &c.node.main_timeout_ms);
+  r.Get(y, "", "status_interval_ms", &c.node.status_interval_ms);
+  r.Get(y, "", "thumbnail_interval_ms", &c.node.thumbnail_interval_ms);
+  r.Get(y, "", "replay_frames", &c.replay_frames);
+  int64_t trigger_queue = static_cast<int64_t>(c.node.trigger_queue);
+  int64_t send_queue = static_cast<int64_t>(c.node.send_queue);
+  r.Get(y, "", "trigger_queue", &trigger_queue);
+  r.Get(y, "", "send_queue", &send_queue);
+  if (YAML::Node cs = r.Child(y, "", "camera_stage")) {
+    r.Get(cs, "camera_stage.", "detector", &c.camera_stage.detector);
+    r.Get(cs, "camera_stage.", "min_radius_px", &c.camera_stage.min_radius_px);
+    r.Get(cs, "camera_stage.", "max_radius_px", &c.camera_stage.max_radius_px);
+    r.CheckUnknown(cs, "camera_stage.");
+  }
+  r.CheckUnknown(y, "");
+  if (!r.ok()) return Status::InvalidArgument(r.error());
+  if (trigger_queue < 1 || send_queue < 1) return Status::InvalidArgument(path + ": queues must be >= 1");
+  c.node.trigger_queue = static_cast<size_t>(trigger_queue);
+  c.node.send_queue = static_cast<size_t>(send_queue);
+  if (!StartsWith(c.source, "sim:")) {
+    return Status::InvalidArgument(path + ": source: '" + c.source +
+                                   "' is not supported by nodes yet (sim:builtin:NAME or sim:FILE)");
+  }
+  if (!c.node.insecure) {
+    if (key_path.empty() || main_pub_path.empty()) {
+      return Status::InvalidArgument(path + ": key and main_public_key are required unless insecure: true");
+    }
+    Result<CurveKeyPair> keys = ReadKeyPair(key_path);
+    if (!keys.ok()) return Status::InvalidArgument(path + ": key: " + keys.status().message());
+    c.node.keys = *keys;
+    Result<std::string> pub = ReadPublicKey(main_pub_path);
+    if (!pub.ok()) return Status::InvalidArgument(path + ": main_public_key: " + pub.status().message());
+    c.node.main_public_key = *pub;
+  }
+  if (std::string e = c.node.Validate(); !e.empty()) return Status::InvalidArgument(path + ": " + e);
+  return c;
+}
+
+Result<MainConfig> ReadMainConfig(const std::string& path) {
+  Result<YAML::Node> root = Load(path);
+  if (!root.ok()) return root.status();
+  const YAML::Node& y = *root;
+  ConfigReader r(path, y);
+  MainConfig c;
+  r.GetStrings(y, "", "bind", &c.main.bind_endpoints);
+  r.Get(y, "", "insecure", &c.main.insecure);
+  std::string key_path, allowed_path;
+  r.GetPath(y, "", "key", &key_path);
+  r.GetPath(y, "", "allowed_keys", &allowed_path);
+  r.GetPath(y, "", "scenario", &c.scenario);
+  r.GetPath(y, "", "rig", &c.rig_path);
+  r.Get(y, "", "frames", &c.main.num_frames);
+  r.GetCameras(y, "", "wait_for_cameras", &c.main.wait_for_cameras);
+  double deadline_ms = c.main.assembler.deadline_ns * 1e-6;
+  r.Get(y, "", "deadline_ms", &deadline_ms);
+  r.Get(y, "", "heartbeat_ms", &c.main.heartbeat_ms);
+  r.Get(y, "", "offline_after_ms", &c.main.offline_after_ms);
+  r.GetPath(y, "", "out", &c.out_dir);
+  r.GetPath(y, "", "status_out", &c.status_out);
+  if (YAML::Node t = r.Child(y, "", "trigger")) {
+    std::string mode = "sequence";
+    r.Get(t, "trigger.", "mode", &mode);
+    if (mode == "sequence") {
+      c.main.trigger_mode = TriggerMode::kSequence;
+    } else if (mode == "free-running") {
+      c.main.trigger_mode = TriggerMode::kFreeRunning;
+    } else {
+      r.Fail("trigger.mode", "'" + mode + "' is neither 'sequence' nor 'free-running'");
+    }
+    r.Get(t, "trigger.", "rate_hz", &c.main.rate_hz);
+    r.Get(t, "trigger.", "max_in_flight", &c.main.max_in_flight);
+    int64_t primary = c.main.primary_camera.value;
+    r.Get(t, "trigger.", "primary_camera", &primary);
+    c.main.primary_camera = CameraId(primary);
+    r.CheckUnknown(t, "trigger.");
+  }
+  r.CheckUnknown(y, "");
+  if (!r.ok()) return Status::InvalidArgument(r.error());
+  if (!(deadline_ms > 0)) return Status::InvalidArgument(path + ": deadline_ms: must be > 0");
+  c.main.assembler.deadline_ns = static_cast<int64_t>(deadline_ms * 1e6);
+  if (c.scenario.empty() == c.rig_path.empty()) {
+    return Status::InvalidArgument(path + ": give exactly one of 'scenario' and 'rig'");
+  }
+  if (!c.main.insecure) {
+    if (key_path.empty() || allowed_path.empty()) {
+      return Status::InvalidArgument(path + ": key and allowed_keys are required unless insecure: true");
+    }
+    Result<CurveKeyPair> keys = ReadKeyPair(key_path);
+    if (!keys.ok()) return Status::InvalidArgument(path + ": key: " + keys.status().message());
+    c.main.keys = *keys;
+    Result<std::vector<AllowedKey>> allowed = ReadAllowList(allowed_path);
+    if (!allowed.ok()) return Status::InvalidArgument(path + ": allowed_keys: " + allowed.status().message());
+    c.main.allowed_nodes = *allowed;
+  }
+  if (std::string e = c.main_stage.Validate(); !e.empty()) return Status::InvalidArgument(path + ": " + e);
+  return c;
+}
+
+Result<std::unique_ptr<NodeCameras>> MakeNodeCameras(const NodeConfig& config,
+                                                     std::string* calibration_hash) {
+  Result<SimSetup> setup = LoadSimSetup(config.source.substr(4), config.camera_stage, config.sphere_radius_mm);
+  if (!setup.ok()) return setup.status();
+  Result<std::unique_ptr<SimSource>> source = SimSource::Create(setup->scenario, config.cameras, config.seed);
+  if (!source.ok()) return source.status();
+  if (calibration_hash != nullptr) *calibration_hash = RigHash(setup->scenario->rig);
+  auto cameras = std::make_unique<PipelineNodeCameras>(std::move(*source), setup->scenario->rig, setup->camera);
+  if (config.replay_frames > 0) {
+    return std::unique_ptr<NodeCameras>(std::make_unique<ReplayNodeCameras>(*cameras, config.replay_frames));
+  }
+  return std::unique_ptr<NodeCameras>(std::move(cameras));
+}
+
+}  // namespace ocelli

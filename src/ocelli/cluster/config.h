@@ -1,0 +1,48 @@
+// Config files of `ocelli node --config FILE` and `ocelli main --config FILE` (YAML;
+// docs/cluster-setup.md has both, annotated). Relative paths are relative to the file.
+// Every error names the file and the key ("main.yaml: trigger.rate_hz: expected a
+// number, got 'fast'"); unknown keys are errors too, so a typo never passes silently.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ocelli/cluster/main_node.h"
+#include "ocelli/cluster/node.h"
+#include "ocelli/pipeline/camera_stage.h"
+#include "ocelli/pipeline/main_stage.h"
+#include "ocelli/util/status.h"
+
+namespace ocelli {
+
+struct NodeConfig {
+  NodeOptions node;                 // node_id, main, insecure, key, main_public_key, ...
+  std::string source;               // sim:builtin:NAME | sim:FILE (the simulator)
+  std::vector<CameraId> cameras;    // the source's cameras this node owns
+  uint64_t seed = 1;                // simulator noise seed (same as `ocelli track --seed`)
+  double sphere_radius_mm = -1;     // < 0: the scenario's
+  CameraStageOptions camera_stage;  // detector, radii
+  // Benchmarks: precompute this many frames' observations at start and replay them, so
+  // the node sends at full rate (0: off).
+  int64_t replay_frames = 0;
+};
+
+struct MainConfig {
+  MainOptions main;
+  std::string scenario;             // sim scenario: its rig, frame count and truth
+  std::string rig_path;             // or a rig file (live cameras)
+  MainStageOptions main_stage;
+  std::string out_dir;              // tracks.csv (and truth.csv for scenarios)
+  std::string status_out;           // status JSON, rewritten every second and at the end
+};
+
+Result<NodeConfig> ReadNodeConfig(const std::string& path);
+Result<MainConfig> ReadMainConfig(const std::string& path);
+
+// The node's cameras as the config says (a SimSource of its cameras + CameraStages), and
+// the rig hash it registers with.
+Result<std::unique_ptr<NodeCameras>> MakeNodeCameras(const NodeConfig& config,
+                                                     std::string* calibration_hash);
+
+}  // namespace ocelli

@@ -1,0 +1,111 @@
+#include "ocelli/cluster/pipeline_roles.h"
+
+#include <algorithm>
+#include <cstring>
+#include <cstdio>
+
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+
+PipelineNodeCameras::PipelineNodeCameras(std::unique_ptr<FrameSource> source, const Rig& rig,
+                                         const CameraStageOptions& options)
+    : source_(std::move(source)) {
+  OCELLI_CHECK(source_ != nullptr);
+  for (CameraId id : source_->cameras()) {
+    const Camera* cam = rig.Find(id);
+    OCELLI_CHECK_MSG(cam != nullptr, "camera " << id << " of the source is not in the rig");
+    info_.push_back({id, cam->width, cam->height});
+    stages_.emplace_back(*cam, options);
+  }
+}
+
+NodeCameras::Output PipelineNodeCameras::Process(int64_t sequence, double, bool want_images) {
+  Output out;
+  std::vector<CapturedFrame> frames = source_->Capture(sequence);
+  for (size_t i = 0; i < frames.size() && i < stages_.size(); ++i) {
+    const CapturedFrame& f = frames[i];
+    if (!f.status.ok() || f.image.empty()) continue;  // not visible this trigger
+    ObservationsMsg m;
+    m.observations = stages_[i].Process(f.image, sequence, f.time_s, f.timestamp_ns);
+    m.observations.camera_id = f.camera_id;
+    m.observations.sequence = sequence;
+    m.observations.timestamp_ns = f.timestamp_ns;
+    m.observations.exposure_us = f.exposure_us;
+    m.time_s = f.time_s;
+    out.observations.push_back(std::move(m));
+    if (want_images) out.images.emplace_back(f.camera_id, f.image);
+  }
+  return out;
+}
+
+ReplayNodeCameras::ReplayNodeCameras(NodeCameras& inner, int64_t frames) : info_(inner.cameras()) {
+  if (inner.num_frames() >= 0) frames = std::min(frames, inner.num_frames());
+  for (int64_t k = 0; k < frames; ++k) frames_.push_back(inner.Process(k, 0, false).observations);
+}
+
+NodeCameras::Output ReplayNodeCameras::Process(int64_t sequence, double, bool) {
+  Output out;
+  if (sequence >= 0 && sequence < static_cast<int64_t>(frames_.size())) out.observations = frames_[sequence];
+  return out;
+}
+
+FrameSetProcessor MakeMainStageProcessor(const Rig& rig, const MainStageOptions& options) {
+  auto stage = std::make_shared<MainStage>(rig, options);
+  return [stage](const FrameSet& in) {
+    FrameSet set = in;
+    const Rig& r = stage->rig();
+    std::stable_sort(set.cameras.begin(), set.cameras.end(),
+                     [&](const CameraObservations& a, const CameraObservations& b) {
+                       return r.IndexOf(a.camera_id) < r.IndexOf(b.camera_id);
+                     });
+    return stage->Process(set);
+  };
+}
+
+Result<SimSetup> LoadSimSetup(const std::string& scenario_spec, const CameraStageOptions& base,
+                              double sphere_radius_mm) {
+  Result<Scenario> scenario = LoadScenario(scenario_spec);
+  if (!scenario.ok()) return scenario.status();
+  if (scenario->IsBoard()) {
+    return Status::InvalidArgument(scenario_spec + ": a board scenario has no markers to track");
+  }
+  SimSetup setup;
+  setup.camera = base;
+  if (sphere_radius_mm >= 0) {
+    setup.camera.sphere_radius_mm = sphere_radius_mm;
+  } else if (!scenario->bodies.empty()) {
+    setup.camera.sphere_radius_mm = scenario->bodies.front().radius_mm;
+  } else if (scenario->replay) {
+    setup.camera.sphere_radius_mm = scenario->replay_radius_mm;
+  }
+  if (std::string e = setup.camera.Validate(); !e.empty()) return Status::InvalidArgument(e);
+  setup.scenario = std::make_shared<const Scenario>(std::move(*scenario));
+  return setup;
+}
+
+std::string RigHash(const Rig& rig) {
+  uint64_t h = 1469598103934665603ull;
+  auto mix = [&](const void* data, size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < n; ++i) {
+      h ^= p[i];
+      h *= 1099511628211ull;
+    }
+  };
+  for (const Camera& c : rig.cameras) {
+    mix(&c.camera_id.value, sizeof(c.camera_id.value));
+    const int model = static_cast<int>(c.model_id);
+    mix(&model, sizeof(model));
+    mix(&c.width, sizeof(c.width));
+    mix(&c.height, sizeof(c.height));
+    for (double p : c.params) mix(&p, sizeof(p));
+    const Eigen::Matrix4d m = c.cam_from_world.ToMatrix4();
+    mix(m.data(), sizeof(double) * 16);
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+}  // namespace ocelli
