@@ -42,7 +42,7 @@ endif()
 # pipeline sits below cluster: the cluster's node and main roles run the pipeline's
 # camera-side and main-side stages, so single-process and cluster give the same result.
 set(OCELLI_LAYERS util geometry camera io sim detect calib track recon capture pipeline
-    cluster surface server exe)
+    cluster experiment surface server exe)
 foreach(layer ${OCELLI_LAYERS})
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/ocelli/${layer}/CMakeLists.txt)
     add_subdirectory(src/ocelli/${layer})

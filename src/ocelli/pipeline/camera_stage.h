@@ -10,7 +10,10 @@
 #include <opencv2/core.hpp>
 
 #include "ocelli/camera/camera.h"
+#include "ocelli/detect/blob_detector.h"
 #include "ocelli/detect/detection.h"
+#include "ocelli/detect/hough_detector.h"
+#include "ocelli/track/tracker2d.h"
 #include "ocelli/track/observation.h"
 
 namespace ocelli {
@@ -24,6 +27,11 @@ struct CameraStageOptions {
   // Largest and smallest imaged radius to accept, px.
   double min_radius_px = 2.0;
   double max_radius_px = 40.0;
+  // The detectors' own options (their radius ranges are overwritten by the two above).
+  BlobDetectorOptions blob;
+  HoughDetectorOptions hough;
+  // 2-D identification and tracking (the papers' best-first search or the exact one).
+  Tracker2dOptions tracker;
   std::string Validate() const;
 };
 

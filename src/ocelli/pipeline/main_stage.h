@@ -9,17 +9,16 @@
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/recon/marker3d.h"
+#include "ocelli/recon/marker_tracker.h"
 #include "ocelli/track/observation.h"
 
 namespace ocelli {
 
 struct MainStageOptions {
-  // Fewest cameras that must see a marker for it to be reconstructed (the papers' n_min
-  // is "more than n_min": we store the inclusive count).
-  int min_cameras = 2;
-  // Frames a marker may go unseen before its track is dropped.
-  int max_coast_frames = 15;
-  std::string Validate() const;
+  // Correspondence (the papers' best-first search or its fast form), reconstruction
+  // (DLT + LM, outlier rejection) and 3-D tracks (prediction, coasting, re-acquisition).
+  MarkerTrackerOptions tracker;
+  std::string Validate() const { return tracker.Validate(); }
 };
 
 class MainStage {

@@ -26,7 +26,7 @@ struct ChessboardSpec {
   bool has_mark = true;
   int mark_row = 0;
   int mark_col = 0;
-  double mark_radius_mm = 6.0;
+  double mark_radius_mm = 4.0;
   double margin_mm = 20.0;
 
   int inner_cols() const { return squares_x - 1; }

@@ -1,0 +1,91 @@
+#include "ocelli/pipeline/camera_stage.h"
+
+#include <sstream>
+
+#include "ocelli/detect/frame_set_detector.h"
+#include "ocelli/detect/sphere_center.h"
+#include "ocelli/track/tracker2d.h"
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+
+std::string CameraStageOptions::Validate() const {
+  DetectMethod m;
+  if (!DetectMethodFromName(detector, &m)) return "detector must be 'fast' or 'hough'";
+  if (sphere_radius_mm < 0) return "sphere_radius_mm must be >= 0";
+  if (!(min_radius_px > 0) || !(max_radius_px > min_radius_px)) {
+    return "need 0 < min_radius_px < max_radius_px";
+  }
+  if (std::string e = tracker.Validate(); !e.empty()) return "tracker: " + e;
+  return "";
+}
+
+struct CameraStage::Impl {
+  Camera camera;
+  CameraStageOptions options;
+  std::unique_ptr<SphereDetector> detector;
+  Tracker2d tracker;
+  std::vector<Detection> detections;  // reused
+  std::vector<Detection> kept;        // reused
+
+  Impl(const Camera& cam, const CameraStageOptions& opts)
+      : camera(cam), options(opts), tracker(opts.tracker) {
+    DetectMethod method = DetectMethod::kFast;
+    DetectMethodFromName(opts.detector, &method);
+    BlobDetectorOptions blob = opts.blob;
+    blob.min_radius_px = opts.min_radius_px;
+    blob.max_radius_px = opts.max_radius_px;
+    HoughDetectorOptions hough = opts.hough;
+    hough.min_radius_px = opts.min_radius_px;
+    hough.max_radius_px = opts.max_radius_px;
+    detector = MakeSphereDetector(method, blob, hough);
+  }
+
+  CameraObservations Track(const std::vector<Detection>& dets, int64_t sequence, double time_s,
+                           int64_t timestamp_ns) {
+    // Clipped blobs have biased centres and merged blobs are several spheres: neither
+    // is a measurement of one sphere centre, so neither reaches the 3-D stage.
+    kept.clear();
+    for (const Detection& d : dets) {
+      if (!d.clipped && !d.merged) kept.push_back(d);
+    }
+    if (options.sphere_radius_mm > 0) {
+      CorrectSphereCenters(camera, options.sphere_radius_mm, &kept);
+    }
+    CameraObservations out;
+    out.camera_id = camera.camera_id;
+    out.sequence = sequence;
+    out.timestamp_ns = timestamp_ns;
+    out.observations = tracker.Update(kept, time_s);
+    return out;
+  }
+};
+
+CameraStage::CameraStage(const Camera& camera, const CameraStageOptions& options) {
+  const std::string e = options.Validate();
+  OCELLI_CHECK_MSG(e.empty(), "CameraStageOptions: " << e);
+  impl_ = std::make_unique<Impl>(camera, options);
+}
+CameraStage::~CameraStage() = default;
+CameraStage::CameraStage(CameraStage&&) noexcept = default;
+CameraStage& CameraStage::operator=(CameraStage&&) noexcept = default;
+
+CameraObservations CameraStage::Process(const cv::Mat& image, int64_t sequence, double time_s,
+                                        int64_t timestamp_ns) {
+  OCELLI_CHECK_MSG(image.type() == CV_8UC1 && image.cols == impl_->camera.width &&
+                       image.rows == impl_->camera.height,
+                   "camera " << impl_->camera.camera_id << ": image must be 8-bit grey "
+                             << impl_->camera.width << "x" << impl_->camera.height);
+  impl_->detector->Detect(image, &impl_->detections);
+  return impl_->Track(impl_->detections, sequence, time_s, timestamp_ns);
+}
+
+CameraObservations CameraStage::ProcessDetections(const std::vector<Detection>& detections,
+                                                  int64_t sequence, double time_s,
+                                                  int64_t timestamp_ns) {
+  return impl_->Track(detections, sequence, time_s, timestamp_ns);
+}
+
+const Camera& CameraStage::camera() const { return impl_->camera; }
+
+}  // namespace ocelli

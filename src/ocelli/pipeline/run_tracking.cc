@@ -1,0 +1,241 @@
+#include "ocelli/pipeline/run_tracking.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include "ocelli/capture/dir_source.h"
+#include "ocelli/capture/sim_source.h"
+#include "ocelli/io/c3d.h"
+#include "ocelli/io/trc_writer.h"
+#include "ocelli/pipeline/evaluation.h"
+#include "ocelli/sim/scenario.h"
+#include "ocelli/util/string_util.h"
+#include "ocelli/util/time.h"
+
+namespace ocelli {
+
+namespace fs = std::filesystem;
+
+void AppendTrackRows(int64_t frame, double time_s, const std::vector<Marker3d>& markers,
+                     std::vector<TrackRow>* rows) {
+  for (const Marker3d& m : markers) {
+    if (m.predicted) continue;
+    TrackRow r;
+    r.frame = frame;
+    r.time_s = time_s;
+    r.id = m.id.value;
+    r.p_mm = m.p_in_world;
+    r.n_cameras = m.n_cameras;
+    r.residual_px = m.residual_px;
+    rows->push_back(r);
+  }
+}
+
+namespace {
+
+std::vector<TruthRow> ScenarioTruth(const Scenario& scenario, int64_t frames) {
+  std::vector<TruthRow> rows;
+  for (int64_t k = 0; k < frames; ++k) {
+    const SimFrame f = scenario.Frame(static_cast<int>(k));
+    for (const SphereInstance& s : f.spheres) {
+      rows.push_back({k, f.time_s, s.marker.value, s.center_in_world});
+    }
+  }
+  return rows;
+}
+
+Status WriteOutputs(const TrackRunOptions& options, const TrackRunResult& result, double fps) {
+  if (options.out_dir.empty()) return Status::Ok();
+  std::error_code ec;
+  fs::create_directories(options.out_dir, ec);
+  if (ec) return Status::IoError(options.out_dir + ": cannot create folder: " + ec.message());
+  const fs::path dir(options.out_dir);
+  for (const std::string& f : options.formats) {
+    Status s;
+    if (f == "csv") {
+      s = WriteTracksCsv((dir / "tracks.csv").string(), result.tracks);
+    } else if (f == "trc") {
+      s = WriteTrc((dir / "tracks.trc").string(), result.tracks, fps);
+    } else if (f == "c3d") {
+      s = WriteC3d((dir / "tracks.c3d").string(), result.tracks, fps);
+    } else {
+      s = Status::InvalidArgument("unknown format '" + f + "' (csv, trc, c3d)");
+    }
+    if (!s.ok()) return s;
+  }
+  if (!result.truth.empty()) {
+    if (Status s = WriteTruthCsv((dir / "truth.csv").string(), result.truth); !s.ok()) return s;
+  }
+  return Status::Ok();
+}
+
+void Summarise(const std::vector<double>& camera_s, const std::vector<double>& main_s,
+               double wall_s, TrackRunResult* result) {
+  nlohmann::json& j = result->summary;
+  const size_t n = camera_s.size();
+  double cam = 0, mainv = 0;
+  std::vector<double> total;
+  for (size_t i = 0; i < n; ++i) {
+    cam += camera_s[i];
+    mainv += main_s[i];
+    total.push_back(camera_s[i] + main_s[i]);
+  }
+  std::sort(total.begin(), total.end());
+  std::set<int64_t> ids;
+  for (const TrackRow& r : result->tracks) ids.insert(r.id);
+  j["frames"] = n;
+  j["framesets_per_s"] = (cam + mainv) > 0 ? n / (cam + mainv) : 0.0;
+  j["camera_stage_ms_mean"] = n ? 1e3 * cam / n : 0.0;
+  j["main_stage_ms_mean"] = n ? 1e3 * mainv / n : 0.0;
+  j["latency_p50_ms"] = n ? 1e3 * total[n / 2] : 0.0;
+  j["latency_p99_ms"] = n ? 1e3 * total[std::min(n - 1, n * 99 / 100)] : 0.0;
+  j["wall_s"] = wall_s;
+  j["markers"] = ids.size();
+  j["track_rows"] = result->tracks.size();
+  if (!result->truth.empty()) {
+    const EvaluationSummary e = EvaluateTracks(result->tracks, result->truth);
+    j["rmse_mm"] = e.rmse_mm;
+    j["max_error_mm"] = e.max_error_mm;
+    j["id_switches"] = e.id_switches;
+    j["coverage"] = e.coverage;
+    j["false_rows"] = e.false_instances;
+  }
+}
+
+}  // namespace
+
+Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
+  TrackRunResult result;
+  TrackerOptions tracker_options = options.tracker;
+  std::vector<double> camera_s, main_s;
+  Stopwatch wall;
+  double fps = 30;
+
+  if (StartsWith(options.source, "sim:")) {
+    auto scenario = LoadScenario(options.source.substr(4));
+    if (!scenario.ok()) return scenario.status();
+    if (options.fps > 0) scenario->fps = options.fps;
+    if (scenario->IsBoard()) {
+      return Status::InvalidArgument(options.source + ": a board scenario has no markers to track");
+    }
+    fps = scenario->fps;
+    if (options.sphere_radius_mm >= 0) {
+      tracker_options.camera.sphere_radius_mm = options.sphere_radius_mm;
+    } else if (!scenario->bodies.empty()) {
+      tracker_options.camera.sphere_radius_mm = scenario->bodies.front().radius_mm;
+    } else if (scenario->replay) {
+      tracker_options.camera.sphere_radius_mm = scenario->replay_radius_mm;
+    }
+    if (std::string e = tracker_options.Validate(); !e.empty()) return Status::InvalidArgument(e);
+    auto shared = std::make_shared<const Scenario>(std::move(*scenario));
+    auto source = SimSource::Create(shared, {}, options.seed);
+    if (!source.ok()) return source.status();
+    int64_t frames = shared->NumFrames();
+    if (options.max_frames >= 0) frames = std::min(frames, options.max_frames);
+    Tracker tracker(shared->rig, tracker_options);
+    for (int64_t k = 0; k < frames; ++k) {
+      const std::vector<CapturedFrame> captured = (*source)->Capture(k);
+      const double t = captured.empty() ? shared->FrameTime(int(k)) : captured[0].time_s;
+      const std::vector<Marker3d> markers = tracker.ProcessFrames(captured, k, t);
+      camera_s.push_back(tracker.last_times().camera_s);
+      main_s.push_back(tracker.last_times().main_s);
+      AppendTrackRows(k, t, markers, &result.tracks);
+    }
+    result.truth = ScenarioTruth(*shared, frames);
+  } else if (StartsWith(options.source, "dir:")) {
+    const std::string dir = options.source.substr(4);
+    const std::string rig_path =
+        options.rig_path.empty() ? (fs::path(dir) / "rig.yaml").string() : options.rig_path;
+    auto rig = ReadRig(rig_path);
+    if (!rig.ok()) return rig.status();
+    if (options.sphere_radius_mm >= 0) {
+      tracker_options.camera.sphere_radius_mm = options.sphere_radius_mm;
+    }
+    if (std::string e = tracker_options.Validate(); !e.empty()) return Status::InvalidArgument(e);
+    DirSourceOptions dopts;
+    if (options.fps > 0) dopts.fps = options.fps;
+    fps = dopts.fps;
+    auto source = DirSource::Open(dir, dopts);
+    if (!source.ok()) return source.status();
+    int64_t frames = (*source)->num_frames();
+    if (options.max_frames >= 0) frames = std::min(frames, options.max_frames);
+    Tracker tracker(*rig, tracker_options);
+    int64_t bad_frames = 0;
+    for (int64_t k = 0; k < frames; ++k) {
+      const std::vector<CapturedFrame> captured = (*source)->Capture(k);
+      for (const CapturedFrame& f : captured) {
+        if (!f.status.ok()) {
+          ++bad_frames;
+          if (bad_frames <= 10) std::fprintf(stderr, "ocelli track: %s\n", f.status.message().c_str());
+        }
+      }
+      const double t = captured.empty() ? k / fps : captured[0].time_s;
+      const std::vector<Marker3d> markers = tracker.ProcessFrames(captured, k, t);
+      camera_s.push_back(tracker.last_times().camera_s);
+      main_s.push_back(tracker.last_times().main_s);
+      AppendTrackRows(k, t, markers, &result.tracks);
+    }
+    const std::string truth = (fs::path(dir) / "truth.csv").string();
+    if (fs::exists(truth)) {
+      auto rows = ReadTruthCsv(truth);
+      if (!rows.ok()) return rows.status();
+      for (const TruthRow& r : *rows) {
+        if (r.frame < frames) result.truth.push_back(r);
+      }
+    }
+    result.summary["unreadable_images"] = bad_frames;
+  } else if (StartsWith(options.source, "detections:")) {
+    if (options.rig_path.empty()) {
+      return Status::InvalidArgument("a detections: source needs --rig RIG.yaml");
+    }
+    auto rig = ReadRig(options.rig_path);
+    if (!rig.ok()) return rig.status();
+    if (options.sphere_radius_mm >= 0) {
+      tracker_options.camera.sphere_radius_mm = options.sphere_radius_mm;
+    }
+    if (std::string e = tracker_options.Validate(); !e.empty()) return Status::InvalidArgument(e);
+    auto rows = ReadDetectionsCsv(options.source.substr(11));
+    if (!rows.ok()) return rows.status();
+    if (options.fps > 0) fps = options.fps;
+    std::map<int64_t, std::map<int64_t, std::vector<Detection>>> by_frame;
+    for (const DetectionRow& r : *rows) {
+      Detection d;
+      d.uv_px = Eigen::Vector2d(r.u_px, r.v_px);
+      d.radius_px = r.radius_px;
+      d.score = r.score;
+      by_frame[r.frame][r.camera].push_back(d);
+    }
+    Tracker tracker(*rig, tracker_options);
+    const int64_t last = by_frame.empty() ? -1 : by_frame.rbegin()->first;
+    int64_t frames = last + 1;
+    if (options.max_frames >= 0) frames = std::min(frames, options.max_frames);
+    for (int64_t k = 0; k < frames; ++k) {
+      std::vector<std::pair<CameraId, std::vector<Detection>>> dets;
+      for (const Camera& cam : rig->cameras) {
+        auto it = by_frame.find(k);
+        std::vector<Detection> v;
+        if (it != by_frame.end()) {
+          auto jt = it->second.find(cam.camera_id.value);
+          if (jt != it->second.end()) v = jt->second;
+        }
+        dets.emplace_back(cam.camera_id, std::move(v));
+      }
+      const double t = k / fps;
+      const std::vector<Marker3d> markers = tracker.ProcessDetections(dets, k, t);
+      camera_s.push_back(tracker.last_times().camera_s);
+      main_s.push_back(tracker.last_times().main_s);
+      AppendTrackRows(k, t, markers, &result.tracks);
+    }
+  } else {
+    return Status::InvalidArgument("unknown source '" + options.source +
+                                   "' (sim:builtin:NAME, sim:FILE, dir:DIR, detections:FILE.csv)");
+  }
+  Summarise(camera_s, main_s, wall.ElapsedSeconds(), &result);
+  result.summary["source"] = options.source;
+  if (Status s = WriteOutputs(options, result, fps); !s.ok()) return s;
+  return result;
+}
+
+}  // namespace ocelli

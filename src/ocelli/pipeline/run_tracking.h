@@ -1,0 +1,48 @@
+// `ocelli track`: runs the single-process tracker over a source and writes the tracks.
+//
+// Sources:
+//   sim:builtin:NAME | sim:FILE   render a scenario on the fly (truth.csv written too)
+//   dir:DIR                       DIR/cam<k>/<frame>.png, rig DIR/rig.yaml unless --rig,
+//                                 truth DIR/truth.csv when present
+//   detections:FILE.csv           2-D detections (ocelli detect format, or any detector's),
+//                                 rig from --rig
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ocelli/io/csv_tables.h"
+#include "ocelli/pipeline/tracker.h"
+#include "ocelli/util/status.h"
+
+namespace ocelli {
+
+struct TrackRunOptions {
+  std::string source;
+  std::string rig_path;              // required for detections:, optional for dir:
+  int64_t max_frames = -1;           // < 0: all
+  std::string out_dir;               // empty: write nothing
+  std::vector<std::string> formats = {"csv"};  // csv, trc, c3d
+  uint64_t seed = 1;                 // simulator noise seed
+  double fps = 0;                    // > 0 overrides the scenario's frame rate
+  // < 0: the scenario's sphere radius for sim sources, else the tracker options' value.
+  double sphere_radius_mm = -1;
+  TrackerOptions tracker;
+};
+
+struct TrackRunResult {
+  std::vector<TrackRow> tracks;
+  std::vector<TruthRow> truth;  // empty when the source has none
+  nlohmann::json summary;       // the JSON `ocelli track --json` prints
+};
+
+Result<TrackRunResult> RunTracking(const TrackRunOptions& options);
+
+// Marker3d -> tracks.csv rows (predicted markers are not written).
+void AppendTrackRows(int64_t frame, double time_s, const std::vector<Marker3d>& markers,
+                     std::vector<TrackRow>* rows);
+
+}  // namespace ocelli
