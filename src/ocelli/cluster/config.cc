@@ -146,7 +146,11 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
   std::string key_path, main_pub_path;
   r.GetPath(y, "", "key", &key_path);
   r.GetPath(y, "", "main_public_key", &main_pub_path);
-  r.GetPath(y, "", "source", &c.source, true);
+  r.Get(y, "", "source", &c.source, true);
+  if (StartsWith(c.source, "sim:") && !StartsWith(c.source, "sim:builtin:") &&
+      fs::path(c.source.substr(4)).is_relative()) {
+    c.source = "sim:" + (fs::path(path).parent_path() / c.source.substr(4)).lexically_normal().string();
+  }
   r.GetCameras(y, "", "cameras", &c.cameras);
   r.Get(y, "", "seed", &c.seed);
   r.Get(y, "", "sphere_radius_mm", &c.sphere_radius_mm);
