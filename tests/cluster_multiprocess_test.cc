@@ -1,0 +1,324 @@
+// The cluster as users run it: `ocelli main` and `ocelli node` as separate processes.
+//
+// Ground truth for equality: the single-process tracker (RunTracking, what `ocelli track`
+// runs) on the same scenario, seed and frames. The cluster runs the same stages on the
+// same images and sends doubles bit for bit, so its tracks.csv must match to 1e-9 mm.
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "ocelli/cluster/pipeline_roles.h"
+#include "ocelli/cluster/process.h"
+#include "ocelli/cluster/run.h"
+#include "ocelli/io/csv_tables.h"
+#include "ocelli/pipeline/run_tracking.h"
+#include "ocelli/util/time.h"
+
+namespace ocelli {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kScenario = "builtin:paper-circle-xy-3";
+constexpr int64_t kFrames = 40;
+
+int FreePort() {
+  zmq::context_t ctx;
+  zmq::socket_t s(ctx, zmq::socket_type::router);
+  s.bind("tcp://127.0.0.1:*");
+  const std::string ep = s.get(zmq::sockopt::last_endpoint);
+  return std::stoi(ep.substr(ep.rfind(':') + 1));
+}
+
+bool WaitFor(const std::function<bool()>& cond, double seconds) {
+  const int64_t until = MonotonicNs() + static_cast<int64_t>(seconds * 1e9);
+  while (MonotonicNs() < until) {
+    if (cond()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return cond();
+}
+
+void WriteFile(const fs::path& p, const std::string& text) {
+  std::ofstream out(p, std::ios::trunc);
+  out << text;
+}
+
+class ClusterProcesses : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("ocelli_mp_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "keys/allowed");
+    main_keys_ = MakeKeys("main");
+  }
+  void TearDown() override {
+    children_.clear();  // SIGKILL + reap whatever still runs
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+
+  CurveKeyPair MakeKeys(const std::string& name, bool allow = false) {
+    CurveKeyPair k = *GenerateCurveKeyPair();
+    EXPECT_TRUE(WriteKeyPair((dir_ / "keys").string(), name, k).ok());
+    if (allow) fs::copy_file(dir_ / "keys" / (name + ".pub"), dir_ / "keys/allowed" / (name + ".pub"));
+    return k;
+  }
+
+  // A node config; `key` empty = plaintext.
+  std::string NodeConfigFile(int id, const std::string& endpoint, const std::string& cameras,
+                             const std::string& key) {
+    std::string text = "node_id: " + std::to_string(id) + "\nmain: " + endpoint +
+                       "\nsource: sim:" + kScenario + "\ncameras: [" + cameras + "]\n";
+    text += key.empty() ? "insecure: true\n" : "key: keys/" + key + ".key\nmain_public_key: keys/main.pub\n";
+    const fs::path p = dir_ / ("node" + std::to_string(id) + "_" + key + ".yaml");
+    WriteFile(p, text);
+    return p.string();
+  }
+
+  ChildProcess* StartNode(const std::string& config, const std::string& log, const std::vector<std::string>& prefix = {}) {
+    std::vector<std::string> argv = prefix;
+    for (const std::string& a : {std::string(OCELLI_EXE), std::string("node"), std::string("--config"), config}) argv.push_back(a);
+    Result<ChildProcess> c = ChildProcess::Spawn(argv, (dir_ / log).string());
+    EXPECT_TRUE(c.ok());
+    children_.push_back(std::move(*c));
+    return &children_.back();
+  }
+
+  static std::vector<TrackRow> SingleProcessTracks() {
+    TrackRunOptions o;
+    o.source = std::string("sim:") + kScenario;
+    o.max_frames = kFrames;
+    Result<TrackRunResult> r = RunTracking(o);
+    EXPECT_TRUE(r.ok()) << r.status().message();
+    return r.ok() ? r->tracks : std::vector<TrackRow>{};
+  }
+
+  // Same rows, positions and residuals within 1e-9 (the CSV keeps 10 decimals).
+  static void ExpectSameTracks(const std::vector<TrackRow>& want, const std::vector<TrackRow>& got) {
+    ASSERT_EQ(got.size(), want.size());
+    ASSERT_GT(want.size(), static_cast<size_t>(kFrames));  // several markers tracked
+    double worst = 0;
+    for (size_t i = 0; i < want.size(); ++i) {
+      ASSERT_EQ(got[i].frame, want[i].frame) << "row " << i;
+      ASSERT_EQ(got[i].id, want[i].id) << "row " << i;
+      ASSERT_EQ(got[i].n_cameras, want[i].n_cameras) << "row " << i;
+      EXPECT_NEAR(got[i].time_s, want[i].time_s, 1e-9);
+      EXPECT_NEAR(got[i].residual_px, want[i].residual_px, 1e-9);
+      worst = std::max(worst, (got[i].p_mm - want[i].p_mm).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LE(worst, 1e-9) << "largest coordinate difference " << worst << " mm";
+  }
+
+  void RunMainChildAndCompare(const std::vector<std::string>& binds, const std::vector<std::pair<std::string, std::string>>& nodes,
+                              const std::vector<std::string>& prefix_main,
+                              const std::vector<std::vector<std::string>>& prefix_nodes) {
+    std::string binds_yaml = "[";
+    for (size_t i = 0; i < binds.size(); ++i) binds_yaml += (i ? ", " : "") + binds[i];
+    binds_yaml += "]";
+    WriteFile(dir_ / "main.yaml", "bind: " + binds_yaml + "\nscenario: " + kScenario +
+                                      "\nframes: " + std::to_string(kFrames) +
+                                      "\nout: out\nstatus_out: status.json\ndeadline_ms: 5000\n"
+                                      "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
+                                      "allowed_keys: keys/allowed\ntrigger: {rate_hz: 0, max_in_flight: 4}\n");
+    std::vector<std::string> argv = prefix_main;
+    for (const char* a : {OCELLI_EXE, "main", "--config"}) argv.push_back(a);
+    argv.push_back((dir_ / "main.yaml").string());
+    Result<ChildProcess> main = ChildProcess::Spawn(argv, (dir_ / "main.log").string());
+    ASSERT_TRUE(main.ok());
+    for (size_t i = 0; i < nodes.size(); ++i) {
+      StartNode(nodes[i].first, nodes[i].second, prefix_nodes.empty() ? std::vector<std::string>{} : prefix_nodes[i]);
+    }
+    const std::vector<TrackRow> want = SingleProcessTracks();
+    const int rc = main->Wait(120);
+    ASSERT_EQ(rc, 0) << "main exit code (see " << (dir_ / "main.log") << ")";
+    Result<std::vector<TrackRow>> got = ReadTracksCsv((dir_ / "out/tracks.csv").string());
+    ASSERT_TRUE(got.ok()) << got.status().message();
+    std::ifstream st(dir_ / "status.json");
+    const nlohmann::json status = nlohmann::json::parse(st);
+    EXPECT_EQ(status["assembler"]["complete"], kFrames) << status.dump(2);
+    EXPECT_EQ(status["rejected_messages"], 0);
+    ExpectSameTracks(want, *got);
+  }
+
+  fs::path dir_;
+  CurveKeyPair main_keys_;
+  std::vector<ChildProcess> children_;
+};
+
+TEST_F(ClusterProcesses, TwoNodesGiveTheSingleProcessTracks) {
+  const std::string ep = "tcp://127.0.0.1:" + std::to_string(FreePort());
+  MakeKeys("n1", true);
+  MakeKeys("n2", true);
+  RunMainChildAndCompare({ep}, {{NodeConfigFile(1, ep, "0, 2", "n1"), "n1.log"}, {NodeConfigFile(2, ep, "1, 3", "n2"), "n2.log"}}, {}, {});
+}
+
+TEST_F(ClusterProcesses, FourNodesGiveTheSingleProcessTracks) {
+  const std::string ep = "tcp://127.0.0.1:" + std::to_string(FreePort());
+  std::vector<std::pair<std::string, std::string>> nodes;
+  for (int i = 0; i < 4; ++i) {
+    const std::string name = "n" + std::to_string(i + 1);
+    MakeKeys(name, true);
+    nodes.push_back({NodeConfigFile(i + 1, ep, std::to_string(3 - i), name), name + ".log"});
+  }
+  RunMainChildAndCompare({ep}, nodes, {}, {});
+}
+
+// The main in this process (to watch its status closely), nodes as child processes.
+TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBackWithin2s) {
+  const int port = FreePort();
+  const std::string ep = "tcp://127.0.0.1:" + std::to_string(port);
+  Result<SimSetup> setup = LoadSimSetup(kScenario, CameraStageOptions());
+  ASSERT_TRUE(setup.ok());
+  MainOptions mo;
+  mo.bind_endpoints = {ep};
+  mo.insecure = true;
+  mo.rate_hz = 30;
+  mo.assembler.deadline_ns = 100'000'000;
+  mo.offline_after_ms = 400;
+  mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2), CameraId(3)};
+  std::mutex mutex;
+  std::map<int64_t, int> cameras_of;            // sequence -> cameras in the frame set
+  std::map<int64_t, int> markers_of;            // sequence -> reconstructed markers
+  Main main(mo, MakeMainStageProcessor(setup->scenario->rig, MainStageOptions()),
+            [&](const AssembledSet& s, const std::vector<Marker3d>& m) {
+              std::lock_guard<std::mutex> lock(mutex);
+              cameras_of[s.frame_set.sequence] = static_cast<int>(s.frame_set.cameras.size());
+              int seen = 0;
+              for (const Marker3d& x : m) seen += x.predicted ? 0 : 1;
+              markers_of[s.frame_set.sequence] = seen;
+            });
+  ASSERT_TRUE(main.Start().ok());
+  StartNode(NodeConfigFile(1, ep, "0, 2", ""), "n1.log");
+  ChildProcess* n2 = StartNode(NodeConfigFile(2, ep, "1, 3", ""), "n2.log");
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 30; }, 20)) << ToJson(main.status()).dump(2);
+  auto node2 = [&] {
+    for (const NodeState& n : main.status().nodes) if (n.node_id == NodeId(2)) return n;
+    return NodeState();
+  };
+  ASSERT_TRUE(node2().online);
+
+  n2->Signal(SIGKILL);
+  const int64_t killed_seq = main.status().next_sequence;
+  ASSERT_TRUE(WaitFor([&] { return !node2().online; }, 2.0));
+  // Tracking goes on with cameras 0 and 2: frame sets keep coming, markers still seen.
+  const uint64_t at_offline = main.status().frame_sets_processed;
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= at_offline + 15; }, 3.0));
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    int two_camera_sets = 0, with_markers = 0;
+    for (auto it = cameras_of.lower_bound(killed_seq + 20); it != cameras_of.end(); ++it) {
+      EXPECT_EQ(it->second, 2) << "sequence " << it->first;
+      ++two_camera_sets;
+      with_markers += markers_of[it->first] > 0 ? 1 : 0;
+    }
+    EXPECT_GE(two_camera_sets, 5);
+    EXPECT_GE(with_markers, two_camera_sets / 2);
+  }
+
+  const int64_t restart = MonotonicNs();
+  StartNode(NodeConfigFile(2, ep, "1, 3", ""), "n2b.log");
+  ASSERT_TRUE(WaitFor([&] { return node2().online; }, 2.0)) << ToJson(main.status()).dump(2);
+  const int64_t seq_back = main.status().next_sequence;
+  ASSERT_TRUE(WaitFor([&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    for (auto it = cameras_of.lower_bound(seq_back); it != cameras_of.end(); ++it) if (it->second == 4) return true;
+    return false;
+  }, 2.0));
+  const double back_s = (MonotonicNs() - restart) * 1e-9;
+  EXPECT_LT(back_s, 2.0);
+  std::cout << "node 2 back in all frame sets " << back_s << " s after its restart\n";
+  const NodeState n = node2();
+  ASSERT_EQ(n.offline_periods.size(), 1u);
+  EXPECT_GT(n.offline_periods[0].to_wall_ns, n.offline_periods[0].from_wall_ns);
+  EXPECT_GT(n.offline_periods[0].frame_sets_missed, 10);
+  // No sequence was skipped: nothing stalled or crashed.
+  std::lock_guard<std::mutex> lock(mutex);
+  int64_t expect = cameras_of.begin()->first;
+  for (const auto& [seq, c] : cameras_of) ASSERT_EQ(seq, expect++);
+}
+
+TEST_F(ClusterProcesses, NodeWithAWrongKeyGetsNothingThrough) {
+  const int port = FreePort();
+  const std::string ep = "tcp://127.0.0.1:" + std::to_string(port);
+  MakeKeys("good", true);
+  MakeKeys("intruder", false);  // not on the allow-list
+  Result<SimSetup> setup = LoadSimSetup(kScenario, CameraStageOptions());
+  MainOptions mo;
+  mo.bind_endpoints = {ep};
+  mo.keys = main_keys_;
+  mo.allowed_nodes = *ReadAllowList((dir_ / "keys/allowed").string());
+  mo.rate_hz = 30;
+  Main main(mo, MakeMainStageProcessor(setup->scenario->rig, MainStageOptions()));
+  ASSERT_TRUE(main.Start().ok());
+  StartNode(NodeConfigFile(2, ep, "1, 3", "intruder"), "intruder.log");
+  StartNode(NodeConfigFile(1, ep, "0, 2", "good"), "good.log");
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 20 && main.status().refused_keys >= 1; }, 20));
+  const MainStatus st = main.status();
+  ASSERT_EQ(st.nodes.size(), 1u) << ToJson(st).dump(2);
+  EXPECT_EQ(st.nodes[0].node_id, NodeId(1));
+  EXPECT_EQ(st.rejected, 0u);
+  EXPECT_EQ(st.rejected_unknown_peer, 0u);
+  const LatestMarkers latest = main.latest();
+  for (CameraId c : latest.cameras) EXPECT_TRUE(c == CameraId(0) || c == CameraId(2));
+  // The refusal is logged with the intruder's key.
+  const std::string intruder_pub = *ReadPublicKey((dir_ / "keys/intruder.pub").string());
+  ASSERT_FALSE(st.recent_refusals.empty());
+  EXPECT_NE(st.recent_refusals[0].find(intruder_pub), std::string::npos);
+}
+
+// Three network namespaces (main, node a, node b) joined by veth pairs on private
+// 10.231.x addresses; CURVE across real (virtual) interfaces. Root only.
+class NetnsCluster : public ClusterProcesses {
+ protected:
+  static int Sh(const std::string& cmd) { return std::system((cmd + " >/dev/null 2>&1").c_str()); }
+  void TearDown() override {
+    children_.clear();
+    for (const std::string& ns : created_) Sh("ip netns del " + ns);
+    ClusterProcesses::TearDown();
+  }
+  std::vector<std::string> created_;
+};
+
+TEST_F(NetnsCluster, TwoNodesInOtherNamespacesGiveTheSingleProcessTracks) {
+  if (::geteuid() != 0) GTEST_SKIP() << "network namespaces need root; skipped";
+  const std::string tag = std::to_string(::getpid() % 100000);
+  const std::string m = "oclm" + tag, a = "ocla" + tag, b = "oclb" + tag;
+  for (const std::string& ns : {m, a, b}) {
+    if (Sh("ip netns add " + ns) != 0) GTEST_SKIP() << "ip netns add not permitted here; skipped";
+    created_.push_back(ns);
+    ASSERT_EQ(Sh("ip -n " + ns + " link set lo up"), 0);
+  }
+  // veth pairs: main <-> a on 10.231.1.0/24, main <-> b on 10.231.2.0/24.
+  const std::vector<std::tuple<std::string, std::string, std::string>> links = {{a, "1", "va" + tag}, {b, "2", "vb" + tag}};
+  for (const auto& [ns, net, veth] : links) {
+    if (Sh("ip link add " + veth + "m netns " + m + " type veth peer name " + veth + "n netns " + ns) != 0) {
+      GTEST_SKIP() << "veth links not permitted here; skipped";
+    }
+    ASSERT_EQ(Sh("ip -n " + m + " addr add 10.231." + net + ".1/24 dev " + veth + "m"), 0);
+    ASSERT_EQ(Sh("ip -n " + ns + " addr add 10.231." + net + ".2/24 dev " + veth + "n"), 0);
+    ASSERT_EQ(Sh("ip -n " + m + " link set " + veth + "m up"), 0);
+    ASSERT_EQ(Sh("ip -n " + ns + " link set " + veth + "n up"), 0);
+  }
+  MakeKeys("na", true);
+  MakeKeys("nb", true);
+  const std::string port = "7311";
+  RunMainChildAndCompare(
+      {"tcp://10.231.1.1:" + port, "tcp://10.231.2.1:" + port},
+      {{NodeConfigFile(1, "tcp://10.231.1.1:" + port, "0, 2", "na"), "na.log"},
+       {NodeConfigFile(2, "tcp://10.231.2.1:" + port, "1, 3", "nb"), "nb.log"}},
+      {"/usr/sbin/ip", "netns", "exec", m}, {{"/usr/sbin/ip", "netns", "exec", a}, {"/usr/sbin/ip", "netns", "exec", b}});
+}
+
+}  // namespace
+}  // namespace ocelli
