@@ -41,7 +41,9 @@ Main::Main(const MainOptions& options, FrameSetProcessor processor, MarkerSink s
       sink_(std::move(sink)),
       context_(1),
       assembler_(options.assembler),
-      process_queue_(options.process_queue) {
+      // Never smaller than the frame sets allowed in flight: in sequence mode nothing is
+      // dropped for want of room, the trigger waits instead.
+      process_queue_(std::max<size_t>(options.process_queue, static_cast<size_t>(std::max(1, options.max_in_flight)))) {
   OCELLI_CHECK(processor_ != nullptr);
 }
 
