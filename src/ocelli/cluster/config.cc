@@ -48,17 +48,8 @@ class ConfigReader {
   void GetPath(const YAML::Node& map, const std::string& prefix, const std::string& key,
                std::string* out, bool required = false) {
     Get(map, prefix, key, out, required);
-    if (!ok() || out->empty()) return;
-    // A source spec "sim:FILE" resolves FILE; "builtin:NAME" and "sim:builtin:NAME" are
-    // names, not paths.
-    std::string scheme;
-    std::string rest = *out;
-    if (StartsWith(rest, "sim:")) {
-      scheme = "sim:";
-      rest = rest.substr(4);
-    }
-    if (!StartsWith(rest, "builtin:") && fs::path(rest).is_relative()) {
-      *out = scheme + (fs::path(file_).parent_path() / rest).lexically_normal().string();
+    if (ok() && !out->empty() && !StartsWith(*out, "builtin:") && fs::path(*out).is_relative()) {
+      *out = (fs::path(file_).parent_path() / *out).lexically_normal().string();
     }
   }
 

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -204,10 +203,6 @@ Result<AccuracyReport> RunAccuracyExperiment(const AccuracyOptions& options) {
         auto dlt = TriangulatePoint(views, uv, dlt_opts);
         if (!lm.ok() || !dlt.ok()) continue;
         e_lm.push_back((lm->p_in_world - truth[k][j]).norm());
-        if (std::getenv("OCELLI_ACCURACY_DEBUG") && e_lm.back() > 0.4) {
-          std::fprintf(stderr, "subset %s pose %d corner %zu err %.3f rms %.3f px\n",
-                       CameraList(subset).c_str(), k, j, e_lm.back(), lm->rms_px);
-        }
         e_dlt.push_back((dlt->p_in_world - truth[k][j]).norm());
       }
     }

@@ -110,6 +110,13 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
   TrackRunResult result;
   TrackerOptions tracker_options = options.tracker;
   std::vector<double> camera_s, main_s;
+  // Keeps one frame set's markers and stage times (every source does the same).
+  auto record = [&](const Tracker& tracker, int64_t frame, double t,
+                    const std::vector<Marker3d>& markers) {
+    camera_s.push_back(tracker.last_times().camera_s);
+    main_s.push_back(tracker.last_times().main_s);
+    AppendTrackRows(frame, t, markers, &result.tracks);
+  };
   Stopwatch wall;
   double fps = 30;
 
@@ -139,9 +146,7 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       const std::vector<CapturedFrame> captured = (*source)->Capture(k);
       const double t = captured.empty() ? shared->FrameTime(int(k)) : captured[0].time_s;
       const std::vector<Marker3d> markers = tracker.ProcessFrames(captured, k, t);
-      camera_s.push_back(tracker.last_times().camera_s);
-      main_s.push_back(tracker.last_times().main_s);
-      AppendTrackRows(k, t, markers, &result.tracks);
+      record(tracker, k, t, markers);
     }
     result.truth = ScenarioTruth(*shared, frames);
   } else if (StartsWith(options.source, "dir:")) {
@@ -173,9 +178,7 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       }
       const double t = captured.empty() ? k / fps : captured[0].time_s;
       const std::vector<Marker3d> markers = tracker.ProcessFrames(captured, k, t);
-      camera_s.push_back(tracker.last_times().camera_s);
-      main_s.push_back(tracker.last_times().main_s);
-      AppendTrackRows(k, t, markers, &result.tracks);
+      record(tracker, k, t, markers);
     }
     const std::string truth = (fs::path(dir) / "truth.csv").string();
     if (fs::exists(truth)) {
@@ -224,9 +227,7 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       }
       const double t = k / fps;
       const std::vector<Marker3d> markers = tracker.ProcessDetections(dets, k, t);
-      camera_s.push_back(tracker.last_times().camera_s);
-      main_s.push_back(tracker.last_times().main_s);
-      AppendTrackRows(k, t, markers, &result.tracks);
+      record(tracker, k, t, markers);
     }
   } else {
     return Status::InvalidArgument("unknown source '" + options.source +
