@@ -3,6 +3,9 @@
 #include <cmath>
 #include <sstream>
 
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+
 #include "ocelli/proto/ocelli.pb.h"
 #include "ocelli/util/check.h"
 
@@ -337,8 +340,15 @@ std::string Encode(const Message& message) {
   e.set_sent_wall_ns(message.sent_wall_ns);
   std::visit([&](const auto& b) { ToWire(b, &e); }, message.body);
   e.set_end_mark(kEndMark);
+  // Deterministic: map entries (control parameters) in key order, so equal messages
+  // give equal bytes (recordings, tests).
   std::string out;
-  OCELLI_CHECK(e.SerializeToString(&out));
+  {
+    google::protobuf::io::StringOutputStream stream(&out);
+    google::protobuf::io::CodedOutputStream coded(&stream);
+    coded.SetSerializationDeterministic(true);
+    OCELLI_CHECK(e.SerializeToCodedStream(&coded));
+  }
   return out;
 }
 

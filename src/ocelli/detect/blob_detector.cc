@@ -1,24 +1,46 @@
 #include "ocelli/detect/blob_detector.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <numbers>
 
 #include <Eigen/Eigenvalues>
 
 #include "ocelli/detect/ellipse_fit.h"
+#include "ocelli/detect/row_moments.h"
 #include "ocelli/util/check.h"
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace ocelli {
 
 namespace {
 
-constexpr int kChunk = 32;  // bytes per vectorised max (two SSE2 / one AVX2 register)
+// Tiles are a multiple of this wide, so every 16-pixel vector lies in one tile.
+constexpr int kChunk = 32;
+// The flood's unit: 64 pixels, one cache line of an 8-bit row (cv::Mat rows of a
+// multiple of 64 bytes start on a line).
+constexpr int kBlock = 64;
 
-// Max of a full chunk: a fixed trip count the compiler turns into pmaxub.
-inline uint8_t ChunkMax(const uint8_t* p) {
-  uint8_t m = 0;
-  for (int i = 0; i < kChunk; ++i) m = std::max(m, p[i]);
+// Bit i set when p[i] > t, for 16 pixels: p > t <=> max(p, t + 1) == p (t <= 254).
+inline uint32_t BrightMask16(const uint8_t* p, uint8_t t) {
+#if defined(__SSE2__)
+  const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+  const __m128i t1 = _mm_set1_epi8(static_cast<char>(t + 1));
+  return static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t1), v)));
+#else
+  uint32_t m = 0;
+  for (int i = 0; i < 16; ++i) m |= static_cast<uint32_t>(p[i] > t) << i;
+  return m;
+#endif
+}
+
+inline uint32_t BrightMaskTail(const uint8_t* p, int n, uint8_t t) {
+  uint32_t m = 0;
+  for (int i = 0; i < n; ++i) m |= static_cast<uint32_t>(p[i] > t) << i;
   return m;
 }
 
@@ -121,24 +143,74 @@ int BlobDetector::TileThreshold(int x, int y) const {
   return tile_threshold_[(y / tile_px_) * tiles_x_ + (x / tile_px_)];
 }
 
+int BlobDetector::ScanRowStep() const {
+  if (options_.scan_row_step > 0) return options_.scan_row_step;
+  return std::max(1, static_cast<int>(std::floor(2 * options_.min_radius_px - 2)));
+}
+
 void BlobDetector::ScanRows(const cv::Mat& image) {
-  // One sequential read of the frame: the maximum of every row (a vectorised reduction)
-  // and, on every sample_step-th row, the background and noise samples. The sampling
-  // rides on the same pass, so the frame is streamed from memory once; the run
-  // extraction afterwards re-reads only rows holding a bright pixel.
+  // One read of the scanned rows: the maximum of each (a vectorised reduction) and, on rows about 4 sample_step apart, the background and
+  // noise samples. Everything else of the frame is read only where the flood of
+  // ExtractRuns reaches: around the bright blocks found here.
   const int W = image.cols, H = image.rows, step = options_.sample_step;
-  row_max_.resize(H);
+  const int row_step = ScanRowStep();
+  const int nb = (W + kBlock - 1) / kBlock;
+  if (W != flood_width_ || H != flood_height_) {
+    flood_width_ = W;
+    flood_height_ = H;
+    blocks_per_row_ = nb;
+    block_words_ = (nb + 63) / 64;
+    row_max_.assign(H, 0);
+    block_mask_.assign(static_cast<size_t>(H) * nb, 0);
+    row_blocks_.assign(static_cast<size_t>(H) * block_words_, 0);
+    rows_visited_.assign((H + 63) / 64, 0);
+    // A block is visited at most once a frame: sized for all, they never grow.
+    flood_queue_.reserve(static_cast<size_t>(H) * nb);
+    flood_visited_.reserve(static_cast<size_t>(H) * nb);
+    scanned_rows_.clear();
+    const int top_end = std::min(H, row_step);
+    const int bottom_begin = std::max(top_end, H - row_step);
+    // The first and last row_step rows whole: a sphere cut by the top or bottom border
+    // may show fewer rows than row_step.
+    for (int y = 0; y < top_end; ++y) scanned_rows_.push_back(y);
+    for (int y = top_end + row_step - 1; y < bottom_begin; y += row_step) scanned_rows_.push_back(y);
+    for (int y = bottom_begin; y < H; ++y) scanned_rows_.push_back(y);
+  }
+  // Samples on every sample_every-th scanned row: rows about 4 sample_step apart,
+  // every sample_step-th pixel (640x480, step 8: 1,200 samples; the median's standard
+  // error is then a fourteenth of the noise, and the histogram updates, not the row
+  // reads, were the larger cost at 4 times as many).
+  const int sample_every = std::max(1, (4 * step + row_step / 2) / row_step);
   std::fill(histogram_.begin(), histogram_.end(), 0);
-  diff_histogram_.assign(256, 0);
-  for (int y = 0; y < H; ++y) {
+  // Four interleaved histograms each: a run of equal background values would otherwise
+  // chain every increment on the previous one's store.
+  sample_histograms_.assign(8 * 256, 0);
+  uint32_t* hv = sample_histograms_.data();
+  uint32_t* hd = hv + 4 * 256;
+  const int n_scanned = static_cast<int>(scanned_rows_.size());
+  for (int i = 0; i < n_scanned; ++i) {
+    const int y = scanned_rows_[i];
     const uint8_t* p = image.ptr<uint8_t>(y);
+    // The scanned rows are row_step apart, a pattern the hardware's stream prefetcher
+    // does not follow: fetch the scanned row after next while this one is reduced
+    // (measured best of 1, 2, 4 and 8 rows ahead).
+    if (row_step > 1 && i + 2 < n_scanned) {
+      const uint8_t* next = image.ptr<uint8_t>(scanned_rows_[i + 2]);
+      for (int x = 0; x < W; x += 64) __builtin_prefetch(next + x);
+    }
     row_max_[y] = SpanMax(p, W);
-    if (y % step == step / 2) {
-      for (int x = step / 2; x + 1 < W; x += step) {
-        ++histogram_[p[x]];
-        ++diff_histogram_[std::abs(int(p[x + 1]) - int(p[x]))];
+    if (i % sample_every == 0) {
+      int k = 0;
+      for (int x = step / 2; x + 1 < W; x += step, k = (k + 1) & 3) {
+        ++hv[k * 256 + p[x]];
+        ++hd[k * 256 + std::abs(int(p[x + 1]) - int(p[x]))];
       }
     }
+  }
+  diff_histogram_.assign(256, 0);
+  for (int i = 0; i < 256; ++i) {
+    histogram_[i] = hv[i] + hv[256 + i] + hv[512 + i] + hv[768 + i];
+    diff_histogram_[i] = hd[i] + hd[256 + i] + hd[512 + i] + hd[768 + i];
   }
 }
 
@@ -150,6 +222,10 @@ void BlobDetector::ComputeThresholds(const cv::Mat& image) {
   tiles_y_ = (H + tile_px_ - 1) / tile_px_;
   const int n_tiles = tiles_x_ * tiles_y_;
   tile_threshold_.assign(n_tiles, 255);
+  // The tile of each 16-pixel group of a row (a division per group, once a frame rather
+  // than once a block).
+  tile_of_group_.resize((W + 15) / 16);
+  for (int g = 0; g < static_cast<int>(tile_of_group_.size()); ++g) tile_of_group_[g] = (16 * g) / tile_px_;
   tile_background_.assign(n_tiles, 0);
 
   // The sample histograms were filled by ScanRows (same pass as the row maxima).
@@ -220,49 +296,158 @@ void BlobDetector::ComputeThresholds(const cv::Mat& image) {
   stats_.threshold = low[n_tiles / 2] + offset;
 }
 
+inline uint64_t BlobDetector::BlockMask(const cv::Mat& image, int y, int b) const {
+  const int W = image.cols, x0 = b * kBlock;
+  const int n = std::min(kBlock, W - x0);
+  const uint8_t* p = image.ptr<uint8_t>(y) + x0;
+  const uint8_t* tthr = &tile_threshold_[(y / tile_px_) * tiles_x_];
+  const int32_t* group_tile = &tile_of_group_[x0 / 16];
+  if (n == kBlock) {
+    return static_cast<uint64_t>(BrightMask16(p, tthr[group_tile[0]])) |
+           static_cast<uint64_t>(BrightMask16(p + 16, tthr[group_tile[1]])) << 16 |
+           static_cast<uint64_t>(BrightMask16(p + 32, tthr[group_tile[2]])) << 32 |
+           static_cast<uint64_t>(BrightMask16(p + 48, tthr[group_tile[3]])) << 48;
+  }
+  uint64_t m = 0;
+  for (int k = 0; 16 * k < n; ++k) {
+    const uint8_t t = tthr[group_tile[k]];
+    const int nk = std::min(16, n - 16 * k);
+    m |= static_cast<uint64_t>(nk == 16 ? BrightMask16(p + 16 * k, t) : BrightMaskTail(p + 16 * k, nk, t))
+         << (16 * k);
+  }
+  return m;
+}
+
 void BlobDetector::ExtractRuns(const cv::Mat& image) {
-  const int W = image.cols, H = image.rows;
+  // Connected bright pixels by a flood over 64-pixel blocks (cache lines), seeded by
+  // the bright blocks of the scanned rows. A block's bit mask of bright pixels says
+  // where its pixels can connect: every bright block reaches the blocks above and
+  // below, and sideways (and diagonally) where a bright pixel sits on its first or last
+  // column. So every component with a pixel on a scanned row is found whole (8-
+  // connectivity, exactly), and only the cache lines it touches, plus a rim, are read.
+  const int W = image.cols, H = image.rows, nb = blocks_per_row_, words = block_words_;
   runs_.clear();
   row_begin_.resize(H + 1);
   stats_.gave_up = false;
-  const int full_chunks = W / kChunk;
-  // Lowest threshold of each tile row: a row whose maximum is not above it has no run.
-  for (int y = 0; y < H; ++y) {
-    row_begin_[y] = static_cast<int32_t>(runs_.size());
+  flood_queue_.clear();
+  flood_visited_.clear();
+  // A visited block is queued and its cache line prefetched: by the time the queue (first
+  // in, first out) comes to it the line has arrived, so the loads of a blob's rim
+  // overlap instead of waiting one after the other.
+  auto visit = [&](int y, int b) {
+    if (y < 0 || y >= H || b < 0 || b >= nb) return;
+    uint64_t& word = row_blocks_[static_cast<size_t>(y) * words + (b >> 6)];
+    const uint64_t bit = uint64_t{1} << (b & 63);
+    if (word & bit) return;
+    word |= bit;
+    rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
+    __builtin_prefetch(image.ptr<uint8_t>(y) + b * kBlock);
+    flood_queue_.push_back({y, b});
+    flood_visited_.push_back(y * nb + b);
+  };
+  const int last_bit_of_last_block = (W - 1) % kBlock;
+  auto spread = [&](int y, int b, uint64_t m) {
+    visit(y - 1, b);
+    visit(y + 1, b);
+    if (m & 1) {
+      visit(y, b - 1);
+      visit(y - 1, b - 1);
+      visit(y + 1, b - 1);
+    }
+    const int last = b == nb - 1 ? last_bit_of_last_block : kBlock - 1;
+    if ((m >> last) & 1) {
+      visit(y, b + 1);
+      visit(y - 1, b + 1);
+      visit(y + 1, b + 1);
+    }
+  };
+  // Seeds: the bright blocks of the scanned rows (just read: in cache).
+  for (int y : scanned_rows_) {
     const uint8_t* tthr = &tile_threshold_[(y / tile_px_) * tiles_x_];
     if (row_max_[y] <= *std::min_element(tthr, tthr + tiles_x_)) continue;
-    const uint8_t* p = image.ptr<uint8_t>(y);
-    int open = -1;  // start of the run being built, -1 if none
-    for (int c = 0; c <= full_chunks; ++c) {
-      const int x0 = c * kChunk;
-      const int n = std::min(kChunk, W - x0);
-      if (n <= 0) break;
-      const uint8_t t = tthr[x0 / tile_px_];
-      const uint8_t m = (n == kChunk) ? ChunkMax(p + x0) : SpanMax(p + x0, n);
-      if (m <= t) {
-        if (open >= 0) {
-          runs_.push_back({open, x0, y});
-          open = -1;
-        }
-        continue;
-      }
-      for (int x = x0; x < x0 + n; ++x) {
-        const bool bright = p[x] > t;
-        if (bright && open < 0) {
-          open = x;
-        } else if (!bright && open >= 0) {
-          runs_.push_back({open, x, y});
-          open = -1;
-        }
-      }
+    uint64_t* row_words = &row_blocks_[static_cast<size_t>(y) * words];
+    for (int b = 0; b < nb; ++b) {
+      const uint64_t bit = uint64_t{1} << (b & 63);
+      if (row_words[b >> 6] & bit) continue;
+      const uint64_t m = BlockMask(image, y, b);
+      if (m == 0) continue;
+      row_words[b >> 6] |= bit;
+      rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
+      block_mask_[static_cast<size_t>(y) * nb + b] = m;
+      flood_visited_.push_back(y * nb + b);
+      spread(y, b, m);
     }
-    if (open >= 0) runs_.push_back({open, W, y});
-    if (static_cast<int>(runs_.size()) > options_.max_runs) {
+  }
+  for (size_t head = 0; head < flood_queue_.size(); ++head) {
+    const auto [y, b] = flood_queue_[head];
+    const uint64_t m = BlockMask(image, y, b);
+    block_mask_[static_cast<size_t>(y) * nb + b] = m;
+    if (m != 0) spread(y, b, m);
+    if (static_cast<int>(flood_visited_.size()) > options_.max_runs) {
       stats_.gave_up = true;
-      runs_.clear();
-      std::fill(row_begin_.begin(), row_begin_.end(), 0);
-      return;
+      break;
     }
+  }
+  // Runs row by row, left to right (LabelRuns relies on that order), from the masks'
+  // 0->1 and 1->0 transitions: one count-trailing-zeros per run end.
+  // Only the rows the flood reached (a bit each); the others get empty run ranges.
+  auto extract_row = [&](int y) {
+    int open = -1;  // start of the run crossing into the next block, -1 if none
+    int prev = -2;  // the previous visited block of this row
+    for (int w = 0; w < words; ++w) {
+      uint64_t blocks = row_blocks_[static_cast<size_t>(y) * words + w];
+      while (blocks != 0) {
+        const int b = 64 * w + std::countr_zero(blocks);
+        blocks &= blocks - 1;
+        const int x0 = b * kBlock, n = std::min(kBlock, W - x0);
+        if (open >= 0 && b != prev + 1) {  // cannot happen: a run on a block's last
+          runs_.push_back({open, (prev + 1) * kBlock, y});  // column visits the next
+          open = -1;
+        }
+        prev = b;
+        const uint64_t m = block_mask_[static_cast<size_t>(y) * nb + b];
+        // Bit i of `before`: pixel x0 + i - 1 is bright. Bits at and beyond n are zero in
+        // m, so a run reaching the row's end closes at bit n (x = W).
+        const uint64_t before = (m << 1) | (open >= 0 ? 1u : 0u);
+        const uint64_t starts = m & ~before;
+        uint64_t events = starts | (~m & before);
+        if (n < 64) events &= (uint64_t{2} << n) - 1;  // bits 0..n
+        while (events != 0) {
+          const int i = std::countr_zero(events);
+          if ((starts >> i) & 1) {
+            open = x0 + i;
+          } else {
+            runs_.push_back({open, x0 + i, y});
+            open = -1;
+          }
+          events &= events - 1;
+        }
+      }
+    }
+    if (open >= 0) runs_.push_back({open, std::min(W, (prev + 1) * kBlock), y});
+  };
+  int next_row = 0;
+  for (int w = 0; w < static_cast<int>(rows_visited_.size()) && !stats_.gave_up; ++w) {
+    for (uint64_t rows = rows_visited_[w]; rows != 0 && !stats_.gave_up; rows &= rows - 1) {
+      const int y = 64 * w + std::countr_zero(rows);
+      std::fill(row_begin_.begin() + next_row, row_begin_.begin() + y + 1,
+                static_cast<int32_t>(runs_.size()));
+      next_row = y + 1;
+      extract_row(y);
+      if (static_cast<int>(runs_.size()) > options_.max_runs) stats_.gave_up = true;
+    }
+  }
+  std::fill(row_begin_.begin() + next_row, row_begin_.end(), static_cast<int32_t>(runs_.size()));
+  // Leave the flood's buffers clean for the next frame.
+  for (const int32_t id : flood_visited_) {
+    block_mask_[id] = 0;
+    row_blocks_[static_cast<size_t>(id / nb) * words + (id % nb) / 64] = 0;
+  }
+  std::fill(rows_visited_.begin(), rows_visited_.end(), 0);
+  if (stats_.gave_up) {
+    runs_.clear();
+    std::fill(row_begin_.begin(), row_begin_.end(), 0);
+    return;
   }
   row_begin_[H] = static_cast<int32_t>(runs_.size());
 }
@@ -329,37 +514,35 @@ void BlobDetector::LabelRuns() {
 
 Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c,
                                               double r0, double r1) const {
-  // Least-squares plane b0 + gx (x - cx) + gy (y - cy) through the ring
-  // r0 <= |p - c| < r1, leaving out pixels above the threshold (other markers): a
-  // background gradient under the blob would otherwise pull the centroid towards its
-  // bright side. A constant if the ring is too one-sided for a plane (the border), the
-  // tile background if it is empty.
+  // Least-squares plane b0 + gx (x - cx) + gy (y - cy) through the square ring
+  // r0 <= max(|x - cx|, |y - cy|) < r1 (outside the centroid's disc window of radius
+  // r0), leaving out pixels above the threshold (other markers): a background gradient
+  // under the blob would otherwise pull the centroid towards its bright side. A constant
+  // if the ring is too one-sided for a plane (the border), the tile background if it is
+  // empty. Square rather than round: fixed segments per row, no square roots, integer
+  // sums (about 30 % of the detector's time went here with the round ring).
   const int W = image.cols, H = image.rows;
-  const int y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - r1)));
-  const int y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + r1)));
-  const double r0s = r0 * r0, r1s = r1 * r1;
-  // Sums for the normal equations, per row in float (few pixels, small coordinates).
-  double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, si = 0, six = 0, siy = 0;
-  for (int y = y_lo; y <= y_hi; ++y) {
-    const double dy = y - c.y();
-    const double half = std::sqrt(std::max(0.0, r1s - dy * dy));
-    const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
-    const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
+  const int icx = static_cast<int>(std::lround(c.x())), icy = static_cast<int>(std::lround(c.y()));
+  // Pixels with |x - cx| < r1, and those with |x - cx| >= r0 (left / right of the hole).
+  const int x_out_lo = std::max(0, static_cast<int>(std::floor(c.x() - r1)) + 1);
+  const int x_out_hi = std::min(W - 1, static_cast<int>(std::ceil(c.x() + r1)) - 1);
+  const int x_in_lo = static_cast<int>(std::floor(c.x() - r0));  // last pixel left of the hole
+  const int x_in_hi = static_cast<int>(std::ceil(c.x() + r0));   // first pixel right of it
+  const int y_out_lo = std::max(0, static_cast<int>(std::floor(c.y() - r1)) + 1);
+  const int y_out_hi = std::min(H - 1, static_cast<int>(std::ceil(c.y() + r1)) - 1);
+  const int y_in_lo = static_cast<int>(std::floor(c.y() - r0));
+  const int y_in_hi = static_cast<int>(std::ceil(c.y() + r0));
+  const int t = TileThreshold(std::clamp(icx, 0, W - 1), std::clamp(icy, 0, H - 1));
+  // Integer sums about the integer centre (icx, icy): exact, and a reduction the
+  // compiler vectorises.
+  int64_t n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, si = 0, six = 0, siy = 0;
+  for (int y = y_out_lo; y <= y_out_hi; ++y) {
     const uint8_t* p = image.ptr<uint8_t>(y);
-    const int t = TileThreshold(std::clamp(static_cast<int>(c.x()), 0, W - 1), y);
-    const float fdy = static_cast<float>(dy), fcx = static_cast<float>(c.x());
-    const float inner = static_cast<float>(r0s) - fdy * fdy;
-    float rn = 0, rx = 0, rxx = 0, ri = 0, rix = 0;
-    // Only the ring: the two segments of the row outside the inner disc.
-    const double in_half = inner > 0 ? std::sqrt(static_cast<double>(inner)) : -1.0;
-    const int seg_end_left = in_half < 0 ? x_hi : std::min(x_hi, static_cast<int>(std::ceil(c.x() - in_half)));
-    const int seg_begin_right = in_half < 0 ? x_hi + 1 : std::max(seg_end_left + 1, static_cast<int>(std::floor(c.x() + in_half)));
-    auto segment = [&](int a, int b) {
-      for (int x = a; x <= b; ++x) {
-        const float dx = static_cast<float>(x) - fcx;
-        const bool use = dx * dx >= inner && p[x] <= t;
-        const float m = use ? 1.0f : 0.0f;
-        const float v = m * static_cast<float>(p[x]);
+    const int dy = y - icy;
+    int32_t rn = 0, rx = 0, rxx = 0, ri = 0, rix = 0;
+    auto segment = [&](int lo, int hi) {
+      for (int x = lo; x <= hi; ++x) {
+        const int32_t m = p[x] <= t ? 1 : 0, dx = x - icx, v = m * p[x];
         rn += m;
         rx += m * dx;
         rxx += m * dx * dx;
@@ -367,21 +550,27 @@ Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen:
         rix += v * dx;
       }
     };
-    segment(x_lo, seg_end_left);
-    segment(seg_begin_right, x_hi);
+    if (y <= y_in_lo || y >= y_in_hi) {
+      segment(x_out_lo, x_out_hi);
+    } else {
+      segment(x_out_lo, std::min(x_in_lo, x_out_hi));
+      segment(std::max(x_in_hi, x_out_lo), x_out_hi);
+    }
     n += rn;
     sx += rx;
-    sy += rn * dy;
+    sy += int64_t{rn} * dy;
     sxx += rxx;
-    syy += rn * dy * dy;
-    sxy += rx * dy;
+    syy += int64_t{rn} * dy * dy;
+    sxy += int64_t{rx} * dy;
     si += ri;
     six += rix;
-    siy += ri * dy;
+    siy += int64_t{ri} * dy;
   }
+  const double r0s = r0 * r0;
   Eigen::Matrix3d ata;
-  ata << n, sx, sy, sx, sxx, sxy, sy, sxy, syy;
-  const Eigen::Vector3d atb(si, six, siy);
+  ata << double(n), double(sx), double(sy), double(sx), double(sxx), double(sxy), double(sy),
+      double(sxy), double(syy);
+  const Eigen::Vector3d atb{static_cast<double>(si), static_cast<double>(six), static_cast<double>(siy)};
   if (n < 1) {
     const int tx = std::clamp(static_cast<int>(c.x()), 0, W - 1) / tile_px_;
     const int ty = std::clamp(static_cast<int>(c.y()), 0, H - 1) / tile_px_;
@@ -391,8 +580,10 @@ Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen:
   const double spread = 0.25 * r0s * n;
   const Eigen::Vector3d mean_only(atb(0) / n, 0, 0);
   if (ata(1, 1) < spread || ata(2, 2) < spread) return mean_only;
-  const Eigen::Vector3d plane = ata.ldlt().solve(atb);
+  Eigen::Vector3d plane = ata.ldlt().solve(atb);
   if (!plane.allFinite()) return mean_only;
+  // From the integer centre to c: b0 + gx (x - icx) + gy (y - icy).
+  plane(0) += plane(1) * (c.x() - icx) + plane(2) * (c.y() - icy);
   // Keep the gradient only where it is significant against the pixel noise (chi^2 of
   // the two slopes > 16): on a flat background a fitted plane only adds noise
   // (measured: centre RMSE 0.011 instead of 0.009 px).
@@ -471,34 +662,19 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image, const C
         w1 = f1;
         w2 = f2;
       } else if (x_hi >= x_lo) {
-        // Integer moments of the grey levels (a reduction GCC vectorises without
-        // -ffast-math), then the background plane's share in closed form.
-        int32_t i0 = 0, i1 = 0, i2 = 0;
+        // Integer moments of the grey levels (row_moments.h), then the background
+        // plane's share in closed form: sums of fx^k over the integers [a, b1] from
+        // Faulhaber's polynomials F_k(m) = sum_{j<=m} j^k, whose differences
+        // F_k(m) - F_k(m - 1) = m^k hold for negative m too.
         const int a = x_lo - cx, n_px = x_hi - x_lo + 1;
-        const uint8_t* q = p + x_lo;
-        for (int k = 0; k < n_px; ++k) {
-          const int32_t fx = a + k, v = q[k];
-          i0 += v;
-          i1 += v * fx;
-          i2 += v * fx * fx;
-        }
-        const double b1 = x_hi - cx;
-        auto p1 = [](double m) { return m * (m + 1) / 2; };
-        auto p2 = [](double m) { return m * (m + 1) * (2 * m + 1) / 6; };
-        auto p3 = [&](double m) { return p1(m) * p1(m); };
-        // Sums of fx^k over the integers [a, b1] (signed, via sums from 0 with mirror).
-        auto sum_pow = [&](int k, double lo, double hi) {
-          auto f = [&](double m) {  // sum_{j=1..|m|} j^k with the sign of m^k
-            const double am = std::abs(m);
-            const double v = k == 1 ? p1(am) : k == 2 ? p2(am) : p3(am);
-            return (m < 0 && (k % 2 == 1)) ? -v : v;
-          };
-          // sum over [lo, hi] = F(hi) - F(lo - 1) for lo >= 1; split at zero otherwise.
-          if (lo >= 1) return f(hi) - f(lo - 1);
-          if (hi <= -1) return f(lo) - f(hi + 1);
-          return f(hi) + f(lo);  // lo <= 0 <= hi: positive part plus negative part
-        };
-        const double s1 = sum_pow(1, a, b1), s2 = sum_pow(2, a, b1), s3 = sum_pow(3, a, b1);
+        const RowMomentSums ms = RowMoments(p + x_lo, n_px, a, W - x_lo);
+        const double i0 = static_cast<double>(ms.s0), i1 = static_cast<double>(ms.s1),
+                     i2 = static_cast<double>(ms.s2);
+        auto f1 = [](double m) { return 0.5 * m * (m + 1); };
+        auto f2 = [](double m) { return m * (m + 1) * (2 * m + 1) / 6; };
+        auto f3 = [&](double m) { return f1(m) * f1(m); };
+        const double lo = a - 1.0, hi = x_hi - cx;
+        const double s1 = f1(hi) - f1(lo), s2 = f2(hi) - f2(lo), s3 = f3(hi) - f3(lo);
         w0 = i0 - n_px * static_cast<double>(bf) - gx * s1;
         w1 = i1 - bf * s1 - gx * s2;
         w2 = i2 - bf * s2 - gx * s3;

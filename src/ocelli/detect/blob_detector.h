@@ -69,6 +69,15 @@ struct BlobDetectorOptions {
   // kAdaptive: tile side in pixels (a multiple of 32).
   int adaptive_tile_px = 64;
 
+  // Coarse row scan: only every scan_row_step-th row (and the first and last
+  // scan_row_step rows) is read whole; the blobs are then flooded from the bright
+  // pixels of those rows, reading only the cache lines they touch. A blob spanning at
+  // least scan_row_step rows always crosses a scanned row and is found whole.
+  // 0: floor(2 min_radius_px - 2): a disc of radius r >= r_min, thresholded anywhere
+  // up to its half-covered rim pixels, spans at least 2 r - 2 rows; smaller blobs are
+  // rejected anyway. 1 reads every row.
+  int scan_row_step = 0;
+
   // Accepted radius range of one sphere's image, pixels.
   double min_radius_px = 3.0;
   double max_radius_px = 40.0;
@@ -85,16 +94,22 @@ struct BlobDetectorOptions {
   bool report_merged = true;
 
   BlobCenterMethod center_method = BlobCenterMethod::kWeightedCentroid;
-  // The centre window is a disc of radius (blob radius + window_margin_px): it must hold
-  // the anti-aliased rim (one pixel) and some background.
-  double window_margin_px = 2.5;
+  // The centre window is a disc of radius (blob radius + window_margin_px), the blob
+  // radius from the thresholded area plus half a pixel: it must hold the anti-aliased
+  // rim (one pixel) and some background. Every background pixel inside adds noise.
+  // Measured on 900 rendered spheres (radii 4-25 px, noise 2 grey): one pass with 1.5
+  // gives 0.0089 px RMSE, as two passes with 2.5 did, at three quarters of the time;
+  // 2.5 in one pass gives 0.0098.
+  double window_margin_px = 1.5;
   // > 0: weights (grey - background) are clamped at saturation_fraction * (core -
   // background), core = the mean grey of the blob's inner half, so a limb-darkened or
   // shaded blob weighs like a flat disc. Measured slightly worse than no clamping on the
   // simulator's retro-reflective markers (0.0118 vs 0.0094 px RMSE), hence off (0).
   double saturation_fraction = 0;
-  // Refinement passes of the centroid (the window is re-centred each time).
-  int centroid_iterations = 2;
+  // Passes of the centroid: each re-centres the window on the previous pass's centre
+  // (the first on the thresholded blob's centroid). Blurred or strongly shaded blobs
+  // gain from 2 with a wider margin.
+  int centroid_iterations = 1;
 
   // Safety caps: a frame with more runs than this (a light pointed at the camera, a
   // white frame) is given up (no detections) instead of taking unbounded time.
@@ -154,18 +169,33 @@ class BlobDetector final : public SphereDetector {
   Eigen::Vector3d LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c, double r0,
                                   double r1) const;
   int TileThreshold(int x, int y) const;
+  int ScanRowStep() const;
+  uint64_t BlockMask(const cv::Mat& image, int y, int b) const;
 
   BlobDetectorOptions options_;
   BlobDetectorStats stats_;
   // Work buffers, reused frame after frame.
   std::vector<Run> runs_;
-  std::vector<uint8_t> row_max_;
+  // The coarse scan and the flood (see ScanRows, ExtractRuns); sized for the frame.
+  int flood_width_ = 0, flood_height_ = 0, blocks_per_row_ = 0, block_words_ = 0;
+  std::vector<int32_t> scanned_rows_;
+  std::vector<uint8_t> row_max_;       // of the scanned rows
+  std::vector<uint64_t> block_mask_;   // bright pixels of each visited block (else 0)
+  std::vector<uint64_t> row_blocks_;   // visited blocks, a bit each (else 0)
+  std::vector<uint64_t> rows_visited_;  // rows holding a visited block, a bit each
+  struct BlockRef {
+    int32_t y, b;
+  };
+  std::vector<BlockRef> flood_queue_;
+  std::vector<int32_t> flood_visited_;
   std::vector<int32_t> row_begin_;   // index of the first run of each row (+1 sentinel)
   std::vector<int32_t> parent_;      // union-find over runs
   std::vector<int32_t> comp_of_root_;
   std::vector<Component> comps_;
   std::vector<uint32_t> histogram_;
   std::vector<uint32_t> diff_histogram_;
+  std::vector<uint32_t> sample_histograms_;  // 4 value + 4 difference histograms
+  std::vector<int32_t> tile_of_group_;   // tile column of each 16-pixel group
   std::vector<uint8_t> tile_threshold_;  // per tile (all tiles equal unless kAdaptive)
   std::vector<double> tile_background_;
   std::vector<uint32_t> tile_histogram_;

@@ -24,6 +24,7 @@
 #include "ocelli/detect/folder_detection.h"
 #include "ocelli/detect/frame_set_detector.h"
 #include "ocelli/detect/hough_detector.h"
+#include "ocelli/detect/row_moments.h"
 #include "ocelli/detect/sphere_center.h"
 #include "ocelli/detect/synthetic.h"
 #include "ocelli/util/check.h"
@@ -379,6 +380,75 @@ TEST(BlobDetector, NoAllocationPerFrameAfterWarmUp) {
   const int64_t before = g_allocations.load();
   for (int i = 20; i < 120; ++i) det.Detect(frames[i].image, &d);
   EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+TEST(RowMoments, VectorPathEqualsTheScalarLoop) {
+  // Every length 0..80 at offsets around zero and near the +-180 limit, with the
+  // masked last step (enough readable bytes) and the scalar tail (not enough).
+  std::mt19937 rng(7);
+  std::vector<uint8_t> row(300);
+  for (uint8_t& v : row) v = static_cast<uint8_t>(rng() & 255);
+  for (int n = 0; n <= 80; ++n) {
+    for (int a : {-40, -7, 0, 3, -180, 180 - n}) {
+      for (int readable : {n, n + 16}) {
+        const RowMomentSums ref = RowMomentsScalar(row.data() + 5, n, a);
+        const RowMomentSums got = RowMoments(row.data() + 5, n, a, readable);
+        ASSERT_EQ(got.s0, ref.s0) << n << " " << a;
+        ASSERT_EQ(got.s1, ref.s1) << n << " " << a;
+        ASSERT_EQ(got.s2, ref.s2) << n << " " << a;
+      }
+    }
+  }
+}
+
+TEST(BlobDetector, CoarseRowScanFindsExactlyWhatTheFullScanFinds) {
+  // The coarse scan reads every scan_row_step-th row and floods the blobs from there;
+  // the runs and components must be the full scan's exactly, and so the detections (up
+  // to the noise estimate, sampled on the scanned rows, which decides whether the
+  // local background gets a slope: a few thousandths of a pixel): on
+  // widths that are not a multiple of the 64-pixel block, wider than 64 blocks, with
+  // discs on the borders, at the smallest accepted radius and touching pairs.
+  std::mt19937 rng(11);
+  for (int width : {100, 650, 1000, 4200}) {
+    cv::Mat img(240, width, CV_8UC1);
+    cv::randn(img, 30, 2);
+    std::uniform_real_distribution<double> ux(0, width - 1), uy(0, 239), ur(3.0, 14.0);
+    for (int k = 0; k < 25; ++k) {
+      const cv::Point2d c(ux(rng), uy(rng));
+      cv::circle(img, cv::Point(static_cast<int>(c.x * 16), static_cast<int>(c.y * 16)),
+                 static_cast<int>(ur(rng) * 16), cv::Scalar(200), cv::FILLED, cv::LINE_AA, 4);
+    }
+    cv::circle(img, cv::Point(width - 2, 120), 6, cv::Scalar(220), cv::FILLED, cv::LINE_AA);  // right border
+    cv::circle(img, cv::Point(40, 1), 8, cv::Scalar(220), cv::FILLED, cv::LINE_AA);  // top border
+    cv::circle(img, cv::Point(60, 238), 5, cv::Scalar(220), cv::FILLED, cv::LINE_AA);  // bottom
+    cv::circle(img, cv::Point(63, 60), 3, cv::Scalar(220), cv::FILLED, cv::LINE_AA);  // across a block edge
+    for (double min_radius : {3.0, 4.0}) {
+      BlobDetectorOptions full;
+      // A fixed threshold: the automatic one samples the scanned rows, so it would
+      // differ by a fraction of a grey level between the two scans.
+      full.threshold_mode = ThresholdMode::kFixed;
+      full.fixed_threshold = 60;
+      full.min_radius_px = min_radius;
+      full.scan_row_step = 1;
+      BlobDetectorOptions coarse = full;
+      coarse.scan_row_step = 0;  // floor(2 r_min - 2): 4 and 6 rows
+      BlobDetector df(full), dc(coarse);
+      std::vector<Detection> a, b;
+      df.Detect(img, &a);
+      dc.Detect(img, &b);
+      ASSERT_GT(a.size(), 5u) << width;
+      ASSERT_EQ(a.size(), b.size()) << "width " << width << " r_min " << min_radius;
+      for (size_t i = 0; i < a.size(); ++i) {
+        EXPECT_LT((a[i].uv_px - b[i].uv_px).norm(), 0.03) << width << " " << i;
+        EXPECT_NEAR(a[i].radius_px, b[i].radius_px, 0.01);
+        EXPECT_EQ(a[i].clipped, b[i].clipped);
+        EXPECT_EQ(a[i].merged, b[i].merged);
+      }
+      EXPECT_EQ(df.last_stats().num_runs, dc.last_stats().num_runs);
+      EXPECT_EQ(df.last_stats().num_components, dc.last_stats().num_components);
+      EXPECT_EQ(df.last_stats().num_rejected, dc.last_stats().num_rejected);
+    }
+  }
 }
 
 TEST(FrameSetDetector, ParallelCamerasGiveTheSequentialResult) {
