@@ -1,5 +1,6 @@
 #include "ocelli/calib/tsai.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -9,6 +10,7 @@
 
 #include <Eigen/Dense>
 
+#include "ocelli/calib/tsai_willson.h"
 #include "ocelli/camera/camera_models.h"
 #include "ocelli/util/check.h"
 
@@ -365,19 +367,6 @@ Result<CalibrationResult> CalibrateTsai(const std::vector<ViewCorrespondences>& 
   const double cx0 = std::isnan(options.initial_cx) ? (image_width - 1) / 2.0 : options.initial_cx;
   const double cy0 = std::isnan(options.initial_cy) ? (image_height - 1) / 2.0 : options.initial_cy;
 
-  // Stage 1 on view 0.
-  Result<Stage1> s1 = RadialAlignment(v0, coplanar, cx0, cy0, options.coplanar_sx, options.sensor);
-  if (!s1.ok()) return Status::Degenerate(v0.name + ": " + s1.status().message());
-  double intr[kIntr] = {s1->f, 0.0, cx0, cy0, s1->sx};
-  std::vector<Pose> poses = {Pose::FromRt(s1->R, s1->T)};
-
-  // Stage 2: f, Tz, kappa1 (Willson's basic calibration), view 0 only.
-  {
-    std::vector<Pose> p0 = {poses[0]};
-    Solved s = Optimise({v0}, options, intr, &p0, {2, 3, 4}, /*basic=*/true);
-    if (!s.ok) return Status::Degenerate("tsai: basic calibration failed: " + s.message);
-    poses[0] = p0[0];
-  }
   CalibrationResult result;
   result.method = "tsai";
   result.camera.model_id = CameraModelId::kTsai;
@@ -387,7 +376,36 @@ Result<CalibrationResult> CalibrateTsai(const std::vector<ViewCorrespondences>& 
     return std::vector<double>{in[0], in[1], in[2], in[3], in[4], options.sensor.dx_mm,
                                options.sensor.dy_mm, options.sensor.ncx, options.sensor.nfx};
   };
-  result.initial_params = camera_params(intr);
+  double intr[kIntr];
+  std::vector<Pose> poses;
+  // Willson's own chain of stages where it applies (one view, his objective).
+  const bool willson = options.solver == TsaiSolver::kWillson && views.size() == 1 &&
+                       options.objective == TsaiObjective::kUndistortedSensor;
+  if (willson) {
+    Result<WillsonTsaiResult> w =
+        CalibrateTsaiWillson(v0, coplanar, options.sensor, cx0, cy0,
+                             coplanar ? options.coplanar_sx : 1.0, options.full_optimization);
+    if (!w.ok()) return w.status();
+    const double basic[kIntr] = {w->basic_f, w->basic_kappa1, cx0, cy0, w->basic_sx};
+    result.initial_params = camera_params(basic);
+    const double fin[kIntr] = {w->f, w->kappa1, w->cx, w->cy, w->sx};
+    std::copy(fin, fin + kIntr, intr);
+    poses = {Pose::FromRt(w->R, w->T)};
+    for (int n : w->lmdif_evaluations) result.iterations += n;
+  } else {
+    // Stage 1 on view 0.
+    Result<Stage1> s1 = RadialAlignment(v0, coplanar, cx0, cy0, options.coplanar_sx, options.sensor);
+    if (!s1.ok()) return Status::Degenerate(v0.name + ": " + s1.status().message());
+    const double start[kIntr] = {s1->f, 0.0, cx0, cy0, s1->sx};
+    std::copy(start, start + kIntr, intr);
+    poses = {Pose::FromRt(s1->R, s1->T)};
+    // Stage 2: f, Tz, kappa1 (Willson's basic calibration), view 0 only.
+    std::vector<Pose> p0 = {poses[0]};
+    Solved s = Optimise({v0}, options, intr, &p0, {2, 3, 4}, /*basic=*/true);
+    if (!s.ok) return Status::Degenerate("tsai: basic calibration failed: " + s.message);
+    poses[0] = p0[0];
+    result.initial_params = camera_params(intr);
+  }
 
   // Other views: pose by PnP on the undistorted rays of the current intrinsics.
   for (size_t i = 1; i < views.size(); ++i) {
@@ -413,12 +431,14 @@ Result<CalibrationResult> CalibrateTsai(const std::vector<ViewCorrespondences>& 
     poses.push_back(p);
   }
 
-  // Full optimisation: f, kappa1, Cx, Cy (+ sx when non-coplanar) and every pose.
+  // Full optimisation: f, kappa1, Cx, Cy (+ sx when non-coplanar) and every pose. After
+  // Willson's stages only if asked to refine; otherwise a run of no iterations, which
+  // sets up the problem for the covariance at his end point.
   std::vector<int> fixed;
   if (coplanar) fixed.push_back(4);
   ceres::Problem problem;
   Solved s;
-  if (options.full_optimization && options.nic_stage) {
+  if (!willson && options.full_optimization && options.nic_stage) {
     std::vector<int> nic = fixed;
     nic.push_back(2);
     nic.push_back(3);
@@ -426,9 +446,11 @@ Result<CalibrationResult> CalibrateTsai(const std::vector<ViewCorrespondences>& 
     if (!s.ok) return Status::Degenerate("tsai: optimisation failed: " + s.message);
   }
   if (options.full_optimization) {
-    s = Optimise(views, options, intr, &poses, fixed, /*basic=*/false, &problem);
+    TsaiOptions run = options;
+    if (willson && !options.refine) run.max_iterations = 0;
+    s = Optimise(views, run, intr, &poses, fixed, /*basic=*/false, &problem);
     if (!s.ok) return Status::Degenerate("tsai: full optimisation failed: " + s.message);
-    result.iterations = s.iterations;
+    if (!willson || options.refine) result.iterations += s.iterations;
   }
   result.camera.params = camera_params(intr);
   for (const Pose& p : poses) result.cam_from_board.push_back(p.ToRigid());

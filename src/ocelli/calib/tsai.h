@@ -53,6 +53,15 @@ struct TsaiSensor {
   std::string Validate() const;
 };
 
+enum class TsaiSolver {
+  // Willson's chain of MINPACK lmdif stages (tsai_willson.h): his answers, his stopping
+  // points. One view, his objective.
+  kWillson,
+  // One Ceres Levenberg-Marquardt run over everything, to the minimum (several views,
+  // either objective).
+  kCeres,
+};
+
 enum class TsaiObjective {
   kUndistortedSensor,  // Willson's: undistorted sensor-plane distance, mm
   kDistortedImage,     // reprojection error in the captured image, pixels
@@ -69,6 +78,11 @@ struct TsaiOptions {
   double coplanar_sx = 1.0;
   // false: stop after the basic calibration (f, Tz, kappa1; Cx, Cy fixed).
   bool full_optimization = true;
+  // kWillson is used for one view with Willson's objective; otherwise kCeres.
+  TsaiSolver solver = TsaiSolver::kWillson;
+  // After Willson's stages, go on with Ceres to the minimum of the objective (his lmdif
+  // runs stop at ftol 1e-5, short of it on data with a long f-Tz valley).
+  bool refine = false;
   TsaiObjective objective = TsaiObjective::kUndistortedSensor;
   int max_iterations = 1000;
   // Relative cost decrease below which Levenberg-Marquardt stops.

@@ -63,16 +63,33 @@ std::vector<double> ReadCpcc(const std::string& path) {
   return m;
 }
 
-// Ground truth: Willson's logged full-optimisation result on his data.
-// What we check and why:
-//  - our minimum of his objective is at least as low as his (his MINPACK lmdif stops at
-//    ftol = 1e-5 in the long f-Tz valley of these data: his end point is not a
-//    stationary point of his own objective; ours is);
-//  - the mean distorted-image error equals his logged one to 1e-4 px;
-//  - every parameter lies within 0.5 standard deviations (from our covariance) of his,
-//    i.e. the two answers are the same calibration as far as the data can tell.
-//  The 0.1 % on f and 0.05 px on Cx, Cy are finer than that for these data
-//  (coplanar: sigma_f = 14 mm, sigma_Cx = 2.7 px); see docs/calibration.md.
+// Ours in Willson's cpcc layout (to evaluate his objective with our parameters).
+std::vector<double> AsCpcc(const std::vector<double>& his, const CalibrationResult& r) {
+  std::vector<double> ours = his;
+  const std::vector<double>& p = r.camera.params;
+  ours[6] = p[2];
+  ours[7] = p[3];
+  ours[8] = p[4];
+  ours[9] = p[0];
+  ours[10] = p[1];
+  const Eigen::Vector3d t = r.cam_from_board[0].translation;
+  const Eigen::Vector3d a = WillsonAngles(r.cam_from_board[0].RotationMatrix());
+  for (int k = 0; k < 3; ++k) {
+    ours[11 + k] = t(k);
+    ours[14 + k] = a(k);
+  }
+  return ours;
+}
+
+std::vector<double> HisCpcc(const Logged& L) {
+  return ReadCpcc(kDir + (std::string(L.cd) == "cc_cd.dat" ? "cc_cpcc.dat" : "ncc_cpcc.dat"));
+}
+
+// Ground truth: Willson's logged full-optimisation result on his data (ccal.log,
+// nccal.log), and his cpcc files. The default solver runs his chain of MINPACK stages
+// (tsai_willson.h), so it must land where he did: the bounds, f, kappa1, T, R
+// (angles and matrix), sx within 0.1 %, Cx, Cy within 0.05 px, his mean distorted-image
+// error; measured far closer (docs/calibration.md).
 TEST_P(WillsonData, FullOptimisationMatchesHisLog) {
   const Logged& L = GetParam();
   Result<ViewCorrespondences> v = ReadWillsonCd(kDir + L.cd);
@@ -81,54 +98,86 @@ TEST_P(WillsonData, FullOptimisationMatchesHisLog) {
   ASSERT_TRUE(r.ok()) << r.status().message();
   const std::vector<double>& p = r->camera.params;
   const Eigen::Vector3d t = r->cam_from_board[0].translation;
-  const Eigen::Vector3d a = WillsonAngles(r->cam_from_board[0].RotationMatrix());
+  const Eigen::Matrix3d R = r->cam_from_board[0].RotationMatrix();
+  const Eigen::Vector3d a = WillsonAngles(R);
   ASSERT_EQ(r->param_stddev.size(), 9u);
-  const std::vector<double>& sd = r->param_stddev;
-
-  std::vector<double> his = ReadCpcc(kDir + (std::string(L.cd) == "cc_cd.dat" ? "cc_cpcc.dat"
-                                                                             : "ncc_cpcc.dat"));
+  const std::vector<double> his = HisCpcc(L);
   ASSERT_EQ(his.size(), 19u);
-  std::vector<double> ours = his;
-  ours[6] = p[2];
-  ours[7] = p[3];
-  ours[8] = p[4];
-  ours[9] = p[0];
-  ours[10] = p[1];
-  for (int k = 0; k < 3; ++k) {
-    ours[11 + k] = t(k);
-    ours[14 + k] = a(k);
-  }
-  const double sse_his = WillsonObjective(*v, his), sse_ours = WillsonObjective(*v, ours);
-  std::printf("%s: f %.6f (his %.6f, sd %.3g) kappa1 %.7e (his %.7e) T %.6f %.6f %.6f (his %.6f "
-              "%.6f %.6f) R %.6f %.6f %.6f deg (his %.6f %.6f %.6f) sx %.6f (his %.6f) C %.6f "
-              "%.6f (his %.6f %.6f, sd %.3g %.3g) mean err %.6f px (his %.6f); objective "
-              "%.10e mm^2 (his %.10e); basic f %.6f (his %.6f)\n",
-              L.cd, p[0], L.f, sd[0], p[1], L.kappa1, t.x(), t.y(), t.z(), L.tx, L.ty, L.tz,
-              a.x() / kDeg, a.y() / kDeg, a.z() / kDeg, L.rx_deg, L.ry_deg, L.rz_deg, p[4], L.sx,
-              p[2], p[3], L.cx, L.cy, sd[2], sd[3], r->views[0].mean_px, L.mean_err_px, sse_ours,
-              sse_his, r->initial_params[0], L.basic_f);
-  EXPECT_LE(sse_ours, sse_his);
-  EXPECT_NEAR(r->views[0].mean_px, L.mean_err_px, 1e-4);
+  const double sse_his = WillsonObjective(*v, his), sse_ours = WillsonObjective(*v, AsCpcc(his, *r));
+  std::printf("%s: f %.6f (his %.6f) kappa1 %.7e (his %.7e) T %.6f %.6f %.6f (his %.6f %.6f "
+              "%.6f) R %.6f %.6f %.6f deg (his %.6f %.6f %.6f) sx %.6f (his %.6f) C %.6f %.6f "
+              "(his %.6f %.6f) mean err %.6f px (his %.6f); objective %.10e mm^2 (his %.10e); "
+              "basic f %.6f (his %.6f)\n",
+              L.cd, p[0], L.f, p[1], L.kappa1, t.x(), t.y(), t.z(), L.tx, L.ty, L.tz, a.x() / kDeg,
+              a.y() / kDeg, a.z() / kDeg, L.rx_deg, L.ry_deg, L.rz_deg, p[4], L.sx, p[2], p[3], L.cx,
+              L.cy, r->views[0].mean_px, L.mean_err_px, sse_ours, sse_his, r->initial_params[0],
+              L.basic_f);
+  auto rel = [](double x, double ref) { return std::abs(x - ref) / std::abs(ref); };
+  EXPECT_LT(rel(p[0], L.f), 1e-3);
+  EXPECT_LT(rel(p[1], L.kappa1), 1e-3);
+  EXPECT_LT(rel(t.x(), L.tx), 1e-3);
+  EXPECT_LT(rel(t.y(), L.ty), 1e-3);
+  EXPECT_LT(rel(t.z(), L.tz), 1e-3);
+  EXPECT_LT(rel(a.x(), L.rx_deg * kDeg), 1e-3);
+  EXPECT_LT(rel(a.y(), L.ry_deg * kDeg), 1e-3);
+  EXPECT_LT(rel(a.z(), L.rz_deg * kDeg), 1e-3);
+  // The matrix itself against his angles' matrix (his cpcc file: radians).
+  EXPECT_LT((R - WillsonRotation(his[14], his[15], his[16])).cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_LT(rel(p[4], L.sx), 1e-3);
+  EXPECT_LT(std::abs(p[2] - L.cx), 0.05);
+  EXPECT_LT(std::abs(p[3] - L.cy), 0.05);
+  // His log prints 6 decimals.
+  EXPECT_NEAR(r->views[0].mean_px, L.mean_err_px, 2e-6);
+  // Same objective value as his end point, to a part in 10^5.
+  EXPECT_LT(std::abs(sse_ours - sse_his), 1e-5 * sse_his);
+  // The basic calibration (C fixed at 258, 204) is his too.
+  EXPECT_LT(rel(r->initial_params[0], L.basic_f), 1e-4);
+  EXPECT_LT(rel(r->initial_params[1], L.basic_kappa1), 1e-3);
+  // Sensor constants are carried, not estimated.
+  EXPECT_EQ(p[5], 0.023);
+  EXPECT_EQ(p[8], 576);
+}
+
+// With refine, Ceres goes on from his end point to the minimum of his objective: lower
+// than his (his lmdif runs stop at ftol = 1e-5 in the long f-Tz valley of these data),
+// and the same calibration as far as the data can tell: every parameter within half a
+// standard deviation (our covariance) of his.
+TEST_P(WillsonData, RefinedGoesOnToTheMinimumOfHisObjective) {
+  const Logged& L = GetParam();
+  Result<ViewCorrespondences> v = ReadWillsonCd(kDir + L.cd);
+  ASSERT_TRUE(v.ok()) << v.status().message();
+  TsaiOptions o = WillsonOptions();
+  o.refine = true;
+  Result<CalibrationResult> r = CalibrateTsai({*v}, 576, 384, o);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  // The Ceres solver alone, from the two linear stages, finds the same minimum.
+  TsaiOptions oc = WillsonOptions();
+  oc.solver = TsaiSolver::kCeres;
+  Result<CalibrationResult> rc = CalibrateTsai({*v}, 576, 384, oc);
+  ASSERT_TRUE(rc.ok()) << rc.status().message();
+  const std::vector<double> his = HisCpcc(L);
+  const double sse_his = WillsonObjective(*v, his);
+  const double sse_ref = WillsonObjective(*v, AsCpcc(his, *r));
+  const double sse_ceres = WillsonObjective(*v, AsCpcc(his, *rc));
+  const std::vector<double>& p = r->camera.params;
+  const std::vector<double>& sd = r->param_stddev;
+  std::printf("%s refined: f %.6f (his %.6f, sd %.3g) C %.6f %.6f (his %.6f %.6f, sd %.3g %.3g) "
+              "objective %.10e (his %.10e, ceres alone %.10e)\n",
+              L.cd, p[0], L.f, sd[0], p[2], p[3], L.cx, L.cy, sd[2], sd[3], sse_ref, sse_his,
+              sse_ceres);
+  EXPECT_LE(sse_ref, sse_his);
+  EXPECT_NEAR(sse_ceres, sse_ref, 1e-9 * sse_ref);
+  EXPECT_NEAR(rc->camera.params[0], p[0], 1e-4 * p[0]);
   EXPECT_LT(std::abs(p[0] - L.f), 0.5 * sd[0]);
   EXPECT_LT(std::abs(p[1] - L.kappa1), 0.5 * sd[1]);
   EXPECT_LT(std::abs(p[2] - L.cx), 0.5 * sd[2]);
   EXPECT_LT(std::abs(p[3] - L.cy), 0.5 * sd[3]);
-  if (sd[4] > 0) EXPECT_LT(std::abs(p[4] - L.sx), 0.5 * sd[4]);
-  else EXPECT_EQ(p[4], L.sx);  // coplanar: fixed, as Willson does
-  // Pose: Tz moves with f along the valley (Tz / f is what the data fix); Tx, Ty and the
-  // angles are well determined.
-  EXPECT_NEAR(t.z() / p[0], L.tz / L.f, 1e-3 * L.tz / L.f);
-  EXPECT_NEAR(t.x(), L.tx, 0.01 * std::abs(L.tx));
-  EXPECT_NEAR(t.y(), L.ty, 0.01 * std::abs(L.ty));
-  EXPECT_NEAR(a.x() / kDeg, L.rx_deg, 0.01);
-  EXPECT_NEAR(a.y() / kDeg, L.ry_deg, 0.01);
-  EXPECT_NEAR(a.z() / kDeg, L.rz_deg, 0.01);
-  // The basic calibration (C fixed at 258, 204) is Willson's too.
-  EXPECT_LT(std::abs(r->initial_params[0] - L.basic_f), 2e-3 * L.basic_f);
-  EXPECT_LT(std::abs(r->initial_params[1] - L.basic_kappa1), 1e-2 * std::abs(L.basic_kappa1));
-  // Sensor constants are carried, not estimated.
-  EXPECT_EQ(p[5], 0.023);
-  EXPECT_EQ(p[8], 576);
+  if (sd[4] > 0) {
+    EXPECT_LT(std::abs(p[4] - L.sx), 0.5 * sd[4]);
+  } else {
+    EXPECT_EQ(p[4], L.sx);  // coplanar: fixed, as Willson does
+  }
+  EXPECT_NEAR(r->views[0].mean_px, L.mean_err_px, 1e-4);
 }
 
 INSTANTIATE_TEST_SUITE_P(Logs, WillsonData, ::testing::Values(kCoplanar, kNonCoplanar));

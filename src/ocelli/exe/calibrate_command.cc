@@ -3,7 +3,7 @@
 //
 //   ocelli calibrate intrinsics --method zhang|tsai
 //       (--images GLOB --board CxR --square MM | --correspondences FILE.csv --image-size WxH)
-//       [--tsai-sensor DX_MM,DY_MM,NCX,NFX] [--model zhang|zhang_inverse] --out FILE.yaml
+//       [--tsai-sensor DX_MM,DY_MM,NCX,NFX] [--tsai-solver willson|ceres] [--tsai-refine] [--model zhang|zhang_inverse] --out FILE.yaml
 //       [--json] [--residual-plot FILE.png]
 //   ocelli calibrate rig --images DIR --board CxR --square MM --out RIG.yaml [--json]
 //   ocelli calibrate convert (--zhang-model Model.txt --zhang-data a.txt,b.txt,.. |
@@ -124,6 +124,8 @@ struct IntrinsicsFlags {
   std::string image_size;
   std::string tsai_sensor = "0.023,0.023,576,576";
   std::string tsai_center;
+  std::string tsai_solver = "willson";
+  bool tsai_refine = false;
   std::string model = "zhang";
   bool fix_skew = false;
   std::string out;
@@ -215,13 +217,23 @@ int RunIntrinsics(const IntrinsicsFlags& f) {
         return Fail(Status::InvalidArgument("--tsai-center: expected CX,CY"));
       }
     }
+    if (f.tsai_solver == "willson") {
+      t.solver = TsaiSolver::kWillson;
+    } else if (f.tsai_solver == "ceres") {
+      t.solver = TsaiSolver::kCeres;
+    } else {
+      return Fail(Status::InvalidArgument("--tsai-solver must be willson or ceres, got '" +
+                                          f.tsai_solver + "'"));
+    }
+    t.refine = f.tsai_refine;
     result = CalibrateTsai(views, width, height, t);
   } else {
     return Fail(Status::InvalidArgument("--method must be zhang or tsai"));
   }
   if (!result.ok()) return Fail(result.status());
 
-  std::cout << ResidualTable(result->views);
+  // With --json, stdout carries the JSON object alone; the table goes to stderr.
+  (f.json ? std::cerr : std::cout) << ResidualTable(result->views);
   Rig rig;
   rig.cameras.push_back(result->camera);
   rig.cameras[0].camera_id = CameraId(0);
@@ -326,13 +338,19 @@ int RunRig(const RigFlags& f) {
   Result<RigCalibrationResult> res = CalibrateRig(cameras, obs, opts);
   if (!res.ok()) return Fail(res.status());
 
-  std::printf("%-8s %6s %10s\n", "camera", "views", "rms_px");
+  // With --json, stdout carries the JSON object alone; the tables go to stderr.
+  std::ostream& table = f.json ? std::cerr : std::cout;
+  char line[96];
+  std::snprintf(line, sizeof(line), "%-8s %6s %10s\n", "camera", "views", "rms_px");
+  table << line;
   for (size_t c = 0; c < cameras.size(); ++c) {
-    std::printf("%-8lld %6d %10.4f\n", static_cast<long long>(cameras[c].id.value),
-                res->camera_num_views[c], res->camera_rms_px[c]);
+    std::snprintf(line, sizeof(line), "%-8lld %6d %10.4f\n",
+                  static_cast<long long>(cameras[c].id.value), res->camera_num_views[c],
+                  res->camera_rms_px[c]);
+    table << line;
   }
   for (size_t c = 0; c < cameras.size(); ++c) {
-    std::cout << "camera " << cameras[c].id.value << ":\n" << ResidualTable(res->camera_views[c]);
+    table << "camera " << cameras[c].id.value << ":\n" << ResidualTable(res->camera_views[c]);
   }
   if (Status s = WriteRigAtomically(f.out, res->rig); !s.ok()) return Fail(s);
   if (f.json) {
@@ -413,6 +431,12 @@ std::function<int()> SetupCalibrate(CLI::App* app) {
       ->capture_default_str();
   a->add_option("--tsai-center", in->tsai_center,
                 "Tsai: image centre CX,CY for the first stage (default: the image centre)");
+  a->add_option("--tsai-solver", in->tsai_solver,
+                "Tsai: willson (his MINPACK stages, his answers; one view) | ceres (one "
+                "optimisation to the minimum; several views)")
+      ->capture_default_str();
+  a->add_flag("--tsai-refine", in->tsai_refine,
+              "Tsai: after Willson's stages, go on to the minimum with Ceres");
   a->add_option("--model", in->model, "Zhang: zhang | zhang_inverse (the papers' modified model)")
       ->capture_default_str();
   a->add_flag("--fix-skew", in->fix_skew, "Zhang: gamma = 0 (as OpenCV)");
