@@ -16,20 +16,33 @@ namespace ocelli {
 
 namespace {
 
-// Runs fn over the frames (cycling) until `seconds` have passed, at least one pass.
-double FramesPerSecond(int n_frames, double seconds, const std::function<void(int)>& fn) {
+// Frames per second of each method, measured in interleaved rounds: every round runs
+// each method over the frames (cycling) for `seconds / rounds`, and a method's figure is
+// its best round. Interleaving puts a shared machine's load on all methods alike, and
+// the best round is the least disturbed one.
+std::vector<double> InterleavedFramesPerSecond(int n_frames, double seconds, int rounds,
+                                               const std::vector<std::function<void(int)>>& fns) {
   using Clock = std::chrono::steady_clock;
-  for (int i = 0; i < std::min(n_frames, 5); ++i) fn(i);  // warm-up (buffers, caches)
-  const auto t0 = Clock::now();
-  int64_t done = 0;
-  double elapsed = 0;
-  while (true) {
-    for (int i = 0; i < n_frames; ++i) fn(i);
-    done += n_frames;
-    elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
-    if (elapsed >= seconds) break;
+  for (const auto& fn : fns) {
+    for (int i = 0; i < std::min(n_frames, 5); ++i) fn(i);  // warm-up (buffers, caches)
   }
-  return done / elapsed;
+  std::vector<double> best(fns.size(), 0.0);
+  const double per_round = seconds / rounds;
+  for (int r = 0; r < rounds; ++r) {
+    for (size_t m = 0; m < fns.size(); ++m) {
+      const auto t0 = Clock::now();
+      int64_t done = 0;
+      double elapsed = 0;
+      while (true) {
+        for (int i = 0; i < n_frames; ++i) fns[m](i);
+        done += n_frames;
+        elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
+        if (elapsed >= per_round) break;
+      }
+      best[m] = std::max(best[m], done / elapsed);
+    }
+  }
+  return best;
 }
 
 struct Accuracy {
@@ -121,10 +134,10 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
     acc_cv.Add(found, proj);
   }
 
-  // Speed, one method after the other on the same frames.
+  // Speed on the same frames, the methods interleaved (best of 5 rounds each).
   const double secs = options.seconds;
   volatile uint64_t sink = 0;
-  const double read_fps = FramesPerSecond(n, secs, [&](int i) {
+  auto read_pass = [&](int i) {
     const cv::Mat& img = frames[i].image;
     uint64_t total = 0;
     for (int y = 0; y < img.rows; ++y) {
@@ -134,10 +147,13 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
       total += row;
     }
     sink = sink + total;
-  });
-  const double fast_fps = FramesPerSecond(n, secs, [&](int i) { blob.Detect(frames[i].image, &dets); });
-  const double hough_fps = FramesPerSecond(n, secs, [&](int i) { hough.Detect(frames[i].image, &dets); });
-  const double cv_fps = FramesPerSecond(n, secs, [&](int i) { opencv_hough(frames[i].image); });
+  };
+  const std::vector<double> fps = InterleavedFramesPerSecond(
+      n, 4 * secs, 5,
+      {read_pass, [&](int i) { blob.Detect(frames[i].image, &dets); },
+       [&](int i) { hough.Detect(frames[i].image, &dets); },
+       [&](int i) { opencv_hough(frames[i].image); }});
+  const double read_fps = fps[0], fast_fps = fps[1], hough_fps = fps[2], cv_fps = fps[3];
   cv::setNumThreads(prev_threads);
 
   nlohmann::json j;
@@ -148,6 +164,7 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
   j["radius_range_px"] = {so.min_radius_px, so.max_radius_px};
   j["noise_sigma_grey"] = so.noise_sigma;
   j["threads"] = 1;
+  j["timing"] = "interleaved rounds, best of 5 per method";
   j["detect_frames_per_s"] = fast_fps;
   j["hough_frames_per_s"] = hough_fps;
   j["opencv_hough_frames_per_s"] = cv_fps;

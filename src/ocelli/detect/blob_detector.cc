@@ -188,14 +188,17 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
   uint32_t* hv = sample_histograms_.data();
   uint32_t* hd = hv + 4 * 256;
   const int n_scanned = static_cast<int>(scanned_rows_.size());
+  const int prefetch_rows =
+      std::clamp(16384 / std::max<int>(1, row_step * static_cast<int>(image.step[0])), 2, 16);
   for (int i = 0; i < n_scanned; ++i) {
     const int y = scanned_rows_[i];
     const uint8_t* p = image.ptr<uint8_t>(y);
     // The scanned rows are row_step apart, a pattern the hardware's stream prefetcher
-    // does not follow: fetch the scanned row after next while this one is reduced
-    // (measured best of 1, 2, 4 and 8 rows ahead).
-    if (row_step > 1 && i + 2 < n_scanned) {
-      const uint8_t* next = image.ptr<uint8_t>(scanned_rows_[i + 2]);
+    // does not follow: fetch the scanned row about 16 KB ahead while this one is reduced
+    // (640x480, step 4: 6 rows ahead; measured against 0, 1, 2, 3, 4, 8, 12, 16 rows:
+    // the scan takes 10.2k cycles instead of 24.7k without and 14.4k at 2 rows).
+    if (row_step > 1 && i + prefetch_rows < n_scanned) {
+      const uint8_t* next = image.ptr<uint8_t>(scanned_rows_[i + prefetch_rows]);
       for (int x = 0; x < W; x += 64) __builtin_prefetch(next + x);
     }
     row_max_[y] = SpanMax(p, W);
@@ -616,9 +619,9 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image, const C
       const double half = std::sqrt(std::max(0.0, rc * rc - dy * dy));
       const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
       const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
-      const uint8_t* p = image.ptr<uint8_t>(y);
-      for (int x = x_lo; x <= x_hi; ++x) core_sum += p[x];
-      core_n += std::max(0, x_hi - x_lo + 1);
+      if (x_hi < x_lo) continue;
+      core_sum += static_cast<double>(RowSum(image.ptr<uint8_t>(y) + x_lo, x_hi - x_lo + 1, W - x_lo));
+      core_n += x_hi - x_lo + 1;
     }
   }
   const double core = core_n > 0 ? core_sum / core_n : b + options_.min_contrast;

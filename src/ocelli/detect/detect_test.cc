@@ -396,6 +396,7 @@ TEST(RowMoments, VectorPathEqualsTheScalarLoop) {
         ASSERT_EQ(got.s0, ref.s0) << n << " " << a;
         ASSERT_EQ(got.s1, ref.s1) << n << " " << a;
         ASSERT_EQ(got.s2, ref.s2) << n << " " << a;
+        ASSERT_EQ(RowSum(row.data() + 5, n, readable), ref.s0) << n;
       }
     }
   }

@@ -81,4 +81,37 @@ inline RowMomentSums RowMoments(const uint8_t* q, int n, int a, int readable) {
 #endif
 }
 
+// Sum of q[0..n): psadbw 16 pixels a step, the last partial step masked when `readable`
+// bytes may be loaded, else scalar.
+inline int64_t RowSum(const uint8_t* q, int n, int readable) {
+#if defined(__SSE2__)
+  const __m128i zero = _mm_setzero_si128();
+  __m128i acc = zero;
+  int k = 0;
+  for (; k + 16 <= n; k += 16) {
+    acc = _mm_add_epi64(acc, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(q + k)), zero));
+  }
+  int64_t tail = 0;
+  const int left = n - k;
+  if (left > 0) {
+    if (readable - k >= 16) {
+      const __m128i idx = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+      const __m128i keep = _mm_cmplt_epi8(idx, _mm_set1_epi8(static_cast<char>(left)));
+      acc = _mm_add_epi64(
+          acc, _mm_sad_epu8(_mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(q + k)), keep), zero));
+    } else {
+      for (; k < n; ++k) tail += q[k];
+    }
+  }
+  alignas(16) int64_t s[2];
+  _mm_store_si128(reinterpret_cast<__m128i*>(s), acc);
+  return s[0] + s[1] + tail;
+#else
+  (void)readable;
+  int64_t s = 0;
+  for (int k = 0; k < n; ++k) s += q[k];
+  return s;
+#endif
+}
+
 }  // namespace ocelli
