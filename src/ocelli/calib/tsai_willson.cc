@@ -323,14 +323,18 @@ Result<WillsonTsaiResult> CalibrateTsaiWillson(const ViewCorrespondences& view, 
   out.basic_R = WillsonRotation(s.rx_, s.ry_, s.rz_);
   out.basic_T = Eigen::Vector3d(s.tx_, s.ty_, s.tz_);
   if (full && coplanar) {
-    // Five parameters, distortion removed late: R, Tx, Ty re-derived at every evaluation
-    // from the radial alignment with the trial image centre.
-    {
+    // Five parameters (f, Tz, kappa1, Cx, Cy): R, Tx, Ty re-derived at every evaluation
+    // from the radial alignment with the trial image centre, the distortion removed late
+    // (in the residual) and then early (from Xd, Yd before the radial alignment; the
+    // flip test in between resets kappa1, as his does).
+    auto five_parameter_stage = [&](bool early) {
       std::vector<double> x = {s.f_, s.tz_, s.kappa1_, s.cx_, s.cy_};
       record(Lmdif(m, &x, [&](const double* p, double* err) {
+        if (early) s.kappa1_ = p[2];
         s.cx_ = p[3];
         s.cy_ = p[4];
         s.ComputeXdYd();
+        if (early) s.RemoveDistortion();
         s.ComputeU(true);
         s.CoplanarTxTy();
         s.CoplanarR();
@@ -338,44 +342,21 @@ Result<WillsonTsaiResult> CalibrateTsaiWillson(const ViewCorrespondences& view, 
         if (s.failed()) return false;
         for (size_t i = 0; i < s.size(); ++i) {
           const Eigen::Vector3d c = s.CamPoint(s.r_, s.tx_, s.ty_, p[1], i);
-          err[i] = WillsonState::Residual(p[0], c.x(), c.y(), c.z(), s.xd_[i], s.yd_[i], p[2]);
+          err[i] = WillsonState::Residual(p[0], c.x(), c.y(), c.z(), s.xd_[i], s.yd_[i],
+                                          early ? 0.0 : p[2]);
         }
         return true;
       }));
-      if (s.failed()) return failed();
       s.f_ = x[0];
       s.tz_ = x[1];
       s.kappa1_ = x[2];
       s.cx_ = x[3];
       s.cy_ = x[4];
-    }
-    // Five parameters, distortion removed early (before the radial alignment).
-    {
-      std::vector<double> x = {s.f_, s.tz_, s.kappa1_, s.cx_, s.cy_};
-      record(Lmdif(m, &x, [&](const double* p, double* err) {
-        s.kappa1_ = p[2];
-        s.cx_ = p[3];
-        s.cy_ = p[4];
-        s.ComputeXdYd();
-        s.RemoveDistortion();
-        s.ComputeU(true);
-        s.CoplanarTxTy();
-        s.CoplanarR();
-        s.ApproximateFTzWithFlip();  // only to decide the flip; resets kappa1 as his does
-        if (s.failed()) return false;
-        for (size_t i = 0; i < s.size(); ++i) {
-          const Eigen::Vector3d c = s.CamPoint(s.r_, s.tx_, s.ty_, p[1], i);
-          err[i] = WillsonState::Residual(p[0], c.x(), c.y(), c.z(), s.xd_[i], s.yd_[i], 0.0);
-        }
-        return true;
-      }));
-      if (s.failed()) return failed();
-      s.f_ = x[0];
-      s.tz_ = x[1];
-      s.kappa1_ = x[2];
-      s.cx_ = x[3];
-      s.cy_ = x[4];
-    }
+    };
+    five_parameter_stage(false);
+    if (s.failed()) return failed();
+    five_parameter_stage(true);
+    if (s.failed()) return failed();
   }
 
   if (full) {
