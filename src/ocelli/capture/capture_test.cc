@@ -4,9 +4,12 @@
 #include <fstream>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "ocelli/capture/dir_source.h"
 #include "ocelli/capture/sim_source.h"
+#include "ocelli/capture/video_source.h"
 
 namespace ocelli {
 namespace {
@@ -62,6 +65,75 @@ TEST(Capture, CorruptAndMissingFramesAreNamedAndTheRestGoesOn) {
   EXPECT_NE(f1[1].status.message().find("cam1/000001.png"), std::string::npos);
   auto f2 = (*src)->Capture(2);
   EXPECT_FALSE(f2[0].status.ok());  // missing
+}
+
+// Writes DIR/cam<id>.avi (MJPEG, what OpenCV writes without any codec library): frame k
+// is grey 20 with a 12x12 white square whose left edge is at x = 8 + 4k (camera 0) or
+// 8 + 3k (camera 1), so a frame's index can be read back from its content.
+int SquareX(int cam, int k) { return 8 + (cam == 0 ? 4 : 3) * k; }
+
+void WriteVideo(const fs::path& path, int cam, int frames) {
+  cv::VideoWriter w(path.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0,
+                    cv::Size(96, 64), /*isColor=*/false);
+  ASSERT_TRUE(w.isOpened()) << path;
+  for (int k = 0; k < frames; ++k) {
+    cv::Mat img(64, 96, CV_8UC1, cv::Scalar(20));
+    img(cv::Rect(SquareX(cam, k), 20, 12, 12)).setTo(255);
+    w.write(img);
+  }
+}
+
+// The square's left edge in a decoded frame (JPEG blurs it by a grey level or two).
+int FoundSquareX(const cv::Mat& img) {
+  cv::Mat row = img.row(26);
+  for (int x = 0; x < row.cols; ++x) {
+    if (row.at<uint8_t>(x) > 137) return x;
+  }
+  return -1;
+}
+
+TEST(Capture, VideoSourceReadsEveryCameraFrameByFrameAndSeeks) {
+  const fs::path dir = fs::temp_directory_path() / "ocelli_capture_video";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  WriteVideo(dir / "cam0.avi", 0, 10);
+  WriteVideo(dir / "cam1.avi", 1, 8);
+  auto src = VideoSource::Open(dir.string(), {});
+  ASSERT_TRUE(src.ok()) << src.status().message();
+  ASSERT_EQ((*src)->cameras(), (std::vector<CameraId>{CameraId(0), CameraId(1)}));
+  EXPECT_EQ((*src)->num_frames(), 8);  // the shorter file
+  EXPECT_NEAR((*src)->fps(), 25.0, 1e-6);
+  for (int k = 0; k < 8; ++k) {
+    const std::vector<CapturedFrame> f = (*src)->Capture(k);
+    ASSERT_EQ(f.size(), 2u);
+    for (int c = 0; c < 2; ++c) {
+      ASSERT_TRUE(f[c].status.ok()) << f[c].status.message();
+      ASSERT_EQ(f[c].image.type(), CV_8UC1);
+      EXPECT_EQ(f[c].image.size(), cv::Size(96, 64));
+      EXPECT_EQ(FoundSquareX(f[c].image), SquareX(c, k)) << "camera " << c << " frame " << k;
+      EXPECT_NEAR(f[c].time_s, k / 25.0, 1e-9);
+    }
+  }
+  // Back to frame 2, then past the end: named, per camera.
+  const std::vector<CapturedFrame> again = (*src)->Capture(2);
+  EXPECT_EQ(FoundSquareX(again[0].image), SquareX(0, 2));
+  EXPECT_EQ(FoundSquareX(again[1].image), SquareX(1, 2));
+  const std::vector<CapturedFrame> end = (*src)->Capture(8);
+  ASSERT_EQ(end.size(), 2u);
+  EXPECT_FALSE(end[0].status.ok());
+  EXPECT_NE(end[1].status.message().find("cam1.avi"), std::string::npos) << end[1].status.message();
+}
+
+TEST(Capture, VideoSourceErrorsNameTheFile) {
+  const fs::path dir = fs::temp_directory_path() / "ocelli_capture_video_bad";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  EXPECT_EQ(VideoSource::Open(dir.string(), {}).status().code(), StatusCode::kNotFound);
+  std::ofstream((dir / "cam0.avi").string()) << "not a video";
+  auto bad = VideoSource::Open(dir.string(), {});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("cam0.avi"), std::string::npos) << bad.status().message();
+  EXPECT_EQ(VideoSource::Open((dir / "nope").string(), {}).status().code(), StatusCode::kNotFound);
 }
 
 TEST(Capture, UnknownCameraIsAnError) {

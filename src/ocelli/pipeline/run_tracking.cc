@@ -6,6 +6,7 @@
 #include <set>
 
 #include "ocelli/capture/dir_source.h"
+#include "ocelli/capture/video_source.h"
 #include "ocelli/capture/sim_source.h"
 #include "ocelli/io/c3d.h"
 #include "ocelli/io/trc_writer.h"
@@ -149,8 +150,11 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       record(tracker, k, t, markers);
     }
     result.truth = ScenarioTruth(*shared, frames);
-  } else if (StartsWith(options.source, "dir:")) {
-    const std::string dir = options.source.substr(4);
+  } else if (StartsWith(options.source, "dir:") || StartsWith(options.source, "video:")) {
+    // Recorded frames: image folders (dir:) or one video per camera (video:), with the
+    // rig in the folder unless --rig names it.
+    const bool video = StartsWith(options.source, "video:");
+    const std::string dir = options.source.substr(video ? 6 : 4);
     const std::string rig_path =
         options.rig_path.empty() ? (fs::path(dir) / "rig.yaml").string() : options.rig_path;
     auto rig = ReadRig(rig_path);
@@ -159,11 +163,22 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       tracker_options.camera.sphere_radius_mm = options.sphere_radius_mm;
     }
     if (std::string e = tracker_options.Validate(); !e.empty()) return Status::InvalidArgument(e);
-    DirSourceOptions dopts;
-    if (options.fps > 0) dopts.fps = options.fps;
-    fps = dopts.fps;
-    auto source = DirSource::Open(dir, dopts);
-    if (!source.ok()) return source.status();
+    Result<std::unique_ptr<FrameSource>> source = Status::NotFound(dir);
+    if (video) {
+      VideoSourceOptions vopts;
+      if (options.fps > 0) vopts.fps = options.fps;
+      auto v = VideoSource::Open(dir, vopts);
+      if (!v.ok()) return v.status();
+      fps = (*v)->fps();
+      source = std::unique_ptr<FrameSource>(std::move(*v));
+    } else {
+      DirSourceOptions dopts;
+      if (options.fps > 0) dopts.fps = options.fps;
+      fps = dopts.fps;
+      auto d = DirSource::Open(dir, dopts);
+      if (!d.ok()) return d.status();
+      source = std::unique_ptr<FrameSource>(std::move(*d));
+    }
     int64_t frames = (*source)->num_frames();
     if (options.max_frames >= 0) frames = std::min(frames, options.max_frames);
     Tracker tracker(*rig, tracker_options);
@@ -231,7 +246,7 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
     }
   } else {
     return Status::InvalidArgument("unknown source '" + options.source +
-                                   "' (sim:builtin:NAME, sim:FILE, dir:DIR, detections:FILE.csv)");
+                                   "' (sim:builtin:NAME, sim:FILE, dir:DIR, video:DIR, detections:FILE.csv)");
   }
   Summarise(camera_s, main_s, wall.ElapsedSeconds(), &result);
   result.summary["source"] = options.source;

@@ -3,6 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "ocelli/sim/scenario.h"
 
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/pipeline/run_tracking.h"
@@ -49,6 +55,45 @@ TEST(Tracker, OcclusionKeepsIds) {
   ASSERT_FALSE(r.truth.empty());
   EXPECT_EQ(r.summary["id_switches"].get<int64_t>(), 0);
   EXPECT_EQ(r.summary["markers"].get<int64_t>(), 3);
+}
+
+// Recorded video: the helix rendered to frames, each camera's frames packed into one
+// MJPEG AVI (lossy), tracked from the videos. Truth: the simulator's centres. JPEG's
+// 8x8 blocks disturb the centroids a little; the marker positions must still be within
+// 0.1 mm RMS with every marker in every frame and no switch.
+TEST(Tracker, FromOneVideoPerCamera) {
+  namespace fs = std::filesystem;
+  auto scenario = LoadScenario("builtin:paper-helix-z-3");
+  ASSERT_TRUE(scenario.ok()) << scenario.status().message();
+  const fs::path frames = fs::temp_directory_path() / "ocelli_video_frames";
+  const fs::path videos = fs::temp_directory_path() / "ocelli_video_files";
+  fs::remove_all(frames);
+  fs::remove_all(videos);
+  fs::create_directories(videos);
+  const int n = 60;
+  ASSERT_TRUE(WriteSimulation(*scenario, frames.string(), n, 7).ok());
+  for (const auto& entry : fs::directory_iterator(frames)) {
+    const std::string name = entry.path().filename().string();
+    if (!entry.is_directory() || name.rfind("cam", 0) != 0) continue;
+    cv::VideoWriter w;
+    for (int k = 0; k < n; ++k) {
+      char file[32];
+      std::snprintf(file, sizeof(file), "%06d.png", k);
+      const cv::Mat img = cv::imread((entry.path() / file).string(), cv::IMREAD_GRAYSCALE);
+      ASSERT_FALSE(img.empty());
+      if (!w.isOpened()) {
+        ASSERT_TRUE(w.open((videos / (name + ".avi")).string(),
+                           cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30.0, img.size(), false));
+        w.set(cv::VIDEOWRITER_PROP_QUALITY, 95);
+      }
+      w.write(img);
+    }
+  }
+  fs::copy_file(frames / "rig.yaml", videos / "rig.yaml");
+  fs::copy_file(frames / "truth.csv", videos / "truth.csv");
+  const TrackRunResult r = RunSource("video:" + videos.string(), -1);
+  ExpectPaperQuality(r);
+  EXPECT_EQ(r.summary["unreadable_images"].get<int64_t>(), 0);
 }
 
 TEST(Tracker, BadSourceIsAClearError) {
