@@ -1,14 +1,18 @@
 // The whole rig from rendered board images: the simulator's 4-camera paper rig (truth),
-// boards rendered through it, detected, calibrated; compared with the truth.
+// boards rendered through it as a careful user would show them, detected, calibrated;
+// compared with the truth.
+#include "ocelli/calib/rig_calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <random>
 
-#include <gtest/gtest.h>
-
 #include "ocelli/calib/board_detector.h"
-#include "ocelli/calib/rig_calibration.h"
 #include "ocelli/sim/render.h"
 #include "ocelli/sim/scenario.h"
 
@@ -17,66 +21,138 @@ namespace {
 
 constexpr double kDeg = M_PI / 180;
 
-// Board poses near the origin, face up, tilted up to 20 degrees and turned, so every
-// camera sees the plane in several orientations (Zhang needs them).
-std::vector<Rigid3d> BoardPoses(int n, uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> tilt(-20, 20), spin(-180, 180), off(-60, 60);
+// The views (docs/calibration.md, "How to take the views"): each camera gets close views
+// that fill much of its image at strong tilts (its intrinsics), and the board is moved
+// through the whole common volume, turned and tilted, seen by several cameras at once
+// (their relative poses, and each camera's focal length against its distance: boards
+// at many depths along a camera's axis, placed by the other cameras, separate the two).
+struct ViewDesign {
+  int n_close = 20;  // per camera, 400-600 mm from it, tilted 30-55 degrees
+  double close_min_mm = 400, close_max_mm = 600;
+  double close_tilt_min_deg = 30, close_tilt_max_deg = 55;
+  // Frames in the common volume (frame 0, the world: face up at the origin), centres in
+  // +-lateral x +-lateral x [z_min, z_max] mm, tilted up to shared_tilt_deg; a frame is
+  // kept if at least two cameras see it.
+  int n_shared = 100;
+  double shared_lateral_mm = 250, shared_z_min_mm = -150, shared_z_max_mm = 200;
+  double shared_tilt_deg = 40;
+  double max_oblique_deg = 65;  // a camera sees a board only this far from face-on
+};
+
+struct PlannedFrame {
+  int frame;
+  Rigid3d world_from_board;
+  std::vector<int> cameras;  // the cameras that see it
+};
+
+Eigen::Vector3d BoardCentre() {
   const ChessboardSpec b;
-  const Eigen::Vector3d centre(0.5 * (b.squares_x - 2) * b.square_mm,
-                               0.5 * (b.squares_y - 2) * b.square_mm, 0);
-  std::vector<Rigid3d> poses;
-  for (int k = 0; k < n; ++k) {
-    const double tx = k == 0 ? 0 : tilt(rng), ty = k == 0 ? 0 : tilt(rng), sz = spin(rng);
-    const Eigen::Quaterniond R(Eigen::AngleAxisd(ty * kDeg, Eigen::Vector3d::UnitY()) *
-                               Eigen::AngleAxisd(tx * kDeg, Eigen::Vector3d::UnitX()) *
-                               Eigen::AngleAxisd(sz * kDeg, Eigen::Vector3d::UnitZ()));
-    const Eigen::Vector3d at(k == 0 ? 0 : off(rng), k == 0 ? 0 : off(rng), 0.5 * off(rng));
-    poses.push_back(Rigid3d(R, at - R * centre));
-  }
-  return poses;
+  return Eigen::Vector3d(0.5 * (b.squares_x - 2) * b.square_mm,
+                         0.5 * (b.squares_y - 2) * b.square_mm, 0);
 }
 
-// Boards held in front of one camera (650-850 mm away, face towards it, tilted up to
-// 35 degrees, anywhere in the image): the views that pin its intrinsics, as a user
-// calibrates each camera with the board close to it before the shared views.
-std::vector<Rigid3d> CloseBoardPoses(const Camera& cam, int n, uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> tilt(-40, 40), spin(-180, 180), d(700, 900),
-      lateral(-0.14, 0.14);
+// The camera sees the printed face (a real board's back is blank), at most
+// max_oblique_deg from face-on, with the squares and half the white margin inside the
+// image (the detector needs the quiet zone).
+bool Sees(const Camera& cam, const Rigid3d& world_from_board, double max_oblique_deg) {
   const ChessboardSpec b;
-  const Eigen::Vector3d centre(0.5 * (b.squares_x - 2) * b.square_mm,
-                               0.5 * (b.squares_y - 2) * b.square_mm, 0);
-  const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
-  std::vector<Rigid3d> poses;
-  for (int k = 0; k < n; ++k) {
-    // Board +z towards the camera: flip about x, then tilt and turn.
-    const Eigen::Quaterniond R(Eigen::AngleAxisd(tilt(rng) * kDeg, Eigen::Vector3d::UnitY()) *
-                               Eigen::AngleAxisd(tilt(rng) * kDeg, Eigen::Vector3d::UnitX()) *
-                               Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()) *
-                               Eigen::AngleAxisd(spin(rng) * kDeg, Eigen::Vector3d::UnitZ()));
-    const double z = d(rng);
-    const Eigen::Vector3d at(lateral(rng) * z, lateral(rng) * z * 0.6, z);
-    poses.push_back(world_from_cam * Rigid3d(R, at - R * centre));
+  const Rigid3d cb = cam.cam_from_world * world_from_board;
+  const Eigen::Vector3d n = cb.RotationMatrix().col(2);
+  const Eigen::Vector3d c = cb * BoardCentre();
+  if (c.z() <= 0) return false;
+  if (-n.dot(c.normalized()) < std::cos(max_oblique_deg * kDeg)) return false;
+  const double s = b.square_mm, m = 0.5 * b.margin_mm;
+  const double x0 = -s - m, y0 = -s - m;
+  const double x1 = (b.squares_x - 1) * s + m, y1 = (b.squares_y - 1) * s + m;
+  for (int k = 0; k <= 8; ++k) {
+    const double f = k / 8.0;
+    for (const Eigen::Vector3d& q :
+         {Eigen::Vector3d(x0 + f * (x1 - x0), y0, 0), Eigen::Vector3d(x0 + f * (x1 - x0), y1, 0),
+          Eigen::Vector3d(x0, y0 + f * (y1 - y0), 0), Eigen::Vector3d(x1, y0 + f * (y1 - y0), 0)}) {
+      const Eigen::Vector3d pc = cb * q;
+      if (pc.z() <= 0) return false;
+      const Eigen::Vector2d uv = cam.ImgFromCam(pc);
+      if (uv.x() < 2 || uv.y() < 2 || uv.x() > cam.width - 3 || uv.y() > cam.height - 3) {
+        return false;
+      }
+    }
   }
-  return poses;
+  return true;
+}
+
+// A tilt of [tmin, tmax] degrees about a random axis in the board's plane.
+Eigen::Quaterniond RandomTilt(std::mt19937_64& rng, double tmin, double tmax) {
+  std::uniform_real_distribution<double> u(0, 1);
+  const double az = 2 * M_PI * u(rng), t = (tmin + (tmax - tmin) * u(rng)) * kDeg;
+  return Eigen::Quaterniond(Eigen::AngleAxisd(t, Eigen::Vector3d(std::cos(az), std::sin(az), 0)));
+}
+
+// Shared frames 0..n_shared-1; camera c's close frames 1000 (c + 1) + k.
+std::vector<PlannedFrame> PlanViews(const Rig& rig, const ViewDesign& d, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  const Eigen::Vector3d centre = BoardCentre();
+  auto seen_by = [&](const Rigid3d& p) {
+    std::vector<int> cams;
+    for (size_t c = 0; c < rig.cameras.size(); ++c) {
+      if (Sees(rig.cameras[c], p, d.max_oblique_deg)) cams.push_back(static_cast<int>(c));
+    }
+    return cams;
+  };
+  std::vector<PlannedFrame> out;
+  const Rigid3d world(Eigen::Quaterniond::Identity(), -centre);
+  out.push_back({0, world, seen_by(world)});
+  for (int k = 1, tries = 0; k < d.n_shared && tries < 100 * d.n_shared; ++tries) {
+    const Eigen::Vector3d at((2 * u(rng) - 1) * d.shared_lateral_mm,
+                             (2 * u(rng) - 1) * d.shared_lateral_mm,
+                             d.shared_z_min_mm + (d.shared_z_max_mm - d.shared_z_min_mm) * u(rng));
+    const Eigen::Quaterniond R =
+        RandomTilt(rng, 0, d.shared_tilt_deg) *
+        Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
+    const Rigid3d pose(R, at - R * centre);
+    std::vector<int> cams = seen_by(pose);
+    if (cams.size() < 2) continue;
+    out.push_back({k++, pose, cams});
+  }
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    const Camera& cam = rig.cameras[c];
+    const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
+    const double fx = cam.params[0];
+    for (int k = 0, tries = 0; k < d.n_close && tries < 200 * d.n_close; ++tries) {
+      const double z = d.close_min_mm + (d.close_max_mm - d.close_min_mm) * u(rng);
+      const Eigen::Vector3d at((u(rng) - 0.5) * cam.width * z / fx,
+                               (u(rng) - 0.5) * cam.height * z / fx, z);
+      // Board +z towards the camera: flip about x, turn, then tilt.
+      const Eigen::Quaterniond R =
+          RandomTilt(rng, d.close_tilt_min_deg, d.close_tilt_max_deg) *
+          Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
+          Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
+      const Rigid3d pose = world_from_cam * Rigid3d(R, at - R * centre);
+      if (!Sees(cam, pose, d.max_oblique_deg)) continue;
+      out.push_back({1000 * static_cast<int>(c + 1) + k++, pose, {static_cast<int>(c)}});
+    }
+  }
+  return out;
+}
+
+std::vector<RigCameraInput> Inputs(const Rig& rig) {
+  std::vector<RigCameraInput> cameras;
+  for (const Camera& cam : rig.cameras) cameras.push_back({cam.camera_id, cam.width, cam.height});
+  return cameras;
 }
 
 struct Rendered {
-  Rig truth;
-  std::map<int, Rigid3d> poses;  // frame -> world_from_board
-  std::vector<RigCameraInput> cameras;
   std::vector<BoardObservation> obs;
   int not_found = 0;
+  double corner_rms_px = 0;  // per axis, detected vs projected truth, over every corner
+  double worst_view_px = 0;  // the worst view's per-axis RMS
 };
 
-// Shared frames 0..n_shared-1 are rendered in every camera; camera c's close frames
-// (1000 (c + 1) + k) only in camera c.
-Rendered RenderAndDetect(int n_shared, int n_close, int supersamples) {
-  Rendered r;
-  r.truth = PaperRig();
-  const std::vector<Rigid3d> shared = BoardPoses(n_shared, 5);
-  for (int f = 0; f < n_shared; ++f) r.poses[f] = shared[f];
+// Every planned (frame, camera) rendered (1 grey level of noise, as the paper-board
+// scenario) and detected with the default detector (cornerSubPix + model fit).
+Rendered RenderAndDetect(const Rig& truth, const std::vector<PlannedFrame>& plan,
+                         int supersamples) {
+  const ChessboardSpec board;
   BoardDetectorOptions dopts;
   dopts.use_sb = false;  // the classic detector finds these; SB's exhaustive search is slow
   RenderOptions ro;
@@ -84,133 +160,156 @@ Rendered RenderAndDetect(int n_shared, int n_close, int supersamples) {
   ro.noise_sigma = 1.0;
   ro.supersamples_per_axis = supersamples;
   std::mt19937_64 rng(99);
-  for (size_t c = 0; c < r.truth.cameras.size(); ++c) {
-    const Camera& cam = r.truth.cameras[c];
-    r.cameras.push_back({cam.camera_id, cam.width, cam.height});
-    std::vector<std::pair<int, Rigid3d>> frames;
-    for (int f = 0; f < n_shared; ++f) frames.emplace_back(f, shared[f]);
-    const std::vector<Rigid3d> close = CloseBoardPoses(cam, n_close, 17 + c);
-    for (int k = 0; k < n_close; ++k) {
-      const int f = 1000 * static_cast<int>(c + 1) + k;
-      r.poses[f] = close[k];
-      frames.emplace_back(f, close[k]);
-    }
-    for (const auto& [f, pose] : frames) {
-      const cv::Mat img = RenderBoard(cam, dopts.board, pose, ro, &rng);
-      Result<BoardDetection> d = DetectBoard(img, dopts);
-      if (!d.ok()) {
+  Rendered r;
+  double sse = 0;
+  int n = 0;
+  for (const PlannedFrame& f : plan) {
+    for (int c : f.cameras) {
+      const Camera& cam = truth.cameras[c];
+      const cv::Mat img = RenderBoard(cam, board, f.world_from_board, ro, &rng);
+      Result<BoardDetection> det = DetectBoard(img, dopts);
+      if (!det.ok()) {
         ++r.not_found;
         continue;
       }
-      r.obs.push_back({static_cast<int>(c), f, "cam" + std::to_string(c) + "/" + std::to_string(f),
-                       d->corners});
+      double view_sse = 0;
+      for (int k = 0; k < board.num_corners(); ++k) {
+        const Eigen::Vector2d uv = *cam.ImgFromWorld(f.world_from_board * board.CornerInBoard(k));
+        view_sse += (det->corners[k] - uv).squaredNorm();
+      }
+      sse += view_sse;
+      n += board.num_corners();
+      r.worst_view_px = std::max(r.worst_view_px, std::sqrt(view_sse / (2 * board.num_corners())));
+      r.obs.push_back(
+          {c, f.frame, "cam" + std::to_string(c) + "/" + std::to_string(f.frame), det->corners});
     }
   }
+  r.corner_rms_px = n > 0 ? std::sqrt(sse / (2 * n)) : 0;
   return r;
 }
 
-// Truth: the simulator's rig. Our world is the board at the reference frame, so the
+struct Bounds {
+  double f_rel;      // fx, fy relative
+  double c_px;       // cx, cy
+  double centre_mm;  // camera centre in the reference board frame
+};
+
+// Truth: the simulator's rig. Our world is the board at the reference frame (0), so the
 // truth is expressed there: cam_from_board_ref = cam_from_world * world_from_board_ref.
-TEST(RigCalibration, FourCameraPaperRigFromRenderedBoards) {
-  const Rendered r = RenderAndDetect(8, 10, 4);
-  std::printf("%zu board views detected, %d not found\n", r.obs.size(), r.not_found);
-  ASSERT_GE(r.obs.size(), 40u);
-  RigCalibrationOptions opts;
-  opts.reference_frame = 0;
-  Result<RigCalibrationResult> res = CalibrateRig(r.cameras, r.obs, opts);
-  ASSERT_TRUE(res.ok()) << res.status().message();
-  ASSERT_EQ(res->rig.cameras.size(), 4u);
-  for (size_t c = 0; c < 4; ++c) {
-    const Camera& est = res->rig.cameras[c];
-    const Camera& tru = r.truth.cameras[c];
-    const Eigen::Vector3d centre_truth =
-        (tru.cam_from_world * r.poses.at(0)).Inverse().translation;  // in the reference board frame
-    const Eigen::Vector3d centre_est = est.CenterInWorld();
-    std::printf("camera %zu: %d views, rms %.4f px (zhang init %.4f) fx %.3f (%.3f) fy %.3f "
-                "(%.3f) cx %.3f (%.3f) cy %.3f (%.3f) k1 %.4f (%.4f) centre error %.4f mm\n",
-                c, res->camera_num_views[c], res->camera_rms_px[c], res->initial_rms_px[c],
-                est.params[0], tru.params[0], est.params[1], tru.params[1], est.params[2],
-                tru.params[2], est.params[3], tru.params[3], est.params[4], tru.params[4],
-                (centre_est - centre_truth).norm());
-    // What 18 rendered views of the 160 mm board allow (see the noisy projected-corner
-    // test: the same errors without any rendering); a wrong corner order or a broken
-    // chain of poses would be off by centimetres.
-    EXPECT_NEAR(est.params[0], tru.params[0], 6e-3 * tru.params[0]) << "camera " << c;
-    EXPECT_NEAR(est.params[1], tru.params[1], 6e-3 * tru.params[1]) << "camera " << c;
-    EXPECT_NEAR(est.params[2], tru.params[2], 6.0) << "camera " << c;
-    EXPECT_NEAR(est.params[3], tru.params[3], 6.0) << "camera " << c;
-    EXPECT_LT((centre_est - centre_truth).norm(), 8.0) << "camera " << c;
-    EXPECT_LT(res->camera_rms_px[c], 0.2);
+void CheckAgainstTruth(const Rig& truth, const Rigid3d& world_from_ref,
+                       const RigCalibrationResult& res, const Bounds& b, const char* label) {
+  ASSERT_EQ(res.rig.cameras.size(), truth.cameras.size());
+  Eigen::Matrix3Xd est_c(3, truth.cameras.size()), tru_c(3, truth.cameras.size());
+  for (size_t c = 0; c < truth.cameras.size(); ++c) {
+    const Camera& est = res.rig.cameras[c];
+    const Camera& tru = truth.cameras[c];
+    est_c.col(c) = est.CenterInWorld();
+    tru_c.col(c) = (tru.cam_from_world * world_from_ref).Inverse().translation;
+    const double centre_err = (est_c.col(c) - tru_c.col(c)).norm();
+    std::printf(
+        "%s camera %zu: %d views, rms %.4f px, fx %+.4f %% fy %+.4f %% cx %+.3f px "
+        "cy %+.3f px, centre error %.4f mm\n",
+        label, c, res.camera_num_views[c], res.camera_rms_px[c],
+        100 * (est.params[0] / tru.params[0] - 1), 100 * (est.params[1] / tru.params[1] - 1),
+        est.params[2] - tru.params[2], est.params[3] - tru.params[3], centre_err);
+    EXPECT_NEAR(est.params[0], tru.params[0], b.f_rel * tru.params[0]) << "camera " << c;
+    EXPECT_NEAR(est.params[1], tru.params[1], b.f_rel * tru.params[1]) << "camera " << c;
+    EXPECT_NEAR(est.params[2], tru.params[2], b.c_px) << "camera " << c;
+    EXPECT_NEAR(est.params[3], tru.params[3], b.c_px) << "camera " << c;
+    EXPECT_LT(centre_err, b.centre_mm) << "camera " << c;
   }
+  // For information: the rig's own shape, after the rigid motion that best aligns the
+  // centres (removes the uncertainty of the world frame, the one reference board pose).
+  const Eigen::Matrix4d M = Eigen::umeyama(est_c, tru_c, false);
+  double aligned = 0;
+  for (size_t c = 0; c < truth.cameras.size(); ++c) {
+    aligned = std::max(
+        aligned,
+        (M.topLeftCorner<3, 3>() * est_c.col(c) + M.topRightCorner<3, 1>() - tru_c.col(c)).norm());
+  }
+  std::printf("%s: worst centre error after rigid alignment %.4f mm\n", label, aligned);
 }
 
-// The algorithm alone: the same rig and board poses, the corners projected through the
-// true cameras (no rendering), with Gaussian noise of `sigma` px per axis. Noise-free,
-// the bundle adjustment must return the truth itself (1e-7 relative, 1e-4 mm); with
-// 0.05 px (about what cornerSubPix achieves on rendered boards) the errors are those the
-// geometry allows (18 views of 49 corners per camera): f ~0.2 %, centre ~1-3 mm.
-void ProjectedCornersCase(double sigma, double tol_rel_f, double tol_c_px, double tol_mm) {
+// Issue 6: intrinsics within 0.1 % of truth (the principal point within 0.5 px, the
+// same fraction of the image), camera centres within 0.1 mm, from rendered images.
+// Measured (this seed): f within 0.004 %, principal point within 0.15 px, centres within
+// 0.05 mm, corners 0.011 px per axis; a wrong corner order or a broken chain of poses
+// would be off by centimetres, cornerSubPix alone (0.04-0.05 px) by 0.2-0.3 mm.
+TEST(RigCalibration, FourCameraPaperRigFromRenderedBoards) {
+  const Rig truth = PaperRig();
+  const std::vector<PlannedFrame> plan = PlanViews(truth, ViewDesign{}, 2);
+  const auto t0 = std::chrono::steady_clock::now();
+  const Rendered r = RenderAndDetect(truth, plan, 4);
+  const auto t1 = std::chrono::steady_clock::now();
+  std::printf(
+      "%zu board views detected, %d not found; corner error %.4f px per axis (worst "
+      "view %.4f); render + detect %.1f s\n",
+      r.obs.size(), r.not_found, r.corner_rms_px, r.worst_view_px,
+      std::chrono::duration<double>(t1 - t0).count());
+  ASSERT_GE(r.obs.size(), 300u);
+  EXPECT_LT(r.corner_rms_px, 0.02);
+  RigCalibrationOptions opts;
+  opts.reference_frame = 0;
+  Result<RigCalibrationResult> res = CalibrateRig(Inputs(truth), r.obs, opts);
+  ASSERT_TRUE(res.ok()) << res.status().message();
+  CheckAgainstTruth(truth, plan[0].world_from_board, *res, {1e-3, 0.5, 0.1}, "rendered");
+  for (double rms : res->camera_rms_px) EXPECT_LT(rms, 0.03);
+}
+
+// The algorithm alone: the same rig and views, the corners projected through the true
+// cameras (no rendering), with Gaussian noise of `sigma` px per axis. Noise-free, the
+// bundle adjustment must return the truth itself (1e-7 relative, 1e-4 mm).
+void ProjectedCornersCase(double sigma, const Bounds& b) {
   const Rig truth = PaperRig();
   const ChessboardSpec board;
+  const std::vector<PlannedFrame> plan = PlanViews(truth, ViewDesign{}, 2);
   std::mt19937_64 rng(7);
   std::normal_distribution<double> noise(0, 1);
-  std::vector<RigCameraInput> cameras;
   std::vector<BoardObservation> obs;
-  const std::vector<Rigid3d> shared = BoardPoses(8, 5);
-  for (size_t c = 0; c < truth.cameras.size(); ++c) {
-    const Camera& cam = truth.cameras[c];
-    cameras.push_back({cam.camera_id, cam.width, cam.height});
-    std::vector<std::pair<int, Rigid3d>> frames;
-    for (int f = 0; f < 8; ++f) frames.emplace_back(f, shared[f]);
-    const std::vector<Rigid3d> close = CloseBoardPoses(cam, 10, 17 + c);
-    for (int k = 0; k < 10; ++k) frames.emplace_back(1000 * static_cast<int>(c + 1) + k, close[k]);
-    for (const auto& [f, pose] : frames) {
-      BoardObservation o{static_cast<int>(c), f, "", {}};
-      bool inside = true;
+  for (const PlannedFrame& f : plan) {
+    for (int c : f.cameras) {
+      BoardObservation o{c, f.frame, "", {}};
       for (int k = 0; k < board.num_corners(); ++k) {
-        const Eigen::Vector2d uv = *cam.ImgFromWorld(pose * board.CornerInBoard(k));
-        inside = inside && cam.InImage(uv);
+        const Eigen::Vector2d uv =
+            *truth.cameras[c].ImgFromWorld(f.world_from_board * board.CornerInBoard(k));
         o.corners.push_back(uv + sigma * Eigen::Vector2d(noise(rng), noise(rng)));
       }
-      if (inside) obs.push_back(o);
+      obs.push_back(std::move(o));
     }
   }
   RigCalibrationOptions opts;
   opts.reference_frame = 0;
-  Result<RigCalibrationResult> res = CalibrateRig(cameras, obs, opts);
+  Result<RigCalibrationResult> res = CalibrateRig(Inputs(truth), obs, opts);
   ASSERT_TRUE(res.ok()) << res.status().message();
-  for (size_t c = 0; c < 4; ++c) {
-    const Camera& est = res->rig.cameras[c];
-    const Camera& tru = truth.cameras[c];
-    const double centre_err =
-        (est.CenterInWorld() - (tru.cam_from_world * shared[0]).Inverse().translation).norm();
-    std::printf("projected corners (%.2f px noise), camera %zu: rms %.4f px fx %.4f (%.4f) cx "
-                "%.4f (%.4f) cy %.4f (%.4f) centre error %.5f mm\n",
-                sigma, c, res->camera_rms_px[c], est.params[0], tru.params[0], est.params[2],
-                tru.params[2], est.params[3], tru.params[3], centre_err);
-    EXPECT_NEAR(est.params[0], tru.params[0], tol_rel_f * tru.params[0]) << c;
-    EXPECT_NEAR(est.params[1], tru.params[1], tol_rel_f * tru.params[1]) << c;
-    EXPECT_NEAR(est.params[2], tru.params[2], tol_c_px) << c;
-    EXPECT_NEAR(est.params[3], tru.params[3], tol_c_px) << c;
-    EXPECT_LT(centre_err, tol_mm) << c;
-    // The whole camera: a world point projects where the true camera puts it.
+  const std::string label = "projected corners (" + std::to_string(sigma) + " px noise)";
+  CheckAgainstTruth(truth, plan[0].world_from_board, *res, b, label.c_str());
+  // The whole camera: a world point projects where the true camera puts it.
+  for (size_t c = 0; c < truth.cameras.size(); ++c) {
     const Eigen::Vector3d p_world_ref(30, 50, 40);  // in the reference board frame
-    const Eigen::Vector2d a = *est.ImgFromWorld(p_world_ref);
-    const Eigen::Vector2d b = *tru.ImgFromWorld(shared[0] * p_world_ref);
-    EXPECT_LT((a - b).norm(), sigma == 0 ? 1e-6 : 0.3) << c;
+    const Eigen::Vector2d a = *res->rig.cameras[c].ImgFromWorld(p_world_ref);
+    const Eigen::Vector2d e =
+        *truth.cameras[c].ImgFromWorld(plan[0].world_from_board * p_world_ref);
+    EXPECT_LT((a - e).norm(), sigma == 0 ? 1e-6 : 0.05) << c;
   }
 }
 
 TEST(RigCalibration, FourCameraPaperRigFromExactCornersIsExact) {
-  ProjectedCornersCase(0.0, 1e-7, 1e-4, 1e-4);
+  ProjectedCornersCase(0.0, {1e-7, 1e-4, 1e-4});
 }
 
+// 0.01 px: about what the detector achieves on the rendered boards. The reference board
+// pose's own noise (its 4 x 49 corners seen from 1.2 m) alone moves the centres by
+// 0.03-0.1 mm at this noise: the world frame is one board pose.
 TEST(RigCalibration, FourCameraPaperRigFromNoisyCorners) {
-  ProjectedCornersCase(0.05, 4e-3, 4.0, 5.0);
+  ProjectedCornersCase(0.01, {1e-3, 0.5, 0.1});
 }
 
 TEST(RigCalibration, TooFewViewsAndDisconnectedCamerasAreErrors) {
-  const Rendered r = RenderAndDetect(5, 0, 4);
+  const Rig truth = PaperRig();
+  ViewDesign d;
+  d.n_shared = 6;
+  d.n_close = 3;
+  const Rendered r = RenderAndDetect(truth, PlanViews(truth, d, 3), 4);
   // Camera 3 keeps only 2 views.
   std::vector<BoardObservation> obs;
   int kept3 = 0;
@@ -218,15 +317,15 @@ TEST(RigCalibration, TooFewViewsAndDisconnectedCamerasAreErrors) {
     if (o.camera == 3 && ++kept3 > 2) continue;
     obs.push_back(o);
   }
-  Result<RigCalibrationResult> a = CalibrateRig(r.cameras, obs, {});
+  Result<RigCalibrationResult> a = CalibrateRig(Inputs(truth), obs, {});
   ASSERT_FALSE(a.ok());
   EXPECT_NE(a.status().message().find("camera 3"), std::string::npos) << a.status().message();
   // Camera 2 sees frames no other camera sees: renumber its frames.
   obs = r.obs;
   for (auto& o : obs) {
-    if (o.camera == 2) o.frame += 100;
+    if (o.camera == 2) o.frame += 100000;
   }
-  Result<RigCalibrationResult> b = CalibrateRig(r.cameras, obs, {});
+  Result<RigCalibrationResult> b = CalibrateRig(Inputs(truth), obs, {});
   ASSERT_FALSE(b.ok());
   EXPECT_EQ(b.status().code(), StatusCode::kDegenerate);
   EXPECT_NE(b.status().message().find("camera 2"), std::string::npos) << b.status().message();
