@@ -6,7 +6,10 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "ocelli/camera/rig.h"
+#include "ocelli/capture/dir_source.h"
 #include "ocelli/capture/sim_source.h"
+#include "ocelli/capture/video_source.h"
 #include "ocelli/cluster/pipeline_roles.h"
 #include "ocelli/util/string_util.h"
 
@@ -143,6 +146,32 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
     c.source = "sim:" + (fs::path(path).parent_path() / c.source.substr(4)).lexically_normal().string();
   }
   r.GetCameras(y, "", "cameras", &c.cameras);
+  r.GetPath(y, "", "rig", &c.rig_path);
+  for (const char* kind : {"dir:", "video:"}) {
+    const size_t n = std::string(kind).size();
+    if (StartsWith(c.source, kind) && fs::path(c.source.substr(n)).is_relative()) {
+      c.source = kind + (fs::path(path).parent_path() / c.source.substr(n)).lexically_normal().string();
+    }
+  }
+  if (YAML::Node a = r.Child(y, "", "aravis")) {
+    std::vector<std::string> devices;
+    r.GetStrings(a, "aravis.", "devices", &devices);
+    r.Get(a, "aravis.", "follower_trigger", &c.aravis.follower_trigger);
+    r.Get(a, "aravis.", "width", &c.aravis.width);
+    r.Get(a, "aravis.", "height", &c.aravis.height);
+    r.Get(a, "aravis.", "exposure_us", &c.aravis.exposure_us);
+    r.Get(a, "aravis.", "gain_db", &c.aravis.gain_db);
+    r.Get(a, "aravis.", "buffers", &c.aravis.buffers);
+    r.Get(a, "aravis.", "timeout_ms", &c.aravis.timeout_ms);
+    r.Get(a, "aravis.", "reopen_after_failures", &c.aravis.reopen_after_failures);
+    r.Get(a, "aravis.", "fake_interface", &c.aravis.enable_fake_interface);
+    r.CheckUnknown(a, "aravis.");
+    if (r.ok() && devices.size() != c.cameras.size()) {
+      r.Fail("aravis.devices", "one device per entry of 'cameras' (" + std::to_string(c.cameras.size()) +
+                                   "), got " + std::to_string(devices.size()));
+    }
+    for (size_t i = 0; r.ok() && i < devices.size(); ++i) c.aravis.cameras.push_back({devices[i], c.cameras[i]});
+  }
   r.Get(y, "", "seed", &c.seed);
   r.Get(y, "", "sphere_radius_mm", &c.sphere_radius_mm);
   r.Get(y, "", "heartbeat_ms", &c.node.heartbeat_ms);
@@ -165,9 +194,21 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
   if (trigger_queue < 1 || send_queue < 1) return Status::InvalidArgument(path + ": queues must be >= 1");
   c.node.trigger_queue = static_cast<size_t>(trigger_queue);
   c.node.send_queue = static_cast<size_t>(send_queue);
-  if (!StartsWith(c.source, "sim:")) {
+  const bool live = c.source == "aravis";
+  if (!StartsWith(c.source, "sim:") && !StartsWith(c.source, "dir:") && !StartsWith(c.source, "video:") &&
+      !live) {
     return Status::InvalidArgument(path + ": source: '" + c.source +
-                                   "' is not supported by nodes yet (sim:builtin:NAME or sim:FILE)");
+                                   "' is none of sim:builtin:NAME, sim:FILE, dir:DIR, video:DIR, aravis");
+  }
+  if (live) {
+    if (c.aravis.cameras.empty()) {
+      return Status::InvalidArgument(path + ": source: aravis needs aravis.devices (one per camera)");
+    }
+    if (std::string e = c.aravis.Validate(); !e.empty()) return Status::InvalidArgument(path + ": " + e);
+    if (c.rig_path.empty()) return Status::InvalidArgument(path + ": source: aravis needs 'rig'");
+  }
+  if (c.cameras.empty() && (live || StartsWith(c.source, "dir:") || StartsWith(c.source, "video:"))) {
+    return Status::InvalidArgument(path + ": cameras: give this node's camera ids");
   }
   if (!c.node.insecure) {
     if (key_path.empty() || main_pub_path.empty()) {
@@ -244,8 +285,57 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   return c;
 }
 
+namespace {
+
+// A node reading recorded frames (dir:, video:) or live cameras (aravis): the rig from
+// its file, the camera stage from the config.
+Result<std::unique_ptr<NodeCameras>> MakeRecordedOrLiveCameras(const NodeConfig& config,
+                                                               std::string* calibration_hash) {
+  const bool video = StartsWith(config.source, "video:"), dir = StartsWith(config.source, "dir:");
+  const std::string folder = video ? config.source.substr(6) : dir ? config.source.substr(4) : "";
+  const std::string rig_path =
+      !config.rig_path.empty() ? config.rig_path : (fs::path(folder) / "rig.yaml").string();
+  Result<Rig> rig = ReadRig(rig_path);
+  if (!rig.ok()) return rig.status();
+  for (CameraId id : config.cameras) {
+    if (rig->Find(id) == nullptr) {
+      return Status::InvalidArgument(rig_path + ": has no camera " + std::to_string(id.value) +
+                                     " (listed in the node's cameras)");
+    }
+  }
+  CameraStageOptions stage = config.camera_stage;
+  if (config.sphere_radius_mm >= 0) stage.sphere_radius_mm = config.sphere_radius_mm;
+  if (std::string e = stage.Validate(); !e.empty()) return Status::InvalidArgument(e);
+  std::unique_ptr<FrameSource> source;
+  if (video) {
+    VideoSourceOptions o;
+    o.cameras = config.cameras;
+    auto v = VideoSource::Open(folder, o);
+    if (!v.ok()) return v.status();
+    source = std::move(*v);
+  } else if (dir) {
+    DirSourceOptions o;
+    o.cameras = config.cameras;
+    auto d = DirSource::Open(folder, o);
+    if (!d.ok()) return d.status();
+    source = std::move(*d);
+  } else {
+    auto a = AravisSource::Open(config.aravis);
+    if (!a.ok()) return a.status();
+    source = std::move(*a);
+  }
+  if (source->cameras() != config.cameras) {
+    return Status::InvalidArgument(config.source + ": the files hold other cameras than the node's list");
+  }
+  if (calibration_hash != nullptr) *calibration_hash = RigHash(*rig);
+  return std::unique_ptr<NodeCameras>(std::make_unique<PipelineNodeCameras>(std::move(source), *rig, stage));
+}
+
+}  // namespace
+
 Result<std::unique_ptr<NodeCameras>> MakeNodeCameras(const NodeConfig& config,
                                                      std::string* calibration_hash) {
+  if (!StartsWith(config.source, "sim:")) return MakeRecordedOrLiveCameras(config, calibration_hash);
   Result<SimSetup> setup = LoadSimSetup(config.source.substr(4), config.camera_stage, config.sphere_radius_mm);
   if (!setup.ok()) return setup.status();
   Result<std::unique_ptr<SimSource>> source = SimSource::Create(setup->scenario, config.cameras, config.seed);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "ocelli/capture/aravis_source.h"
 #include "ocelli/cluster/main_node.h"
 #include "ocelli/cluster/node.h"
 #include "ocelli/pipeline/camera_stage.h"
@@ -18,8 +19,16 @@ namespace ocelli {
 
 struct NodeConfig {
   NodeOptions node;                 // node_id, main, insecure, key, main_public_key, ...
-  std::string source;               // sim:builtin:NAME | sim:FILE (the simulator)
+  // sim:builtin:NAME | sim:FILE (the simulator) | dir:DIR (cam<k>/<frame>.png) |
+  // video:DIR (cam<k>.avi ...) | aravis (live cameras, see `aravis`).
+  std::string source;
   std::vector<CameraId> cameras;    // the source's cameras this node owns
+  // dir:, video:, aravis: the rig file with (at least) this node's cameras (dir:,
+  // video: default DIR/rig.yaml).
+  std::string rig_path;
+  // aravis: one device per entry of `cameras`, the primary first, and the capture
+  // settings (capture/aravis_source.h).
+  AravisSourceOptions aravis;
   uint64_t seed = 1;                // simulator noise seed (same as `ocelli track --seed`)
   double sphere_radius_mm = -1;     // < 0: the scenario's
   CameraStageOptions camera_stage;  // detector, radii

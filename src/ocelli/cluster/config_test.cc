@@ -1,0 +1,112 @@
+// Node configs for the sources beyond the simulator: recorded frames (dir:, video:) and
+// live cameras (aravis), read from YAML and turned into the node's cameras.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "ocelli/camera/rig.h"
+#include "ocelli/cluster/config.h"
+#include "ocelli/cluster/pipeline_roles.h"
+#include "ocelli/sim/scenario.h"
+
+namespace ocelli {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path WriteConfig(const fs::path& dir, const std::string& name, const std::string& body) {
+  const fs::path p = dir / name;
+  std::ofstream(p) << "node_id: 1\nmain: tcp://127.0.0.1:1\ninsecure: true\n" << body;
+  return p;
+}
+
+// Ground truth: the simulator node on the same scenario and seed. The frames it renders
+// were written losslessly to PNG, so a dir: node reading them must send the very same
+// observations.
+TEST(NodeConfig, DirNodeSendsWhatTheSimulatorNodeSends) {
+  const fs::path dir = fs::temp_directory_path() / "ocelli_node_config_dir";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto scenario = LoadScenario("builtin:paper-circle-xy-3");
+  ASSERT_TRUE(scenario.ok());
+  ASSERT_TRUE(WriteSimulation(*scenario, (dir / "frames").string(), 3, 5).ok());
+  auto sim_cfg = ReadNodeConfig(
+      WriteConfig(dir, "sim.yaml", "source: sim:builtin:paper-circle-xy-3\ncameras: [0, 2]\nseed: 5\n").string());
+  ASSERT_TRUE(sim_cfg.ok()) << sim_cfg.status().message();
+  auto dir_cfg = ReadNodeConfig(WriteConfig(dir, "dir.yaml", "source: dir:frames\ncameras: [0, 2]\n").string());
+  ASSERT_TRUE(dir_cfg.ok()) << dir_cfg.status().message();
+  EXPECT_EQ(dir_cfg->source, "dir:" + (dir / "frames").string());  // relative to the file
+  std::string sim_hash, dir_hash;
+  auto sim = MakeNodeCameras(*sim_cfg, &sim_hash);
+  auto rec = MakeNodeCameras(*dir_cfg, &dir_hash);
+  ASSERT_TRUE(sim.ok()) << sim.status().message();
+  ASSERT_TRUE(rec.ok()) << rec.status().message();
+  // The node announces the calibration of the file it read: what a main reading the same
+  // file checks it against.
+  auto rig = ReadRig((dir / "frames" / "rig.yaml").string());
+  ASSERT_TRUE(rig.ok());
+  EXPECT_EQ(dir_hash, RigHash(*rig));
+  EXPECT_EQ((*rec)->num_frames(), 3);
+  for (int64_t k = 0; k < 3; ++k) {
+    const NodeCameras::Output a = (*sim)->Process(k, k / 30.0, false);
+    const NodeCameras::Output b = (*rec)->Process(k, k / 30.0, false);
+    ASSERT_EQ(a.observations.size(), 2u);
+    ASSERT_EQ(b.observations.size(), 2u);
+    for (size_t c = 0; c < 2; ++c) {
+      const auto& oa = a.observations[c].observations.observations;
+      const auto& ob = b.observations[c].observations.observations;
+      EXPECT_EQ(a.observations[c].observations.camera_id, b.observations[c].observations.camera_id);
+      ASSERT_EQ(oa.size(), ob.size());
+      EXPECT_EQ(oa.size(), 3u);
+      for (size_t i = 0; i < oa.size(); ++i) EXPECT_EQ(oa[i].uv_px, ob[i].uv_px);
+    }
+  }
+}
+
+TEST(NodeConfig, AravisNodeOpensItsCameras) {
+  const fs::path dir = fs::temp_directory_path() / "ocelli_node_config_aravis";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto scenario = LoadScenario("builtin:paper-circle-xy-3");
+  ASSERT_TRUE(scenario.ok());
+  ASSERT_TRUE(WriteSimulation(*scenario, (dir / "frames").string(), 1, 5).ok());
+  auto cfg = ReadNodeConfig(WriteConfig(dir, "live.yaml",
+                                        "source: aravis\ncameras: [1]\nrig: frames/rig.yaml\n"
+                                        "aravis:\n  devices: [Fake_1]\n  fake_interface: true\n"
+                                        "  width: 640\n  height: 480\n  timeout_ms: 2000\n")
+                                .string());
+  ASSERT_TRUE(cfg.ok()) << cfg.status().message();
+  ASSERT_EQ(cfg->aravis.cameras.size(), 1u);
+  EXPECT_EQ(cfg->aravis.cameras[0].camera_id, CameraId(1));
+  auto cams = MakeNodeCameras(*cfg, nullptr);
+  ASSERT_TRUE(cams.ok()) << cams.status().message();
+  EXPECT_EQ((*cams)->num_frames(), -1);
+  const NodeCameras::Output out = (*cams)->Process(0, 0.0, true);
+  ASSERT_EQ(out.observations.size(), 1u);  // the fake camera's frame went through detection
+  EXPECT_EQ(out.observations[0].observations.camera_id, CameraId(1));
+}
+
+TEST(NodeConfig, SourceErrorsNameFileAndKey) {
+  const fs::path dir = fs::temp_directory_path() / "ocelli_node_config_bad";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto bad = ReadNodeConfig(WriteConfig(dir, "a.yaml", "source: aravis\ncameras: [1, 2]\nrig: r.yaml\n"
+                                                       "aravis:\n  devices: [Fake_1]\n").string());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("a.yaml: aravis.devices"), std::string::npos) << bad.status().message();
+  auto norig = ReadNodeConfig(WriteConfig(dir, "b.yaml", "source: aravis\ncameras: [1]\naravis:\n  devices: [x]\n").string());
+  ASSERT_FALSE(norig.ok());
+  EXPECT_NE(norig.status().message().find("rig"), std::string::npos);
+  auto unknown = ReadNodeConfig(WriteConfig(dir, "c.yaml", "source: tape:foo\ncameras: [1]\n").string());
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.status().message().find("tape:foo"), std::string::npos);
+  auto missing = ReadNodeConfig(WriteConfig(dir, "d.yaml", "source: dir:nowhere\ncameras: [1]\n").string());
+  ASSERT_TRUE(missing.ok());
+  auto cams = MakeNodeCameras(*missing, nullptr);
+  ASSERT_FALSE(cams.ok());
+  EXPECT_NE(cams.status().message().find("nowhere"), std::string::npos) << cams.status().message();
+}
+
+}  // namespace
+}  // namespace ocelli
