@@ -233,8 +233,11 @@ void CheckAgainstTruth(const Rig& truth, const Rigid3d& world_from_ref,
 // Issue 6: intrinsics within 0.1 % of truth (the principal point within 0.5 px, the
 // same fraction of the image), camera centres within 0.1 mm, from rendered images.
 // Measured (this seed): f within 0.004 %, principal point within 0.15 px, centres within
-// 0.05 mm, corners 0.011 px per axis; a wrong corner order or a broken chain of poses
-// would be off by centimetres, cornerSubPix alone (0.04-0.05 px) by 0.2-0.3 mm.
+// 0.05 mm, corners 0.012 px per axis. Over 7 view plans (seeds 1-7) of the same design:
+// f within 0.009 %, principal point within 0.2 px, centres within 0.02-0.10 mm (the
+// worst, seed 4, at 0.099 mm: the centre bound has little margin; f and c have 10x). A
+// wrong corner order or a broken chain of poses would be off by centimetres,
+// cornerSubPix alone (0.04-0.05 px) by 0.2-0.3 mm.
 TEST(RigCalibration, FourCameraPaperRigFromRenderedBoards) {
   const Rig truth = PaperRig();
   const std::vector<PlannedFrame> plan = PlanViews(truth, ViewDesign{}, 2);
