@@ -59,6 +59,7 @@ TEST(BoardDetector, OrderIsUniqueUnderRotation) {
   ro.noise_sigma = 1.0;
   std::mt19937_64 rng(42);
   int n = 0;
+  double worst_all = 0;
   for (double spin : {0.0, 90.0, 180.0, 270.0, 37.0, 143.0, -115.0}) {
     for (const auto& tilt : {std::pair{0.0, 0.0}, std::pair{20.0, -10.0}, std::pair{-15.0, 25.0}}) {
       const Rigid3d pose = BoardPose(spin, tilt.first, tilt.second);
@@ -67,14 +68,17 @@ TEST(BoardDetector, OrderIsUniqueUnderRotation) {
       ASSERT_TRUE(d.ok()) << "spin " << spin << ": " << d.status().message();
       EXPECT_TRUE(d->oriented);
       const double worst = WorstError(cam, pose, d->corners);
-      // A wrong order is off by a square (about 30 px here); the corners themselves are
-      // within 0.3 px (cornerSubPix on the renderer's 4x4-supersampled edges: errors of
-      // 0.1-0.25 px where edges run along the pixel grid, < 0.1 px elsewhere).
-      EXPECT_LT(worst, 0.3) << "spin " << spin << " tilt " << tilt.first << "," << tilt.second;
+      // A wrong order is off by a square (about 30 px here); the corners themselves,
+      // cornerSubPix then the corner model fit, are within 0.15 px at worst (measured:
+      // 0.099 px over these 21 views, the RMS about 0.01 px; cornerSubPix alone: 0.1-0.25 px
+      // where edges run along the pixel grid).
+      EXPECT_LT(worst, 0.15) << "spin " << spin << " tilt " << tilt.first << "," << tilt.second;
+      worst_all = std::max(worst_all, worst);
       ++n;
     }
   }
   EXPECT_EQ(n, 21);
+  std::printf("worst corner error over 21 rendered views: %.4f px\n", worst_all);
 }
 
 // OpenCV may start anywhere and traverse rows or columns, mirrored or not: all 8 orders
