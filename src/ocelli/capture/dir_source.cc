@@ -5,9 +5,8 @@
 #include <regex>
 
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
-#include "ocelli/io/csv_tables.h"
+#include "ocelli/capture/recorded_frames.h"
 #include "ocelli/util/time.h"
 
 namespace ocelli {
@@ -48,12 +47,9 @@ Result<std::unique_ptr<DirSource>> DirSource::Open(const std::string& dir,
   }
   std::sort(src->cameras_.begin(), src->cameras_.end());
   src->num_frames_ = max_frame + 1;
-  const std::string truth = (fs::path(dir) / "truth.csv").string();
-  if (fs::exists(truth)) {
-    auto rows = ReadTruthCsv(truth);
-    if (!rows.ok()) return rows.status();
-    for (const TruthRow& r : *rows) src->time_of_frame_[r.frame] = r.time_s;
-  }
+  auto times = ReadFrameTimes(dir);
+  if (!times.ok()) return times.status();
+  src->time_of_frame_ = std::move(*times);
   return src;
 }
 
@@ -77,15 +73,8 @@ std::vector<CapturedFrame> DirSource::Capture(int64_t sequence) {
       cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
       if (img.empty()) {
         f.status = Status::InvalidArgument(path + ": not a readable image");
-      } else {
-        if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
-        if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
-        if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 256);
-        if (img.type() != CV_8UC1) {
-          f.status = Status::InvalidArgument(path + ": unsupported pixel format");
-        } else {
-          f.image = img;
-        }
+      } else if (f.status = ToGrey8(&img, path); f.status.ok()) {
+        f.image = img;
       }
     }
     out.push_back(std::move(f));

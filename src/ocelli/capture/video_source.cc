@@ -4,9 +4,8 @@
 #include <filesystem>
 #include <regex>
 
-#include <opencv2/imgproc.hpp>
 
-#include "ocelli/io/csv_tables.h"
+#include "ocelli/capture/recorded_frames.h"
 
 namespace ocelli {
 
@@ -57,12 +56,9 @@ Result<std::unique_ptr<VideoSource>> VideoSource::Open(const std::string& dir,
     src->videos_.push_back(std::move(v));
   }
   src->fps_ = options.fps > 0 ? options.fps : (file_fps > 0 ? file_fps : 30.0);
-  const std::string truth = (fs::path(dir) / "truth.csv").string();
-  if (fs::exists(truth)) {
-    auto rows = ReadTruthCsv(truth);
-    if (!rows.ok()) return rows.status();
-    for (const TruthRow& r : *rows) src->time_of_frame_[r.frame] = r.time_s;
-  }
+  auto times = ReadFrameTimes(dir);
+  if (!times.ok()) return times.status();
+  src->time_of_frame_ = std::move(*times);
   return src;
 }
 
@@ -91,15 +87,8 @@ std::vector<CapturedFrame> VideoSource::Capture(int64_t sequence) {
     v.next_frame = sequence + 1;
     if (!ok) {
       f.status = Status::InvalidArgument(v.path + ": frame " + std::to_string(sequence) + " unreadable");
-    } else {
-      if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
-      if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
-      if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 256);
-      if (img.type() != CV_8UC1) {
-        f.status = Status::InvalidArgument(v.path + ": unsupported pixel format");
-      } else {
-        f.image = img;
-      }
+    } else if (f.status = ToGrey8(&img, v.path); f.status.ok()) {
+      f.image = img;
     }
     out.push_back(std::move(f));
   }
