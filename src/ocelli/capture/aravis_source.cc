@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstring>
 #include <mutex>
+#include <optional>
 
 #include <arv.h>
 
@@ -38,6 +39,11 @@ struct AravisSource::Device {
   int failures = 0;
   int64_t last_open_attempt_ns = 0;
   std::string last_error;
+  // This camera's settings (from the options, then from ApplySettings), applied at
+  // every open; exposure_read_us is what the camera reports after setting it.
+  double exposure_us = 0, frame_rate_hz = 0;  // 0: keep the camera's
+  std::optional<double> gain_db;
+  double exposure_read_us = 0;
 
   std::string Name() const {
     return "camera " + std::to_string(spec.camera_id.value) + " (device '" + spec.device_id + "')";
@@ -70,17 +76,9 @@ struct AravisSource::Device {
       arv_camera_set_region(camera, 0, 0, o.width, o.height, &e);
       if (e) return fail("region " + std::to_string(o.width) + "x" + std::to_string(o.height));
     }
-    if (o.exposure_us > 0) {
-      if (arv_camera_is_exposure_auto_available(camera, nullptr)) {
-        arv_camera_set_exposure_time_auto(camera, ARV_AUTO_OFF, &e);
-        if (e) return fail("exposure auto off");
-      }
-      arv_camera_set_exposure_time(camera, o.exposure_us, &e);
-      if (e) return fail("exposure " + std::to_string(o.exposure_us) + " us");
-    }
-    if (o.gain_db >= 0) {
-      arv_camera_set_gain(camera, o.gain_db, &e);
-      if (e) return fail("gain " + std::to_string(o.gain_db) + " dB");
+    if (Status s = ApplySettings(); !s.ok()) {
+      Close();
+      return s;
     }
     // Frame-start trigger: software on the primary; the followers on their input line
     // (or software, see the header).
@@ -95,6 +93,34 @@ struct AravisSource::Device {
     arv_camera_start_acquisition(camera, &e);
     if (e) return fail("start acquisition");
     failures = 0;
+    return Status::Ok();
+  }
+
+  // Exposure, gain, frame rate as held (< 0 or 0 exposure: keep the camera's).
+  Status ApplySettings() {
+    GError* e = nullptr;
+    auto failed = [&](const std::string& what) { return Status::InvalidArgument(Name() + ": " + what + ": " + TakeError(&e)); };
+    if (exposure_us > 0) {
+      if (arv_camera_is_exposure_auto_available(camera, nullptr)) {
+        arv_camera_set_exposure_time_auto(camera, ARV_AUTO_OFF, &e);
+        if (e) return failed("exposure auto off");
+      }
+      arv_camera_set_exposure_time(camera, exposure_us, &e);
+      if (e) return failed("exposure " + std::to_string(exposure_us) + " us");
+    }
+    if (gain_db) {
+      arv_camera_set_gain(camera, *gain_db, &e);
+      if (e) return failed("gain " + std::to_string(*gain_db) + " dB");
+    }
+    if (frame_rate_hz > 0) {
+      arv_camera_set_frame_rate(camera, frame_rate_hz, &e);
+      if (e) return failed("frame rate " + std::to_string(frame_rate_hz) + " Hz");
+    }
+    exposure_read_us = arv_camera_get_exposure_time(camera, &e);
+    if (e) {
+      g_clear_error(&e);
+      exposure_read_us = exposure_us;
+    }
     return Status::Ok();
   }
 
@@ -187,6 +213,8 @@ Result<std::unique_ptr<AravisSource>> AravisSource::Open(const AravisSourceOptio
     auto d = std::make_unique<Device>();
     d->spec = options.cameras[i];
     d->primary = i == 0;
+    d->exposure_us = options.exposure_us;
+    if (options.gain_db >= 0) d->gain_db = options.gain_db;
     if (Status s = d->Open(options); !s.ok()) return s;
     src->devices_.push_back(std::move(d));
   }
@@ -206,6 +234,26 @@ std::string AravisSource::description() const {
   std::string s = "aravis:";
   for (size_t i = 0; i < devices_.size(); ++i) s += (i ? "," : "") + devices_[i]->spec.device_id;
   return s;
+}
+
+Status AravisSource::ApplySettings(const CameraSettingsChange& change) {
+  for (auto& d : devices_) {
+    if (d->spec.camera_id != change.camera_id) continue;
+    const double old_exposure = d->exposure_us, old_rate = d->frame_rate_hz;
+    const std::optional<double> old_gain = d->gain_db;
+    if (change.exposure_us) d->exposure_us = *change.exposure_us;
+    if (change.gain_db) d->gain_db = *change.gain_db;
+    if (change.frame_rate_hz) d->frame_rate_hz = *change.frame_rate_hz;
+    if (!d->open()) return Status::Ok();  // applied when it is reopened
+    Status s = d->ApplySettings();
+    if (!s.ok()) {  // keep what the camera had
+      d->exposure_us = old_exposure;
+      d->gain_db = old_gain;
+      d->frame_rate_hz = old_rate;
+    }
+    return s;
+  }
+  return Status::NotFound(description() + ": no camera " + std::to_string(change.camera_id.value));
 }
 
 std::vector<CapturedFrame> AravisSource::Capture(int64_t sequence) {
@@ -240,7 +288,7 @@ std::vector<CapturedFrame> AravisSource::Capture(int64_t sequence) {
     if (f.status.ok()) {
       d.failures = 0;
       f.time_s = (f.timestamp_ns - start_ns_) * 1e-9;
-      f.exposure_us = options_.exposure_us;
+      f.exposure_us = d.exposure_read_us;
     } else if (++d.failures >= options_.reopen_after_failures) {
       d.last_error = f.status.message();
       d.Close();

@@ -62,6 +62,9 @@ class AravisSource : public FrameSource {
   int64_t num_frames() const override { return -1; }  // live
   std::vector<CapturedFrame> Capture(int64_t sequence) override;
   std::string description() const override;
+  // Exposure (auto exposure off), gain, frame rate, on the open camera and kept for
+  // reopening; errors name the camera and the setting.
+  Status ApplySettings(const CameraSettingsChange& change) override;
 
   struct Device;  // one open camera (aravis_source.cc)
 

@@ -58,6 +58,29 @@ TEST(Aravis, FakeCameraOneFramePerSoftwareTrigger) {
   }
 }
 
+// Settings change between captures; the frames report the exposure the camera then has.
+TEST(Aravis, SettingsApplyBetweenCaptures) {
+  AravisSourceOptions o;
+  o.enable_fake_interface = true;
+  o.cameras = {{"Fake_1", CameraId(7)}};
+  o.exposure_us = 2000;
+  auto src = AravisSource::Open(o);
+  ASSERT_TRUE(src.ok()) << src.status().message();
+  std::vector<CapturedFrame> f = (*src)->Capture(0);
+  ASSERT_TRUE(f[0].status.ok()) << f[0].status.message();
+  EXPECT_NEAR(f[0].exposure_us, 2000, 1);
+  CameraSettingsChange c;
+  c.camera_id = CameraId(7);
+  c.exposure_us = 5000;
+  c.gain_db = 2.0;
+  ASSERT_TRUE((*src)->ApplySettings(c).ok());
+  f = (*src)->Capture(1);
+  ASSERT_TRUE(f[0].status.ok()) << f[0].status.message();
+  EXPECT_NEAR(f[0].exposure_us, 5000, 1);
+  c.camera_id = CameraId(8);
+  EXPECT_EQ((*src)->ApplySettings(c).code(), StatusCode::kNotFound);
+}
+
 TEST(Aravis, BadOptionsAndUnknownDevicesAreNamed) {
   AravisSourceOptions o;
   EXPECT_EQ(AravisSource::Open(o).status().code(), StatusCode::kInvalidArgument);

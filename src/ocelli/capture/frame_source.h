@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,15 @@ struct CapturedFrame {
   Status status;             // not ok: this camera has no frame for this trigger
 };
 
+// A change of one camera's acquisition settings (a control app's request); an absent
+// value leaves that setting as it is.
+struct CameraSettingsChange {
+  CameraId camera_id;
+  std::optional<double> exposure_us;
+  std::optional<double> gain_db;
+  std::optional<double> frame_rate_hz;
+};
+
 class FrameSource {
  public:
   virtual ~FrameSource() = default;
@@ -35,6 +45,12 @@ class FrameSource {
   // camera; a camera that failed carries a non-ok status (the run goes on without it).
   virtual std::vector<CapturedFrame> Capture(int64_t sequence) = 0;
   virtual std::string description() const = 0;
+  // Applies settings between captures (called from the capturing thread). Sources
+  // without settings (files, the simulator) refuse, naming themselves.
+  virtual Status ApplySettings(const CameraSettingsChange& change) {
+    return Status::InvalidArgument(description() + ": camera " + std::to_string(change.camera_id.value) +
+                                   " has no acquisition settings to change");
+  }
 };
 
 }  // namespace ocelli

@@ -58,6 +58,29 @@ class SyntheticCameras : public NodeCameras {
   std::vector<CameraInfo> cameras_;
 };
 
+// SyntheticCameras that record what CONTROL asked of them, refusing one key.
+class ControlledCameras : public SyntheticCameras {
+ public:
+  using SyntheticCameras::SyntheticCameras;
+  std::vector<std::string> ApplyControl(const std::map<std::string, std::string>& parameters,
+                                        const std::vector<CameraSettings>& settings) override {
+    std::lock_guard<std::mutex> lock(mutex);
+    std::vector<std::string> refused;
+    for (const auto& [k, v] : parameters) {
+      if (k == "bogus") {
+        refused.push_back("parameter bogus: unknown");
+      } else {
+        applied[k] = v;
+      }
+    }
+    for (const auto& c : settings) exposures.push_back(c.exposure_us);
+    return refused;
+  }
+  std::mutex mutex;
+  std::map<std::string, std::string> applied;
+  std::vector<double> exposures;
+};
+
 struct Collected {
   std::mutex mutex;
   std::map<int64_t, AssembledSet> sets;
@@ -138,6 +161,42 @@ TEST(Cluster, TwoNodesDeliverBitIdenticalFrameSets) {
   EXPECT_EQ(st.process_drops, 0u);
   EXPECT_EQ(st.assembler.complete, 60u);
   EXPECT_GE(a.counters().sent, 120u);
+}
+
+// The main's CONTROL (parameters, camera settings) reaches the node's cameras, applied
+// on the node's worker between frames; what the cameras refuse is in the node's
+// counters.
+TEST(Cluster, ControlReachesTheNodesCameras) {
+  const int port = FreePort();
+  MainOptions mo = InsecureMain(port, 400);
+  mo.rate_hz = 100;
+  mo.wait_for_cameras = {CameraId(0)};
+  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
+            [](const AssembledSet&, const std::vector<Marker3d>&) {});
+  ASSERT_TRUE(main.Start().ok());
+  auto cams = std::make_unique<ControlledCameras>(std::vector<int64_t>{0});
+  ControlledCameras* seen = cams.get();
+  Node node(InsecureNode(port, 1), std::move(cams));
+  ASSERT_TRUE(node.Start().ok());
+  ASSERT_TRUE(WaitFor([&] { return node.counters().frames > 5; }, 10));
+  ControlMsg c;
+  c.parameters = {{"camera_stage.min_radius_px", "4"}, {"bogus", "1"}};
+  CameraSettings s;
+  s.camera_id = CameraId(0);
+  s.exposure_us = 1500;
+  c.camera_settings = {s};
+  main.SendControl(NodeId(1), c);
+  ASSERT_TRUE(WaitFor([&] { return node.counters().controls_applied == 1; }, 10));
+  {
+    std::lock_guard<std::mutex> lock(seen->mutex);
+    EXPECT_EQ(seen->applied.at("camera_stage.min_radius_px"), "4");
+    EXPECT_EQ(seen->applied.count("bogus"), 0u);
+    ASSERT_EQ(seen->exposures.size(), 1u);
+    EXPECT_EQ(seen->exposures[0], 1500);
+  }
+  EXPECT_EQ(node.counters().last_control_refusal, "parameter bogus: unknown");
+  node.Stop();
+  main.Stop();
 }
 
 TEST(Cluster, PlaintextOffLoopbackIsRefused) {

@@ -87,6 +87,51 @@ TEST(NodeConfig, AravisNodeOpensItsCameras) {
   EXPECT_EQ(out.observations[0].observations.camera_id, CameraId(1));
 }
 
+// A main's CONTROL parameters reach the detection of every camera between frames, and
+// what is refused is said. Truth: the scenario's spheres image at about 10 px radius, so
+// a minimum radius of 30 px leaves none and 2 px all three.
+TEST(NodeConfig, ControlParametersApplyBetweenFramesAndRefusalsAreNamed) {
+  const fs::path dir = fs::temp_directory_path() / "ocelli_node_config_control";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto scenario = LoadScenario("builtin:paper-circle-xy-3");
+  ASSERT_TRUE(scenario.ok());
+  ASSERT_TRUE(WriteSimulation(*scenario, (dir / "frames").string(), 4, 5).ok());
+  auto cfg = ReadNodeConfig(WriteConfig(dir, "n.yaml", "source: dir:frames\ncameras: [0, 1]\n").string());
+  ASSERT_TRUE(cfg.ok()) << cfg.status().message();
+  auto cams = MakeNodeCameras(*cfg, nullptr);
+  ASSERT_TRUE(cams.ok()) << cams.status().message();
+  auto count = [&](int64_t k) {
+    size_t n = 0;
+    for (const auto& m : (*cams)->Process(k, k / 30.0, false).observations) n += m.observations.observations.size();
+    return n;
+  };
+  EXPECT_EQ(count(0), 6u);
+  std::vector<std::string> refused =
+      (*cams)->ApplyControl({{"camera_stage.min_radius_px", "30"}, {"camera_stage.max_radius_px", "60"}}, {});
+  EXPECT_TRUE(refused.empty()) << refused.front();
+  EXPECT_EQ(count(1), 0u);
+  // A bad value, an unknown key, an impossible range: named, and the rest is kept.
+  refused = (*cams)->ApplyControl({{"camera_stage.min_radius_px", "ten"}, {"camera_stage.colour", "red"}}, {});
+  ASSERT_EQ(refused.size(), 2u);
+  EXPECT_NE(refused[0].find("camera_stage.colour"), std::string::npos) << refused[0];
+  EXPECT_NE(refused[1].find("'ten' is not a number"), std::string::npos) << refused[1];
+  refused = (*cams)->ApplyControl({{"camera_stage.min_radius_px", "70"}}, {});
+  ASSERT_EQ(refused.size(), 1u);
+  EXPECT_NE(refused[0].find("previous ones kept"), std::string::npos) << refused[0];
+  EXPECT_EQ(count(2), 0u);  // still 30..60
+  refused = (*cams)->ApplyControl({{"camera_stage.min_radius_px", "2"}, {"camera_stage.detector", "hough"}}, {});
+  EXPECT_TRUE(refused.empty()) << refused.front();
+  EXPECT_EQ(count(3), 6u);
+  // Recorded frames have no exposure to change.
+  CameraSettings exposure;
+  exposure.camera_id = CameraId(0);
+  exposure.exposure_us = 500;
+  refused = (*cams)->ApplyControl({}, {exposure});
+  ASSERT_EQ(refused.size(), 1u);
+  EXPECT_NE(refused[0].find("camera 0 has no acquisition settings"), std::string::npos) << refused[0];
+}
+
 TEST(NodeConfig, SourceErrorsNameFileAndKey) {
   const fs::path dir = fs::temp_directory_path() / "ocelli_node_config_bad";
   fs::remove_all(dir);

@@ -98,7 +98,7 @@ std::string CheckBody(const ControlMsg& m) {
   }
   if (m.camera_settings.size() > kMaxCamerasPerNode) return "control: too many camera settings";
   for (const CameraSettings& c : m.camera_settings) {
-    if (!Finite(c.exposure_us) || !Finite(c.gain_db) || !Finite(c.frame_rate_hz) ||
+    if (!Finite(c.exposure_us) || (c.gain_db && !Finite(*c.gain_db)) || !Finite(c.frame_rate_hz) ||
         c.exposure_us < 0 || c.frame_rate_hz < 0) {
       return Cat("control: camera ", c.camera_id.value, ": bad settings");
     }
@@ -184,7 +184,7 @@ void ToWire(const ControlMsg& m, wire::Envelope* e) {
     wire::CameraSettings* s = w->add_camera_settings();
     s->set_camera_id(c.camera_id.value);
     s->set_exposure_us(c.exposure_us);
-    s->set_gain_db(c.gain_db);
+    if (c.gain_db) s->set_gain_db(*c.gain_db);
     s->set_frame_rate_hz(c.frame_rate_hz);
   }
   w->set_start_wall_ns(m.start_wall_ns);
@@ -266,8 +266,12 @@ MessageBody FromWire(const wire::Envelope& e) {
       m.command = static_cast<ControlMsg::Command>(w.command());
       for (const auto& [k, v] : w.parameters()) m.parameters[k] = v;
       for (const wire::CameraSettings& s : w.camera_settings()) {
-        m.camera_settings.push_back(
-            {CameraId(s.camera_id()), s.exposure_us(), s.gain_db(), s.frame_rate_hz()});
+        CameraSettings c;
+        c.camera_id = CameraId(s.camera_id());
+        c.exposure_us = s.exposure_us();
+        if (s.has_gain_db()) c.gain_db = s.gain_db();
+        c.frame_rate_hz = s.frame_rate_hz();
+        m.camera_settings.push_back(c);
       }
       m.start_wall_ns = w.start_wall_ns();
       m.period_ns = w.period_ns();

@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <variant>
@@ -79,10 +80,12 @@ struct TriggerMsg {
   bool fire = false;  // only the primary camera's node fires; the others follow
 };
 
+// A main's request to change a camera's acquisition (applied by sources that have
+// settings: live cameras). 0 exposure / frame rate and no gain leave that setting.
 struct CameraSettings {
   CameraId camera_id;
   double exposure_us = 0;
-  double gain_db = 0;
+  std::optional<double> gain_db;
   double frame_rate_hz = 0;
 };
 

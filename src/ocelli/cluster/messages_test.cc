@@ -69,7 +69,7 @@ TEST(Messages, EveryTypeRoundTrips) {
   ControlMsg ctl;
   ctl.command = ControlMsg::Command::kStart;
   ctl.parameters = {{"detector", "hough"}, {"min_cameras", "3"}};
-  ctl.camera_settings = {{CameraId(1), 500, 3, 60}};
+  ctl.camera_settings = {{CameraId(1), 500, 3.0, 60}, {CameraId(2), 800, std::nullopt, 0}};
   ctl.start_wall_ns = 5;
   ctl.period_ns = 33'333'333;
   StatusMsg st{29.5, 3, 1, 2, {{CameraId(0), 29.5, 100, 1, 0, 99}}};
@@ -87,6 +87,8 @@ TEST(Messages, EveryTypeRoundTrips) {
   const auto& c = std::get<ControlMsg>(ctl_out->body);
   EXPECT_EQ(c.parameters.at("detector"), "hough");
   EXPECT_EQ(c.camera_settings.at(0).frame_rate_hz, 60);
+  EXPECT_EQ(c.camera_settings.at(0).gain_db, 3.0);
+  EXPECT_FALSE(c.camera_settings.at(1).gain_db.has_value());  // absent stays absent
   Result<Message> th_out = Decode(Encode(Wrap(th)), "x");
   EXPECT_EQ(std::get<ThumbnailMsg>(th_out->body).data, th.data);
 }

@@ -231,11 +231,32 @@ void Node::HandleMessage(const Message& message) {
       case ControlMsg::Command::kNone:
         break;
     }
-    for (const auto& [k, v] : c->parameters) {
-      spdlog::info("node {}: parameter {} = {}", options_.node_id.value, k, v);
+    if (!c->parameters.empty() || !c->camera_settings.empty()) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      pending_controls_.push_back(*c);
     }
   }
   // Heartbeats only prove the main is alive (last_heard); other types are not for nodes.
+}
+
+void Node::ApplyPendingControls() {
+  std::vector<ControlMsg> controls;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    controls.swap(pending_controls_);
+  }
+  for (const ControlMsg& c : controls) {
+    for (const auto& [k, v] : c.parameters) spdlog::info("node {}: parameter {} = {}", options_.node_id.value, k, v);
+    const std::vector<std::string> refused = cameras_->ApplyControl(c.parameters, c.camera_settings);
+    std::string joined;
+    for (const std::string& r : refused) {
+      spdlog::warn("node {}: control refused: {}", options_.node_id.value, r);
+      joined += (joined.empty() ? "" : "; ") + r;
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++counters_.controls_applied;
+    counters_.last_control_refusal = joined;
+  }
 }
 
 void Node::WorkerLoop() {
@@ -268,6 +289,7 @@ void Node::WorkerLoop() {
     const int64_t now = MonotonicNs();
     const bool want_images = options_.thumbnail_interval_ms > 0 &&
                              now - last_thumbnail_ns_ >= options_.thumbnail_interval_ms * kMs;
+    ApplyPendingControls();
     NodeCameras::Output out = cameras_->Process(trigger.sequence, trigger.time_s, want_images);
     {
       std::lock_guard<std::mutex> lock(mutex_);

@@ -10,6 +10,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -41,6 +42,16 @@ class NodeCameras {
   // Frames this source can give (-1: unbounded). Triggers beyond it are ignored.
   virtual int64_t num_frames() const = 0;
   virtual Output Process(int64_t sequence, double time_s, bool want_images) = 0;
+  // A main's CONTROL parameters and camera settings, applied between two Process calls
+  // (on the same thread). Returns one line per parameter or setting that was refused
+  // (unknown key, bad value, a source without settings); the rest is applied.
+  virtual std::vector<std::string> ApplyControl(const std::map<std::string, std::string>& parameters,
+                                                const std::vector<CameraSettings>& settings) {
+    std::vector<std::string> refused;
+    for (const auto& [k, v] : parameters) refused.push_back("parameter " + k + ": not supported by these cameras");
+    for (const auto& c : settings) refused.push_back("camera " + std::to_string(c.camera_id.value) + ": no settings");
+    return refused;
+  }
 };
 
 struct NodeOptions {
@@ -79,6 +90,8 @@ struct NodeCounters {
   uint64_t registrations = 0;      // accepted registrations (1 + reconnects to a new main)
   bool registered = false;
   std::string last_refusal;        // the main's reason, if it refused us
+  uint64_t controls_applied = 0;   // CONTROL messages with parameters or settings applied
+  std::string last_control_refusal;  // what the cameras refused of the last one, if any
 };
 
 class Node {
@@ -96,6 +109,7 @@ class Node {
  private:
   void IoLoop();
   void WorkerLoop();
+  void ApplyPendingControls();  // worker thread, between frames
   void HandleMessage(const Message& message);
   void SendMessage(MessageBody body);  // from the I/O thread only
   std::string EncodeFromWorker(MessageBody body);
@@ -114,6 +128,9 @@ class Node {
   std::atomic<int64_t> last_thumbnail_ns_{0};
   mutable std::mutex mutex_;
   NodeCounters counters_;
+  // CONTROL parameters and camera settings wait here (I/O thread) for the worker, which
+  // applies them between frames (under mutex_).
+  std::vector<ControlMsg> pending_controls_;
   // Free-running mode (Control START with a period): the worker times its own frames.
   std::atomic<int64_t> free_start_wall_ns_{0};
   std::atomic<int64_t> free_period_ns_{0};

@@ -1,8 +1,10 @@
 #include "ocelli/cluster/pipeline_roles.h"
 
 #include <algorithm>
-#include <cstring>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <stdexcept>
 
 #include "ocelli/util/check.h"
 
@@ -18,6 +20,64 @@ PipelineNodeCameras::PipelineNodeCameras(std::unique_ptr<FrameSource> source, co
     info_.push_back({id, cam->width, cam->height});
     stages_.emplace_back(*cam, options);
   }
+}
+
+std::vector<std::string> PipelineNodeCameras::ApplyControl(
+    const std::map<std::string, std::string>& parameters, const std::vector<CameraSettings>& settings) {
+  std::vector<std::string> refused;
+  if (!parameters.empty() && !stages_.empty()) {
+    CameraStageOptions next = stages_.front().options();
+    for (const auto& [key, value] : parameters) {
+      auto number = [&](double* out) {
+        try {
+          size_t used = 0;
+          const double v = std::stod(value, &used);
+          if (used != value.size() || !std::isfinite(v)) throw std::invalid_argument(value);
+          *out = v;
+        } catch (const std::exception&) {
+          refused.push_back("parameter " + key + ": '" + value + "' is not a number");
+        }
+      };
+      if (key == "camera_stage.detector") {
+        next.detector = value;
+      } else if (key == "camera_stage.min_radius_px") {
+        number(&next.min_radius_px);
+      } else if (key == "camera_stage.max_radius_px") {
+        number(&next.max_radius_px);
+      } else if (key == "camera_stage.sphere_radius_mm") {
+        number(&next.sphere_radius_mm);
+      } else if (key == "camera_stage.threshold") {
+        if (!ThresholdModeFromName(value, &next.blob.threshold_mode)) {
+          refused.push_back("parameter " + key + ": '" + value + "' is none of auto, adaptive, fixed");
+        }
+      } else if (key == "camera_stage.fixed_threshold") {
+        double t = next.blob.fixed_threshold;
+        number(&t);
+        next.blob.fixed_threshold = static_cast<int>(std::lround(t));
+      } else {
+        refused.push_back("parameter " + key + ": unknown (camera_stage.detector, min_radius_px, "
+                          "max_radius_px, sphere_radius_mm, threshold, fixed_threshold)");
+      }
+    }
+    // All cameras or none: a value refused by one stage is refused by all.
+    const CameraStageOptions before = stages_.front().options();
+    for (size_t i = 0; i < stages_.size(); ++i) {
+      if (std::string e = stages_[i].SetDetection(next); !e.empty()) {
+        refused.push_back("parameters refused, the previous ones kept: " + e);
+        for (size_t j = 0; j < i; ++j) stages_[j].SetDetection(before);
+        break;
+      }
+    }
+  }
+  for (const CameraSettings& c : settings) {
+    CameraSettingsChange change;
+    change.camera_id = c.camera_id;
+    if (c.exposure_us > 0) change.exposure_us = c.exposure_us;
+    if (c.gain_db) change.gain_db = *c.gain_db;
+    if (c.frame_rate_hz > 0) change.frame_rate_hz = c.frame_rate_hz;
+    if (Status s = source_->ApplySettings(change); !s.ok()) refused.push_back(s.message());
+  }
+  return refused;
 }
 
 NodeCameras::Output PipelineNodeCameras::Process(int64_t sequence, double, bool want_images) {

@@ -25,6 +25,12 @@ class PipelineNodeCameras : public NodeCameras {
   std::vector<CameraInfo> cameras() const override { return info_; }
   int64_t num_frames() const override { return source_->num_frames(); }
   Output Process(int64_t sequence, double time_s, bool want_images) override;
+  // Parameters: camera_stage.detector (fast | hough), camera_stage.min_radius_px,
+  // camera_stage.max_radius_px, camera_stage.sphere_radius_mm, camera_stage.threshold
+  // (auto | adaptive | fixed), camera_stage.fixed_threshold (grey level), for every
+  // camera of the node; the 2-D tracks go on. Camera settings go to the source.
+  std::vector<std::string> ApplyControl(const std::map<std::string, std::string>& parameters,
+                                        const std::vector<CameraSettings>& settings) override;
 
  private:
   std::unique_ptr<FrameSource> source_;

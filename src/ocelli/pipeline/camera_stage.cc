@@ -30,6 +30,10 @@ struct CameraStage::Impl {
 
   Impl(const Camera& cam, const CameraStageOptions& opts)
       : camera(cam), options(opts), tracker(opts.tracker) {
+    MakeDetector(opts);
+  }
+
+  void MakeDetector(const CameraStageOptions& opts) {
     DetectMethod method = DetectMethod::kFast;
     DetectMethodFromName(opts.detector, &method);
     BlobDetectorOptions blob = opts.blob;
@@ -87,5 +91,20 @@ CameraObservations CameraStage::ProcessDetections(const std::vector<Detection>& 
 }
 
 const Camera& CameraStage::camera() const { return impl_->camera; }
+
+const CameraStageOptions& CameraStage::options() const { return impl_->options; }
+
+std::string CameraStage::SetDetection(const CameraStageOptions& options) {
+  CameraStageOptions next = options;
+  next.tracker = impl_->options.tracker;
+  if (std::string e = next.Validate(); !e.empty()) return e;
+  try {
+    impl_->MakeDetector(next);  // the old detector stays if the new options are refused
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  impl_->options = next;
+  return "";
+}
 
 }  // namespace ocelli

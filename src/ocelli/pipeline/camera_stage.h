@@ -50,6 +50,11 @@ class CameraStage {
                                        int64_t sequence, double time_s, int64_t timestamp_ns);
 
   const Camera& camera() const;
+  const CameraStageOptions& options() const;
+  // New detector, radius range and sphere radius between frames (a control app's
+  // parameters); the 2-D tracks go on. `options.tracker` is not changed.
+  // Empty string if applied, else why not (the stage keeps its options).
+  std::string SetDetection(const CameraStageOptions& options);
 
  private:
   struct Impl;
