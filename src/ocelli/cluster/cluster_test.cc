@@ -199,6 +199,52 @@ TEST(Cluster, ControlReachesTheNodesCameras) {
   main.Stop();
 }
 
+// Free-running: no per-frame trigger; the main's START gives every node the same start
+// time and period, each node times frame k on its own clock, the main assembles by k.
+// Truth: a node's frame k is Synthetic(camera, k), so a node a frame off from another
+// would put mismatching observations in one set.
+TEST(Cluster, FreeRunningNodesAgreeOnTheFrameIndex) {
+  const int port = FreePort();
+  Collected got;
+  MainOptions mo = InsecureMain(port, 0);
+  mo.trigger_mode = TriggerMode::kFreeRunning;
+  mo.rate_hz = 100;
+  mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2)};
+  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
+            [&](const AssembledSet& s, const std::vector<Marker3d>&) {
+              std::lock_guard<std::mutex> lock(got.mutex);
+              got.sets[s.frame_set.sequence] = s;
+            });
+  ASSERT_TRUE(main.Start().ok());
+  Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0, 1}));
+  Node b(InsecureNode(port, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{2}));
+  ASSERT_TRUE(a.Start().ok());
+  ASSERT_TRUE(b.Start().ok());
+  ASSERT_TRUE(WaitFor([&] {
+    std::lock_guard<std::mutex> lock(got.mutex);
+    return got.sets.size() >= 100;
+  }, 20)) << ToJson(main.status()).dump(2);
+  a.Stop();
+  b.Stop();
+  main.Stop();
+  std::lock_guard<std::mutex> lock(got.mutex);
+  int complete = 0;
+  int64_t first = got.sets.begin()->first, last = got.sets.rbegin()->first;
+  for (const auto& [seq, set] : got.sets) {
+    complete += set.complete ? 1 : 0;
+    for (const CameraObservations& have : set.frame_set.cameras) {
+      const CameraObservations want = Synthetic(have.camera_id, seq);
+      ASSERT_EQ(have.observations.size(), want.observations.size());
+      for (size_t i = 0; i < want.observations.size(); ++i) {
+        EXPECT_EQ(have.observations[i].uv_px, want.observations[i].uv_px) << "set " << seq;
+      }
+    }
+  }
+  // Consecutive indices, nearly all complete (a set at the very end may be cut short).
+  EXPECT_EQ(last - first + 1, static_cast<int64_t>(got.sets.size()));
+  EXPECT_GE(complete, static_cast<int>(got.sets.size()) - 2);
+}
+
 TEST(Cluster, PlaintextOffLoopbackIsRefused) {
   MainOptions mo = InsecureMain(7999, 1);
   mo.bind_endpoints = {"tcp://0.0.0.0:7999"};
