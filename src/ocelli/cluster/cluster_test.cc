@@ -195,6 +195,14 @@ TEST(Cluster, ControlReachesTheNodesCameras) {
     EXPECT_EQ(seen->exposures[0], 1500);
   }
   EXPECT_EQ(node.counters().last_control_refusal, "parameter bogus: unknown");
+  // ... and the main hears it in the node's next status.
+  EXPECT_TRUE(WaitFor([&] {
+    const nlohmann::json j = ToJson(main.status());
+    for (const auto& n : j["nodes"]) {
+      if (n["reported"]["control_refusal"] == "parameter bogus: unknown") return true;
+    }
+    return false;
+  }, 10)) << ToJson(main.status()).dump(2);
   node.Stop();
   main.Stop();
 }

@@ -561,7 +561,9 @@ nlohmann::json ToJson(const MainStatus& s) {
     nj["reported"] = {{"fps", n.last_status.fps},
                       {"drops", n.last_status.drops},
                       {"send_queue_depth", n.last_status.send_queue_depth},
-                      {"trigger_queue_depth", n.last_status.trigger_queue_depth}};
+                      {"trigger_queue_depth", n.last_status.trigger_queue_depth},
+                      {"controls_applied", n.last_status.controls_applied},
+                      {"control_refusal", n.last_status.control_refusal}};
     nj["offline_periods"] = nlohmann::json::array();
     for (const OfflinePeriod& p : n.offline_periods) {
       nj["offline_periods"].push_back({{"from_wall_ns", p.from_wall_ns},

@@ -110,6 +110,7 @@ std::string CheckBody(const ControlMsg& m) {
 std::string CheckBody(const StatusMsg& m) {
   if (!Finite(m.fps) || m.fps < 0) return "status: bad fps";
   if (m.cameras.size() > kMaxCamerasPerNode) return "status: too many cameras";
+  if (m.control_refusal.size() > 4096) return "status: control refusal longer than 4096 bytes";
   for (const CameraStatusMsg& c : m.cameras) {
     if (!Finite(c.fps) || c.fps < 0) return Cat("status: camera ", c.camera_id.value, ": bad fps");
   }
@@ -196,6 +197,8 @@ void ToWire(const StatusMsg& m, wire::Envelope* e) {
   w->set_drops(m.drops);
   w->set_send_queue_depth(m.send_queue_depth);
   w->set_trigger_queue_depth(m.trigger_queue_depth);
+  w->set_controls_applied(m.controls_applied);
+  w->set_control_refusal(m.control_refusal);
   for (const CameraStatusMsg& c : m.cameras) {
     wire::CameraStatus* s = w->add_cameras();
     s->set_camera_id(c.camera_id.value);
@@ -284,6 +287,8 @@ MessageBody FromWire(const wire::Envelope& e) {
       m.drops = w.drops();
       m.send_queue_depth = w.send_queue_depth();
       m.trigger_queue_depth = w.trigger_queue_depth();
+      m.controls_applied = w.controls_applied();
+      m.control_refusal = w.control_refusal();
       for (const wire::CameraStatus& c : w.cameras()) {
         m.cameras.push_back({CameraId(c.camera_id()), c.fps(), c.frames(), c.drops(),
                              c.queue_depth(), c.last_sequence()});

@@ -113,6 +113,8 @@ struct StatusMsg {
   uint32_t send_queue_depth = 0;
   uint32_t trigger_queue_depth = 0;
   std::vector<CameraStatusMsg> cameras;
+  uint64_t controls_applied = 0;
+  std::string control_refusal;  // of the last CONTROL, empty if all was applied
 };
 
 struct ThumbnailMsg {

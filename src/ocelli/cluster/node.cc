@@ -127,6 +127,8 @@ void Node::IoLoop() {
         st.fps = dt > 0 ? (counters_.frames - last_status_frames) / dt : 0;
         last_status_frames = counters_.frames;
         st.drops = counters_.send_drops + outgoing_.drops() + triggers_.drops();
+        st.controls_applied = counters_.controls_applied;
+        st.control_refusal = counters_.last_control_refusal.substr(0, 4096);
       }
       last_status_ns = now;
       st.send_queue_depth = static_cast<uint32_t>(outgoing_.size());
