@@ -76,6 +76,20 @@ Result<RigCalibrationResult> CalibrateRig(const std::vector<RigCameraInput>& cam
     }
   }
 
+  // Each camera's board views as correspondences (frame order), for Zhang and for the
+  // final residuals.
+  std::vector<std::vector<ViewCorrespondences>> views_of(nc);
+  for (int c = 0; c < nc; ++c) {
+    for (const auto& [frame, o] : by_camera[c]) {
+      ViewCorrespondences v;
+      v.view = frame;
+      v.name = o->name;
+      v.points = corners_in_board;
+      v.pixels = o->corners;
+      views_of[c].push_back(std::move(v));
+    }
+  }
+
   // 1. Zhang per camera.
   ZhangOptions zopts;
   zopts.model = options.model == CameraModelId::kZhangInverse ? CameraModelId::kZhangInverse
@@ -92,17 +106,7 @@ Result<RigCalibrationResult> CalibrateRig(const std::vector<RigCameraInput>& cam
                                 std::to_string(by_camera[c].size()) + " images, need >= " +
                                 std::to_string(options.min_views_per_camera));
     }
-    std::vector<ViewCorrespondences> views;
-    std::vector<int> frames;
-    for (const auto& [frame, o] : by_camera[c]) {
-      ViewCorrespondences v;
-      v.view = frame;
-      v.name = o->name;
-      v.points = corners_in_board;
-      v.pixels = o->corners;
-      views.push_back(std::move(v));
-      frames.push_back(frame);
-    }
+    const std::vector<ViewCorrespondences>& views = views_of[c];
     Result<CalibrationResult> z = CalibrateZhang(views, cameras[c].width, cameras[c].height, zopts);
     if (!z.ok()) return Status::Degenerate(cam_name + ": " + z.status().message());
     const std::vector<double>& p = z->camera.params;
@@ -111,7 +115,7 @@ Result<RigCalibrationResult> CalibrateRig(const std::vector<RigCameraInput>& cam
     } else {
       intrinsics[c] = p;
     }
-    for (size_t i = 0; i < frames.size(); ++i) cam_from_board[c][frames[i]] = z->cam_from_board[i];
+    for (size_t i = 0; i < views.size(); ++i) cam_from_board[c][views[i].view] = z->cam_from_board[i];
     result.initial_rms_px.push_back(z->rms_px);
   }
 
@@ -226,16 +230,10 @@ Result<RigCalibrationResult> CalibrateRig(const std::vector<RigCameraInput>& cam
     if (std::string e = cam.Validate(); !e.empty()) {
       return Status::Degenerate("camera " + std::to_string(cameras[c].id.value) + ": " + e);
     }
-    std::vector<ViewCorrespondences> views;
+    const std::vector<ViewCorrespondences>& views = views_of[c];
     std::vector<Rigid3d> poses;
-    for (const auto& [frame, o] : by_camera[c]) {
-      ViewCorrespondences v;
-      v.view = frame;
-      v.name = o->name;
-      v.points = corners_in_board;
-      v.pixels = o->corners;
-      views.push_back(std::move(v));
-      poses.push_back(cam.cam_from_world * result.world_from_board.at(frame));
+    for (const ViewCorrespondences& v : views) {
+      poses.push_back(cam.cam_from_world * result.world_from_board.at(v.view));
     }
     std::vector<ViewResidual> res = ComputeViewResiduals(cam, poses, views);
     const double rms = OverallRms(res);

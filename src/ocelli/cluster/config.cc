@@ -7,9 +7,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include "ocelli/camera/rig.h"
-#include "ocelli/capture/dir_source.h"
+#include "ocelli/capture/recorded_source.h"
 #include "ocelli/capture/sim_source.h"
-#include "ocelli/capture/video_source.h"
 #include "ocelli/cluster/pipeline_roles.h"
 #include "ocelli/util/string_util.h"
 
@@ -291,8 +290,14 @@ namespace {
 // its file, the camera stage from the config.
 Result<std::unique_ptr<NodeCameras>> MakeRecordedOrLiveCameras(const NodeConfig& config,
                                                                std::string* calibration_hash) {
-  const bool video = StartsWith(config.source, "video:"), dir = StartsWith(config.source, "dir:");
-  const std::string folder = video ? config.source.substr(6) : dir ? config.source.substr(4) : "";
+  std::unique_ptr<FrameSource> source;
+  std::string folder;
+  if (IsRecordedSourceSpec(config.source)) {
+    auto recorded = OpenRecordedSource(config.source, 0, config.cameras);
+    if (!recorded.ok()) return recorded.status();
+    folder = recorded->folder;
+    source = std::move(recorded->source);
+  }
   const std::string rig_path =
       !config.rig_path.empty() ? config.rig_path : (fs::path(folder) / "rig.yaml").string();
   Result<Rig> rig = ReadRig(rig_path);
@@ -306,20 +311,7 @@ Result<std::unique_ptr<NodeCameras>> MakeRecordedOrLiveCameras(const NodeConfig&
   CameraStageOptions stage = config.camera_stage;
   if (config.sphere_radius_mm >= 0) stage.sphere_radius_mm = config.sphere_radius_mm;
   if (std::string e = stage.Validate(); !e.empty()) return Status::InvalidArgument(e);
-  std::unique_ptr<FrameSource> source;
-  if (video) {
-    VideoSourceOptions o;
-    o.cameras = config.cameras;
-    auto v = VideoSource::Open(folder, o);
-    if (!v.ok()) return v.status();
-    source = std::move(*v);
-  } else if (dir) {
-    DirSourceOptions o;
-    o.cameras = config.cameras;
-    auto d = DirSource::Open(folder, o);
-    if (!d.ok()) return d.status();
-    source = std::move(*d);
-  } else {
+  if (!source) {  // live cameras, opened once the rig and the stage are known to be good
     auto a = AravisSource::Open(config.aravis);
     if (!a.ok()) return a.status();
     source = std::move(*a);

@@ -181,7 +181,6 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
   // error is then a fourteenth of the noise, and the histogram updates, not the row
   // reads, were the larger cost at 4 times as many).
   const int sample_every = std::max(1, (4 * step + row_step / 2) / row_step);
-  std::fill(histogram_.begin(), histogram_.end(), 0);
   // Four interleaved histograms each: a run of equal background values would otherwise
   // chain every increment on the previous one's store.
   sample_histograms_.assign(8 * 256, 0);
@@ -210,7 +209,7 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
       }
     }
   }
-  diff_histogram_.assign(256, 0);
+  diff_histogram_.resize(256);  // every bin is set below
   for (int i = 0; i < 256; ++i) {
     histogram_[i] = hv[i] + hv[256 + i] + hv[512 + i] + hv[768 + i];
     diff_histogram_[i] = hd[i] + hd[256 + i] + hd[512 + i] + hd[768 + i];

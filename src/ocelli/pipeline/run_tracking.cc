@@ -5,8 +5,7 @@
 #include <map>
 #include <set>
 
-#include "ocelli/capture/dir_source.h"
-#include "ocelli/capture/video_source.h"
+#include "ocelli/capture/recorded_source.h"
 #include "ocelli/capture/sim_source.h"
 #include "ocelli/io/c3d.h"
 #include "ocelli/io/trc_writer.h"
@@ -150,11 +149,12 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       record(tracker, k, t, markers);
     }
     result.truth = ScenarioTruth(*shared, frames);
-  } else if (StartsWith(options.source, "dir:") || StartsWith(options.source, "video:")) {
+  } else if (IsRecordedSourceSpec(options.source)) {
     // Recorded frames: image folders (dir:) or one video per camera (video:), with the
     // rig in the folder unless --rig names it.
-    const bool video = StartsWith(options.source, "video:");
-    const std::string dir = options.source.substr(video ? 6 : 4);
+    auto recorded = OpenRecordedSource(options.source, options.fps);
+    if (!recorded.ok()) return recorded.status();
+    const std::string dir = recorded->folder;
     const std::string rig_path =
         options.rig_path.empty() ? (fs::path(dir) / "rig.yaml").string() : options.rig_path;
     auto rig = ReadRig(rig_path);
@@ -163,28 +163,14 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       tracker_options.camera.sphere_radius_mm = options.sphere_radius_mm;
     }
     if (std::string e = tracker_options.Validate(); !e.empty()) return Status::InvalidArgument(e);
-    Result<std::unique_ptr<FrameSource>> source = Status::NotFound(dir);
-    if (video) {
-      VideoSourceOptions vopts;
-      if (options.fps > 0) vopts.fps = options.fps;
-      auto v = VideoSource::Open(dir, vopts);
-      if (!v.ok()) return v.status();
-      fps = (*v)->fps();
-      source = std::unique_ptr<FrameSource>(std::move(*v));
-    } else {
-      DirSourceOptions dopts;
-      if (options.fps > 0) dopts.fps = options.fps;
-      fps = dopts.fps;
-      auto d = DirSource::Open(dir, dopts);
-      if (!d.ok()) return d.status();
-      source = std::unique_ptr<FrameSource>(std::move(*d));
-    }
-    int64_t frames = (*source)->num_frames();
+    fps = recorded->fps;
+    std::unique_ptr<FrameSource>& source = recorded->source;
+    int64_t frames = source->num_frames();
     if (options.max_frames >= 0) frames = std::min(frames, options.max_frames);
     Tracker tracker(*rig, tracker_options);
     int64_t bad_frames = 0;
     for (int64_t k = 0; k < frames; ++k) {
-      const std::vector<CapturedFrame> captured = (*source)->Capture(k);
+      const std::vector<CapturedFrame> captured = source->Capture(k);
       for (const CapturedFrame& f : captured) {
         if (!f.status.ok()) {
           ++bad_frames;
