@@ -27,8 +27,8 @@ if(OCELLI_BUILD_TESTS)
   enable_testing()
 endif()
 
-# Where tests find the shared datasets (../shared/datasets next to the checkout).
-set(OCELLI_DATASETS_DIR "${CMAKE_SOURCE_DIR}/../shared/datasets" CACHE PATH "shared datasets")
+# Published data the tests read: inside the repository only (tests/data/<dataset>/SOURCE.md).
+set(OCELLI_TEST_DATA_DIR "${CMAKE_SOURCE_DIR}/tests/data")
 set(OCELLI_SOURCE_DIR "${CMAKE_SOURCE_DIR}")
 
 include_directories(${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/src)

@@ -25,7 +25,7 @@ bench: build
 	$(BUILD_DIR)/bin/ocelli bench all --json
 
 format:
-	find src bench tests -name '*.h' -o -name '*.cc' | xargs clang-format -i
+	git ls-files '*.h' '*.cc' | xargs clang-format -i
 
 clean:
 	rm -rf $(BUILD_DIR)

@@ -27,8 +27,11 @@ function(ocelli_add_test)
   target_link_libraries(${target} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   target_compile_options(${target} PRIVATE ${OCELLI_WARNINGS})
   target_compile_definitions(${target} PRIVATE
-    OCELLI_DATASETS_DIR="${OCELLI_DATASETS_DIR}"
+    OCELLI_TEST_DATA_DIR="${OCELLI_TEST_DATA_DIR}"
     OCELLI_SOURCE_DIR="${OCELLI_SOURCE_DIR}")
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  add_test(NAME ${ARG_NAME} COMMAND ${target})
+  # Tests run in an empty folder of their own, not in the build or source tree: a test
+  # that found its data through the working directory would pass only by luck.
+  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-cwd)
+  add_test(NAME ${ARG_NAME} COMMAND ${target} WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/test-cwd)
 endfunction()

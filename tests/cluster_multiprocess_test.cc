@@ -3,6 +3,7 @@
 // Ground truth for equality: the single-process tracker (RunTracking, what `ocelli track`
 // runs) on the same scenario, seed and frames. The cluster runs the same stages on the
 // same images and sends doubles bit for bit, so its tracks.csv must match to 1e-9 mm.
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -11,10 +12,8 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
-#include <thread>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "ocelli/cluster/pipeline_roles.h"
 #include "ocelli/cluster/process.h"
@@ -71,7 +70,8 @@ class ClusterProcesses : public ::testing::Test {
   CurveKeyPair MakeKeys(const std::string& name, bool allow = false) {
     CurveKeyPair k = *GenerateCurveKeyPair();
     EXPECT_TRUE(WriteKeyPair((dir_ / "keys").string(), name, k).ok());
-    if (allow) fs::copy_file(dir_ / "keys" / (name + ".pub"), dir_ / "keys/allowed" / (name + ".pub"));
+    if (allow)
+      fs::copy_file(dir_ / "keys" / (name + ".pub"), dir_ / "keys/allowed" / (name + ".pub"));
     return k;
   }
 
@@ -80,15 +80,19 @@ class ClusterProcesses : public ::testing::Test {
                              const std::string& key) {
     std::string text = "node_id: " + std::to_string(id) + "\nmain: " + endpoint +
                        "\nsource: sim:" + kScenario + "\ncameras: [" + cameras + "]\n";
-    text += key.empty() ? "insecure: true\n" : "key: keys/" + key + ".key\nmain_public_key: keys/main.pub\n";
+    text += key.empty() ? "insecure: true\n"
+                        : "key: keys/" + key + ".key\nmain_public_key: keys/main.pub\n";
     const fs::path p = dir_ / ("node" + std::to_string(id) + "_" + key + ".yaml");
     WriteFile(p, text);
     return p.string();
   }
 
-  ChildProcess* StartNode(const std::string& config, const std::string& log, const std::vector<std::string>& prefix = {}) {
+  ChildProcess* StartNode(const std::string& config, const std::string& log,
+                          const std::vector<std::string>& prefix = {}) {
     std::vector<std::string> argv = prefix;
-    for (const std::string& a : {std::string(OCELLI_EXE), std::string("node"), std::string("--config"), config}) argv.push_back(a);
+    for (const std::string& a :
+         {std::string(OCELLI_EXE), std::string("node"), std::string("--config"), config})
+      argv.push_back(a);
     Result<ChildProcess> c = ChildProcess::Spawn(argv, (dir_ / log).string());
     EXPECT_TRUE(c.ok());
     children_.push_back(std::move(*c));
@@ -105,7 +109,8 @@ class ClusterProcesses : public ::testing::Test {
   }
 
   // Same rows, positions and residuals within 1e-9 (the CSV keeps 10 decimals).
-  static void ExpectSameTracks(const std::vector<TrackRow>& want, const std::vector<TrackRow>& got) {
+  static void ExpectSameTracks(const std::vector<TrackRow>& want,
+                               const std::vector<TrackRow>& got) {
     ASSERT_EQ(got.size(), want.size());
     ASSERT_GT(want.size(), static_cast<size_t>(kFrames));  // several markers tracked
     double worst = 0;
@@ -120,24 +125,27 @@ class ClusterProcesses : public ::testing::Test {
     EXPECT_LE(worst, 1e-9) << "largest coordinate difference " << worst << " mm";
   }
 
-  void RunMainChildAndCompare(const std::vector<std::string>& binds, const std::vector<std::pair<std::string, std::string>>& nodes,
+  void RunMainChildAndCompare(const std::vector<std::string>& binds,
+                              const std::vector<std::pair<std::string, std::string>>& nodes,
                               const std::vector<std::string>& prefix_main,
                               const std::vector<std::vector<std::string>>& prefix_nodes) {
     std::string binds_yaml = "[";
     for (size_t i = 0; i < binds.size(); ++i) binds_yaml += (i ? ", " : "") + binds[i];
     binds_yaml += "]";
-    WriteFile(dir_ / "main.yaml", "bind: " + binds_yaml + "\nscenario: " + kScenario +
-                                      "\nframes: " + std::to_string(kFrames) +
-                                      "\nout: out\nstatus_out: status.json\ndeadline_ms: 5000\n"
-                                      "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
-                                      "allowed_keys: keys/allowed\ntrigger: {rate_hz: 0, max_in_flight: 4}\n");
+    WriteFile(dir_ / "main.yaml",
+              "bind: " + binds_yaml + "\nscenario: " + kScenario +
+                  "\nframes: " + std::to_string(kFrames) +
+                  "\nout: out\nstatus_out: status.json\ndeadline_ms: 5000\n"
+                  "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
+                  "allowed_keys: keys/allowed\ntrigger: {rate_hz: 0, max_in_flight: 4}\n");
     std::vector<std::string> argv = prefix_main;
     for (const char* a : {OCELLI_EXE, "main", "--config"}) argv.push_back(a);
     argv.push_back((dir_ / "main.yaml").string());
     Result<ChildProcess> main = ChildProcess::Spawn(argv, (dir_ / "main.log").string());
     ASSERT_TRUE(main.ok());
     for (size_t i = 0; i < nodes.size(); ++i) {
-      StartNode(nodes[i].first, nodes[i].second, prefix_nodes.empty() ? std::vector<std::string>{} : prefix_nodes[i]);
+      StartNode(nodes[i].first, nodes[i].second,
+                prefix_nodes.empty() ? std::vector<std::string>{} : prefix_nodes[i]);
     }
     const std::vector<TrackRow> want = SingleProcessTracks();
     const int rc = main->Wait(120);
@@ -160,7 +168,10 @@ TEST_F(ClusterProcesses, TwoNodesGiveTheSingleProcessTracks) {
   const std::string ep = "tcp://127.0.0.1:" + std::to_string(FreePort());
   MakeKeys("n1", true);
   MakeKeys("n2", true);
-  RunMainChildAndCompare({ep}, {{NodeConfigFile(1, ep, "0, 2", "n1"), "n1.log"}, {NodeConfigFile(2, ep, "1, 3", "n2"), "n2.log"}}, {}, {});
+  RunMainChildAndCompare({ep},
+                         {{NodeConfigFile(1, ep, "0, 2", "n1"), "n1.log"},
+                          {NodeConfigFile(2, ep, "1, 3", "n2"), "n2.log"}},
+                         {}, {});
 }
 
 TEST_F(ClusterProcesses, FourNodesGiveTheSingleProcessTracks) {
@@ -188,8 +199,8 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBackWit
   mo.offline_after_ms = 400;
   mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2), CameraId(3)};
   std::mutex mutex;
-  std::map<int64_t, int> cameras_of;            // sequence -> cameras in the frame set
-  std::map<int64_t, int> markers_of;            // sequence -> reconstructed markers
+  std::map<int64_t, int> cameras_of;  // sequence -> cameras in the frame set
+  std::map<int64_t, int> markers_of;  // sequence -> reconstructed markers
   Main main(mo, MakeMainStageProcessor(setup->scenario->rig, MainStageOptions()),
             [&](const AssembledSet& s, const std::vector<Marker3d>& m) {
               std::lock_guard<std::mutex> lock(mutex);
@@ -201,9 +212,11 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBackWit
   ASSERT_TRUE(main.Start().ok());
   StartNode(NodeConfigFile(1, ep, "0, 2", ""), "n1.log");
   ChildProcess* n2 = StartNode(NodeConfigFile(2, ep, "1, 3", ""), "n2.log");
-  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 30; }, 20)) << ToJson(main.status()).dump(2);
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 30; }, 20))
+      << ToJson(main.status()).dump(2);
   auto node2 = [&] {
-    for (const NodeState& n : main.status().nodes) if (n.node_id == NodeId(2)) return n;
+    for (const NodeState& n : main.status().nodes)
+      if (n.node_id == NodeId(2)) return n;
     return NodeState();
   };
   ASSERT_TRUE(node2().online);
@@ -230,11 +243,14 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBackWit
   StartNode(NodeConfigFile(2, ep, "1, 3", ""), "n2b.log");
   ASSERT_TRUE(WaitFor([&] { return node2().online; }, 2.0)) << ToJson(main.status()).dump(2);
   const int64_t seq_back = main.status().next_sequence;
-  ASSERT_TRUE(WaitFor([&] {
-    std::lock_guard<std::mutex> lock(mutex);
-    for (auto it = cameras_of.lower_bound(seq_back); it != cameras_of.end(); ++it) if (it->second == 4) return true;
-    return false;
-  }, 2.0));
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        std::lock_guard<std::mutex> lock(mutex);
+        for (auto it = cameras_of.lower_bound(seq_back); it != cameras_of.end(); ++it)
+          if (it->second == 4) return true;
+        return false;
+      },
+      2.0));
   const double back_s = (MonotonicNs() - restart) * 1e-9;
   EXPECT_LT(back_s, 2.0);
   std::cout << "node 2 back in all frame sets " << back_s << " s after its restart\n";
@@ -263,7 +279,9 @@ TEST_F(ClusterProcesses, NodeWithAWrongKeyGetsNothingThrough) {
   ASSERT_TRUE(main.Start().ok());
   StartNode(NodeConfigFile(2, ep, "1, 3", "intruder"), "intruder.log");
   StartNode(NodeConfigFile(1, ep, "0, 2", "good"), "good.log");
-  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 20 && main.status().refused_keys >= 1; }, 20));
+  ASSERT_TRUE(WaitFor(
+      [&] { return main.status().frame_sets_processed >= 20 && main.status().refused_keys >= 1; },
+      20));
   const MainStatus st = main.status();
   ASSERT_EQ(st.nodes.size(), 1u) << ToJson(st).dump(2);
   EXPECT_EQ(st.nodes[0].node_id, NodeId(1));
@@ -300,9 +318,11 @@ TEST_F(NetnsCluster, TwoNodesInOtherNamespacesGiveTheSingleProcessTracks) {
     ASSERT_EQ(Sh("ip -n " + ns + " link set lo up"), 0);
   }
   // veth pairs: main <-> a on 10.231.1.0/24, main <-> b on 10.231.2.0/24.
-  const std::vector<std::tuple<std::string, std::string, std::string>> links = {{a, "1", "va" + tag}, {b, "2", "vb" + tag}};
+  const std::vector<std::tuple<std::string, std::string, std::string>> links = {
+      {a, "1", "va" + tag}, {b, "2", "vb" + tag}};
   for (const auto& [ns, net, veth] : links) {
-    if (Sh("ip link add " + veth + "m netns " + m + " type veth peer name " + veth + "n netns " + ns) != 0) {
+    if (Sh("ip link add " + veth + "m netns " + m + " type veth peer name " + veth + "n netns " +
+           ns) != 0) {
       GTEST_SKIP() << "veth links not permitted here; skipped";
     }
     ASSERT_EQ(Sh("ip -n " + m + " addr add 10.231." + net + ".1/24 dev " + veth + "m"), 0);
@@ -317,7 +337,8 @@ TEST_F(NetnsCluster, TwoNodesInOtherNamespacesGiveTheSingleProcessTracks) {
       {"tcp://10.231.1.1:" + port, "tcp://10.231.2.1:" + port},
       {{NodeConfigFile(1, "tcp://10.231.1.1:" + port, "0, 2", "na"), "na.log"},
        {NodeConfigFile(2, "tcp://10.231.2.1:" + port, "1, 3", "nb"), "nb.log"}},
-      {"/usr/sbin/ip", "netns", "exec", m}, {{"/usr/sbin/ip", "netns", "exec", a}, {"/usr/sbin/ip", "netns", "exec", b}});
+      {"/usr/sbin/ip", "netns", "exec", m},
+      {{"/usr/sbin/ip", "netns", "exec", a}, {"/usr/sbin/ip", "netns", "exec", b}});
 }
 
 }  // namespace

@@ -1,13 +1,14 @@
 // The oriented board: corners in chessboard.h's order under any rotation, on boards
 // rendered by the simulator (truth: the projected corners).
-#include <cmath>
-#include <cstdio>
-#include <random>
+#include "ocelli/calib/board_detector.h"
 
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
-#include "ocelli/calib/board_detector.h"
+#include <cmath>
+#include <cstdio>
+#include <opencv2/imgcodecs.hpp>
+#include <random>
+
 #include "ocelli/sim/render.h"
 
 namespace ocelli {
@@ -148,9 +149,9 @@ TEST(BoardDetector, OtherBoardSizes) {
   opts.board.squares_y = 7;
   opts.board.square_mm = 25;
   opts.board.has_mark = false;
-  const cv::Mat img = cv::imread(std::string(OCELLI_DATASETS_DIR) +
-                                     "/opencv-left-right-chessboard/left01.jpg",
-                                 cv::IMREAD_GRAYSCALE);
+  const cv::Mat img =
+      cv::imread(std::string(OCELLI_TEST_DATA_DIR) + "/opencv-left-right-chessboard/left01.jpg",
+                 cv::IMREAD_GRAYSCALE);
   ASSERT_FALSE(img.empty());
   Result<BoardDetection> d = DetectBoard(img, opts);
   ASSERT_TRUE(d.ok()) << d.status().message();

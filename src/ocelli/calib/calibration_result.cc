@@ -87,8 +87,8 @@ std::string ResidualTable(const std::vector<ViewResidual>& views) {
   int n = 0;
   double worst = 0;
   for (const ViewResidual& v : views) {
-    std::snprintf(buf, sizeof(buf), "%-*s %7d %10.4f %10.4f\n", static_cast<int>(w),
-                  v.name.c_str(), v.num_points, v.rms_px, v.max_px);
+    std::snprintf(buf, sizeof(buf), "%-*s %7d %10.4f %10.4f\n", static_cast<int>(w), v.name.c_str(),
+                  v.num_points, v.rms_px, v.max_px);
     os << buf;
     n += v.num_points;
     worst = std::max(worst, v.max_px);

@@ -6,11 +6,10 @@
 // residual counts once, not per coordinate.
 #pragma once
 
-#include <string>
-#include <vector>
-
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "ocelli/calib/correspondences.h"
 #include "ocelli/camera/camera.h"

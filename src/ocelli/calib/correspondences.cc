@@ -66,8 +66,7 @@ Result<std::vector<ViewCorrespondences>> ReadCorrespondencesCsv(const std::strin
       }
     }
     if (v[0] != std::floor(v[0])) {
-      return Status::InvalidArgument(At(path, n) + ": view '" + Trim(f[0]) +
-                                     "' is not an integer");
+      return Status::InvalidArgument(At(path, n) + ": view '" + Trim(f[0]) + "' is not an integer");
     }
     ViewCorrespondences& view = views[static_cast<int>(v[0])];
     view.points.emplace_back(v[1], v[2], v[3]);

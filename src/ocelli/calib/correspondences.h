@@ -9,20 +9,19 @@
 // image, origin at the centre of the top-left pixel).
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/util/status.h"
 
 namespace ocelli {
 
 struct ViewCorrespondences {
-  int view = 0;                           // the id in the file (or the image index)
-  std::string name;                       // image file name or "view <id>", for reports
-  std::vector<Eigen::Vector3d> points;    // in the world / board frame
-  std::vector<Eigen::Vector2d> pixels;    // same size as points
+  int view = 0;                         // the id in the file (or the image index)
+  std::string name;                     // image file name or "view <id>", for reports
+  std::vector<Eigen::Vector3d> points;  // in the world / board frame
+  std::vector<Eigen::Vector2d> pixels;  // same size as points
 };
 
 // Errors name the file and line: "c.csv:12: expected 6 fields, got 5".

@@ -46,8 +46,8 @@ struct ChainedReprojectionCost {
   ChainedReprojectionCost(const Eigen::Vector3d& point, const Eigen::Vector2d& observed)
       : point_(point), observed_(observed) {}
   template <typename T>
-  bool operator()(const T* intrinsics, const T* aa_c, const T* t_c, const T* aa_b,
-                  const T* t_b, T* residual) const {
+  bool operator()(const T* intrinsics, const T* aa_c, const T* t_c, const T* aa_b, const T* t_b,
+                  T* residual) const {
     const T p[3] = {T(point_.x()), T(point_.y()), T(point_.z())};
     T w[3], q[3];
     ceres::AngleAxisRotatePoint(aa_b, p, w);
@@ -61,8 +61,8 @@ struct ChainedReprojectionCost {
     return true;
   }
   static ceres::CostFunction* Create(const Eigen::Vector3d& point, const Eigen::Vector2d& obs) {
-    return new ceres::AutoDiffCostFunction<ChainedReprojectionCost, 2, Model::kNumParams, 3, 3,
-                                           3, 3>(new ChainedReprojectionCost(point, obs));
+    return new ceres::AutoDiffCostFunction<ChainedReprojectionCost, 2, Model::kNumParams, 3, 3, 3,
+                                           3>(new ChainedReprojectionCost(point, obs));
   }
   Eigen::Vector3d point_;
   Eigen::Vector2d observed_;

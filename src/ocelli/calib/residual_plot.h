@@ -3,9 +3,8 @@
 // the largest is about 40 px, one colour per view, the scale written in the corner.
 #pragma once
 
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "ocelli/calib/calibration_result.h"
 #include "ocelli/calib/correspondences.h"

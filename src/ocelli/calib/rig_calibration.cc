@@ -1,12 +1,12 @@
 #include "ocelli/calib/rig_calibration.h"
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
 #include <array>
 #include <cmath>
 #include <deque>
 #include <set>
-
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
 
 #include "ocelli/calib/reprojection_cost.h"
 #include "ocelli/calib/zhang.h"
@@ -103,8 +103,8 @@ Result<RigCalibrationResult> CalibrateRig(const std::vector<RigCameraInput>& cam
     const std::string cam_name = "camera " + std::to_string(cameras[c].id.value);
     if (static_cast<int>(by_camera[c].size()) < options.min_views_per_camera) {
       return Status::Degenerate(cam_name + ": the board was found in " +
-                                std::to_string(by_camera[c].size()) + " images, need >= " +
-                                std::to_string(options.min_views_per_camera));
+                                std::to_string(by_camera[c].size()) +
+                                " images, need >= " + std::to_string(options.min_views_per_camera));
     }
     const std::vector<ViewCorrespondences>& views = views_of[c];
     Result<CalibrationResult> z = CalibrateZhang(views, cameras[c].width, cameras[c].height, zopts);
@@ -115,7 +115,8 @@ Result<RigCalibrationResult> CalibrateRig(const std::vector<RigCameraInput>& cam
     } else {
       intrinsics[c] = p;
     }
-    for (size_t i = 0; i < views.size(); ++i) cam_from_board[c][views[i].view] = z->cam_from_board[i];
+    for (size_t i = 0; i < views.size(); ++i)
+      cam_from_board[c][views[i].view] = z->cam_from_board[i];
     result.initial_rms_px.push_back(z->rms_px);
   }
 
@@ -191,11 +192,10 @@ Result<RigCalibrationResult> CalibrateRig(const std::vector<RigCameraInput>& cam
     for (const auto& [frame, o] : by_camera[c]) {
       PoseParams& b = board_params.at(frame);
       for (int k = 0; k < board.num_corners(); ++k) {
-        problem.AddResidualBlock(
-            calib_internal::MakeChainedReprojectionCost(options.model, corners_in_board[k],
-                                                        o->corners[k]),
-            nullptr, intrinsics[c].data(), cam_params[c].aa.data(), cam_params[c].t.data(),
-            b.aa.data(), b.t.data());
+        problem.AddResidualBlock(calib_internal::MakeChainedReprojectionCost(
+                                     options.model, corners_in_board[k], o->corners[k]),
+                                 nullptr, intrinsics[c].data(), cam_params[c].aa.data(),
+                                 cam_params[c].t.data(), b.aa.data(), b.t.data());
       }
     }
     if (options.model == CameraModelId::kOpenCV && options.fix_k3) {

@@ -15,11 +15,10 @@
 // Board frame: chessboard.h (mm).
 #pragma once
 
+#include <Eigen/Core>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/calib/calibration_result.h"
 #include "ocelli/camera/rig.h"
@@ -30,9 +29,9 @@ namespace ocelli {
 
 // The board's inner corners seen by one camera in one frame (index order of chessboard.h).
 struct BoardObservation {
-  int camera = 0;       // index into the cameras given to CalibrateRig
-  int frame = 0;        // the same frame number in every camera = the same board pose
-  std::string name;     // image file, for reports
+  int camera = 0;    // index into the cameras given to CalibrateRig
+  int frame = 0;     // the same frame number in every camera = the same board pose
+  std::string name;  // image file, for reports
   std::vector<Eigen::Vector2d> corners;
 };
 
@@ -59,14 +58,14 @@ struct RigCalibrationOptions {
 };
 
 struct RigCalibrationResult {
-  Rig rig;                  // cameras in input order, cam_from_world in mm
+  Rig rig;  // cameras in input order, cam_from_world in mm
   int reference_frame = -1;
   std::map<int, Rigid3d> world_from_board;  // every frame used
   // Per camera (input order): views used, reprojection RMS (px), residuals per view.
   std::vector<int> camera_num_views;
   std::vector<double> camera_rms_px;
   std::vector<std::vector<ViewResidual>> camera_views;
-  double rms_px = 0;        // over every corner of every camera
+  double rms_px = 0;  // over every corner of every camera
   // Per camera: the single-camera Zhang calibration that initialised it.
   std::vector<double> initial_rms_px;
 };

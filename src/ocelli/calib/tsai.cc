@@ -1,14 +1,13 @@
 #include "ocelli/calib/tsai.h"
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Dense>
 #include <algorithm>
 #include <array>
 #include <cmath>
-
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
 #include <opencv2/calib3d.hpp>
-
-#include <Eigen/Dense>
 
 #include "ocelli/calib/tsai_willson.h"
 #include "ocelli/camera/camera_models.h"
@@ -54,8 +53,7 @@ constexpr int kIntr = 5;
 // Willson's objective (cc_full_optimization_error, ncc_full_optimization_error): the
 // undistorted sensor-plane distance, mm.
 struct UndistortedSensorCost {
-  UndistortedSensorCost(const Eigen::Vector3d& p, const Eigen::Vector2d& uv, double dpx,
-                        double dpy)
+  UndistortedSensorCost(const Eigen::Vector3d& p, const Eigen::Vector2d& uv, double dpx, double dpy)
       : p_(p), uv_(uv), dpx_(dpx), dpy_(dpy) {}
   template <typename T>
   bool operator()(const T* in, const T* aa, const T* t, T* r) const {
@@ -86,8 +84,8 @@ struct DistortedImageCost {
     T q[3];
     ceres::AngleAxisRotatePoint(aa, p, q);
     for (int k = 0; k < 3; ++k) q[k] += t[k];
-    const T params[9] = {in[0], in[1], in[2], in[3], in[4], T(s_.dx_mm), T(s_.dy_mm),
-                         T(s_.ncx), T(s_.nfx)};
+    const T params[9] = {in[0],       in[1],       in[2],     in[3],    in[4],
+                         T(s_.dx_mm), T(s_.dy_mm), T(s_.ncx), T(s_.nfx)};
     T u, v;
     TsaiModel::ImgFromCam(params, q[0], q[1], q[2], &u, &v);
     r[0] = u - T(uv_.x());
@@ -175,8 +173,9 @@ Result<Stage1> RadialAlignment(const ViewCorrespondences& v, bool coplanar, doub
   }
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(M, Eigen::ComputeThinU | Eigen::ComputeThinV);
   if (svd.singularValues()(m - 1) < 1e-12 * svd.singularValues()(0)) {
-    return Status::Degenerate("tsai: the radial alignment system is singular (too few or "
-                              "degenerate points)");
+    return Status::Degenerate(
+        "tsai: the radial alignment system is singular (too few or "
+        "degenerate points)");
   }
   const Eigen::VectorXd U = svd.solve(b);
   Stage1 s;
@@ -207,8 +206,8 @@ Result<Stage1> RadialAlignment(const ViewCorrespondences& v, bool coplanar, doub
     if (std::abs(det) > 1e-12 * sr) {
       ty2 = (sr - std::sqrt(std::max(0.0, sr * sr - 4 * det * det))) / (2 * det * det);
     } else {
-      ty2 = 1.0 / std::max({u1 * u1 + u2 * u2, u4 * u4 + u5 * u5, u1 * u1 + u4 * u4,
-                            u2 * u2 + u5 * u5});
+      ty2 = 1.0 /
+            std::max({u1 * u1 + u2 * u2, u4 * u4 + u5 * u5, u1 * u1 + u4 * u4, u2 * u2 + u5 * u5});
     }
     ty = std::sqrt(ty2);
     s.sx = sx0;
@@ -251,8 +250,8 @@ Result<Stage1> RadialAlignment(const ViewCorrespondences& v, bool coplanar, doub
     fz = ApproximateFAndTz(v, yd, R, ty);
   }
   if (!(fz(0) > 0) || !(fz(1) > 0)) {
-    return Status::Degenerate("tsai: stage 1 gives f = " + std::to_string(fz(0)) + " mm, Tz = " +
-                              std::to_string(fz(1)) +
+    return Status::Degenerate("tsai: stage 1 gives f = " + std::to_string(fz(0)) +
+                              " mm, Tz = " + std::to_string(fz(1)) +
                               " (is the target in front of the camera, the image centre right?)");
   }
   s.R = R;
@@ -373,8 +372,15 @@ Result<CalibrationResult> CalibrateTsai(const std::vector<ViewCorrespondences>& 
   result.camera.width = image_width;
   result.camera.height = image_height;
   auto camera_params = [&](const double* in) {
-    return std::vector<double>{in[0], in[1], in[2], in[3], in[4], options.sensor.dx_mm,
-                               options.sensor.dy_mm, options.sensor.ncx, options.sensor.nfx};
+    return std::vector<double>{in[0],
+                               in[1],
+                               in[2],
+                               in[3],
+                               in[4],
+                               options.sensor.dx_mm,
+                               options.sensor.dy_mm,
+                               options.sensor.ncx,
+                               options.sensor.nfx};
   };
   double intr[kIntr];
   std::vector<Pose> poses;
@@ -394,7 +400,8 @@ Result<CalibrationResult> CalibrateTsai(const std::vector<ViewCorrespondences>& 
     for (int n : w->lmdif_evaluations) result.iterations += n;
   } else {
     // Stage 1 on view 0.
-    Result<Stage1> s1 = RadialAlignment(v0, coplanar, cx0, cy0, options.coplanar_sx, options.sensor);
+    Result<Stage1> s1 =
+        RadialAlignment(v0, coplanar, cx0, cy0, options.coplanar_sx, options.sensor);
     if (!s1.ok()) return Status::Degenerate(v0.name + ": " + s1.status().message());
     const double start[kIntr] = {s1->f, 0.0, cx0, cy0, s1->sx};
     std::copy(start, start + kIntr, intr);
@@ -476,7 +483,8 @@ Result<CalibrationResult> CalibrateTsai(const std::vector<ViewCorrespondences>& 
           kIntr - static_cast<int>(fixed.size()) + 6 * static_cast<int>(views.size());
       const double sigma2 = 2.0 * s.final_cost / std::max(1, s.residuals - free_params);
       result.param_stddev.assign(9, 0.0);
-      for (int k = 0; k < kIntr; ++k) result.param_stddev[k] = std::sqrt(std::max(0.0, c[k * kIntr + k] * sigma2));
+      for (int k = 0; k < kIntr; ++k)
+        result.param_stddev[k] = std::sqrt(std::max(0.0, c[k * kIntr + k] * sigma2));
       for (int k : fixed) result.param_stddev[k] = 0;
     }
   }

@@ -30,11 +30,10 @@
 // and the full optimisation shares the intrinsics across views.
 #pragma once
 
+#include <Eigen/Core>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/calib/calibration_result.h"
 #include "ocelli/calib/correspondences.h"

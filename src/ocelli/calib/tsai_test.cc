@@ -1,17 +1,17 @@
 // Tsai's method against Willson's implementation: his data, his logged results.
+#include "ocelli/calib/tsai.h"
+
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
 
-#include <gtest/gtest.h>
-
-#include "ocelli/calib/tsai.h"
-
 namespace ocelli {
 namespace {
 
-const std::string kDir = std::string(OCELLI_DATASETS_DIR) + "/tsai-willson-3.0b3/";
+const std::string kDir = std::string(OCELLI_TEST_DATA_DIR) + "/tsai-willson-3.0b3/";
 constexpr double kDeg = 3.14159265358979323846 / 180;
 
 struct Logged {
@@ -22,12 +22,14 @@ struct Logged {
 };
 
 // From ccal.log / nccal.log ("full optimization" and "Tz, f, kappa1 optimization").
-const Logged kCoplanar = {"cc_cd.dat", 257.133427, -5.954120e-4, 149.904167, -74.849168,
-                          6283.334305, 20.018933, 5.026203, 88.003938, 1.0, 262.156687,
-                          211.703998, 0.096750, 220.222296, -5.393556e-4, 5375.732834};
-const Logged kNonCoplanar = {"ncc_cd.dat", 69.974574, -6.067097e-4, -100.268888, -85.323235,
-                             1999.761873, 29.993684, 1.001943, 2.005366, 1.000175, 262.410939,
-                             212.453329, 0.079657, 68.168628, -6.039083e-4, 1946.629897};
+const Logged kCoplanar = {"cc_cd.dat", 257.133427,  -5.954120e-4, 149.904167,
+                          -74.849168,  6283.334305, 20.018933,    5.026203,
+                          88.003938,   1.0,         262.156687,   211.703998,
+                          0.096750,    220.222296,  -5.393556e-4, 5375.732834};
+const Logged kNonCoplanar = {"ncc_cd.dat", 69.974574,   -6.067097e-4, -100.268888,
+                             -85.323235,   1999.761873, 29.993684,    1.001943,
+                             2.005366,     1.000175,    262.410939,   212.453329,
+                             0.079657,     68.168628,   -6.039083e-4, 1946.629897};
 
 TsaiOptions WillsonOptions() {
   TsaiOptions o;
@@ -103,15 +105,16 @@ TEST_P(WillsonData, FullOptimisationMatchesHisLog) {
   ASSERT_EQ(r->param_stddev.size(), 9u);
   const std::vector<double> his = HisCpcc(L);
   ASSERT_EQ(his.size(), 19u);
-  const double sse_his = WillsonObjective(*v, his), sse_ours = WillsonObjective(*v, AsCpcc(his, *r));
-  std::printf("%s: f %.6f (his %.6f) kappa1 %.7e (his %.7e) T %.6f %.6f %.6f (his %.6f %.6f "
-              "%.6f) R %.6f %.6f %.6f deg (his %.6f %.6f %.6f) sx %.6f (his %.6f) C %.6f %.6f "
-              "(his %.6f %.6f) mean err %.6f px (his %.6f); objective %.10e mm^2 (his %.10e); "
-              "basic f %.6f (his %.6f)\n",
-              L.cd, p[0], L.f, p[1], L.kappa1, t.x(), t.y(), t.z(), L.tx, L.ty, L.tz, a.x() / kDeg,
-              a.y() / kDeg, a.z() / kDeg, L.rx_deg, L.ry_deg, L.rz_deg, p[4], L.sx, p[2], p[3], L.cx,
-              L.cy, r->views[0].mean_px, L.mean_err_px, sse_ours, sse_his, r->initial_params[0],
-              L.basic_f);
+  const double sse_his = WillsonObjective(*v, his),
+               sse_ours = WillsonObjective(*v, AsCpcc(his, *r));
+  std::printf(
+      "%s: f %.6f (his %.6f) kappa1 %.7e (his %.7e) T %.6f %.6f %.6f (his %.6f %.6f "
+      "%.6f) R %.6f %.6f %.6f deg (his %.6f %.6f %.6f) sx %.6f (his %.6f) C %.6f %.6f "
+      "(his %.6f %.6f) mean err %.6f px (his %.6f); objective %.10e mm^2 (his %.10e); "
+      "basic f %.6f (his %.6f)\n",
+      L.cd, p[0], L.f, p[1], L.kappa1, t.x(), t.y(), t.z(), L.tx, L.ty, L.tz, a.x() / kDeg,
+      a.y() / kDeg, a.z() / kDeg, L.rx_deg, L.ry_deg, L.rz_deg, p[4], L.sx, p[2], p[3], L.cx, L.cy,
+      r->views[0].mean_px, L.mean_err_px, sse_ours, sse_his, r->initial_params[0], L.basic_f);
   auto rel = [](double x, double ref) { return std::abs(x - ref) / std::abs(ref); };
   EXPECT_LT(rel(p[0], L.f), 1e-3);
   EXPECT_LT(rel(p[1], L.kappa1), 1e-3);
@@ -161,10 +164,10 @@ TEST_P(WillsonData, RefinedGoesOnToTheMinimumOfHisObjective) {
   const double sse_ceres = WillsonObjective(*v, AsCpcc(his, *rc));
   const std::vector<double>& p = r->camera.params;
   const std::vector<double>& sd = r->param_stddev;
-  std::printf("%s refined: f %.6f (his %.6f, sd %.3g) C %.6f %.6f (his %.6f %.6f, sd %.3g %.3g) "
-              "objective %.10e (his %.10e, ceres alone %.10e)\n",
-              L.cd, p[0], L.f, sd[0], p[2], p[3], L.cx, L.cy, sd[2], sd[3], sse_ref, sse_his,
-              sse_ceres);
+  std::printf(
+      "%s refined: f %.6f (his %.6f, sd %.3g) C %.6f %.6f (his %.6f %.6f, sd %.3g %.3g) "
+      "objective %.10e (his %.10e, ceres alone %.10e)\n",
+      L.cd, p[0], L.f, sd[0], p[2], p[3], L.cx, L.cy, sd[2], sd[3], sse_ref, sse_his, sse_ceres);
   EXPECT_LE(sse_ref, sse_his);
   EXPECT_NEAR(sse_ceres, sse_ref, 1e-9 * sse_ref);
   EXPECT_NEAR(rc->camera.params[0], p[0], 1e-4 * p[0]);

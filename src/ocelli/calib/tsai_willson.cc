@@ -1,12 +1,12 @@
 #include "ocelli/calib/tsai_willson.h"
 
+#include <cminpack.h>
+
+#include <Eigen/Dense>
 #include <array>
 #include <cmath>
 #include <functional>
 #include <string>
-
-#include <Eigen/Dense>
-#include <cminpack.h>
 
 #include "ocelli/calib/tsai.h"
 
@@ -118,7 +118,8 @@ class WillsonState {
     const Eigen::Vector3d& p = v_.points[k];
     const double x = u_[0] * ty * p.x() + u_[1] * ty * p.y() + u_[2] * ty;
     const double y = u_[3] * ty * p.x() + u_[4] * ty * p.y() + ty;
-    if (std::signbit(x) != std::signbit(xd_[k]) || std::signbit(y) != std::signbit(yd_[k])) ty = -ty;
+    if (std::signbit(x) != std::signbit(xd_[k]) || std::signbit(y) != std::signbit(yd_[k]))
+      ty = -ty;
     tx_ = u_[2] * ty;
     ty_ = ty;
   }
@@ -139,12 +140,15 @@ class WillsonState {
     const Eigen::Vector3d& p = v_.points[k];
     const double x = u_[0] * ty * p.x() + u_[1] * ty * p.y() + u_[2] * ty * p.z() + u_[3] * ty;
     const double y = u_[4] * ty * p.x() + u_[5] * ty * p.y() + u_[6] * ty * p.z() + ty;
-    if (std::signbit(x) != std::signbit(xd_[k]) || std::signbit(y) != std::signbit(yd_[k])) ty = -ty;
+    if (std::signbit(x) != std::signbit(xd_[k]) || std::signbit(y) != std::signbit(yd_[k]))
+      ty = -ty;
     tx_ = u_[3] * ty;
     ty_ = ty;
   }
 
-  void NonCoplanarSx() { sx_ = std::sqrt(u_[0] * u_[0] + u_[1] * u_[1] + u_[2] * u_[2]) * std::abs(ty_); }
+  void NonCoplanarSx() {
+    sx_ = std::sqrt(u_[0] * u_[0] + u_[1] * u_[1] + u_[2] * u_[2]) * std::abs(ty_);
+  }
 
   // Angles from the stage-1 rows, then an orthonormal R from the angles.
   void NonCoplanarBetterR() {
@@ -227,13 +231,13 @@ class WillsonState {
 
   const ViewCorrespondences& v_;
   const double dpx_, dpy_;
-  double cx_, cy_, sx_;                  // cp.Cx, cp.Cy, cp.sx
-  std::array<double, 9> r_ = {};         // cc.r1 .. r9
-  double rx_ = 0, ry_ = 0, rz_ = 0;      // cc.Rx, Ry, Rz
-  double tx_ = 0, ty_ = 0, tz_ = 0;      // cc.Tx, Ty, Tz
-  double f_ = 0, kappa1_ = 0;            // cc.f, cc.kappa1
-  std::vector<double> xd_, yd_, r2_;     // Xd, Yd, r_squared
-  std::array<double, 7> u_ = {};         // U
+  double cx_, cy_, sx_;               // cp.Cx, cp.Cy, cp.sx
+  std::array<double, 9> r_ = {};      // cc.r1 .. r9
+  double rx_ = 0, ry_ = 0, rz_ = 0;   // cc.Rx, Ry, Rz
+  double tx_ = 0, ty_ = 0, tz_ = 0;   // cc.Tx, Ty, Tz
+  double f_ = 0, kappa1_ = 0;         // cc.f, cc.kappa1
+  std::vector<double> xd_, yd_, r2_;  // Xd, Yd, r_squared
+  std::array<double, 7> u_ = {};      // U
   std::string error_;
 };
 
@@ -243,7 +247,8 @@ struct LmdifRun {
   int nfev = 0;
 };
 
-LmdifRun Lmdif(int m, std::vector<double>* x, const std::function<bool(const double*, double*)>& fn) {
+LmdifRun Lmdif(int m, std::vector<double>* x,
+               const std::function<bool(const double*, double*)>& fn) {
   const int n = static_cast<int>(x->size());
   std::vector<double> fvec(m), diag(n), fjac(static_cast<size_t>(m) * n), qtf(n), wa1(n), wa2(n),
       wa3(n), wa4(m);
@@ -254,9 +259,9 @@ LmdifRun Lmdif(int m, std::vector<double>* x, const std::function<bool(const dou
   };
   LmdifRun run;
   run.info = lmdif(trampoline, const_cast<std::function<bool(const double*, double*)>*>(&fn), m, n,
-                   x->data(), fvec.data(), kFtol, kXtol, kGtol, 1000 * n, kEpsfcn, diag.data(), kMode,
-                   kFactor, 0, &run.nfev, fjac.data(), m, ipvt.data(), qtf.data(), wa1.data(),
-                   wa2.data(), wa3.data(), wa4.data());
+                   x->data(), fvec.data(), kFtol, kXtol, kGtol, 1000 * n, kEpsfcn, diag.data(),
+                   kMode, kFactor, 0, &run.nfev, fjac.data(), m, ipvt.data(), qtf.data(),
+                   wa1.data(), wa2.data(), wa3.data(), wa4.data());
   return run;
 }
 
@@ -265,7 +270,8 @@ LmdifRun Lmdif(int m, std::vector<double>* x, const std::function<bool(const dou
 Result<WillsonTsaiResult> CalibrateTsaiWillson(const ViewCorrespondences& view, bool coplanar,
                                                const TsaiSensor& sensor, double cx0, double cy0,
                                                double sx0, bool full) {
-  if (std::string e = sensor.Validate(); !e.empty()) return Status::InvalidArgument("tsai sensor: " + e);
+  if (std::string e = sensor.Validate(); !e.empty())
+    return Status::InvalidArgument("tsai sensor: " + e);
   const int m = static_cast<int>(view.points.size());
   if (m != static_cast<int>(view.pixels.size())) {
     return Status::InvalidArgument(view.name + ": points and pixels differ in number");
@@ -416,7 +422,8 @@ Result<WillsonTsaiResult> CalibrateTsaiWillson(const ViewCorrespondences& view, 
     out.T = out.basic_T;
   }
   for (double v : {out.f, out.kappa1, out.cx, out.cy, out.sx, out.T.x(), out.T.y(), out.T.z()}) {
-    if (!std::isfinite(v)) return Status::Degenerate(view.name + ": Tsai (Willson's stages) diverged");
+    if (!std::isfinite(v))
+      return Status::Degenerate(view.name + ": Tsai (Willson's stages) diverged");
   }
   if (!(out.f > 0)) return Status::Degenerate(view.name + ": Tsai (Willson's stages) gives f <= 0");
   return out;

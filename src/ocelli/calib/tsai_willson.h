@@ -22,9 +22,8 @@
 // reaches the true minimum. Both are offered (TsaiOptions::solver, refine).
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "ocelli/calib/correspondences.h"
 #include "ocelli/util/status.h"
@@ -42,7 +41,7 @@ struct WillsonTsaiResult {
   double basic_f = 0, basic_kappa1 = 0, basic_tz = 0, basic_sx = 1;
   Eigen::Matrix3d basic_R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d basic_T = Eigen::Vector3d::Zero();
-  std::vector<int> lmdif_info;        // MINPACK's info of each stage run
+  std::vector<int> lmdif_info;         // MINPACK's info of each stage run
   std::vector<int> lmdif_evaluations;  // function evaluations of each
 };
 

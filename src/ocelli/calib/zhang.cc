@@ -1,13 +1,12 @@
 #include "ocelli/calib/zhang.h"
 
-#include <cmath>
-#include <sstream>
-
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
 #include <Eigen/Dense>
 #include <Eigen/SVD>
+#include <cmath>
+#include <sstream>
 
 #include "ocelli/calib/reprojection_cost.h"
 #include "ocelli/util/check.h"
@@ -55,8 +54,8 @@ struct HomographyCost {
 Eigen::Matrix<double, 6, 1> V(const Eigen::Matrix3d& H, int i, int j) {
   const Eigen::Vector3d hi = H.col(i), hj = H.col(j);
   Eigen::Matrix<double, 6, 1> v;
-  v << hi(0) * hj(0), hi(0) * hj(1) + hi(1) * hj(0), hi(1) * hj(1),
-      hi(2) * hj(0) + hi(0) * hj(2), hi(2) * hj(1) + hi(1) * hj(2), hi(2) * hj(2);
+  v << hi(0) * hj(0), hi(0) * hj(1) + hi(1) * hj(0), hi(1) * hj(1), hi(2) * hj(0) + hi(0) * hj(2),
+      hi(2) * hj(1) + hi(1) * hj(2), hi(2) * hj(2);
   return v;
 }
 
@@ -131,9 +130,9 @@ Result<Eigen::Matrix<double, 5, 1>> ZhangClosedFormIntrinsics(
     const std::vector<Eigen::Matrix3d>& homographies, bool zero_skew) {
   const int m = static_cast<int>(homographies.size());
   if (m < (zero_skew ? 2 : 3)) {
-    return Status::Degenerate("closed-form intrinsics need >= " +
-                              std::to_string(zero_skew ? 2 : 3) + " views, got " +
-                              std::to_string(m));
+    return Status::Degenerate(
+        "closed-form intrinsics need >= " + std::to_string(zero_skew ? 2 : 3) + " views, got " +
+        std::to_string(m));
   }
   // Condition: pixels scaled to about unit size. With N = [s 0 -s c; 0 s -s c'; 0 0 1],
   // N H = N A [r1 r2 t], so the closed form on N H yields N A (still upper triangular).
@@ -211,16 +210,16 @@ Result<CalibrationResult> CalibrateZhang(const std::vector<ViewCorrespondences>&
       return Status::InvalidArgument(v.name + ": points and pixels differ in number");
     }
     if (static_cast<int>(v.points.size()) < options.min_points_per_view) {
-      return Status::InvalidArgument(v.name + ": " + std::to_string(v.points.size()) +
-                                     " points, need >= " +
-                                     std::to_string(options.min_points_per_view));
+      return Status::InvalidArgument(
+          v.name + ": " + std::to_string(v.points.size()) +
+          " points, need >= " + std::to_string(options.min_points_per_view));
     }
     std::vector<Eigen::Vector2d> plane;
     for (const Eigen::Vector3d& p : v.points) {
       if (std::abs(p.z()) > 1e-9 * (1 + p.head<2>().norm())) {
-        return Status::InvalidArgument(v.name +
-                                       ": Zhang's method needs planar points (z = 0), got z = " +
-                                       std::to_string(p.z()));
+        return Status::InvalidArgument(
+            v.name +
+            ": Zhang's method needs planar points (z = 0), got z = " + std::to_string(p.z()));
       }
       plane.push_back(p.head<2>());
     }
@@ -294,10 +293,10 @@ Result<CalibrationResult> CalibrateZhang(const std::vector<ViewCorrespondences>&
   int num_residuals = 0;
   for (size_t i = 0; i < views.size(); ++i) {
     for (size_t k = 0; k < views[i].points.size(); ++k) {
-      problem.AddResidualBlock(
-          calib_internal::MakeReprojectionCost(options.model, views[i].points[k],
-                                               views[i].pixels[k]),
-          nullptr, intr.data(), pose_params[i].data(), pose_params[i].data() + 3);
+      problem.AddResidualBlock(calib_internal::MakeReprojectionCost(
+                                   options.model, views[i].points[k], views[i].pixels[k]),
+                               nullptr, intr.data(), pose_params[i].data(),
+                               pose_params[i].data() + 3);
       num_residuals += 2;
     }
   }
@@ -344,11 +343,13 @@ Result<CalibrationResult> CalibrateZhang(const std::vector<ViewCorrespondences>&
     if (cov.Compute(blocks, &problem)) {
       double c[49];
       cov.GetCovarianceBlock(intr.data(), intr.data(), c);
-      const int free_params = 7 - static_cast<int>(fixed.size()) + 6 * static_cast<int>(views.size());
+      const int free_params =
+          7 - static_cast<int>(fixed.size()) + 6 * static_cast<int>(views.size());
       const double dof = std::max(1, num_residuals - free_params);
       const double sigma2 = 2.0 * summary.final_cost / dof;  // final_cost = SSE / 2
       result.param_stddev.resize(7);
-      for (int k = 0; k < 7; ++k) result.param_stddev[k] = std::sqrt(std::max(0.0, c[k * 7 + k] * sigma2));
+      for (int k = 0; k < 7; ++k)
+        result.param_stddev[k] = std::sqrt(std::max(0.0, c[k * 7 + k] * sigma2));
       for (int k : fixed) result.param_stddev[k] = 0;
     }
   }

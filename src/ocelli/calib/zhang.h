@@ -21,10 +21,9 @@
 // The board is the plane z = 0 of the points' frame (units as given: mm, inches...).
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/calib/calibration_result.h"
 #include "ocelli/calib/correspondences.h"
@@ -57,8 +56,7 @@ struct ZhangOptions {
 // then (optionally) refined. Needs >= 4 points, not all collinear; nullopt-like failure
 // is a Degenerate status.
 Result<Eigen::Matrix3d> EstimateHomography(const std::vector<Eigen::Vector2d>& plane,
-                                           const std::vector<Eigen::Vector2d>& pixels,
-                                           bool refine);
+                                           const std::vector<Eigen::Vector2d>& pixels, bool refine);
 
 // Closed-form intrinsics (alpha, beta, gamma, u0, v0) from >= 3 homographies (>= 2 with
 // zero_skew). Degenerate status when B is not positive definite (e.g. all board poses

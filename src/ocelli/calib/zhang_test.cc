@@ -1,25 +1,26 @@
 // Zhang's method against Zhang's own data and result, and against cv::calibrateCamera
 // on OpenCV's left*.jpg; the modified radial model on synthetic data with known truth.
-#include <cmath>
-#include <cstdio>
-#include <random>
-#include <string>
+#include "ocelli/calib/zhang.h"
 
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include "ocelli/calib/zhang.h"
+#include <random>
+#include <string>
 
 namespace ocelli {
 namespace {
 
-const std::string kData = OCELLI_DATASETS_DIR;
+const std::string kData = OCELLI_TEST_DATA_DIR;
 
 std::vector<ViewCorrespondences> ZhangViews() {
   std::vector<std::string> data;
-  for (int i = 1; i <= 5; ++i) data.push_back(kData + "/zhang-1998/data" + std::to_string(i) + ".txt");
+  for (int i = 1; i <= 5; ++i)
+    data.push_back(kData + "/zhang-1998/data" + std::to_string(i) + ".txt");
   Result<std::vector<ViewCorrespondences>> v = ReadZhangData(kData + "/zhang-1998/Model.txt", data);
   EXPECT_TRUE(v.ok()) << v.status().message();
   return v.ok() ? *v : std::vector<ViewCorrespondences>{};
@@ -34,11 +35,11 @@ TEST(Zhang, ReproducesZhangsPublishedResultOnHisData) {
   Result<CalibrationResult> r = CalibrateZhang(views, 640, 480);
   ASSERT_TRUE(r.ok()) << r.status().message();
   const std::vector<double>& p = r->camera.params;
-  std::printf("zhang on Zhang's data: alpha %.4f beta %.4f gamma %.6f u0 %.4f v0 %.4f k1 %.6f "
-              "k2 %.6f rms %.4f px (closed form alpha %.3f beta %.3f gamma %.4f u0 %.3f v0 %.3f)\n",
-              p[0], p[1], p[2], p[3], p[4], p[5], p[6], r->rms_px, r->initial_params[0],
-              r->initial_params[1], r->initial_params[2], r->initial_params[3],
-              r->initial_params[4]);
+  std::printf(
+      "zhang on Zhang's data: alpha %.4f beta %.4f gamma %.6f u0 %.4f v0 %.4f k1 %.6f "
+      "k2 %.6f rms %.4f px (closed form alpha %.3f beta %.3f gamma %.4f u0 %.3f v0 %.3f)\n",
+      p[0], p[1], p[2], p[3], p[4], p[5], p[6], r->rms_px, r->initial_params[0],
+      r->initial_params[1], r->initial_params[2], r->initial_params[3], r->initial_params[4]);
   EXPECT_NEAR(p[0], 832.5, 832.5e-3);
   EXPECT_NEAR(p[1], 832.53, 832.53e-3);
   EXPECT_NEAR(p[3], 303.959, 303.959e-3);
@@ -66,8 +67,7 @@ std::vector<ViewCorrespondences> SyntheticViews(const Camera& truth, int n_views
   std::vector<ViewCorrespondences> views;
   for (int i = 0; i < n_views; ++i) {
     Eigen::Vector3d axis(ang(rng), ang(rng), 0.2 * ang(rng));
-    const Eigen::Matrix3d R =
-        Eigen::AngleAxisd(axis.norm(), axis.normalized()).toRotationMatrix();
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(axis.norm(), axis.normalized()).toRotationMatrix();
     const Eigen::Vector3d t(-60 + 10 * ang(rng), -60 + 10 * ang(rng), 500 + 50 * ang(rng));
     const Rigid3d pose(R, t);
     ViewCorrespondences v;
@@ -139,7 +139,8 @@ TEST(Zhang, DegenerateInputsAreErrorsNotResults) {
   truth.params = {1190, 1187, 0.0, 322, 241, -0.2, 0.1};
   auto views = SyntheticViews(truth, 6, 0.05, nullptr);
   // Too few views.
-  EXPECT_EQ(CalibrateZhang({views[0], views[1]}, 640, 480).status().code(), StatusCode::kDegenerate);
+  EXPECT_EQ(CalibrateZhang({views[0], views[1]}, 640, 480).status().code(),
+            StatusCode::kDegenerate);
   // Points off the plane.
   auto bent = views;
   bent[1].points[5].z() = 3;
@@ -195,21 +196,21 @@ TEST(Zhang, MatchesOpenCVCalibrateCameraOnLeftImages) {
   ASSERT_GE(views.size(), 10u);
   cv::Mat K, dist;
   std::vector<cv::Mat> rvecs, tvecs;
-  const double cv_rms =
-      cv::calibrateCamera(obj, img, cv::Size(640, 480), K, dist, rvecs, tvecs,
-                          cv::CALIB_ZERO_TANGENT_DIST | cv::CALIB_FIX_K3,
-                          cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200,
-                                           1e-12));
+  const double cv_rms = cv::calibrateCamera(
+      obj, img, cv::Size(640, 480), K, dist, rvecs, tvecs,
+      cv::CALIB_ZERO_TANGENT_DIST | cv::CALIB_FIX_K3,
+      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-12));
   ZhangOptions opts;
   opts.fix_skew = true;
   Result<CalibrationResult> r = CalibrateZhang(views, 640, 480, opts);
   ASSERT_TRUE(r.ok()) << r.status().message();
   const std::vector<double>& p = r->camera.params;
-  std::printf("left*.jpg (%zu views): ours fx %.3f fy %.3f cx %.3f cy %.3f k1 %.5f k2 %.5f rms "
-              "%.5f | OpenCV fx %.3f fy %.3f cx %.3f cy %.3f k1 %.5f k2 %.5f rms %.5f\n",
-              views.size(), p[0], p[1], p[3], p[4], p[5], p[6], r->rms_px, K.at<double>(0, 0),
-              K.at<double>(1, 1), K.at<double>(0, 2), K.at<double>(1, 2), dist.at<double>(0),
-              dist.at<double>(1), cv_rms);
+  std::printf(
+      "left*.jpg (%zu views): ours fx %.3f fy %.3f cx %.3f cy %.3f k1 %.5f k2 %.5f rms "
+      "%.5f | OpenCV fx %.3f fy %.3f cx %.3f cy %.3f k1 %.5f k2 %.5f rms %.5f\n",
+      views.size(), p[0], p[1], p[3], p[4], p[5], p[6], r->rms_px, K.at<double>(0, 0),
+      K.at<double>(1, 1), K.at<double>(0, 2), K.at<double>(1, 2), dist.at<double>(0),
+      dist.at<double>(1), cv_rms);
   EXPECT_LE(r->rms_px, cv_rms + 0.001);
   EXPECT_EQ(p[2], 0.0);
   EXPECT_NEAR(p[0], K.at<double>(0, 0), 0.005 * K.at<double>(0, 0));

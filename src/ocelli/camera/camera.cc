@@ -1,9 +1,9 @@
 #include "ocelli/camera/camera.h"
 
+#include <ceres/jet.h>
+
 #include <cmath>
 #include <sstream>
-
-#include <ceres/jet.h>
 
 #include "ocelli/util/check.h"
 

@@ -1,11 +1,10 @@
 // A calibrated camera: intrinsic model + pose in the world (cam_from_world, mm).
 #pragma once
 
+#include <Eigen/Core>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/camera/camera_models.h"
 #include "ocelli/geometry/rigid3.h"

@@ -49,10 +49,10 @@ const std::vector<std::string_view>& CameraModelParamNames(CameraModelId id) {
 }
 
 bool CameraModelFromName(std::string_view name, CameraModelId* id) {
-#define OCELLI_CASE(M)  \
+#define OCELLI_CASE(M)    \
   if (name == M::kName) { \
-    *id = M::kId;       \
-    return true;        \
+    *id = M::kId;         \
+    return true;          \
   }
   OCELLI_CAMERA_MODEL_CASES(OCELLI_CASE)
 #undef OCELLI_CASE
@@ -62,9 +62,9 @@ bool CameraModelFromName(std::string_view name, CameraModelId* id) {
 void CameraModelCamFromImg(CameraModelId id, const double* params, double u, double v, double* x,
                            double* y) {
   switch (id) {
-#define OCELLI_CASE(M)                       \
-  case M::kId:                               \
-    M::CamFromImg(params, u, v, x, y);       \
+#define OCELLI_CASE(M)                 \
+  case M::kId:                         \
+    M::CamFromImg(params, u, v, x, y); \
     return;
     OCELLI_CAMERA_MODEL_CASES(OCELLI_CASE)
 #undef OCELLI_CASE

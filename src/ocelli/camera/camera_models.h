@@ -192,8 +192,7 @@ struct OpenCVModel {
   static void CamFromImg(const double* p, double u, double v, double* x, double* y) {
     const double xd = (u - p[2]) / p[0], yd = (v - p[3]) / p[1];
     camera_internal::UndistortIterative(
-        [p](double a, double b, double* c, double* d) { Distort(p, a, b, c, d); }, xd, yd, x,
-        y);
+        [p](double a, double b, double* c, double* d) { Distort(p, a, b, c, d); }, xd, yd, x, y);
   }
 };
 
@@ -248,9 +247,9 @@ template <typename T>
 void CameraModelImgFromCam(CameraModelId id, const T* params, const T& x, const T& y, const T& z,
                            T* u, T* v) {
   switch (id) {
-#define OCELLI_CASE(M)                          \
-  case M::kId:                                  \
-    M::ImgFromCam(params, x, y, z, u, v);       \
+#define OCELLI_CASE(M)                    \
+  case M::kId:                            \
+    M::ImgFromCam(params, x, y, z, u, v); \
     return;
     OCELLI_CAMERA_MODEL_CASES(OCELLI_CASE)
 #undef OCELLI_CASE

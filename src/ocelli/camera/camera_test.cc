@@ -1,18 +1,19 @@
 // Camera models: round trips, agreement with OpenCV, autodiff Jacobians, and Willson's
 // Tsai conventions pinned by his own logged errors.
+#include "ocelli/camera/camera.h"
+
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
 #include <random>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-#include <opencv2/calib3d.hpp>
-#include <opencv2/core.hpp>
-
-#include "ocelli/camera/camera.h"
 #include "ocelli/camera/camera_models.h"
 
 namespace ocelli {
@@ -37,14 +38,16 @@ Camera MakeCamera(CameraModelId id) {
       break;
     case CameraModelId::kOpenCV:
       // OpenCV's left_intrinsics.yml for the left*.jpg views.
-      cam.params = {535.915733962, 535.915733962, 342.283154733, 235.570829098,
-                    -0.266372609,  -0.038588899,  0.001783195,   -0.000281221,
-                    0.238391531};
+      cam.params = {535.915733962, 535.915733962, 342.283154733, 235.570829098, -0.266372609,
+                    -0.038588899,  0.001783195,   -0.000281221,  0.238391531};
       break;
     case CameraModelId::kTsai:
       // Willson's Photometrics Star I, non-coplanar full optimisation (ncc_cpcc.dat).
-      cam.params = {69.974574039, -6.0670974902e-04, 262.41093943, 212.45332863, 1.0001750178,
-                    0.023,        0.023,             576,          576};
+      cam.params = {69.974574039, -6.0670974902e-04,
+                    262.41093943, 212.45332863,
+                    1.0001750178, 0.023,
+                    0.023,        576,
+                    576};
       cam.width = 576;
       cam.height = 384;
       break;
@@ -53,8 +56,8 @@ Camera MakeCamera(CameraModelId id) {
 }
 
 const std::vector<CameraModelId> kAllModels = {CameraModelId::kPinhole, CameraModelId::kZhang,
-                                               CameraModelId::kZhangInverse,
-                                               CameraModelId::kOpenCV, CameraModelId::kTsai};
+                                               CameraModelId::kZhangInverse, CameraModelId::kOpenCV,
+                                               CameraModelId::kTsai};
 
 // Pixel -> ray -> pixel over a grid covering the whole image (corners included, where
 // distortion is strongest): the unprojection must invert the projection to 1e-10 px.
@@ -194,8 +197,8 @@ Eigen::Matrix3d WillsonRotation(double rx, double ry, double rz) {
 struct TsaiCase {
   const char* cd;
   const char* cpcc;
-  double logged_mean_px;        // "distorted image plane error: mean" of the full optimisation
-  double logged_r[9];           // the R printed in the same log section (6 decimals)
+  double logged_mean_px;  // "distorted image plane error: mean" of the full optimisation
+  double logged_r[9];     // the R printed in the same log section (6 decimals)
 };
 
 class WillsonTsai : public ::testing::TestWithParam<TsaiCase> {};
@@ -205,7 +208,7 @@ class WillsonTsai : public ::testing::TestWithParam<TsaiCase> {};
 // (radians, composed Rz Ry Rx), his axes, units (mm, 1/mm^2) and the pixel frame of Cx, Cy.
 TEST_P(WillsonTsai, ReproducesLoggedMeanDistortedImageError) {
   const TsaiCase& c = GetParam();
-  const std::string dir = std::string(OCELLI_DATASETS_DIR) + "/tsai-willson-3.0b3/";
+  const std::string dir = std::string(OCELLI_TEST_DATA_DIR) + "/tsai-willson-3.0b3/";
   const std::vector<WillsonPoint> pts = ReadWillsonCd(dir + c.cd);
   const std::vector<double> m = ReadWillsonCpcc(dir + c.cpcc);
   ASSERT_GE(pts.size(), 100u);
@@ -233,13 +236,16 @@ TEST_P(WillsonTsai, ReproducesLoggedMeanDistortedImageError) {
 
 INSTANTIATE_TEST_SUITE_P(
     Logs, WillsonTsai,
-    ::testing::Values(
-        TsaiCase{"cc_cd.dat", "cc_cpcc.dat", 0.096750,
-                 {0.034697, -0.937965, 0.344990, 0.995550, 0.062700, 0.070344, -0.087611,
-                  0.341014, 0.935967}},
-        TsaiCase{"ncc_cd.dat", "ncc_cpcc.dat", 0.079657,
-                 {0.999235, -0.021571, 0.032628, 0.034988, 0.865856, -0.499068, -0.017486,
-                  0.499828, 0.865948}}));
+    ::testing::Values(TsaiCase{"cc_cd.dat",
+                               "cc_cpcc.dat",
+                               0.096750,
+                               {0.034697, -0.937965, 0.344990, 0.995550, 0.062700, 0.070344,
+                                -0.087611, 0.341014, 0.935967}},
+                      TsaiCase{"ncc_cd.dat",
+                               "ncc_cpcc.dat",
+                               0.079657,
+                               {0.999235, -0.021571, 0.032628, 0.034988, 0.865856, -0.499068,
+                                -0.017486, 0.499828, 0.865948}}));
 
 // Willson's ground-truth angles (degrees in the log) give his printed ground-truth R.
 TEST(WillsonTsaiConventions, GroundTruthAnglesGiveLoggedRotation) {

@@ -2,9 +2,8 @@
 
 #include <cmath>
 #include <filesystem>
-#include <sstream>
-
 #include <opencv2/core.hpp>
+#include <sstream>
 
 namespace ocelli {
 
@@ -55,7 +54,8 @@ Status ReadMatrix(const cv::FileNode& node, const std::string& where, const char
   for (int r = 0; r < out->rows; ++r) {
     for (int c = 0; c < out->cols; ++c) {
       if (!std::isfinite(out->at<double>(r, c))) {
-        return Status::InvalidArgument(where + ": key '" + key + "' has a value that is not finite");
+        return Status::InvalidArgument(where + ": key '" + key +
+                                       "' has a value that is not finite");
       }
     }
   }
@@ -192,7 +192,8 @@ Status WriteRig(const std::string& path, const Rig& rig) {
   try {
     cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened()) return Status::IoError(path + ": cannot be opened for writing");
-    fs << "cameras" << "[";
+    fs << "cameras"
+       << "[";
     for (const Camera& cam : rig.cameras) {
       fs << "{";
       fs << "id" << static_cast<int>(cam.camera_id.value);
@@ -202,7 +203,8 @@ Status WriteRig(const std::string& path, const Rig& rig) {
       const std::vector<double> d = cam.OpenCVDistortion();
       if (!d.empty()) fs << "distortion_coefficients" << cv::Mat(d, true).reshape(1, 1);
       fs << "cam_from_world" << ToCv(cam.cam_from_world.ToMatrix4());
-      fs << "parameters" << "{";
+      fs << "parameters"
+         << "{";
       const auto& names = CameraModelParamNames(cam.model_id);
       for (size_t i = 0; i < names.size(); ++i) fs << std::string(names[i]) << cam.params[i];
       fs << "}";

@@ -1,12 +1,12 @@
 // Rig files: round trip, one-line errors naming file and key, OpenCV compatibility.
-#include <filesystem>
-#include <fstream>
-#include <string>
+#include "ocelli/camera/rig.h"
 
 #include <gtest/gtest.h>
-#include <opencv2/core.hpp>
 
-#include "ocelli/camera/rig.h"
+#include <filesystem>
+#include <fstream>
+#include <opencv2/core.hpp>
+#include <string>
 
 namespace ocelli {
 namespace {
@@ -37,8 +37,8 @@ Rig MakeRig() {
     cam.width = 640;
     cam.height = 480;
     cam.params = params;
-    cam.cam_from_world = LookAt({1200.0 * std::cos(k), 1200.0 * std::sin(k), 400.0 + 10 * k},
-                                {0, 0, 0}, {0, 0, 1});
+    cam.cam_from_world =
+        LookAt({1200.0 * std::cos(k), 1200.0 * std::sin(k), 400.0 + 10 * k}, {0, 0, 0}, {0, 0, 1});
     rig.cameras.push_back(cam);
     ++k;
   }
@@ -165,8 +165,9 @@ TEST(RigFile, ErrorsAreOneLineNamingFileAndKey) {
       {"missing_matrix.yaml", Replace(s, "camera_matrix:", "camera_matrx:"), "camera_matrix"},
       {"missing_width.yaml", Replace(s, "image_width: 640", "imagewidth: 640"), "image_width"},
       {"wrong_size.yaml",
-       Replace(s, "rows: 4\n      cols: 4\n      dt: d\n      data: [ 1., 0., 0., 10., 0., 1., 0., "
-                  "20., 0., 0., 1., 1000., 0., 0., 0., 1. ]",
+       Replace(s,
+               "rows: 4\n      cols: 4\n      dt: d\n      data: [ 1., 0., 0., 10., 0., 1., 0., "
+               "20., 0., 0., 1., 1000., 0., 0., 0., 1. ]",
                "rows: 3\n      cols: 4\n      dt: d\n      data: [ 1., 0., 0., 10., 0., 1., 0., "
                "20., 0., 0., 1., 1000. ]"),
        "cam_from_world"},

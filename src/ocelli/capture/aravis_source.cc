@@ -1,11 +1,11 @@
 #include "ocelli/capture/aravis_source.h"
 
+#include <arv.h>
+
 #include <algorithm>
 #include <cstring>
 #include <mutex>
 #include <optional>
-
-#include <arv.h>
 
 #include "ocelli/util/time.h"
 
@@ -89,7 +89,8 @@ struct AravisSource::Device {
     if (!stream) return fail("stream");
     const guint payload = arv_camera_get_payload(camera, &e);
     if (e) return fail("payload size");
-    for (int k = 0; k < o.buffers; ++k) arv_stream_push_buffer(stream, arv_buffer_new(payload, nullptr));
+    for (int k = 0; k < o.buffers; ++k)
+      arv_stream_push_buffer(stream, arv_buffer_new(payload, nullptr));
     arv_camera_start_acquisition(camera, &e);
     if (e) return fail("start acquisition");
     failures = 0;
@@ -99,7 +100,9 @@ struct AravisSource::Device {
   // Exposure, gain, frame rate as held (< 0 or 0 exposure: keep the camera's).
   Status ApplySettings() {
     GError* e = nullptr;
-    auto failed = [&](const std::string& what) { return Status::InvalidArgument(Name() + ": " + what + ": " + TakeError(&e)); };
+    auto failed = [&](const std::string& what) {
+      return Status::InvalidArgument(Name() + ": " + what + ": " + TakeError(&e));
+    };
     if (exposure_us > 0) {
       if (arv_camera_is_exposure_auto_available(camera, nullptr)) {
         arv_camera_set_exposure_time_auto(camera, ARV_AUTO_OFF, &e);
@@ -141,7 +144,9 @@ struct AravisSource::Device {
   Status Pop(int64_t deadline_ns, int timeout_ms, cv::Mat* image, int64_t* timestamp_ns) {
     const int64_t left_us = std::max<int64_t>(0, (deadline_ns - MonotonicNs()) / 1000);
     ArvBuffer* b = arv_stream_timeout_pop_buffer(stream, static_cast<guint64>(left_us));
-    if (!b) return Status::Unavailable(Name() + ": no frame within " + std::to_string(timeout_ms) + " ms");
+    if (!b)
+      return Status::Unavailable(Name() + ": no frame within " + std::to_string(timeout_ms) +
+                                 " ms");
     Status s;
     if (arv_buffer_get_status(b) != ARV_BUFFER_STATUS_SUCCESS) {
       s = Status::Unavailable(Name() + ": damaged frame (Aravis buffer status " +
@@ -171,9 +176,11 @@ struct AravisSource::Device {
 std::string AravisSourceOptions::Validate() const {
   if (cameras.empty()) return "aravis source: no cameras";
   for (size_t i = 0; i < cameras.size(); ++i) {
-    if (cameras[i].device_id.empty()) return "aravis source: camera " + std::to_string(i) + " has no device id";
+    if (cameras[i].device_id.empty())
+      return "aravis source: camera " + std::to_string(i) + " has no device id";
     for (size_t j = 0; j < i; ++j) {
-      if (cameras[j].device_id == cameras[i].device_id) return "aravis source: device '" + cameras[i].device_id + "' twice";
+      if (cameras[j].device_id == cameras[i].device_id)
+        return "aravis source: device '" + cameras[i].device_id + "' twice";
       if (cameras[j].camera_id == cameras[i].camera_id) {
         return "aravis source: camera id " + std::to_string(cameras[i].camera_id.value) + " twice";
       }
@@ -182,9 +189,11 @@ std::string AravisSourceOptions::Validate() const {
   const bool line = follower_trigger.size() == 5 && follower_trigger.rfind("Line", 0) == 0 &&
                     follower_trigger[4] >= '0' && follower_trigger[4] <= '9';
   if (follower_trigger != "Software" && !line) {
-    return "aravis source: follower_trigger must be Software or LineN, got '" + follower_trigger + "'";
+    return "aravis source: follower_trigger must be Software or LineN, got '" + follower_trigger +
+           "'";
   }
-  if ((width > 0) != (height > 0) || width < 0 || height < 0) return "aravis source: width and height go together";
+  if ((width > 0) != (height > 0) || width < 0 || height < 0)
+    return "aravis source: width and height go together";
   if (buffers < 2) return "aravis source: buffers must be >= 2";
   if (timeout_ms < 1) return "aravis source: timeout_ms must be >= 1";
   if (reopen_after_failures < 1) return "aravis source: reopen_after_failures must be >= 1";

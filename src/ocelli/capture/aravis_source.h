@@ -31,7 +31,7 @@ struct AravisCameraSpec {
 };
 
 struct AravisSourceOptions {
-  std::vector<AravisCameraSpec> cameras;  // the first is the primary
+  std::vector<AravisCameraSpec> cameras;      // the first is the primary
   std::string follower_trigger = "Software";  // or the followers' input line: "Line0".."Line3"
   int width = 0, height = 0;                  // region of interest from (0, 0); 0 = full sensor
   double exposure_us = 0;                     // > 0: set; 0: keep the camera's
@@ -39,7 +39,7 @@ struct AravisSourceOptions {
   int buffers = 8;                            // stream buffers per camera
   int timeout_ms = 1000;                      // per trigger and camera
   int reopen_after_failures = 3;
-  bool enable_fake_interface = false;         // Aravis' in-process fake camera "Fake_1"
+  bool enable_fake_interface = false;  // Aravis' in-process fake camera "Fake_1"
 
   std::string Validate() const;
 };

@@ -3,7 +3,6 @@
 // a separate process on the loopback interface that the test kills and restarts to play
 // a camera that vanishes and comes back.
 #include <gtest/gtest.h>
-
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -91,7 +90,8 @@ TEST(Aravis, BadOptionsAndUnknownDevicesAreNamed) {
   o.cameras = {{"no-such-camera-xyz", CameraId(1)}};
   auto r = AravisSource::Open(o);
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("no-such-camera-xyz"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("no-such-camera-xyz"), std::string::npos)
+      << r.status().message();
 }
 
 pid_t StartGvSimulator(const std::string& serial) {
@@ -124,7 +124,8 @@ bool CaptureUntilAllOk(AravisSource& src, int64_t* seq, double seconds) {
 // following by software trigger). The simulator is killed: its frames fail with its
 // name while the primary goes on; restarted, it is reopened and delivers again.
 TEST(Aravis, CameraThatVanishesIsNamedTheOthersGoOnAndItComesBack) {
-  if (!std::filesystem::exists(kGvSimulator)) GTEST_SKIP() << kGvSimulator << " not installed (aravis-tools)";
+  if (!std::filesystem::exists(kGvSimulator))
+    GTEST_SKIP() << kGvSimulator << " not installed (aravis-tools)";
   pid_t gv = StartGvSimulator("OCT1");
   ASSERT_GT(gv, 0);
   AravisSourceOptions o;
@@ -141,7 +142,8 @@ TEST(Aravis, CameraThatVanishesIsNamedTheOthersGoOnAndItComesBack) {
   int64_t seq = 0;
   ASSERT_TRUE(CaptureUntilAllOk(**src, &seq, 5.0));
   for (int k = 0; k < 3; ++k) {
-    for (const CapturedFrame& f : (*src)->Capture(seq++)) EXPECT_TRUE(f.status.ok()) << f.status.message();
+    for (const CapturedFrame& f : (*src)->Capture(seq++))
+      EXPECT_TRUE(f.status.ok()) << f.status.message();
   }
 
   Stop(gv);
@@ -151,7 +153,8 @@ TEST(Aravis, CameraThatVanishesIsNamedTheOthersGoOnAndItComesBack) {
     ASSERT_EQ(f.size(), 2u);
     primary_ok += f[0].status.ok() ? 1 : 0;
     EXPECT_FALSE(f[1].status.ok());
-    named += f[1].status.message().find("camera 2 (device '127.0.0.1')") != std::string::npos ? 1 : 0;
+    named +=
+        f[1].status.message().find("camera 2 (device '127.0.0.1')") != std::string::npos ? 1 : 0;
   }
   EXPECT_EQ(primary_ok, 4);
   EXPECT_EQ(named, 4);

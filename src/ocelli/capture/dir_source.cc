@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <regex>
-
 #include <opencv2/imgcodecs.hpp>
+#include <regex>
 
 #include "ocelli/capture/recorded_frames.h"
 #include "ocelli/util/time.h"

@@ -14,8 +14,8 @@
 namespace ocelli {
 
 struct DirSourceOptions {
-  double fps = 30.0;                  // used when there is no truth.csv
-  std::vector<CameraId> cameras;      // subset to read; empty = all found
+  double fps = 30.0;              // used when there is no truth.csv
+  std::vector<CameraId> cameras;  // subset to read; empty = all found
 };
 
 class DirSource : public FrameSource {

@@ -5,11 +5,10 @@
 
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "ocelli/util/ids.h"
 #include "ocelli/util/status.h"
@@ -22,8 +21,8 @@ struct CapturedFrame {
   double time_s = 0;         // scene time of the exposure (simulated or from the device)
   int64_t timestamp_ns = 0;  // exposure time stamp (device clock or wall clock)
   double exposure_us = 0;
-  cv::Mat image;             // 8-bit grey, the camera's size
-  Status status;             // not ok: this camera has no frame for this trigger
+  cv::Mat image;  // 8-bit grey, the camera's size
+  Status status;  // not ok: this camera has no frame for this trigger
 };
 
 // A change of one camera's acquisition settings (a control app's request); an absent
@@ -48,7 +47,8 @@ class FrameSource {
   // Applies settings between captures (called from the capturing thread). Sources
   // without settings (files, the simulator) refuse, naming themselves.
   virtual Status ApplySettings(const CameraSettingsChange& change) {
-    return Status::InvalidArgument(description() + ": camera " + std::to_string(change.camera_id.value) +
+    return Status::InvalidArgument(description() + ": camera " +
+                                   std::to_string(change.camera_id.value) +
                                    " has no acquisition settings to change");
   }
 };

@@ -1,7 +1,6 @@
 #include "ocelli/capture/recorded_frames.h"
 
 #include <filesystem>
-
 #include <opencv2/imgproc.hpp>
 
 #include "ocelli/io/csv_tables.h"

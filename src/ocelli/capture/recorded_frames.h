@@ -5,9 +5,8 @@
 
 #include <cstdint>
 #include <map>
-#include <string>
-
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "ocelli/util/status.h"
 

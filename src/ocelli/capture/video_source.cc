@@ -4,7 +4,6 @@
 #include <filesystem>
 #include <regex>
 
-
 #include "ocelli/capture/recorded_frames.h"
 
 namespace ocelli {
@@ -31,13 +30,15 @@ Result<std::unique_ptr<VideoSource>> VideoSource::Open(const std::string& dir,
     for (const auto& [other, path] : found) {
       if (other == id) {
         return Status::InvalidArgument(dir + ": two videos for camera " + std::to_string(id.value) +
-                                       " (" + fs::path(path).filename().string() + ", " + name + ")");
+                                       " (" + fs::path(path).filename().string() + ", " + name +
+                                       ")");
       }
     }
     found.emplace_back(id, entry.path().string());
   }
   if (found.empty()) return Status::NotFound(dir + ": no cam<k>.avi / .mp4 / .mkv videos found");
-  std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::sort(found.begin(), found.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
   double file_fps = 0;
   src->num_frames_ = -1;
   for (const auto& [id, path] : found) {
@@ -74,8 +75,8 @@ std::vector<CapturedFrame> VideoSource::Capture(int64_t sequence) {
     f.time_s = time_s;
     f.timestamp_ns = static_cast<int64_t>(time_s * 1e9);
     if (sequence < 0 || sequence >= num_frames_) {
-      f.status = Status::NotFound(v.path + ": no frame " + std::to_string(sequence) + " (the video has " +
-                                  std::to_string(num_frames_) + ")");
+      f.status = Status::NotFound(v.path + ": no frame " + std::to_string(sequence) +
+                                  " (the video has " + std::to_string(num_frames_) + ")");
       out.push_back(std::move(f));
       continue;
     }
@@ -86,7 +87,8 @@ std::vector<CapturedFrame> VideoSource::Capture(int64_t sequence) {
     const bool ok = v.capture.read(img) && !img.empty();
     v.next_frame = sequence + 1;
     if (!ok) {
-      f.status = Status::InvalidArgument(v.path + ": frame " + std::to_string(sequence) + " unreadable");
+      f.status =
+          Status::InvalidArgument(v.path + ": frame " + std::to_string(sequence) + " unreadable");
     } else if (f.status = ToGrey8(&img, v.path); f.status.ok()) {
       f.image = img;
     }

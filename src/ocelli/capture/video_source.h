@@ -8,18 +8,17 @@
 
 #include <map>
 #include <memory>
+#include <opencv2/videoio.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/videoio.hpp>
 
 #include "ocelli/capture/frame_source.h"
 
 namespace ocelli {
 
 struct VideoSourceOptions {
-  double fps = 0;                  // > 0: overrides the files' frame rate
-  std::vector<CameraId> cameras;   // subset to read; empty = all found
+  double fps = 0;                 // > 0: overrides the files' frame rate
+  std::vector<CameraId> cameras;  // subset to read; empty = all found
 };
 
 class VideoSource : public FrameSource {

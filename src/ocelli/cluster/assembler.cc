@@ -38,9 +38,8 @@ void FrameSetAssembler::Open(int64_t sequence, double time_s, std::vector<Camera
   }
 }
 
-bool FrameSetAssembler::Add(CameraObservations observations, double time_s,
-                            int64_t sent_wall_ns, int64_t now_ns,
-                            const std::vector<CameraId>* open_with) {
+bool FrameSetAssembler::Add(CameraObservations observations, double time_s, int64_t sent_wall_ns,
+                            int64_t now_ns, const std::vector<CameraId>* open_with) {
   const int64_t sequence = observations.sequence;
   if (sequence <= last_released_) {
     ++stats_.late;

@@ -28,22 +28,22 @@ struct AssemblerOptions {
 };
 
 struct AssembledSet {
-  FrameSet frame_set;               // cameras sorted by id
-  std::vector<CameraId> missing;    // expected but not received in time
+  FrameSet frame_set;             // cameras sorted by id
+  std::vector<CameraId> missing;  // expected but not received in time
   bool complete = false;
-  int64_t opened_ns = 0;            // monotonic
-  int64_t first_sent_wall_ns = 0;   // earliest node send time among its cameras (0: none)
-  int64_t last_sent_wall_ns = 0;    // latest node send time
+  int64_t opened_ns = 0;           // monotonic
+  int64_t first_sent_wall_ns = 0;  // earliest node send time among its cameras (0: none)
+  int64_t last_sent_wall_ns = 0;   // latest node send time
 };
 
 struct AssemblerStats {
   uint64_t opened = 0;
   uint64_t complete = 0;
-  uint64_t incomplete = 0;     // released at the deadline with cameras missing
-  uint64_t forced = 0;         // released early because max_open sets were open
-  uint64_t late = 0;           // observations for a set already released
-  uint64_t duplicates = 0;     // a camera reporting twice for one set
-  uint64_t unexpected = 0;     // a camera not expected in that set, or no such set
+  uint64_t incomplete = 0;  // released at the deadline with cameras missing
+  uint64_t forced = 0;      // released early because max_open sets were open
+  uint64_t late = 0;        // observations for a set already released
+  uint64_t duplicates = 0;  // a camera reporting twice for one set
+  uint64_t unexpected = 0;  // a camera not expected in that set, or no such set
 };
 
 class FrameSetAssembler {
@@ -52,10 +52,11 @@ class FrameSetAssembler {
 
   // Opens the set `sequence`, expecting `cameras`. Ignored if already open or released.
   void Open(int64_t sequence, double time_s, std::vector<CameraId> cameras, int64_t now_ns);
-  // Adds one camera's observations (the first one's time_s becomes the set's). If the set is not open yet and `open_with` is given
-  // (free-running), it is opened with those cameras. Returns true if used.
-  bool Add(CameraObservations observations, double time_s, int64_t sent_wall_ns,
-           int64_t now_ns, const std::vector<CameraId>* open_with = nullptr);
+  // Adds one camera's observations (the first one's time_s becomes the set's). If the set is not
+  // open yet and `open_with` is given (free-running), it is opened with those cameras. Returns true
+  // if used.
+  bool Add(CameraObservations observations, double time_s, int64_t sent_wall_ns, int64_t now_ns,
+           const std::vector<CameraId>* open_with = nullptr);
   // A camera went offline: open sets stop waiting for it.
   void ForgetCamera(CameraId camera);
   // Releases, in sequence order, every set that is complete or past its deadline.

@@ -46,9 +46,9 @@ TEST(Assembler, MissingCameraCostsOneDeadlineAndOrderIsKept) {
   FrameSetAssembler a({100 * kMs, 8});
   a.Open(0, 0.0, Cams({0, 1}), 0);
   a.Open(1, 0.1, Cams({0, 1}), 10 * kMs);
-  a.Add(Obs(0, 0), 0, 0, 1 * kMs);         // camera 1 never reports for set 0
+  a.Add(Obs(0, 0), 0, 0, 1 * kMs);  // camera 1 never reports for set 0
   a.Add(Obs(1, 0), 0, 0, 11 * kMs);
-  a.Add(Obs(1, 1), 0, 0, 12 * kMs);         // set 1 complete, but waits behind set 0
+  a.Add(Obs(1, 1), 0, 0, 12 * kMs);  // set 1 complete, but waits behind set 0
   EXPECT_TRUE(a.Poll(50 * kMs).empty());
   EXPECT_EQ(*a.NextDeadlineNs(), 100 * kMs);
   std::vector<AssembledSet> out = a.Poll(100 * kMs);

@@ -1,7 +1,7 @@
 #include "ocelli/cluster/benchmark.h"
 
-#include <csignal>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -30,7 +30,8 @@ Rig ManyCameraRig(int n) {
     cam.camera_id = CameraId(i);
     const double az = (45 + 90 * (i % 4) + 22.5 * (i / 4)) * deg;
     const double el = (30 + 10 * ((i / 4) % 4)) * deg;
-    const Eigen::Vector3d eye = 1200.0 * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+    const Eigen::Vector3d eye = 1200.0 * Eigen::Vector3d(std::cos(el) * std::cos(az),
+                                                         std::cos(el) * std::sin(az), std::sin(el));
     cam.cam_from_world = LookAt(eye, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
     rig.cameras.push_back(cam);
   }
@@ -57,7 +58,8 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   }
   const int n_cameras = o.nodes * o.cameras_per_node;
   nlohmann::json j;
-  const fs::path dir = fs::temp_directory_path() / ("ocelli-bench-cluster-" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("ocelli-bench-cluster-" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir / "keys/allowed");
   std::string scenario = "builtin:paper-circle-xy-3";
@@ -80,15 +82,19 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
     keys(name);
     fs::copy_file(dir / "keys" / (name + ".pub"), dir / "keys/allowed" / (name + ".pub"));
     std::ofstream cfg(dir / (name + ".yaml"));
-    cfg << "node_id: " << n + 1 << "\nmain: " << ep << "\nsource: sim:" << scenario << "\ncameras: [";
-    for (int c = 0; c < o.cameras_per_node; ++c) cfg << (c ? ", " : "") << n * o.cameras_per_node + c;
-    cfg << "]\nreplay_frames: " << o.frames << "\nkey: keys/" << name << ".key\nmain_public_key: keys/main.pub\n"
+    cfg << "node_id: " << n + 1 << "\nmain: " << ep << "\nsource: sim:" << scenario
+        << "\ncameras: [";
+    for (int c = 0; c < o.cameras_per_node; ++c)
+      cfg << (c ? ", " : "") << n * o.cameras_per_node + c;
+    cfg << "]\nreplay_frames: " << o.frames << "\nkey: keys/" << name
+        << ".key\nmain_public_key: keys/main.pub\n"
         << "trigger_queue: 64\nsend_queue: 1024\n";
   }
   {
     std::ofstream cfg(dir / "main.yaml");
     cfg << "bind: " << ep << "\nscenario: " << scenario << "\nframes: " << o.frames
-        << "\nstatus_out: status.json\ndeadline_ms: 1000\nkey: keys/main.key\nallowed_keys: keys/allowed\n"
+        << "\nstatus_out: status.json\ndeadline_ms: 1000\nkey: keys/main.key\nallowed_keys: "
+           "keys/allowed\n"
         << "trigger: {rate_hz: 0, max_in_flight: 16}\nwait_for_cameras: [";
     for (int c = 0; c < n_cameras; ++c) cfg << (c ? ", " : "") << c;
     cfg << "]\n";
@@ -96,13 +102,14 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   std::vector<ChildProcess> nodes;
   for (int n = 0; n < o.nodes; ++n) {
     const std::string name = "node" + std::to_string(n + 1);
-    Result<ChildProcess> child = ChildProcess::Spawn({o.exe, "node", "--config", (dir / (name + ".yaml")).string()},
-                                                     (dir / (name + ".log")).string());
+    Result<ChildProcess> child =
+        ChildProcess::Spawn({o.exe, "node", "--config", (dir / (name + ".yaml")).string()},
+                            (dir / (name + ".log")).string());
     if (!child.ok()) return {{"error", child.status().message()}};
     nodes.push_back(std::move(child.value()));
   }
-  Result<ChildProcess> main = ChildProcess::Spawn({o.exe, "main", "--config", (dir / "main.yaml").string()},
-                                                  (dir / "main.log").string());
+  Result<ChildProcess> main = ChildProcess::Spawn(
+      {o.exe, "main", "--config", (dir / "main.yaml").string()}, (dir / "main.log").string());
   if (!main.ok()) return {{"error", main.status().message()}};
   // Sample the main's RSS while it runs (is memory flat?).
   std::vector<int64_t> main_rss;
@@ -122,10 +129,13 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   try {
     status = nlohmann::json::parse(st);
   } catch (const std::exception& e) {
-    return {{"error", std::string("main status unreadable (exit ") + std::to_string(rc) + "): " + e.what()},
+    return {{"error",
+             std::string("main status unreadable (exit ") + std::to_string(rc) + "): " + e.what()},
             {"dir", dir.string()}};
   }
-  const double span_s = (status["last_output_wall_ns"].get<int64_t>() - status["first_trigger_wall_ns"].get<int64_t>()) * 1e-9;
+  const double span_s = (status["last_output_wall_ns"].get<int64_t>() -
+                         status["first_trigger_wall_ns"].get<int64_t>()) *
+                        1e-9;
   const int64_t processed = status["frame_sets_processed"].get<int64_t>();
   j["nodes"] = o.nodes;
   j["cameras"] = n_cameras;

@@ -5,18 +5,17 @@
 // is measured. Latency is node send (last camera of the set) -> 3-D output.
 #pragma once
 
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace ocelli {
 
 struct ClusterBenchOptions {
-  std::string exe;            // the ocelli binary
+  std::string exe;  // the ocelli binary
   int nodes = 4;
-  int cameras_per_node = 4;   // 16 cameras: a 16-camera rig around the paper's volume
+  int cameras_per_node = 4;  // 16 cameras: a 16-camera rig around the paper's volume
   int64_t frames = 600;
-  bool quick = false;         // 4 nodes x 1 camera (the paper rig), 60 frames
+  bool quick = false;  // 4 nodes x 1 camera (the paper rig), 60 frames
 };
 
 nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& options);

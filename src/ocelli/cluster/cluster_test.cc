@@ -2,6 +2,7 @@
 // bit-identical to what the nodes' cameras produced; CURVE lets only allow-listed keys
 // in; plaintext is refused off loopback; malformed frames are counted and the main
 // keeps going; a node that stops is shown offline and the others keep flowing.
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 
 #include <chrono>
@@ -9,8 +10,6 @@
 #include <map>
 #include <mutex>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "ocelli/cluster/main_node.h"
 #include "ocelli/cluster/node.h"
@@ -50,7 +49,8 @@ class SyntheticCameras : public NodeCameras {
   int64_t num_frames() const override { return -1; }
   Output Process(int64_t sequence, double time_s, bool) override {
     Output out;
-    for (const CameraInfo& c : cameras_) out.observations.push_back({Synthetic(c.camera_id, sequence), time_s});
+    for (const CameraInfo& c : cameras_)
+      out.observations.push_back({Synthetic(c.camera_id, sequence), time_s});
     return out;
   }
 
@@ -127,11 +127,12 @@ TEST(Cluster, TwoNodesDeliverBitIdenticalFrameSets) {
   Collected got;
   MainOptions mo = InsecureMain(port, 60);
   mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2), CameraId(3)};
-  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
-            [&](const AssembledSet& s, const std::vector<Marker3d>&) {
-              std::lock_guard<std::mutex> lock(got.mutex);
-              got.sets[s.frame_set.sequence] = s;
-            });
+  Main main(
+      mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
+      [&](const AssembledSet& s, const std::vector<Marker3d>&) {
+        std::lock_guard<std::mutex> lock(got.mutex);
+        got.sets[s.frame_set.sequence] = s;
+      });
   ASSERT_TRUE(main.Start().ok());
   Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0, 1}));
   Node b(InsecureNode(port, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{2, 3}));
@@ -171,8 +172,9 @@ TEST(Cluster, ControlReachesTheNodesCameras) {
   MainOptions mo = InsecureMain(port, 400);
   mo.rate_hz = 100;
   mo.wait_for_cameras = {CameraId(0)};
-  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
-            [](const AssembledSet&, const std::vector<Marker3d>&) {});
+  Main main(
+      mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
+      [](const AssembledSet&, const std::vector<Marker3d>&) {});
   ASSERT_TRUE(main.Start().ok());
   auto cams = std::make_unique<ControlledCameras>(std::vector<int64_t>{0});
   ControlledCameras* seen = cams.get();
@@ -196,13 +198,16 @@ TEST(Cluster, ControlReachesTheNodesCameras) {
   }
   EXPECT_EQ(node.counters().last_control_refusal, "parameter bogus: unknown");
   // ... and the main hears it in the node's next status.
-  EXPECT_TRUE(WaitFor([&] {
-    const nlohmann::json j = ToJson(main.status());
-    for (const auto& n : j["nodes"]) {
-      if (n["reported"]["control_refusal"] == "parameter bogus: unknown") return true;
-    }
-    return false;
-  }, 10)) << ToJson(main.status()).dump(2);
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        const nlohmann::json j = ToJson(main.status());
+        for (const auto& n : j["nodes"]) {
+          if (n["reported"]["control_refusal"] == "parameter bogus: unknown") return true;
+        }
+        return false;
+      },
+      10))
+      << ToJson(main.status()).dump(2);
   node.Stop();
   main.Stop();
 }
@@ -218,20 +223,24 @@ TEST(Cluster, FreeRunningNodesAgreeOnTheFrameIndex) {
   mo.trigger_mode = TriggerMode::kFreeRunning;
   mo.rate_hz = 100;
   mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2)};
-  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
-            [&](const AssembledSet& s, const std::vector<Marker3d>&) {
-              std::lock_guard<std::mutex> lock(got.mutex);
-              got.sets[s.frame_set.sequence] = s;
-            });
+  Main main(
+      mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
+      [&](const AssembledSet& s, const std::vector<Marker3d>&) {
+        std::lock_guard<std::mutex> lock(got.mutex);
+        got.sets[s.frame_set.sequence] = s;
+      });
   ASSERT_TRUE(main.Start().ok());
   Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0, 1}));
   Node b(InsecureNode(port, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{2}));
   ASSERT_TRUE(a.Start().ok());
   ASSERT_TRUE(b.Start().ok());
-  ASSERT_TRUE(WaitFor([&] {
-    std::lock_guard<std::mutex> lock(got.mutex);
-    return got.sets.size() >= 100;
-  }, 20)) << ToJson(main.status()).dump(2);
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        std::lock_guard<std::mutex> lock(got.mutex);
+        return got.sets.size() >= 100;
+      },
+      20))
+      << ToJson(main.status()).dump(2);
   a.Stop();
   b.Stop();
   main.Stop();
@@ -272,7 +281,8 @@ class KeyDir : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = std::filesystem::temp_directory_path() /
-           ("ocelli_keys_" + std::to_string(::getpid()) + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+           ("ocelli_keys_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(dir_);
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
@@ -361,12 +371,15 @@ TEST(Cluster, MalformedMessagesAreCountedAndTheMainKeepsRunning) {
   zmq::socket_t evil(ctx, zmq::socket_type::dealer);
   evil.set(zmq::sockopt::linger, 0);
   evil.connect("tcp://127.0.0.1:" + std::to_string(port));
-  auto send = [&](const std::string& bytes) { evil.send(zmq::buffer(bytes), zmq::send_flags::none); };
+  auto send = [&](const std::string& bytes) {
+    evil.send(zmq::buffer(bytes), zmq::send_flags::none);
+  };
   send(Encode(Message{NodeId(7), 1, 0, RegisterMsg{{{CameraId(5), 640, 480}}, "evil", ""}}));
   ASSERT_TRUE(WaitFor([&] { return main.status().nodes.size() == 2; }, 5));
   std::vector<std::string> junk;
   junk.push_back("garbage that is not protobuf at all \xff\xfe");
-  const std::string obs = Encode(Message{NodeId(7), 2, 0, ObservationsMsg{Synthetic(CameraId(5), 3), 0.1}});
+  const std::string obs =
+      Encode(Message{NodeId(7), 2, 0, ObservationsMsg{Synthetic(CameraId(5), 3), 0.1}});
   junk.push_back(obs.substr(0, obs.size() / 2));  // truncated
   wire::Envelope e;
   e.ParseFromString(obs);
@@ -377,13 +390,16 @@ TEST(Cluster, MalformedMessagesAreCountedAndTheMainKeepsRunning) {
   junk.push_back(e.SerializeAsString());  // NaN
   e.mutable_observations()->mutable_detections(0)->set_u_px(1);
   for (int i = 0; i < 10001; ++i) e.mutable_observations()->add_detections();
-  junk.push_back(e.SerializeAsString());  // absurd count
+  junk.push_back(e.SerializeAsString());       // absurd count
   junk.push_back(std::string(5u << 20, 'x'));  // > 4 MiB
-  junk.push_back(Encode(Message{NodeId(7), 3, 0, ObservationsMsg{Synthetic(CameraId(0), 3), 0.1}}));  // not its camera
-  junk.push_back(Encode(Message{NodeId(1), 4, 0, HeartbeatMsg{1}}));  // impersonating node 1
-  junk.push_back(Encode(Message{NodeId(7), 5, 0, TriggerMsg{1, 0, 0, true}}));  // nodes don't trigger
+  junk.push_back(Encode(Message{
+      NodeId(7), 3, 0, ObservationsMsg{Synthetic(CameraId(0), 3), 0.1}}));  // not its camera
+  junk.push_back(Encode(Message{NodeId(1), 4, 0, HeartbeatMsg{1}}));        // impersonating node 1
+  junk.push_back(
+      Encode(Message{NodeId(7), 5, 0, TriggerMsg{1, 0, 0, true}}));  // nodes don't trigger
   for (const std::string& j : junk) send(j);
-  ASSERT_TRUE(WaitFor([&] { return main.status().rejected >= junk.size(); }, 5)) << ToJson(main.status()).dump(2);
+  ASSERT_TRUE(WaitFor([&] { return main.status().rejected >= junk.size(); }, 5))
+      << ToJson(main.status()).dump(2);
   const uint64_t before = main.status().frame_sets_processed;
   ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= before + 10; }, 5));
   const MainStatus st = main.status();
@@ -407,21 +423,24 @@ TEST(Cluster, StoppedNodeGoesOfflineOthersContinueAndItComesBack) {
   mo.rate_hz = 100;
   mo.assembler.deadline_ns = 50'000'000;
   mo.wait_for_cameras = {CameraId(0), CameraId(1)};
-  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
-            [&](const AssembledSet& s, const std::vector<Marker3d>&) {
-              std::lock_guard<std::mutex> lock(mutex);
-              cameras_in_set[s.frame_set.sequence] = s.frame_set.cameras.size();
-            });
+  Main main(
+      mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
+      [&](const AssembledSet& s, const std::vector<Marker3d>&) {
+        std::lock_guard<std::mutex> lock(mutex);
+        cameras_in_set[s.frame_set.sequence] = s.frame_set.cameras.size();
+      });
   ASSERT_TRUE(main.Start().ok());
   Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
-  auto b = std::make_unique<Node>(InsecureNode(port, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{1}));
+  auto b = std::make_unique<Node>(InsecureNode(port, 2),
+                                  std::make_unique<SyntheticCameras>(std::vector<int64_t>{1}));
   ASSERT_TRUE(a.Start().ok());
   ASSERT_TRUE(b->Start().ok());
   ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 20; }, 10));
   b.reset();  // node 2 gone
   const int64_t stopped = MonotonicNs();
   auto node2 = [&]() {
-    for (const NodeState& n : main.status().nodes) if (n.node_id == NodeId(2)) return n;
+    for (const NodeState& n : main.status().nodes)
+      if (n.node_id == NodeId(2)) return n;
     return NodeState();
   };
   ASSERT_TRUE(WaitFor([&] { return !node2().online; }, 3));
@@ -429,19 +448,22 @@ TEST(Cluster, StoppedNodeGoesOfflineOthersContinueAndItComesBack) {
   EXPECT_LT(offline_after_s, 1.0);
   const uint64_t at_offline = main.status().frame_sets_processed;
   ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= at_offline + 20; }, 3));
-  b = std::make_unique<Node>(InsecureNode(port, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{1}));
+  b = std::make_unique<Node>(InsecureNode(port, 2),
+                             std::make_unique<SyntheticCameras>(std::vector<int64_t>{1}));
   const int64_t restarted = MonotonicNs();
   ASSERT_TRUE(b->Start().ok());
   ASSERT_TRUE(WaitFor([&] { return node2().online; }, 2.0));
   // Used again: a complete frame set after the restart, within 2 s.
   const int64_t seq_now = main.status().next_sequence;
-  ASSERT_TRUE(WaitFor([&] {
-    std::lock_guard<std::mutex> lock(mutex);
-    for (auto it = cameras_in_set.lower_bound(seq_now); it != cameras_in_set.end(); ++it) {
-      if (it->second == 2) return true;
-    }
-    return false;
-  }, 2.0));
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        std::lock_guard<std::mutex> lock(mutex);
+        for (auto it = cameras_in_set.lower_bound(seq_now); it != cameras_in_set.end(); ++it) {
+          if (it->second == 2) return true;
+        }
+        return false;
+      },
+      2.0));
   EXPECT_LT((MonotonicNs() - restarted) * 1e-9, 2.0);
   const NodeState n2 = node2();
   ASSERT_EQ(n2.offline_periods.size(), 1u);
@@ -457,7 +479,8 @@ TEST(Cluster, StoppedNodeGoesOfflineOthersContinueAndItComesBack) {
 TEST(Cluster, NodesReconnectWhenTheMainRestarts) {
   const int port = FreePort();
   auto make_main = [&] {
-    auto m = std::make_unique<Main>(InsecureMain(port, 0), [](const FrameSet&) { return std::vector<Marker3d>{}; });
+    auto m = std::make_unique<Main>(InsecureMain(port, 0),
+                                    [](const FrameSet&) { return std::vector<Marker3d>{}; });
     EXPECT_TRUE(m->Start().ok());
     return m;
   };

@@ -1,10 +1,10 @@
 #include "ocelli/cluster/config.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <filesystem>
 #include <set>
 #include <sstream>
-
-#include <yaml-cpp/yaml.h>
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/capture/recorded_source.h"
@@ -21,7 +21,8 @@ namespace fs = std::filesystem;
 // leftovers can be reported as unknown.
 class ConfigReader {
  public:
-  ConfigReader(std::string file, YAML::Node root) : file_(std::move(file)), root_(std::move(root)) {}
+  ConfigReader(std::string file, YAML::Node root)
+      : file_(std::move(file)), root_(std::move(root)) {}
 
   const std::string& error() const { return error_; }
   bool ok() const { return error_.empty(); }
@@ -93,11 +94,16 @@ class ConfigReader {
  private:
   template <typename T>
   static const char* Expected() {
-    if constexpr (std::is_same_v<T, bool>) return "true or false";
-    else if constexpr (std::is_integral_v<T>) return "an integer";
-    else if constexpr (std::is_floating_point_v<T>) return "a number";
-    else if constexpr (std::is_same_v<T, std::string>) return "a string";
-    else return "a list";
+    if constexpr (std::is_same_v<T, bool>)
+      return "true or false";
+    else if constexpr (std::is_integral_v<T>)
+      return "an integer";
+    else if constexpr (std::is_floating_point_v<T>)
+      return "a number";
+    else if constexpr (std::is_same_v<T, std::string>)
+      return "a string";
+    else
+      return "a list";
   }
   static std::string Text(const YAML::Node& n) {
     if (n.IsScalar()) return n.Scalar();
@@ -142,14 +148,16 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
   r.Get(y, "", "source", &c.source, true);
   if (StartsWith(c.source, "sim:") && !StartsWith(c.source, "sim:builtin:") &&
       fs::path(c.source.substr(4)).is_relative()) {
-    c.source = "sim:" + (fs::path(path).parent_path() / c.source.substr(4)).lexically_normal().string();
+    c.source =
+        "sim:" + (fs::path(path).parent_path() / c.source.substr(4)).lexically_normal().string();
   }
   r.GetCameras(y, "", "cameras", &c.cameras);
   r.GetPath(y, "", "rig", &c.rig_path);
   for (const char* kind : {"dir:", "video:"}) {
     const size_t n = std::string(kind).size();
     if (StartsWith(c.source, kind) && fs::path(c.source.substr(n)).is_relative()) {
-      c.source = kind + (fs::path(path).parent_path() / c.source.substr(n)).lexically_normal().string();
+      c.source =
+          kind + (fs::path(path).parent_path() / c.source.substr(n)).lexically_normal().string();
     }
   }
   if (YAML::Node a = r.Child(y, "", "aravis")) {
@@ -166,10 +174,12 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
     r.Get(a, "aravis.", "fake_interface", &c.aravis.enable_fake_interface);
     r.CheckUnknown(a, "aravis.");
     if (r.ok() && devices.size() != c.cameras.size()) {
-      r.Fail("aravis.devices", "one device per entry of 'cameras' (" + std::to_string(c.cameras.size()) +
-                                   "), got " + std::to_string(devices.size()));
+      r.Fail("aravis.devices", "one device per entry of 'cameras' (" +
+                                   std::to_string(c.cameras.size()) + "), got " +
+                                   std::to_string(devices.size()));
     }
-    for (size_t i = 0; r.ok() && i < devices.size(); ++i) c.aravis.cameras.push_back({devices[i], c.cameras[i]});
+    for (size_t i = 0; r.ok() && i < devices.size(); ++i)
+      c.aravis.cameras.push_back({devices[i], c.cameras[i]});
   }
   r.Get(y, "", "seed", &c.seed);
   r.Get(y, "", "sphere_radius_mm", &c.sphere_radius_mm);
@@ -190,37 +200,45 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
   }
   r.CheckUnknown(y, "");
   if (!r.ok()) return Status::InvalidArgument(r.error());
-  if (trigger_queue < 1 || send_queue < 1) return Status::InvalidArgument(path + ": queues must be >= 1");
+  if (trigger_queue < 1 || send_queue < 1)
+    return Status::InvalidArgument(path + ": queues must be >= 1");
   c.node.trigger_queue = static_cast<size_t>(trigger_queue);
   c.node.send_queue = static_cast<size_t>(send_queue);
   const bool live = c.source == "aravis";
-  if (!StartsWith(c.source, "sim:") && !StartsWith(c.source, "dir:") && !StartsWith(c.source, "video:") &&
-      !live) {
-    return Status::InvalidArgument(path + ": source: '" + c.source +
-                                   "' is none of sim:builtin:NAME, sim:FILE, dir:DIR, video:DIR, aravis");
+  if (!StartsWith(c.source, "sim:") && !StartsWith(c.source, "dir:") &&
+      !StartsWith(c.source, "video:") && !live) {
+    return Status::InvalidArgument(
+        path + ": source: '" + c.source +
+        "' is none of sim:builtin:NAME, sim:FILE, dir:DIR, video:DIR, aravis");
   }
   if (live) {
     if (c.aravis.cameras.empty()) {
-      return Status::InvalidArgument(path + ": source: aravis needs aravis.devices (one per camera)");
+      return Status::InvalidArgument(path +
+                                     ": source: aravis needs aravis.devices (one per camera)");
     }
-    if (std::string e = c.aravis.Validate(); !e.empty()) return Status::InvalidArgument(path + ": " + e);
+    if (std::string e = c.aravis.Validate(); !e.empty())
+      return Status::InvalidArgument(path + ": " + e);
     if (c.rig_path.empty()) return Status::InvalidArgument(path + ": source: aravis needs 'rig'");
   }
-  if (c.cameras.empty() && (live || StartsWith(c.source, "dir:") || StartsWith(c.source, "video:"))) {
+  if (c.cameras.empty() &&
+      (live || StartsWith(c.source, "dir:") || StartsWith(c.source, "video:"))) {
     return Status::InvalidArgument(path + ": cameras: give this node's camera ids");
   }
   if (!c.node.insecure) {
     if (key_path.empty() || main_pub_path.empty()) {
-      return Status::InvalidArgument(path + ": key and main_public_key are required unless insecure: true");
+      return Status::InvalidArgument(
+          path + ": key and main_public_key are required unless insecure: true");
     }
     Result<CurveKeyPair> keys = ReadKeyPair(key_path);
     if (!keys.ok()) return Status::InvalidArgument(path + ": key: " + keys.status().message());
     c.node.keys = *keys;
     Result<std::string> pub = ReadPublicKey(main_pub_path);
-    if (!pub.ok()) return Status::InvalidArgument(path + ": main_public_key: " + pub.status().message());
+    if (!pub.ok())
+      return Status::InvalidArgument(path + ": main_public_key: " + pub.status().message());
     c.node.main_public_key = *pub;
   }
-  if (std::string e = c.node.Validate(); !e.empty()) return Status::InvalidArgument(path + ": " + e);
+  if (std::string e = c.node.Validate(); !e.empty())
+    return Status::InvalidArgument(path + ": " + e);
   return c;
 }
 
@@ -271,16 +289,19 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   }
   if (!c.main.insecure) {
     if (key_path.empty() || allowed_path.empty()) {
-      return Status::InvalidArgument(path + ": key and allowed_keys are required unless insecure: true");
+      return Status::InvalidArgument(path +
+                                     ": key and allowed_keys are required unless insecure: true");
     }
     Result<CurveKeyPair> keys = ReadKeyPair(key_path);
     if (!keys.ok()) return Status::InvalidArgument(path + ": key: " + keys.status().message());
     c.main.keys = *keys;
     Result<std::vector<AllowedKey>> allowed = ReadAllowList(allowed_path);
-    if (!allowed.ok()) return Status::InvalidArgument(path + ": allowed_keys: " + allowed.status().message());
+    if (!allowed.ok())
+      return Status::InvalidArgument(path + ": allowed_keys: " + allowed.status().message());
     c.main.allowed_nodes = *allowed;
   }
-  if (std::string e = c.main_stage.Validate(); !e.empty()) return Status::InvalidArgument(path + ": " + e);
+  if (std::string e = c.main_stage.Validate(); !e.empty())
+    return Status::InvalidArgument(path + ": " + e);
   return c;
 }
 
@@ -317,25 +338,32 @@ Result<std::unique_ptr<NodeCameras>> MakeRecordedOrLiveCameras(const NodeConfig&
     source = std::move(*a);
   }
   if (source->cameras() != config.cameras) {
-    return Status::InvalidArgument(config.source + ": the files hold other cameras than the node's list");
+    return Status::InvalidArgument(config.source +
+                                   ": the files hold other cameras than the node's list");
   }
   if (calibration_hash != nullptr) *calibration_hash = RigHash(*rig);
-  return std::unique_ptr<NodeCameras>(std::make_unique<PipelineNodeCameras>(std::move(source), *rig, stage));
+  return std::unique_ptr<NodeCameras>(
+      std::make_unique<PipelineNodeCameras>(std::move(source), *rig, stage));
 }
 
 }  // namespace
 
 Result<std::unique_ptr<NodeCameras>> MakeNodeCameras(const NodeConfig& config,
                                                      std::string* calibration_hash) {
-  if (!StartsWith(config.source, "sim:")) return MakeRecordedOrLiveCameras(config, calibration_hash);
-  Result<SimSetup> setup = LoadSimSetup(config.source.substr(4), config.camera_stage, config.sphere_radius_mm);
+  if (!StartsWith(config.source, "sim:"))
+    return MakeRecordedOrLiveCameras(config, calibration_hash);
+  Result<SimSetup> setup =
+      LoadSimSetup(config.source.substr(4), config.camera_stage, config.sphere_radius_mm);
   if (!setup.ok()) return setup.status();
-  Result<std::unique_ptr<SimSource>> source = SimSource::Create(setup->scenario, config.cameras, config.seed);
+  Result<std::unique_ptr<SimSource>> source =
+      SimSource::Create(setup->scenario, config.cameras, config.seed);
   if (!source.ok()) return source.status();
   if (calibration_hash != nullptr) *calibration_hash = RigHash(setup->scenario->rig);
-  auto cameras = std::make_unique<PipelineNodeCameras>(std::move(*source), setup->scenario->rig, setup->camera);
+  auto cameras = std::make_unique<PipelineNodeCameras>(std::move(*source), setup->scenario->rig,
+                                                       setup->camera);
   if (config.replay_frames > 0) {
-    return std::unique_ptr<NodeCameras>(std::make_unique<ReplayNodeCameras>(*cameras, config.replay_frames));
+    return std::unique_ptr<NodeCameras>(
+        std::make_unique<ReplayNodeCameras>(*cameras, config.replay_frames));
   }
   return std::unique_ptr<NodeCameras>(std::move(cameras));
 }

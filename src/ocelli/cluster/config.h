@@ -18,11 +18,11 @@
 namespace ocelli {
 
 struct NodeConfig {
-  NodeOptions node;                 // node_id, main, insecure, key, main_public_key, ...
+  NodeOptions node;  // node_id, main, insecure, key, main_public_key, ...
   // sim:builtin:NAME | sim:FILE (the simulator) | dir:DIR (cam<k>/<frame>.png) |
   // video:DIR (cam<k>.avi ...) | aravis (live cameras, see `aravis`).
   std::string source;
-  std::vector<CameraId> cameras;    // the source's cameras this node owns
+  std::vector<CameraId> cameras;  // the source's cameras this node owns
   // dir:, video:, aravis: the rig file with (at least) this node's cameras (dir:,
   // video: default DIR/rig.yaml).
   std::string rig_path;
@@ -39,11 +39,11 @@ struct NodeConfig {
 
 struct MainConfig {
   MainOptions main;
-  std::string scenario;             // sim scenario: its rig, frame count and truth
-  std::string rig_path;             // or a rig file (live cameras)
+  std::string scenario;  // sim scenario: its rig, frame count and truth
+  std::string rig_path;  // or a rig file (live cameras)
   MainStageOptions main_stage;
-  std::string out_dir;              // tracks.csv (and truth.csv for scenarios)
-  std::string status_out;           // status JSON, rewritten every second and at the end
+  std::string out_dir;     // tracks.csv (and truth.csv for scenarios)
+  std::string status_out;  // status JSON, rewritten every second and at the end
 };
 
 Result<NodeConfig> ReadNodeConfig(const std::string& path);

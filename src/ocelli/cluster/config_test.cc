@@ -1,12 +1,13 @@
 // Node configs for the sources beyond the simulator: recorded frames (dir:, video:) and
 // live cameras (aravis), read from YAML and turned into the node's cameras.
+#include "ocelli/cluster/config.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "ocelli/camera/rig.h"
-#include "ocelli/cluster/config.h"
 #include "ocelli/cluster/pipeline_roles.h"
 #include "ocelli/sim/scenario.h"
 
@@ -32,9 +33,12 @@ TEST(NodeConfig, DirNodeSendsWhatTheSimulatorNodeSends) {
   ASSERT_TRUE(scenario.ok());
   ASSERT_TRUE(WriteSimulation(*scenario, (dir / "frames").string(), 3, 5).ok());
   auto sim_cfg = ReadNodeConfig(
-      WriteConfig(dir, "sim.yaml", "source: sim:builtin:paper-circle-xy-3\ncameras: [0, 2]\nseed: 5\n").string());
+      WriteConfig(dir, "sim.yaml",
+                  "source: sim:builtin:paper-circle-xy-3\ncameras: [0, 2]\nseed: 5\n")
+          .string());
   ASSERT_TRUE(sim_cfg.ok()) << sim_cfg.status().message();
-  auto dir_cfg = ReadNodeConfig(WriteConfig(dir, "dir.yaml", "source: dir:frames\ncameras: [0, 2]\n").string());
+  auto dir_cfg = ReadNodeConfig(
+      WriteConfig(dir, "dir.yaml", "source: dir:frames\ncameras: [0, 2]\n").string());
   ASSERT_TRUE(dir_cfg.ok()) << dir_cfg.status().message();
   EXPECT_EQ(dir_cfg->source, "dir:" + (dir / "frames").string());  // relative to the file
   std::string sim_hash, dir_hash;
@@ -97,22 +101,25 @@ TEST(NodeConfig, ControlParametersApplyBetweenFramesAndRefusalsAreNamed) {
   auto scenario = LoadScenario("builtin:paper-circle-xy-3");
   ASSERT_TRUE(scenario.ok());
   ASSERT_TRUE(WriteSimulation(*scenario, (dir / "frames").string(), 4, 5).ok());
-  auto cfg = ReadNodeConfig(WriteConfig(dir, "n.yaml", "source: dir:frames\ncameras: [0, 1]\n").string());
+  auto cfg =
+      ReadNodeConfig(WriteConfig(dir, "n.yaml", "source: dir:frames\ncameras: [0, 1]\n").string());
   ASSERT_TRUE(cfg.ok()) << cfg.status().message();
   auto cams = MakeNodeCameras(*cfg, nullptr);
   ASSERT_TRUE(cams.ok()) << cams.status().message();
   auto count = [&](int64_t k) {
     size_t n = 0;
-    for (const auto& m : (*cams)->Process(k, k / 30.0, false).observations) n += m.observations.observations.size();
+    for (const auto& m : (*cams)->Process(k, k / 30.0, false).observations)
+      n += m.observations.observations.size();
     return n;
   };
   EXPECT_EQ(count(0), 6u);
-  std::vector<std::string> refused =
-      (*cams)->ApplyControl({{"camera_stage.min_radius_px", "30"}, {"camera_stage.max_radius_px", "60"}}, {});
+  std::vector<std::string> refused = (*cams)->ApplyControl(
+      {{"camera_stage.min_radius_px", "30"}, {"camera_stage.max_radius_px", "60"}}, {});
   EXPECT_TRUE(refused.empty()) << refused.front();
   EXPECT_EQ(count(1), 0u);
   // A bad value, an unknown key, an impossible range: named, and the rest is kept.
-  refused = (*cams)->ApplyControl({{"camera_stage.min_radius_px", "ten"}, {"camera_stage.colour", "red"}}, {});
+  refused = (*cams)->ApplyControl(
+      {{"camera_stage.min_radius_px", "ten"}, {"camera_stage.colour", "red"}}, {});
   ASSERT_EQ(refused.size(), 2u);
   EXPECT_NE(refused[0].find("camera_stage.colour"), std::string::npos) << refused[0];
   EXPECT_NE(refused[1].find("'ten' is not a number"), std::string::npos) << refused[1];
@@ -120,7 +127,8 @@ TEST(NodeConfig, ControlParametersApplyBetweenFramesAndRefusalsAreNamed) {
   ASSERT_EQ(refused.size(), 1u);
   EXPECT_NE(refused[0].find("previous ones kept"), std::string::npos) << refused[0];
   EXPECT_EQ(count(2), 0u);  // still 30..60
-  refused = (*cams)->ApplyControl({{"camera_stage.min_radius_px", "2"}, {"camera_stage.detector", "hough"}}, {});
+  refused = (*cams)->ApplyControl(
+      {{"camera_stage.min_radius_px", "2"}, {"camera_stage.detector", "hough"}}, {});
   EXPECT_TRUE(refused.empty()) << refused.front();
   EXPECT_EQ(count(3), 6u);
   // Recorded frames have no exposure to change.
@@ -129,24 +137,32 @@ TEST(NodeConfig, ControlParametersApplyBetweenFramesAndRefusalsAreNamed) {
   exposure.exposure_us = 500;
   refused = (*cams)->ApplyControl({}, {exposure});
   ASSERT_EQ(refused.size(), 1u);
-  EXPECT_NE(refused[0].find("camera 0 has no acquisition settings"), std::string::npos) << refused[0];
+  EXPECT_NE(refused[0].find("camera 0 has no acquisition settings"), std::string::npos)
+      << refused[0];
 }
 
 TEST(NodeConfig, SourceErrorsNameFileAndKey) {
   const fs::path dir = fs::temp_directory_path() / "ocelli_node_config_bad";
   fs::remove_all(dir);
   fs::create_directories(dir);
-  auto bad = ReadNodeConfig(WriteConfig(dir, "a.yaml", "source: aravis\ncameras: [1, 2]\nrig: r.yaml\n"
-                                                       "aravis:\n  devices: [Fake_1]\n").string());
+  auto bad = ReadNodeConfig(WriteConfig(dir, "a.yaml",
+                                        "source: aravis\ncameras: [1, 2]\nrig: r.yaml\n"
+                                        "aravis:\n  devices: [Fake_1]\n")
+                                .string());
   ASSERT_FALSE(bad.ok());
-  EXPECT_NE(bad.status().message().find("a.yaml: aravis.devices"), std::string::npos) << bad.status().message();
-  auto norig = ReadNodeConfig(WriteConfig(dir, "b.yaml", "source: aravis\ncameras: [1]\naravis:\n  devices: [x]\n").string());
+  EXPECT_NE(bad.status().message().find("a.yaml: aravis.devices"), std::string::npos)
+      << bad.status().message();
+  auto norig = ReadNodeConfig(
+      WriteConfig(dir, "b.yaml", "source: aravis\ncameras: [1]\naravis:\n  devices: [x]\n")
+          .string());
   ASSERT_FALSE(norig.ok());
   EXPECT_NE(norig.status().message().find("rig"), std::string::npos);
-  auto unknown = ReadNodeConfig(WriteConfig(dir, "c.yaml", "source: tape:foo\ncameras: [1]\n").string());
+  auto unknown =
+      ReadNodeConfig(WriteConfig(dir, "c.yaml", "source: tape:foo\ncameras: [1]\n").string());
   ASSERT_FALSE(unknown.ok());
   EXPECT_NE(unknown.status().message().find("tape:foo"), std::string::npos);
-  auto missing = ReadNodeConfig(WriteConfig(dir, "d.yaml", "source: dir:nowhere\ncameras: [1]\n").string());
+  auto missing =
+      ReadNodeConfig(WriteConfig(dir, "d.yaml", "source: dir:nowhere\ncameras: [1]\n").string());
   ASSERT_TRUE(missing.ok());
   auto cams = MakeNodeCameras(*missing, nullptr);
   ASSERT_FALSE(cams.ok());

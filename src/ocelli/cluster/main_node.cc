@@ -1,10 +1,10 @@
 #include "ocelli/cluster/main_node.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-
-#include <spdlog/spdlog.h>
 
 #include "ocelli/util/check.h"
 #include "ocelli/util/time.h"
@@ -21,13 +21,15 @@ constexpr uint64_t kRejectLogFirst = 20;
 std::string MainOptions::Validate() const {
   if (bind_endpoints.empty()) return "no endpoint to bind";
   if (!insecure && (keys.secret_z85.empty() || allowed_nodes.empty())) {
-    return "CURVE needs the main's key pair and an allow-list of node keys (or --insecure on loopback)";
+    return "CURVE needs the main's key pair and an allow-list of node keys (or --insecure on "
+           "loopback)";
   }
   if (!(rate_hz >= 0) || !std::isfinite(rate_hz)) return "rate_hz must be >= 0";
   if (max_in_flight < 1) return "max_in_flight must be >= 1";
   if (num_frames < 0) return "frames must be >= 0";
   if (!(frame_period_s > 0)) return "frame_period_s must be > 0";
-  if (trigger_mode == TriggerMode::kFreeRunning && rate_hz <= 0) return "free-running needs rate_hz > 0";
+  if (trigger_mode == TriggerMode::kFreeRunning && rate_hz <= 0)
+    return "free-running needs rate_hz > 0";
   if (heartbeat_ms <= 0 || offline_after_ms <= heartbeat_ms) {
     return "heartbeat_ms must be > 0 and offline_after_ms > heartbeat_ms";
   }
@@ -43,7 +45,8 @@ Main::Main(const MainOptions& options, FrameSetProcessor processor, MarkerSink s
       assembler_(options.assembler),
       // Never smaller than the frame sets allowed in flight: in sequence mode nothing is
       // dropped for want of room, the trigger waits instead.
-      process_queue_(std::max<size_t>(options.process_queue, static_cast<size_t>(std::max(1, options.max_in_flight)))) {
+      process_queue_(std::max<size_t>(options.process_queue,
+                                      static_cast<size_t>(std::max(1, options.max_in_flight)))) {
   OCELLI_CHECK(processor_ != nullptr);
 }
 
@@ -80,7 +83,9 @@ Status Main::Start() {
   io_thread_ = std::thread([this] { IoLoop(); });
   process_thread_ = std::thread([this] { ProcessLoop(); });
   spdlog::info("main: listening on {} ({})", options_.bind_endpoints.front(),
-               options_.insecure ? "PLAINTEXT" : "CURVE, " + std::to_string(options_.allowed_nodes.size()) + " allowed key(s)");
+               options_.insecure
+                   ? "PLAINTEXT"
+                   : "CURVE, " + std::to_string(options_.allowed_nodes.size()) + " allowed key(s)");
   return Status::Ok();
 }
 
@@ -164,8 +169,8 @@ void Main::HandleRegister(const std::string& routing_id, const Message& m) {
     for (const CameraInfo& c : other.cameras) {
       for (const CameraInfo& mine : reg.cameras) {
         if (c.camera_id == mine.camera_id) {
-          return refuse("camera " + std::to_string(c.camera_id.value) + " already belongs to online node " +
-                        std::to_string(id));
+          return refuse("camera " + std::to_string(c.camera_id.value) +
+                        " already belongs to online node " + std::to_string(id));
         }
       }
     }
@@ -211,12 +216,14 @@ void Main::HandleRegister(const std::string& routing_id, const Message& m) {
   }
 }
 
-void Main::HandleFrame(const std::string& routing_id, std::string_view bytes, const std::string& user) {
+void Main::HandleFrame(const std::string& routing_id, std::string_view bytes,
+                       const std::string& user) {
   std::lock_guard<std::mutex> lock(mutex_);
   auto known_it = node_of_routing_id_.find(routing_id);
   const NodeId known = known_it == node_of_routing_id_.end() ? NodeId() : NodeId(known_it->second);
-  const std::string peer = known.valid() ? "node " + std::to_string(known.value)
-                                         : std::string("unregistered peer") + (user.empty() ? "" : " '" + user + "'");
+  const std::string peer =
+      known.valid() ? "node " + std::to_string(known.value)
+                    : std::string("unregistered peer") + (user.empty() ? "" : " '" + user + "'");
   Result<Message> m = Decode(bytes, peer);
   if (!m.ok()) return Reject(routing_id, known, m.status().message());
   const int64_t now = MonotonicNs();
@@ -240,8 +247,8 @@ void Main::HandleFrame(const std::string& routing_id, std::string_view bytes, co
     return;
   }
   if (m->node_id != known) {
-    return Reject(routing_id, known, peer + ": message claims to come from node " +
-                                         std::to_string(m->node_id.value));
+    return Reject(routing_id, known,
+                  peer + ": message claims to come from node " + std::to_string(m->node_id.value));
   }
   NodeState& node = nodes_[known.value];
   ++node.messages;
@@ -256,8 +263,9 @@ void Main::HandleFrame(const std::string& routing_id, std::string_view bytes, co
       const bool mine = std::any_of(node.cameras.begin(), node.cameras.end(),
                                     [&](const CameraInfo& c) { return c.camera_id == camera; });
       if (!mine) {
-        return Reject(routing_id, known, peer + ": observations for camera " +
-                                             std::to_string(camera.value) + ", which it did not register");
+        return Reject(routing_id, known,
+                      peer + ": observations for camera " + std::to_string(camera.value) +
+                          ", which it did not register");
       }
       ++node.observations;
       std::vector<CameraId> online;
@@ -300,8 +308,8 @@ void Main::UpdateOnline(int64_t now) {
       node_of_routing_id_.erase(r->second);
       routing_id_of_node_.erase(r);
     }
-    spdlog::warn("main: node {} offline (silent for {} ms); its cameras count as not visible",
-                 id, silent / kMs);
+    spdlog::warn("main: node {} offline (silent for {} ms); its cameras count as not visible", id,
+                 silent / kMs);
   }
 }
 
@@ -363,8 +371,8 @@ void Main::IoLoop() {
         if (ready && more && in_flight_ < options_.max_in_flight && now >= next_trigger_ns_) {
           SendTrigger(now);
           // Keep the rate without bursts after a stall.
-          next_trigger_ns_ = trigger_period > 0 ? std::max(next_trigger_ns_ + trigger_period, now)
-                                                : now;
+          next_trigger_ns_ =
+              trigger_period > 0 ? std::max(next_trigger_ns_ + trigger_period, now) : now;
         }
       } else if (ready && !free_running_started_) {
         free_running_started_ = true;
@@ -379,11 +387,14 @@ void Main::IoLoop() {
       for (const AssembledSet& s : released) {
         for (auto& [id, node] : nodes_) {
           if (node.online || node.offline_periods.empty()) continue;
-          const bool missed = std::any_of(node.cameras.begin(), node.cameras.end(), [&](const CameraInfo& ci) {
-            return std::binary_search(s.missing.begin(), s.missing.end(), ci.camera_id) ||
-                   std::none_of(s.frame_set.cameras.begin(), s.frame_set.cameras.end(),
-                                [&](const CameraObservations& o) { return o.camera_id == ci.camera_id; });
-          });
+          const bool missed =
+              std::any_of(node.cameras.begin(), node.cameras.end(), [&](const CameraInfo& ci) {
+                return std::binary_search(s.missing.begin(), s.missing.end(), ci.camera_id) ||
+                       std::none_of(s.frame_set.cameras.begin(), s.frame_set.cameras.end(),
+                                    [&](const CameraObservations& o) {
+                                      return o.camera_id == ci.camera_id;
+                                    });
+              });
           if (missed) ++node.offline_periods.back().frame_sets_missed;
         }
       }
@@ -424,7 +435,8 @@ void Main::IoLoop() {
         if (!id.more() || !router_->recv(payload, zmq::recv_flags::dontwait)) continue;
         if (payload.more()) {
           zmq::message_t rest;
-          while (router_->recv(rest, zmq::recv_flags::dontwait) && rest.more()) {}
+          while (router_->recv(rest, zmq::recv_flags::dontwait) && rest.more()) {
+          }
           std::lock_guard<std::mutex> lock(mutex_);
           auto k = node_of_routing_id_.find(routing_id);
           Reject(routing_id, k == node_of_routing_id_.end() ? NodeId() : NodeId(k->second),
@@ -473,17 +485,20 @@ void Main::ProcessLoop() {
         }
       }
       processed_times_ns_.push_back(done_mono);
-      while (!processed_times_ns_.empty() && done_mono - processed_times_ns_.front() > 1'000'000'000) {
+      while (!processed_times_ns_.empty() &&
+             done_mono - processed_times_ns_.front() > 1'000'000'000) {
         processed_times_ns_.erase(processed_times_ns_.begin());
       }
       latest_.sequence = set->frame_set.sequence;
       latest_.time_s = set->frame_set.time_s;
       latest_.cameras.clear();
-      for (const CameraObservations& c : set->frame_set.cameras) latest_.cameras.push_back(c.camera_id);
+      for (const CameraObservations& c : set->frame_set.cameras)
+        latest_.cameras.push_back(c.camera_id);
       latest_.markers = std::move(markers);
     }
     if (options_.trigger_mode == TriggerMode::kSequence) --in_flight_;
-    if (options_.num_frames > 0 && set->frame_set.sequence >= options_.num_frames - 1) finished_ = true;
+    if (options_.num_frames > 0 && set->frame_set.sequence >= options_.num_frames - 1)
+      finished_ = true;
     wakeup_.Signal();
   }
 }
@@ -536,9 +551,12 @@ nlohmann::json ToJson(const MainStatus& s) {
   j["refused_keys"] = s.refused_keys;
   j["recent_refusals"] = s.recent_refusals;
   j["last_reject"] = s.last_reject;
-  j["assembler"] = {{"opened", s.assembler.opened},         {"complete", s.assembler.complete},
-                    {"incomplete", s.assembler.incomplete}, {"forced", s.assembler.forced},
-                    {"late", s.assembler.late},             {"duplicates", s.assembler.duplicates},
+  j["assembler"] = {{"opened", s.assembler.opened},
+                    {"complete", s.assembler.complete},
+                    {"incomplete", s.assembler.incomplete},
+                    {"forced", s.assembler.forced},
+                    {"late", s.assembler.late},
+                    {"duplicates", s.assembler.duplicates},
                     {"unexpected", s.assembler.unexpected}};
   j["nodes"] = nlohmann::json::array();
   for (const NodeState& n : s.nodes) {
@@ -556,7 +574,8 @@ nlohmann::json ToJson(const MainStatus& s) {
     nj["last_seen_wall_ns"] = n.last_seen_wall_ns;
     nj["cameras"] = nlohmann::json::array();
     for (const CameraInfo& c : n.cameras) {
-      nj["cameras"].push_back({{"id", c.camera_id.value}, {"width", c.width}, {"height", c.height}});
+      nj["cameras"].push_back(
+          {{"id", c.camera_id.value}, {"width", c.width}, {"height", c.height}});
     }
     nj["reported"] = {{"fps", n.last_status.fps},
                       {"drops", n.last_status.drops},

@@ -27,11 +27,10 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "ocelli/cluster/assembler.h"
 #include "ocelli/cluster/messages.h"
@@ -60,28 +59,28 @@ struct MainOptions {
   std::string calibration_hash;  // nodes with another non-empty hash are refused
 
   TriggerMode trigger_mode = TriggerMode::kSequence;
-  double rate_hz = 30;           // trigger rate; 0 = as fast as frame sets complete
-  int max_in_flight = 4;         // triggered but not yet processed frame sets
-  int64_t num_frames = 0;        // stop triggering after this many (0: unbounded)
-  CameraId primary_camera{0};    // gets the firing trigger; the others follow
+  double rate_hz = 30;         // trigger rate; 0 = as fast as frame sets complete
+  int max_in_flight = 4;       // triggered but not yet processed frame sets
+  int64_t num_frames = 0;      // stop triggering after this many (0: unbounded)
+  CameraId primary_camera{0};  // gets the firing trigger; the others follow
   // Do not trigger before all these cameras are online (empty: as soon as one is).
   std::vector<CameraId> wait_for_cameras;
-  double start_time_s = 0;       // scene time of frame 0
+  double start_time_s = 0;           // scene time of frame 0
   double frame_period_s = 1.0 / 30;  // scene time between frames (and free-running period)
 
-  AssemblerOptions assembler;    // deadline for late cameras
-  int heartbeat_ms = 100;        // to every node
-  int offline_after_ms = 500;    // silence after which a node is offline
-  size_t process_queue = 8;      // frame sets waiting for the processor (drop-oldest)
+  AssemblerOptions assembler;  // deadline for late cameras
+  int heartbeat_ms = 100;      // to every node
+  int offline_after_ms = 500;  // silence after which a node is offline
+  size_t process_queue = 8;    // frame sets waiting for the processor (drop-oldest)
   TransportOptions transport;
   std::string Validate() const;
 };
 
 struct OfflinePeriod {
   int64_t from_wall_ns = 0;
-  int64_t to_wall_ns = 0;        // 0: still offline
+  int64_t to_wall_ns = 0;  // 0: still offline
   int64_t first_missed_sequence = -1;
-  int64_t frame_sets_missed = 0; // frame sets assembled without this node
+  int64_t frame_sets_missed = 0;  // frame sets assembled without this node
 };
 
 struct NodeState {
@@ -90,15 +89,15 @@ struct NodeState {
   std::vector<CameraInfo> cameras;
   std::string software_version;
   std::string calibration_hash;
-  std::string user;               // the allow-list name of its CURVE key
+  std::string user;  // the allow-list name of its CURVE key
   int64_t registered_wall_ns = 0;
   int64_t last_seen_wall_ns = 0;
   uint64_t registrations = 0;
   uint64_t messages = 0;
   uint64_t observations = 0;
-  uint64_t rejected = 0;          // malformed or invalid messages from it
-  uint64_t send_drops = 0;        // messages to it that ZeroMQ refused
-  StatusMsg last_status;          // what the node reported about itself
+  uint64_t rejected = 0;                       // malformed or invalid messages from it
+  uint64_t send_drops = 0;                     // messages to it that ZeroMQ refused
+  StatusMsg last_status;                       // what the node reported about itself
   std::vector<OfflinePeriod> offline_periods;  // the gaps, newest last (at most 16)
 };
 
@@ -107,17 +106,17 @@ struct MainStatus {
   int64_t triggers_sent = 0;
   int64_t next_sequence = 0;
   uint64_t frame_sets_processed = 0;
-  uint64_t process_drops = 0;      // frame sets dropped by the processing queue
-  uint64_t rejected = 0;           // all malformed messages
+  uint64_t process_drops = 0;  // frame sets dropped by the processing queue
+  uint64_t rejected = 0;       // all malformed messages
   uint64_t rejected_unknown_peer = 0;
-  uint64_t refused_keys = 0;       // CURVE handshakes refused by the ZAP handler
+  uint64_t refused_keys = 0;  // CURVE handshakes refused by the ZAP handler
   std::vector<std::string> recent_refusals;
-  std::string last_reject;         // the last rejection's message
+  std::string last_reject;  // the last rejection's message
   AssemblerStats assembler;
-  double fps = 0;                  // frame sets per second over the last second
+  double fps = 0;                     // frame sets per second over the last second
   int64_t first_trigger_wall_ns = 0;  // when triggering began
   int64_t last_output_wall_ns = 0;    // when the newest frame set left the processor
-  double latency_p50_ms = 0;       // node send (last camera) -> 3-D output, last 1000 sets
+  double latency_p50_ms = 0;          // node send (last camera) -> 3-D output, last 1000 sets
   double latency_p99_ms = 0;
   std::vector<NodeState> nodes;
 };
@@ -125,7 +124,7 @@ struct MainStatus {
 struct LatestMarkers {
   int64_t sequence = -1;
   double time_s = 0;
-  std::vector<CameraId> cameras;   // cameras in the frame set
+  std::vector<CameraId> cameras;  // cameras in the frame set
   std::vector<Marker3d> markers;
 };
 
@@ -178,18 +177,18 @@ class Main {
   std::atomic<bool> finished_{false};
   std::atomic<int> in_flight_{0};
   std::atomic<uint64_t> message_sequence_{0};
-  int64_t next_sequence_ = 0;        // I/O thread
-  int64_t next_trigger_ns_ = 0;      // I/O thread
-  int64_t released_total_ = 0;       // I/O thread
+  int64_t next_sequence_ = 0;    // I/O thread
+  int64_t next_trigger_ns_ = 0;  // I/O thread
+  int64_t released_total_ = 0;   // I/O thread
   bool free_running_started_ = false;
   bool triggering_started_ = false;
   int64_t free_start_wall_ns_ = 0;
 
-  mutable std::mutex mutex_;         // guards everything below
+  mutable std::mutex mutex_;                           // guards everything below
   std::map<int64_t, NodeState> nodes_;                 // by node id
   std::map<std::string, int64_t> node_of_routing_id_;  // current connections
   std::map<int64_t, std::string> routing_id_of_node_;
-  std::map<int64_t, int64_t> last_seen_mono_;          // by node id
+  std::map<int64_t, int64_t> last_seen_mono_;  // by node id
   std::map<std::string, int64_t> reregister_sent_mono_;
   MainStatus counters_;
   LatestMarkers latest_;

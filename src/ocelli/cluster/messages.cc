@@ -1,10 +1,10 @@
 #include "ocelli/cluster/messages.h"
 
-#include <cmath>
-#include <sstream>
-
 #include <google/protobuf/io/coded_stream.h>
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+
+#include <cmath>
+#include <sstream>
 
 #include "ocelli/proto/ocelli.pb.h"
 #include "ocelli/util/check.h"
@@ -72,12 +72,18 @@ std::string CheckBody(const ObservationsMsg& m) {
   for (size_t i = 0; i < o.observations.size(); ++i) {
     const Observation2d& d = o.observations[i];
     const char* bad = nullptr;
-    if (!Finite(d.uv_px.x())) bad = "u_px is not finite";
-    else if (!Finite(d.uv_px.y())) bad = "v_px is not finite";
-    else if (!Finite(d.radius_px) || d.radius_px < 0) bad = "radius_px is not a finite number >= 0";
-    else if (!Finite(d.score)) bad = "score is not finite";
-    else if (std::abs(d.uv_px.x()) > 1e6 || std::abs(d.uv_px.y()) > 1e6) bad = "u/v beyond 1e6 px";
-    else if (d.track_id.value < -1 || d.marker_id.value < -1) bad = "id below -1";
+    if (!Finite(d.uv_px.x()))
+      bad = "u_px is not finite";
+    else if (!Finite(d.uv_px.y()))
+      bad = "v_px is not finite";
+    else if (!Finite(d.radius_px) || d.radius_px < 0)
+      bad = "radius_px is not a finite number >= 0";
+    else if (!Finite(d.score))
+      bad = "score is not finite";
+    else if (std::abs(d.uv_px.x()) > 1e6 || std::abs(d.uv_px.y()) > 1e6)
+      bad = "u/v beyond 1e6 px";
+    else if (d.track_id.value < -1 || d.marker_id.value < -1)
+      bad = "id below -1";
     if (bad != nullptr) {
       return Cat("observations: camera ", o.camera_id.value, ": detection ", i, ": ", bad);
     }
@@ -316,14 +322,22 @@ MessageBody FromWire(const wire::Envelope& e) {
 
 const char* MessageTypeName(MessageType type) {
   switch (type) {
-    case MessageType::kRegister: return "register";
-    case MessageType::kRegisterAck: return "register_ack";
-    case MessageType::kHeartbeat: return "heartbeat";
-    case MessageType::kObservations: return "observations";
-    case MessageType::kTrigger: return "trigger";
-    case MessageType::kControl: return "control";
-    case MessageType::kStatus: return "status";
-    case MessageType::kThumbnail: return "thumbnail";
+    case MessageType::kRegister:
+      return "register";
+    case MessageType::kRegisterAck:
+      return "register_ack";
+    case MessageType::kHeartbeat:
+      return "heartbeat";
+    case MessageType::kObservations:
+      return "observations";
+    case MessageType::kTrigger:
+      return "trigger";
+    case MessageType::kControl:
+      return "control";
+    case MessageType::kStatus:
+      return "status";
+    case MessageType::kThumbnail:
+      return "thumbnail";
   }
   return "unknown";
 }
@@ -392,10 +406,11 @@ Result<Message> Decode(std::string_view bytes, std::string_view peer) {
   m.sequence = e.sequence();
   m.sent_wall_ns = e.sent_wall_ns();
   // Count limits before copying, so an absurd message costs nothing more.
-  if (e.has_observations() && static_cast<size_t>(e.observations().detections_size()) > kMaxDetections) {
+  if (e.has_observations() &&
+      static_cast<size_t>(e.observations().detections_size()) > kMaxDetections) {
     return fail(Cat("observations: camera ", e.observations().camera_id(), ": ",
-                    e.observations().detections_size(), " detections (at most ",
-                    kMaxDetections, ")"));
+                    e.observations().detections_size(), " detections (at most ", kMaxDetections,
+                    ")"));
   }
   m.body = FromWire(e);
   const std::string error = Validate(m);

@@ -24,12 +24,12 @@
 namespace ocelli {
 
 constexpr uint32_t kProtocolVersion = 1;
-constexpr size_t kMaxMessageBytes = 4u << 20;   // 4 MiB: anything bigger is refused unread
-constexpr size_t kMaxDetections = 10000;         // per camera per trigger
+constexpr size_t kMaxMessageBytes = 4u << 20;  // 4 MiB: anything bigger is refused unread
+constexpr size_t kMaxDetections = 10000;       // per camera per trigger
 constexpr size_t kMaxCamerasPerNode = 64;
 constexpr size_t kMaxThumbnailBytes = 2u << 20;
 constexpr size_t kMaxParameters = 256;
-constexpr int kMaxImageSide = 65536;             // px
+constexpr int kMaxImageSide = 65536;  // px
 constexpr int64_t kMainNodeId = 0;
 
 enum class MessageType {
@@ -131,8 +131,8 @@ using MessageBody = std::variant<RegisterMsg, RegisterAckMsg, HeartbeatMsg, Obse
                                  TriggerMsg, ControlMsg, StatusMsg, ThumbnailMsg>;
 
 struct Message {
-  NodeId node_id;          // sender (kMainNodeId for the main)
-  uint64_t sequence = 0;   // per-sender counter
+  NodeId node_id;         // sender (kMainNodeId for the main)
+  uint64_t sequence = 0;  // per-sender counter
   int64_t sent_wall_ns = 0;
   MessageBody body;
 

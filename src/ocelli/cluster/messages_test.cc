@@ -2,11 +2,11 @@
 // frame is rejected with a message that names the peer and the fault.
 #include "ocelli/cluster/messages.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "ocelli/proto/ocelli.pb.h"
 #include "ocelli/util/check.h"
@@ -73,9 +73,16 @@ TEST(Messages, EveryTypeRoundTrips) {
   ctl.start_wall_ns = 5;
   ctl.period_ns = 33'333'333;
   StatusMsg st{29.5, 3, 1, 2, {{CameraId(0), 29.5, 100, 1, 0, 99}}, 4, "parameter x: unknown"};
-  ThumbnailMsg th{CameraId(1), 17, ThumbnailMsg::Format::kPng, 160, 120, std::string("\x89PNG\0\1", 6)};
-  std::vector<MessageBody> bodies = {reg, RegisterAckMsg{true, "", 100, 500}, HeartbeatMsg{42},
-                                     MakeObservations(3, 2), TriggerMsg{5, 0.1666, 77, true}, ctl, st, th};
+  ThumbnailMsg th{CameraId(1), 17,  ThumbnailMsg::Format::kPng,
+                  160,         120, std::string("\x89PNG\0\1", 6)};
+  std::vector<MessageBody> bodies = {reg,
+                                     RegisterAckMsg{true, "", 100, 500},
+                                     HeartbeatMsg{42},
+                                     MakeObservations(3, 2),
+                                     TriggerMsg{5, 0.1666, 77, true},
+                                     ctl,
+                                     st,
+                                     th};
   for (const MessageBody& b : bodies) {
     Message in = Wrap(b);
     Result<Message> out = Decode(Encode(in), "node 2");
@@ -142,7 +149,8 @@ TEST(Messages, AbsurdSizesAreRejected) {
   ObservationsMsg big = MakeObservations(0, 4);
   wire::Envelope e;
   e.ParseFromString(Encode(Wrap(big)));
-  for (size_t i = 0; i < kMaxDetections + 1; ++i) e.mutable_observations()->add_detections()->set_radius_px(3);
+  for (size_t i = 0; i < kMaxDetections + 1; ++i)
+    e.mutable_observations()->add_detections()->set_radius_px(3);
   ExpectRejected(e.SerializeAsString(), "10001 detections (at most 10000)");
   RegisterMsg reg;
   reg.cameras.push_back({CameraId(0), 100000, 480});
@@ -164,8 +172,10 @@ TEST(Messages, NonFiniteAndNegativeValuesAreRejected) {
     const char* needle;
   };
   const Case cases[] = {
-      {[](wire::Detection* d) { d->set_u_px(std::numeric_limits<double>::quiet_NaN()); }, "detection 4: u_px is not finite"},
-      {[](wire::Detection* d) { d->set_v_px(std::numeric_limits<double>::infinity()); }, "detection 4: v_px is not finite"},
+      {[](wire::Detection* d) { d->set_u_px(std::numeric_limits<double>::quiet_NaN()); },
+       "detection 4: u_px is not finite"},
+      {[](wire::Detection* d) { d->set_v_px(std::numeric_limits<double>::infinity()); },
+       "detection 4: v_px is not finite"},
       {[](wire::Detection* d) { d->set_radius_px(-1); }, "radius_px"},
       {[](wire::Detection* d) { d->set_track2d_id(-5); }, "id below -1"},
   };

@@ -1,11 +1,11 @@
 #include "ocelli/cluster/node.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <chrono>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <spdlog/spdlog.h>
 
 #include "ocelli/util/check.h"
 #include "ocelli/util/time.h"
@@ -44,7 +44,8 @@ Node::~Node() { Stop(); }
 
 Status Node::Start() {
   const std::string error = options_.Validate();
-  if (!error.empty()) return Status::InvalidArgument("node " + std::to_string(options_.node_id.value) + ": " + error);
+  if (!error.empty())
+    return Status::InvalidArgument("node " + std::to_string(options_.node_id.value) + ": " + error);
   Status s = CheckEndpointSecurity(options_.main_endpoint, options_.insecure);
   if (!s.ok()) return s;
   if (camera_info_.empty()) return Status::InvalidArgument("node has no cameras");
@@ -57,7 +58,8 @@ Status Node::Start() {
   try {
     socket_->connect(options_.main_endpoint);
   } catch (const zmq::error_t& e) {
-    return Status::InvalidArgument("cannot connect to '" + options_.main_endpoint + "': " + e.what());
+    return Status::InvalidArgument("cannot connect to '" + options_.main_endpoint +
+                                   "': " + e.what());
   }
   running_ = true;
   io_thread_ = std::thread([this] { IoLoop(); });
@@ -168,7 +170,8 @@ void Node::IoLoop() {
         if (!socket_->recv(frame, zmq::recv_flags::dontwait)) break;
         if (frame.more()) {  // the protocol is one frame per message: skip the rest
           zmq::message_t rest;
-          while (frame.more() && socket_->recv(rest, zmq::recv_flags::dontwait) && rest.more()) {}
+          while (frame.more() && socket_->recv(rest, zmq::recv_flags::dontwait) && rest.more()) {
+          }
           std::lock_guard<std::mutex> lock(mutex_);
           ++counters_.rejected;
           continue;
@@ -194,7 +197,8 @@ void Node::IoLoop() {
             next_heartbeat = 0;
             next_status = 0;
           } else {
-            spdlog::error("node {}: the main refused registration: {}", options_.node_id.value, ack.reason);
+            spdlog::error("node {}: the main refused registration: {}", options_.node_id.value,
+                          ack.reason);
             std::lock_guard<std::mutex> lock(mutex_);
             counters_.last_refusal = ack.reason;
             next_register = MonotonicNs() + 1000 * kMs;
@@ -248,8 +252,10 @@ void Node::ApplyPendingControls() {
     controls.swap(pending_controls_);
   }
   for (const ControlMsg& c : controls) {
-    for (const auto& [k, v] : c.parameters) spdlog::info("node {}: parameter {} = {}", options_.node_id.value, k, v);
-    const std::vector<std::string> refused = cameras_->ApplyControl(c.parameters, c.camera_settings);
+    for (const auto& [k, v] : c.parameters)
+      spdlog::info("node {}: parameter {} = {}", options_.node_id.value, k, v);
+    const std::vector<std::string> refused =
+        cameras_->ApplyControl(c.parameters, c.camera_settings);
     std::string joined;
     for (const std::string& r : refused) {
       spdlog::warn("node {}: control refused: {}", options_.node_id.value, r);
@@ -276,7 +282,8 @@ void Node::WorkerLoop() {
       if (k <= last_free_frame) k = last_free_frame + 1;
       const int64_t at = start + k * period;
       if (at > now) {
-        std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<int64_t>(at - now, 50 * kMs)));
+        std::this_thread::sleep_for(
+            std::chrono::nanoseconds(std::min<int64_t>(at - now, 50 * kMs)));
         if (WallNs() < at) continue;
       }
       last_free_frame = k;
@@ -304,14 +311,14 @@ void Node::WorkerLoop() {
       last_thumbnail_ns_ = now;
       for (const auto& [camera, image] : out.images) {
         if (image.empty()) continue;
-        const double scale = std::min(1.0, double(options_.thumbnail_max_side_px) /
-                                               std::max(image.cols, image.rows));
+        const double scale = std::min(
+            1.0, double(options_.thumbnail_max_side_px) / std::max(image.cols, image.rows));
         cv::Mat small;
         cv::resize(image, small, cv::Size(), scale, scale, cv::INTER_AREA);
         std::vector<uchar> jpeg;
         if (!cv::imencode(".jpg", small, jpeg, {cv::IMWRITE_JPEG_QUALITY, 80})) continue;
-        ThumbnailMsg th{camera, trigger.sequence, ThumbnailMsg::Format::kJpeg, small.cols,
-                        small.rows, std::string(jpeg.begin(), jpeg.end())};
+        ThumbnailMsg th{camera,     trigger.sequence, ThumbnailMsg::Format::kJpeg,
+                        small.cols, small.rows,       std::string(jpeg.begin(), jpeg.end())};
         outgoing_.Push(EncodeFromWorker(std::move(th)));
       }
     }

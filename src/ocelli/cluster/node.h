@@ -13,11 +13,10 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <opencv2/core.hpp>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "ocelli/cluster/messages.h"
 #include "ocelli/cluster/security.h"
@@ -45,11 +44,14 @@ class NodeCameras {
   // A main's CONTROL parameters and camera settings, applied between two Process calls
   // (on the same thread). Returns one line per parameter or setting that was refused
   // (unknown key, bad value, a source without settings); the rest is applied.
-  virtual std::vector<std::string> ApplyControl(const std::map<std::string, std::string>& parameters,
-                                                const std::vector<CameraSettings>& settings) {
+  virtual std::vector<std::string> ApplyControl(
+      const std::map<std::string, std::string>& parameters,
+      const std::vector<CameraSettings>& settings) {
     std::vector<std::string> refused;
-    for (const auto& [k, v] : parameters) refused.push_back("parameter " + k + ": not supported by these cameras");
-    for (const auto& c : settings) refused.push_back("camera " + std::to_string(c.camera_id.value) + ": no settings");
+    for (const auto& [k, v] : parameters)
+      refused.push_back("parameter " + k + ": not supported by these cameras");
+    for (const auto& c : settings)
+      refused.push_back("camera " + std::to_string(c.camera_id.value) + ": no settings");
     return refused;
   }
 };
@@ -80,17 +82,17 @@ struct NodeOptions {
 };
 
 struct NodeCounters {
-  uint64_t triggers = 0;           // triggers received
-  uint64_t trigger_drops = 0;      // dropped by the trigger queue (worker too slow)
-  uint64_t frames = 0;             // triggers processed
-  uint64_t sent = 0;               // observation messages handed to ZeroMQ
-  uint64_t send_drops = 0;         // dropped: send queue full or socket refusing
-  uint64_t unregistered_drops = 0; // observations made while the main did not know us
-  uint64_t rejected = 0;           // malformed messages from the main
-  uint64_t registrations = 0;      // accepted registrations (1 + reconnects to a new main)
+  uint64_t triggers = 0;            // triggers received
+  uint64_t trigger_drops = 0;       // dropped by the trigger queue (worker too slow)
+  uint64_t frames = 0;              // triggers processed
+  uint64_t sent = 0;                // observation messages handed to ZeroMQ
+  uint64_t send_drops = 0;          // dropped: send queue full or socket refusing
+  uint64_t unregistered_drops = 0;  // observations made while the main did not know us
+  uint64_t rejected = 0;            // malformed messages from the main
+  uint64_t registrations = 0;       // accepted registrations (1 + reconnects to a new main)
   bool registered = false;
-  std::string last_refusal;        // the main's reason, if it refused us
-  uint64_t controls_applied = 0;   // CONTROL messages with parameters or settings applied
+  std::string last_refusal;          // the main's reason, if it refused us
+  uint64_t controls_applied = 0;     // CONTROL messages with parameters or settings applied
   std::string last_control_refusal;  // what the cameras refused of the last one, if any
 };
 

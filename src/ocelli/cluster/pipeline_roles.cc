@@ -23,7 +23,8 @@ PipelineNodeCameras::PipelineNodeCameras(std::unique_ptr<FrameSource> source, co
 }
 
 std::vector<std::string> PipelineNodeCameras::ApplyControl(
-    const std::map<std::string, std::string>& parameters, const std::vector<CameraSettings>& settings) {
+    const std::map<std::string, std::string>& parameters,
+    const std::vector<CameraSettings>& settings) {
   std::vector<std::string> refused;
   if (!parameters.empty() && !stages_.empty()) {
     CameraStageOptions next = stages_.front().options();
@@ -48,14 +49,16 @@ std::vector<std::string> PipelineNodeCameras::ApplyControl(
         number(&next.sphere_radius_mm);
       } else if (key == "camera_stage.threshold") {
         if (!ThresholdModeFromName(value, &next.blob.threshold_mode)) {
-          refused.push_back("parameter " + key + ": '" + value + "' is none of auto, adaptive, fixed");
+          refused.push_back("parameter " + key + ": '" + value +
+                            "' is none of auto, adaptive, fixed");
         }
       } else if (key == "camera_stage.fixed_threshold") {
         double t = next.blob.fixed_threshold;
         number(&t);
         next.blob.fixed_threshold = static_cast<int>(std::lround(t));
       } else {
-        refused.push_back("parameter " + key + ": unknown (camera_stage.detector, min_radius_px, "
+        refused.push_back("parameter " + key +
+                          ": unknown (camera_stage.detector, min_radius_px, "
                           "max_radius_px, sphere_radius_mm, threshold, fixed_threshold)");
       }
     }
@@ -106,7 +109,8 @@ ReplayNodeCameras::ReplayNodeCameras(NodeCameras& inner, int64_t frames) : info_
 
 NodeCameras::Output ReplayNodeCameras::Process(int64_t sequence, double, bool) {
   Output out;
-  if (sequence >= 0 && sequence < static_cast<int64_t>(frames_.size())) out.observations = frames_[sequence];
+  if (sequence >= 0 && sequence < static_cast<int64_t>(frames_.size()))
+    out.observations = frames_[sequence];
   return out;
 }
 

@@ -1,12 +1,12 @@
 #include "ocelli/cluster/run.h"
 
-#include <csignal>
+#include <spdlog/spdlog.h>
+
 #include <chrono>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <thread>
-
-#include <spdlog/spdlog.h>
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/cluster/pipeline_roles.h"
@@ -70,7 +70,8 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   Main main(options, MakeMainStageProcessor(rig, config.main_stage),
             [&](const AssembledSet& set, const std::vector<Marker3d>& markers) {
               std::lock_guard<std::mutex> lock(mutex);
-              AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, markers, &result.tracks);
+              AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, markers,
+                              &result.tracks);
             });
   if (Status s = main.Start(); !s.ok()) return s;
   if (on_started) on_started(main);
@@ -91,7 +92,8 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
     const int64_t frames = result.status.next_sequence;
     for (int64_t k = 0; k < frames; ++k) {
       const SimFrame f = scenario->Frame(static_cast<int>(k));
-      for (const SphereInstance& s : f.spheres) result.truth.push_back({k, f.time_s, s.marker.value, s.center_in_world});
+      for (const SphereInstance& s : f.spheres)
+        result.truth.push_back({k, f.time_s, s.marker.value, s.center_in_world});
     }
   }
   if (!config.out_dir.empty()) {
@@ -132,10 +134,12 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
   if (!setup.ok()) return setup.status();
   const Rig& rig = setup->scenario->rig;
   if (o.nodes < 1 || o.nodes > static_cast<int>(rig.cameras.size())) {
-    return Status::InvalidArgument("demo: --nodes must be 1.." + std::to_string(rig.cameras.size()));
+    return Status::InvalidArgument("demo: --nodes must be 1.." +
+                                   std::to_string(rig.cameras.size()));
   }
   std::string dir = o.out_dir;
-  if (dir.empty()) dir = (fs::temp_directory_path() / ("ocelli-demo-" + std::to_string(::getpid()))).string();
+  if (dir.empty())
+    dir = (fs::temp_directory_path() / ("ocelli-demo-" + std::to_string(::getpid()))).string();
   std::error_code ec;
   fs::create_directories(dir + "/keys/allowed", ec);
   if (ec) return Status::IoError(dir + ": " + ec.message());
@@ -156,7 +160,8 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
   const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(o.cluster_port);
   const double fps = setup->scenario->fps;
   int64_t frames = setup->scenario->NumFrames();
-  if (o.duration_s > 0) frames = std::min<int64_t>(frames, static_cast<int64_t>(o.duration_s * fps));
+  if (o.duration_s > 0)
+    frames = std::min<int64_t>(frames, static_cast<int64_t>(o.duration_s * fps));
 
   std::vector<ChildProcess> children;
   for (int n = 1; n <= o.nodes; ++n) {
@@ -167,7 +172,8 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     const std::string name = "node" + std::to_string(n);
     std::ofstream cfg(dir + "/" + name + ".yaml", std::ios::trunc);
     cfg << "# written by ocelli demo\nnode_id: " << n << "\nmain: " << endpoint
-        << "\nsource: sim:" << o.scenario << "\ncameras: [" << cams << "]\nthumbnail_interval_ms: 1000\n";
+        << "\nsource: sim:" << o.scenario << "\ncameras: [" << cams
+        << "]\nthumbnail_interval_ms: 1000\n";
     if (o.insecure) {
       cfg << "insecure: true\n";
     } else {
@@ -186,7 +192,8 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
         << "trigger:\n  mode: sequence\n  rate_hz: " << (o.rate_hz > 0 ? o.rate_hz : fps)
         << "\n  max_in_flight: 4\n";
     cfg << "wait_for_cameras: [";
-    for (size_t i = 0; i < rig.cameras.size(); ++i) cfg << (i ? ", " : "") << rig.cameras[i].camera_id.value;
+    for (size_t i = 0; i < rig.cameras.size(); ++i)
+      cfg << (i ? ", " : "") << rig.cameras[i].camera_id.value;
     cfg << "]\n";
     if (o.insecure) {
       cfg << "insecure: true\n";

@@ -3,10 +3,9 @@
 #pragma once
 
 #include <atomic>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "ocelli/cluster/config.h"
 #include "ocelli/io/csv_tables.h"
@@ -15,7 +14,7 @@ namespace ocelli {
 
 struct MainRunResult {
   std::vector<TrackRow> tracks;
-  std::vector<TruthRow> truth;   // scenarios only, for the frames processed
+  std::vector<TruthRow> truth;  // scenarios only, for the frames processed
   MainStatus status;
   double wall_s = 0;
   int64_t peak_rss_bytes = 0;
@@ -32,14 +31,14 @@ Status RunNode(const NodeConfig& config, const std::atomic<bool>& stop);
 // `ocelli demo`: a main and `nodes` nodes (child processes of `exe`), cameras of the
 // scenario's rig dealt out in turn, CURVE keys made for the run, on loopback.
 struct DemoOptions {
-  std::string exe;                                  // the ocelli binary (SelfExecutable())
+  std::string exe;  // the ocelli binary (SelfExecutable())
   std::string scenario = "builtin:paper-circle-xy-3";
-  double duration_s = 0;                            // 0: the scenario's length
+  double duration_s = 0;  // 0: the scenario's length
   int cluster_port = 7100;
-  std::string out_dir;                              // empty: a temporary folder
+  std::string out_dir;  // empty: a temporary folder
   int nodes = 2;
   bool insecure = false;
-  double rate_hz = 0;                               // 0: the scenario's fps (real time)
+  double rate_hz = 0;  // 0: the scenario's fps (real time)
 };
 // Returns the summary JSON (frame sets, rates, latency, accuracy against truth).
 Result<nlohmann::json> RunDemo(const DemoOptions& options, const std::atomic<bool>& stop);

@@ -1,6 +1,7 @@
 #include "ocelli/cluster/security.h"
 
 #include <fcntl.h>
+#include <spdlog/spdlog.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -9,8 +10,6 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-
-#include <spdlog/spdlog.h>
 
 #include "ocelli/util/string_util.h"
 
@@ -36,7 +35,8 @@ Status ParseKeyFile(const std::string& path, std::string* public_key, std::strin
     if (line.empty() || line[0] == '#') continue;
     const size_t eq = line.find('=');
     if (eq == std::string::npos) {
-      return Status::InvalidArgument(path + ":" + std::to_string(line_no) + ": expected key = \"value\"");
+      return Status::InvalidArgument(path + ":" + std::to_string(line_no) +
+                                     ": expected key = \"value\"");
     }
     const std::string key = Trim(line.substr(0, eq));
     std::string value = Trim(line.substr(eq + 1));
@@ -52,7 +52,8 @@ Status ParseKeyFile(const std::string& path, std::string* public_key, std::strin
     } else if (key == "secret-key") {
       if (secret_key != nullptr) *secret_key = value;
     } else {
-      return Status::InvalidArgument(path + ":" + std::to_string(line_no) + ": unknown key '" + key + "'");
+      return Status::InvalidArgument(path + ":" + std::to_string(line_no) + ": unknown key '" +
+                                     key + "'");
     }
   }
   if (public_key->empty()) return Status::InvalidArgument(path + ": no public-key");
@@ -85,8 +86,8 @@ Status WriteKeyPair(const std::string& dir, const std::string& name, const Curve
   if (fd < 0) return Status::IoError(key_path + ": " + std::strerror(errno));
   ::fchmod(fd, 0600);  // in case of an unusual umask
   const std::string secret_text = "# ocelli CURVE key pair '" + name +
-                                  "': keep this file private\npublic-key = \"" +
-                                  keys.public_z85 + "\"\nsecret-key = \"" + keys.secret_z85 + "\"\n";
+                                  "': keep this file private\npublic-key = \"" + keys.public_z85 +
+                                  "\"\nsecret-key = \"" + keys.secret_z85 + "\"\n";
   const bool ok = ::write(fd, secret_text.data(), secret_text.size()) ==
                   static_cast<ssize_t>(secret_text.size());
   ::close(fd);
@@ -101,7 +102,8 @@ Result<CurveKeyPair> ReadKeyPair(const std::string& path) {
   CurveKeyPair keys;
   Status s = ParseKeyFile(path, &keys.public_z85, &keys.secret_z85);
   if (!s.ok()) return s;
-  if (keys.secret_z85.empty()) return Status::InvalidArgument(path + ": no secret-key (a .pub file?)");
+  if (keys.secret_z85.empty())
+    return Status::InvalidArgument(path + ": no secret-key (a .pub file?)");
   struct stat st {};
   if (::stat(path.c_str(), &st) == 0 && (st.st_mode & 077) != 0) {
     spdlog::warn("{}: secret key file is readable by others (chmod 600 it)", path);
@@ -189,7 +191,8 @@ void ZapHandler::HandleRequest() {
     frames.push_back(std::move(frame));
     if (!more) break;
   }
-  if (frames.size() < 6) return;  // not a ZAP request; REP would be stuck, but libzmq sends well-formed ones
+  if (frames.size() < 6)
+    return;  // not a ZAP request; REP would be stuck, but libzmq sends well-formed ones
   const std::string version = frames[0].to_string();
   const std::string request_id = frames[1].to_string();
   const std::string address = frames[3].to_string();
@@ -218,8 +221,8 @@ void ZapHandler::HandleRequest() {
     spdlog::debug("zap: accepted '{}' from {}", user_id, address);
   } else {
     ++refused_;
-    spdlog::warn("zap: refused connection from {} ({} key {}): {}", address, mechanism,
-                 client_key, status_text);
+    spdlog::warn("zap: refused connection from {} ({} key {}): {}", address, mechanism, client_key,
+                 status_text);
     std::lock_guard<std::mutex> lock(mutex_);
     recent_refusals_.push_back(address + " key " + client_key);
     if (recent_refusals_.size() > 8) recent_refusals_.erase(recent_refusals_.begin());

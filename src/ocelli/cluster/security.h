@@ -21,7 +21,6 @@
 #include <mutex>
 #include <string>
 #include <vector>
-
 #include <zmq.hpp>
 
 #include "ocelli/util/status.h"

@@ -44,7 +44,8 @@ bool SendNoWait(zmq::socket_t& socket, const std::string& bytes) {
 bool SendToPeerNoWait(zmq::socket_t& router, const std::string& routing_id,
                       const std::string& bytes) {
   try {
-    if (!router.send(zmq::buffer(routing_id), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
+    if (!router.send(zmq::buffer(routing_id),
+                     zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
       return false;
     }
     return router.send(zmq::buffer(bytes), zmq::send_flags::dontwait).has_value();

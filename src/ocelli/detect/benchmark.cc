@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -148,11 +147,11 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
     }
     sink = sink + total;
   };
-  const std::vector<double> fps = InterleavedFramesPerSecond(
-      n, 4 * secs, 5,
-      {read_pass, [&](int i) { blob.Detect(frames[i].image, &dets); },
-       [&](int i) { hough.Detect(frames[i].image, &dets); },
-       [&](int i) { opencv_hough(frames[i].image); }});
+  const std::vector<double> fps =
+      InterleavedFramesPerSecond(n, 4 * secs, 5,
+                                 {read_pass, [&](int i) { blob.Detect(frames[i].image, &dets); },
+                                  [&](int i) { hough.Detect(frames[i].image, &dets); },
+                                  [&](int i) { opencv_hough(frames[i].image); }});
   const double read_fps = fps[0], fast_fps = fps[1], hough_fps = fps[2], cv_fps = fps[3];
   cv::setNumThreads(prev_threads);
 

@@ -15,14 +15,13 @@
 #pragma once
 
 #include <cstdint>
-
 #include <nlohmann/json.hpp>
 
 namespace ocelli {
 
 struct DetectBenchmarkOptions {
-  int frames = 100;          // distinct pre-rendered frames (cycled while timing)
-  double seconds = 2.0;      // time budget per measured method
+  int frames = 100;      // distinct pre-rendered frames (cycled while timing)
+  double seconds = 2.0;  // time budget per measured method
   uint64_t seed = 1;
 };
 

@@ -1,11 +1,10 @@
 #include "ocelli/detect/blob_detector.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <bit>
 #include <cmath>
 #include <numbers>
-
-#include <Eigen/Eigenvalues>
 
 #include "ocelli/detect/ellipse_fit.h"
 #include "ocelli/detect/row_moments.h"
@@ -118,7 +117,8 @@ inline double Bilinear(const cv::Mat& img, double u, double v, bool* inside) {
 }  // namespace
 
 void BlobDetectorOptions::Check() const {
-  OCELLI_CHECK_MSG(fixed_threshold >= 0 && fixed_threshold < 255, "fixed_threshold " << fixed_threshold);
+  OCELLI_CHECK_MSG(fixed_threshold >= 0 && fixed_threshold < 255,
+                   "fixed_threshold " << fixed_threshold);
   OCELLI_CHECK_MSG(auto_k_sigma >= 0, "auto_k_sigma " << auto_k_sigma);
   OCELLI_CHECK_MSG(min_contrast > 0 && min_contrast < 255, "min_contrast " << min_contrast);
   OCELLI_CHECK_MSG(sample_step >= 1, "sample_step " << sample_step);
@@ -127,7 +127,8 @@ void BlobDetectorOptions::Check() const {
   OCELLI_CHECK_MSG(min_radius_px >= 1 && max_radius_px > min_radius_px,
                    "radius range [" << min_radius_px << ", " << max_radius_px << "]");
   OCELLI_CHECK_MSG(min_roundness > 0 && min_roundness <= 1, "min_roundness " << min_roundness);
-  OCELLI_CHECK_MSG(merged_min_area_factor >= 1, "merged_min_area_factor " << merged_min_area_factor);
+  OCELLI_CHECK_MSG(merged_min_area_factor >= 1,
+                   "merged_min_area_factor " << merged_min_area_factor);
   OCELLI_CHECK_MSG(window_margin_px >= 1, "window_margin_px " << window_margin_px);
   OCELLI_CHECK_MSG(saturation_fraction <= 1, "saturation_fraction " << saturation_fraction);
   OCELLI_CHECK_MSG(centroid_iterations >= 1, "centroid_iterations " << centroid_iterations);
@@ -149,9 +150,9 @@ int BlobDetector::ScanRowStep() const {
 }
 
 void BlobDetector::ScanRows(const cv::Mat& image) {
-  // One read of the scanned rows: the maximum of each (a vectorised reduction) and, on rows about 4 sample_step apart, the background and
-  // noise samples. Everything else of the frame is read only where the flood of
-  // ExtractRuns reaches: around the bright blocks found here.
+  // One read of the scanned rows: the maximum of each (a vectorised reduction) and, on rows about 4
+  // sample_step apart, the background and noise samples. Everything else of the frame is read only
+  // where the flood of ExtractRuns reaches: around the bright blocks found here.
   const int W = image.cols, H = image.rows, step = options_.sample_step;
   const int row_step = ScanRowStep();
   const int nb = (W + kBlock - 1) / kBlock;
@@ -173,7 +174,8 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
     // The first and last row_step rows whole: a sphere cut by the top or bottom border
     // may show fewer rows than row_step.
     for (int y = 0; y < top_end; ++y) scanned_rows_.push_back(y);
-    for (int y = top_end + row_step - 1; y < bottom_begin; y += row_step) scanned_rows_.push_back(y);
+    for (int y = top_end + row_step - 1; y < bottom_begin; y += row_step)
+      scanned_rows_.push_back(y);
     for (int y = bottom_begin; y < H; ++y) scanned_rows_.push_back(y);
   }
   // Samples on every sample_every-th scanned row: rows about 4 sample_step apart,
@@ -227,7 +229,8 @@ void BlobDetector::ComputeThresholds(const cv::Mat& image) {
   // The tile of each 16-pixel group of a row (a division per group, once a frame rather
   // than once a block).
   tile_of_group_.resize((W + 15) / 16);
-  for (int g = 0; g < static_cast<int>(tile_of_group_.size()); ++g) tile_of_group_[g] = (16 * g) / tile_px_;
+  for (int g = 0; g < static_cast<int>(tile_of_group_.size()); ++g)
+    tile_of_group_[g] = (16 * g) / tile_px_;
   tile_background_.assign(n_tiles, 0);
 
   // The sample histograms were filled by ScanRows (same pass as the row maxima).
@@ -314,7 +317,8 @@ inline uint64_t BlobDetector::BlockMask(const cv::Mat& image, int y, int b) cons
   for (int k = 0; 16 * k < n; ++k) {
     const uint8_t t = tthr[group_tile[k]];
     const int nk = std::min(16, n - 16 * k);
-    m |= static_cast<uint64_t>(nk == 16 ? BrightMask16(p + 16 * k, t) : BrightMaskTail(p + 16 * k, nk, t))
+    m |= static_cast<uint64_t>(nk == 16 ? BrightMask16(p + 16 * k, t)
+                                        : BrightMaskTail(p + 16 * k, nk, t))
          << (16 * k);
   }
   return m;
@@ -572,7 +576,8 @@ Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen:
   Eigen::Matrix3d ata;
   ata << double(n), double(sx), double(sy), double(sx), double(sxx), double(sxy), double(sy),
       double(sxy), double(syy);
-  const Eigen::Vector3d atb{static_cast<double>(si), static_cast<double>(six), static_cast<double>(siy)};
+  const Eigen::Vector3d atb{static_cast<double>(si), static_cast<double>(six),
+                            static_cast<double>(siy)};
   if (n < 1) {
     const int tx = std::clamp(static_cast<int>(c.x()), 0, W - 1) / tile_px_;
     const int ty = std::clamp(static_cast<int>(c.y()), 0, H - 1) / tile_px_;
@@ -594,7 +599,8 @@ Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen:
   return chi2 > 16.0 ? plane : mean_only;
 }
 
-BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image, const Component& comp) const {
+BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
+                                                   const Component& comp) const {
   const int W = image.cols, H = image.rows;
   Refined out;
   Eigen::Vector2d c(comp.sx / comp.area, comp.sy / comp.area);
@@ -619,7 +625,8 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image, const C
       const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
       const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
       if (x_hi < x_lo) continue;
-      core_sum += static_cast<double>(RowSum(image.ptr<uint8_t>(y) + x_lo, x_hi - x_lo + 1, W - x_lo));
+      core_sum +=
+          static_cast<double>(RowSum(image.ptr<uint8_t>(y) + x_lo, x_hi - x_lo + 1, W - x_lo));
       core_n += x_hi - x_lo + 1;
     }
   }
@@ -635,8 +642,8 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image, const C
     // Weighted sums over the disc window, coordinates relative to the integer centre
     // so float accumulation per row stays exact enough.
     const int cx = static_cast<int>(std::lround(c.x())), cy = static_cast<int>(std::lround(c.y()));
-    out.window_clipped = c.x() - rw < -0.5 || c.y() - rw < -0.5 || c.x() + rw > W - 0.5 ||
-                         c.y() + rw > H - 0.5;
+    out.window_clipped =
+        c.x() - rw < -0.5 || c.y() - rw < -0.5 || c.x() + rw > W - 0.5 || c.y() + rw > H - 0.5;
     const int y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rw)));
     const int y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rw)));
     double s0 = 0, s1x = 0, s1y = 0, s2xx = 0, s2yy = 0, s2xy = 0;
@@ -648,8 +655,8 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image, const C
       const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
       const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
       const uint8_t* p = image.ptr<uint8_t>(y);
-      const float bf = static_cast<float>(plane(0) + plane(1) * (cx - c_bg.x()) +
-                                          plane(2) * (y - c_bg.y()));
+      const float bf =
+          static_cast<float>(plane(0) + plane(1) * (cx - c_bg.x()) + plane(2) * (y - c_bg.y()));
       double w0 = 0, w1 = 0, w2 = 0;
       if (clamp) {
         float f0 = 0, f1 = 0, f2 = 0;
@@ -760,7 +767,8 @@ bool BlobDetector::RefineEdgeEllipse(const cv::Mat& image, const Component& comp
 }
 
 void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detections) {
-  OCELLI_CHECK_MSG(image.type() == CV_8UC1, "BlobDetector wants CV_8UC1, got type " << image.type());
+  OCELLI_CHECK_MSG(image.type() == CV_8UC1,
+                   "BlobDetector wants CV_8UC1, got type " << image.type());
   OCELLI_CHECK(detections != nullptr);
   detections->clear();
   stats_ = BlobDetectorStats();
@@ -812,7 +820,8 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
     if (!round) {
       const double minor_area = pi * ref.minor_radius * ref.minor_radius;
       if (comp.area >= options_.merged_min_area_factor * minor_area &&
-          ref.minor_radius >= options_.min_radius_px && ref.minor_radius <= options_.max_radius_px) {
+          ref.minor_radius >= options_.min_radius_px &&
+          ref.minor_radius <= options_.max_radius_px) {
         merged = true;
       } else if (!clipped) {
         ++stats_.num_rejected;
@@ -829,9 +838,9 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
     Detection d;
     d.uv_px = ref.center;
     d.radius_px = ref.radius;
-    const double q_round =
-        std::clamp((ref.roundness - options_.min_roundness) / (1.0 - options_.min_roundness + 1e-12),
-                   0.0, 1.0);
+    const double q_round = std::clamp(
+        (ref.roundness - options_.min_roundness) / (1.0 - options_.min_roundness + 1e-12), 0.0,
+        1.0);
     const double q_contrast = ref.contrast / (ref.contrast + 10.0 * noise);
     d.score = merged ? 0.25 * q_contrast : (0.5 + 0.5 * q_round) * q_contrast;
     if (clipped) d.score *= 0.5;
@@ -844,9 +853,12 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
 
 std::string_view ThresholdModeName(ThresholdMode m) {
   switch (m) {
-    case ThresholdMode::kFixed: return "fixed";
-    case ThresholdMode::kAuto: return "auto";
-    case ThresholdMode::kAdaptive: return "adaptive";
+    case ThresholdMode::kFixed:
+      return "fixed";
+    case ThresholdMode::kAuto:
+      return "auto";
+    case ThresholdMode::kAdaptive:
+      return "adaptive";
   }
   return "?";
 }
@@ -863,14 +875,17 @@ bool ThresholdModeFromName(std::string_view name, ThresholdMode* m) {
 
 std::string_view BlobCenterMethodName(BlobCenterMethod m) {
   switch (m) {
-    case BlobCenterMethod::kWeightedCentroid: return "centroid";
-    case BlobCenterMethod::kEdgeEllipseFit: return "ellipse";
+    case BlobCenterMethod::kWeightedCentroid:
+      return "centroid";
+    case BlobCenterMethod::kEdgeEllipseFit:
+      return "ellipse";
   }
   return "?";
 }
 
 bool BlobCenterMethodFromName(std::string_view name, BlobCenterMethod* m) {
-  for (BlobCenterMethod t : {BlobCenterMethod::kWeightedCentroid, BlobCenterMethod::kEdgeEllipseFit}) {
+  for (BlobCenterMethod t :
+       {BlobCenterMethod::kWeightedCentroid, BlobCenterMethod::kEdgeEllipseFit}) {
     if (name == BlobCenterMethodName(t)) {
       *m = t;
       return true;

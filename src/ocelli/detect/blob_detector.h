@@ -23,13 +23,12 @@
 // Pixel convention: the centre of pixel (col, row) is (u, v) = (col, row).
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
 
 #include "ocelli/detect/detection.h"
 #include "ocelli/detect/sphere_detector.h"
@@ -127,8 +126,8 @@ struct BlobDetectorStats {
   double threshold = 0;    // kAdaptive: median tile threshold
   int num_runs = 0;
   int num_components = 0;
-  int num_rejected = 0;    // components outside the size range or not round
-  bool gave_up = false;    // more than max_runs runs
+  int num_rejected = 0;  // components outside the size range or not round
+  bool gave_up = false;  // more than max_runs runs
 };
 
 class BlobDetector final : public SphereDetector {
@@ -179,24 +178,24 @@ class BlobDetector final : public SphereDetector {
   // The coarse scan and the flood (see ScanRows, ExtractRuns); sized for the frame.
   int flood_width_ = 0, flood_height_ = 0, blocks_per_row_ = 0, block_words_ = 0;
   std::vector<int32_t> scanned_rows_;
-  std::vector<uint8_t> row_max_;       // of the scanned rows
-  std::vector<uint64_t> block_mask_;   // bright pixels of each visited block (else 0)
-  std::vector<uint64_t> row_blocks_;   // visited blocks, a bit each (else 0)
+  std::vector<uint8_t> row_max_;        // of the scanned rows
+  std::vector<uint64_t> block_mask_;    // bright pixels of each visited block (else 0)
+  std::vector<uint64_t> row_blocks_;    // visited blocks, a bit each (else 0)
   std::vector<uint64_t> rows_visited_;  // rows holding a visited block, a bit each
   struct BlockRef {
     int32_t y, b;
   };
   std::vector<BlockRef> flood_queue_;
   std::vector<int32_t> flood_visited_;
-  std::vector<int32_t> row_begin_;   // index of the first run of each row (+1 sentinel)
-  std::vector<int32_t> parent_;      // union-find over runs
+  std::vector<int32_t> row_begin_;  // index of the first run of each row (+1 sentinel)
+  std::vector<int32_t> parent_;     // union-find over runs
   std::vector<int32_t> comp_of_root_;
   std::vector<Component> comps_;
   std::vector<uint32_t> histogram_;
   std::vector<uint32_t> diff_histogram_;
   std::vector<uint32_t> sample_histograms_;  // 4 value + 4 difference histograms
-  std::vector<int32_t> tile_of_group_;   // tile column of each 16-pixel group
-  std::vector<uint8_t> tile_threshold_;  // per tile (all tiles equal unless kAdaptive)
+  std::vector<int32_t> tile_of_group_;       // tile column of each 16-pixel group
+  std::vector<uint8_t> tile_threshold_;      // per tile (all tiles equal unless kAdaptive)
   std::vector<double> tile_background_;
   std::vector<uint32_t> tile_histogram_;
   std::vector<double> tile_low_;

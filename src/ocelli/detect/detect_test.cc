@@ -2,6 +2,9 @@
 // sphere (synthetic.h): its projected centre (the camera model applied to the 3-D
 // centre) and its silhouette's area centroid (the exact cone integral of
 // sphere_center.h, itself checked here against the analytic pinhole conic).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -9,14 +12,10 @@
 #include <filesystem>
 #include <fstream>
 #include <new>
-#include <random>
-#include <sstream>
-
-#include <unistd.h>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
+#include <sstream>
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/detect/blob_detector.h"
@@ -113,9 +112,10 @@ TEST(BlobDetector, AccuracyRecallAndFalseDetectionsOnRenderedFrames) {
   BlobDetector det(StandardBlobOptions());
   const Score raw = Evaluate(det, cam, frames, false, 10);
   const Score cor = Evaluate(det, cam, frames, true, 10);
-  std::printf("fast: recall %d/%d, false %d in %zu frames, rmse vs silhouette %.4f px, "
-              "corrected vs projected centre %.4f px\n",
-              cor.matched, cor.truths, cor.false_pos, frames.size(), raw.Rmse(), cor.Rmse());
+  std::printf(
+      "fast: recall %d/%d, false %d in %zu frames, rmse vs silhouette %.4f px, "
+      "corrected vs projected centre %.4f px\n",
+      cor.matched, cor.truths, cor.false_pos, frames.size(), raw.Rmse(), cor.Rmse());
   EXPECT_GE(cor.Recall(), 0.999);
   // <= 1 false detection per 1000 frames: none in 300.
   EXPECT_EQ(cor.false_pos, 0);
@@ -177,7 +177,8 @@ TEST(HoughDetector, AccuracyAndRecallOnRenderedFrames) {
 // Q = c c^T - (|c|^2 - R^2) I (the tangent cone); its centre is -A^-1 b.
 Eigen::Vector2d AnalyticEllipseCentre(const Camera& cam, const Eigen::Vector3d& c, double r) {
   const Eigen::Matrix3d K = cam.CalibrationMatrix();
-  const Eigen::Matrix3d Q = c * c.transpose() - (c.squaredNorm() - r * r) * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d Q =
+      c * c.transpose() - (c.squaredNorm() - r * r) * Eigen::Matrix3d::Identity();
   const Eigen::Matrix3d Kinv = K.inverse();
   const Eigen::Matrix3d C = Kinv.transpose() * Q * Kinv;
   return -C.topLeftCorner<2, 2>().inverse() * C.topRightCorner<2, 1>();
@@ -193,7 +194,7 @@ TEST(SphereCenter, CornerBiasOfThePapersRigIsRemovedExactly) {
   const double R = 10, D = 1200;
   for (const Camera* cam : {&pinhole, &distorted}) {
     for (const Eigen::Vector2d& corner : {Eigen::Vector2d(15, 15), Eigen::Vector2d(624, 15),
-                                         Eigen::Vector2d(15, 464), Eigen::Vector2d(624, 464)}) {
+                                          Eigen::Vector2d(15, 464), Eigen::Vector2d(624, 464)}) {
       const Eigen::Vector2d xy = cam->CamFromImg(corner);
       const Eigen::Vector3d c = D * Eigen::Vector3d(xy.x(), xy.y(), 1).normalized();
       const Eigen::Vector2d proj = cam->ImgFromCam(c);
@@ -206,7 +207,8 @@ TEST(SphereCenter, CornerBiasOfThePapersRigIsRemovedExactly) {
         EXPECT_GT(raw_bias, 0.025);  // the bias is real: about 0.03 px at the corner
       }
       EXPECT_GT(raw_bias, 0.01);
-      const Result<SphereCenterResult> r = CorrectSphereCenter(*cam, R, sil->centroid_px, sil->radius_px);
+      const Result<SphereCenterResult> r =
+          CorrectSphereCenter(*cam, R, sil->centroid_px, sil->radius_px);
       ASSERT_TRUE(r.ok()) << r.status().message();
       EXPECT_LT((r->uv_px - proj).norm(), 1e-6) << "raw bias " << raw_bias;
       EXPECT_NEAR(r->distance_mm, D, 1e-3);
@@ -268,8 +270,8 @@ TEST(BlobDetector, FlagsSpheresClippedByTheBorder) {
     return Eigen::Vector3d(D * Eigen::Vector3d(xy.x(), xy.y(), 1).normalized());
   };
   // Half outside the left border, a third outside the bottom, and one fully inside.
-  const SyntheticFrame f =
-      RenderSyntheticFrame(cam, {centre_at(2, 200), centre_at(300, 472), centre_at(320, 150)}, R, ro, &rng);
+  const SyntheticFrame f = RenderSyntheticFrame(
+      cam, {centre_at(2, 200), centre_at(300, 472), centre_at(320, 150)}, R, ro, &rng);
   BlobDetector det(StandardBlobOptions());
   std::vector<Detection> d;
   det.Detect(f.image, &d);
@@ -311,7 +313,8 @@ TEST(BlobDetector, FlagsTouchingSpheresAsMerged) {
   for (const Detection& x : d) {
     if (x.merged) {
       ++merged;
-      const Eigen::Vector2d mid = 0.5 * (f.spheres[0].projected_center_px + f.spheres[1].projected_center_px);
+      const Eigen::Vector2d mid =
+          0.5 * (f.spheres[0].projected_center_px + f.spheres[1].projected_center_px);
       EXPECT_LT((x.uv_px - mid).norm(), 1.0);
       EXPECT_LT(x.score, 0.5);
     } else {
@@ -323,10 +326,10 @@ TEST(BlobDetector, FlagsTouchingSpheresAsMerged) {
 
 TEST(BlobDetector, RejectsShapesThatAreNotSpheres) {
   cv::Mat img(480, 640, CV_8UC1, cv::Scalar(12));
-  cv::rectangle(img, cv::Rect(100, 100, 80, 4), cv::Scalar(230), cv::FILLED);  // a bar
-  cv::rectangle(img, cv::Rect(300, 300, 2, 2), cv::Scalar(230), cv::FILLED);   // a speck
-  cv::rectangle(img, cv::Rect(400, 50, 150, 150), cv::Scalar(230), cv::FILLED); // too big
-  cv::circle(img, cv::Point(500, 400), 10, cv::Scalar(230), cv::FILLED);        // a sphere
+  cv::rectangle(img, cv::Rect(100, 100, 80, 4), cv::Scalar(230), cv::FILLED);    // a bar
+  cv::rectangle(img, cv::Rect(300, 300, 2, 2), cv::Scalar(230), cv::FILLED);     // a speck
+  cv::rectangle(img, cv::Rect(400, 50, 150, 150), cv::Scalar(230), cv::FILLED);  // too big
+  cv::circle(img, cv::Point(500, 400), 10, cv::Scalar(230), cv::FILLED);         // a sphere
   BlobDetector det(StandardBlobOptions());
   std::vector<Detection> d;
   det.Detect(img, &d);
@@ -419,10 +422,12 @@ TEST(BlobDetector, CoarseRowScanFindsExactlyWhatTheFullScanFinds) {
       cv::circle(img, cv::Point(static_cast<int>(c.x * 16), static_cast<int>(c.y * 16)),
                  static_cast<int>(ur(rng) * 16), cv::Scalar(200), cv::FILLED, cv::LINE_AA, 4);
     }
-    cv::circle(img, cv::Point(width - 2, 120), 6, cv::Scalar(220), cv::FILLED, cv::LINE_AA);  // right border
+    cv::circle(img, cv::Point(width - 2, 120), 6, cv::Scalar(220), cv::FILLED,
+               cv::LINE_AA);                                                         // right border
     cv::circle(img, cv::Point(40, 1), 8, cv::Scalar(220), cv::FILLED, cv::LINE_AA);  // top border
     cv::circle(img, cv::Point(60, 238), 5, cv::Scalar(220), cv::FILLED, cv::LINE_AA);  // bottom
-    cv::circle(img, cv::Point(63, 60), 3, cv::Scalar(220), cv::FILLED, cv::LINE_AA);  // across a block edge
+    cv::circle(img, cv::Point(63, 60), 3, cv::Scalar(220), cv::FILLED,
+               cv::LINE_AA);  // across a block edge
     for (double min_radius : {3.0, 4.0}) {
       BlobDetectorOptions full;
       // A fixed threshold: the automatic one samples the scanned rows, so it would
@@ -513,7 +518,8 @@ TEST(FolderDetection, DetectsAFolderAndReportsBadImagesByName) {
   namespace fs = std::filesystem;
   Camera cam;
   const auto& frames = StandardFrames(&cam);
-  const fs::path dir = fs::temp_directory_path() / ("ocelli_detect_test_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("ocelli_detect_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir / "cam0");
   fs::create_directories(dir / "cam1");
@@ -559,10 +565,13 @@ TEST(FolderDetection, DetectsAFolderAndReportsBadImagesByName) {
   while (std::getline(in, line)) {
     long long frame, camera;
     double u, v, r, score;
-    ASSERT_EQ(std::sscanf(line.c_str(), "%lld,%lld,%lf,%lf,%lf,%lf", &frame, &camera, &u, &v, &r, &score), 6);
+    ASSERT_EQ(
+        std::sscanf(line.c_str(), "%lld,%lld,%lf,%lf,%lf,%lf", &frame, &camera, &u, &v, &r, &score),
+        6);
     const SyntheticFrame& truth = frames[camera == 0 ? frame : 3 + frame];
     double best = 1e9;
-    for (const auto& t : truth.spheres) best = std::min(best, (t.projected_center_px - Eigen::Vector2d(u, v)).norm());
+    for (const auto& t : truth.spheres)
+      best = std::min(best, (t.projected_center_px - Eigen::Vector2d(u, v)).norm());
     worst = std::max(worst, best);
     ++rows;
   }

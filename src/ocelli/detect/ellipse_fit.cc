@@ -1,10 +1,9 @@
 #include "ocelli/detect/ellipse_fit.h"
 
-#include <cmath>
-#include <complex>
-
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
+#include <cmath>
+#include <complex>
 
 namespace ocelli {
 
@@ -63,8 +62,8 @@ std::optional<Ellipse> FitEllipse(const std::vector<Eigen::Vector2d>& points) {
   const double det = q.determinant();
   if (std::abs(det) < 1e-300) return std::nullopt;
   const Eigen::Vector2d c = q.inverse() * Eigen::Vector2d(-D, -E);
-  const double f0 = A * c.x() * c.x() + B * c.x() * c.y() + C * c.y() * c.y() + D * c.x() +
-                    E * c.y() + F;
+  const double f0 =
+      A * c.x() * c.x() + B * c.x() * c.y() + C * c.y() * c.y() + D * c.x() + E * c.y() + F;
   Eigen::Matrix2d s;
   s << A, B / 2, B / 2, C;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> se(s);
@@ -77,7 +76,8 @@ std::optional<Ellipse> FitEllipse(const std::vector<Eigen::Vector2d>& points) {
   const double l_major = std::sqrt(std::max(ax0, ax1)), l_minor = std::sqrt(std::min(ax0, ax1));
   e.semi_major = scale * l_major;
   e.semi_minor = scale * l_minor;
-  const Eigen::Vector2d major_dir = ax0 >= ax1 ? se.eigenvectors().col(0) : se.eigenvectors().col(1);
+  const Eigen::Vector2d major_dir =
+      ax0 >= ax1 ? se.eigenvectors().col(0) : se.eigenvectors().col(1);
   e.angle_rad = std::atan2(major_dir.y(), major_dir.x());
   return e;
 }

@@ -1,10 +1,9 @@
 // Least-squares fits of conics to 2-D points, used by the detectors' sub-pixel stages.
 #pragma once
 
+#include <Eigen/Core>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace ocelli {
 

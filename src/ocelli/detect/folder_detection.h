@@ -42,13 +42,13 @@ struct FolderDetectionOptions {
 
 struct FolderDetectionSummary {
   int num_cameras = 0;
-  int num_frames = 0;         // distinct frame numbers
+  int num_frames = 0;  // distinct frame numbers
   int images_read = 0;
-  int images_failed = 0;      // unreadable / wrong type / wrong size
-  int64_t detections = 0;     // rows written
-  int64_t clipped = 0;        // left out: touching the border
-  int64_t merged = 0;         // left out: touching spheres
-  int64_t corrected = 0;      // centres moved by the sphere-centre correction
+  int images_failed = 0;   // unreadable / wrong type / wrong size
+  int64_t detections = 0;  // rows written
+  int64_t clipped = 0;     // left out: touching the border
+  int64_t merged = 0;      // left out: touching spheres
+  int64_t corrected = 0;   // centres moved by the sphere-centre correction
   double seconds = 0;
   std::vector<std::string> errors;  // one line per failed image, naming the file
 };

@@ -8,11 +8,10 @@
 #include <exception>
 #include <memory>
 #include <mutex>
+#include <opencv2/core.hpp>
 #include <string_view>
 #include <thread>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "ocelli/detect/blob_detector.h"
 #include "ocelli/detect/detection.h"

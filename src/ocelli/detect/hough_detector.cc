@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-
 #include <opencv2/imgproc.hpp>
 
 #include "ocelli/detect/ellipse_fit.h"
@@ -60,7 +59,8 @@ HoughDetector::HoughDetector(const HoughDetectorOptions& options) : options_(opt
 }
 
 void HoughDetector::Detect(const cv::Mat& image, std::vector<Detection>* detections) {
-  OCELLI_CHECK_MSG(image.type() == CV_8UC1, "HoughDetector wants CV_8UC1, got type " << image.type());
+  OCELLI_CHECK_MSG(image.type() == CV_8UC1,
+                   "HoughDetector wants CV_8UC1, got type " << image.type());
   OCELLI_CHECK(detections != nullptr);
   detections->clear();
   const int W = image.cols, H = image.rows;
@@ -118,9 +118,11 @@ void HoughDetector::Detect(const cv::Mat& image, std::vector<Detection>* detecti
   // Gaussian smoothing spreads a point's votes: compare against the smoothed height of
   // a unit impulse.
   const double s = options_.accumulator_sigma_px;
-  const float impulse_height = s > 0 ? static_cast<float>(1.0 / (2 * std::numbers::pi * s * s)) : 1.0f;
+  const float impulse_height =
+      s > 0 ? static_cast<float>(1.0 / (2 * std::numbers::pi * s * s)) : 1.0f;
   const float min_votes = static_cast<float>(options_.min_vote_fraction * 2 * std::numbers::pi *
-                                             options_.min_radius_px) * impulse_height;
+                                             options_.min_radius_px) *
+                          impulse_height;
   peaks_.clear();
   for (int y = 1; y < H - 1; ++y) {
     const float* r0 = acc_smooth_.ptr<float>(y - 1);
@@ -136,7 +138,8 @@ void HoughDetector::Detect(const cv::Mat& image, std::vector<Detection>* detecti
       peaks_.push_back({x, y, v});
     }
   }
-  std::sort(peaks_.begin(), peaks_.end(), [](const Peak& a, const Peak& b) { return a.votes > b.votes; });
+  std::sort(peaks_.begin(), peaks_.end(),
+            [](const Peak& a, const Peak& b) { return a.votes > b.votes; });
 
   const int n_bins = static_cast<int>(std::ceil((r_max + 2.0f) / 0.5f)) + 1;
   radius_hist_.resize(n_bins);
@@ -148,7 +151,8 @@ void HoughDetector::Detect(const cv::Mat& image, std::vector<Detection>* detecti
     const float* r2 = acc_smooth_.ptr<float>(pk.y + 1);
     const float dxd = r1[pk.x - 1] - 2 * r1[pk.x] + r1[pk.x + 1];
     const float dyd = r0[pk.x] - 2 * r1[pk.x] + r2[pk.x];
-    const float ox = dxd < 0 ? std::clamp(0.5f * (r1[pk.x - 1] - r1[pk.x + 1]) / dxd, -0.5f, 0.5f) : 0;
+    const float ox =
+        dxd < 0 ? std::clamp(0.5f * (r1[pk.x - 1] - r1[pk.x + 1]) / dxd, -0.5f, 0.5f) : 0;
     const float oy = dyd < 0 ? std::clamp(0.5f * (r0[pk.x] - r2[pk.x]) / dyd, -0.5f, 0.5f) : 0;
     Eigen::Vector2d c(pk.x + ox, pk.y + oy);
     bool suppressed = false;
@@ -165,7 +169,8 @@ void HoughDetector::Detect(const cv::Mat& image, std::vector<Detection>* detecti
     const float reach = r_max + 2.0f;
     for (int i = 0; i < static_cast<int>(edges_.size()); ++i) {
       const EdgePoint& e = edges_[i];
-      const float dx = static_cast<float>(c.x()) - e.p.x(), dy = static_cast<float>(c.y()) - e.p.y();
+      const float dx = static_cast<float>(c.x()) - e.p.x(),
+                  dy = static_cast<float>(c.y()) - e.p.y();
       const float d2 = dx * dx + dy * dy;
       if (d2 > reach * reach || d2 < 0.25f) continue;
       const float d = std::sqrt(d2);

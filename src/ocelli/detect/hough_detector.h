@@ -20,11 +20,10 @@
 //      points that support (centre, radius) — the sub-pixel centre and radius reported.
 #pragma once
 
-#include <string_view>
-#include <vector>
-
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <string_view>
+#include <vector>
 
 #include "ocelli/detect/detection.h"
 #include "ocelli/detect/sphere_detector.h"

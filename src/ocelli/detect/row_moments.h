@@ -48,7 +48,8 @@ inline RowMomentSums RowMoments(const uint8_t* q, int n, int a, int readable) {
     const __m128i v_lo = _mm_unpacklo_epi8(v, zero), v_hi = _mm_unpackhi_epi8(v, zero);
     const __m128i x_lo = _mm_add_epi16(_mm_set1_epi16(static_cast<int16_t>(a + k)), lane);
     const __m128i x_hi = _mm_add_epi16(x_lo, eight);
-    acc1 = _mm_add_epi32(acc1, _mm_add_epi32(_mm_madd_epi16(v_lo, x_lo), _mm_madd_epi16(v_hi, x_hi)));
+    acc1 =
+        _mm_add_epi32(acc1, _mm_add_epi32(_mm_madd_epi16(v_lo, x_lo), _mm_madd_epi16(v_hi, x_hi)));
     acc2 = _mm_add_epi32(acc2, _mm_add_epi32(_mm_madd_epi16(v_lo, _mm_mullo_epi16(x_lo, x_lo)),
                                              _mm_madd_epi16(v_hi, _mm_mullo_epi16(x_hi, x_hi))));
   };
@@ -89,7 +90,8 @@ inline int64_t RowSum(const uint8_t* q, int n, int readable) {
   __m128i acc = zero;
   int k = 0;
   for (; k + 16 <= n; k += 16) {
-    acc = _mm_add_epi64(acc, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(q + k)), zero));
+    acc = _mm_add_epi64(
+        acc, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(q + k)), zero));
   }
   int64_t tail = 0;
   const int left = n - k;
@@ -98,7 +100,9 @@ inline int64_t RowSum(const uint8_t* q, int n, int readable) {
       const __m128i idx = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
       const __m128i keep = _mm_cmplt_epi8(idx, _mm_set1_epi8(static_cast<char>(left)));
       acc = _mm_add_epi64(
-          acc, _mm_sad_epu8(_mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(q + k)), keep), zero));
+          acc,
+          _mm_sad_epu8(
+              _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(q + k)), keep), zero));
     } else {
       for (; k < n; ++k) tail += q[k];
     }

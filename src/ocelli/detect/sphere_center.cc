@@ -1,10 +1,10 @@
 #include "ocelli/detect/sphere_center.h"
 
+#include <ceres/jet.h>
+
+#include <Eigen/Dense>
 #include <cmath>
 #include <numbers>
-
-#include <ceres/jet.h>
-#include <Eigen/Dense>
 
 #include "ocelli/util/check.h"
 
@@ -94,8 +94,7 @@ std::optional<SphereSilhouette> ProjectSphereSilhouette(const Camera& camera,
 }
 
 Result<SphereCenterResult> CorrectSphereCenter(const Camera& camera, double sphere_radius_mm,
-                                               const Eigen::Vector2d& centroid_px,
-                                               double radius_px,
+                                               const Eigen::Vector2d& centroid_px, double radius_px,
                                                const SphereCenterOptions& options) {
   options.Check();
   OCELLI_CHECK_MSG(sphere_radius_mm > 0, "sphere_radius_mm " << sphere_radius_mm);

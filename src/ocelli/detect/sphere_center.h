@@ -29,10 +29,9 @@
 // distortion's third-order terms over the blob (far below 0.001 px on mild lenses).
 #pragma once
 
+#include <Eigen/Core>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/camera/camera.h"
 #include "ocelli/detect/detection.h"
@@ -65,7 +64,7 @@ std::optional<SphereSilhouette> ProjectSphereSilhouette(const Camera& camera,
 
 struct SphereCenterResult {
   Eigen::Vector2d uv_px = Eigen::Vector2d::Zero();  // projection of the sphere's centre
-  double distance_mm = 0;   // camera centre to sphere centre, R / sin(alpha)
+  double distance_mm = 0;  // camera centre to sphere centre, R / sin(alpha)
   double half_angle_rad = 0;
   int iterations = 0;
 };
@@ -74,8 +73,7 @@ struct SphereCenterResult {
 // silhouette has the given centroid and radius. kDegenerate if Newton does not
 // converge (a silhouette no sphere in front of the camera can make).
 Result<SphereCenterResult> CorrectSphereCenter(const Camera& camera, double sphere_radius_mm,
-                                               const Eigen::Vector2d& centroid_px,
-                                               double radius_px,
+                                               const Eigen::Vector2d& centroid_px, double radius_px,
                                                const SphereCenterOptions& options = {});
 
 // Applies the correction to every detection in place (uv_px becomes the projected

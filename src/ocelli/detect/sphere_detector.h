@@ -7,10 +7,9 @@
 #pragma once
 
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string_view>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "ocelli/detect/detection.h"
 

@@ -23,9 +23,9 @@ Camera SyntheticCamera(const SyntheticFramesOptions& o) {
   return cam;  // identity pose: world = camera frame
 }
 
-SyntheticFrame RenderSyntheticFrame(const Camera& camera, const std::vector<Eigen::Vector3d>& centers,
-                                    double radius_mm, const RenderOptions& render,
-                                    std::mt19937_64* rng) {
+SyntheticFrame RenderSyntheticFrame(const Camera& camera,
+                                    const std::vector<Eigen::Vector3d>& centers, double radius_mm,
+                                    const RenderOptions& render, std::mt19937_64* rng) {
   SyntheticFrame f;
   std::vector<SphereInstance> inst;
   for (size_t i = 0; i < centers.size(); ++i) {

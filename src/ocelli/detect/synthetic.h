@@ -3,11 +3,10 @@
 // simulator (sim/render.h), with the projected centre and the silhouette of each.
 #pragma once
 
-#include <cstdint>
-#include <vector>
-
 #include <Eigen/Core>
+#include <cstdint>
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "ocelli/camera/camera.h"
 #include "ocelli/detect/sphere_center.h"
@@ -38,7 +37,7 @@ struct SyntheticFramesOptions {
 struct SyntheticSphere {
   Eigen::Vector3d center_in_cam = Eigen::Vector3d::Zero();
   Eigen::Vector2d projected_center_px = Eigen::Vector2d::Zero();  // image of the centre
-  SphereSilhouette silhouette;                                     // what a blob measures
+  SphereSilhouette silhouette;                                    // what a blob measures
 };
 
 struct SyntheticFrame {
@@ -54,7 +53,8 @@ std::vector<SyntheticFrame> RenderSyntheticFrames(const Camera& camera,
                                                   const SyntheticFramesOptions& options, int n);
 
 // One frame with the given spheres (camera coordinates, mm), for hand-made scenes.
-SyntheticFrame RenderSyntheticFrame(const Camera& camera, const std::vector<Eigen::Vector3d>& centers_in_cam,
+SyntheticFrame RenderSyntheticFrame(const Camera& camera,
+                                    const std::vector<Eigen::Vector3d>& centers_in_cam,
                                     double radius_mm, const RenderOptions& render,
                                     std::mt19937_64* rng);
 

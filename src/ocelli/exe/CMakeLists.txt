@@ -6,7 +6,6 @@ if(NOT TARGET ocelli_surface)
 endif()
 add_executable(ocelli main.cc ${OCELLI_COMMAND_SRCS})
 target_compile_options(ocelli PRIVATE ${OCELLI_WARNINGS})
-target_compile_definitions(ocelli PRIVATE OCELLI_SOURCE_DIR="${OCELLI_SOURCE_DIR}")
 # Link every layer that exists.
 foreach(layer ${OCELLI_LAYERS})
   if(TARGET ocelli_${layer})

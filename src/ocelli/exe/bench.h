@@ -9,16 +9,15 @@
 #pragma once
 
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace ocelli {
 
 struct BenchContext {
-  double seconds = 2.0;   // rough time budget per measured item (--seconds)
-  bool quick = false;     // smaller problem sizes (--quick), for smoke tests
+  double seconds = 2.0;  // rough time budget per measured item (--seconds)
+  bool quick = false;    // smaller problem sizes (--quick), for smoke tests
   uint64_t seed = 1;
 };
 

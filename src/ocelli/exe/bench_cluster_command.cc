@@ -17,7 +17,8 @@ nlohmann::json RunClusterBench(const BenchContext& ctx) {
   return RunClusterBenchmark(o);
 }
 
-OCELLI_REGISTER_BENCH("cluster", "main + 4 nodes (16 cameras) at full rate vs single process", RunClusterBench);
+OCELLI_REGISTER_BENCH("cluster", "main + 4 nodes (16 cameras) at full rate vs single process",
+                      RunClusterBench);
 
 }  // namespace
 }  // namespace ocelli

@@ -5,8 +5,8 @@
 #include <fstream>
 #include <string>
 
-#include "ocelli/exe/command.h"
 #include "ocelli/exe/bench.h"
+#include "ocelli/exe/command.h"
 #include "ocelli/pipeline/run_tracking.h"
 #include "ocelli/recon/benchmark.h"
 #include "ocelli/sim/scenario.h"
@@ -56,7 +56,8 @@ nlohmann::json RunTrackBench(const BenchContext& ctx) {
   Stopwatch total;
   for (int k = 0; k < frames; ++k) {
     Stopwatch one;
-    const std::vector<Marker3d> markers = tracker.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
+    const std::vector<Marker3d> markers =
+        tracker.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
     latency_ms.push_back(one.ElapsedSeconds() * 1e3);
     camera_ms.push_back(tracker.last_times().camera_s * 1e3);
     main_ms.push_back(tracker.last_times().main_s * 1e3);

@@ -3,7 +3,8 @@
 //
 //   ocelli calibrate intrinsics --method zhang|tsai
 //       (--images GLOB --board CxR --square MM | --correspondences FILE.csv --image-size WxH)
-//       [--tsai-sensor DX_MM,DY_MM,NCX,NFX] [--tsai-solver willson|ceres] [--tsai-refine] [--model zhang|zhang_inverse] --out FILE.yaml
+//       [--tsai-sensor DX_MM,DY_MM,NCX,NFX] [--tsai-solver willson|ceres] [--tsai-refine] [--model
+//       zhang|zhang_inverse] --out FILE.yaml
 //       [--json] [--residual-plot FILE.png]
 //   ocelli calibrate rig --images DIR --board CxR --square MM --out RIG.yaml [--json]
 //   ocelli calibrate convert (--zhang-model Model.txt --zhang-data a.txt,b.txt,.. |
@@ -18,11 +19,10 @@
 #include <iostream>
 #include <map>
 #include <memory>
-#include <regex>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <regex>
+#include <sstream>
 
 #include "ocelli/calib/board_detector.h"
 #include "ocelli/calib/calibration_result.h"
@@ -70,7 +70,8 @@ bool ParseSize(const std::string& s, int* a, int* b) {
 Result<ChessboardSpec> MakeBoard(const BoardFlags& f) {
   int c, r;
   if (!ParseSize(f.board, &c, &r) || c < 2 || r < 2) {
-    return Status::InvalidArgument("--board '" + f.board + "': expected inner corners CxR, e.g. 7x7");
+    return Status::InvalidArgument("--board '" + f.board +
+                                   "': expected inner corners CxR, e.g. 7x7");
   }
   if (!(f.square_mm > 0)) return Status::InvalidArgument("--square must be positive");
   ChessboardSpec b;
@@ -111,7 +112,7 @@ std::vector<std::string> Glob(const std::string& pattern) {
 int Fail(const Status& s) {
   std::cerr << "ocelli calibrate: " << s.message() << "\n";
   return s.code() == StatusCode::kDegenerate || s.code() == StatusCode::kInternal ? kExitFailure
-                                                                                 : kExitBadInput;
+                                                                                  : kExitBadInput;
 }
 
 // ---- intrinsics ---------------------------------------------------------------------
@@ -315,13 +316,14 @@ int RunRig(const RigFlags& f) {
       const std::string name = file.filename().string();
       if (!std::regex_match(name, m, frame_re)) continue;
       const cv::Mat img = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
-      if (img.empty()) return Fail(Status::InvalidArgument(file.string() + ": not a readable image"));
+      if (img.empty())
+        return Fail(Status::InvalidArgument(file.string() + ": not a readable image"));
       if (cam.width == 0) {
         cam.width = img.cols;
         cam.height = img.rows;
       } else if (img.cols != cam.width || img.rows != cam.height) {
         return Fail(Status::InvalidArgument(file.string() + ": image size differs from the "
-                                            "camera's other images"));
+                                                            "camera's other images"));
       }
       Result<BoardDetection> d = DetectBoard(img, dopts);
       if (!d.ok()) {
@@ -454,7 +456,8 @@ std::function<int()> SetupCalibrate(CLI::App* app) {
   r->add_option("--out", rig->out, "rig file (YAML)")->required();
   r->add_flag("--json", rig->json, "print one JSON object");
 
-  CLI::App* c = app->add_subcommand("convert", "Zhang's or Willson's data files to correspondences CSV");
+  CLI::App* c =
+      app->add_subcommand("convert", "Zhang's or Willson's data files to correspondences CSV");
   c->add_option("--zhang-model", conv->zhang_model, "Zhang's Model.txt");
   c->add_option("--zhang-data", conv->zhang_data, "Zhang's data files, comma-separated");
   c->add_option("--willson", conv->willson, "Willson's *_cd.dat");

@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -30,8 +29,12 @@ int RunList(bool fake, bool json) {
   const std::vector<AravisDeviceInfo> devices = ListAravisDevices(fake);
   nlohmann::json out = nlohmann::json::array();
   for (const AravisDeviceInfo& d : devices) {
-    out.push_back({{"device_id", d.device_id}, {"protocol", d.protocol}, {"vendor", d.vendor},
-                   {"model", d.model}, {"serial", d.serial}, {"address", d.address}});
+    out.push_back({{"device_id", d.device_id},
+                   {"protocol", d.protocol},
+                   {"vendor", d.vendor},
+                   {"model", d.model},
+                   {"serial", d.serial},
+                   {"address", d.address}});
   }
   if (json) {
     std::cout << out.dump() << "\n";
@@ -56,7 +59,8 @@ int RunGrab(const GrabFlags& f) {
   o.gain_db = f.gain_db;
   o.timeout_ms = f.timeout_ms;
   const std::vector<std::string> devices = Split(f.devices, ',');
-  const std::vector<std::string> ids = f.ids.empty() ? std::vector<std::string>{} : Split(f.ids, ',');
+  const std::vector<std::string> ids =
+      f.ids.empty() ? std::vector<std::string>{} : Split(f.ids, ',');
   if (!ids.empty() && ids.size() != devices.size()) {
     std::cerr << "ocelli cameras grab: --ids must give one id per device\n";
     return kExitBadInput;
@@ -100,7 +104,8 @@ int RunGrab(const GrabFlags& f) {
       }
       char name[32];
       std::snprintf(name, sizeof(name), "%06d.png", k);
-      const fs::path path = fs::path(f.out) / ("cam" + std::to_string(frame.camera_id.value)) / name;
+      const fs::path path =
+          fs::path(f.out) / ("cam" + std::to_string(frame.camera_id.value)) / name;
       if (!cv::imwrite(path.string(), frame.image)) {
         std::cerr << "ocelli cameras grab: cannot write " << path.string() << " (disk full?)\n";
         return kExitFailure;
@@ -108,8 +113,11 @@ int RunGrab(const GrabFlags& f) {
       ++written;
     }
   }
-  nlohmann::json out = {{"out", f.out}, {"frames", f.frames}, {"images_written", written},
-                        {"frames_missing", failed}, {"source", (*src)->description()}};
+  nlohmann::json out = {{"out", f.out},
+                        {"frames", f.frames},
+                        {"images_written", written},
+                        {"frames_missing", failed},
+                        {"source", (*src)->description()}};
   if (f.json) {
     std::cout << out.dump() << "\n";
   } else {
@@ -126,7 +134,8 @@ std::function<int()> SetupCameras(CLI::App* app) {
   list->add_flag("--fake", *list_fake, "include Aravis' built-in fake camera (Fake_1)");
   list->add_flag("--json", *list_json, "print one JSON array");
   CLI::App* g = app->add_subcommand("grab", "capture frame sets into DIR/cam<k>/<frame>.png");
-  g->add_option("--devices", grab->devices, "device ids, the primary first (see `list`)")->required();
+  g->add_option("--devices", grab->devices, "device ids, the primary first (see `list`)")
+      ->required();
   g->add_option("--ids", grab->ids, "camera ids for the devices (default 0, 1, ...)");
   g->add_option("--out", grab->out, "output folder")->required();
   g->add_option("--frames", grab->frames, "frame sets to capture")->capture_default_str();

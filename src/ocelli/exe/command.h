@@ -9,11 +9,10 @@
 // Exit codes: 0 success, 1 the work failed, 2 bad input (flags, files).
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 namespace ocelli {
 
@@ -41,5 +40,6 @@ struct CommandRegistrar {
 
 #define OCELLI_CONCAT_INNER(a, b) a##b
 #define OCELLI_CONCAT(a, b) OCELLI_CONCAT_INNER(a, b)
-#define OCELLI_REGISTER_COMMAND(name, description, setup) \
-  static ::ocelli::CommandRegistrar OCELLI_CONCAT(ocelli_command_, __LINE__)(name, description, setup)
+#define OCELLI_REGISTER_COMMAND(name, description, setup)                                       \
+  static ::ocelli::CommandRegistrar OCELLI_CONCAT(ocelli_command_, __LINE__)(name, description, \
+                                                                             setup)

@@ -25,9 +25,12 @@ std::function<int()> SetupDemo(CLI::App* app) {
   app->add_flag("--headless", a->headless, "no control app (for scripts)");
   app->add_option("--duration", a->demo.duration_s, "seconds of the scenario to run (0: all)");
   app->add_option("--port", a->port, "control app port")->capture_default_str();
-  app->add_option("--cluster-port", a->demo.cluster_port, "port of the main's cluster socket")->capture_default_str();
-  app->add_option("--out", a->demo.out_dir, "write tracks.csv, truth.csv, status.json, configs and logs here");
-  app->add_option("--scenario", a->demo.scenario, "builtin:NAME or a scenario YAML")->capture_default_str();
+  app->add_option("--cluster-port", a->demo.cluster_port, "port of the main's cluster socket")
+      ->capture_default_str();
+  app->add_option("--out", a->demo.out_dir,
+                  "write tracks.csv, truth.csv, status.json, configs and logs here");
+  app->add_option("--scenario", a->demo.scenario, "builtin:NAME or a scenario YAML")
+      ->capture_default_str();
   app->add_option("--nodes", a->demo.nodes, "camera nodes")->capture_default_str();
   app->add_flag("--insecure", a->demo.insecure, "plaintext instead of CURVE (loopback only)");
   app->add_flag("--json", a->json, "print the summary as one JSON object");
@@ -50,7 +53,8 @@ std::function<int()> SetupDemo(CLI::App* app) {
   };
 }
 
-OCELLI_REGISTER_COMMAND("demo", "a main and 2 camera nodes with simulated cameras on localhost", SetupDemo);
+OCELLI_REGISTER_COMMAND("demo", "a main and 2 camera nodes with simulated cameras on localhost",
+                        SetupDemo);
 
 }  // namespace
 }  // namespace ocelli

@@ -2,7 +2,6 @@
 // --sphere-radius MM]`: detects the spheres in every cam<k>/<frame>.png of DIR. The work
 // is in detect/folder_detection.h.
 #include <iostream>
-
 #include <nlohmann/json.hpp>
 
 #include "ocelli/detect/folder_detection.h"
@@ -29,7 +28,8 @@ std::function<int()> SetupDetect(CLI::App* app) {
   app->add_option("--min-radius", a->o.blob.min_radius_px, "smallest image radius, px");
   app->add_option("--max-radius", a->o.blob.max_radius_px, "largest image radius, px");
   app->add_option("--threshold", a->threshold, "fast: auto | adaptive | fixed");
-  app->add_option("--fixed-threshold", a->o.blob.fixed_threshold, "fast: grey level for --threshold fixed");
+  app->add_option("--fixed-threshold", a->o.blob.fixed_threshold,
+                  "fast: grey level for --threshold fixed");
   app->add_option("--center", a->center, "fast: centroid | ellipse");
   app->add_option("--threads", a->o.num_threads, "threads for the cameras of a frame (0 = auto)");
   app->add_flag("--json", a->json, "print the summary as one JSON object");

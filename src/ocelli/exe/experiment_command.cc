@@ -10,7 +10,8 @@ namespace {
 std::function<int()> SetupExperiment(CLI::App* app) {
   auto opts = std::make_shared<AccuracyOptions>();
   auto json = std::make_shared<bool>(false);
-  CLI::App* acc = app->add_subcommand("accuracy", "the papers' Table 1: board corners, camera subsets");
+  CLI::App* acc =
+      app->add_subcommand("accuracy", "the papers' Table 1: board corners, camera subsets");
   acc->add_option("--out", opts->out_dir, "report folder (report.md, accuracy.csv, accuracy.png)")
       ->required();
   acc->add_option("--scenario", opts->scenario, "board scenario");

@@ -1,7 +1,7 @@
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <iostream>
-
-#include <spdlog/spdlog.h>
 
 #include "ocelli/exe/command.h"
 

@@ -46,7 +46,8 @@ std::function<int()> SetupMain(CLI::App* app) {
   };
 }
 
-OCELLI_REGISTER_COMMAND("main", "run the main: trigger, assemble frame sets, reconstruct, track", SetupMain);
+OCELLI_REGISTER_COMMAND("main", "run the main: trigger, assemble frame sets, reconstruct, track",
+                        SetupMain);
 
 }  // namespace
 }  // namespace ocelli

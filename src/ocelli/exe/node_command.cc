@@ -25,14 +25,16 @@ std::function<int()> SetupNode(CLI::App* app) {
     std::signal(SIGTERM, [](int) { g_node_stop = true; });
     if (Status s = RunNode(*c, g_node_stop); !s.ok()) {
       std::cerr << "ocelli node: " << s.message() << "\n";
-      return s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kNotFound ? kExitBadInput
-                                                                                           : kExitFailure;
+      return s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kNotFound
+                 ? kExitBadInput
+                 : kExitFailure;
     }
     return kExitOk;
   };
 }
 
-OCELLI_REGISTER_COMMAND("node", "run a camera node: capture, detect, 2-D track, send to the main", SetupNode);
+OCELLI_REGISTER_COMMAND("node", "run a camera node: capture, detect, 2-D track, send to the main",
+                        SetupNode);
 
 }  // namespace
 }  // namespace ocelli

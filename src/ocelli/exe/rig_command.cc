@@ -1,6 +1,5 @@
 // `ocelli rig check FILE`: reads a rig file and prints what it holds, or the error.
 #include <iostream>
-
 #include <nlohmann/json.hpp>
 
 #include "ocelli/camera/rig.h"

@@ -2,7 +2,6 @@
 // touch probe measured to a triangle mesh (surface/mesh_from_points.h), with what a user
 // checks first: closed or not, holes, area, enclosed volume.
 #include <iostream>
-
 #include <nlohmann/json.hpp>
 
 #include "ocelli/exe/command.h"
@@ -19,8 +18,10 @@ struct SurfaceFlags {
 
 std::function<int()> SetupSurface(CLI::App* app) {
   auto f = std::make_shared<SurfaceFlags>();
-  CLI::App* mesh = app->add_subcommand("mesh", "surface points (CSV with x, y, z columns, mm) to a triangle mesh");
-  mesh->add_option("--in", f->in, "points CSV (a header naming x, y, z or x_mm, y_mm, z_mm)")->required();
+  CLI::App* mesh = app->add_subcommand(
+      "mesh", "surface points (CSV with x, y, z columns, mm) to a triangle mesh");
+  mesh->add_option("--in", f->in, "points CSV (a header naming x, y, z or x_mm, y_mm, z_mm)")
+      ->required();
   mesh->add_option("--out", f->out, "mesh file: .ply, .stl, .off or .obj")->required();
   mesh->add_option("--radius-ratio", f->options.radius_ratio_bound,
                    "refuse triangles larger than this times the local spacing")
@@ -59,8 +60,10 @@ std::function<int()> SetupSurface(CLI::App* app) {
     if (f->json) {
       std::cout << j.dump() << "\n";
     } else {
-      std::cout << "wrote " << f->out << ": " << st.vertices << " vertices, " << st.faces << " triangles, "
-                << (st.closed ? "closed" : "open (" + std::to_string(st.boundary_edges) + " boundary edges)")
+      std::cout << "wrote " << f->out << ": " << st.vertices << " vertices, " << st.faces
+                << " triangles, "
+                << (st.closed ? "closed"
+                              : "open (" + std::to_string(st.boundary_edges) + " boundary edges)")
                 << ", area " << st.area_mm2 << " mm^2";
       if (st.closed) std::cout << ", volume " << st.volume_mm3 << " mm^3";
       std::cout << "\n";

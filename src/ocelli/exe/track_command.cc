@@ -18,9 +18,11 @@ std::function<int()> SetupTrack(CLI::App* app) {
   };
   auto a = std::make_shared<Args>();
   app->add_option("--source", a->run.source,
-                  "sim:builtin:NAME | sim:FILE | dir:DIR | video:DIR (cam<k>.avi/.mp4) | detections:FILE.csv")
+                  "sim:builtin:NAME | sim:FILE | dir:DIR | video:DIR (cam<k>.avi/.mp4) | "
+                  "detections:FILE.csv")
       ->required();
-  app->add_option("--rig", a->run.rig_path, "rig YAML (detections: sources; dir: and video: default DIR/rig.yaml)");
+  app->add_option("--rig", a->run.rig_path,
+                  "rig YAML (detections: sources; dir: and video: default DIR/rig.yaml)");
   app->add_option("--frames", a->run.max_frames, "process at most N frames");
   app->add_option("--out", a->run.out_dir, "output folder (tracks.csv, truth.csv, ...)");
   app->add_option("--formats", a->formats, "comma-separated: csv,trc,c3d");

@@ -5,10 +5,9 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "ocelli/calib/board_detector.h"
 #include "ocelli/recon/triangulate.h"
@@ -66,7 +65,8 @@ void DrawPlot(const AccuracyReport& rep, const std::string& path) {
   const int w = 900, h = 420, left = 70, bottom = 90, top = 40;
   cv::Mat img(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
   double vmax = 0;
-  for (const auto& r : rep.rows) vmax = std::max({vmax, r.lm_mean_mm, r.dlt_mean_mm, r.paper_mean_mm});
+  for (const auto& r : rep.rows)
+    vmax = std::max({vmax, r.lm_mean_mm, r.dlt_mean_mm, r.paper_mean_mm});
   vmax = std::max(vmax * 1.15, 1e-3);
   const int n = static_cast<int>(rep.rows.size());
   const double slot = double(w - left - 20) / std::max(n, 1);
@@ -91,12 +91,14 @@ void DrawPlot(const AccuracyReport& rep, const std::string& path) {
     cv::putText(img, CameraList(r.cameras), {int(left + i * slot + 4), h - bottom + 18},
                 cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0});
   }
-  cv::putText(img, "mean corner error (mm) per camera subset", {left, 25},
-              cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0});
+  cv::putText(img, "mean corner error (mm) per camera subset", {left, 25}, cv::FONT_HERSHEY_SIMPLEX,
+              0.6, {0, 0, 0});
   const char* names[3] = {"ours, linear LS", "ours, LM", "paper (Table 1)"};
   for (int b = 0; b < 3; ++b) {
-    cv::rectangle(img, {left + b * 200, h - 40}, {left + b * 200 + 14, h - 26}, colours[b], cv::FILLED);
-    cv::putText(img, names[b], {left + b * 200 + 20, h - 28}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0});
+    cv::rectangle(img, {left + b * 200, h - 40}, {left + b * 200 + 14, h - 26}, colours[b],
+                  cv::FILLED);
+    cv::putText(img, names[b], {left + b * 200 + 20, h - 28}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                {0, 0, 0});
   }
   cv::imwrite(path, img);
 }
@@ -238,9 +240,9 @@ Result<AccuracyReport> RunAccuracyExperiment(const AccuracyOptions& options) {
     if (!csv) return Status::IoError((dir / "accuracy.csv").string() + ": write failed");
     std::ofstream md(dir / "report.md");
     md << "# Accuracy: the papers' Table 1, reproduced\n\n"
-       << "The 7x7 inner corners of the 8x8-square, 20 mm board (`" << options.scenario
-       << "`, " << rep.board_poses << " poses, " << rep.images_with_board << " of "
-       << rep.images << " images with the board found and oriented by its mark) "
+       << "The 7x7 inner corners of the 8x8-square, 20 mm board (`" << options.scenario << "`, "
+       << rep.board_poses << " poses, " << rep.images_with_board << " of " << rep.images
+       << " images with the board found and oriented by its mark) "
        << "reconstructed from the corners our board detector found, with every subset of "
        << "the four cameras. Error = distance to the true corner position.\n\n"
        << "Calibration used: " << rep.calibration << ".\n\n"
@@ -254,10 +256,9 @@ Result<AccuracyReport> RunAccuracyExperiment(const AccuracyOptions& options) {
        << "|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : rep.rows) {
       md << "| " << CameraList(r.cameras) << " | " << r.corners << " | " << Fmt(r.dlt_mean_mm)
-         << " | " << Fmt(r.dlt_std_mm) << " | " << Fmt(r.dlt_max_mm) << " | "
-         << Fmt(r.lm_mean_mm) << " | " << Fmt(r.lm_std_mm) << " | " << Fmt(r.lm_max_mm)
-         << " | " << Fmt(r.paper_mean_mm) << " | " << Fmt(r.paper_std_mm) << " | "
-         << Fmt(r.paper_max_mm) << " |\n";
+         << " | " << Fmt(r.dlt_std_mm) << " | " << Fmt(r.dlt_max_mm) << " | " << Fmt(r.lm_mean_mm)
+         << " | " << Fmt(r.lm_std_mm) << " | " << Fmt(r.lm_max_mm) << " | " << Fmt(r.paper_mean_mm)
+         << " | " << Fmt(r.paper_std_mm) << " | " << Fmt(r.paper_max_mm) << " |\n";
     }
     md << "\nAll figures in mm. The papers did not publish the subset (1 3) "
           "(7411015 + 7411065).\n\n![mean error per subset](accuracy.png)\n";

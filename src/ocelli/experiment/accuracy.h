@@ -10,10 +10,9 @@
 // rig file (e.g. one made by `ocelli calibrate rig` from the same images).
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/util/status.h"
@@ -24,12 +23,12 @@ struct AccuracyOptions {
   std::string scenario = "builtin:paper-board";
   std::string rig_path;  // empty: the scenario's (true) rig
   uint64_t seed = 1;
-  std::string out_dir;   // report.md, accuracy.csv, accuracy.png
+  std::string out_dir;  // report.md, accuracy.csv, accuracy.png
 };
 
 struct AccuracyRow {
-  std::vector<int> cameras;   // camera ids used
-  int corners = 0;            // corners reconstructed (detected in >= 2 of the cameras)
+  std::vector<int> cameras;  // camera ids used
+  int corners = 0;           // corners reconstructed (detected in >= 2 of the cameras)
   double dlt_mean_mm = 0, dlt_std_mm = 0, dlt_max_mm = 0;
   double lm_mean_mm = 0, lm_std_mm = 0, lm_max_mm = 0;
   // The papers' figures for the same number of cameras / subset where published

@@ -17,7 +17,8 @@ struct Rigid3d {
       : rotation(Eigen::Quaterniond(R).normalized()), translation(t) {}
 
   static Rigid3d FromMatrix4(const Eigen::Matrix4d& m) {
-    return Rigid3d(Eigen::Matrix3d(m.topLeftCorner<3, 3>()), Eigen::Vector3d(m.topRightCorner<3, 1>()));
+    return Rigid3d(Eigen::Matrix3d(m.topLeftCorner<3, 3>()),
+                   Eigen::Vector3d(m.topRightCorner<3, 1>()));
   }
   Eigen::Matrix4d ToMatrix4() const {
     Eigen::Matrix4d m = Eigen::Matrix4d::Identity();

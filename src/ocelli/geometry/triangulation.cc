@@ -1,9 +1,8 @@
 #include "ocelli/geometry/triangulation.h"
 
-#include <sstream>
-
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <sstream>
 
 namespace ocelli {
 

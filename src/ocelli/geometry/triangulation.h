@@ -10,12 +10,11 @@
 // distortion already removed).
 #pragma once
 
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
 #include <cmath>
 #include <optional>
 #include <span>
-
-#include <Eigen/Cholesky>
-#include <Eigen/Core>
 
 #include "ocelli/geometry/rigid3.h"
 #include "ocelli/util/status.h"

@@ -1,10 +1,10 @@
 #include "ocelli/geometry/triangulation.h"
 
-#include <random>
-#include <vector>
+#include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
-#include <gtest/gtest.h>
+#include <random>
+#include <vector>
 
 namespace ocelli {
 namespace {
@@ -43,12 +43,13 @@ TEST(TriangulateDlt, DegenerateCases) {
   auto poses = RingOfCameras(2, 1000, target);
   const Eigen::Vector3d X(0, 0, 0);
   std::vector<Eigen::Vector2d> xy = {Project(poses[0], X)};
-  EXPECT_EQ(TriangulateDlt(std::span(poses).first(1), xy).status().code(),
-            StatusCode::kDegenerate);
+  EXPECT_EQ(TriangulateDlt(std::span(poses).first(1), xy).status().code(), StatusCode::kDegenerate);
   // Two cameras side by side looking along the same direction at a point far away: the
   // rays through the same normalised coordinates are parallel.
-  const Rigid3d a = LookAt(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 0, 1000), -Eigen::Vector3d::UnitY());
-  const Rigid3d b = LookAt(Eigen::Vector3d(100, 0, 0), Eigen::Vector3d(100, 0, 1000), -Eigen::Vector3d::UnitY());
+  const Rigid3d a =
+      LookAt(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 0, 1000), -Eigen::Vector3d::UnitY());
+  const Rigid3d b =
+      LookAt(Eigen::Vector3d(100, 0, 0), Eigen::Vector3d(100, 0, 1000), -Eigen::Vector3d::UnitY());
   std::vector<Matrix34d> par = {a.ToMatrix3x4(), b.ToMatrix3x4()};
   std::vector<Eigen::Vector2d> same = {Eigen::Vector2d(0.1, 0.05), Eigen::Vector2d(0.1, 0.05)};
   EXPECT_EQ(TriangulateDlt(par, same).status().code(), StatusCode::kDegenerate);
@@ -58,7 +59,8 @@ TEST(TriangulateDlt, DegenerateCases) {
   const auto rb = TriangulateDlt(par, behind);
   EXPECT_EQ(rb.status().code(), StatusCode::kDegenerate) << rb.status().message();
   // Both views from one centre.
-  const Rigid3d c = LookAt(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1000, 0, 1000), -Eigen::Vector3d::UnitY());
+  const Rigid3d c =
+      LookAt(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1000, 0, 1000), -Eigen::Vector3d::UnitY());
   std::vector<Matrix34d> one_centre = {a.ToMatrix3x4(), c.ToMatrix3x4()};
   const Eigen::Vector3d Y(300, 0, 1000);
   std::vector<Eigen::Vector2d> xy2 = {Project(one_centre[0], Y), Project(one_centre[1], Y)};

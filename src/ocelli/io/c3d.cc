@@ -115,7 +115,8 @@ class ParameterWriter {
     buf_->Str(desc);
   }
   void Patch() {
-    if (offset_at_ != 0) buf_->PatchI16(offset_at_, static_cast<int16_t>(buf_->size() - offset_at_));
+    if (offset_at_ != 0)
+      buf_->PatchI16(offset_at_, static_cast<int16_t>(buf_->size() - offset_at_));
   }
 
   Buffer* buf_;
@@ -185,8 +186,8 @@ Status WriteC3d(const std::string& path, const std::vector<TrackRow>& rows, doub
   header.I16(0);  // analog measurements per frame
   header.I16(1);  // first frame
   header.I16(static_cast<int16_t>(static_cast<uint16_t>(nframes)));  // last frame
-  header.I16(10);                                                      // max interpolation gap
-  header.F32(-1.0f);                                                   // scale: float data
+  header.I16(10);                                                    // max interpolation gap
+  header.F32(-1.0f);                                                 // scale: float data
   header.I16(static_cast<int16_t>(data_start_block));
   header.I16(0);  // analog samples per frame
   header.F32(static_cast<float>(frame_rate_hz));
@@ -249,9 +250,11 @@ struct Reader {
 Result<C3dContents> ReadC3d(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::NotFound(path + ": cannot be opened");
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
   Reader r{bytes};
-  if (!r.Has(0, kBlock) || bytes[1] != 0x50) return Status::InvalidArgument(path + ": not a C3D file");
+  if (!r.Has(0, kBlock) || bytes[1] != 0x50)
+    return Status::InvalidArgument(path + ": not a C3D file");
   const int param_block = bytes[0];
   const size_t pstart = static_cast<size_t>(param_block - 1) * kBlock;
   if (!r.Has(pstart, 4) || bytes[pstart + 3] != kIntelProcessor) {
@@ -313,8 +316,7 @@ Result<C3dContents> ReadC3d(const std::string& path) {
       if (is_float) {
         x = r.F32(q), y = r.F32(q + 4), z = r.F32(q + 8), w = r.F32(q + 12);
       } else {
-        x = r.I16(q) * scale, y = r.I16(q + 2) * scale, z = r.I16(q + 4) * scale,
-        w = r.I16(q + 6);
+        x = r.I16(q) * scale, y = r.I16(q + 2) * scale, z = r.I16(q + 4) * scale, w = r.I16(q + 6);
       }
       if (w < 0) continue;
       TrackRow row;

@@ -103,32 +103,28 @@ std::string FormatDouble(double v) {
 }
 
 Result<std::vector<TruthRow>> ReadTruthCsv(const std::string& path) {
-  return ReadTable<TruthRow>(path, kTruthHeader,
-                             [](const std::vector<std::string>& f, TruthRow* r, std::string* e) {
-                               return ParseInt(f[0], "frame", &r->frame, e) &&
-                                      ParseReal(f[1], "time_s", &r->time_s, e) &&
-                                      ParseInt(f[2], "marker", &r->marker, e) &&
-                                      ParseReal(f[3], "x_mm", &r->p_mm.x(), e) &&
-                                      ParseReal(f[4], "y_mm", &r->p_mm.y(), e) &&
-                                      ParseReal(f[5], "z_mm", &r->p_mm.z(), e);
-                             });
+  return ReadTable<TruthRow>(
+      path, kTruthHeader, [](const std::vector<std::string>& f, TruthRow* r, std::string* e) {
+        return ParseInt(f[0], "frame", &r->frame, e) && ParseReal(f[1], "time_s", &r->time_s, e) &&
+               ParseInt(f[2], "marker", &r->marker, e) &&
+               ParseReal(f[3], "x_mm", &r->p_mm.x(), e) &&
+               ParseReal(f[4], "y_mm", &r->p_mm.y(), e) && ParseReal(f[5], "z_mm", &r->p_mm.z(), e);
+      });
 }
 
 Result<std::vector<TrackRow>> ReadTracksCsv(const std::string& path) {
-  return ReadTable<TrackRow>(path, kTracksHeader,
-                             [](const std::vector<std::string>& f, TrackRow* r, std::string* e) {
-                               int64_t n = 0;
-                               bool ok = ParseInt(f[0], "frame", &r->frame, e) &&
-                                         ParseReal(f[1], "time_s", &r->time_s, e) &&
-                                         ParseInt(f[2], "id", &r->id, e) &&
-                                         ParseReal(f[3], "x_mm", &r->p_mm.x(), e) &&
-                                         ParseReal(f[4], "y_mm", &r->p_mm.y(), e) &&
-                                         ParseReal(f[5], "z_mm", &r->p_mm.z(), e) &&
-                                         ParseInt(f[6], "n_cameras", &n, e) &&
-                                         ParseReal(f[7], "residual_px", &r->residual_px, e);
-                               r->n_cameras = static_cast<int>(n);
-                               return ok;
-                             });
+  return ReadTable<TrackRow>(
+      path, kTracksHeader, [](const std::vector<std::string>& f, TrackRow* r, std::string* e) {
+        int64_t n = 0;
+        bool ok = ParseInt(f[0], "frame", &r->frame, e) &&
+                  ParseReal(f[1], "time_s", &r->time_s, e) && ParseInt(f[2], "id", &r->id, e) &&
+                  ParseReal(f[3], "x_mm", &r->p_mm.x(), e) &&
+                  ParseReal(f[4], "y_mm", &r->p_mm.y(), e) &&
+                  ParseReal(f[5], "z_mm", &r->p_mm.z(), e) && ParseInt(f[6], "n_cameras", &n, e) &&
+                  ParseReal(f[7], "residual_px", &r->residual_px, e);
+        r->n_cameras = static_cast<int>(n);
+        return ok;
+      });
 }
 
 Result<std::vector<DetectionRow>> ReadDetectionsCsv(const std::string& path) {

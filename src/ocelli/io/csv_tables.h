@@ -5,11 +5,10 @@
 // Readers check the header and every field and name file and line on error.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/util/status.h"
 

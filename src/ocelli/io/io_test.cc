@@ -105,10 +105,10 @@ TEST(C3d, RoundTripThroughTheBinaryLayout) {
   ASSERT_GE(b.size(), 1536u);
   EXPECT_EQ(b[0], 2);
   EXPECT_EQ(b[1], 0x50);
-  EXPECT_EQ(b[2] | (b[3] << 8), 2);                // two points
-  EXPECT_EQ(b[8] | (b[9] << 8), 50);               // last frame
+  EXPECT_EQ(b[2] | (b[3] << 8), 2);   // two points
+  EXPECT_EQ(b[8] | (b[9] << 8), 50);  // last frame
   EXPECT_EQ(b.size() % 512, 0u);
-  EXPECT_EQ(b[512 + 3], 84);                       // Intel
+  EXPECT_EQ(b[512 + 3], 84);  // Intel
   auto c = ReadC3d(path);
   ASSERT_TRUE(c.ok()) << c.status().message();
   EXPECT_DOUBLE_EQ(c->frame_rate_hz, 100.0);

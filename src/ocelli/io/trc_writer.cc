@@ -23,8 +23,8 @@ Status WriteTrc(const std::string& path, const std::vector<TrackRow>& rows, doub
   out << "PathFileType\t4\t(X/Y/Z)\t" << std::filesystem::path(path).filename().string() << "\n";
   out << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame"
          "\tOrigNumFrames\n";
-  out << frame_rate_hz << "\t" << frame_rate_hz << "\t" << nframes << "\t" << ids.size()
-      << "\tmm\t" << frame_rate_hz << "\t1\t" << nframes << "\n";
+  out << frame_rate_hz << "\t" << frame_rate_hz << "\t" << nframes << "\t" << ids.size() << "\tmm\t"
+      << frame_rate_hz << "\t1\t" << nframes << "\n";
   out << "Frame#\tTime";
   for (int64_t id : ids) out << "\tM" << id << "\t\t";
   out << "\n\t";

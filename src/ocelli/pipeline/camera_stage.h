@@ -4,17 +4,16 @@
 #pragma once
 
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "ocelli/camera/camera.h"
 #include "ocelli/detect/blob_detector.h"
 #include "ocelli/detect/detection.h"
 #include "ocelli/detect/hough_detector.h"
-#include "ocelli/track/tracker2d.h"
 #include "ocelli/track/observation.h"
+#include "ocelli/track/tracker2d.h"
 
 namespace ocelli {
 
@@ -46,8 +45,8 @@ class CameraStage {
   CameraObservations Process(const cv::Mat& image, int64_t sequence, double time_s,
                              int64_t timestamp_ns);
   // Tracks detections made elsewhere (the `detections:FILE.csv` source).
-  CameraObservations ProcessDetections(const std::vector<Detection>& detections,
-                                       int64_t sequence, double time_s, int64_t timestamp_ns);
+  CameraObservations ProcessDetections(const std::vector<Detection>& detections, int64_t sequence,
+                                       double time_s, int64_t timestamp_ns);
 
   const Camera& camera() const;
   const CameraStageOptions& options() const;

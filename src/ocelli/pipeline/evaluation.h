@@ -15,11 +15,11 @@ struct EvaluationOptions {
 };
 
 struct EvaluationSummary {
-  int64_t frames = 0;            // frames with truth
-  int64_t truth_instances = 0;   // (frame, truth marker) pairs
+  int64_t frames = 0;           // frames with truth
+  int64_t truth_instances = 0;  // (frame, truth marker) pairs
   int64_t matched_instances = 0;
-  int64_t false_instances = 0;   // track rows matched to no truth marker
-  double coverage = 0;           // matched / truth instances
+  int64_t false_instances = 0;  // track rows matched to no truth marker
+  double coverage = 0;          // matched / truth instances
   double rmse_mm = 0;
   double max_error_mm = 0;
   int64_t id_switches = 0;

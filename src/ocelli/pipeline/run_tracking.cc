@@ -174,7 +174,8 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       for (const CapturedFrame& f : captured) {
         if (!f.status.ok()) {
           ++bad_frames;
-          if (bad_frames <= 10) std::fprintf(stderr, "ocelli track: %s\n", f.status.message().c_str());
+          if (bad_frames <= 10)
+            std::fprintf(stderr, "ocelli track: %s\n", f.status.message().c_str());
         }
       }
       const double t = captured.empty() ? k / fps : captured[0].time_s;
@@ -231,8 +232,9 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       record(tracker, k, t, markers);
     }
   } else {
-    return Status::InvalidArgument("unknown source '" + options.source +
-                                   "' (sim:builtin:NAME, sim:FILE, dir:DIR, video:DIR, detections:FILE.csv)");
+    return Status::InvalidArgument(
+        "unknown source '" + options.source +
+        "' (sim:builtin:NAME, sim:FILE, dir:DIR, video:DIR, detections:FILE.csv)");
   }
   Summarise(camera_s, main_s, wall.ElapsedSeconds(), &result);
   result.summary["source"] = options.source;

@@ -9,10 +9,9 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "ocelli/io/csv_tables.h"
 #include "ocelli/pipeline/tracker.h"
@@ -22,12 +21,12 @@ namespace ocelli {
 
 struct TrackRunOptions {
   std::string source;
-  std::string rig_path;              // required for detections:, optional for dir:
-  int64_t max_frames = -1;           // < 0: all
-  std::string out_dir;               // empty: write nothing
+  std::string rig_path;                        // required for detections:, optional for dir:
+  int64_t max_frames = -1;                     // < 0: all
+  std::string out_dir;                         // empty: write nothing
   std::vector<std::string> formats = {"csv"};  // csv, trc, c3d
-  uint64_t seed = 1;                 // simulator noise seed
-  double fps = 0;                    // > 0 overrides the scenario's frame rate
+  uint64_t seed = 1;                           // simulator noise seed
+  double fps = 0;                              // > 0 overrides the scenario's frame rate
   // < 0: the scenario's sphere radius for sim sources, else the tracker options' value.
   double sphere_radius_mm = -1;
   TrackerOptions tracker;

@@ -5,9 +5,8 @@
 
 #include <cstdint>
 #include <memory>
-#include <vector>
-
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/capture/frame_source.h"
@@ -35,12 +34,12 @@ class Tracker {
   ~Tracker();
 
   // One trigger's frames (one per camera; frames with a bad status count as not seen).
-  std::vector<Marker3d> ProcessFrames(const std::vector<CapturedFrame>& frames,
-                                      int64_t sequence, double time_s);
+  std::vector<Marker3d> ProcessFrames(const std::vector<CapturedFrame>& frames, int64_t sequence,
+                                      double time_s);
   // One trigger's detections per camera (the detections:FILE.csv source).
   std::vector<Marker3d> ProcessDetections(
-      const std::vector<std::pair<CameraId, std::vector<Detection>>>& detections,
-      int64_t sequence, double time_s);
+      const std::vector<std::pair<CameraId, std::vector<Detection>>>& detections, int64_t sequence,
+      double time_s);
 
   const StageTimes& last_times() const { return last_times_; }
   const Rig& rig() const { return rig_; }

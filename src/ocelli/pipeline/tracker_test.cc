@@ -4,14 +4,12 @@
 
 #include <cstdio>
 #include <filesystem>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "ocelli/sim/scenario.h"
-
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/pipeline/run_tracking.h"
+#include "ocelli/sim/scenario.h"
 
 namespace ocelli {
 namespace {

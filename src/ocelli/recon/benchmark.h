@@ -3,7 +3,6 @@
 #pragma once
 
 #include <cstdint>
-
 #include <nlohmann/json.hpp>
 
 namespace ocelli {
@@ -13,10 +12,11 @@ namespace ocelli {
 // a 0.8 m volume), 0.2 px noise, consistent 2-D track ids, `frames` frame sets at 60 Hz
 // generated before timing. Runs MarkerTracker3d::Process with the fast and the paper's
 // correspondence and reports, per form: framesets_per_s (steady state, first frame set
-// excluded; framesets_per_s_at_p50 = 1 / median latency), latency_p50_us / latency_p99_us, first_frameset_us (cold start: every marker
-// new), annotate / correspondence / reconstruction / track_update _mean_us (the steps,
-// MarkerTracker3d::last_timing), markers_found_mean, id_switches and rmse_mm against the truth, allocations are not
-// counted here (see marker_tracker_test). Fields named with units.
+// excluded; framesets_per_s_at_p50 = 1 / median latency), latency_p50_us / latency_p99_us,
+// first_frameset_us (cold start: every marker new), annotate / correspondence / reconstruction /
+// track_update _mean_us (the steps, MarkerTracker3d::last_timing), markers_found_mean, id_switches
+// and rmse_mm against the truth, allocations are not counted here (see marker_tracker_test). Fields
+// named with units.
 nlohmann::json BenchmarkReconstruction(int markers, int cameras, int frames, uint64_t seed);
 
 }  // namespace ocelli

@@ -16,12 +16,16 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::string CorrespondenceOptions::Validate() const {
   std::ostringstream os;
-  if (!(c_mm > 0)) os << "c_mm must be > 0 (got " << c_mm << ")";
-  else if (!(d_max_mm > 0)) os << "d_max_mm must be > 0 (got " << d_max_mm << ")";
-  else if (max_goals < 1) os << "max_goals must be >= 1 (got " << max_goals << ")";
+  if (!(c_mm > 0))
+    os << "c_mm must be > 0 (got " << c_mm << ")";
+  else if (!(d_max_mm > 0))
+    os << "d_max_mm must be > 0 (got " << d_max_mm << ")";
+  else if (max_goals < 1)
+    os << "max_goals must be >= 1 (got " << max_goals << ")";
   else if (!(goal_distance_threshold_mm > 0))
     os << "goal_distance_threshold_mm must be > 0 (got " << goal_distance_threshold_mm << ")";
-  else if (n_min_cameras < 1) os << "n_min_cameras must be >= 1 (got " << n_min_cameras << ")";
+  else if (n_min_cameras < 1)
+    os << "n_min_cameras must be >= 1 (got " << n_min_cameras << ")";
   else if (n_min_cameras_new < 1)
     os << "n_min_cameras_new must be >= 1 (got " << n_min_cameras_new << ")";
   else if (!(anchor_distance_mm >= 0))
@@ -43,7 +47,8 @@ void CorrespondenceResult::Clear() {
   unused_observations = 0;
 }
 
-MultiViewCorrespondence::MultiViewCorrespondence(const Rig& rig, const CorrespondenceOptions& options)
+MultiViewCorrespondence::MultiViewCorrespondence(const Rig& rig,
+                                                 const CorrespondenceOptions& options)
     : rig_(rig), options_(options), projectors_(MakeProjectors(rig)) {
   const std::string error = options.Validate();
   OCELLI_CHECK_MSG(error.empty(), error);
@@ -160,8 +165,8 @@ double MultiViewCorrespondence::DistanceToPath(const Path& path, int origin, int
   // The null object with rays but no valid pair yet: the closest approach to them.
   double best = kInf;
   for (int i = 0; i < path.n_rays; ++i) {
-    const auto c = ClosestPointsOfRays(dets_[path.dets[i]].ray, dets_[det].ray,
-                                       options_.min_ray_sin_angle);
+    const auto c =
+        ClosestPointsOfRays(dets_[path.dets[i]].ray, dets_[det].ray, options_.min_ray_sin_angle);
     if (c) best = std::min(best, c->distance);
   }
   return best;
@@ -351,8 +356,10 @@ bool MultiViewCorrespondence::AnchoredGoal(int e, Goal* best) {
       for (int b = a + 1; b < num_cameras_; ++b) {
         for (int t = cam_begin_[b]; t < cam_begin_[b + 1]; ++t) {
           if (!candidate(t)) continue;
-          const auto pair = ClosestPointsOfRays(dets_[s].ray, dets_[t].ray, options_.min_ray_sin_angle);
-          if (!pair || pair->distance > options_.d_max_mm || (pair->midpoint - pred).norm() > gate) continue;
+          const auto pair =
+              ClosestPointsOfRays(dets_[s].ray, dets_[t].ray, options_.min_ray_sin_angle);
+          if (!pair || pair->distance > options_.d_max_mm || (pair->midpoint - pred).norm() > gate)
+            continue;
           path = Path{};
           path.total += Reward(DistanceToPath(path, e, s));
           AddRay(&path, s);
@@ -441,7 +448,8 @@ void MultiViewCorrespondence::ComputeFast(CorrespondenceResult* result) {
         bool have_best = false;
         for (int t = cam_begin_[b]; t < cam_begin_[b + 1]; ++t) {
           if (dets_[t].used) continue;
-          const auto pair = ClosestPointsOfRays(dets_[s].ray, dets_[t].ray, options_.min_ray_sin_angle);
+          const auto pair =
+              ClosestPointsOfRays(dets_[s].ray, dets_[t].ray, options_.min_ray_sin_angle);
           if (!pair || pair->distance > d_max) continue;
           path = Path{};
           path.total = rho_phi;  // the first ray has no reference: d = d_max

@@ -35,19 +35,18 @@
 //           distance threshold (drop_estimated_outliers); one without a valid goal
 //           takes the best path of rays near its prediction (anchor_distance_mm).
 //           (2) New markers grow from
-//           the unused detections: for a seed ray in camera a, each unused ray of a later camera b within d_max of it
-//           starts a path; the other cameras add the nearest unused ray within d_max of
-//           p(M), else phi (the best child of the paper's step 4), with children beyond
+//           the unused detections: for a seed ray in camera a, each unused ray of a later camera b
+//           within d_max of it starts a path; the other cameras add the nearest unused ray within
+//           d_max of p(M), else phi (the best child of the paper's step 4), with children beyond
 //           d_max pruned as in section 5. The best valid goal of the first camera b
 //           that yields one is taken and its detections removed; then the next seed.
 //           Linear in the detections per camera per grown marker, no max_goals limit.
 #pragma once
 
+#include <Eigen/Core>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/geometry/rigid3.h"
@@ -115,8 +114,8 @@ struct CorrespondenceGroup {
   MarkerId marker_id;  // the estimated object's id; invalid for a new marker
   int begin = 0;       // [begin, end) in CorrespondenceResult::members, by rig camera
   int end = 0;
-  double total_reward = 0;     // sum of rho over all cameras (phi included)
-  double mean_distance_mm = 0; // average distance of the rays to p(M)
+  double total_reward = 0;      // sum of rho over all cameras (phi included)
+  double mean_distance_mm = 0;  // average distance of the rays to p(M)
   Eigen::Vector3d intersection = Eigen::Vector3d::Zero();  // p(M) of the goal
   int size() const { return end - begin; }
 };
@@ -127,10 +126,10 @@ struct CorrespondenceResult {
   // Normalised undistorted coordinates (x/z, y/z) of each member, for the DLT.
   std::vector<Eigen::Vector2d> member_xy;
   // Statistics of the last Compute.
-  int nodes = 0;               // search nodes made (kPaper) / paths grown (kFast)
-  int goals = 0;               // goals reached
-  int unknown_cameras = 0;     // frame-set cameras not in the rig (ignored)
-  int unused_observations = 0; // observations in no group
+  int nodes = 0;                // search nodes made (kPaper) / paths grown (kFast)
+  int goals = 0;                // goals reached
+  int unknown_cameras = 0;      // frame-set cameras not in the rig (ignored)
+  int unused_observations = 0;  // observations in no group
   std::span<const ObservationRef> Members(const CorrespondenceGroup& g) const {
     return std::span(members).subspan(g.begin, g.end - g.begin);
   }
@@ -161,14 +160,14 @@ class MultiViewCorrespondence {
     Ray3d ray;
     Eigen::Vector2d xy;  // normalised undistorted
     ObservationRef ref;
-    int estimate = -1;   // index into predicted of its marker id, -1 if none
+    int estimate = -1;  // index into predicted of its marker id, -1 if none
     bool used = false;
   };
   struct Node {
     int parent = -1;
-    int det = -1;        // -1: phi (or an initial node)
-    int depth = 0;       // cameras decided so far
-    int origin = -1;     // index into predicted, -1 for the null object
+    int det = -1;     // -1: phi (or an initial node)
+    int depth = 0;    // cameras decided so far
+    int origin = -1;  // index into predicted, -1 for the null object
     double total = 0;
   };
   // A path under construction (kFast) or a goal being evaluated.
@@ -218,8 +217,8 @@ class MultiViewCorrespondence {
   // Per Compute.
   std::span<const PredictedMarker> predicted_;
   std::vector<Det> dets_;
-  std::vector<int> cam_begin_;                // dets_ of rig camera c: [cam_begin_[c], cam_begin_[c+1])
-  std::vector<int> estimate_det_;             // [estimate * num_cameras + c] -> det or -1
+  std::vector<int> cam_begin_;     // dets_ of rig camera c: [cam_begin_[c], cam_begin_[c+1])
+  std::vector<int> estimate_det_;  // [estimate * num_cameras + c] -> det or -1
   std::vector<std::pair<int64_t, int>> id_index_;  // sorted (marker id, predicted index)
   std::vector<Node> nodes_;
   std::vector<int> heap_;

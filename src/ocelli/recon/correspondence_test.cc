@@ -1,10 +1,10 @@
 #include "ocelli/recon/correspondence.h"
 
+#include <gtest/gtest.h>
+
 #include <map>
 #include <random>
 #include <set>
-
-#include <gtest/gtest.h>
 
 #include "ocelli/recon/synthetic.h"
 #include "ocelli/util/check.h"
@@ -35,7 +35,8 @@ std::vector<int64_t> Iota(int n) {
 
 // The truth of a group: the 2-D track ids of its members, which the synthetic frame set
 // sets to the marker index. A pure group has one id; returns -1 otherwise.
-int64_t GroupTruth(const FrameSet& fs, const CorrespondenceResult& r, const CorrespondenceGroup& g) {
+int64_t GroupTruth(const FrameSet& fs, const CorrespondenceResult& r,
+                   const CorrespondenceGroup& g) {
   std::set<int64_t> ids;
   for (const ObservationRef& m : r.Members(g)) {
     ids.insert(fs.cameras[m.frame_camera].observations[m.observation].track_id.value);
@@ -76,8 +77,9 @@ TEST_P(CorrespondenceMethods, NewMarkersFromScratch) {
     MultiViewCorrespondence corr(rig, o);
     CorrespondenceResult r;
     corr.Compute(fs, {}, &r);
-    std::printf("%s form, %d new markers, 4 cameras: %zu found in one frame set, %d nodes, %d goals\n",
-                GetParam() == Method::kPaper ? "paper" : "fast", n, r.groups.size(), r.nodes, r.goals);
+    std::printf(
+        "%s form, %d new markers, 4 cameras: %zu found in one frame set, %d nodes, %d goals\n",
+        GetParam() == Method::kPaper ? "paper" : "fast", n, r.groups.size(), r.nodes, r.goals);
     if (GetParam() == Method::kPaper && n > 3) {
       // The paper's single search stops at max_goals inside the subtree of the first
       // detections: few new markers per frame set. Those it returns must be right.
@@ -147,8 +149,8 @@ TEST_P(CorrespondenceMethods, HiddenCamerasAndMinimumCameras) {
   const auto ids = Iota(3);
   // Marker 0 seen by all 4, marker 1 by 3 (camera 2 hidden), marker 2 by 2 only.
   std::vector<std::vector<int>> hidden = {{}, {2}, {0, 3}};
-  FrameSet fs = MakeSyntheticFrameSet(rig, pts, ids, 0, 0.0, SyntheticObservationOptions{}, &rng,
-                                      hidden);
+  FrameSet fs =
+      MakeSyntheticFrameSet(rig, pts, ids, 0, 0.0, SyntheticObservationOptions{}, &rng, hidden);
   CorrespondenceOptions o;
   o.method = GetParam();
   MultiViewCorrespondence corr(rig, o);
@@ -208,8 +210,9 @@ TEST(Correspondence, FastFormDropsASwappedTwoDTrack) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Forms, CorrespondenceMethods,
-                         ::testing::Values(Method::kPaper, Method::kFast),
-                         [](const auto& info) { return info.param == Method::kPaper ? "Paper" : "Fast"; });
+                         ::testing::Values(Method::kPaper, Method::kFast), [](const auto& info) {
+                           return info.param == Method::kPaper ? "Paper" : "Fast";
+                         });
 
 TEST(Correspondence, ManyMarkersManyCamerasFast) {
   std::mt19937_64 rng(14);
@@ -220,7 +223,8 @@ TEST(Correspondence, ManyMarkersManyCamerasFast) {
   const Rig rig = MakeRingRig(ro);
   const auto pts = RandomPoints(100, 400, 30, &rng);
   const auto ids = Iota(100);
-  const FrameSet fs = MakeSyntheticFrameSet(rig, pts, ids, 0, 0.0, SyntheticObservationOptions{}, &rng);
+  const FrameSet fs =
+      MakeSyntheticFrameSet(rig, pts, ids, 0, 0.0, SyntheticObservationOptions{}, &rng);
   CorrespondenceOptions o;
   MultiViewCorrespondence corr(rig, o);
   CorrespondenceResult r;

@@ -12,18 +12,25 @@ namespace ocelli {
 std::string MarkerTrackerOptions::Validate() const {
   std::ostringstream os;
   std::string e;
-  if (!(e = correspondence.Validate()).empty()) os << "correspondence: " << e;
-  else if (!(e = reconstruction.Validate()).empty()) os << "reconstruction: " << e;
-  else if (!(e = motion.Validate()).empty()) os << "motion: " << e;
-  else if (confirm_frames < 1) os << "confirm_frames must be >= 1 (got " << confirm_frames << ")";
-  else if (max_coast_frames < 0) os << "max_coast_frames must be >= 0 (got " << max_coast_frames << ")";
+  if (!(e = correspondence.Validate()).empty())
+    os << "correspondence: " << e;
+  else if (!(e = reconstruction.Validate()).empty())
+    os << "reconstruction: " << e;
+  else if (!(e = motion.Validate()).empty())
+    os << "motion: " << e;
+  else if (confirm_frames < 1)
+    os << "confirm_frames must be >= 1 (got " << confirm_frames << ")";
+  else if (max_coast_frames < 0)
+    os << "max_coast_frames must be >= 0 (got " << max_coast_frames << ")";
   else if (!(reacquire_distance_mm >= 0))
     os << "reacquire_distance_mm must be >= 0 (got " << reacquire_distance_mm << ")";
-  else if (!(reacquire_sigmas >= 0)) os << "reacquire_sigmas must be >= 0 (got " << reacquire_sigmas << ")";
+  else if (!(reacquire_sigmas >= 0))
+    os << "reacquire_sigmas must be >= 0 (got " << reacquire_sigmas << ")";
   else if (!(max_reacquire_distance_mm >= reacquire_distance_mm))
     os << "max_reacquire_distance_mm must be >= reacquire_distance_mm (got "
        << max_reacquire_distance_mm << ")";
-  else if (id_map_ttl_frames < 1) os << "id_map_ttl_frames must be >= 1 (got " << id_map_ttl_frames << ")";
+  else if (id_map_ttl_frames < 1)
+    os << "id_map_ttl_frames must be >= 1 (got " << id_map_ttl_frames << ")";
   return os.str();
 }
 
@@ -73,7 +80,8 @@ std::vector<Marker3d> MarkerTracker3d::Process(FrameSet frame_set) {
 void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
   const double t = frame_set->time_s;
   OCELLI_CHECK_MSG(t >= last_time_s_, "frame set " << frame_set->sequence << " at " << t
-                                                   << " s is older than the last, " << last_time_s_);
+                                                   << " s is older than the last, "
+                                                   << last_time_s_);
   last_time_s_ = t;
   ++frames_;
 
@@ -113,8 +121,9 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
     for (int ti = 0; ti < static_cast<int>(tracks_.size()); ++ti) {
       if (tracks_[ti].marker >= 0) continue;
       const double sigma = std::sqrt(tracks_[ti].filter.PredictedCovariance(t)(0, 0));
-      const double gate = std::min(options_.reacquire_distance_mm + options_.reacquire_sigmas * sigma,
-                                   options_.max_reacquire_distance_mm);
+      const double gate =
+          std::min(options_.reacquire_distance_mm + options_.reacquire_sigmas * sigma,
+                   options_.max_reacquire_distance_mm);
       const double d = (predicted_[ti].p_in_world - markers[k].p_in_world).norm();
       if (d <= gate) reacquire_pairs_.push_back({d, {k, ti}});
     }

@@ -1,13 +1,13 @@
 #include "ocelli/recon/marker_tracker.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "ocelli/recon/synthetic.h"
 #include "ocelli/recon/triangulate.h"
@@ -29,9 +29,9 @@ Eigen::Vector3d CirclePoint(int k, int f) {
 
 struct SequenceStats {
   int frames = 0;
-  int marker_frames = 0;       // (truth marker, frame) pairs
-  int found = 0;               // of which an output marker was within 5 mm
-  int id_switches = 0;         // changes of the id given to a truth marker
+  int marker_frames = 0;  // (truth marker, frame) pairs
+  int found = 0;          // of which an output marker was within 5 mm
+  int id_switches = 0;    // changes of the id given to a truth marker
   double sum_sq_error = 0;
   double sum_crb_trace = 0;
   double max_error = 0;
@@ -102,8 +102,10 @@ TEST(MarkerTracker3d, StableIdsAndNoiseFloorOnAMovingSequence) {
                                       SameTrackIds, noise, 1);
   const double rmse = std::sqrt(s.sum_sq_error / s.found);
   const double crb = std::sqrt(s.sum_crb_trace / s.found);
-  std::printf("3 markers x 240 frames: found %d/%d, RMSE %.4f mm (CRB %.4f mm), max %.3f mm, "
-              "%d id switches\n", s.found, s.marker_frames, rmse, crb, s.max_error, s.id_switches);
+  std::printf(
+      "3 markers x 240 frames: found %d/%d, RMSE %.4f mm (CRB %.4f mm), max %.3f mm, "
+      "%d id switches\n",
+      s.found, s.marker_frames, rmse, crb, s.max_error, s.id_switches);
   EXPECT_EQ(s.found, s.marker_frames);
   EXPECT_EQ(s.id_switches, 0);
   for (const auto& [k, ids] : s.ids_of_truth) EXPECT_EQ(ids.size(), 1u) << "marker " << k;
@@ -135,7 +137,8 @@ TEST(MarkerTracker3d, SameInputSameOutputBitForBit) {
     for (size_t i = 0; i < runs[0][f].size(); ++i) {
       EXPECT_EQ(runs[0][f][i].id, runs[1][f][i].id);
       EXPECT_EQ(std::memcmp(runs[0][f][i].p_in_world.data(), runs[1][f][i].p_in_world.data(),
-                            3 * sizeof(double)), 0);
+                            3 * sizeof(double)),
+                0);
     }
   }
 }
@@ -180,12 +183,14 @@ TEST(MarkerTracker3d, TwelveCrossingMarkersCounted) {
     if ((k * 7 + f) % 23 == 0) return std::vector<int>{(k + f) % 4};
     return std::vector<int>{};
   };
-  const SequenceStats s = RunSequence(rig, MarkerTrackerOptions{}, 12, 120, path, hidden,
-                                      SameTrackIds, 0.2, 3);
+  const SequenceStats s =
+      RunSequence(rig, MarkerTrackerOptions{}, 12, 120, path, hidden, SameTrackIds, 0.2, 3);
   const double rmse = std::sqrt(s.sum_sq_error / std::max(s.found, 1));
-  std::printf("12 crossing markers x 120 frames: found %d/%d (%.2f %%), RMSE %.4f mm, max %.3f mm, "
-              "%d id switches\n", s.found, s.marker_frames, 100.0 * s.found / s.marker_frames, rmse,
-              s.max_error, s.id_switches);
+  std::printf(
+      "12 crossing markers x 120 frames: found %d/%d (%.2f %%), RMSE %.4f mm, max %.3f mm, "
+      "%d id switches\n",
+      s.found, s.marker_frames, 100.0 * s.found / s.marker_frames, rmse, s.max_error,
+      s.id_switches);
   EXPECT_GE(s.found, 0.97 * s.marker_frames);
   EXPECT_LE(s.id_switches, 2);
   EXPECT_LT(rmse, 0.5);
@@ -208,13 +213,15 @@ TEST(MarkerTracker3d, RecoversFromRestartedAndSwappedTwoDTracks) {
       pts.push_back(CirclePoint(k, f));
       tids.push_back(k);
     }
-    FrameSet fs = MakeSyntheticFrameSet(rig, pts, tids, f, f / kFps, SyntheticObservationOptions{}, &rng);
+    FrameSet fs =
+        MakeSyntheticFrameSet(rig, pts, tids, f, f / kFps, SyntheticObservationOptions{}, &rng);
     if (f >= 30) {
       for (auto& o : fs.cameras[1].observations) {
         if (o.track_id.value == 0) o.track_id = Track2dId(100);
       }
       for (auto& o : fs.cameras[2].observations) {
-        if (o.track_id.value == 1 || o.track_id.value == 2) o.track_id = Track2dId(3 - o.track_id.value);
+        if (o.track_id.value == 1 || o.track_id.value == 2)
+          o.track_id = Track2dId(3 - o.track_id.value);
       }
     }
     tracker.Process(&fs, &out);
@@ -242,9 +249,11 @@ TEST(MarkerTracker3d, KeepsIdWithTwoCamerasAfterAllTwoDTracksRestart) {
   auto hidden = [](int k, int f) {
     return (k == 0 && f >= 30 && f < 50) ? std::vector<int>{2, 3} : std::vector<int>{};
   };
-  auto track_id = [](int k, int f) { return static_cast<int64_t>(k + ((k == 0 && f >= 30) ? 100 : 0)); };
-  const SequenceStats s = RunSequence(rig, MarkerTrackerOptions{}, 3, 80, CirclePoint, hidden,
-                                      track_id, 0.2, 4);
+  auto track_id = [](int k, int f) {
+    return static_cast<int64_t>(k + ((k == 0 && f >= 30) ? 100 : 0));
+  };
+  const SequenceStats s =
+      RunSequence(rig, MarkerTrackerOptions{}, 3, 80, CirclePoint, hidden, track_id, 0.2, 4);
   std::printf("2-D tracks restart, 2 cameras left: found %d/%d, %d id switches\n", s.found,
               s.marker_frames, s.id_switches);
   EXPECT_EQ(s.found, s.marker_frames);
@@ -258,44 +267,45 @@ TEST(MarkerTracker3d, KeepsIdWithTwoCamerasAfterAllTwoDTracksRestart) {
 TEST(MarkerTracker3d, ClutterMakesFewGhosts) {
   const Rig rig = MakeRingRig(SyntheticRigOptions{});
   for (int confirm : {1, 2}) {
-  std::mt19937_64 rng(31);
-  MarkerTrackerOptions options;
-  options.confirm_frames = confirm;
-  MarkerTracker3d tracker(rig, options);
-  SyntheticObservationOptions so;
-  so.clutter_per_camera = 10;
-  std::map<int, int64_t> id_of;
-  int ghosts = 0, found = 0, switches = 0;
-  std::vector<Marker3d> out;
-  for (int f = 0; f < 200; ++f) {
-    std::vector<Eigen::Vector3d> pts;
-    std::vector<int64_t> tids;
-    for (int k = 0; k < 3; ++k) {
-      pts.push_back(CirclePoint(k, f));
-      tids.push_back(k);
-    }
-    FrameSet fs = MakeSyntheticFrameSet(rig, pts, tids, f, f / kFps, so, &rng);
-    tracker.Process(&fs, &out);
-    for (const Marker3d& m : out) {
-      int k = -1;
-      for (int j = 0; j < 3; ++j) {
-        if ((pts[j] - m.p_in_world).norm() < 5.0) k = j;
+    std::mt19937_64 rng(31);
+    MarkerTrackerOptions options;
+    options.confirm_frames = confirm;
+    MarkerTracker3d tracker(rig, options);
+    SyntheticObservationOptions so;
+    so.clutter_per_camera = 10;
+    std::map<int, int64_t> id_of;
+    int ghosts = 0, found = 0, switches = 0;
+    std::vector<Marker3d> out;
+    for (int f = 0; f < 200; ++f) {
+      std::vector<Eigen::Vector3d> pts;
+      std::vector<int64_t> tids;
+      for (int k = 0; k < 3; ++k) {
+        pts.push_back(CirclePoint(k, f));
+        tids.push_back(k);
       }
-      if (k < 0) {
-        ++ghosts;
-        continue;
+      FrameSet fs = MakeSyntheticFrameSet(rig, pts, tids, f, f / kFps, so, &rng);
+      tracker.Process(&fs, &out);
+      for (const Marker3d& m : out) {
+        int k = -1;
+        for (int j = 0; j < 3; ++j) {
+          if ((pts[j] - m.p_in_world).norm() < 5.0) k = j;
+        }
+        if (k < 0) {
+          ++ghosts;
+          continue;
+        }
+        ++found;
+        if (id_of.count(k) && id_of[k] != m.id.value) ++switches;
+        id_of[k] = m.id.value;
       }
-      ++found;
-      if (id_of.count(k) && id_of[k] != m.id.value) ++switches;
-      id_of[k] = m.id.value;
     }
-  }
-  std::printf("3 markers + 10 clutter detections per camera, 200 frames, confirm_frames %d: "
-              "found %d/600, %d ghost marker-frames, %d id switches\n", confirm, found, ghosts,
-              switches);
-  EXPECT_GE(found, 600 - 3 * (confirm - 1));  // the first frame set waits for confirmation
-  EXPECT_EQ(switches, 0);
-  EXPECT_LE(ghosts, confirm == 1 ? 20 : 2);  // < 0.1 per frame set; ~0 when confirmed
+    std::printf(
+        "3 markers + 10 clutter detections per camera, 200 frames, confirm_frames %d: "
+        "found %d/600, %d ghost marker-frames, %d id switches\n",
+        confirm, found, ghosts, switches);
+    EXPECT_GE(found, 600 - 3 * (confirm - 1));  // the first frame set waits for confirmation
+    EXPECT_EQ(switches, 0);
+    EXPECT_LE(ghosts, confirm == 1 ? 20 : 2);  // < 0.1 per frame set; ~0 when confirmed
   }
 }
 
@@ -305,10 +315,11 @@ TEST(MarkerTracker3d, AnnotatesMarkerIdsFromLearnedTracks) {
   MarkerTracker3d tracker(rig, MarkerTrackerOptions{});
   std::vector<Eigen::Vector3d> pts = {CirclePoint(0, 0), CirclePoint(1, 0)};
   std::vector<int64_t> tids = {40, 41};
-  const auto out = tracker.Process(MakeSyntheticFrameSet(rig, pts, tids, 0, 0.0,
-                                                         SyntheticObservationOptions{}, &rng));
+  const auto out = tracker.Process(
+      MakeSyntheticFrameSet(rig, pts, tids, 0, 0.0, SyntheticObservationOptions{}, &rng));
   ASSERT_EQ(out.size(), 2u);
-  FrameSet next = MakeSyntheticFrameSet(rig, pts, tids, 1, 1 / kFps, SyntheticObservationOptions{}, &rng);
+  FrameSet next =
+      MakeSyntheticFrameSet(rig, pts, tids, 1, 1 / kFps, SyntheticObservationOptions{}, &rng);
   tracker.AnnotateMarkerIds(&next);
   std::map<int64_t, int64_t> id_of_track;
   for (const auto& co : next.cameras) {

@@ -11,10 +11,12 @@ namespace ocelli {
 std::string ReconstructorOptions::Validate() const {
   std::ostringstream os;
   const std::string t = triangulation.Validate();
-  if (!t.empty()) os << "triangulation: " << t;
+  if (!t.empty())
+    os << "triangulation: " << t;
   else if (!(max_reprojection_error_px > 0))
     os << "max_reprojection_error_px must be > 0 (got " << max_reprojection_error_px << ")";
-  else if (min_cameras < 2) os << "min_cameras must be >= 2 (got " << min_cameras << ")";
+  else if (min_cameras < 2)
+    os << "min_cameras must be >= 2 (got " << min_cameras << ")";
   return os.str();
 }
 

@@ -28,12 +28,12 @@ struct ReconstructorOptions {
 };
 
 struct ReconstructionResult {
-  std::vector<Marker3d> markers;    // one per group that triangulated, in group order
-  std::vector<int> group_of_marker; // index into CorrespondenceResult::groups
+  std::vector<Marker3d> markers;     // one per group that triangulated, in group order
+  std::vector<int> group_of_marker;  // index into CorrespondenceResult::groups
   // Per CorrespondenceResult::members: whether it is in its marker's final triangulation.
   std::vector<char> member_inlier;
-  int rejected_observations = 0;    // outliers dropped
-  int failed_groups = 0;            // degenerate, or inconsistent with < min_cameras left
+  int rejected_observations = 0;  // outliers dropped
+  int failed_groups = 0;          // degenerate, or inconsistent with < min_cameras left
   void Clear();
 };
 

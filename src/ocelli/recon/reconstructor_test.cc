@@ -1,11 +1,11 @@
 #include "ocelli/recon/reconstructor.h"
 
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <cstdlib>
 #include <new>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "ocelli/recon/benchmark.h"
 #include "ocelli/recon/marker_tracker.h"
@@ -88,9 +88,11 @@ TEST(MarkerTracker3d, NoAllocationInTheSteadyState) {
     std::vector<Eigen::Vector3d> pts;
     for (int k = 0; k < 20; ++k) {
       const double a = 0.05 * f + k;
-      pts.push_back(Eigen::Vector3d(150.0 * (k % 5) - 300 + 30 * std::cos(a), 150.0 * (k / 5) - 225 + 30 * std::sin(a), 20 * std::sin(a)));
+      pts.push_back(Eigen::Vector3d(150.0 * (k % 5) - 300 + 30 * std::cos(a),
+                                    150.0 * (k / 5) - 225 + 30 * std::sin(a), 20 * std::sin(a)));
     }
-    frames.push_back(MakeSyntheticFrameSet(rig, pts, ids, f, f / 60.0, SyntheticObservationOptions{}, &rng));
+    frames.push_back(
+        MakeSyntheticFrameSet(rig, pts, ids, f, f / 60.0, SyntheticObservationOptions{}, &rng));
   }
   MarkerTracker3d tracker(rig, MarkerTrackerOptions{});
   std::vector<Marker3d> out;

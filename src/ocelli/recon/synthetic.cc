@@ -45,8 +45,8 @@ Rig MakeRingRig(const SyntheticRigOptions& o) {
     const double r = std::sqrt(std::max(o.distance_mm * o.distance_mm - h * h, 1.0));
     const Eigen::Vector3d eye(r * std::cos(a), r * std::sin(a), h);
     const Rigid3d pose = LookAt(eye, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
-    rig.cameras.push_back(MakeCamera(i, o.k1 != 0 ? CameraModelId::kOpenCV : CameraModelId::kPinhole,
-                                     o, o.k1, pose));
+    rig.cameras.push_back(
+        MakeCamera(i, o.k1 != 0 ? CameraModelId::kOpenCV : CameraModelId::kPinhole, o, o.k1, pose));
   }
   return rig;
 }
@@ -58,9 +58,9 @@ Rig MakeRandomRig(int num_cameras, const SyntheticRigOptions& o, std::mt19937_64
     const double azimuth = 2 * M_PI * u01(*rng);
     const double elevation = (-30.0 + 90.0 * u01(*rng)) * M_PI / 180.0;
     const double dist = o.distance_mm * (0.8 + 0.7 * u01(*rng));
-    const Eigen::Vector3d eye = dist * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
-                                                       std::cos(elevation) * std::sin(azimuth),
-                                                       std::sin(elevation));
+    const Eigen::Vector3d eye =
+        dist * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                               std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
     const Eigen::Vector3d target(100 * (2 * u01(*rng) - 1), 100 * (2 * u01(*rng) - 1),
                                  100 * (2 * u01(*rng) - 1));
     const double roll = 2 * M_PI * u01(*rng);
@@ -79,9 +79,8 @@ Rig MakeRandomRig(int num_cameras, const SyntheticRigOptions& o, std::mt19937_64
 }
 
 FrameSet MakeSyntheticFrameSet(const Rig& rig, std::span<const Eigen::Vector3d> points,
-                               std::span<const int64_t> track_ids, int64_t sequence,
-                               double time_s, const SyntheticObservationOptions& options,
-                               std::mt19937_64* rng,
+                               std::span<const int64_t> track_ids, int64_t sequence, double time_s,
+                               const SyntheticObservationOptions& options, std::mt19937_64* rng,
                                const std::vector<std::vector<int>>& hidden) {
   OCELLI_CHECK_EQ(points.size(), track_ids.size());
   OCELLI_CHECK(hidden.empty() || hidden.size() == points.size());
@@ -96,8 +95,7 @@ FrameSet MakeSyntheticFrameSet(const Rig& rig, std::span<const Eigen::Vector3d> 
     co.sequence = sequence;
     co.timestamp_ns = static_cast<int64_t>(std::llround(time_s * 1e9));
     for (size_t k = 0; k < points.size(); ++k) {
-      if (!hidden.empty() &&
-          std::find(hidden[k].begin(), hidden[k].end(), c) != hidden[k].end()) {
+      if (!hidden.empty() && std::find(hidden[k].begin(), hidden[k].end(), c) != hidden[k].end()) {
         continue;
       }
       const auto uv = cam.ImgFromWorld(points[k]);
@@ -116,7 +114,8 @@ FrameSet MakeSyntheticFrameSet(const Rig& rig, std::span<const Eigen::Vector3d> 
       o.uv_px = Eigen::Vector2d(uu(*rng), uv(*rng));
       o.radius_px = 5.0;
       o.score = 0.5;
-      o.track_id = Track2dId(1000000000 + (sequence * rig.cameras.size() + c) * options.clutter_per_camera + k);
+      o.track_id = Track2dId(1000000000 +
+                             (sequence * rig.cameras.size() + c) * options.clutter_per_camera + k);
       co.observations.push_back(o);
     }
     if (options.shuffle) std::shuffle(co.observations.begin(), co.observations.end(), *rng);

@@ -4,12 +4,11 @@
 // camera), shuffle the observation order per camera.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <random>
 #include <span>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/track/observation.h"
@@ -20,8 +19,8 @@ struct SyntheticRigOptions {
   int num_cameras = 4;
   int width = 640;
   int height = 480;
-  double focal_px = 1190.0;      // the papers' 4-camera rig at 1.2 m
-  double distance_mm = 1200.0;   // from the cameras to the origin, which all look at
+  double focal_px = 1190.0;     // the papers' 4-camera rig at 1.2 m
+  double distance_mm = 1200.0;  // from the cameras to the origin, which all look at
   // Cameras on a ring around the z axis, alternately this high above and below
   // the z = 0 plane (mm), so no two cameras share an epipolar plane with the origin.
   double height_mm = 500.0;
@@ -53,9 +52,8 @@ struct SyntheticObservationOptions {
 // track_ids[k] (the same in every camera; give consistent ids over frames). The
 // observations' marker_id stays invalid (the tracker fills it).
 FrameSet MakeSyntheticFrameSet(const Rig& rig, std::span<const Eigen::Vector3d> points,
-                               std::span<const int64_t> track_ids, int64_t sequence,
-                               double time_s, const SyntheticObservationOptions& options,
-                               std::mt19937_64* rng,
+                               std::span<const int64_t> track_ids, int64_t sequence, double time_s,
+                               const SyntheticObservationOptions& options, std::mt19937_64* rng,
                                const std::vector<std::vector<int>>& hidden = {});
 
 }  // namespace ocelli

@@ -1,9 +1,9 @@
 #include "ocelli/recon/triangulate.h"
 
+#include <ceres/jet.h>
+
 #include <array>
 #include <cmath>
-
-#include <ceres/jet.h>
 
 #include "ocelli/util/check.h"
 
@@ -112,7 +112,8 @@ Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* cons
     Eigen::Vector2d r;
     Matrix23d J;
     for (int i = 0; i < n; ++i) {
-      if (!residual(i, X, &r, &J)) return Status::Degenerate("triangulation: point behind a camera");
+      if (!residual(i, X, &r, &J))
+        return Status::Degenerate("triangulation: point behind a camera");
       summary.information.noalias() += J.transpose() * J;
       summary.final_cost += 0.5 * r.squaredNorm();
     }

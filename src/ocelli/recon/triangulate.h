@@ -8,11 +8,10 @@
 // geometry sits below camera in the layer order.
 #pragma once
 
+#include <Eigen/Core>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/camera/camera.h"
 #include "ocelli/camera/rig.h"

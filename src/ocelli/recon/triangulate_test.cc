@@ -1,10 +1,10 @@
 #include "ocelli/recon/triangulate.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "ocelli/recon/synthetic.h"
 
@@ -129,9 +129,11 @@ TEST(TriangulatePoint, LmAttainsCramerRaoBound) {
   }
   const double ratio_lm = std::sqrt(sq_lm / trace_crb);
   const double ratio_dlt = std::sqrt(sq_dlt / trace_crb);
-  std::printf("sigma %.2f px, %d points: RMSE/CRB  LM %.4f  DLT %.4f  (CRB RMS %.4f mm), %d failed, %d narrow "
-              "draws skipped\n",
-              kSigmaPx, done, ratio_lm, ratio_dlt, std::sqrt(trace_crb / done), failures, narrow);
+  std::printf(
+      "sigma %.2f px, %d points: RMSE/CRB  LM %.4f  DLT %.4f  (CRB RMS %.4f mm), %d failed, %d "
+      "narrow "
+      "draws skipped\n",
+      kSigmaPx, done, ratio_lm, ratio_dlt, std::sqrt(trace_crb / done), failures, narrow);
   for (int n = 2; n <= 8; ++n) {
     std::printf("  %d cameras: %5.0f points, LM RMSE %.4f mm, CRB %.4f mm, ratio %.4f\n", n,
                 count_n[n], std::sqrt(sq_lm_n[n] / count_n[n]), std::sqrt(trace_n[n] / count_n[n]),

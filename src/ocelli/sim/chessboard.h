@@ -13,9 +13,8 @@
 // A white margin of margin_mm surrounds the squares (OpenCV's detectors need it).
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace ocelli {
 

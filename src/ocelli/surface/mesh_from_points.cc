@@ -1,5 +1,9 @@
 #include "ocelli/surface/mesh_from_points.h"
 
+#include <CGAL/Advancing_front_surface_reconstruction.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -8,10 +12,6 @@
 #include <iterator>
 #include <map>
 #include <sstream>
-
-#include <CGAL/Advancing_front_surface_reconstruction.h>
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <Eigen/Eigenvalues>
 
 #include "ocelli/util/string_util.h"
 
@@ -29,16 +29,19 @@ std::string Lower(std::string s) {
 }  // namespace
 
 std::string SurfaceOptions::Validate() const {
-  if (!(radius_ratio_bound > 0) || !std::isfinite(radius_ratio_bound)) return "radius_ratio_bound must be > 0";
+  if (!(radius_ratio_bound > 0) || !std::isfinite(radius_ratio_bound))
+    return "radius_ratio_bound must be > 0";
   if (!(beta > 0) || !(beta < M_PI)) return "beta must be in (0, pi)";
   return "";
 }
 
 Result<TriangleMesh> MeshFromPoints(const std::vector<Eigen::Vector3d>& points,
                                     const SurfaceOptions& options) {
-  if (std::string e = options.Validate(); !e.empty()) return Status::InvalidArgument("surface: " + e);
+  if (std::string e = options.Validate(); !e.empty())
+    return Status::InvalidArgument("surface: " + e);
   for (size_t i = 0; i < points.size(); ++i) {
-    if (!points[i].allFinite()) return Status::InvalidArgument("surface: point " + std::to_string(i) + " is not finite");
+    if (!points[i].allFinite())
+      return Status::InvalidArgument("surface: point " + std::to_string(i) + " is not finite");
   }
   // Distinct points and their extent: fewer than 4, or all on a plane, span no volume,
   // and the 3-D Delaunay triangulation the method grows its front in does not exist.
@@ -48,7 +51,8 @@ Result<TriangleMesh> MeshFromPoints(const std::vector<Eigen::Vector3d>& points,
   });
   unique.erase(std::unique(unique.begin(), unique.end()), unique.end());
   if (unique.size() < 4) {
-    return Status::Degenerate("surface: " + std::to_string(unique.size()) + " distinct points; at least 4 needed");
+    return Status::Degenerate("surface: " + std::to_string(unique.size()) +
+                              " distinct points; at least 4 needed");
   }
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : unique) mean += p;
@@ -57,7 +61,8 @@ Result<TriangleMesh> MeshFromPoints(const std::vector<Eigen::Vector3d>& points,
   for (const auto& p : unique) cov += (p - mean) * (p - mean).transpose();
   const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues();
   if (ev(0) <= 1e-12 * ev(2)) {
-    return Status::Degenerate("surface: the points lie on a plane or a line: no surface to enclose");
+    return Status::Degenerate(
+        "surface: the points lie on a plane or a line: no surface to enclose");
   }
   std::vector<Kernel::Point_3> pts;
   pts.reserve(unique.size());
@@ -120,7 +125,8 @@ Status WriteMesh(const TriangleMesh& mesh, const std::string& path) {
     if (ext == ".ply") {
       out << "ply\nformat ascii 1.0\ncomment ocelli surface mesh, mm\nelement vertex "
           << mesh.vertices.size() << "\nproperty double x\nproperty double y\nproperty double z\n"
-          << "element face " << mesh.faces.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+          << "element face " << mesh.faces.size()
+          << "\nproperty list uchar int vertex_indices\nend_header\n";
       for (const auto& v : mesh.vertices) out << vertex(v) << "\n";
       for (const auto& f : mesh.faces) out << "3 " << f[0] << " " << f[1] << " " << f[2] << "\n";
     } else if (ext == ".off") {
@@ -130,7 +136,8 @@ Status WriteMesh(const TriangleMesh& mesh, const std::string& path) {
     } else if (ext == ".obj") {
       out << "# ocelli surface mesh, mm\n";
       for (const auto& v : mesh.vertices) out << "v " << vertex(v) << "\n";
-      for (const auto& f : mesh.faces) out << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << "\n";
+      for (const auto& f : mesh.faces)
+        out << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << "\n";
     } else {
       out << "solid ocelli\n";
       for (const auto& f : mesh.faces) {
@@ -138,9 +145,10 @@ Status WriteMesh(const TriangleMesh& mesh, const std::string& path) {
         const Eigen::Vector3d& b = mesh.vertices[f[1]];
         const Eigen::Vector3d& c = mesh.vertices[f[2]];
         const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
-        out << " facet normal " << vertex(n.allFinite() ? n : Eigen::Vector3d::Zero()) << "\n  outer loop\n"
-            << "   vertex " << vertex(a) << "\n   vertex " << vertex(b) << "\n   vertex " << vertex(c)
-            << "\n  endloop\n endfacet\n";
+        out << " facet normal " << vertex(n.allFinite() ? n : Eigen::Vector3d::Zero())
+            << "\n  outer loop\n"
+            << "   vertex " << vertex(a) << "\n   vertex " << vertex(b) << "\n   vertex "
+            << vertex(c) << "\n  endloop\n endfacet\n";
       }
       out << "endsolid ocelli\n";
     }
@@ -161,7 +169,8 @@ Result<std::vector<Eigen::Vector3d>> ReadPointsCsv(const std::string& path) {
   std::ifstream in(path);
   if (!in) return Status::NotFound(path + ": cannot open");
   std::string line;
-  if (!std::getline(in, line)) return Status::InvalidArgument(path + ":1: empty file (want a header x,y,z)");
+  if (!std::getline(in, line))
+    return Status::InvalidArgument(path + ":1: empty file (want a header x,y,z)");
   const std::vector<std::string> header = Split(Trim(line), ',');
   int col[3] = {-1, -1, -1};
   for (size_t i = 0; i < header.size(); ++i) {
@@ -172,7 +181,8 @@ Result<std::vector<Eigen::Vector3d>> ReadPointsCsv(const std::string& path) {
     }
   }
   if (col[0] < 0 || col[1] < 0 || col[2] < 0) {
-    return Status::InvalidArgument(path + ":1: the header needs x, y, z (or x_mm, y_mm, z_mm) columns");
+    return Status::InvalidArgument(path +
+                                   ":1: the header needs x, y, z (or x_mm, y_mm, z_mm) columns");
   }
   std::vector<Eigen::Vector3d> points;
   int line_no = 1;

@@ -9,11 +9,10 @@
 // front prefers triangles bending by less than beta.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/util/status.h"
 
@@ -32,12 +31,12 @@ struct TriangleMesh {
 
 struct MeshStats {
   int vertices = 0, faces = 0, edges = 0;
-  int boundary_edges = 0;      // edges of one face: holes, the rim of an open surface
-  int non_manifold_edges = 0;  // edges of more than two faces
-  bool closed = false;         // no boundary, no non-manifold edge
+  int boundary_edges = 0;        // edges of one face: holes, the rim of an open surface
+  int non_manifold_edges = 0;    // edges of more than two faces
+  bool closed = false;           // no boundary, no non-manifold edge
   int euler_characteristic = 0;  // V - E + F: 2 for a closed surface without handles
   double area_mm2 = 0;
-  double volume_mm3 = 0;       // enclosed, for a closed mesh (else 0)
+  double volume_mm3 = 0;  // enclosed, for a closed mesh (else 0)
 };
 
 // Errors: InvalidArgument (bad options, non-finite points), Degenerate (fewer than 4

@@ -1,6 +1,8 @@
 // Probe points to a mesh, against surfaces whose area and volume are known exactly: a
 // sphere sampled evenly (Fibonacci) with probe-like noise, an open cap of it, and the
 // failures a user can cause (a flat or tiny point set, a bad file).
+#include "ocelli/surface/mesh_from_points.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,12 +10,11 @@
 #include <fstream>
 #include <random>
 
-#include "ocelli/surface/mesh_from_points.h"
-
 namespace ocelli {
 namespace {
 
-std::vector<Eigen::Vector3d> SpherePoints(int n, double r, double noise, bool cap_only, uint64_t seed) {
+std::vector<Eigen::Vector3d> SpherePoints(int n, double r, double noise, bool cap_only,
+                                          uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> g(0, noise);
   std::vector<Eigen::Vector3d> pts;
@@ -33,10 +34,11 @@ TEST(Surface, SphereFromProbePointsIsClosedWithItsAreaAndVolume) {
   Result<TriangleMesh> mesh = MeshFromPoints(pts);
   ASSERT_TRUE(mesh.ok()) << mesh.status().message();
   const MeshStats s = ComputeMeshStats(*mesh);
-  std::printf("sphere: %d vertices, %d faces, boundary %d, non-manifold %d, area %.1f (%.1f), volume "
-              "%.0f (%.0f)\n",
-              s.vertices, s.faces, s.boundary_edges, s.non_manifold_edges, s.area_mm2, 4 * M_PI * r * r,
-              s.volume_mm3, 4.0 / 3 * M_PI * r * r * r);
+  std::printf(
+      "sphere: %d vertices, %d faces, boundary %d, non-manifold %d, area %.1f (%.1f), volume "
+      "%.0f (%.0f)\n",
+      s.vertices, s.faces, s.boundary_edges, s.non_manifold_edges, s.area_mm2, 4 * M_PI * r * r,
+      s.volume_mm3, 4.0 / 3 * M_PI * r * r * r);
   EXPECT_EQ(s.vertices, 800);  // every measured point is a vertex
   EXPECT_TRUE(s.closed);
   EXPECT_EQ(s.euler_characteristic, 2);  // one closed surface without handles
@@ -45,7 +47,8 @@ TEST(Surface, SphereFromProbePointsIsClosedWithItsAreaAndVolume) {
   EXPECT_NEAR(s.volume_mm3, 4.0 / 3 * M_PI * r * r * r, 0.03 * 4.0 / 3 * M_PI * r * r * r);
   // Every face lies on the sphere: its centroid within the chord sag of the surface.
   for (const auto& f : mesh->faces) {
-    const Eigen::Vector3d c = (mesh->vertices[f[0]] + mesh->vertices[f[1]] + mesh->vertices[f[2]]) / 3;
+    const Eigen::Vector3d c =
+        (mesh->vertices[f[0]] + mesh->vertices[f[1]] + mesh->vertices[f[2]]) / 3;
     EXPECT_NEAR((c - Eigen::Vector3d(10, -20, 300)).norm(), r, 0.5);
   }
 }

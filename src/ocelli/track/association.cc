@@ -48,9 +48,12 @@ std::string AssociationOptions::Validate() const {
 
 const char* AssociationMethodName(AssociationMethod method) {
   switch (method) {
-    case AssociationMethod::kPapersSearch: return "papers";
-    case AssociationMethod::kExact: return "exact";
-    case AssociationMethod::kHungarian: return "hungarian";
+    case AssociationMethod::kPapersSearch:
+      return "papers";
+    case AssociationMethod::kExact:
+      return "exact";
+    case AssociationMethod::kHungarian:
+      return "hungarian";
   }
   return "unknown";
 }
@@ -73,9 +76,12 @@ Associator::Associator(const AssociationOptions& options) : options_(options) {
 
 AssociationResult Associator::Solve(AssociationMethod method, const Eigen::MatrixXd& distances) {
   switch (method) {
-    case AssociationMethod::kPapersSearch: return PapersSearch(distances);
-    case AssociationMethod::kExact: return Exact(distances);
-    case AssociationMethod::kHungarian: return Hungarian(distances);
+    case AssociationMethod::kPapersSearch:
+      return PapersSearch(distances);
+    case AssociationMethod::kExact:
+      return Exact(distances);
+    case AssociationMethod::kHungarian:
+      return Hungarian(distances);
   }
   OCELLI_CHECK_MSG(false, "unknown association method");
 }
@@ -86,8 +92,8 @@ void Associator::CheckDistances(const Eigen::MatrixXd& distances) const {
   for (int j = 0; j < ne; ++j) {
     for (int i = 0; i < nd; ++i) {
       const double d = distances(i, j);
-      OCELLI_CHECK_MSG(d >= 0, "distance (" << i << ", " << j << ") = " << d
-                                            << ": must be >= 0 or +inf");
+      OCELLI_CHECK_MSG(d >= 0,
+                       "distance (" << i << ", " << j << ") = " << d << ": must be >= 0 or +inf");
     }
   }
 }
@@ -103,8 +109,8 @@ static void BuildCandidates(const Eigen::MatrixXd& distances, const AssociationO
   for (int j = 0; j < ne; ++j) {
     for (int i = 0; i < nd; ++i) {
       const double d = distances(i, j);
-      OCELLI_CHECK_MSG(d >= 0, "distance (" << i << ", " << j << ") = " << d
-                                            << ": must be >= 0 or +inf");
+      OCELLI_CHECK_MSG(d >= 0,
+                       "distance (" << i << ", " << j << ") = " << d << ": must be >= 0 or +inf");
       if (d <= options.d_max) (*candidates)[i].emplace_back(j, options.Reward(d));
     }
   }
@@ -301,9 +307,8 @@ AssociationResult Associator::Exact(const Eigen::MatrixXd& distances) {
   std::vector<int>& roots = roots_;
   roots.assign(nd, -1);
   for (int i : order) roots[i] = find(i);
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    return roots[a] != roots[b] ? roots[a] < roots[b] : a < b;
-  });
+  std::sort(order.begin(), order.end(),
+            [&](int a, int b) { return roots[a] != roots[b] ? roots[a] < roots[b] : a < b; });
   std::vector<int>& rows = rows_;
   std::vector<int>& cols = component_cols_;
   for (size_t begin = 0; begin < order.size();) {

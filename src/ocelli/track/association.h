@@ -26,11 +26,10 @@
 // +infinity (or anything > d_max) forbids a pair. NaN or negative is a bug (CheckError).
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace ocelli {
 
@@ -93,10 +92,10 @@ class Associator {
 
  private:
   struct Node {
-    double reward;    // total reward of the path from the root (rho-bar)
-    int32_t parent;   // index in pool_, -1 for the root
-    int32_t depth;    // number of detections assigned on the path
-    int32_t object;   // estimated object of detection depth-1, -1 = null
+    double reward;   // total reward of the path from the root (rho-bar)
+    int32_t parent;  // index in pool_, -1 for the root
+    int32_t depth;   // number of detections assigned on the path
+    int32_t object;  // estimated object of detection depth-1, -1 = null
   };
   struct OpenEntry {
     double key;  // what the search maximises (reward, or reward + bound)

@@ -1,12 +1,12 @@
 #include "ocelli/track/association.h"
 
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "ocelli/util/check.h"
 
@@ -77,8 +77,8 @@ TEST(Association, ExactAndHungarianEqualBruteForceOn10000RandomInstances) {
     const AssociationResult hungarian = associator.Hungarian(d);
     // Each result is a feasible assignment whose reward is what it claims.
     ASSERT_NEAR(AssignmentReward(d, exact.object_of_detection, options), exact.total_reward, 1e-12);
-    ASSERT_NEAR(AssignmentReward(d, hungarian.object_of_detection, options),
-                hungarian.total_reward, 1e-12);
+    ASSERT_NEAR(AssignmentReward(d, hungarian.object_of_detection, options), hungarian.total_reward,
+                1e-12);
     ASSERT_FALSE(exact.budget_exhausted);
     if (std::abs(exact.total_reward - brute.total_reward) > 1e-9) ++exact_mismatch;
     if (std::abs(hungarian.total_reward - brute.total_reward) > 1e-9) ++hungarian_mismatch;
@@ -125,12 +125,12 @@ TEST(Association, PapersSearchOptimalityRate) {
     }
   }
   for (size_t k = 0; k < max_goals.size(); ++k) {
-    std::printf("papers' search max_goals=%d: optimal in %.2f %% of %d instances, mean reward "
-                "loss %.4f, %.1f nodes expanded/instance\n",
-                max_goals[k], 100.0 * optimal[k] / trials, trials, loss[k] / trials,
-                expanded[k] / trials);
+    std::printf(
+        "papers' search max_goals=%d: optimal in %.2f %% of %d instances, mean reward "
+        "loss %.4f, %.1f nodes expanded/instance\n",
+        max_goals[k], 100.0 * optimal[k] / trials, trials, loss[k] / trials, expanded[k] / trials);
   }
-  EXPECT_EQ(optimal.back(), trials);  // exhaustive
+  EXPECT_EQ(optimal.back(), trials);   // exhaustive
   EXPECT_LT(optimal.front(), trials);  // and one goal is not enough on these instances
 }
 

@@ -1,9 +1,9 @@
 #include "ocelli/track/benchmark.h"
 
+#include <time.h>
+
 #include <cmath>
 #include <random>
-
-#include <time.h>
 
 #include "ocelli/util/check.h"
 
@@ -69,8 +69,8 @@ AssociateBenchResult RunAssociateBench(const AssociateBenchOptions& options) {
   for (int g : options.papers_max_goals) {
     AssociationOptions a = options.association;
     a.max_goals = g;
-    solvers.push_back({"papers(max_goals=" + std::to_string(g) + ")",
-                       AssociationMethod::kPapersSearch, a});
+    solvers.push_back(
+        {"papers(max_goals=" + std::to_string(g) + ")", AssociationMethod::kPapersSearch, a});
   }
   solvers.push_back({"exact", AssociationMethod::kExact, options.association});
   solvers.push_back({"hungarian", AssociationMethod::kHungarian, options.association});
@@ -81,7 +81,8 @@ AssociateBenchResult RunAssociateBench(const AssociateBenchOptions& options) {
   std::mt19937_64 rng(options.seed);
   for (int n : options.marker_counts) {
     std::vector<Eigen::MatrixXd> scenes;
-    for (int s = 0; s < options.scenes_per_count; ++s) scenes.push_back(RandomScene(n, options, rng));
+    for (int s = 0; s < options.scenes_per_count; ++s)
+      scenes.push_back(RandomScene(n, options, rng));
     Associator reference(options.association);
     std::vector<double> optimum;
     for (const auto& d : scenes) optimum.push_back(reference.Hungarian(d).total_reward);

@@ -24,12 +24,12 @@ struct AssociateBenchOptions {
   int scenes_per_count = 32;  // distinct scenes cycled through while timing
   double seconds_per_item = 0.5;
   uint64_t seed = 1;
-  AssociationOptions association;         // C, d_max, node budget
+  AssociationOptions association;                  // C, d_max, node budget
   std::vector<int> papers_max_goals = {10, 1000};  // one papers' row per value
 };
 
 struct AssociateBenchRow {
-  std::string method;     // "papers(max_goals=10)", "exact", "hungarian"
+  std::string method;  // "papers(max_goals=10)", "exact", "hungarian"
   int markers = 0;
   double associations_per_s = 0;  // per second of the thread's CPU time
   double mean_time_us = 0;        // thread CPU time per association

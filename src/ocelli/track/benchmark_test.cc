@@ -1,8 +1,8 @@
 #include "ocelli/track/benchmark.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace ocelli {
 namespace {

@@ -21,9 +21,8 @@
 // 3*Dim square one).
 #pragma once
 
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "ocelli/util/check.h"
 
@@ -66,8 +65,8 @@ class ConstantAccelerationFilter {
 
   // Starts a track at first_position seen at time_s, velocity and acceleration zero
   // with the options' prior uncertainty. Throws CheckError on invalid options.
-  ConstantAccelerationFilter(const ConstantAccelerationOptions& options,
-                             const Vec& first_position, double time_s)
+  ConstantAccelerationFilter(const ConstantAccelerationOptions& options, const Vec& first_position,
+                             double time_s)
       : q_(options.process_jerk_std * options.process_jerk_std),
         r_(options.measurement_std * options.measurement_std),
         time_s_(time_s),

@@ -1,9 +1,9 @@
 #include "ocelli/track/motion_model.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 namespace ocelli {
 namespace {
@@ -48,15 +48,16 @@ TEST(ConstantAccelerationFilter, FollowsNoisyConstantAccelerationIn2d) {
   const double rms_pos = std::sqrt(sq_pos / n), rms_vel = std::sqrt(sq_vel / n),
                rms_acc = std::sqrt(sq_acc / n), rms_pred = std::sqrt(sq_pred / n / 2);
   RecordProperty("rms_position_px", std::to_string(rms_pos));
-  std::printf("CA 2-D: rms position %.3f px, one-step prediction %.3f px, velocity %.3f px/s, "
-              "acceleration %.3f px/s^2, mean NEES %.2f (2 expected)\n",
-              rms_pos, rms_pred, rms_vel, rms_acc, nees / n);
+  std::printf(
+      "CA 2-D: rms position %.3f px, one-step prediction %.3f px, velocity %.3f px/s, "
+      "acceleration %.3f px/s^2, mean NEES %.2f (2 expected)\n",
+      rms_pos, rms_pred, rms_vel, rms_acc, nees / n);
   // The filter averages: its errors are clearly below the 0.5 px measurement noise
   // (steady state for q = 10^2 is ~0.55 sigma, which the NEES below confirms).
   EXPECT_LT(rms_pos, 0.35);
   EXPECT_LT(rms_pred, 0.4);  // and predicts nearly as well as it filters
-  EXPECT_LT(rms_vel, 5.0);    // vs 150 px/s true speed
-  EXPECT_LT(rms_acc, 30.0);   // vs 72 px/s^2 true acceleration
+  EXPECT_LT(rms_vel, 5.0);   // vs 150 px/s true speed
+  EXPECT_LT(rms_acc, 30.0);  // vs 72 px/s^2 true acceleration
   // NEES of a 2-D error: chi-square with 2 dof if the covariance is right.
   EXPECT_GT(nees / n, 0.5);
   EXPECT_LT(nees / n, 4.0);
@@ -75,8 +76,8 @@ TEST(ConstantAccelerationFilter, PredictsAFastCircleIn3d) {
   auto measure = [&](double t) {
     return Eigen::Vector3d(truth(t) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
   };
-  ConstantAccelerationFilter<3> filter(ConstantAccelerationOptions::ForMillimetres(),
-                                       measure(0), 0);
+  ConstantAccelerationFilter<3> filter(ConstantAccelerationOptions::ForMillimetres(), measure(0),
+                                       0);
   double sq_pred = 0, max_pred = 0;
   int n = 0;
   for (int k = 1; k < 300; ++k) {

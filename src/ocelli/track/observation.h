@@ -3,10 +3,9 @@
 // the main's own bookkeeping knows), the 3-D marker it belongs to.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/util/ids.h"
 

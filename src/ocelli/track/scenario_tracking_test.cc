@@ -5,12 +5,12 @@
 // projected centres differ by well under a pixel for unoccluded spheres); a detection
 // with no such marker (a merged blob) is not counted. An ID switch is a marker whose
 // track id in one camera differs from its previous one in that camera.
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "ocelli/detect/frame_set_detector.h"
 #include "ocelli/sim/scenario.h"
@@ -25,9 +25,9 @@ struct ScenarioReport {
   int cameras = 0;
   int frames = 0;
   int switches = 0;
-  int matched = 0;     // detections matched to a marker
-  int unmatched = 0;   // detections with no marker within kMatchPx
-  int tracks = 0;      // tracks started, all cameras
+  int matched = 0;    // detections matched to a marker
+  int unmatched = 0;  // detections with no marker within kMatchPx
+  int tracks = 0;     // tracks started, all cameras
   std::vector<int> switches_per_camera;
 };
 
@@ -85,10 +85,11 @@ ScenarioReport TrackScenario(const std::string& name, int frames, uint64_t seed)
     }
   }
   for (int c = 0; c < nc; ++c) report.tracks += static_cast<int>(max_id[c] + 1);
-  std::printf("%s: %d frames x %d cameras, %d detections matched to markers, %d unmatched, "
-              "%d tracks started, %d ID switches (per camera:",
-              name.c_str(), report.frames, nc, report.matched, report.unmatched, report.tracks,
-              report.switches);
+  std::printf(
+      "%s: %d frames x %d cameras, %d detections matched to markers, %d unmatched, "
+      "%d tracks started, %d ID switches (per camera:",
+      name.c_str(), report.frames, nc, report.matched, report.unmatched, report.tracks,
+      report.switches);
   for (int s : report.switches_per_camera) std::printf(" %d", s);
   std::printf(")\n");
   return report;

@@ -11,11 +11,10 @@
 // track carries the marker id.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ocelli/detect/detection.h"
 #include "ocelli/track/association.h"
@@ -50,7 +49,7 @@ struct Tracker2dOptions {
 // A snapshot of one track, for inspection and tests.
 struct Track2dState {
   Track2dId id;
-  MarkerId marker_id;                     // set by the 3-D stage, invalid until then
+  MarkerId marker_id;  // set by the 3-D stage, invalid until then
   Eigen::Vector2d position_px = Eigen::Vector2d::Zero();  // filtered, at last_time_s
   Eigen::Vector2d velocity_px_per_s = Eigen::Vector2d::Zero();
   Eigen::Vector2d acceleration_px_per_s2 = Eigen::Vector2d::Zero();

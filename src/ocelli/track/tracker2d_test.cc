@@ -1,12 +1,12 @@
 #include "ocelli/track/tracker2d.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numeric>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "ocelli/util/check.h"
 
@@ -29,7 +29,7 @@ struct SwitchCount {
 // N(0, noise_px) noise unless dropped (probability drop), detections are shuffled. The
 // truth of each detection is known, so ID switches are counted exactly.
 SwitchCount RunScene(Tracker2d& tracker, const std::vector<Path>& paths, int frames, double rate_hz,
-                double noise_px, double drop, uint64_t seed) {
+                     double noise_px, double drop, uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, noise_px);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
@@ -125,8 +125,8 @@ TEST(Tracker2d, ManyWellSeparatedCrossingsHaveNoIdSwitches) {
       const double speed = 100 + 150 * unit(rng);
       const Eigen::Vector2d dir(std::cos(angle), std::sin(angle));
       const Eigen::Vector2d normal(-dir.y(), dir.x());
-      paths.push_back({{320, 240}, speed * dir, 150 * (2 * unit(rng) - 1) * normal,
-                       0.5 + 3.0 * unit(rng)});
+      paths.push_back(
+          {{320, 240}, speed * dir, 150 * (2 * unit(rng) - 1) * normal, 0.5 + 3.0 * unit(rng)});
     }
     if (MinSeparation(paths, 4.0) < 12.0) continue;
     ++scenes;
@@ -139,9 +139,10 @@ TEST(Tracker2d, ManyWellSeparatedCrossingsHaveNoIdSwitches) {
     Tracker2d papers(papers_options);
     papers_switches += RunScene(papers, paths, 120, 30.0, 0.3, 0.03, 1000 + scenes).switches;
   }
-  std::printf("20 scenes x 8 crossing markers (drawn from %d): exact 0 switches asserted, "
-              "papers' search (max_goals 10) %d switches\n",
-              attempts, papers_switches);
+  std::printf(
+      "20 scenes x 8 crossing markers (drawn from %d): exact 0 switches asserted, "
+      "papers' search (max_goals 10) %d switches\n",
+      attempts, papers_switches);
 }
 
 // Truth: one marker at constant velocity, hidden for 4 frames (<= k = 5: coasts and
@@ -176,8 +177,8 @@ TEST(Tracker2d, CoastsForKFramesThenDeletes) {
   }
   // Frames 0..19 and 24..39 share one id, 47..59 have another.
   EXPECT_EQ(ids.front(), ids[19]);
-  EXPECT_EQ(ids[19], ids[20]);   // first detection after the 4-frame gap
-  EXPECT_EQ(ids[20], ids[35]);   // last before the 7-frame gap
+  EXPECT_EQ(ids[19], ids[20]);  // first detection after the 4-frame gap
+  EXPECT_EQ(ids[20], ids[35]);  // last before the 7-frame gap
   EXPECT_NE(ids[36], ids[35]);
   EXPECT_EQ(ids[36].value, ids[35].value + 1);
   EXPECT_EQ(ids[36], ids.back());

@@ -24,18 +24,18 @@ class CheckError : public std::logic_error {
 
 }  // namespace ocelli
 
-#define OCELLI_CHECK(cond)                                          \
-  do {                                                              \
+#define OCELLI_CHECK(cond)                                             \
+  do {                                                                 \
     if (!(cond)) ::ocelli::CheckFailed(__FILE__, __LINE__, #cond, ""); \
   } while (0)
 
-#define OCELLI_CHECK_MSG(cond, msg)                                  \
-  do {                                                               \
-    if (!(cond)) {                                                   \
-      std::ostringstream ocelli_check_os_;                           \
-      ocelli_check_os_ << msg;                                       \
+#define OCELLI_CHECK_MSG(cond, msg)                                             \
+  do {                                                                          \
+    if (!(cond)) {                                                              \
+      std::ostringstream ocelli_check_os_;                                      \
+      ocelli_check_os_ << msg;                                                  \
       ::ocelli::CheckFailed(__FILE__, __LINE__, #cond, ocelli_check_os_.str()); \
-    }                                                                \
+    }                                                                           \
   } while (0)
 
 #define OCELLI_CHECK_EQ(a, b) OCELLI_CHECK_MSG((a) == (b), (a) << " vs " << (b))
