@@ -44,6 +44,10 @@ class FrameSource {
   // camera; a camera that failed carries a non-ok status (the run goes on without it).
   virtual std::vector<CapturedFrame> Capture(int64_t sequence) = 0;
   virtual std::string description() const = 0;
+  // What a source does once before its first capture (tables, buffers, a camera's first
+  // slow frame), so that the first triggered frames are on time. A node calls it before
+  // it registers with the main.
+  virtual void Prepare() {}
   // Applies settings between captures (called from the capturing thread). Sources
   // without settings (files, the simulator) refuse, naming themselves.
   virtual Status ApplySettings(const CameraSettingsChange& change) {

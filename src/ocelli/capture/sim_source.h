@@ -23,6 +23,8 @@ class SimSource : public FrameSource {
   int64_t num_frames() const override { return scenario_->NumFrames(); }
   std::vector<CapturedFrame> Capture(int64_t sequence) override;
   std::string description() const override { return "sim:" + scenario_->name; }
+  // Renders frame 0 once: builds each camera's ray table (0.1-0.2 s per lens).
+  void Prepare() override { Capture(0); }
   const Scenario& scenario() const { return *scenario_; }
 
  private:

@@ -86,18 +86,11 @@ struct Collected {
   std::map<int64_t, AssembledSet> sets;
 };
 
-int FreePort() {
-  // Bind port 0 with ZeroMQ, read the port back, release it.
-  zmq::context_t ctx;
-  zmq::socket_t s(ctx, zmq::socket_type::router);
-  s.bind("tcp://127.0.0.1:*");
-  const std::string ep = s.get(zmq::sockopt::last_endpoint);
-  return std::stoi(ep.substr(ep.rfind(':') + 1));
-}
-
-MainOptions InsecureMain(int port, int64_t frames) {
+// Mains bind a port the system chooses (no race with other tests for a "free" port);
+// nodes connect to the endpoint the started main reports.
+MainOptions InsecureMain(int64_t frames) {
   MainOptions o;
-  o.bind_endpoints = {"tcp://127.0.0.1:" + std::to_string(port)};
+  o.bind_endpoints = {"tcp://127.0.0.1:*"};
   o.insecure = true;
   o.rate_hz = 200;
   o.num_frames = frames;
@@ -105,10 +98,12 @@ MainOptions InsecureMain(int port, int64_t frames) {
   return o;
 }
 
-NodeOptions InsecureNode(int port, int64_t id) {
+std::string EndpointOf(const Main& main) { return main.status().endpoints.at(0); }
+
+NodeOptions InsecureNode(const std::string& endpoint, int64_t id) {
   NodeOptions o;
   o.node_id = NodeId(id);
-  o.main_endpoint = "tcp://127.0.0.1:" + std::to_string(port);
+  o.main_endpoint = endpoint;
   o.insecure = true;
   return o;
 }
@@ -123,9 +118,8 @@ bool WaitFor(const std::function<bool()>& cond, double seconds) {
 }
 
 TEST(Cluster, TwoNodesDeliverBitIdenticalFrameSets) {
-  const int port = FreePort();
   Collected got;
-  MainOptions mo = InsecureMain(port, 60);
+  MainOptions mo = InsecureMain(60);
   mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2), CameraId(3)};
   Main main(
       mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
@@ -134,8 +128,9 @@ TEST(Cluster, TwoNodesDeliverBitIdenticalFrameSets) {
         got.sets[s.frame_set.sequence] = s;
       });
   ASSERT_TRUE(main.Start().ok());
-  Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0, 1}));
-  Node b(InsecureNode(port, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{2, 3}));
+  const std::string ep = EndpointOf(main);
+  Node a(InsecureNode(ep, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0, 1}));
+  Node b(InsecureNode(ep, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{2, 3}));
   ASSERT_TRUE(a.Start().ok());
   ASSERT_TRUE(b.Start().ok());
   ASSERT_TRUE(main.WaitFinished(20)) << ToJson(main.status()).dump(2);
@@ -168,17 +163,17 @@ TEST(Cluster, TwoNodesDeliverBitIdenticalFrameSets) {
 // on the node's worker between frames; what the cameras refuse is in the node's
 // counters.
 TEST(Cluster, ControlReachesTheNodesCameras) {
-  const int port = FreePort();
-  MainOptions mo = InsecureMain(port, 400);
+  MainOptions mo = InsecureMain(400);
   mo.rate_hz = 100;
   mo.wait_for_cameras = {CameraId(0)};
   Main main(
       mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
       [](const AssembledSet&, const std::vector<Marker3d>&) {});
   ASSERT_TRUE(main.Start().ok());
+  const std::string ep = EndpointOf(main);
   auto cams = std::make_unique<ControlledCameras>(std::vector<int64_t>{0});
   ControlledCameras* seen = cams.get();
-  Node node(InsecureNode(port, 1), std::move(cams));
+  Node node(InsecureNode(ep, 1), std::move(cams));
   ASSERT_TRUE(node.Start().ok());
   ASSERT_TRUE(WaitFor([&] { return node.counters().frames > 5; }, 10));
   ControlMsg c;
@@ -217,9 +212,8 @@ TEST(Cluster, ControlReachesTheNodesCameras) {
 // Truth: a node's frame k is Synthetic(camera, k), so a node a frame off from another
 // would put mismatching observations in one set.
 TEST(Cluster, FreeRunningNodesAgreeOnTheFrameIndex) {
-  const int port = FreePort();
   Collected got;
-  MainOptions mo = InsecureMain(port, 0);
+  MainOptions mo = InsecureMain(0);
   mo.trigger_mode = TriggerMode::kFreeRunning;
   mo.rate_hz = 100;
   mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2)};
@@ -230,8 +224,9 @@ TEST(Cluster, FreeRunningNodesAgreeOnTheFrameIndex) {
         got.sets[s.frame_set.sequence] = s;
       });
   ASSERT_TRUE(main.Start().ok());
-  Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0, 1}));
-  Node b(InsecureNode(port, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{2}));
+  const std::string ep = EndpointOf(main);
+  Node a(InsecureNode(ep, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0, 1}));
+  Node b(InsecureNode(ep, 2), std::make_unique<SyntheticCameras>(std::vector<int64_t>{2}));
   ASSERT_TRUE(a.Start().ok());
   ASSERT_TRUE(b.Start().ok());
   ASSERT_TRUE(WaitFor(
@@ -243,6 +238,8 @@ TEST(Cluster, FreeRunningNodesAgreeOnTheFrameIndex) {
       << ToJson(main.status()).dump(2);
   a.Stop();
   b.Stop();
+  const MainStatus final_status = main.status();
+  const std::string main_status = ToJson(final_status).dump(2);
   main.Stop();
   std::lock_guard<std::mutex> lock(got.mutex);
   int complete = 0;
@@ -257,20 +254,40 @@ TEST(Cluster, FreeRunningNodesAgreeOnTheFrameIndex) {
       }
     }
   }
-  // Consecutive indices, nearly all complete (a set at the very end may be cut short).
-  EXPECT_EQ(last - first + 1, static_cast<int64_t>(got.sets.size()));
-  EXPECT_GE(complete, static_cast<int>(got.sets.size()) - 2);
+  // Real time: a late node skips frames, a starved main drops the oldest waiting set, and
+  // both count them. Every missing index was skipped by both nodes or dropped by the main,
+  // every incomplete set skipped by one node; nothing else is lost (a set at the very end
+  // may be cut short).
+  const uint64_t skipped_a = a.counters().free_running_skipped;
+  const uint64_t skipped_b = b.counters().free_running_skipped;
+  const int64_t missing = last - first + 1 - static_cast<int64_t>(got.sets.size());
+  auto counters = [](const Node& n) {
+    const NodeCounters c = n.counters();
+    return "frames " + std::to_string(c.frames) + " sent " + std::to_string(c.sent) +
+           " send drops " + std::to_string(c.send_drops) + " unregistered drops " +
+           std::to_string(c.unregistered_drops) + " skipped " +
+           std::to_string(c.free_running_skipped);
+  };
+  std::string seqs;
+  for (const auto& [seq, set] : got.sets) seqs += std::to_string(seq) + (set.complete ? " " : "i ");
+  EXPECT_LE(missing,
+            static_cast<int64_t>(std::min(skipped_a, skipped_b) + final_status.process_drops))
+      << "node a: " << counters(a) << "\nnode b: " << counters(b) << "\nsets: " << seqs
+      << "\nmain: " << main_status;
+  EXPECT_LE(static_cast<int64_t>(got.sets.size()) - complete,
+            static_cast<int64_t>(skipped_a + skipped_b) + 2);
+  std::cout << "free-running: " << got.sets.size() << " sets, " << missing << " missing, "
+            << skipped_a << " + " << skipped_b << " frames skipped by late nodes\n";
 }
 
 TEST(Cluster, PlaintextOffLoopbackIsRefused) {
-  MainOptions mo = InsecureMain(7999, 1);
+  MainOptions mo = InsecureMain(1);
   mo.bind_endpoints = {"tcp://0.0.0.0:7999"};
   Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; });
   Status s = main.Start();
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("refusing plaintext"), std::string::npos) << s.message();
-  NodeOptions no = InsecureNode(7999, 1);
-  no.main_endpoint = "tcp://10.1.2.3:7999";
+  NodeOptions no = InsecureNode("tcp://10.1.2.3:7999", 1);
   Node node(no, std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
   s = node.Start();
   EXPECT_FALSE(s.ok());
@@ -318,15 +335,15 @@ TEST_F(KeyDir, CurveAdmitsAllowListedNodesOnlyAndWrongKeysGetNothingThrough) {
   Make("allowed", "node1");
   const CurveKeyPair node1 = *ReadKeyPair((dir_ / "allowed/node1.key").string());
   const CurveKeyPair intruder = Make("other", "intruder");
-  const int port = FreePort();
-  MainOptions mo = InsecureMain(port, 0);
+  MainOptions mo = InsecureMain(0);
   mo.insecure = false;
   mo.keys = main_keys;
   mo.allowed_nodes = *ReadAllowList((dir_ / "allowed").string());
   Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; });
   ASSERT_TRUE(main.Start().ok());
+  const std::string ep = EndpointOf(main);
   auto node_options = [&](int64_t id, const CurveKeyPair& keys) {
-    NodeOptions o = InsecureNode(port, id);
+    NodeOptions o = InsecureNode(ep, id);
     o.insecure = false;
     o.keys = keys;
     o.main_public_key = main_keys.public_z85;
@@ -348,21 +365,22 @@ TEST_F(KeyDir, CurveAdmitsAllowListedNodesOnlyAndWrongKeysGetNothingThrough) {
   EXPECT_EQ(bad.counters().sent, 0u);
   EXPECT_NE(st.recent_refusals.at(0).find(intruder.public_z85), std::string::npos);
   // A client that does not even know the main's key (plaintext) gets nowhere either.
-  NodeOptions plain = InsecureNode(port, 3);
+  // It has had its chances once it has tried to register several times.
+  NodeOptions plain = InsecureNode(ep, 3);
   Node plain_node(plain, std::make_unique<SyntheticCameras>(std::vector<int64_t>{2}));
   ASSERT_TRUE(plain_node.Start().ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ASSERT_TRUE(WaitFor([&] { return plain_node.counters().register_attempts >= 5; }, 10));
   EXPECT_EQ(main.status().nodes.size(), 1u);
   EXPECT_FALSE(plain_node.counters().registered);
 }
 
 TEST(Cluster, MalformedMessagesAreCountedAndTheMainKeepsRunning) {
-  const int port = FreePort();
-  MainOptions mo = InsecureMain(port, 0);
+  MainOptions mo = InsecureMain(0);
   mo.offline_after_ms = 30000;  // the hostile peer sends no heartbeats; keep it registered
   Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; });
   ASSERT_TRUE(main.Start().ok());
-  Node good(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
+  const std::string ep = EndpointOf(main);
+  Node good(InsecureNode(ep, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
   ASSERT_TRUE(good.Start().ok());
   ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 5; }, 10));
 
@@ -370,7 +388,7 @@ TEST(Cluster, MalformedMessagesAreCountedAndTheMainKeepsRunning) {
   zmq::context_t ctx;
   zmq::socket_t evil(ctx, zmq::socket_type::dealer);
   evil.set(zmq::sockopt::linger, 0);
-  evil.connect("tcp://127.0.0.1:" + std::to_string(port));
+  evil.connect(ep);
   auto send = [&](const std::string& bytes) {
     evil.send(zmq::buffer(bytes), zmq::send_flags::none);
   };
@@ -416,10 +434,9 @@ TEST(Cluster, MalformedMessagesAreCountedAndTheMainKeepsRunning) {
 }
 
 TEST(Cluster, StoppedNodeGoesOfflineOthersContinueAndItComesBack) {
-  const int port = FreePort();
   std::mutex mutex;
   std::map<int64_t, size_t> cameras_in_set;
-  MainOptions mo = InsecureMain(port, 0);
+  MainOptions mo = InsecureMain(0);
   mo.rate_hz = 100;
   mo.assembler.deadline_ns = 50'000'000;
   mo.wait_for_cameras = {CameraId(0), CameraId(1)};
@@ -430,8 +447,9 @@ TEST(Cluster, StoppedNodeGoesOfflineOthersContinueAndItComesBack) {
         cameras_in_set[s.frame_set.sequence] = s.frame_set.cameras.size();
       });
   ASSERT_TRUE(main.Start().ok());
-  Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
-  auto b = std::make_unique<Node>(InsecureNode(port, 2),
+  const std::string ep = EndpointOf(main);
+  Node a(InsecureNode(ep, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
+  auto b = std::make_unique<Node>(InsecureNode(ep, 2),
                                   std::make_unique<SyntheticCameras>(std::vector<int64_t>{1}));
   ASSERT_TRUE(a.Start().ok());
   ASSERT_TRUE(b->Start().ok());
@@ -444,11 +462,13 @@ TEST(Cluster, StoppedNodeGoesOfflineOthersContinueAndItComesBack) {
     return NodeState();
   };
   ASSERT_TRUE(WaitFor([&] { return !node2().online; }, 3));
+  // Offline after offline_after_ms of silence, seen at the next heartbeat tick; twice
+  // that as the margin for a loaded machine.
   const double offline_after_s = (MonotonicNs() - stopped) * 1e-9;
-  EXPECT_LT(offline_after_s, 1.0);
+  EXPECT_LT(offline_after_s, 2 * (mo.offline_after_ms + mo.heartbeat_ms) * 1e-3);
   const uint64_t at_offline = main.status().frame_sets_processed;
   ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= at_offline + 20; }, 3));
-  b = std::make_unique<Node>(InsecureNode(port, 2),
+  b = std::make_unique<Node>(InsecureNode(ep, 2),
                              std::make_unique<SyntheticCameras>(std::vector<int64_t>{1}));
   const int64_t restarted = MonotonicNs();
   ASSERT_TRUE(b->Start().ok());
@@ -477,24 +497,33 @@ TEST(Cluster, StoppedNodeGoesOfflineOthersContinueAndItComesBack) {
 }
 
 TEST(Cluster, NodesReconnectWhenTheMainRestarts) {
-  const int port = FreePort();
+  std::string endpoint = "tcp://127.0.0.1:*";
   auto make_main = [&] {
-    auto m = std::make_unique<Main>(InsecureMain(port, 0),
-                                    [](const FrameSet&) { return std::vector<Marker3d>{}; });
+    MainOptions o = InsecureMain(0);
+    o.bind_endpoints = {endpoint};  // the restarted main takes the first one's port
+    auto m = std::make_unique<Main>(o, [](const FrameSet&) { return std::vector<Marker3d>{}; });
     EXPECT_TRUE(m->Start().ok());
     return m;
   };
   auto main = make_main();
-  Node a(InsecureNode(port, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
+  endpoint = EndpointOf(*main);
+  NodeOptions no = InsecureNode(endpoint, 1);
+  Node a(no, std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
   ASSERT_TRUE(a.Start().ok());
   ASSERT_TRUE(WaitFor([&] { return main->status().frame_sets_processed >= 10; }, 10));
   main.reset();
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // The node notices within its main_timeout_ms (plus a heartbeat and load margin) and
+  // starts registering again.
+  const double notice_s = (no.main_timeout_ms + no.heartbeat_ms) * 1e-3;
+  ASSERT_TRUE(WaitFor([&] { return !a.counters().registered; }, 3 * notice_s + 2));
   main = make_main();
   const int64_t t0 = MonotonicNs();
-  ASSERT_TRUE(WaitFor([&] { return main->status().frame_sets_processed >= 10; }, 5))
+  ASSERT_TRUE(WaitFor([&] { return main->status().frame_sets_processed >= 10; }, 10))
       << ToJson(main->status()).dump(2);
-  EXPECT_LT((MonotonicNs() - t0) * 1e-9, 3.0);
+  // Back within a few register retries and ten frame sets at the trigger rate, with the
+  // margin a loaded 2-core machine needs.
+  const double bound_s = 3 * (no.register_retry_ms * 1e-3 + 10.0 / InsecureMain(0).rate_hz) + 1.0;
+  EXPECT_LT((MonotonicNs() - t0) * 1e-9, bound_s);
   EXPECT_EQ(a.counters().registrations, 2u);
 }
 

@@ -66,9 +66,11 @@ Status Main::Start() {
   // Sends to a vanished node fail (counted) instead of disappearing silently.
   router_->set(zmq::sockopt::router_mandatory, 1);
   if (!options_.insecure) MakeCurveServer(*router_, options_.keys);
+  std::vector<std::string> bound;
   for (const std::string& ep : options_.bind_endpoints) {
     try {
       router_->bind(ep);
+      bound.push_back(router_->get(zmq::sockopt::last_endpoint));
     } catch (const zmq::error_t& e) {
       router_.reset();
       zap_.reset();
@@ -79,10 +81,13 @@ Status Main::Start() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     counters_.running = true;
+    counters_.endpoints = bound;
   }
   io_thread_ = std::thread([this] { IoLoop(); });
   process_thread_ = std::thread([this] { ProcessLoop(); });
-  spdlog::info("main: listening on {} ({})", options_.bind_endpoints.front(),
+  std::string listening;
+  for (const std::string& ep : bound) listening += (listening.empty() ? "" : ", ") + ep;
+  spdlog::info("main: listening on {} ({})", listening,
                options_.insecure
                    ? "PLAINTEXT"
                    : "CURVE, " + std::to_string(options_.allowed_nodes.size()) + " allowed key(s)");
@@ -538,6 +543,7 @@ std::optional<ThumbnailMsg> Main::thumbnail(CameraId camera) const {
 nlohmann::json ToJson(const MainStatus& s) {
   nlohmann::json j;
   j["running"] = s.running;
+  j["endpoints"] = s.endpoints;
   j["triggers_sent"] = s.triggers_sent;
   j["frame_sets_processed"] = s.frame_sets_processed;
   j["frame_sets_per_s"] = s.fps;

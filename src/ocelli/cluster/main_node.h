@@ -50,7 +50,8 @@ using MarkerSink = std::function<void(const AssembledSet&, const std::vector<Mar
 enum class TriggerMode { kSequence, kFreeRunning };
 
 struct MainOptions {
-  // Endpoints the ROUTER binds (several for several interfaces).
+  // Endpoints the ROUTER binds (several for several interfaces). A port of `*` lets the
+  // system choose a free one; MainStatus::endpoints tells which.
   std::vector<std::string> bind_endpoints = {"tcp://127.0.0.1:7100"};
   // Plaintext, loopback only. Otherwise `keys` and the allow-list of node keys.
   bool insecure = false;
@@ -103,6 +104,7 @@ struct NodeState {
 
 struct MainStatus {
   bool running = false;
+  std::vector<std::string> endpoints;  // as bound (a `*` port resolved)
   int64_t triggers_sent = 0;
   int64_t next_sequence = 0;
   uint64_t frame_sets_processed = 0;

@@ -61,6 +61,9 @@ Status Node::Start() {
     return Status::InvalidArgument("cannot connect to '" + options_.main_endpoint +
                                    "': " + e.what());
   }
+  // Before registering: a main triggers a node as soon as it is registered, and frames
+  // that wait for one-time set-up miss the assembler's deadline.
+  cameras_->Prepare();
   running_ = true;
   io_thread_ = std::thread([this] { IoLoop(); });
   worker_thread_ = std::thread([this] { WorkerLoop(); });
@@ -115,6 +118,10 @@ void Node::IoLoop() {
     if (!registered_ && now >= next_register) {
       RegisterMsg reg{camera_info_, options_.software_version, options_.calibration_hash};
       SendMessage(reg);
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        ++counters_.register_attempts;
+      }
       next_register = now + options_.register_retry_ms * kMs;
     }
     if (registered_ && now >= next_heartbeat) {
@@ -285,6 +292,10 @@ void Node::WorkerLoop() {
         std::this_thread::sleep_for(
             std::chrono::nanoseconds(std::min<int64_t>(at - now, 50 * kMs)));
         if (WallNs() < at) continue;
+      }
+      if (last_free_frame >= 0 && k > last_free_frame + 1) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        counters_.free_running_skipped += k - last_free_frame - 1;
       }
       last_free_frame = k;
       trigger.sequence = k;

@@ -41,6 +41,9 @@ class NodeCameras {
   // Frames this source can give (-1: unbounded). Triggers beyond it are ignored.
   virtual int64_t num_frames() const = 0;
   virtual Output Process(int64_t sequence, double time_s, bool want_images) = 0;
+  // One-time work before the first trigger (FrameSource::Prepare); the node registers,
+  // and so is triggered, only after it.
+  virtual void Prepare() {}
   // A main's CONTROL parameters and camera settings, applied between two Process calls
   // (on the same thread). Returns one line per parameter or setting that was refused
   // (unknown key, bad value, a source without settings); the rest is applied.
@@ -82,14 +85,16 @@ struct NodeOptions {
 };
 
 struct NodeCounters {
-  uint64_t triggers = 0;            // triggers received
-  uint64_t trigger_drops = 0;       // dropped by the trigger queue (worker too slow)
-  uint64_t frames = 0;              // triggers processed
-  uint64_t sent = 0;                // observation messages handed to ZeroMQ
-  uint64_t send_drops = 0;          // dropped: send queue full or socket refusing
-  uint64_t unregistered_drops = 0;  // observations made while the main did not know us
-  uint64_t rejected = 0;            // malformed messages from the main
-  uint64_t registrations = 0;       // accepted registrations (1 + reconnects to a new main)
+  uint64_t triggers = 0;              // triggers received
+  uint64_t trigger_drops = 0;         // dropped by the trigger queue (worker too slow)
+  uint64_t frames = 0;                // triggers processed
+  uint64_t sent = 0;                  // observation messages handed to ZeroMQ
+  uint64_t send_drops = 0;            // dropped: send queue full or socket refusing
+  uint64_t unregistered_drops = 0;    // observations made while the main did not know us
+  uint64_t rejected = 0;              // malformed messages from the main
+  uint64_t register_attempts = 0;     // REGISTER messages sent
+  uint64_t free_running_skipped = 0;  // free-running frames skipped: the node was late
+  uint64_t registrations = 0;         // accepted registrations (1 + reconnects to a new main)
   bool registered = false;
   std::string last_refusal;          // the main's reason, if it refused us
   uint64_t controls_applied = 0;     // CONTROL messages with parameters or settings applied

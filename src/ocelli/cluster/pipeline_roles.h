@@ -25,6 +25,7 @@ class PipelineNodeCameras : public NodeCameras {
   std::vector<CameraInfo> cameras() const override { return info_; }
   int64_t num_frames() const override { return source_->num_frames(); }
   Output Process(int64_t sequence, double time_s, bool want_images) override;
+  void Prepare() override { source_->Prepare(); }
   // Parameters: camera_stage.detector (fast | hough), camera_stage.min_radius_px,
   // camera_stage.max_radius_px, camera_stage.sphere_radius_mm, camera_stage.threshold
   // (auto | adaptive | fixed), camera_stage.fixed_threshold (grey level), for every

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -23,7 +24,8 @@ ChildProcess::~ChildProcess() {
   }
 }
 
-ChildProcess::ChildProcess(ChildProcess&& o) noexcept : pid_(o.pid_), status_(o.status_) {
+ChildProcess::ChildProcess(ChildProcess&& o) noexcept
+    : pid_(o.pid_), status_(o.status_), final_peak_rss_bytes_(o.final_peak_rss_bytes_) {
   o.pid_ = -1;
 }
 
@@ -32,6 +34,7 @@ ChildProcess& ChildProcess::operator=(ChildProcess&& o) noexcept {
     this->~ChildProcess();
     pid_ = o.pid_;
     status_ = o.status_;
+    final_peak_rss_bytes_ = o.final_peak_rss_bytes_;
     o.pid_ = -1;
   }
   return *this;
@@ -69,9 +72,11 @@ bool ChildProcess::running() {
   if (pid_ <= 0) return false;
   if (status_ != -1) return false;
   int st = 0;
-  const pid_t r = ::waitpid(pid_, &st, WNOHANG);
+  struct rusage usage {};
+  const pid_t r = ::wait4(pid_, &st, WNOHANG, &usage);
   if (r == pid_) {
     status_ = st;
+    final_peak_rss_bytes_ = static_cast<int64_t>(usage.ru_maxrss) * 1024;  // ru_maxrss: KiB
     return false;
   }
   return r == 0;
@@ -95,6 +100,7 @@ int ChildProcess::Wait(double timeout_s) {
 
 int64_t ChildProcess::PeakRssBytes() const {
   if (pid_ <= 0) return -1;
+  if (status_ != -1) return final_peak_rss_bytes_;
   std::ifstream in("/proc/" + std::to_string(pid_) + "/status");
   std::string line;
   while (std::getline(in, line)) {

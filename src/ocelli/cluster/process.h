@@ -28,12 +28,14 @@ class ChildProcess {
   void Signal(int signal);
   // Waits up to timeout_s; returns the exit code, 128 + signal, or -1 on timeout.
   int Wait(double timeout_s);
-  // Peak resident set size (VmHWM) while it runs, bytes; -1 if unknown.
+  // Peak resident set size, bytes: VmHWM while it runs, the kernel's account of the
+  // whole run (wait4's ru_maxrss) once it has ended and been reaped; -1 if unknown.
   int64_t PeakRssBytes() const;
 
  private:
   pid_t pid_ = -1;
   int status_ = -1;
+  int64_t final_peak_rss_bytes_ = -1;
 };
 
 // Path of the running executable (/proc/self/exe).

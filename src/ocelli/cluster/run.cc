@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -43,8 +44,31 @@ nlohmann::json StatusJson(const MainStatus& s) {
 
 }  // namespace
 
+std::string StatusLine(const MainStatus& s, const LatestMarkers& latest, double elapsed_s,
+                       int expected_nodes) {
+  int tracked = 0;
+  for (const Marker3d& m : latest.markers) tracked += m.predicted ? 0 : 1;
+  int online = 0;
+  for (const NodeState& n : s.nodes) online += n.online ? 1 : 0;
+  const size_t nodes = std::max<size_t>(s.nodes.size(), std::max(0, expected_nodes));
+  char line[256];
+  if (s.triggers_sent == 0) {
+    std::snprintf(line, sizeof(line), "%7.1f s  waiting for the nodes: %d/%zu online", elapsed_s,
+                  online, nodes);
+    return line;
+  }
+  std::snprintf(line, sizeof(line),
+                "%7.1f s  %6.1f frame sets/s  %3d markers  nodes %d/%zu online  "
+                "latency p50 %.2f ms p99 %.2f ms  (%llu frame sets, %llu incomplete)",
+                elapsed_s, s.fps, tracked, online, nodes, s.latency_p50_ms, s.latency_p99_ms,
+                static_cast<unsigned long long>(s.frame_sets_processed),
+                static_cast<unsigned long long>(s.assembler.incomplete));
+  return line;
+}
+
 Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>& stop,
-                              const std::function<void(Main&)>& on_started) {
+                              const std::function<void(Main&)>& on_started,
+                              const std::function<void(const Main&)>& every_second) {
   MainOptions options = config.main;
   Rig rig;
   std::shared_ptr<const Scenario> scenario;
@@ -77,11 +101,16 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   if (on_started) on_started(main);
   Stopwatch wall;
   int64_t next_status = 0;
+  int64_t next_tick = MonotonicNs() + 1'000'000'000;
   while (!stop && !main.Finished()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!config.status_out.empty() && MonotonicNs() >= next_status) {
       WriteJsonFile(config.status_out, StatusJson(main.status()));
       next_status = MonotonicNs() + 1'000'000'000;
+    }
+    if (every_second && MonotonicNs() >= next_tick) {
+      every_second(main);
+      next_tick += 1'000'000'000;
     }
   }
   result.status = main.status();
@@ -210,14 +239,30 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     if (!child.ok()) return child.status();
     children.push_back(std::move(*child));
   }
-  Result<MainRunResult> run = RunMain(*main_config, stop);
+  if (o.progress) {
+    *o.progress << "ocelli demo: a main and " << o.nodes << " camera nodes on localhost, "
+                << rig.cameras.size() << " simulated cameras (" << o.scenario << "), " << frames
+                << " frame sets at " << (o.rate_hz > 0 ? o.rate_hz : fps) << " per second\n"
+                << "  output: " << dir << " (tracks.csv, truth.csv, status.json, logs)\n"
+                << "  stop:   Ctrl-C (the summary follows)\n";
+    o.progress->flush();
+  }
+  Stopwatch since_start;
+  auto print_status = [&](const Main& main) {
+    if (!o.progress) return;
+    *o.progress << StatusLine(main.status(), main.latest(), since_start.ElapsedSeconds(), o.nodes)
+                << std::endl;
+  };
+  Result<MainRunResult> run = RunMain(*main_config, stop, nullptr, print_status);
+  // Peak RSS from the kernel's account of each node's whole run, once it has exited.
+  for (ChildProcess& c : children) c.Signal(SIGTERM);
   std::vector<int64_t> node_rss;
   for (ChildProcess& c : children) {
+    if (c.Wait(5) < 0) {
+      c.Signal(SIGKILL);
+      c.Wait(5);
+    }
     node_rss.push_back(c.PeakRssBytes());
-    c.Signal(SIGTERM);
-  }
-  for (ChildProcess& c : children) {
-    if (c.Wait(5) < 0) c.Signal(SIGKILL);
   }
   if (!run.ok()) return run.status();
   nlohmann::json j;

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <nlohmann/json.hpp>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -22,9 +23,11 @@ struct MainRunResult {
 
 // Runs the main until its frames are done (config frames, or the scenario's) or `stop`
 // turns true; writes out_dir/tracks.csv (+ truth.csv) and status_out when configured.
-// `on_started` (optional) is called once the main listens.
+// `on_started` (optional) is called once the main listens, `every_second` (optional)
+// once a second while it runs (on the calling thread).
 Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>& stop,
-                              const std::function<void(Main&)>& on_started = nullptr);
+                              const std::function<void(Main&)>& on_started = nullptr,
+                              const std::function<void(const Main&)>& every_second = nullptr);
 // Runs a node until `stop`.
 Status RunNode(const NodeConfig& config, const std::atomic<bool>& stop);
 
@@ -39,7 +42,16 @@ struct DemoOptions {
   int nodes = 2;
   bool insecure = false;
   double rate_hz = 0;  // 0: the scenario's fps (real time)
+  // Where the progress goes: a header (what runs, where the output goes, how to stop),
+  // then one status line a second. Null: silent.
+  std::ostream* progress = nullptr;
 };
+
+// One line of a running main's state: frame sets/s, markers tracked, nodes online,
+// latency (what `ocelli demo` prints every second). `expected_nodes`: how many nodes the
+// run waits for (0: not known).
+std::string StatusLine(const MainStatus& status, const LatestMarkers& latest, double elapsed_s,
+                       int expected_nodes = 0);
 // Returns the summary JSON (frame sets, rates, latency, accuracy against truth).
 Result<nlohmann::json> RunDemo(const DemoOptions& options, const std::atomic<bool>& stop);
 

@@ -41,6 +41,7 @@ std::function<int()> SetupDemo(CLI::App* app) {
                    "(status: "
                 << (a->demo.out_dir.empty() ? "<tmp>" : a->demo.out_dir) << "/status.json)\n";
     }
+    a->demo.progress = &std::cerr;
     std::signal(SIGINT, [](int) { g_demo_stop = true; });
     std::signal(SIGTERM, [](int) { g_demo_stop = true; });
     Result<nlohmann::json> r = RunDemo(a->demo, g_demo_stop);

@@ -1,3 +1,4 @@
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -43,6 +44,8 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kExitBadInput;
   }
+  // Logs go to stderr: stdout carries a command's result (tables, `--json` objects).
+  spdlog::set_default_logger(spdlog::stderr_color_mt("ocelli"));
   spdlog::set_level(verbose ? spdlog::level::debug : spdlog::level::info);
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
 
