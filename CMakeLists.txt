@@ -14,7 +14,6 @@ endif()
 
 option(OCELLI_WERROR "Treat warnings as errors" ON)
 option(OCELLI_BUILD_TESTS "Build unit tests" ON)
-option(OCELLI_BUILD_BENCH "Build benchmarks" ON)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
@@ -31,27 +30,23 @@ endif()
 set(OCELLI_TEST_DATA_DIR "${CMAKE_SOURCE_DIR}/tests/data")
 set(OCELLI_SOURCE_DIR "${CMAKE_SOURCE_DIR}")
 
-include_directories(${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/src)
+add_subdirectory(proto)
 
-if(EXISTS ${CMAKE_SOURCE_DIR}/proto/CMakeLists.txt)
-  add_subdirectory(proto)
-endif()
-
-# Layers, bottom-up. A layer folder without CMakeLists.txt is skipped, so the tree
-# builds while a layer is being written.
-# pipeline sits below cluster: the cluster's node and main roles run the pipeline's
-# camera-side and main-side stages, so single-process and cluster give the same result.
-set(OCELLI_LAYERS util geometry camera io sim detect calib track recon capture pipeline
-    cluster experiment surface server exe)
+# Layers, bottom-up (docs/architecture.md); each links only layers below it, and its
+# headers are visible only to what links it (cmake/OcelliHelpers.cmake).
+#   engine:       util geometry camera scene io sim detect calib track recon capture
+#                 pipeline cluster surface experiment
+#   applications: app (single-process tracking, the cluster's runs and configs, folder
+#                 jobs), server (the control app's HTTP API), bench (the benchmarks),
+#                 exe (the `ocelli` command, a thin dispatcher)
+set(OCELLI_LAYERS util geometry camera scene io sim detect calib track recon capture pipeline
+    cluster surface experiment app server bench exe)
 foreach(layer ${OCELLI_LAYERS})
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/ocelli/${layer}/CMakeLists.txt)
     add_subdirectory(src/ocelli/${layer})
   endif()
 endforeach()
 
-if(OCELLI_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
-  add_subdirectory(bench)
-endif()
-if(OCELLI_BUILD_TESTS AND EXISTS ${CMAKE_SOURCE_DIR}/tests/CMakeLists.txt)
+if(OCELLI_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

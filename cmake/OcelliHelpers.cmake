@@ -1,5 +1,8 @@
-# ocelli_add_library(NAME <layer> SRCS a.cc b.cc DEPS ocelli_util Eigen3::Eigen ...)
-#   Defines the static library ocelli_<layer>.
+# ocelli_add_library(NAME <layer> [SRCS a.cc b.cc] DEPS ocelli_util Eigen3::Eigen ...)
+#   Defines the library ocelli_<layer> (static; header-only without SRCS). Its headers
+#   are included as "ocelli/<layer>/x.h" through an include root of its own
+#   (build/include/<layer>), which its users get only by linking it: a layer that
+#   includes a header of a library it does not link fails to compile.
 # ocelli_add_test(NAME <layer>/foo_test SRCS foo_test.cc DEPS ocelli_<layer> ...)
 #   Defines a GoogleTest executable registered in ctest as <layer>/foo_test.
 
@@ -11,10 +14,19 @@ endif()
 
 function(ocelli_add_library)
   cmake_parse_arguments(ARG "" "NAME" "SRCS;DEPS" ${ARGN})
-  add_library(ocelli_${ARG_NAME} STATIC ${ARG_SRCS})
-  target_link_libraries(ocelli_${ARG_NAME} PUBLIC ${ARG_DEPS})
-  target_compile_options(ocelli_${ARG_NAME} PRIVATE ${OCELLI_WARNINGS})
-  target_include_directories(ocelli_${ARG_NAME} PUBLIC ${OCELLI_SOURCE_DIR}/src)
+  set(root ${CMAKE_BINARY_DIR}/include/${ARG_NAME})
+  file(MAKE_DIRECTORY ${root}/ocelli)
+  file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR} ${root}/ocelli/${ARG_NAME} SYMBOLIC)
+  if(ARG_SRCS)
+    add_library(ocelli_${ARG_NAME} STATIC ${ARG_SRCS})
+    target_link_libraries(ocelli_${ARG_NAME} PUBLIC ${ARG_DEPS})
+    target_compile_options(ocelli_${ARG_NAME} PRIVATE ${OCELLI_WARNINGS})
+    target_include_directories(ocelli_${ARG_NAME} PUBLIC ${root})
+  else()
+    add_library(ocelli_${ARG_NAME} INTERFACE)
+    target_link_libraries(ocelli_${ARG_NAME} INTERFACE ${ARG_DEPS})
+    target_include_directories(ocelli_${ARG_NAME} INTERFACE ${root})
+  endif()
 endfunction()
 
 function(ocelli_add_test)

@@ -1,9 +1,7 @@
 # Multi-process and end-to-end tests: they start the `ocelli` binary as child processes
 # (nodes, mains) on loopback, and across network namespaces when run as root.
-if(TARGET ocelli AND TARGET ocelli_cluster AND TARGET ocelli_pipeline)
-  ocelli_add_test(NAME tests/cluster_multiprocess_test SRCS cluster_multiprocess_test.cc
-                  DEPS ocelli_cluster ocelli_pipeline)
-  target_compile_definitions(tests_cluster_multiprocess_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
-  add_dependencies(tests_cluster_multiprocess_test ocelli)
-  set_tests_properties(tests/cluster_multiprocess_test PROPERTIES TIMEOUT 300)
-endif()
+ocelli_add_test(NAME tests/cluster_multiprocess_test SRCS cluster_multiprocess_test.cc
+                DEPS ocelli_app)
+target_compile_definitions(tests_cluster_multiprocess_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
+add_dependencies(tests_cluster_multiprocess_test ocelli)
+set_tests_properties(tests/cluster_multiprocess_test PROPERTIES TIMEOUT 300)

@@ -15,11 +15,11 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "ocelli/cluster/pipeline_roles.h"
-#include "ocelli/cluster/process.h"
-#include "ocelli/cluster/run.h"
+#include "ocelli/app/cluster_run.h"
+#include "ocelli/app/pipeline_roles.h"
+#include "ocelli/app/run_tracking.h"
 #include "ocelli/io/csv_tables.h"
-#include "ocelli/pipeline/run_tracking.h"
+#include "ocelli/util/process.h"
 #include "ocelli/util/time.h"
 
 namespace ocelli {

@@ -1,7 +1,7 @@
 ocelli_add_library(NAME calib
   SRCS correspondences.cc calibration_result.cc zhang.cc tsai.cc tsai_willson.cc board_detector.cc
-       rig_calibration.cc residual_plot.cc
-  DEPS ocelli_camera ocelli_geometry ocelli_util Eigen3::Eigen Ceres::ceres
+       rig_calibration.cc residual_plot.cc board_views.cc
+  DEPS ocelli_scene ocelli_io ocelli_camera ocelli_geometry ocelli_util Eigen3::Eigen Ceres::ceres
        nlohmann_json::nlohmann_json PkgConfig::CMINPACK opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs)
 
 ocelli_add_test(NAME calib/zhang_test SRCS zhang_test.cc

@@ -22,7 +22,7 @@
 #include <string>
 #include <vector>
 
-#include "ocelli/sim/chessboard.h"
+#include "ocelli/scene/chessboard.h"
 #include "ocelli/util/status.h"
 
 namespace ocelli {

@@ -1,5 +1,5 @@
 // What a single-camera calibration (Zhang or Tsai) returns, its residuals, and the
-// report formats: the per-image residual table, the calibration JSON of DESIGN.md.
+// report formats: the per-image residual table, the calibration JSON (docs/file-formats.md).
 //
 // RMS convention (the same as cv::calibrateCamera's return value): rms_px =
 // sqrt(sum over points of |projected - observed|^2 / number of points), so a 2-D

@@ -1,9 +1,9 @@
 // Point correspondences for calibration: world (or board) points and the pixels where
 // they were seen, one group per view (image). Readers for the correspondences CSV of
-// DESIGN.md and for the two reference datasets (Zhang's Model.txt + dataN.txt, Willson's
+// docs/file-formats.md and for the two reference datasets (Zhang's Model.txt + dataN.txt, Willson's
 // *_cd.dat), so they can be calibrated directly or converted to CSV.
 //
-// Correspondences CSV (DESIGN.md): header `view,x,y,z,u,v`, one row per point; `view` an
+// Correspondences CSV (docs/file-formats.md): header `view,x,y,z,u,v`, one row per point; `view` an
 // integer (rows of one view need not be contiguous; views are returned in increasing
 // order), x y z the world point (mm, or any consistent unit), u v the pixel (distorted
 // image, origin at the centre of the top-left pixel).

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <set>
 
@@ -248,6 +249,46 @@ Result<RigCalibrationResult> CalibrateRig(const std::vector<RigCameraInput>& cam
   }
   result.rms_px = n > 0 ? std::sqrt(sse / n) : 0.0;
   return result;
+}
+
+nlohmann::json RigCalibrationJson(const RigCalibrationResult& res) {
+  nlohmann::json j;
+  j["method"] = "rig";
+  j["rms_px"] = res.rms_px;
+  j["reference_frame"] = res.reference_frame;
+  j["cameras"] = nlohmann::json::array();
+  for (size_t c = 0; c < res.rig.cameras.size(); ++c) {
+    const Camera& cam = res.rig.cameras[c];
+    const auto& names = CameraModelParamNames(cam.model_id);
+    nlohmann::json intr;
+    for (size_t k = 0; k < names.size(); ++k) intr[std::string(names[k])] = cam.params[k];
+    const Eigen::Vector3d centre = cam.CenterInWorld();
+    j["cameras"].push_back({{"id", cam.camera_id.value},
+                            {"model", std::string(CameraModelName(cam.model_id))},
+                            {"views", res.camera_num_views[c]},
+                            {"rms_px", res.camera_rms_px[c]},
+                            {"intrinsics", intr},
+                            {"center_mm", {centre.x(), centre.y(), centre.z()}}});
+  }
+  return j;
+}
+
+std::string RigCalibrationTable(const RigCalibrationResult& res) {
+  std::string out;
+  char line[96];
+  std::snprintf(line, sizeof(line), "%-8s %6s %10s\n", "camera", "views", "rms_px");
+  out += line;
+  for (size_t c = 0; c < res.rig.cameras.size(); ++c) {
+    std::snprintf(line, sizeof(line), "%-8lld %6d %10.4f\n",
+                  static_cast<long long>(res.rig.cameras[c].camera_id.value),
+                  res.camera_num_views[c], res.camera_rms_px[c]);
+    out += line;
+  }
+  for (size_t c = 0; c < res.rig.cameras.size(); ++c) {
+    out += "camera " + std::to_string(res.rig.cameras[c].camera_id.value) + ":\n" +
+           ResidualTable(res.camera_views[c]);
+  }
+  return out;
 }
 
 }  // namespace ocelli

@@ -17,12 +17,13 @@
 
 #include <Eigen/Core>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "ocelli/calib/calibration_result.h"
 #include "ocelli/camera/rig.h"
-#include "ocelli/sim/chessboard.h"
+#include "ocelli/scene/chessboard.h"
 #include "ocelli/util/status.h"
 
 namespace ocelli {
@@ -75,5 +76,13 @@ struct RigCalibrationResult {
 Result<RigCalibrationResult> CalibrateRig(const std::vector<RigCameraInput>& cameras,
                                           const std::vector<BoardObservation>& observations,
                                           const RigCalibrationOptions& options = {});
+
+// The calibration JSON of a rig: {"method": "rig", "rms_px", "reference_frame",
+// "cameras": [{"id", "model", "views", "rms_px", "intrinsics": {name: value},
+// "center_mm": [3]}]}, intrinsics named as in camera_models.h.
+nlohmann::json RigCalibrationJson(const RigCalibrationResult& result);
+// A plain-text report: one line per camera (views, rms), then each camera's per-image
+// residual table.
+std::string RigCalibrationTable(const RigCalibrationResult& result);
 
 }  // namespace ocelli

@@ -230,7 +230,7 @@ void CheckAgainstTruth(const Rig& truth, const Rigid3d& world_from_ref,
   std::printf("%s: worst centre error after rigid alignment %.4f mm\n", label, aligned);
 }
 
-// Issue 6: intrinsics within 0.1 % of truth (the principal point within 0.5 px, the
+// The bound: intrinsics within 0.1 % of truth (the principal point within 0.5 px, the
 // same fraction of the image), camera centres within 0.1 mm, from rendered images.
 // Measured (this seed): f within 0.004 %, principal point within 0.15 px, centres within
 // 0.05 mm, corners 0.012 px per axis. Over 7 view plans (seeds 1-7) of the same design:

@@ -89,7 +89,7 @@ std::vector<double> HisCpcc(const Logged& L) {
 
 // Ground truth: Willson's logged full-optimisation result on his data (ccal.log,
 // nccal.log), and his cpcc files. The default solver runs his chain of MINPACK stages
-// (tsai_willson.h), so it must land where he did: the bounds, f, kappa1, T, R
+// (tsai_willson.h), so it must land where he did: the required bounds, f, kappa1, T, R
 // (angles and matrix), sx within 0.1 %, Cx, Cy within 0.05 px, his mean distorted-image
 // error; measured far closer (docs/calibration.md).
 TEST_P(WillsonData, FullOptimisationMatchesHisLog) {

@@ -1,5 +1,5 @@
 ocelli_add_library(NAME camera
-  SRCS camera_models.cc camera.cc rig.cc
+  SRCS camera_models.cc camera.cc rig.cc sphere_image.cc
   DEPS ocelli_geometry ocelli_util Eigen3::Eigen Ceres::ceres opencv_core)
 
 ocelli_add_test(NAME camera/camera_test SRCS camera_test.cc

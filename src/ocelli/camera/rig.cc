@@ -5,6 +5,8 @@
 #include <opencv2/core.hpp>
 #include <sstream>
 
+#include "ocelli/util/atomic_file.h"
+
 namespace ocelli {
 
 const Camera* Rig::Find(CameraId id) const {
@@ -180,6 +182,8 @@ Result<Rig> ReadRig(const std::string& path) {
   return rig;
 }
 
+static Status WriteRigTo(const std::string& tmp, const std::string& path, const Rig& rig);
+
 Status WriteRig(const std::string& path, const Rig& rig) {
   // Validate everything before the file is opened, so a bad rig never leaves a
   // half-written file behind.
@@ -189,8 +193,14 @@ Status WriteRig(const std::string& path, const Rig& rig) {
                                      ": " + e);
     }
   }
+  // Through a temporary file renamed into place: a failure never leaves a partial rig.
+  return WriteFileAtomically(path,
+                             [&](const std::string& tmp) { return WriteRigTo(tmp, path, rig); });
+}
+
+static Status WriteRigTo(const std::string& tmp, const std::string& path, const Rig& rig) {
   try {
-    cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened()) return Status::IoError(path + ": cannot be opened for writing");
     fs << "cameras"
        << "[";

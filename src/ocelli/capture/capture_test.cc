@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -133,6 +134,41 @@ TEST(Capture, VideoSourceErrorsNameTheFile) {
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("cam0.avi"), std::string::npos) << bad.status().message();
   EXPECT_EQ(VideoSource::Open((dir / "nope").string(), {}).status().code(), StatusCode::kNotFound);
+}
+
+// Any image ending of the frame folder reads: a folder of JPEGs (as a phone or another
+// tool writes them) gives its frames, JPEG-lossy but the same size and close to the
+// original (mean absolute difference under 3 grey levels at quality 95).
+TEST(Capture, DirSourceReadsAJpegFolder) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("ocelli_capture_jpg_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "cam3");
+  std::vector<cv::Mat> images;
+  for (int k = 0; k < 3; ++k) {
+    cv::Mat img(120, 160, CV_8UC1, cv::Scalar(20));
+    cv::circle(img, cv::Point(40 + 30 * k, 60), 12, cv::Scalar(230), -1);
+    images.push_back(img);
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.jpg", k);
+    ASSERT_TRUE(cv::imwrite((dir / "cam3" / name).string(), img, {cv::IMWRITE_JPEG_QUALITY, 95}));
+  }
+  Result<std::unique_ptr<DirSource>> src = DirSource::Open(dir.string(), DirSourceOptions());
+  ASSERT_TRUE(src.ok()) << src.status().message();
+  ASSERT_EQ((*src)->cameras(), std::vector<CameraId>{CameraId(3)});
+  ASSERT_EQ((*src)->num_frames(), 3);
+  for (int k = 0; k < 3; ++k) {
+    const std::vector<CapturedFrame> f = (*src)->Capture(k);
+    ASSERT_EQ(f.size(), 1u);
+    ASSERT_TRUE(f[0].status.ok()) << f[0].status.message();
+    ASSERT_EQ(f[0].image.size(), images[k].size());
+    cv::Mat diff;
+    cv::absdiff(f[0].image, images[k], diff);
+    EXPECT_LT(cv::mean(diff)[0], 3.0) << "frame " << k;
+  }
+  const std::vector<CapturedFrame> past = (*src)->Capture(3);
+  EXPECT_FALSE(past[0].status.ok());
+  fs::remove_all(dir);
 }
 
 TEST(Capture, UnknownCameraIsAnError) {

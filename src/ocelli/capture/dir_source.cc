@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
-#include <regex>
 
 #include "ocelli/capture/recorded_frames.h"
 #include "ocelli/util/time.h"
@@ -19,33 +18,13 @@ Result<std::unique_ptr<DirSource>> DirSource::Open(const std::string& dir,
   std::unique_ptr<DirSource> src(new DirSource());
   src->dir_ = dir;
   src->options_ = options;
-  const std::regex cam_re("cam([0-9]+)"), frame_re("([0-9]+)\\.(png|pgm|tif|tiff|bmp|jpg)");
-  int64_t max_frame = -1;
-  for (const auto& entry : fs::directory_iterator(dir)) {
-    std::smatch m;
-    const std::string name = entry.path().filename().string();
-    if (!entry.is_directory() || !std::regex_match(name, m, cam_re)) continue;
-    const CameraId id(std::stoll(m[1]));
-    if (!options.cameras.empty() &&
-        std::find(options.cameras.begin(), options.cameras.end(), id) == options.cameras.end()) {
-      continue;
-    }
-    bool any = false;
-    for (const auto& f : fs::directory_iterator(entry.path())) {
-      std::smatch fm;
-      const std::string fname = f.path().filename().string();
-      if (std::regex_match(fname, fm, frame_re)) {
-        any = true;
-        max_frame = std::max<int64_t>(max_frame, std::stoll(fm[1]));
-      }
-    }
-    if (any) src->cameras_.push_back(id);
-  }
-  if (src->cameras_.empty()) {
-    return Status::NotFound(dir + ": no cam<k>/<frame>.png images found");
-  }
-  std::sort(src->cameras_.begin(), src->cameras_.end());
-  src->num_frames_ = max_frame + 1;
+  FrameFolderOptions fo;
+  for (CameraId id : options.cameras) fo.cameras.push_back(id.value);
+  Result<FrameFolderIndex> index = IndexFrameFolder(dir, fo);
+  if (!index.ok()) return index.status();
+  src->index_ = std::move(*index);
+  for (int64_t k : src->index_.cameras) src->cameras_.push_back(CameraId(k));
+  src->num_frames_ = src->index_.num_frames();
   auto times = ReadFrameTimes(dir);
   if (!times.ok()) return times.status();
   src->time_of_frame_ = std::move(*times);
@@ -55,8 +34,6 @@ Result<std::unique_ptr<DirSource>> DirSource::Open(const std::string& dir,
 std::vector<CapturedFrame> DirSource::Capture(int64_t sequence) {
   std::vector<CapturedFrame> out;
   out.reserve(cameras_.size());
-  char name[32];
-  std::snprintf(name, sizeof(name), "%06lld.png", static_cast<long long>(sequence));
   const auto t = time_of_frame_.find(sequence);
   const double time_s = t != time_of_frame_.end() ? t->second : sequence / options_.fps;
   for (CameraId id : cameras_) {
@@ -65,9 +42,9 @@ std::vector<CapturedFrame> DirSource::Capture(int64_t sequence) {
     f.sequence = sequence;
     f.time_s = time_s;
     f.timestamp_ns = static_cast<int64_t>(time_s * 1e9);
-    const std::string path = (fs::path(dir_) / ("cam" + std::to_string(id.value)) / name).string();
-    if (!fs::exists(path)) {
-      f.status = Status::NotFound(path + ": missing frame");
+    const std::string path = index_.Find(id.value, sequence);
+    if (path.empty()) {
+      f.status = Status::NotFound(FrameImagePath(dir_, id.value, sequence) + ": missing frame");
     } else {
       cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
       if (img.empty()) {

@@ -1,7 +1,7 @@
-// Frames from a folder as written by `ocelli sim` or `ocelli capture`:
-// DIR/cam<k>/<frame:06d>.png (8-bit grey; colour images are converted). Camera ids are
-// the <k> of the folder names. Scene time comes from DIR/truth.csv where present (its
-// time_s per frame), else frame / fps.
+// Frames from a frame folder as written by `ocelli sim` or `ocelli cameras grab`
+// (io/frame_folder.h: DIR/cam<k>/<frame>.<png|jpg|...>; colour images are converted to
+// grey). Camera ids are the <k> of the folder names. Scene time comes from DIR/truth.csv where
+// present (its time_s per frame), else frame / fps.
 #pragma once
 
 #include <map>
@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "ocelli/capture/frame_source.h"
+#include "ocelli/io/frame_folder.h"
 
 namespace ocelli {
 
@@ -34,6 +35,7 @@ class DirSource : public FrameSource {
   std::string dir_;
   DirSourceOptions options_;
   std::vector<CameraId> cameras_;
+  FrameFolderIndex index_;
   int64_t num_frames_ = 0;
   std::map<int64_t, double> time_of_frame_;
 };

@@ -13,7 +13,7 @@
 #include <optional>
 #include <vector>
 
-#include "ocelli/track/observation.h"
+#include "ocelli/scene/frame_set.h"
 #include "ocelli/util/ids.h"
 
 namespace ocelli {

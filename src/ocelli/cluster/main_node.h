@@ -1,7 +1,7 @@
-// The main (the papers' "control application" PC, seed 000 sec. 2; seed 001 fig. 7):
-// accepts camera nodes, sends the software trigger, assembles the nodes' observations
-// into frame sets by trigger sequence with a deadline, runs the main-side stage
-// (reconstruct + 3-D track) on each and hands the markers to a sink.
+// The main (the papers' "control application" PC, Bamrungthai & Sangveraphunsiri, sec. 2;
+// Sangveraphunsiri et al. 2009, fig. 7): accepts camera nodes, sends the software trigger,
+// assembles the nodes' observations into frame sets by trigger sequence with a deadline, runs the
+// main-side stage (reconstruct + 3-D track) on each and hands the markers to a sink.
 //
 // Triggering (TriggerMode::kSequence): the main numbers the frames. Each trigger goes to
 // every online node; `fire` is set only for the node of the primary camera, the papers'
@@ -36,7 +36,7 @@
 #include "ocelli/cluster/messages.h"
 #include "ocelli/cluster/security.h"
 #include "ocelli/cluster/transport.h"
-#include "ocelli/recon/marker3d.h"
+#include "ocelli/scene/marker3d.h"
 #include "ocelli/util/bounded_queue.h"
 #include "ocelli/util/status.h"
 

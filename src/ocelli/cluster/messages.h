@@ -17,7 +17,7 @@
 #include <variant>
 #include <vector>
 
-#include "ocelli/track/observation.h"
+#include "ocelli/scene/frame_set.h"
 #include "ocelli/util/ids.h"
 #include "ocelli/util/status.h"
 

@@ -1,5 +1,5 @@
-// A camera node (the papers' "service application" on a remote PC, seed 000 sec. 2):
-// owns its cameras, and per trigger captures, detects and tracks in 2-D on every camera
+// A camera node (the papers' "service application" on a remote PC, Bamrungthai & Sangveraphunsiri,
+// sec. 2): owns its cameras, and per trigger captures, detects and tracks in 2-D on every camera
 // and sends the observations to the main. Headless; survives the main going away (it
 // re-registers when the main is back) and never blocks on the network.
 //

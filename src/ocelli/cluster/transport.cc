@@ -54,18 +54,4 @@ bool SendToPeerNoWait(zmq::socket_t& router, const std::string& routing_id,
   }
 }
 
-namespace {
-int64_t ReadStatusKb(const std::string& key) {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind(key + ":", 0) == 0) return std::stoll(line.substr(key.size() + 1)) * 1024;
-  }
-  return -1;
-}
-}  // namespace
-
-int64_t PeakRssBytes() { return ReadStatusKb("VmHWM"); }
-int64_t CurrentRssBytes() { return ReadStatusKb("VmRSS"); }
-
 }  // namespace ocelli

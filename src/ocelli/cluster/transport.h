@@ -51,8 +51,4 @@ bool SendNoWait(zmq::socket_t& socket, const std::string& bytes);
 bool SendToPeerNoWait(zmq::socket_t& router, const std::string& routing_id,
                       const std::string& bytes);
 
-// Peak resident set size of this process, bytes (from /proc/self/status VmHWM).
-int64_t PeakRssBytes();
-int64_t CurrentRssBytes();
-
 }  // namespace ocelli

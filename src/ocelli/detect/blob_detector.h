@@ -3,16 +3,19 @@
 //
 // Why not the papers' circular Hough transform (hough_detector.h) on the hot path: the
 // CHT touches every pixel several times (gradients, votes over a radius range) while the
-// markers cover well under 1 % of a frame. Here the frame is read once, 32 bytes at a
-// time (a vectorised max per chunk); only chunks holding a pixel above the threshold are
-// scanned for runs, and only the pixels around each blob are read again for the centre.
+// markers cover well under 1 % of a frame. Here not even the whole frame is read: a coarse
+// scan reads every scan_row_step-th row (a marker of radius r_min spans at least that
+// many rows), with SSE2 masks per 16 bytes; from the bright blocks it finds, a flood over
+// 64-pixel blocks (cache lines) reads each blob's component whole; only the pixels around
+// each blob are read again for the centre.
 //
 // Pipeline per frame:
 //   1. threshold T: fixed, automatic (background median + noise from a sparse sample of
 //      the frame) or adaptive (the same per 64x64 tile, the lowest neighbouring tile's
 //      background so a large marker does not raise its own tile's threshold);
-//   2. runs of pixels > T per row, joined into 8-connected components by union-find
-//      (Haralick-Shapiro run-length labelling); area, bounding box, moments per component;
+//   2. on the rows the coarse scan and the flood read, runs of pixels > T, joined into
+//      8-connected components by union-find (Haralick-Shapiro run-length labelling);
+//      area, bounding box, moments per component;
 //   3. per component within the size range: the sub-pixel centre (see BlobCenterMethod)
 //      over a disc window around the blob, the radius, the roundness (minor/major axis
 //      ratio from the second moments), a score;
@@ -30,8 +33,8 @@
 #include <string_view>
 #include <vector>
 
-#include "ocelli/detect/detection.h"
 #include "ocelli/detect/sphere_detector.h"
+#include "ocelli/scene/detection.h"
 
 namespace ocelli {
 

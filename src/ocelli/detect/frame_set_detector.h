@@ -14,9 +14,9 @@
 #include <vector>
 
 #include "ocelli/detect/blob_detector.h"
-#include "ocelli/detect/detection.h"
 #include "ocelli/detect/hough_detector.h"
 #include "ocelli/detect/sphere_detector.h"
+#include "ocelli/scene/detection.h"
 
 namespace ocelli {
 

@@ -25,8 +25,8 @@
 #include <string_view>
 #include <vector>
 
-#include "ocelli/detect/detection.h"
 #include "ocelli/detect/sphere_detector.h"
+#include "ocelli/scene/detection.h"
 
 namespace ocelli {
 

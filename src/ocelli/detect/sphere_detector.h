@@ -11,7 +11,7 @@
 #include <string_view>
 #include <vector>
 
-#include "ocelli/detect/detection.h"
+#include "ocelli/scene/detection.h"
 
 namespace ocelli {
 

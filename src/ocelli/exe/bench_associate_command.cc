@@ -1,8 +1,8 @@
 // `ocelli bench associate`: associations per second of the papers' best-first search,
 // the exact A* variant and Hungarian for 3..200 markers (track/benchmark.h).
+#include "ocelli/bench/associate_benchmark.h"
 #include "ocelli/exe/bench.h"
 #include "ocelli/exe/command.h"
-#include "ocelli/track/benchmark.h"
 
 namespace ocelli {
 namespace {

@@ -1,11 +1,9 @@
 // `ocelli bench cluster`: frame sets per second through the main with 4 nodes at full
 // rate, latency, peak RSS; against the single-process stages (cluster/benchmark.h).
-// Built when the cluster layer has its pipeline roles (OCELLI_HAVE_CLUSTER_RUN).
-#ifdef OCELLI_HAVE_CLUSTER_RUN
-#include "ocelli/cluster/benchmark.h"
-#include "ocelli/cluster/process.h"
+#include "ocelli/bench/cluster_benchmark.h"
 #include "ocelli/exe/bench.h"
 #include "ocelli/exe/command.h"
+#include "ocelli/util/process.h"
 
 namespace ocelli {
 namespace {
@@ -22,4 +20,3 @@ OCELLI_REGISTER_BENCH("cluster", "main + 4 nodes (16 cameras) at full rate vs si
 
 }  // namespace
 }  // namespace ocelli
-#endif  // OCELLI_HAVE_CLUSTER_RUN

@@ -1,5 +1,5 @@
 // `ocelli bench detect`: the measuring code is in detect/benchmark.h.
-#include "ocelli/detect/benchmark.h"
+#include "ocelli/bench/detect_benchmark.h"
 #include "ocelli/exe/bench.h"
 #include "ocelli/exe/command.h"
 

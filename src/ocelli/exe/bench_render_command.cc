@@ -1,7 +1,7 @@
 // `ocelli bench render`: simulator rendering speed (frames/s) with a same-run baseline.
+#include "ocelli/bench/render_benchmark.h"
 #include "ocelli/exe/bench.h"
 #include "ocelli/exe/command.h"  // OCELLI_CONCAT
-#include "ocelli/sim/benchmark.h"
 
 namespace ocelli {
 namespace {

@@ -1,95 +1,13 @@
-// `ocelli bench track`: the single-process tracker end to end on pre-rendered frames
-// (4 cameras 640x480, 3 spheres), per stage, latency, memory; and association +
-// reconstruction alone for 100 markers x 16 cameras.
-#include <algorithm>
-#include <fstream>
-#include <string>
-
+// `ocelli bench track`: the measuring code is in bench/track_benchmark.h.
+#include "ocelli/bench/track_benchmark.h"
 #include "ocelli/exe/bench.h"
 #include "ocelli/exe/command.h"
-#include "ocelli/pipeline/run_tracking.h"
-#include "ocelli/recon/benchmark.h"
-#include "ocelli/sim/scenario.h"
-#include "ocelli/util/time.h"
 
 namespace ocelli {
 namespace {
 
-// Resident set size and its peak from /proc, in MB.
-void ReadRss(double* rss_mb, double* peak_mb) {
-  std::ifstream in("/proc/self/status");
-  std::string key;
-  *rss_mb = *peak_mb = 0;
-  while (in >> key) {
-    double kb = 0;
-    if (key == "VmRSS:" && (in >> kb)) *rss_mb = kb / 1024;
-    if (key == "VmHWM:" && (in >> kb)) *peak_mb = kb / 1024;
-  }
-}
-
 nlohmann::json RunTrackBench(const BenchContext& ctx) {
-  auto scenario = LoadScenario("builtin:paper-helix-z-3");
-  if (!scenario.ok()) return {{"error", scenario.status().message()}};
-  const int frames = ctx.quick ? 30 : 600;
-  // Pre-render: the rendering is not what is measured.
-  std::vector<std::vector<CapturedFrame>> rendered(frames);
-  for (int k = 0; k < frames; ++k) {
-    const std::vector<cv::Mat> images = scenario->RenderFrame(k, ctx.seed);
-    for (size_t c = 0; c < images.size(); ++c) {
-      CapturedFrame f;
-      f.camera_id = scenario->rig.cameras[c].camera_id;
-      f.sequence = k;
-      f.time_s = scenario->FrameTime(k);
-      f.timestamp_ns = static_cast<int64_t>(f.time_s * 1e9);
-      f.image = images[c];
-      rendered[k].push_back(std::move(f));
-    }
-  }
-  double rss_before = 0, peak_before = 0;
-  ReadRss(&rss_before, &peak_before);
-
-  TrackerOptions options;
-  options.camera.sphere_radius_mm = scenario->bodies.front().radius_mm;
-  Tracker tracker(scenario->rig, options);
-  std::vector<double> latency_ms, camera_ms, main_ms;
-  double rss_mid = 0, peak_unused = 0;
-  Stopwatch total;
-  for (int k = 0; k < frames; ++k) {
-    Stopwatch one;
-    const std::vector<Marker3d> markers =
-        tracker.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
-    latency_ms.push_back(one.ElapsedSeconds() * 1e3);
-    camera_ms.push_back(tracker.last_times().camera_s * 1e3);
-    main_ms.push_back(tracker.last_times().main_s * 1e3);
-    if (k == frames / 2) ReadRss(&rss_mid, &peak_unused);
-  }
-  const double total_s = total.ElapsedSeconds();
-  double rss_after = 0, peak_after = 0;
-  ReadRss(&rss_after, &peak_after);
-  auto mean = [](const std::vector<double>& v) {
-    double s = 0;
-    for (double x : v) s += x;
-    return v.empty() ? 0.0 : s / v.size();
-  };
-  std::vector<double> sorted = latency_ms;
-  std::sort(sorted.begin(), sorted.end());
-  const size_t n = sorted.size();
-  nlohmann::json out;
-  out["scenario"] = "paper-helix-z-3 (4 cameras 640x480, 3 spheres), pre-rendered";
-  out["frames"] = frames;
-  out["framesets_per_s"] = frames / total_s;
-  out["camera_stage_ms_mean"] = mean(camera_ms);
-  out["main_stage_ms_mean"] = mean(main_ms);
-  out["latency_p50_ms"] = sorted[n / 2];
-  out["latency_p99_ms"] = sorted[std::min(n - 1, n * 99 / 100)];
-  out["papers_framesets_per_s"] = 12.0;
-  out["rss_before_tracker_mb"] = rss_before;
-  out["rss_growth_mb"] = rss_after - rss_before;
-  out["rss_growth_second_half_mb"] = rss_after - rss_mid;
-  out["peak_rss_mb"] = peak_after;
-  out["reconstruction_100x16"] = BenchmarkReconstruction(ctx.quick ? 10 : 100, ctx.quick ? 4 : 16,
-                                                         ctx.quick ? 10 : 200, ctx.seed);
-  return out;
+  return RunTrackBenchmark({ctx.seconds, ctx.quick, ctx.seed});
 }
 
 OCELLI_REGISTER_BENCH("track", "single-process tracker end to end; reconstruction 100x16",

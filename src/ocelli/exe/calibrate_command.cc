@@ -21,10 +21,10 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <regex>
 #include <sstream>
 
 #include "ocelli/calib/board_detector.h"
+#include "ocelli/calib/board_views.h"
 #include "ocelli/calib/calibration_result.h"
 #include "ocelli/calib/correspondences.h"
 #include "ocelli/calib/residual_plot.h"
@@ -69,33 +69,11 @@ bool ParseSize(const std::string& s, int* a, int* b) {
 
 Result<ChessboardSpec> MakeBoard(const BoardFlags& f) {
   int c, r;
-  if (!ParseSize(f.board, &c, &r) || c < 2 || r < 2) {
+  if (!ParseSize(f.board, &c, &r)) {
     return Status::InvalidArgument("--board '" + f.board +
                                    "': expected inner corners CxR, e.g. 7x7");
   }
-  if (!(f.square_mm > 0)) return Status::InvalidArgument("--square must be positive");
-  ChessboardSpec b;
-  b.squares_x = c + 1;
-  b.squares_y = r + 1;
-  b.square_mm = f.square_mm;
-  b.mark_radius_mm = 0.3 * f.square_mm;
-  b.has_mark = !f.no_mark && c == 7 && r == 7;
-  return b;
-}
-
-// Writes through a temporary file renamed into place, so a failure never leaves a
-// partial or wrong file at `path`.
-Status WriteRigAtomically(const std::string& path, const Rig& rig) {
-  const std::string tmp = path + ".tmp.yaml";
-  if (Status s = WriteRig(tmp, rig); !s.ok()) {
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    return s;
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) return Status::IoError(path + ": cannot be written (" + ec.message() + ")");
-  return Status::Ok();
+  return BoardFromInnerCorners(c, r, f.square_mm, f.no_mark);
 }
 
 std::vector<std::string> Glob(const std::string& pattern) {
@@ -155,30 +133,12 @@ int RunIntrinsics(const IntrinsicsFlags& f) {
     if (files.empty()) return Fail(Status::NotFound("--images '" + f.images + "' matches no file"));
     BoardDetectorOptions dopts;
     dopts.board = *board;
-    int index = 0;
-    for (const std::string& file : files) {
-      const cv::Mat img = cv::imread(file, cv::IMREAD_GRAYSCALE);
-      if (img.empty()) return Fail(Status::InvalidArgument(file + ": not a readable image"));
-      if (width == 0) {
-        width = img.cols;
-        height = img.rows;
-      } else if (img.cols != width || img.rows != height) {
-        return Fail(Status::InvalidArgument(file + ": " + std::to_string(img.cols) + "x" +
-                                            std::to_string(img.rows) + ", the others are " +
-                                            std::to_string(width) + "x" + std::to_string(height)));
-      }
-      Result<BoardDetection> d = DetectBoard(img, dopts);
-      if (!d.ok()) {
-        skipped.push_back(file + ": " + d.status().message());
-        continue;
-      }
-      ViewCorrespondences v;
-      v.view = index++;
-      v.name = fs::path(file).filename().string();
-      v.points = board->CornersInBoard();
-      v.pixels = d->corners;
-      views.push_back(std::move(v));
-    }
+    Result<BoardViews> found = DetectBoardViews(files, dopts);
+    if (!found.ok()) return Fail(found.status());
+    views = std::move(found->views);
+    width = found->width;
+    height = found->height;
+    skipped = std::move(found->skipped);
     for (const std::string& s : skipped) std::cerr << "skipped " << s << "\n";
   }
   if (!f.images.empty() && !f.image_size.empty()) {
@@ -238,7 +198,7 @@ int RunIntrinsics(const IntrinsicsFlags& f) {
   Rig rig;
   rig.cameras.push_back(result->camera);
   rig.cameras[0].camera_id = CameraId(0);
-  if (Status s = WriteRigAtomically(f.out, rig); !s.ok()) return Fail(s);
+  if (Status s = WriteRig(f.out, rig); !s.ok()) return Fail(s);
   if (!f.residual_plot.empty()) {
     const cv::Mat plot = DrawResidualPlot(width, height, views, result->views);
     if (!cv::imwrite(f.residual_plot, plot)) {
@@ -280,20 +240,6 @@ struct RigFlags {
 int RunRig(const RigFlags& f) {
   Result<ChessboardSpec> board = MakeBoard(f.board);
   if (!board.ok()) return Fail(board.status());
-  if (!fs::is_directory(f.images)) {
-    return Fail(Status::NotFound("--images '" + f.images + "' is not a directory"));
-  }
-  // DIR/cam<k>/<frame>.png, as `ocelli sim` writes.
-  std::map<int, fs::path> cam_dirs;
-  const std::regex cam_re("cam([0-9]+)");
-  for (const auto& e : fs::directory_iterator(f.images)) {
-    std::smatch m;
-    const std::string name = e.path().filename().string();
-    if (e.is_directory() && std::regex_match(name, m, cam_re)) cam_dirs[std::stoi(m[1])] = e.path();
-  }
-  if (cam_dirs.empty()) {
-    return Fail(Status::NotFound(f.images + ": no cam<k> directories"));
-  }
   RigCalibrationOptions opts;
   opts.board = *board;
   opts.reference_frame = f.reference_frame;
@@ -302,79 +248,21 @@ int RunRig(const RigFlags& f) {
   }
   BoardDetectorOptions dopts;
   dopts.board = *board;
-  std::vector<RigCameraInput> cameras;
-  std::vector<BoardObservation> obs;
-  std::vector<std::string> skipped;
-  const std::regex frame_re("([0-9]+)\\.(png|jpg|jpeg|tif|tiff|bmp|pgm)", std::regex::icase);
-  for (const auto& [k, dir] : cam_dirs) {
-    RigCameraInput cam{CameraId(k), 0, 0};
-    std::vector<fs::path> files;
-    for (const auto& e : fs::directory_iterator(dir)) files.push_back(e.path());
-    std::sort(files.begin(), files.end());
-    for (const fs::path& file : files) {
-      std::smatch m;
-      const std::string name = file.filename().string();
-      if (!std::regex_match(name, m, frame_re)) continue;
-      const cv::Mat img = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
-      if (img.empty())
-        return Fail(Status::InvalidArgument(file.string() + ": not a readable image"));
-      if (cam.width == 0) {
-        cam.width = img.cols;
-        cam.height = img.rows;
-      } else if (img.cols != cam.width || img.rows != cam.height) {
-        return Fail(Status::InvalidArgument(file.string() + ": image size differs from the "
-                                                            "camera's other images"));
-      }
-      Result<BoardDetection> d = DetectBoard(img, dopts);
-      if (!d.ok()) {
-        skipped.push_back(file.string() + ": " + d.status().message());
-        continue;
-      }
-      obs.push_back({static_cast<int>(cameras.size()), std::stoi(m[1]),
-                     "cam" + std::to_string(k) + "/" + name, d->corners});
-    }
-    if (cam.width == 0) return Fail(Status::NotFound(dir.string() + ": no images"));
-    cameras.push_back(cam);
-  }
+  Result<RigBoardViews> found = DetectRigBoardViews(f.images, dopts);
+  if (!found.ok()) return Fail(found.status());
+  const std::vector<std::string>& skipped = found->skipped;
   for (const std::string& s : skipped) std::cerr << "skipped " << s << "\n";
-  Result<RigCalibrationResult> res = CalibrateRig(cameras, obs, opts);
+  Result<RigCalibrationResult> res = CalibrateRig(found->cameras, found->observations, opts);
   if (!res.ok()) return Fail(res.status());
 
   // With --json, stdout carries the JSON object alone; the tables go to stderr.
   std::ostream& table = f.json ? std::cerr : std::cout;
-  char line[96];
-  std::snprintf(line, sizeof(line), "%-8s %6s %10s\n", "camera", "views", "rms_px");
-  table << line;
-  for (size_t c = 0; c < cameras.size(); ++c) {
-    std::snprintf(line, sizeof(line), "%-8lld %6d %10.4f\n",
-                  static_cast<long long>(cameras[c].id.value), res->camera_num_views[c],
-                  res->camera_rms_px[c]);
-    table << line;
-  }
-  for (size_t c = 0; c < cameras.size(); ++c) {
-    table << "camera " << cameras[c].id.value << ":\n" << ResidualTable(res->camera_views[c]);
-  }
-  if (Status s = WriteRigAtomically(f.out, res->rig); !s.ok()) return Fail(s);
+  table << RigCalibrationTable(*res);
+  if (Status s = WriteRig(f.out, res->rig); !s.ok()) return Fail(s);
   if (f.json) {
-    nlohmann::json j;
-    j["method"] = "rig";
-    j["rms_px"] = res->rms_px;
-    j["reference_frame"] = res->reference_frame;
+    nlohmann::json j = RigCalibrationJson(*res);
     j["out"] = f.out;
     j["skipped"] = skipped;
-    for (size_t c = 0; c < cameras.size(); ++c) {
-      const Camera& cam = res->rig.cameras[c];
-      const auto& names = CameraModelParamNames(cam.model_id);
-      nlohmann::json intr;
-      for (size_t k = 0; k < names.size(); ++k) intr[std::string(names[k])] = cam.params[k];
-      const Eigen::Vector3d centre = cam.CenterInWorld();
-      j["cameras"].push_back({{"id", cam.camera_id.value},
-                              {"model", std::string(CameraModelName(cam.model_id))},
-                              {"views", res->camera_num_views[c]},
-                              {"rms_px", res->camera_rms_px[c]},
-                              {"intrinsics", intr},
-                              {"center_mm", {centre.x(), centre.y(), centre.z()}}});
-    }
     std::cout << j.dump() << "\n";
   } else {
     std::cout << "rms " << res->rms_px << " px, world = board at frame " << res->reference_frame

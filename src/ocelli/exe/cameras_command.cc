@@ -11,6 +11,7 @@
 
 #include "ocelli/capture/aravis_source.h"
 #include "ocelli/exe/command.h"
+#include "ocelli/io/frame_folder.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -88,7 +89,7 @@ int RunGrab(const GrabFlags& f) {
   }
   std::error_code ec;
   for (const auto& c : o.cameras) {
-    fs::create_directories(fs::path(f.out) / ("cam" + std::to_string(c.camera_id.value)), ec);
+    fs::create_directories(fs::path(f.out) / CameraFolderName(c.camera_id.value), ec);
     if (ec) {
       std::cerr << "ocelli cameras grab: " << f.out << ": " << ec.message() << "\n";
       return kExitFailure;
@@ -102,10 +103,7 @@ int RunGrab(const GrabFlags& f) {
         std::cerr << "frame " << k << ": " << frame.status.message() << "\n";
         continue;
       }
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06d.png", k);
-      const fs::path path =
-          fs::path(f.out) / ("cam" + std::to_string(frame.camera_id.value)) / name;
+      const fs::path path = FrameImagePath(f.out, frame.camera_id.value, k);
       if (!cv::imwrite(path.string(), frame.image)) {
         std::cerr << "ocelli cameras grab: cannot write " << path.string() << " (disk full?)\n";
         return kExitFailure;

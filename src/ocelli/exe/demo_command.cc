@@ -1,13 +1,11 @@
 // `ocelli demo [--headless] [--duration S] [--port P] [--out DIR] [--scenario builtin:NAME]`:
 // a main and 2 nodes (child processes) with 2 simulated cameras each, on localhost.
-// Built when the cluster layer has its pipeline roles (OCELLI_HAVE_CLUSTER_RUN).
-#ifdef OCELLI_HAVE_CLUSTER_RUN
 #include <csignal>
 #include <iostream>
 
-#include "ocelli/cluster/process.h"
-#include "ocelli/cluster/run.h"
+#include "ocelli/app/cluster_run.h"
 #include "ocelli/exe/command.h"
+#include "ocelli/util/process.h"
 
 namespace ocelli {
 namespace {
@@ -59,4 +57,3 @@ OCELLI_REGISTER_COMMAND("demo", "a main and 2 camera nodes with simulated camera
 
 }  // namespace
 }  // namespace ocelli
-#endif  // OCELLI_HAVE_CLUSTER_RUN

@@ -4,7 +4,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "ocelli/detect/folder_detection.h"
+#include "ocelli/app/folder_detection.h"
 #include "ocelli/exe/command.h"
 
 namespace ocelli {

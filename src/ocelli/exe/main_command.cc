@@ -1,10 +1,8 @@
 // `ocelli main --config FILE [--json]`: the main (docs/cluster-setup.md).
-// Built when the cluster layer has its pipeline roles (OCELLI_HAVE_CLUSTER_RUN).
-#ifdef OCELLI_HAVE_CLUSTER_RUN
 #include <csignal>
 #include <iostream>
 
-#include "ocelli/cluster/run.h"
+#include "ocelli/app/cluster_run.h"
 #include "ocelli/exe/command.h"
 
 namespace ocelli {
@@ -51,4 +49,3 @@ OCELLI_REGISTER_COMMAND("main", "run the main: trigger, assemble frame sets, rec
 
 }  // namespace
 }  // namespace ocelli
-#endif  // OCELLI_HAVE_CLUSTER_RUN

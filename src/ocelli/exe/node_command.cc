@@ -1,10 +1,8 @@
 // `ocelli node --config FILE`: a headless camera node (docs/cluster-setup.md).
-// Built when the cluster layer has its pipeline roles (OCELLI_HAVE_CLUSTER_RUN).
-#ifdef OCELLI_HAVE_CLUSTER_RUN
 #include <csignal>
 #include <iostream>
 
-#include "ocelli/cluster/run.h"
+#include "ocelli/app/cluster_run.h"
 #include "ocelli/exe/command.h"
 
 namespace ocelli {
@@ -38,4 +36,3 @@ OCELLI_REGISTER_COMMAND("node", "run a camera node: capture, detect, 2-D track, 
 
 }  // namespace
 }  // namespace ocelli
-#endif  // OCELLI_HAVE_CLUSTER_RUN

@@ -1,8 +1,8 @@
 // `ocelli track --source ... --out DIR [--json]`: the single-process tracker.
 #include <iostream>
 
+#include "ocelli/app/run_tracking.h"
 #include "ocelli/exe/command.h"
-#include "ocelli/pipeline/run_tracking.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {

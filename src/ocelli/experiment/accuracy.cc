@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Table 1 of seed 000 (mm). Cameras in the papers' order of serial numbers
+// Table 1 of Bamrungthai & Sangveraphunsiri (mm). Cameras in the papers' order of serial numbers
 // 7410265, 7411015, 7411064, 7411065 are our cameras 0, 1, 2, 3.
 struct PaperRow {
   std::vector<int> cameras;

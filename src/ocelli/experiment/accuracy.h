@@ -1,6 +1,6 @@
-// The papers' accuracy experiment (seed 000, section 7, Table 1): the 7x7 inner corners
-// of the calibration board, seen by four cameras, reconstructed with all cameras, every
-// 3-camera subset and every 2-camera subset ("simulation for occlusion has been done by
+// The papers' accuracy experiment (Bamrungthai & Sangveraphunsiri, section 7, Table 1): the 7x7
+// inner corners of the calibration board, seen by four cameras, reconstructed with all cameras,
+// every 3-camera subset and every 2-camera subset ("simulation for occlusion has been done by
 // disabling some cameras"), and the error against the known corner positions.
 //
 // Here the board is the simulator's `paper-board` scenario (rendered images, noise

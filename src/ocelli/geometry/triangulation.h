@@ -24,8 +24,8 @@ namespace ocelli {
 using Matrix34d = Eigen::Matrix<double, 3, 4>;
 using Matrix23d = Eigen::Matrix<double, 2, 3>;
 
-// Linear least-squares triangulation, seed 001 section 4.3 (Hartley & Zisserman,
-// "Multiple View Geometry", 2nd ed., sec. 12.2): x_i cross (P_i X) = 0 gives two
+// Linear least-squares triangulation, Sangveraphunsiri et al. 2009, section 4.3 (Hartley &
+// Zisserman, "Multiple View Geometry", 2nd ed., sec. 12.2): x_i cross (P_i X) = 0 gives two
 // independent rows per view, x p3^T - p1^T and y p3^T - p2^T; X is the right singular
 // vector of the stacked 2N x 4 matrix L with the smallest singular value (computed as
 // the smallest eigenvector of the 4x4 L^T L, which is the same vector and needs no
@@ -76,8 +76,8 @@ bool RefinePointLm(int num_views, ResidualFn&& residual, const PointLmOptions& o
 std::optional<Eigen::Matrix3d> PointCovarianceFromInformation(const Eigen::Matrix3d& information,
                                                               double sigma_px);
 
-// The papers' "intersection of a pair of vectors" (seed 000, section 6): the midpoint of
-// the closest points of two rays. nullopt if the rays are parallel (sine of their angle
+// The papers' "intersection of a pair of vectors" (Bamrungthai & Sangveraphunsiri, section 6): the
+// midpoint of the closest points of two rays. nullopt if the rays are parallel (sine of their angle
 // below min_sin_angle) or the closest points lie behind either origin.
 struct RayPairClosest {
   Eigen::Vector3d midpoint;

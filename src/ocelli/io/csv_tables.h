@@ -1,4 +1,4 @@
-// The CSV files of DESIGN.md (documented in docs/file-formats.md):
+// The CSV files of docs/file-formats.md:
 //   truth.csv       frame,time_s,marker,x_mm,y_mm,z_mm
 //   tracks.csv      frame,time_s,id,x_mm,y_mm,z_mm,n_cameras,residual_px
 //   detections.csv  frame,camera,u_px,v_px,radius_px,score

@@ -1,9 +1,11 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "ocelli/io/csv_tables.h"
+#include "ocelli/io/frame_folder.h"
 #include "ocelli/io/trc_writer.h"
 #include "ocelli/util/string_util.h"
 
@@ -131,6 +133,44 @@ TEST(C3d, RejectsGarbage) {
     out << "not a c3d file";
   }
   EXPECT_FALSE(ReadC3d(path).ok());
+}
+
+// The frame folder's index: frames by number from any image ending, cameras sorted by
+// id, stray names and doubled frames reported by file, absurd frame numbers refused.
+TEST(FrameFolder, IndexesFramesAndNamesWhatIsNotAFrame) {
+  namespace fs = std::filesystem;
+  const fs::path dir =
+      fs::temp_directory_path() / ("ocelli_frame_folder_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "cam10");
+  fs::create_directories(dir / "cam2");
+  fs::create_directories(dir / "camera_notes");
+  auto touch = [&](const fs::path& p) { std::ofstream(p) << "x"; };
+  touch(dir / "cam2" / "000000.png");
+  touch(dir / "cam2" / "000001.PNG");
+  touch(dir / "cam10" / "000001.jpg");
+  touch(dir / "cam10" / "000001.png");   // frame 1 twice
+  touch(dir / "cam10" / "preview.png");  // not a frame number
+  touch(dir / "cam10" / "readme.txt");   // not an image: ignored
+  Result<FrameFolderIndex> index = IndexFrameFolder(dir.string());
+  ASSERT_TRUE(index.ok()) << index.status().message();
+  EXPECT_EQ(index->cameras, (std::vector<int64_t>{2, 10}));
+  EXPECT_EQ(index->num_frames(), 2);
+  EXPECT_EQ(index->Find(2, 1), (dir / "cam2" / "000001.PNG").string());
+  EXPECT_EQ(index->Find(10, 0), "");
+  EXPECT_EQ(index->Find(10, 1), (dir / "cam10" / "000001.jpg").string());
+  ASSERT_EQ(index->problems.size(), 2u);
+  const std::string all = index->problems[0] + "\n" + index->problems[1];
+  EXPECT_NE(all.find("preview.png: file name is not a frame number"), std::string::npos) << all;
+  EXPECT_NE(all.find("given twice"), std::string::npos) << all;
+  EXPECT_EQ(FrameImagePath(dir.string(), 7, 42), (dir / "cam7" / "000042.png").string());
+
+  touch(dir / "cam2" / "999999999.png");
+  Result<FrameFolderIndex> huge = IndexFrameFolder(dir.string());
+  ASSERT_FALSE(huge.ok());
+  EXPECT_NE(huge.status().message().find("999999999.png"), std::string::npos);
+  EXPECT_EQ(IndexFrameFolder((dir / "nothing").string()).status().code(), StatusCode::kNotFound);
+  fs::remove_all(dir);
 }
 
 }  // namespace

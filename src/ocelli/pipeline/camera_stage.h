@@ -1,5 +1,5 @@
-// The camera-side stage of the tracker (seed 000, "2-D tracking module"): one per camera,
-// image -> detected sphere centres -> 2-D identification and tracking -> observations.
+// The camera-side stage of the tracker (Bamrungthai & Sangveraphunsiri, "2-D tracking module"): one
+// per camera, image -> detected sphere centres -> 2-D identification and tracking -> observations.
 // A camera node runs it next to its cameras; the single-process tracker runs it in-line.
 #pragma once
 
@@ -10,9 +10,9 @@
 
 #include "ocelli/camera/camera.h"
 #include "ocelli/detect/blob_detector.h"
-#include "ocelli/detect/detection.h"
 #include "ocelli/detect/hough_detector.h"
-#include "ocelli/track/observation.h"
+#include "ocelli/scene/detection.h"
+#include "ocelli/scene/frame_set.h"
 #include "ocelli/track/tracker2d.h"
 
 namespace ocelli {

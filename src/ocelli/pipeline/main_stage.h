@@ -1,16 +1,16 @@
-// The main-side stage (seed 000, "3-D reconstruction module"): a frame set of 2-D
-// observations from all cameras -> multi-view correspondence -> triangulation -> 3-D
-// tracks with stable IDs. The cluster's main runs it on assembled frame sets; the
-// single-process tracker runs it in-line: same input, same output.
+// The main-side stage (Bamrungthai & Sangveraphunsiri, "3-D reconstruction module"): a frame set of
+// 2-D observations from all cameras -> multi-view correspondence -> triangulation -> 3-D tracks
+// with stable IDs. The cluster's main runs it on assembled frame sets; the single-process tracker
+// runs it in-line: same input, same output.
 #pragma once
 
 #include <memory>
 #include <vector>
 
 #include "ocelli/camera/rig.h"
-#include "ocelli/recon/marker3d.h"
 #include "ocelli/recon/marker_tracker.h"
-#include "ocelli/track/observation.h"
+#include "ocelli/scene/frame_set.h"
+#include "ocelli/scene/marker3d.h"
 
 namespace ocelli {
 

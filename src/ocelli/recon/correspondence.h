@@ -1,6 +1,6 @@
 // Multi-view correspondence: which 2-D observations of which cameras belong to one 3-D
-// marker. Seed 000, section 6 (a best-first search over cameras, adapted from the
-// 2-D identification of section 5):
+// marker. Bamrungthai & Sangveraphunsiri, section 6 (a best-first search over cameras, adapted from
+// the 2-D identification of section 5):
 //
 //   - The initial nodes are the estimated 3-D objects (the tracker's predicted markers,
 //     with their MarkerIds) and the null object (a new marker).
@@ -51,7 +51,7 @@
 #include "ocelli/camera/rig.h"
 #include "ocelli/geometry/rigid3.h"
 #include "ocelli/recon/triangulate.h"
-#include "ocelli/track/observation.h"
+#include "ocelli/scene/frame_set.h"
 #include "ocelli/util/ids.h"
 
 namespace ocelli {

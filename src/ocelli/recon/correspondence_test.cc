@@ -6,7 +6,7 @@
 #include <random>
 #include <set>
 
-#include "ocelli/recon/synthetic.h"
+#include "ocelli/sim/synthetic.h"
 #include "ocelli/util/check.h"
 
 namespace ocelli {

@@ -1,4 +1,5 @@
-// 3-D marker tracks: the main side of seed 000 sections 5-6 for one frame set,
+// 3-D marker tracks: the main side of Bamrungthai & Sangveraphunsiri, sections 5-6 for one frame
+// set,
 //
 //   annotate -> correspond -> reconstruct -> update tracks
 //
@@ -29,10 +30,10 @@
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/recon/correspondence.h"
-#include "ocelli/recon/marker3d.h"
 #include "ocelli/recon/reconstructor.h"
+#include "ocelli/scene/frame_set.h"
+#include "ocelli/scene/marker3d.h"
 #include "ocelli/track/motion_model.h"
-#include "ocelli/track/observation.h"
 
 namespace ocelli {
 

@@ -9,8 +9,8 @@
 #include <map>
 #include <random>
 
-#include "ocelli/recon/synthetic.h"
 #include "ocelli/recon/triangulate.h"
+#include "ocelli/sim/synthetic.h"
 #include "ocelli/util/check.h"
 
 namespace ocelli {

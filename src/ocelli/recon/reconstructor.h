@@ -2,8 +2,8 @@
 // LM on the distorted reprojection error, covariance; recon/triangulate.h), then the
 // observation with the largest reprojection error is dropped while it exceeds
 // max_reprojection_error_px and at least min_cameras remain, re-triangulating each time.
-// Seed 000 section 6 step 8 ("recalculated reconstruction positions ... using linear
-// triangulation") with seed 001's LM refinement.
+// Bamrungthai & Sangveraphunsiri, section 6 step 8 ("recalculated reconstruction positions ...
+// using linear triangulation") with Sangveraphunsiri et al.'s (2009) LM refinement.
 #pragma once
 
 #include <string>
@@ -11,9 +11,9 @@
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/recon/correspondence.h"
-#include "ocelli/recon/marker3d.h"
 #include "ocelli/recon/triangulate.h"
-#include "ocelli/track/observation.h"
+#include "ocelli/scene/frame_set.h"
+#include "ocelli/scene/marker3d.h"
 
 namespace ocelli {
 

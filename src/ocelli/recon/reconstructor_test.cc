@@ -7,9 +7,8 @@
 #include <new>
 #include <random>
 
-#include "ocelli/recon/benchmark.h"
 #include "ocelli/recon/marker_tracker.h"
-#include "ocelli/recon/synthetic.h"
+#include "ocelli/sim/synthetic.h"
 
 // Counts heap allocations of this test binary, for the steady-state check below.
 static std::atomic<long> g_allocations{0};
@@ -103,16 +102,6 @@ TEST(MarkerTracker3d, NoAllocationInTheSteadyState) {
   for (int f = 40; f < 80; ++f) tracker.Process(&frames[f], &out);
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_EQ(out.size(), 20u);
-}
-
-TEST(BenchmarkReconstruction, SmallRunReportsBothForms) {
-  const auto j = BenchmarkReconstruction(3, 4, 30, 1);
-  for (const char* form : {"fast", "paper"}) {
-    EXPECT_GT(j[form]["framesets_per_s"].get<double>(), 0.0);
-    EXPECT_DOUBLE_EQ(j[form]["markers_found_mean"].get<double>(), 3.0);
-    EXPECT_EQ(j[form]["id_switches"].get<int>(), 0);
-    EXPECT_LT(j[form]["rmse_mm"].get<double>(), 0.5);
-  }
 }
 
 }  // namespace

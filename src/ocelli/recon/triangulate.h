@@ -1,6 +1,6 @@
 // Triangulation of one marker from calibrated cameras, in pixels of the images as
-// captured (distorted): normalised DLT (geometry/triangulation.h, seed 001 section 4.3)
-// on the undistorted normalised coordinates from Camera::CamFromImg, then
+// captured (distorted): normalised DLT (geometry/triangulation.h, Sangveraphunsiri et al. 2009,
+// section 4.3) on the undistorted normalised coordinates from Camera::CamFromImg, then
 // Levenberg-Marquardt on the reprojection error in distorted pixels, then the
 // covariance (J^T J / sigma^2)^-1 from the projection Jacobians at the solution.
 //

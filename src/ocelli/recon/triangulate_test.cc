@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <random>
 
-#include "ocelli/recon/synthetic.h"
+#include "ocelli/sim/synthetic.h"
 
 namespace ocelli {
 namespace {
@@ -54,7 +54,7 @@ TEST(TriangulatePoint, ExactWithDistortionAndDegenerate) {
             StatusCode::kDegenerate);
 }
 
-// Done when of issue 5: with injected Gaussian noise sigma, 10,000 random points and 2-8
+// The bound: with injected Gaussian noise sigma, 10,000 random points and 2-8
 // cameras on random rigs, the LM estimate's mean squared error matches the mean trace
 // of the Cramer-Rao bound (sum J^T J / sigma^2)^-1 at the true points within 5 % in
 // RMSE; the ratio for the DLT is reported. Ground truth: the points themselves.

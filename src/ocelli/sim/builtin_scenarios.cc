@@ -1,4 +1,4 @@
-// The built-in scenarios (names in DESIGN.md): the papers' rig and motions, the board
+// The built-in scenarios (names in docs/simulator.md): the papers' rig and motions, the board
 // for the accuracy table, and three harder ones.
 #include <cmath>
 #include <sstream>

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "ocelli/io/frame_folder.h"
 #include "ocelli/util/check.h"
 
 namespace ocelli {
@@ -196,7 +197,7 @@ Status WriteSimulation(const Scenario& scenario, const std::string& out_dir, int
   fs::create_directories(out_dir, ec);
   if (ec) return Status::IoError(out_dir + ": cannot create directory: " + ec.message());
   for (const Camera& cam : scenario.rig.cameras) {
-    const fs::path dir = fs::path(out_dir) / ("cam" + std::to_string(cam.camera_id.value));
+    const fs::path dir = fs::path(out_dir) / CameraFolderName(cam.camera_id.value);
     fs::create_directories(dir, ec);
     if (ec) return Status::IoError(dir.string() + ": cannot create directory: " + ec.message());
   }
@@ -226,11 +227,8 @@ Status WriteSimulation(const Scenario& scenario, const std::string& out_dir, int
   for (int k = 0; k < n; ++k) {
     const SimFrame frame = scenario.Frame(k);
     const std::vector<cv::Mat> images = scenario.RenderFrame(k, seed);
-    char name[32];
-    std::snprintf(name, sizeof(name), "%06d.png", k);
     for (size_t c = 0; c < images.size(); ++c) {
-      const fs::path p = fs::path(out_dir) /
-                         ("cam" + std::to_string(scenario.rig.cameras[c].camera_id.value)) / name;
+      const fs::path p = FrameImagePath(out_dir, scenario.rig.cameras[c].camera_id.value, k);
       bool ok = false;
       try {
         ok = cv::imwrite(p.string(), images[c], png);

@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "ocelli/camera/rig.h"
-#include "ocelli/sim/chessboard.h"
+#include "ocelli/scene/chessboard.h"
 #include "ocelli/sim/render.h"
 #include "ocelli/sim/trajectory.h"
 #include "ocelli/util/status.h"

@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "ocelli/io/yaml_reader.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/string_util.h"
 
@@ -15,131 +16,17 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-class Parser {
+class Parser : public YamlReader {
  public:
   Parser(std::string name, std::string base_dir)
-      : name_(std::move(name)), base_dir_(std::move(base_dir)) {}
-
-  // The first error wins; later calls are no-ops once one is recorded.
-  bool ok() const { return error_.empty(); }
-  const std::string& error() const { return error_; }
-
-  void Fail(const YAML::Node& node, const std::string& key, const std::string& what) {
-    if (!ok()) return;
-    std::ostringstream os;
-    os << name_;
-    if (node.IsDefined() && node.Mark().line >= 0) os << ":" << node.Mark().line + 1;
-    os << ": " << (key.empty() ? "" : key + ": ") << what;
-    error_ = os.str();
-  }
-
-  // Rejects keys not in `allowed` (typos would otherwise be silently ignored).
-  bool CheckKeys(const YAML::Node& map, const std::string& path,
-                 const std::set<std::string>& allowed) {
-    if (!map.IsMap()) {
-      Fail(map, path, "expected a mapping");
-      return false;
-    }
-    for (const auto& kv : map) {
-      const std::string key = kv.first.as<std::string>();
-      if (!allowed.count(key)) {
-        std::string list;
-        for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
-        Fail(kv.first, Join(path, key), "unknown key (expected one of: " + list + ")");
-        return false;
-      }
-    }
-    return true;
-  }
-
-  static std::string Join(const std::string& path, const std::string& key) {
-    return path.empty() ? key : path + "." + key;
-  }
-
-  bool Has(const YAML::Node& map, const char* key) const {
-    return map[key].IsDefined() && !map[key].IsNull();
-  }
-
-  // Scalars. `required` false leaves *out untouched when the key is absent.
-  void Double(const YAML::Node& map, const std::string& path, const char* key, double* out,
-              bool required) {
-    if (!ok()) return;
-    const YAML::Node n = map[key];
-    if (!n.IsDefined() || n.IsNull()) {
-      if (required) Fail(map, Join(path, key), "missing key");
-      return;
-    }
-    if (!n.IsScalar()) return Fail(n, Join(path, key), "expected a number");
-    try {
-      const double v = n.as<double>();
-      if (!std::isfinite(v)) return Fail(n, Join(path, key), "must be finite");
-      *out = v;
-    } catch (const YAML::Exception&) {
-      Fail(n, Join(path, key), "expected a number, got '" + n.Scalar() + "'");
-    }
-  }
-
-  void Int(const YAML::Node& map, const std::string& path, const char* key, int64_t* out,
-           bool required) {
-    if (!ok()) return;
-    const YAML::Node n = map[key];
-    if (!n.IsDefined() || n.IsNull()) {
-      if (required) Fail(map, Join(path, key), "missing key");
-      return;
-    }
-    try {
-      if (!n.IsScalar()) throw YAML::Exception(n.Mark(), "");
-      *out = n.as<int64_t>();
-    } catch (const YAML::Exception&) {
-      Fail(n, Join(path, key), "expected an integer");
-    }
-  }
-
-  void String(const YAML::Node& map, const std::string& path, const char* key, std::string* out,
-              bool required) {
-    if (!ok()) return;
-    const YAML::Node n = map[key];
-    if (!n.IsDefined() || n.IsNull()) {
-      if (required) Fail(map, Join(path, key), "missing key");
-      return;
-    }
-    if (!n.IsScalar()) return Fail(n, Join(path, key), "expected a string");
-    *out = n.Scalar();
-  }
-
-  void Vec3(const YAML::Node& map, const std::string& path, const char* key, Eigen::Vector3d* out,
-            bool required) {
-    if (!ok()) return;
-    const YAML::Node n = map[key];
-    if (!n.IsDefined() || n.IsNull()) {
-      if (required) Fail(map, Join(path, key), "missing key");
-      return;
-    }
-    Vec3Node(n, Join(path, key), out);
-  }
-
-  void Vec3Node(const YAML::Node& n, const std::string& path, Eigen::Vector3d* out) {
-    if (!ok()) return;
-    if (!n.IsSequence() || n.size() != 3) return Fail(n, path, "expected a list of 3 numbers");
-    Eigen::Vector3d v;
-    for (int k = 0; k < 3; ++k) {
-      try {
-        if (!n[k].IsScalar()) throw YAML::Exception(n.Mark(), "");
-        v[k] = n[k].as<double>();
-      } catch (const YAML::Exception&) {
-        return Fail(n, path, "expected a list of 3 numbers");
-      }
-    }
-    if (!v.allFinite()) return Fail(n, path, "must be finite");
-    *out = v;
-  }
+      : YamlReader(std::move(name)), base_dir_(std::move(base_dir)) {}
 
   // rotation_deg: [rx, ry, rz], applied about the fixed axes x, then y, then z.
   void RotationDeg(const YAML::Node& map, const std::string& path, const char* key,
                    Eigen::Quaterniond* out) {
     Eigen::Vector3d r = Eigen::Vector3d::Zero();
     if (!Has(map, key)) return;
-    Vec3(map, path, key, &r, true);
+    GetVec3(map, path, key, &r, true);
     *out = Eigen::Quaterniond(Eigen::AngleAxisd(r.z() * kDeg, Eigen::Vector3d::UnitZ()) *
                               Eigen::AngleAxisd(r.y() * kDeg, Eigen::Vector3d::UnitY()) *
                               Eigen::AngleAxisd(r.x() * kDeg, Eigen::Vector3d::UnitX()));
@@ -155,18 +42,18 @@ class Parser {
     if (!ok()) return;
     if (!n.IsMap()) return Fail(n, path, "expected a mapping");
     std::string type;
-    String(n, path, "type", &type, true);
+    Get(n, path, "type", &type, true);
     if (!ok()) return;
     using T = ocelli::Trajectory::Type;
     if (type == "static") {
       if (!CheckKeys(n, path, {"type", "position_mm"})) return;
       tr->type = T::kStatic;
-      Vec3(n, path, "position_mm", &tr->position_mm, true);
+      GetVec3(n, path, "position_mm", &tr->position_mm, true);
     } else if (type == "linear") {
       if (!CheckKeys(n, path, {"type", "start_mm", "velocity_mm_per_s"})) return;
       tr->type = T::kLinear;
-      Vec3(n, path, "start_mm", &tr->position_mm, true);
-      Vec3(n, path, "velocity_mm_per_s", &tr->velocity_mm_per_s, true);
+      GetVec3(n, path, "start_mm", &tr->position_mm, true);
+      GetVec3(n, path, "velocity_mm_per_s", &tr->velocity_mm_per_s, true);
     } else if (type == "scurve") {
       if (!CheckKeys(n, path,
                      {"type", "start_mm", "direction", "distance_mm", "cruise_mm_per_s",
@@ -174,21 +61,21 @@ class Parser {
         return;
       }
       tr->type = T::kSCurve;
-      Vec3(n, path, "start_mm", &tr->position_mm, true);
-      Vec3(n, path, "direction", &tr->direction, true);
-      Double(n, path, "distance_mm", &tr->distance_mm, true);
-      Double(n, path, "cruise_mm_per_s", &tr->cruise_mm_per_s, true);
-      Double(n, path, "accel_mm_per_s2", &tr->accel_mm_per_s2, true);
+      GetVec3(n, path, "start_mm", &tr->position_mm, true);
+      GetVec3(n, path, "direction", &tr->direction, true);
+      Get(n, path, "distance_mm", &tr->distance_mm, true);
+      Get(n, path, "cruise_mm_per_s", &tr->cruise_mm_per_s, true);
+      Get(n, path, "accel_mm_per_s2", &tr->accel_mm_per_s2, true);
     } else if (type == "circle") {
       if (!CheckKeys(n, path,
                      {"type", "center_mm", "radius_mm", "plane", "rad_per_s", "phase_rad"}))
         return;
       tr->type = T::kCircle;
-      Vec3(n, path, "center_mm", &tr->center_mm, false);
-      Double(n, path, "radius_mm", &tr->radius_mm, true);
-      String(n, path, "plane", &tr->plane, true);
-      Double(n, path, "rad_per_s", &tr->rad_per_s, true);
-      Double(n, path, "phase_rad", &tr->phase_rad, false);
+      GetVec3(n, path, "center_mm", &tr->center_mm, false);
+      Get(n, path, "radius_mm", &tr->radius_mm, true);
+      Get(n, path, "plane", &tr->plane, true);
+      Get(n, path, "rad_per_s", &tr->rad_per_s, true);
+      Get(n, path, "phase_rad", &tr->phase_rad, false);
     } else if (type == "helix") {
       if (!CheckKeys(n, path,
                      {"type", "center_mm", "radius_mm", "axis", "rad_per_s", "phase_rad",
@@ -196,21 +83,21 @@ class Parser {
         return;
       }
       tr->type = T::kHelix;
-      Vec3(n, path, "center_mm", &tr->center_mm, false);
-      Double(n, path, "radius_mm", &tr->radius_mm, true);
-      String(n, path, "axis", &tr->plane, true);
-      Double(n, path, "rad_per_s", &tr->rad_per_s, true);
-      Double(n, path, "phase_rad", &tr->phase_rad, false);
-      Double(n, path, "axial_mm_per_s", &tr->axial_mm_per_s, true);
-      Double(n, path, "length_mm", &tr->length_mm, true);
+      GetVec3(n, path, "center_mm", &tr->center_mm, false);
+      Get(n, path, "radius_mm", &tr->radius_mm, true);
+      Get(n, path, "axis", &tr->plane, true);
+      Get(n, path, "rad_per_s", &tr->rad_per_s, true);
+      Get(n, path, "phase_rad", &tr->phase_rad, false);
+      Get(n, path, "axial_mm_per_s", &tr->axial_mm_per_s, true);
+      Get(n, path, "length_mm", &tr->length_mm, true);
     } else if (type == "lissajous") {
       if (!CheckKeys(n, path, {"type", "center_mm", "amplitude_mm", "rad_per_s", "phase_rad"}))
         return;
       tr->type = T::kLissajous;
-      Vec3(n, path, "center_mm", &tr->center_mm, false);
-      Vec3(n, path, "amplitude_mm", &tr->amplitude_mm, true);
-      Vec3(n, path, "rad_per_s", &tr->rad_per_s3, true);
-      Vec3(n, path, "phase_rad", &tr->phase3_rad, false);
+      GetVec3(n, path, "center_mm", &tr->center_mm, false);
+      GetVec3(n, path, "amplitude_mm", &tr->amplitude_mm, true);
+      GetVec3(n, path, "rad_per_s", &tr->rad_per_s3, true);
+      GetVec3(n, path, "phase_rad", &tr->phase3_rad, false);
     } else {
       return Fail(n["type"], Join(path, "type"),
                   "unknown trajectory type '" + type +
@@ -227,7 +114,7 @@ class Parser {
                     "time_offset_s", "trajectory"})) {
       return;
     }
-    Double(n, path, "radius_mm", &body->radius_mm, true);
+    Get(n, path, "radius_mm", &body->radius_mm, true);
     if (ok() && !(body->radius_mm > 0))
       Fail(n["radius_mm"], Join(path, "radius_mm"), "must be > 0");
     body->offsets_mm = {Eigen::Vector3d::Zero()};
@@ -238,7 +125,7 @@ class Parser {
       body->offsets_mm.clear();
       for (size_t i = 0; i < o.size() && ok(); ++i) {
         Eigen::Vector3d v;
-        Vec3Node(o[i], Join(path, "offsets_mm") + "[" + std::to_string(i) + "]", &v);
+        Vec3FromNode(o[i], Join(path, "offsets_mm") + "[" + std::to_string(i) + "]", &v);
         body->offsets_mm.push_back(v);
       }
     }
@@ -265,13 +152,13 @@ class Parser {
         body->markers.push_back(MarkerId((*next_marker)++));
     }
     RotationDeg(n, path, "orientation_deg", &body->world_from_body0);
-    Double(n, path, "time_offset_s", &body->time_offset_s, false);
+    Get(n, path, "time_offset_s", &body->time_offset_s, false);
     if (Has(n, "spin")) {
       const YAML::Node s = n["spin"];
       const std::string sp = Join(path, "spin");
       if (!CheckKeys(s, sp, {"axis", "rad_per_s"})) return;
-      Vec3(s, sp, "axis", &body->spin_axis, true);
-      Double(s, sp, "rad_per_s", &body->spin_rad_per_s, true);
+      GetVec3(s, sp, "axis", &body->spin_axis, true);
+      Get(s, sp, "rad_per_s", &body->spin_rad_per_s, true);
       if (ok() && body->spin_axis.norm() < 1e-12) Fail(s, Join(sp, "axis"), "must be non-zero");
     }
     if (!ok()) return;
@@ -287,7 +174,7 @@ class Parser {
       return;
     }
     std::string appearance;
-    String(n, path, "appearance", &appearance, false);
+    Get(n, path, "appearance", &appearance, false);
     if (appearance == "retro_reflective") {
       r->appearance = Appearance::kRetroReflective;
     } else if (appearance == "lit_ball") {
@@ -296,21 +183,21 @@ class Parser {
       return Fail(n["appearance"], Join(path, "appearance"),
                   "unknown appearance '" + appearance + "' (retro_reflective, lit_ball)");
     }
-    Double(n, path, "noise_sigma", &r->noise_sigma, false);
+    Get(n, path, "noise_sigma", &r->noise_sigma, false);
     int64_t ss = r->supersamples_per_axis;
-    Int(n, path, "supersamples_per_axis", &ss, false);
+    Get(n, path, "supersamples_per_axis", &ss, false);
     if (ok() && (ss < 1 || ss > 64)) {
       return Fail(n["supersamples_per_axis"], Join(path, "supersamples_per_axis"),
                   "must be in [1, 64]");
     }
     r->supersamples_per_axis = static_cast<int>(ss);
-    Double(n, path, "background", &r->background, false);
-    Double(n, path, "foreground", &r->foreground, false);
-    Double(n, path, "limb_darkening", &r->limb_darkening, false);
-    Double(n, path, "ambient", &r->ambient, false);
-    Double(n, path, "occluder_grey", &r->occluder_grey, false);
-    Double(n, path, "exposure_s", &r->exposure_s, false);
-    Vec3(n, path, "light_in_cam", &r->light_in_cam, false);
+    Get(n, path, "background", &r->background, false);
+    Get(n, path, "foreground", &r->foreground, false);
+    Get(n, path, "limb_darkening", &r->limb_darkening, false);
+    Get(n, path, "ambient", &r->ambient, false);
+    Get(n, path, "occluder_grey", &r->occluder_grey, false);
+    Get(n, path, "exposure_s", &r->exposure_s, false);
+    GetVec3(n, path, "light_in_cam", &r->light_in_cam, false);
     if (!ok()) return;
     const std::string e = r->Validate();
     if (!e.empty()) Fail(n, path, e);
@@ -320,16 +207,16 @@ class Parser {
     if (!CheckKeys(n, path, {"shape", "center_mm", "radius_mm", "half_extents_mm", "rotation_deg"}))
       return;
     std::string shape;
-    String(n, path, "shape", &shape, true);
+    Get(n, path, "shape", &shape, true);
     if (!ok()) return;
-    Vec3(n, path, "center_mm", &o->center_in_world, true);
+    GetVec3(n, path, "center_mm", &o->center_in_world, true);
     if (shape == "sphere") {
       o->shape = Occluder::Shape::kSphere;
-      Double(n, path, "radius_mm", &o->radius_mm, true);
+      Get(n, path, "radius_mm", &o->radius_mm, true);
       if (ok() && !(o->radius_mm > 0)) Fail(n["radius_mm"], Join(path, "radius_mm"), "must be > 0");
     } else if (shape == "box") {
       o->shape = Occluder::Shape::kBox;
-      Vec3(n, path, "half_extents_mm", &o->half_extents_mm, true);
+      GetVec3(n, path, "half_extents_mm", &o->half_extents_mm, true);
       if (ok() && !(o->half_extents_mm.minCoeff() > 0)) {
         Fail(n["half_extents_mm"], Join(path, "half_extents_mm"), "must be > 0");
       }
@@ -343,15 +230,15 @@ class Parser {
     if (!CheckKeys(n, path, {"squares_x", "squares_y", "square_mm", "margin_mm", "mark", "poses"}))
       return;
     int64_t sx = s->board.squares_x, sy = s->board.squares_y;
-    Int(n, path, "squares_x", &sx, false);
-    Int(n, path, "squares_y", &sy, false);
+    Get(n, path, "squares_x", &sx, false);
+    Get(n, path, "squares_y", &sy, false);
     if (ok() && (sx < 2 || sy < 2 || sx > 100 || sy > 100)) {
       return Fail(n, path, "squares_x and squares_y must be in [2, 100]");
     }
     s->board.squares_x = static_cast<int>(sx);
     s->board.squares_y = static_cast<int>(sy);
-    Double(n, path, "square_mm", &s->board.square_mm, false);
-    Double(n, path, "margin_mm", &s->board.margin_mm, false);
+    Get(n, path, "square_mm", &s->board.square_mm, false);
+    Get(n, path, "margin_mm", &s->board.margin_mm, false);
     if (Has(n, "mark")) {
       try {
         s->board.has_mark = n["mark"].as<bool>();
@@ -370,7 +257,7 @@ class Parser {
       Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
       Eigen::Vector3d t = Eigen::Vector3d::Zero();
       RotationDeg(poses[i], pp, "rotation_deg", &q);
-      Vec3(poses[i], pp, "translation_mm", &t, true);
+      GetVec3(poses[i], pp, "translation_mm", &t, true);
       s->board_poses.push_back(Rigid3d(q, t));
     }
   }
@@ -386,7 +273,7 @@ class Parser {
     bool has_base = false;
     if (Has(root, "base")) {
       std::string base;
-      String(root, "", "base", &base, true);
+      Get(root, "", "base", &base, true);
       if (!ok()) return;
       if (!StartsWith(base, "builtin:")) return Fail(root["base"], "base", "must be builtin:NAME");
       Result<Scenario> b = BuiltinScenario(base.substr(8));
@@ -396,9 +283,9 @@ class Parser {
       s->name = name;
       has_base = true;
     }
-    String(root, "", "name", &s->name, false);
+    Get(root, "", "name", &s->name, false);
     std::string rig = has_base ? "" : "builtin:paper";
-    String(root, "", "rig", &rig, false);
+    Get(root, "", "rig", &rig, false);
     if (!ok()) return;
     if (rig.empty()) {
       // keep the base's rig
@@ -414,9 +301,9 @@ class Parser {
     if (Has(root, "bodies")) s->bodies.clear();
     if (Has(root, "occluders")) s->occluders.clear();
     if (Has(root, "board")) s->board_poses.clear();
-    Double(root, "", "fps", &s->fps, false);
+    Get(root, "", "fps", &s->fps, false);
     if (ok() && !(s->fps > 0)) return Fail(root["fps"], "fps", "must be > 0");
-    Double(root, "", "start_time_s", &s->start_time_s, false);
+    Get(root, "", "start_time_s", &s->start_time_s, false);
     if (Has(root, "render")) Render(root["render"], "render", &s->render);
     int64_t next_marker = 0;
     if (Has(root, "bodies")) {
@@ -441,8 +328,8 @@ class Parser {
       const YAML::Node r = root["replay"];
       if (!CheckKeys(r, "replay", {"csv", "radius_mm"})) return;
       std::string csv;
-      String(r, "replay", "csv", &csv, true);
-      Double(r, "replay", "radius_mm", &s->replay_radius_mm, false);
+      Get(r, "replay", "csv", &csv, true);
+      Get(r, "replay", "radius_mm", &s->replay_radius_mm, false);
       if (!ok()) return;
       Result<RecordedMotion> m = RecordedMotion::Load(Resolve(csv));
       if (!m.ok()) return Fail(r["csv"], "replay.csv", m.status().message());
@@ -461,7 +348,7 @@ class Parser {
       }
       s->duration_s = natural > 0 ? natural : 10.0;
     }
-    Double(root, "", "duration_s", &s->duration_s, false);
+    Get(root, "", "duration_s", &s->duration_s, false);
     if (ok() && !(s->duration_s >= 0))
       return Fail(root["duration_s"], "duration_s", "must be >= 0");
     if (ok() && s->bodies.empty() && !s->replay && s->board_poses.empty()) {
@@ -473,9 +360,7 @@ class Parser {
   }
 
  private:
-  std::string name_;
   std::string base_dir_;
-  std::string error_;
 };
 
 }  // namespace

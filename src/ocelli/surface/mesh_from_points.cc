@@ -13,6 +13,7 @@
 #include <map>
 #include <sstream>
 
+#include "ocelli/util/atomic_file.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -113,8 +114,7 @@ Status WriteMesh(const TriangleMesh& mesh, const std::string& path) {
   if (ext != ".ply" && ext != ".stl" && ext != ".off" && ext != ".obj") {
     return Status::InvalidArgument(path + ": unknown mesh format (use .ply, .stl, .off or .obj)");
   }
-  const std::string tmp = path + ".tmp";
-  {
+  return WriteFileAtomically(path, [&](const std::string& tmp) {
     std::ofstream out(tmp, std::ios::trunc);
     if (!out) return Status::IoError(path + ": cannot write (" + tmp + ")");
     char line[160];
@@ -153,16 +153,9 @@ Status WriteMesh(const TriangleMesh& mesh, const std::string& path) {
       out << "endsolid ocelli\n";
     }
     out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      return Status::IoError(path + ": write failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return Status::IoError(path + ": " + ec.message());
-  return Status::Ok();
+    if (!out) return Status::IoError(path + ": write failed (disk full?)");
+    return Status::Ok();
+  });
 }
 
 Result<std::vector<Eigen::Vector3d>> ReadPointsCsv(const std::string& path) {

@@ -1,5 +1,5 @@
-// Association of detections with estimated (predicted) objects, seed 000 section 5
-// (after its reference [8]): find the estimated objects (E_1, ..., E_nd), each an
+// Association of detections with estimated (predicted) objects, Bamrungthai & Sangveraphunsiri,
+// section 5 (after its reference [8]): find the estimated objects (E_1, ..., E_nd), each an
 // estimated object or the null object, that maximise the total reward
 //
 //   J = sum_i rho(D_i, E_i),  rho(D, E) = C / (d(D, E) + C),  rho(D, null) = C / (d_max + C),

@@ -1,6 +1,6 @@
 // Constant-acceleration motion model: a Kalman filter whose state is position,
-// velocity and acceleration per axis, driven by white jerk noise. Seed 000, section 5
-// predicts the "estimated objects" with "constant acceleration motion assumption during
+// velocity and acceleration per axis, driven by white jerk noise. Bamrungthai & Sangveraphunsiri,
+// section 5 predicts the "estimated objects" with "constant acceleration motion assumption during
 // a short time interval"; this is that assumption made a proper filter, so the
 // prediction also carries its uncertainty and irregular frame intervals (dropped
 // frames, jittery triggers) are handled exactly.

@@ -1,5 +1,5 @@
-// Per-camera 2-D tracking (seed 000, section 5, figure 5): every track predicts its
-// sphere's image position with a constant-acceleration filter (the "estimated
+// Per-camera 2-D tracking (Bamrungthai & Sangveraphunsiri, section 5, figure 5): every track
+// predicts its sphere's image position with a constant-acceleration filter (the "estimated
 // object"), the detections of a frame are associated with these predictions
 // (association.h: the exact A* variant by default, the papers' search selectable),
 // associated tracks are corrected, the others coast, unassociated detections start new
@@ -16,10 +16,10 @@
 #include <string>
 #include <vector>
 
-#include "ocelli/detect/detection.h"
+#include "ocelli/scene/detection.h"
+#include "ocelli/scene/frame_set.h"
 #include "ocelli/track/association.h"
 #include "ocelli/track/motion_model.h"
-#include "ocelli/track/observation.h"
 #include "ocelli/util/ids.h"
 
 namespace ocelli {

@@ -1,14 +1,14 @@
 // Node configs for the sources beyond the simulator: recorded frames (dir:, video:) and
 // live cameras (aravis), read from YAML and turned into the node's cameras.
-#include "ocelli/cluster/config.h"
+#include "ocelli/app/cluster_config.h"
 
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
+#include "ocelli/app/pipeline_roles.h"
 #include "ocelli/camera/rig.h"
-#include "ocelli/cluster/pipeline_roles.h"
 #include "ocelli/sim/scenario.h"
 
 namespace ocelli {

@@ -2,7 +2,7 @@
 // DIR/cam<k>/<frame>.png (8-bit grey), one sub-folder per camera, frame numbers in the
 // file names. What `ocelli detect` runs; the command only parses flags.
 //
-// Output CSV (DESIGN.md contract): header `frame,camera,u_px,v_px,radius_px,score`, one
+// Output CSV (docs/file-formats.md): header `frame,camera,u_px,v_px,radius_px,score`, one
 // row per detected sphere, rows ordered by frame then camera. u, v are pixels of the
 // image as captured; with a rig and a sphere radius they are the projections of the
 // sphere centres (sphere_center.h), otherwise the blob centres. Clipped and merged

@@ -1,4 +1,4 @@
-#include "ocelli/cluster/process.h"
+#include "ocelli/util/process.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -101,12 +101,23 @@ int ChildProcess::Wait(double timeout_s) {
 int64_t ChildProcess::PeakRssBytes() const {
   if (pid_ <= 0) return -1;
   if (status_ != -1) return final_peak_rss_bytes_;
-  std::ifstream in("/proc/" + std::to_string(pid_) + "/status");
+  return MemoryOf(pid_).peak_rss_bytes;
+}
+
+MemoryUsage MemoryOf(pid_t pid) {
+  std::ifstream in(pid == 0 ? std::string("/proc/self/status")
+                            : "/proc/" + std::to_string(pid) + "/status");
+  MemoryUsage m;
   std::string line;
   while (std::getline(in, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) return std::stoll(line.substr(6)) * 1024;
+    auto kb = [&](const char* key, int64_t* out) {
+      const size_t n = std::strlen(key);
+      if (line.compare(0, n, key) == 0) *out = std::stoll(line.substr(n)) * 1024;
+    };
+    kb("VmRSS:", &m.rss_bytes);
+    kb("VmHWM:", &m.peak_rss_bytes);
   }
-  return -1;
+  return m;
 }
 
 std::string SelfExecutable() {

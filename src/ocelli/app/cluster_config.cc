@@ -1,4 +1,4 @@
-#include "ocelli/cluster/config.h"
+#include "ocelli/app/cluster_config.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -6,10 +6,12 @@
 #include <set>
 #include <sstream>
 
+#include "ocelli/app/pipeline_roles.h"
+#include "ocelli/app/run_outputs.h"
 #include "ocelli/camera/rig.h"
 #include "ocelli/capture/recorded_source.h"
 #include "ocelli/capture/sim_source.h"
-#include "ocelli/cluster/pipeline_roles.h"
+#include "ocelli/io/yaml_reader.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -17,125 +19,24 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Reads typed values from a YAML map, remembering which keys were used, so that the
-// leftovers can be reported as unknown.
-class ConfigReader {
- public:
-  ConfigReader(std::string file, YAML::Node root)
-      : file_(std::move(file)), root_(std::move(root)) {}
-
-  const std::string& error() const { return error_; }
-  bool ok() const { return error_.empty(); }
-
-  YAML::Node Child(const YAML::Node& map, const std::string& prefix, const std::string& key) {
-    used_.insert(prefix + key);
-    return map[key];
-  }
-
-  template <typename T>
-  void Get(const YAML::Node& map, const std::string& prefix, const std::string& key, T* out,
-           bool required = false) {
-    if (!ok()) return;
-    YAML::Node n = Child(map, prefix, key);
-    if (!n) {
-      if (required) Fail(prefix + key, "missing (required)");
-      return;
-    }
-    try {
-      *out = n.as<T>();
-    } catch (const YAML::Exception&) {
-      Fail(prefix + key, std::string("expected ") + Expected<T>() + ", got '" + Text(n) + "'");
-    }
-  }
-
-  void GetPath(const YAML::Node& map, const std::string& prefix, const std::string& key,
-               std::string* out, bool required = false) {
-    Get(map, prefix, key, out, required);
-    if (ok() && !out->empty() && !StartsWith(*out, "builtin:") && fs::path(*out).is_relative()) {
-      *out = (fs::path(file_).parent_path() / *out).lexically_normal().string();
-    }
-  }
-
-  void GetStrings(const YAML::Node& map, const std::string& prefix, const std::string& key,
-                  std::vector<std::string>* out) {
-    if (!ok()) return;
-    YAML::Node n = Child(map, prefix, key);
-    if (!n) return;
-    if (n.IsScalar()) {
-      *out = {n.as<std::string>()};
-      return;
-    }
-    Get(map, prefix, key, out);
-  }
-
-  void GetCameras(const YAML::Node& map, const std::string& prefix, const std::string& key,
-                  std::vector<CameraId>* out) {
-    std::vector<int64_t> ids;
-    Get(map, prefix, key, &ids);
-    for (int64_t id : ids) {
-      if (id < 0) return Fail(prefix + key, "camera ids must be >= 0");
-      out->push_back(CameraId(id));
-    }
-  }
-
-  void Fail(const std::string& key, const std::string& what) {
-    if (error_.empty()) error_ = file_ + ": " + key + ": " + what;
-  }
-
-  // Reports the first key of `map` (under `prefix`) that was never asked for.
-  void CheckUnknown(const YAML::Node& map, const std::string& prefix) {
-    if (!ok() || !map.IsMap()) return;
-    for (const auto& kv : map) {
-      const std::string key = prefix + kv.first.as<std::string>();
-      if (used_.count(key) == 0) return Fail(key, "unknown key");
-    }
-  }
-
- private:
-  template <typename T>
-  static const char* Expected() {
-    if constexpr (std::is_same_v<T, bool>)
-      return "true or false";
-    else if constexpr (std::is_integral_v<T>)
-      return "an integer";
-    else if constexpr (std::is_floating_point_v<T>)
-      return "a number";
-    else if constexpr (std::is_same_v<T, std::string>)
-      return "a string";
-    else
-      return "a list";
-  }
-  static std::string Text(const YAML::Node& n) {
-    if (n.IsScalar()) return n.Scalar();
-    std::ostringstream os;
-    os << n;
-    return os.str();
-  }
-
-  std::string file_;
-  YAML::Node root_;
-  std::set<std::string> used_;
-  std::string error_;
-};
-
-Result<YAML::Node> Load(const std::string& path) {
-  if (!fs::exists(path)) return Status::NotFound(path + ": no such config file");
-  try {
-    YAML::Node root = YAML::LoadFile(path);
-    if (!root.IsMap()) return Status::InvalidArgument(path + ": expected a YAML map of settings");
-    return root;
-  } catch (const YAML::Exception& e) {
-    return Status::InvalidArgument(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+// Camera ids, each >= 0.
+void GetCameras(YamlReader& r, const YAML::Node& map, const std::string& path,
+                const std::string& key, std::vector<CameraId>* out) {
+  std::vector<int64_t> ids;
+  r.Get(map, path, key, &ids);
+  for (int64_t id : ids) {
+    if (id < 0) return r.Fail(map[key], YamlReader::Join(path, key), "camera ids must be >= 0");
+    out->push_back(CameraId(id));
   }
 }
 
 }  // namespace
 
 Result<NodeConfig> ReadNodeConfig(const std::string& path) {
-  Result<YAML::Node> root = Load(path);
+  Result<YAML::Node> root = LoadYamlFile(path);
   if (!root.ok()) return root.status();
   const YAML::Node& y = *root;
-  ConfigReader r(path, y);
+  YamlReader r(path);
   NodeConfig c;
   int64_t node_id = -1;
   r.Get(y, "", "node_id", &node_id, true);
@@ -151,7 +52,7 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
     c.source =
         "sim:" + (fs::path(path).parent_path() / c.source.substr(4)).lexically_normal().string();
   }
-  r.GetCameras(y, "", "cameras", &c.cameras);
+  GetCameras(r, y, "", "cameras", &c.cameras);
   r.GetPath(y, "", "rig", &c.rig_path);
   for (const char* kind : {"dir:", "video:"}) {
     const size_t n = std::string(kind).size();
@@ -243,10 +144,10 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
 }
 
 Result<MainConfig> ReadMainConfig(const std::string& path) {
-  Result<YAML::Node> root = Load(path);
+  Result<YAML::Node> root = LoadYamlFile(path);
   if (!root.ok()) return root.status();
   const YAML::Node& y = *root;
-  ConfigReader r(path, y);
+  YamlReader r(path);
   MainConfig c;
   r.GetStrings(y, "", "bind", &c.main.bind_endpoints);
   r.Get(y, "", "insecure", &c.main.insecure);
@@ -256,12 +157,13 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   r.GetPath(y, "", "scenario", &c.scenario);
   r.GetPath(y, "", "rig", &c.rig_path);
   r.Get(y, "", "frames", &c.main.num_frames);
-  r.GetCameras(y, "", "wait_for_cameras", &c.main.wait_for_cameras);
+  GetCameras(r, y, "", "wait_for_cameras", &c.main.wait_for_cameras);
   double deadline_ms = c.main.assembler.deadline_ns * 1e-6;
   r.Get(y, "", "deadline_ms", &deadline_ms);
   r.Get(y, "", "heartbeat_ms", &c.main.heartbeat_ms);
   r.Get(y, "", "offline_after_ms", &c.main.offline_after_ms);
   r.GetPath(y, "", "out", &c.out_dir);
+  r.GetStrings(y, "", "formats", &c.formats);
   r.GetPath(y, "", "status_out", &c.status_out);
   if (YAML::Node t = r.Child(y, "", "trigger")) {
     std::string mode = "sequence";
@@ -283,6 +185,9 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   r.CheckUnknown(y, "");
   if (!r.ok()) return Status::InvalidArgument(r.error());
   if (!(deadline_ms > 0)) return Status::InvalidArgument(path + ": deadline_ms: must be > 0");
+  if (Status s = ValidateOutputFormats(c.formats); !s.ok()) {
+    return Status::InvalidArgument(path + ": formats: " + s.message());
+  }
   c.main.assembler.deadline_ns = static_cast<int64_t>(deadline_ms * 1e6);
   if (c.scenario.empty() == c.rig_path.empty()) {
     return Status::InvalidArgument(path + ": give exactly one of 'scenario' and 'rig'");

@@ -1,4 +1,4 @@
-#include "ocelli/recon/benchmark.h"
+#include "ocelli/bench/reconstruct_benchmark.h"
 
 #include <algorithm>
 #include <chrono>
@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "ocelli/recon/marker_tracker.h"
-#include "ocelli/recon/synthetic.h"
+#include "ocelli/sim/synthetic.h"
 #include "ocelli/util/check.h"
 
 namespace ocelli {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "ocelli/cluster/config.h"
+#include "ocelli/app/cluster_config.h"
 #include "ocelli/io/csv_tables.h"
 
 namespace ocelli {

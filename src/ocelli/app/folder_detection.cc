@@ -1,4 +1,4 @@
-#include "ocelli/detect/folder_detection.h"
+#include "ocelli/app/folder_detection.h"
 
 #include <algorithm>
 #include <chrono>
@@ -11,33 +11,11 @@
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/detect/sphere_center.h"
+#include "ocelli/io/frame_folder.h"
 
 namespace ocelli {
 
 namespace fs = std::filesystem;
-
-namespace {
-
-bool ParseNonNegative(const std::string& s, int64_t* out) {
-  if (s.empty() || s.size() > 15) return false;
-  int64_t v = 0;
-  for (char c : s) {
-    if (c < '0' || c > '9') return false;
-    v = v * 10 + (c - '0');
-  }
-  *out = v;
-  return true;
-}
-
-bool IsImageFile(const fs::path& p) {
-  std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return std::tolower(c); });
-  return ext == ".png" || ext == ".pgm" || ext == ".tif" || ext == ".tiff" || ext == ".bmp" ||
-         ext == ".jpg" || ext == ".jpeg";
-}
-
-}  // namespace
 
 std::string FolderDetectionOptions::Validate() const {
   if (in_dir.empty()) return "--in: no input folder given";
@@ -52,41 +30,16 @@ std::string FolderDetectionOptions::Validate() const {
 Result<FolderDetectionSummary> DetectFolder(const FolderDetectionOptions& options) {
   if (const std::string err = options.Validate(); !err.empty()) return Status::InvalidArgument(err);
   const auto t0 = std::chrono::steady_clock::now();
-  std::error_code ec;
-  if (!fs::is_directory(options.in_dir, ec)) {
-    return Status::NotFound(options.in_dir + ": not a folder");
-  }
-  // Cameras: sub-folders cam<k>, sorted by k.
-  std::vector<int64_t> cam_ids;
-  for (const auto& entry : fs::directory_iterator(options.in_dir, ec)) {
-    if (!entry.is_directory()) continue;
-    const std::string name = entry.path().filename().string();
-    int64_t k = 0;
-    if (name.rfind("cam", 0) == 0 && ParseNonNegative(name.substr(3), &k)) cam_ids.push_back(k);
-  }
-  if (ec) return Status::IoError(options.in_dir + ": " + ec.message());
-  std::sort(cam_ids.begin(), cam_ids.end());
-  if (cam_ids.empty()) return Status::NotFound(options.in_dir + ": no cam<k> sub-folders");
+  Result<FrameFolderIndex> index = IndexFrameFolder(options.in_dir);
+  if (!index.ok()) return index.status();
+  const std::vector<int64_t>& cam_ids = index->cameras;
   const int n_cams = static_cast<int>(cam_ids.size());
 
   FolderDetectionSummary summary;
   summary.num_cameras = n_cams;
-  // frame number -> image path per camera ("" = none).
-  std::map<int64_t, std::vector<std::string>> frames;
-  for (int c = 0; c < n_cams; ++c) {
-    const fs::path dir = fs::path(options.in_dir) / ("cam" + std::to_string(cam_ids[c]));
-    for (const auto& entry : fs::directory_iterator(dir, ec)) {
-      if (!entry.is_regular_file() || !IsImageFile(entry.path())) continue;
-      int64_t frame = 0;
-      if (!ParseNonNegative(entry.path().stem().string(), &frame)) {
-        summary.errors.push_back(entry.path().string() + ": file name is not a frame number");
-        ++summary.images_failed;
-        continue;
-      }
-      auto& slot = frames[frame];
-      slot.resize(n_cams);
-      slot[c] = entry.path().string();
-    }
+  for (const std::string& p : index->problems) {
+    summary.errors.push_back(p);
+    ++summary.images_failed;
   }
 
   // Optional rig for the expected sizes and the correction.
@@ -119,10 +72,13 @@ Result<FolderDetectionSummary> DetectFolder(const FolderDetectionOptions& option
   std::vector<cv::Mat> images(n_cams);
   std::vector<std::vector<Detection>> detections;
   char line[256];
-  for (const auto& [frame, paths] : frames) {
+  std::vector<std::string> paths(n_cams);
+  for (const auto& [frame, by_camera] : index->images) {
     ++summary.num_frames;
     for (int c = 0; c < n_cams; ++c) {
       images[c].release();
+      const auto it = by_camera.find(cam_ids[c]);
+      paths[c] = it == by_camera.end() ? "" : it->second;
       if (paths[c].empty()) continue;
       cv::Mat img = cv::imread(paths[c], cv::IMREAD_UNCHANGED);
       std::string err;

@@ -38,6 +38,16 @@ class ChildProcess {
   int64_t final_peak_rss_bytes_ = -1;
 };
 
+// Resident set size and its peak of a process (0: this one), bytes, from
+// /proc/<pid>/status (VmRSS, VmHWM); -1 where unknown (no such process, a zombie).
+struct MemoryUsage {
+  int64_t rss_bytes = -1;
+  int64_t peak_rss_bytes = -1;
+};
+MemoryUsage MemoryOf(pid_t pid = 0);
+inline int64_t PeakRssBytes() { return MemoryOf().peak_rss_bytes; }
+inline int64_t CurrentRssBytes() { return MemoryOf().rss_bytes; }
+
 // Path of the running executable (/proc/self/exe).
 std::string SelfExecutable();
 

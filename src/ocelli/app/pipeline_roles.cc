@@ -1,4 +1,4 @@
-#include "ocelli/cluster/pipeline_roles.h"
+#include "ocelli/app/pipeline_roles.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "ocelli/track/benchmark.h"
+#include "ocelli/bench/associate_benchmark.h"
 
 #include <time.h>
 

@@ -1,4 +1,4 @@
-#include "ocelli/detect/benchmark.h"
+#include "ocelli/bench/detect_benchmark.h"
 
 #include <chrono>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include "ocelli/detect/blob_detector.h"
 #include "ocelli/detect/hough_detector.h"
 #include "ocelli/detect/sphere_center.h"
-#include "ocelli/detect/synthetic.h"
+#include "ocelli/sim/synthetic.h"
 
 namespace ocelli {
 

@@ -1,5 +1,7 @@
 // End to end, in one process: rendered images -> detection -> 2-D tracks -> 3-D markers,
-// scored against the simulator's truth (issue 5's "Done when" on rendered scenarios).
+// scored against the simulator's truth on rendered scenarios.
+#include "ocelli/app/run_tracking.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -8,7 +10,6 @@
 #include <opencv2/videoio.hpp>
 
 #include "ocelli/pipeline/evaluation.h"
-#include "ocelli/pipeline/run_tracking.h"
 #include "ocelli/sim/scenario.h"
 
 namespace ocelli {

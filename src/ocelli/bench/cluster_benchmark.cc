@@ -1,16 +1,17 @@
-#include "ocelli/cluster/benchmark.h"
+#include "ocelli/bench/cluster_benchmark.h"
 
 #include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <thread>
 
+#include "ocelli/app/run_tracking.h"
 #include "ocelli/camera/rig.h"
-#include "ocelli/cluster/process.h"
 #include "ocelli/cluster/security.h"
-#include "ocelli/pipeline/run_tracking.h"
 #include "ocelli/sim/scenario.h"
+#include "ocelli/util/process.h"
 #include "ocelli/util/time.h"
 
 namespace ocelli {
@@ -38,16 +39,6 @@ Rig ManyCameraRig(int n) {
   return rig;
 }
 
-int64_t RssOf(pid_t pid, const char* key) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  const std::string k = std::string(key) + ":";
-  while (std::getline(in, line)) {
-    if (line.rfind(k, 0) == 0) return std::stoll(line.substr(k.size())) * 1024;
-  }
-  return -1;
-}
-
 }  // namespace
 
 nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
@@ -73,7 +64,9 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   }
   auto keys = [&](const std::string& name) {
     CurveKeyPair k = *GenerateCurveKeyPair();
-    WriteKeyPair((dir / "keys").string(), name, k);
+    if (Status s = WriteKeyPair((dir / "keys").string(), name, k); !s.ok()) {
+      throw std::runtime_error("cluster bench: " + s.message());
+    }
   };
   keys("main");
   const std::string ep = "tcp://127.0.0.1:" + std::to_string(7400 + ::getpid() % 500);
@@ -115,7 +108,7 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   std::vector<int64_t> main_rss;
   const int64_t until = MonotonicNs() + 600'000'000'000;
   while (main->running() && MonotonicNs() < until) {
-    const int64_t r = RssOf(main->pid(), "VmRSS");
+    const int64_t r = MemoryOf(main->pid()).rss_bytes;
     if (r > 0) main_rss.push_back(r);
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }

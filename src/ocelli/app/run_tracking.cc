@@ -1,14 +1,13 @@
-#include "ocelli/pipeline/run_tracking.h"
+#include "ocelli/app/run_tracking.h"
 
 #include <algorithm>
 #include <filesystem>
 #include <map>
 #include <set>
 
+#include "ocelli/app/run_outputs.h"
 #include "ocelli/capture/recorded_source.h"
 #include "ocelli/capture/sim_source.h"
-#include "ocelli/io/c3d.h"
-#include "ocelli/io/trc_writer.h"
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/string_util.h"
@@ -34,42 +33,6 @@ void AppendTrackRows(int64_t frame, double time_s, const std::vector<Marker3d>& 
 }
 
 namespace {
-
-std::vector<TruthRow> ScenarioTruth(const Scenario& scenario, int64_t frames) {
-  std::vector<TruthRow> rows;
-  for (int64_t k = 0; k < frames; ++k) {
-    const SimFrame f = scenario.Frame(static_cast<int>(k));
-    for (const SphereInstance& s : f.spheres) {
-      rows.push_back({k, f.time_s, s.marker.value, s.center_in_world});
-    }
-  }
-  return rows;
-}
-
-Status WriteOutputs(const TrackRunOptions& options, const TrackRunResult& result, double fps) {
-  if (options.out_dir.empty()) return Status::Ok();
-  std::error_code ec;
-  fs::create_directories(options.out_dir, ec);
-  if (ec) return Status::IoError(options.out_dir + ": cannot create folder: " + ec.message());
-  const fs::path dir(options.out_dir);
-  for (const std::string& f : options.formats) {
-    Status s;
-    if (f == "csv") {
-      s = WriteTracksCsv((dir / "tracks.csv").string(), result.tracks);
-    } else if (f == "trc") {
-      s = WriteTrc((dir / "tracks.trc").string(), result.tracks, fps);
-    } else if (f == "c3d") {
-      s = WriteC3d((dir / "tracks.c3d").string(), result.tracks, fps);
-    } else {
-      s = Status::InvalidArgument("unknown format '" + f + "' (csv, trc, c3d)");
-    }
-    if (!s.ok()) return s;
-  }
-  if (!result.truth.empty()) {
-    if (Status s = WriteTruthCsv((dir / "truth.csv").string(), result.truth); !s.ok()) return s;
-  }
-  return Status::Ok();
-}
 
 void Summarise(const std::vector<double>& camera_s, const std::vector<double>& main_s,
                double wall_s, TrackRunResult* result) {
@@ -107,6 +70,9 @@ void Summarise(const std::vector<double>& camera_s, const std::vector<double>& m
 }  // namespace
 
 Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
+  if (!options.out_dir.empty()) {
+    if (Status s = ValidateOutputFormats(options.formats); !s.ok()) return s;
+  }
   TrackRunResult result;
   TrackerOptions tracker_options = options.tracker;
   std::vector<double> camera_s, main_s;
@@ -238,7 +204,10 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
   }
   Summarise(camera_s, main_s, wall.ElapsedSeconds(), &result);
   result.summary["source"] = options.source;
-  if (Status s = WriteOutputs(options, result, fps); !s.ok()) return s;
+  if (!options.out_dir.empty()) {
+    Status s = WriteRunOutputs(options.out_dir, options.formats, result.tracks, result.truth, fps);
+    if (!s.ok()) return s;
+  }
   return result;
 }
 

@@ -1,4 +1,4 @@
-#include "ocelli/sim/benchmark.h"
+#include "ocelli/bench/render_benchmark.h"
 
 #include <chrono>
 #include <functional>

@@ -1,4 +1,4 @@
-#include "ocelli/cluster/run.h"
+#include "ocelli/app/cluster_run.h"
 
 #include <spdlog/spdlog.h>
 
@@ -9,11 +9,13 @@
 #include <fstream>
 #include <thread>
 
+#include "ocelli/app/pipeline_roles.h"
+#include "ocelli/app/run_outputs.h"
+#include "ocelli/app/run_tracking.h"
 #include "ocelli/camera/rig.h"
-#include "ocelli/cluster/pipeline_roles.h"
-#include "ocelli/cluster/process.h"
 #include "ocelli/pipeline/evaluation.h"
-#include "ocelli/pipeline/run_tracking.h"
+#include "ocelli/util/atomic_file.h"
+#include "ocelli/util/process.h"
 #include "ocelli/util/time.h"
 
 namespace ocelli {
@@ -23,16 +25,7 @@ namespace fs = std::filesystem;
 namespace {
 
 Status WriteJsonFile(const std::string& path, const nlohmann::json& j) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << j.dump(2) << "\n";
-    if (!out) return Status::IoError(path + ": cannot write");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);  // atomic: readers never see half a file
-  if (ec) return Status::IoError(path + ": " + ec.message());
-  return Status::Ok();
+  return WriteTextFileAtomically(path, j.dump(2) + "\n");  // readers never see half a file
 }
 
 nlohmann::json StatusJson(const MainStatus& s) {
@@ -105,7 +98,11 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   while (!stop && !main.Finished()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!config.status_out.empty() && MonotonicNs() >= next_status) {
-      WriteJsonFile(config.status_out, StatusJson(main.status()));
+      // A status file that cannot be written is said once a second, and the run goes on:
+      // the tracks are what matters, and they are written (or their failure is) at the end.
+      if (Status s = WriteJsonFile(config.status_out, StatusJson(main.status())); !s.ok()) {
+        spdlog::warn("main: {}", s.message());
+      }
       next_status = MonotonicNs() + 1'000'000'000;
     }
     if (every_second && MonotonicNs() >= next_tick) {
@@ -117,22 +114,11 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   main.Stop();
   result.wall_s = wall.ElapsedSeconds();
   result.peak_rss_bytes = PeakRssBytes();
-  if (scenario) {
-    const int64_t frames = result.status.next_sequence;
-    for (int64_t k = 0; k < frames; ++k) {
-      const SimFrame f = scenario->Frame(static_cast<int>(k));
-      for (const SphereInstance& s : f.spheres)
-        result.truth.push_back({k, f.time_s, s.marker.value, s.center_in_world});
-    }
-  }
+  if (scenario) result.truth = ScenarioTruth(*scenario, result.status.next_sequence);
   if (!config.out_dir.empty()) {
-    std::error_code ec;
-    fs::create_directories(config.out_dir, ec);
-    if (ec) return Status::IoError(config.out_dir + ": " + ec.message());
-    if (Status s = WriteTracksCsv(config.out_dir + "/tracks.csv", result.tracks); !s.ok()) return s;
-    if (!result.truth.empty()) {
-      if (Status s = WriteTruthCsv(config.out_dir + "/truth.csv", result.truth); !s.ok()) return s;
-    }
+    Status s = WriteRunOutputs(config.out_dir, config.formats, result.tracks, result.truth,
+                               1.0 / options.frame_period_s);
+    if (!s.ok()) return s;
   }
   if (!config.status_out.empty()) {
     nlohmann::json j = StatusJson(result.status);

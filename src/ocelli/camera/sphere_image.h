@@ -1,0 +1,78 @@
+// The image of a sphere through a camera model, and its inverse (sphere-centre
+// correction): from the centre of a sphere's image to the image of its centre.
+//
+// Why: the rays tangent to a sphere form a circular cone around the ray to its centre
+// (half-angle alpha = asin(R / D)). Cut by the image plane off the optical axis, that
+// cone is an ellipse whose centre lies farther out than the projection of the sphere's
+// centre, by about f tan(phi) sec^2(phi) alpha^2 pixels at field angle phi: for the
+// papers' rig (640x480, f = 1190 px, a 20 mm sphere at 1.2 m, image corner) about
+// 0.03 px, for a marker imaged 25 px wide about 0.2 px. Every detector measures the blob
+// (its area centroid, or the centre of a fitted circle/ellipse); triangulation needs
+// the image of the centre.
+//
+// How (exact, distortion included): the forward model maps the unknowns (u, v, alpha)
+// — the distorted pixel of the cone's axis and the cone's half-angle — to the
+// silhouette the detector measures: the boundary rays
+//   d(t) = cos(alpha) a + sin(alpha) (cos t e1 + sin t e2),  a = axis through (u, v),
+// are projected through the camera model and the area centroid and area-equivalent
+// radius of the closed curve are integrated with Green's theorem. The integrands are
+// smooth and periodic in t, so the trapezoidal rule converges exponentially (64
+// samples reach 1e-9 px); the curve's derivative comes from autodiff (ceres::Jet)
+// through the model. Newton's method then solves model(u, v, alpha) = measured
+// (centroid, radius): 3 equations, 3 unknowns. The measured radius only fixes alpha,
+// to which the correction is quadratically insensitive (a 5 % radius error changes a
+// 0.03 px correction by 0.003 px).
+//
+// The silhouette centroid is what BlobDetector's weighted centroid measures (an
+// anti-aliased disc's intensity centroid is its area centroid). An ellipse or circle
+// fit measures the curve's centre, which differs from the area centroid only by
+// distortion's third-order terms over the blob (far below 0.001 px on mild lenses).
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <vector>
+
+#include "ocelli/camera/camera.h"
+#include "ocelli/util/status.h"
+
+namespace ocelli {
+
+struct SphereCenterOptions {
+  // Samples of the silhouette boundary for the Green integrals (trapezoidal rule).
+  int boundary_samples = 64;
+  // Newton iterations and the step size (pixels) that ends them.
+  int max_iterations = 20;
+  double tolerance_px = 1e-9;
+
+  void Check() const;
+};
+
+// The silhouette of a sphere in a camera, as a detector measures it.
+struct SphereSilhouette {
+  Eigen::Vector2d centroid_px = Eigen::Vector2d::Zero();  // area centroid, distorted pixels
+  double radius_px = 0;                                   // sqrt(area / pi)
+};
+
+// Forward model from the sphere itself (centre in camera coordinates, mm). nullopt if
+// the sphere is not entirely in front of the camera.
+std::optional<SphereSilhouette> ProjectSphereSilhouette(const Camera& camera,
+                                                        const Eigen::Vector3d& center_in_cam,
+                                                        double radius_mm,
+                                                        const SphereCenterOptions& options = {});
+
+struct SphereCenterResult {
+  Eigen::Vector2d uv_px = Eigen::Vector2d::Zero();  // projection of the sphere's centre
+  double distance_mm = 0;  // camera centre to sphere centre, R / sin(alpha)
+  double half_angle_rad = 0;
+  int iterations = 0;
+};
+
+// Inverse: the projection of the centre of a sphere of radius sphere_radius_mm whose
+// silhouette has the given centroid and radius. kDegenerate if Newton does not
+// converge (a silhouette no sphere in front of the camera can make).
+Result<SphereCenterResult> CorrectSphereCenter(const Camera& camera, double sphere_radius_mm,
+                                               const Eigen::Vector2d& centroid_px, double radius_px,
+                                               const SphereCenterOptions& options = {});
+
+}  // namespace ocelli
