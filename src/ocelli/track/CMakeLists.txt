@@ -1,4 +1,5 @@
-# ocelli_track: motion models, best-first association (seed 000, section 5), 2-D tracks.
+# ocelli_track: motion models, the papers' best-first search (best_first_search.h) and the
+# association built on it, 2-D tracks.
 # Only detect/detection.h (a plain struct, header-only) is used from detect, so the
 # library does not link ocelli_detect; the scenario test below does.
 set(OCELLI_TRACK_DEPS ocelli_util Eigen3::Eigen)
@@ -7,6 +8,7 @@ ocelli_add_library(NAME track
   DEPS ${OCELLI_TRACK_DEPS})
 ocelli_add_test(NAME track/motion_model_test SRCS motion_model_test.cc DEPS ocelli_track)
 ocelli_add_test(NAME track/association_test SRCS association_test.cc DEPS ocelli_track)
+ocelli_add_test(NAME track/best_first_search_test SRCS best_first_search_test.cc DEPS ocelli_track)
 ocelli_add_test(NAME track/tracker2d_test SRCS tracker2d_test.cc DEPS ocelli_track)
 # End to end on rendered scenarios (simulator + detector), once both layers build.
 if(TARGET ocelli_sim AND TARGET ocelli_detect)

@@ -13,17 +13,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Heap order: the largest key first; on equal keys the deeper node (it is closer to a
-// goal), then the older node, so results are deterministic.
-struct OpenLess {
-  template <typename E>
-  bool operator()(const E& a, const E& b) const {
-    if (a.key != b.key) return a.key < b.key;
-    if (a.depth != b.depth) return a.depth < b.depth;
-    return a.node > b.node;
-  }
-};
-
 }  // namespace
 
 std::string AssociationOptions::Validate() const {
@@ -48,7 +37,7 @@ std::string AssociationOptions::Validate() const {
 
 const char* AssociationMethodName(AssociationMethod method) {
   switch (method) {
-    case AssociationMethod::kPapersSearch:
+    case AssociationMethod::kPapers:
       return "papers";
     case AssociationMethod::kExact:
       return "exact";
@@ -59,8 +48,8 @@ const char* AssociationMethodName(AssociationMethod method) {
 }
 
 bool ParseAssociationMethod(const std::string& name, AssociationMethod* method) {
-  for (AssociationMethod m : {AssociationMethod::kPapersSearch, AssociationMethod::kExact,
-                              AssociationMethod::kHungarian}) {
+  for (AssociationMethod m :
+       {AssociationMethod::kPapers, AssociationMethod::kExact, AssociationMethod::kHungarian}) {
     if (name == AssociationMethodName(m)) {
       *method = m;
       return true;
@@ -76,7 +65,7 @@ Associator::Associator(const AssociationOptions& options) : options_(options) {
 
 AssociationResult Associator::Solve(AssociationMethod method, const Eigen::MatrixXd& distances) {
   switch (method) {
-    case AssociationMethod::kPapersSearch:
+    case AssociationMethod::kPapers:
       return PapersSearch(distances);
     case AssociationMethod::kExact:
       return Exact(distances);
@@ -117,8 +106,9 @@ static void BuildCandidates(const Eigen::MatrixXd& distances, const AssociationO
 }
 
 void Associator::MarkUsed(int32_t node, bool value) {
-  for (int32_t n = node; n >= 0; n = pool_[n].parent) {
-    if (pool_[n].object >= 0) used_[pool_[n].object] = value;
+  for (int32_t n = node; n >= 0; n = tree_.node(n).parent) {
+    const int32_t object = tree_.node(n).payload;
+    if (object >= 0) used_[object] = value;
   }
 }
 
@@ -130,68 +120,62 @@ AssociationResult Associator::PapersSearch(const Eigen::MatrixXd& distances) {
   result.object_of_detection.assign(nd, -1);
   if (nd == 0) return result;
   used_.assign(ne, 0);
-  pool_.clear();
-  open_.clear();
   const double null_reward = options_.NullReward();
 
   // 1) The initial node (phi, phi) with total reward 0.
-  pool_.push_back({0.0, -1, 0, -1});
-  open_.push_back({0.0, 0, 0});
-  int32_t best_goal = -1;
-  while (!open_.empty()) {
-    // 2) The unopened node with the largest total reward.
-    std::pop_heap(open_.begin(), open_.end(), OpenLess());
-    const int32_t n = open_.back().node;
-    open_.pop_back();
-    ++result.nodes_expanded;
-    const Node parent = pool_[n];
-    const int i = parent.depth;  // children assign detection i (D_{i+1} in the paper)
-    // 3) Children (D_{i+1}, E_m) for the null object and every unused estimated object
-    //    within d_max (the paper does not add nodes beyond d_max).
-    MarkUsed(n, true);
-    auto add_child = [&](int object, double rho) {
-      if (static_cast<int64_t>(pool_.size()) >= options_.max_nodes) {
-        result.budget_exhausted = true;
-        return;
-      }
-      const int32_t c = static_cast<int32_t>(pool_.size());
-      // 4) Total reward of the child, equation (1).
-      pool_.push_back({parent.reward + rho, n, i + 1, object});
-      if (i + 1 == nd) {
-        // 5) Goal, marked opened.
-        ++result.goals_found;
-        if (best_goal < 0 || pool_[c].reward > pool_[best_goal].reward) best_goal = c;
-      } else {
-        open_.push_back({pool_[c].reward, i + 1, c});
-        std::push_heap(open_.begin(), open_.end(), OpenLess());
-      }
-    };
-    add_child(-1, null_reward);
-    for (const auto& [object, rho] : candidates_[i]) {
-      if (!used_[object]) add_child(object, rho);
-    }
-    MarkUsed(n, false);
-    // 6) Stop at no open node or at the maximum number of goals.
-    if (result.goals_found >= options_.max_goals || result.budget_exhausted) break;
-  }
+  tree_.Clear();
+  tree_.Add(-1, -1, 0.0, 0.0);
+  // The best goal so far (the first of equal rewards): its parent and object.
+  int32_t best_parent = -1;
+  int32_t best_object = -1;
+  double best_reward = -kInf;
+  BestFirstOptions search;
+  search.max_goals = options_.max_goals;
+  search.max_nodes = options_.max_nodes;
+  const BestFirstStats stats = RunBestFirstSearch(
+      tree_, nd, search,
+      [&](int32_t n, auto&& add) {
+        // 3) Children (D_{i+1}, E_m) for the null object and every unused estimated
+        //    object within d_max (the paper does not add nodes beyond d_max).
+        const int i = tree_.node(n).depth;  // children assign detection i (D_{i+1})
+        MarkUsed(n, true);
+        add(-1, null_reward);
+        for (const auto& [object, rho] : candidates_[i]) {
+          if (!used_[object]) add(object, rho);
+        }
+        MarkUsed(n, false);
+      },
+      [&](int32_t parent, int32_t object, double reward) {
+        if (best_parent < 0 || reward > best_reward) {
+          best_parent = parent;
+          best_object = object;
+          best_reward = reward;
+        }
+      });
+  result.nodes_expanded = stats.expanded;
+  result.nodes_generated = stats.generated;
+  result.goals_found = stats.goals;
+  result.budget_exhausted = stats.budget_exhausted;
   // 7) The best goal, traced up its ancestors. Without any goal (budget ran out), the
   // partial path whose completion with null objects earns the most.
-  int32_t end = best_goal;
-  if (end < 0) {
+  int32_t end = best_parent;
+  if (best_parent >= 0) {
+    result.object_of_detection[nd - 1] = best_object;
+    result.total_reward = best_reward;
+  } else {
     double best = -kInf;
-    for (int32_t m = 0; m < static_cast<int32_t>(pool_.size()); ++m) {
-      const double completed = pool_[m].reward + (nd - pool_[m].depth) * null_reward;
+    for (int32_t m = 0; m < tree_.size(); ++m) {
+      const double completed = tree_.node(m).reward + (nd - tree_.node(m).depth) * null_reward;
       if (completed > best) {
         best = completed;
         end = m;
       }
     }
+    result.total_reward = tree_.node(end).reward + (nd - tree_.node(end).depth) * null_reward;
   }
-  for (int32_t m = end; m > 0; m = pool_[m].parent) {
-    result.object_of_detection[pool_[m].depth - 1] = pool_[m].object;
+  for (int32_t m = end; m > 0; m = tree_.node(m).parent) {
+    result.object_of_detection[tree_.node(m).depth - 1] = tree_.node(m).payload;
   }
-  result.total_reward = pool_[end].reward + (nd - pool_[end].depth) * null_reward;
-  result.nodes_generated = static_cast<int64_t>(pool_.size());
   return result;
 }
 
@@ -208,27 +192,23 @@ bool Associator::SearchComponent(const Eigen::MatrixXd& distances, const std::ve
   // the child that takes object j loses, for every remaining detection whose best was
   // j, the difference to its second best (penalty_[j]).
   if (penalty_.size() < used_.size()) penalty_.assign(used_.size(), 0.0);
-  pool_.clear();
-  open_.clear();
-  pool_.push_back({0.0, -1, 0, -1});
-  open_.push_back({0.0, 0, 0});  // the root is alone: its key does not matter
-  while (!open_.empty()) {
-    std::pop_heap(open_.begin(), open_.end(), OpenLess());
-    const int32_t n = open_.back().node;
-    open_.pop_back();
-    const Node parent = pool_[n];
+  tree_.Clear();
+  tree_.Add(-1, -1, 0.0, 0.0);  // the root is alone: its key does not matter
+  while (tree_.has_open()) {
+    const int32_t n = tree_.PopBest();
+    const Tree::Node parent = tree_.node(n);
     if (parent.depth == r) {
       ++result->goals_found;
-      for (int32_t m = n; m > 0; m = pool_[m].parent) {
-        result->object_of_detection[rows[pool_[m].depth - 1]] = pool_[m].object;
+      for (int32_t m = n; m > 0; m = tree_.node(m).parent) {
+        result->object_of_detection[rows[tree_.node(m).depth - 1]] = tree_.node(m).payload;
       }
-      result->nodes_generated += static_cast<int64_t>(pool_.size());
+      result->nodes_generated += tree_.size();
       return true;
     }
-    if (static_cast<int64_t>(pool_.size()) + 1 +
+    if (static_cast<int64_t>(tree_.size()) + 1 +
             static_cast<int64_t>(candidates_[rows[parent.depth]].size()) >
         options_.exact_max_nodes) {
-      result->nodes_generated += static_cast<int64_t>(pool_.size());
+      result->nodes_generated += tree_.size();
       return false;
     }
     ++result->nodes_expanded;
@@ -256,11 +236,8 @@ bool Associator::SearchComponent(const Eigen::MatrixXd& distances, const std::ve
       }
     }
     auto add_child = [&](int object, double rho, double bound) {
-      const int32_t c = static_cast<int32_t>(pool_.size());
       const double reward = parent.reward + rho;
-      pool_.push_back({reward, n, k + 1, object});
-      open_.push_back({reward + bound, k + 1, c});
-      std::push_heap(open_.begin(), open_.end(), OpenLess());
+      tree_.Add(n, object, reward, reward + bound);
     };
     add_child(-1, null_reward, rest);
     for (const auto& [object, rho] : candidates_[rows[k]]) {

@@ -1,17 +1,20 @@
-// Association of detections with estimated (predicted) objects, seed 000 section 5
-// (after its reference [8]): find the estimated objects (E_1, ..., E_nd), each an
-// estimated object or the null object, that maximise the total reward
+// Association of detections with estimated (predicted) objects: the "object
+// identification" of Bamrungthai & Sangveraphunsiri, "A PC-cluster based multi-camera
+// system for real-time multiple objects tracking", section 5 (after its reference [8]):
+// find the estimated objects (E_1, ..., E_nd), each an estimated object or the null
+// object, that maximise the total reward
 //
 //   J = sum_i rho(D_i, E_i),  rho(D, E) = C / (d(D, E) + C),  rho(D, null) = C / (d_max + C),
 //
 // with each estimated object used at most once and no pair farther than d_max.
 //
 // Four solvers of that one problem:
-//  - kPapersSearch: the papers' best-first search exactly as published. Nodes (D_i, E_j);
-//    the open node with the largest total reward is expanded into (D_{i+1}, E_m) for
-//    the null object and every estimated object within d_max not used by an ancestor;
-//    children at depth n_d are goals; stop when no node is open or max_goals goals
-//    exist; the best goal wins. Not optimal in general (it stops at max_goals).
+//  - kPapers: the papers' best-first search exactly as published (track/best_first_search.h
+//    runs it; this file says what a node is). Nodes (D_i, E_j); the open node with the
+//    largest total reward is expanded into (D_{i+1}, E_m) for the null object and every
+//    estimated object within d_max not used by an ancestor; children at depth n_d are
+//    goals; stop when no node is open or max_goals goals exist; the best goal wins. Not
+//    optimal in general (it stops at max_goals).
 //  - kExact: the same search made A*: a node is ranked by its reward plus an admissible
 //    upper bound of what is left (each remaining detection's best reward, ignoring
 //    conflicts), so the first goal popped is optimal. Run per connected component of
@@ -30,6 +33,8 @@
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include "ocelli/track/best_first_search.h"
 
 namespace ocelli {
 
@@ -62,7 +67,8 @@ struct AssociationOptions {
   double NullReward() const { return C / (d_max + C); }
 };
 
-enum class AssociationMethod { kPapersSearch, kExact, kHungarian };
+// kPapersSearch is the older spelling of kPapers, kept for existing callers.
+enum class AssociationMethod { kPapers, kExact, kHungarian, kPapersSearch = kPapers };
 const char* AssociationMethodName(AssociationMethod method);  // "papers", "exact", "hungarian"
 // Parses the names above; false if unknown.
 bool ParseAssociationMethod(const std::string& name, AssociationMethod* method);
@@ -91,17 +97,8 @@ class Associator {
   AssociationResult Hungarian(const Eigen::MatrixXd& distances);
 
  private:
-  struct Node {
-    double reward;   // total reward of the path from the root (rho-bar)
-    int32_t parent;  // index in pool_, -1 for the root
-    int32_t depth;   // number of detections assigned on the path
-    int32_t object;  // estimated object of detection depth-1, -1 = null
-  };
-  struct OpenEntry {
-    double key;  // what the search maximises (reward, or reward + bound)
-    int32_t depth;
-    int32_t node;
-  };
+  // A node's payload: the estimated object of detection depth - 1, -1 = null.
+  using Tree = BestFirstTree<int32_t, BestFirstTies::kDeeperFirst>;
 
   void CheckDistances(const Eigen::MatrixXd& distances) const;
   // A* over the detections `rows` and objects `cols` (indices into distances); writes
@@ -113,9 +110,8 @@ class Associator {
   void MarkUsed(int32_t node, bool value);
 
   AssociationOptions options_;
-  std::vector<Node> pool_;
-  std::vector<OpenEntry> open_;  // binary heap
-  std::vector<uint8_t> used_;    // per estimated object, along the path being expanded
+  Tree tree_;                  // both searches' nodes and open list
+  std::vector<uint8_t> used_;  // per estimated object, along the path being expanded
   // Candidates of each detection: objects within d_max, as (object, reward).
   std::vector<std::vector<std::pair<int, double>>> candidates_;
   std::vector<double> penalty_;  // per object, see SearchComponent
