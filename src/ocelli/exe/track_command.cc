@@ -14,7 +14,7 @@ std::function<int()> SetupTrack(CLI::App* app) {
     std::string formats = "csv";
     bool json = false;
     std::string association = "exact";
-    std::string correspondence = "fast";
+    std::string correspondence = "seeded";
   };
   auto a = std::make_shared<Args>();
   app->add_option("--source", a->run.source,
@@ -34,7 +34,8 @@ std::function<int()> SetupTrack(CLI::App* app) {
   app->add_option("--association", a->association, "2-D association: exact | papers | hungarian");
   app->add_option("--n-min", a->run.tracker.main.tracker.correspondence.n_min_cameras,
                   "a marker needs more than this many cameras (the papers' n_min)");
-  app->add_option("--correspondence", a->correspondence, "3-D correspondence: fast | paper");
+  app->add_option("--correspondence", a->correspondence,
+                  "3-D correspondence: seeded | papers (older names: fast, paper)");
   app->add_option("--threads", a->run.tracker.camera_threads, "threads for the camera stages");
   app->add_flag("--json", a->json, "print the summary as one JSON object");
   return [a]() {
@@ -43,12 +44,9 @@ std::function<int()> SetupTrack(CLI::App* app) {
       std::cerr << "ocelli track: --association must be exact, papers or hungarian\n";
       return kExitBadInput;
     }
-    if (a->correspondence == "fast" || a->correspondence == "paper") {
-      a->run.tracker.main.tracker.correspondence.method =
-          a->correspondence == "fast" ? CorrespondenceOptions::Method::kFast
-                                      : CorrespondenceOptions::Method::kPaper;
-    } else {
-      std::cerr << "ocelli track: --correspondence must be fast or paper\n";
+    if (!ParseCorrespondenceMethod(a->correspondence,
+                                   &a->run.tracker.main.tracker.correspondence.method)) {
+      std::cerr << "ocelli track: --correspondence must be seeded or papers\n";
       return kExitBadInput;
     }
     Result<TrackRunResult> r = RunTracking(a->run);

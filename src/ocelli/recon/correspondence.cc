@@ -37,6 +37,22 @@ std::string CorrespondenceOptions::Validate() const {
   return os.str();
 }
 
+const char* CorrespondenceMethodName(CorrespondenceOptions::Method method) {
+  return method == CorrespondenceOptions::Method::kPapers ? "papers" : "seeded";
+}
+
+bool ParseCorrespondenceMethod(const std::string& name, CorrespondenceOptions::Method* method) {
+  using Method = CorrespondenceOptions::Method;
+  if (name == "papers" || name == "paper") {
+    *method = Method::kPapers;
+  } else if (name == "seeded" || name == "fast") {
+    *method = Method::kSeeded;
+  } else {
+    return false;
+  }
+  return true;
+}
+
 void CorrespondenceResult::Clear() {
   groups.clear();
   members.clear();
@@ -207,81 +223,60 @@ void MultiViewCorrespondence::Emit(const Goal& goal, CorrespondenceResult* resul
 void MultiViewCorrespondence::PathOfNode(int node, Path* path) const {
   int chain[kMaxTriangulationViews];
   int n = 0;
-  for (int k = node; k >= 0; k = nodes_[k].parent) {
-    if (nodes_[k].det >= 0) chain[n++] = nodes_[k].det;
+  for (int k = node; k >= 0; k = tree_.node(k).parent) {
+    if (tree_.node(k).payload.det >= 0) chain[n++] = tree_.node(k).payload.det;
   }
   path->n_rays = 0;
   path->n_pairs = 0;
   path->sum_midpoints.setZero();
-  path->total = nodes_[node].total;
+  path->total = tree_.node(node).reward;
   for (int i = n - 1; i >= 0; --i) AddRay(path, chain[i]);
 }
 
-void MultiViewCorrespondence::ComputePaper(CorrespondenceResult* result) {
-  nodes_.clear();
-  heap_.clear();
-  // Heap order: the largest total reward first; ties to the older node.
-  auto lower = [this](int a, int b) {
-    if (nodes_[a].total != nodes_[b].total) return nodes_[a].total < nodes_[b].total;
-    return a > b;
-  };
-  auto push = [&](const Node& n) {
-    nodes_.push_back(n);
-    heap_.push_back(static_cast<int>(nodes_.size()) - 1);
-    std::push_heap(heap_.begin(), heap_.end(), lower);
-  };
+void MultiViewCorrespondence::ComputePapers(CorrespondenceResult* result) {
   // 1) The initial nodes: every estimated object and the null object, reward zero.
+  tree_.Clear();
   for (int i = 0; i < static_cast<int>(predicted_.size()); ++i) {
-    Node n;
-    n.origin = i;
-    push(n);
+    tree_.Add(-1, Choice{-1, i}, 0.0, 0.0);
   }
-  push(Node{});
+  tree_.Add(-1, Choice{}, 0.0, 0.0);
   const double rho_phi = Reward(options_.d_max_mm);
   Path path;
   Goal goal;
-  int reached = 0;
-  while (!heap_.empty() && reached < options_.max_goals) {
-    // 2) The unopened node with the largest total reward.
-    std::pop_heap(heap_.begin(), heap_.end(), lower);
-    const int n = heap_.back();
-    heap_.pop_back();
-    const Node parent = nodes_[n];
-    const int c = parent.depth;
-    PathOfNode(n, &path);
-    const bool last = c + 1 == num_cameras_;
-    // 3), 4) Children in camera c with their total reward; 5) goals at the last camera.
-    auto child = [&](int det) {
-      const double rho = det >= 0 ? Reward(DistanceToPath(path, parent.origin, det)) : rho_phi;
-      if (last) {
+  int origin = -1;  // of the node being expanded
+  BestFirstOptions search;
+  search.max_goals = options_.max_goals;
+  const BestFirstStats stats = RunBestFirstSearch(
+      tree_, num_cameras_, search,
+      [&](int32_t n, auto&& add) {
+        // 3), 4) Children in camera c with their reward.
+        const Tree::Node parent = tree_.node(n);
+        const int c = parent.depth;
+        origin = parent.payload.origin;
+        PathOfNode(n, &path);
+        auto child = [&](int det) {
+          add(Choice{det, origin}, det >= 0 ? Reward(DistanceToPath(path, origin, det)) : rho_phi);
+        };
+        if (origin >= 0) {
+          child(estimate_det_[origin * num_cameras_ + c]);  // its id's detection, or phi
+        } else {
+          for (int d = cam_begin_[c]; d < cam_begin_[c + 1]; ++d) child(d);
+          child(-1);
+        }
+      },
+      [&](int32_t, const Choice& choice, double total) {
+        // 5) A goal at the last camera: kept if it counts.
         Path p = path;
-        if (det >= 0) AddRay(&p, det);
-        p.total = parent.total + rho;
+        if (choice.det >= 0) AddRay(&p, choice.det);
+        p.total = total;
         goal.first_det = static_cast<int>(goal_dets_.size());
-        if (EvaluateGoal(p, parent.origin, &goal)) {
+        if (EvaluateGoal(p, origin, &goal)) {
           goal_dets_.insert(goal_dets_.end(), p.dets, p.dets + p.n_rays);
           goals_.push_back(goal);
         }
-        ++reached;
-      } else {
-        Node k;
-        k.parent = n;
-        k.det = det;
-        k.depth = c + 1;
-        k.origin = parent.origin;
-        k.total = parent.total + rho;
-        push(k);
-      }
-    };
-    if (parent.origin >= 0) {
-      child(estimate_det_[parent.origin * num_cameras_ + c]);  // its id's detection, or phi
-    } else {
-      for (int d = cam_begin_[c]; d < cam_begin_[c + 1]; ++d) child(d);
-      child(-1);
-    }
-  }
-  result->nodes = static_cast<int>(nodes_.size());
-  result->goals = reached;
+      });
+  result->nodes = tree_.size();
+  result->goals = stats.goals;
 
   // 7) The valid goals, greedily by total reward, each detection and object once.
   order_.resize(goals_.size());
@@ -379,7 +374,7 @@ bool MultiViewCorrespondence::AnchoredGoal(int e, Goal* best) {
   return have;
 }
 
-void MultiViewCorrespondence::ComputeFast(CorrespondenceResult* result) {
+void MultiViewCorrespondence::ComputeSeeded(CorrespondenceResult* result) {
   const double rho_phi = Reward(options_.d_max_mm);
   const double d_max = options_.d_max_mm;
   Path path;
@@ -517,10 +512,10 @@ void MultiViewCorrespondence::Compute(const FrameSet& frame_set,
                                       std::span<const PredictedMarker> predicted,
                                       CorrespondenceResult* result) {
   Prepare(frame_set, predicted, result);
-  if (options_.method == CorrespondenceOptions::Method::kPaper) {
-    ComputePaper(result);
+  if (options_.method == CorrespondenceOptions::Method::kPapers) {
+    ComputePapers(result);
   } else {
-    ComputeFast(result);
+    ComputeSeeded(result);
   }
   AdoptOrphans(result);
   for (const Det& d : dets_) result->unused_observations += d.used ? 0 : 1;

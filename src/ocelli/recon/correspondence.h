@@ -1,6 +1,8 @@
 // Multi-view correspondence: which 2-D observations of which cameras belong to one 3-D
-// marker. Seed 000, section 6 (a best-first search over cameras, adapted from the
-// 2-D identification of section 5):
+// marker. Bamrungthai & Sangveraphunsiri, "A PC-cluster based multi-camera system for
+// real-time multiple objects tracking", section 6: a best-first search over cameras,
+// adapted from the 2-D identification of its section 5 (track/best_first_search.h runs
+// both; this file says what a node, a child and a goal are here):
 //
 //   - The initial nodes are the estimated 3-D objects (the tracker's predicted markers,
 //     with their MarkerIds) and the null object (a new marker).
@@ -19,28 +21,29 @@
 //   - p(M) before a path has two rays: the prediction for an estimated object; for the
 //     null object the second ray's d is its closest distance to the first ray, and the
 //     first ray has no reference (d = d_max, the reward of phi; ties go to the ray).
+//   - Open nodes of equal total reward: the older first.
 //   - Known markers adopt orphan detections near them (adopt_distance_mm, an addition).
 //   - Each detection is used at most once: the valid goals are taken greedily by total
 //     reward, skipping a goal that reuses a detection (or an estimated object) of a
 //     goal already taken.
 //
-// Two forms (Method):
-//   kPaper  the search above, literally: one heap-ordered best-first search over all
-//           initial nodes, max_goals goals, then the greedy selection. Cost grows with
-//           (detections per camera)^depth until max_goals; at most max_goals markers.
-//   kFast   the same rules, computed without the search where it has no choice, and
-//           seeded where it has: (1) an estimated object's path is unique (one child
-//           per camera), so it is built directly; its goal is taken when valid (ids are
-//           trusted first), after dropping its farthest rays while it misses the
-//           distance threshold (drop_estimated_outliers); one without a valid goal
-//           takes the best path of rays near its prediction (anchor_distance_mm).
-//           (2) New markers grow from
-//           the unused detections: for a seed ray in camera a, each unused ray of a later camera b
-//           within d_max of it starts a path; the other cameras add the nearest unused ray within
-//           d_max of p(M), else phi (the best child of the paper's step 4), with children beyond
-//           d_max pruned as in section 5. The best valid goal of the first camera b
-//           that yields one is taken and its detections removed; then the next seed.
-//           Linear in the detections per camera per grown marker, no max_goals limit.
+// Two forms (Method; names "papers" and "seeded", see ParseCorrespondenceMethod):
+//   kPapers  the search above, literally: one heap-ordered best-first search over all
+//            initial nodes, max_goals goals, then the greedy selection. Cost grows with
+//            (detections per camera)^depth until max_goals; at most max_goals markers.
+//   kSeeded  the same rules, computed without the search where it has no choice, and
+//            seeded where it has: (1) an estimated object's path is unique (one child
+//            per camera), so it is built directly; its goal is taken when valid (ids are
+//            trusted first), after dropping its farthest rays while it misses the
+//            distance threshold (drop_estimated_outliers); one without a valid goal
+//            takes the best path of rays near its prediction (anchor_distance_mm).
+//            (2) New markers grow from the unused detections: for a seed ray in camera
+//            a, each unused ray of a later camera b within d_max of it starts a path;
+//            the other cameras add the nearest unused ray within d_max of p(M), else phi
+//            (the best child of the search's step 4), with children beyond d_max pruned
+//            as in section 5. The best valid goal of the first camera b that yields one
+//            is taken and its detections removed; then the next seed. Linear in the
+//            detections per camera per grown marker, no max_goals limit.
 #pragma once
 
 #include <Eigen/Core>
@@ -51,22 +54,25 @@
 #include "ocelli/camera/rig.h"
 #include "ocelli/geometry/rigid3.h"
 #include "ocelli/recon/triangulate.h"
+#include "ocelli/track/best_first_search.h"
 #include "ocelli/track/observation.h"
 #include "ocelli/util/ids.h"
 
 namespace ocelli {
 
 struct CorrespondenceOptions {
-  enum class Method { kPaper, kFast };
-  Method method = Method::kFast;
+  // kPaper and kFast are the older spellings of kPapers and kSeeded, kept for existing
+  // callers.
+  enum class Method { kPapers, kSeeded, kPaper = kPapers, kFast = kSeeded };
+  Method method = Method::kSeeded;
   // Reward constant C of rho = C / (d + C), mm. Sets how fast the reward falls with the
   // distance; 5 mm: a ray 5 mm off the intersection is worth half a perfect one.
   double c_mm = 5.0;
-  // The distance given to phi (a camera that does not see the marker), mm; in kFast no
+  // The distance given to phi (a camera that does not see the marker), mm; in kSeeded no
   // child farther than this is made. 20 mm: ~20 px at 1.2 m, far above triangulation
   // noise and below the spacing of markers.
   double d_max_mm = 20.0;
-  // kPaper: the search stops after this many goals. kFast: unused.
+  // kPapers: the search stops after this many goals. kSeeded: unused.
   int max_goals = 1000;
   // A goal needs its rays, on average, closer than this to p(M), mm.
   double goal_distance_threshold_mm = 4.0;
@@ -76,11 +82,11 @@ struct CorrespondenceOptions {
   // markers two rays almost always cross somewhere (epipolar ambiguity), so a new
   // marker takes a third camera by default; a known marker keeps going with two.
   int n_min_cameras_new = 2;
-  // kFast: an estimated object's goal over the distance threshold drops its farthest
+  // kSeeded: an estimated object's goal over the distance threshold drops its farthest
   // ray (while it has more than n_min + 1) instead of failing as a whole: one 2-D track
   // that took another marker's detection does not lose the marker.
   bool drop_estimated_outliers = true;
-  // kFast: an estimated object without a valid goal takes the best path of rays within
+  // kSeeded: an estimated object without a valid goal takes the best path of rays within
   // this distance (mm) of its prediction, with its n_min (0 turns it off). A marker
   // whose 2-D tracks all restarted (after a merge in the images, say) keeps its id even
   // when only 2 cameras see it.
@@ -95,6 +101,11 @@ struct CorrespondenceOptions {
   double min_ray_sin_angle = 0.02;
   std::string Validate() const;
 };
+
+// "papers", "seeded".
+const char* CorrespondenceMethodName(CorrespondenceOptions::Method method);
+// Parses those names, and the older "paper" and "fast"; false if unknown.
+bool ParseCorrespondenceMethod(const std::string& name, CorrespondenceOptions::Method* method);
 
 // An estimated 3-D object: a marker the tracker knows and where it predicts it now.
 struct PredictedMarker {
@@ -126,7 +137,7 @@ struct CorrespondenceResult {
   // Normalised undistorted coordinates (x/z, y/z) of each member, for the DLT.
   std::vector<Eigen::Vector2d> member_xy;
   // Statistics of the last Compute.
-  int nodes = 0;                // search nodes made (kPaper) / paths grown (kFast)
+  int nodes = 0;                // search nodes made (kPapers) / paths grown (kSeeded)
   int goals = 0;                // goals reached
   int unknown_cameras = 0;      // frame-set cameras not in the rig (ignored)
   int unused_observations = 0;  // observations in no group
@@ -163,14 +174,14 @@ class MultiViewCorrespondence {
     int estimate = -1;  // index into predicted of its marker id, -1 if none
     bool used = false;
   };
-  struct Node {
-    int parent = -1;
+  // A search node's payload; its depth is the number of cameras decided, its reward the
+  // total reward of its path.
+  struct Choice {
     int det = -1;     // -1: phi (or an initial node)
-    int depth = 0;    // cameras decided so far
     int origin = -1;  // index into predicted, -1 for the null object
-    double total = 0;
   };
-  // A path under construction (kFast) or a goal being evaluated.
+  using Tree = BestFirstTree<Choice, BestFirstTies::kOlderFirst>;
+  // A path under construction (kSeeded) or a goal being evaluated.
   struct Path {
     int n_rays = 0;
     int dets[kMaxTriangulationViews];
@@ -200,8 +211,8 @@ class MultiViewCorrespondence {
   // Fills goal from a finished path; returns whether it counts.
   bool EvaluateGoal(const Path& path, int origin, Goal* goal);
   void Emit(const Goal& goal, CorrespondenceResult* result);
-  void ComputePaper(CorrespondenceResult* result);
-  void ComputeFast(CorrespondenceResult* result);
+  void ComputePapers(CorrespondenceResult* result);
+  void ComputeSeeded(CorrespondenceResult* result);
   void PathOfNode(int node, Path* path) const;
   void AdoptOrphans(CorrespondenceResult* result);
   // Adds to a path with rays in cameras a and b the nearest unused ray within d_max of
@@ -220,8 +231,7 @@ class MultiViewCorrespondence {
   std::vector<int> cam_begin_;     // dets_ of rig camera c: [cam_begin_[c], cam_begin_[c+1])
   std::vector<int> estimate_det_;  // [estimate * num_cameras + c] -> det or -1
   std::vector<std::pair<int64_t, int>> id_index_;  // sorted (marker id, predicted index)
-  std::vector<Node> nodes_;
-  std::vector<int> heap_;
+  Tree tree_;
   std::vector<Goal> goals_;
   std::vector<int> goal_dets_;
   std::vector<int> order_;
