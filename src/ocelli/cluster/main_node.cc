@@ -12,10 +12,35 @@
 namespace ocelli {
 
 namespace {
-constexpr int64_t kMs = 1'000'000;
-constexpr size_t kLatencyWindow = 1000;
-constexpr size_t kMaxOfflinePeriods = 16;
+constexpr int64_t kNsPerMs = 1'000'000;
+// Rejections logged per peer before the log thins out to every kRejectLogEvery-th: a
+// hostile or broken peer must not flood the log, but the first ones say what is wrong.
 constexpr uint64_t kRejectLogFirst = 20;
+constexpr uint64_t kRejectLogEvery = 1000;
+// The I/O loop sleeps at most this long even when no timer is due: silence (offline
+// nodes) is checked once per iteration, so this bounds how late it is noticed beyond
+// the heartbeat tick.
+constexpr int64_t kMaxPollWaitNs = 20 * kNsPerMs;
+// Messages read per poll before the timers get their turn: a flood of messages must not
+// starve the trigger and the heartbeats.
+constexpr int kMaxReceivesPerPoll = 1000;
+// How long the processing thread waits for a frame set before it looks at running_.
+constexpr auto kProcessPopTimeout = std::chrono::milliseconds(50);
+// WaitFinished's polling interval: a fraction of a frame period at 30 Hz.
+constexpr auto kWaitFinishedPoll = std::chrono::milliseconds(5);
+
+TriggerSchedulerOptions SchedulerOptionsOf(const MainOptions& o) {
+  TriggerSchedulerOptions s;
+  s.mode = o.trigger_mode;
+  s.rate_hz = o.rate_hz;
+  s.max_in_flight = o.max_in_flight;
+  s.num_frames = o.num_frames;
+  s.primary_camera = o.primary_camera;
+  s.wait_for_cameras = o.wait_for_cameras;
+  s.start_time_s = o.start_time_s;
+  s.frame_period_s = o.frame_period_s;
+  return s;
+}
 }  // namespace
 
 std::string MainOptions::Validate() const {
@@ -43,10 +68,13 @@ Main::Main(const MainOptions& options, FrameSetProcessor processor, MarkerSink s
       sink_(std::move(sink)),
       context_(1),
       assembler_(options.assembler),
+      scheduler_(SchedulerOptionsOf(options)),
       // Never smaller than the frame sets allowed in flight: in sequence mode nothing is
       // dropped for want of room, the trigger waits instead.
       process_queue_(std::max<size_t>(options.process_queue,
-                                      static_cast<size_t>(std::max(1, options.max_in_flight)))) {
+                                      static_cast<size_t>(std::max(1, options.max_in_flight)))),
+      registry_(static_cast<int64_t>(options.offline_after_ms) * kNsPerMs,
+                options.calibration_hash) {
   OCELLI_CHECK(processor_ != nullptr);
 }
 
@@ -80,8 +108,8 @@ Status Main::Start() {
   running_ = true;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    counters_.running = true;
-    counters_.endpoints = bound;
+    stats_.SetRunning(true);
+    stats_.SetEndpoints(bound);
   }
   io_thread_ = std::thread([this] { IoLoop(); });
   process_thread_ = std::thread([this] { ProcessLoop(); });
@@ -103,14 +131,12 @@ void Main::Stop() {
   router_.reset();
   zap_.reset();
   std::lock_guard<std::mutex> lock(mutex_);
-  counters_.running = false;
+  stats_.SetRunning(false);
 }
 
 bool Main::WaitFinished(double timeout_s) const {
   const int64_t until = MonotonicNs() + static_cast<int64_t>(timeout_s * 1e9);
-  while (!finished_ && MonotonicNs() < until) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  while (!finished_ && MonotonicNs() < until) std::this_thread::sleep_for(kWaitFinishedPoll);
   return finished_;
 }
 
@@ -122,166 +148,116 @@ void Main::SendControl(NodeId node, ControlMsg control) {
   wakeup_.Signal();
 }
 
-void Main::SendTo(const std::string& routing_id, MessageBody body) {
-  Message m{NodeId(kMainNodeId), ++message_sequence_, WallNs(), std::move(body)};
-  if (!SendToPeerNoWait(*router_, routing_id, Encode(m))) {
-    auto it = node_of_routing_id_.find(routing_id);
-    if (it != node_of_routing_id_.end()) ++nodes_[it->second].send_drops;
-  }
+void Main::Queue(const std::string& routing_id, MessageBody body, Outbox* out) const {
+  out->messages.push_back({routing_id, registry_.NodeOf(routing_id), std::move(body)});
 }
 
-std::vector<CameraId> Main::OnlineCameras() const {
-  std::vector<CameraId> out;
-  for (const auto& [id, n] : nodes_) {
-    if (!n.online) continue;
-    for (const CameraInfo& c : n.cameras) out.push_back(c.camera_id);
-  }
-  std::sort(out.begin(), out.end());
-  return out;
-}
-
-void Main::Reject(const std::string& routing_id, NodeId known, const std::string& what) {
-  // mutex_ held.
-  ++counters_.rejected;
-  counters_.last_reject = what;
-  uint64_t n = counters_.rejected;
-  if (known.valid()) {
-    NodeState& node = nodes_[known.value];
-    ++node.rejected;
-    n = node.rejected;
-  }
-  if (n <= kRejectLogFirst || n % 1000 == 0) {
-    spdlog::warn("main: rejected message ({} so far from this peer): {}", n, what);
-  }
-}
-
-void Main::HandleRegister(const std::string& routing_id, const Message& m) {
-  // mutex_ held.
-  const auto& reg = std::get<RegisterMsg>(m.body);
-  const std::string who = "node " + std::to_string(m.node_id.value);
-  auto refuse = [&](const std::string& reason) {
-    spdlog::error("main: refused registration of {}: {}", who, reason);
-    SendTo(routing_id, RegisterAckMsg{false, reason, 0, 0});
-  };
-  if (m.node_id.value <= kMainNodeId) return refuse("node id must be >= 1");
-  if (!options_.calibration_hash.empty() && !reg.calibration_hash.empty() &&
-      reg.calibration_hash != options_.calibration_hash) {
-    return refuse("calibration hash " + reg.calibration_hash + " differs from the main's " +
-                  options_.calibration_hash + " (different rig files)");
-  }
-  for (const auto& [id, other] : nodes_) {
-    if (id == m.node_id.value || !other.online) continue;
-    for (const CameraInfo& c : other.cameras) {
-      for (const CameraInfo& mine : reg.cameras) {
-        if (c.camera_id == mine.camera_id) {
-          return refuse("camera " + std::to_string(c.camera_id.value) +
-                        " already belongs to online node " + std::to_string(id));
-        }
-      }
+void Main::Flush(Outbox* out) {
+  std::vector<NodeId> dropped;
+  for (Outgoing& o : out->messages) {
+    Message m{NodeId(kMainNodeId), ++message_sequence_, WallNs(), std::move(o.body)};
+    if (!SendToPeerNoWait(*router_, o.routing_id, Encode(m)) && o.node.valid()) {
+      dropped.push_back(o.node);
     }
   }
-  // A restarted node arrives on a new connection: forget the old one.
-  auto old = routing_id_of_node_.find(m.node_id.value);
-  if (old != routing_id_of_node_.end() && old->second != routing_id) {
-    node_of_routing_id_.erase(old->second);
+  out->messages.clear();
+  for (const auto& [level, line] : out->logs) spdlog::log(level, "main: {}", line);
+  out->logs.clear();
+  if (dropped.empty()) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (NodeId id : dropped) registry_.CountSendDrop(id);
+}
+
+void Main::Reject(NodeId known, const std::string& what, Outbox* out) {
+  uint64_t n = stats_.CountReject(what);
+  if (known.valid()) n = registry_.CountRejected(known);
+  if (n <= kRejectLogFirst || n % kRejectLogEvery == 0) {
+    out->logs.emplace_back(spdlog::level::warn,
+                           fmt::format("rejected message ({} so far from this peer): {}", n, what));
   }
-  routing_id_of_node_[m.node_id.value] = routing_id;
-  node_of_routing_id_[routing_id] = m.node_id.value;
-  NodeState& node = nodes_[m.node_id.value];
-  const bool was_online = node.online;
-  node.node_id = m.node_id;
-  node.cameras = reg.cameras;
-  node.software_version = reg.software_version;
-  node.calibration_hash = reg.calibration_hash;
-  node.registered_wall_ns = WallNs();
-  node.last_seen_wall_ns = node.registered_wall_ns;
-  ++node.registrations;
-  node.online = true;
-  if (!node.offline_periods.empty() && node.offline_periods.back().to_wall_ns == 0) {
-    node.offline_periods.back().to_wall_ns = node.registered_wall_ns;
+}
+
+void Main::HandleRegister(const std::string& routing_id, const Message& m, const std::string& user,
+                          Outbox* out) {
+  const auto& reg = std::get<RegisterMsg>(m.body);
+  const std::string who = "node " + std::to_string(m.node_id.value);
+  const NodeRegistry::Registration r =
+      registry_.Register(routing_id, m.node_id, reg, user, MonotonicNs(), WallNs());
+  if (!r.accepted) {
+    out->logs.emplace_back(spdlog::level::err, "refused registration of " + who + ": " + r.reason);
+    Queue(routing_id, RegisterAckMsg{false, r.reason, 0, 0}, out);
+    return;
   }
-  last_seen_mono_[m.node_id.value] = MonotonicNs();
-  SendTo(routing_id, RegisterAckMsg{true, "", static_cast<uint32_t>(options_.heartbeat_ms),
-                                    static_cast<uint32_t>(options_.offline_after_ms)});
-  if (options_.trigger_mode == TriggerMode::kFreeRunning && free_running_started_) {
-    ControlMsg start;
-    start.command = ControlMsg::Command::kStart;
-    start.start_wall_ns = free_start_wall_ns_;
-    start.period_ns = static_cast<int64_t>(std::llround(1e9 / options_.rate_hz));
-    SendTo(routing_id, start);
+  Queue(routing_id,
+        RegisterAckMsg{true, "", static_cast<uint32_t>(options_.heartbeat_ms),
+                       static_cast<uint32_t>(options_.offline_after_ms)},
+        out);
+  if (std::optional<ControlMsg> start = scheduler_.StartForLateNode()) {
+    Queue(routing_id, *start, out);
   }
-  if (!was_online) {
+  if (r.came_online) {
     std::string cams;
     for (const CameraInfo& c : reg.cameras) {
       cams.push_back(' ');
       cams.append(std::to_string(c.camera_id.value));
     }
-    spdlog::info("main: {} online (cameras{}; {}{})", who, cams, reg.software_version,
-                 node.user.empty() ? "" : ", key " + node.user);
+    const NodeState* node = registry_.Find(m.node_id);
+    const std::string key = node && !node->user.empty() ? ", key " + node->user : "";
+    out->logs.emplace_back(spdlog::level::info, fmt::format("{} online (cameras{}; {}{})", who,
+                                                            cams, reg.software_version, key));
   }
 }
 
 void Main::HandleFrame(const std::string& routing_id, std::string_view bytes,
-                       const std::string& user) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  auto known_it = node_of_routing_id_.find(routing_id);
-  const NodeId known = known_it == node_of_routing_id_.end() ? NodeId() : NodeId(known_it->second);
+                       const std::string& user, Outbox* out) {
+  const NodeId known = registry_.NodeOf(routing_id);
   const std::string peer =
       known.valid() ? "node " + std::to_string(known.value)
                     : std::string("unregistered peer") + (user.empty() ? "" : " '" + user + "'");
   Result<Message> m = Decode(bytes, peer);
-  if (!m.ok()) return Reject(routing_id, known, m.status().message());
+  if (!m.ok()) return Reject(known, m.status().message(), out);
   const int64_t now = MonotonicNs();
-  if (std::holds_alternative<RegisterMsg>(m->body)) {
-    HandleRegister(routing_id, *m);
-    if (!user.empty() && nodes_.count(m->node_id.value)) nodes_[m->node_id.value].user = user;
-    return;
-  }
+  if (std::holds_alternative<RegisterMsg>(m->body))
+    return HandleRegister(routing_id, *m, user, out);
   if (!known.valid()) {
     // A node from before a restart of the main, or one we took for offline: ask it to
-    // register again (at most every 200 ms per connection).
-    ++counters_.rejected_unknown_peer;
-    int64_t& last = reregister_sent_mono_[routing_id];
-    if (now - last > 200 * kMs) {
-      last = now;
+    // register again.
+    stats_.CountUnknownPeer();
+    if (registry_.ShouldAskToReregister(routing_id, now)) {
       ControlMsg c;
       c.command = ControlMsg::Command::kReregister;
-      SendTo(routing_id, c);
+      Queue(routing_id, c, out);
     }
-    if (reregister_sent_mono_.size() > 1024) reregister_sent_mono_.clear();
     return;
   }
   if (m->node_id != known) {
-    return Reject(routing_id, known,
-                  peer + ": message claims to come from node " + std::to_string(m->node_id.value));
+    return Reject(known,
+                  peer + ": message claims to come from node " + std::to_string(m->node_id.value),
+                  out);
   }
-  NodeState& node = nodes_[known.value];
-  ++node.messages;
-  node.last_seen_wall_ns = WallNs();
-  last_seen_mono_[known.value] = now;
+  registry_.Seen(known, now, WallNs());
   switch (m->type()) {
     case MessageType::kHeartbeat:
       break;
     case MessageType::kObservations: {
       auto& obs = std::get<ObservationsMsg>(m->body);
       const CameraId camera = obs.observations.camera_id;
-      const bool mine = std::any_of(node.cameras.begin(), node.cameras.end(),
-                                    [&](const CameraInfo& c) { return c.camera_id == camera; });
-      if (!mine) {
-        return Reject(routing_id, known,
+      if (!registry_.HasCamera(known, camera)) {
+        return Reject(known,
                       peer + ": observations for camera " + std::to_string(camera.value) +
-                          ", which it did not register");
+                          ", which it did not register",
+                      out);
       }
-      ++node.observations;
+      registry_.CountObservations(known);
       std::vector<CameraId> online;
       const bool free = options_.trigger_mode == TriggerMode::kFreeRunning;
-      if (free) online = OnlineCameras();
+      if (free) online = registry_.OnlineCameras();
       assembler_.Add(std::move(obs.observations), obs.time_s, m->sent_wall_ns, now,
                      free ? &online : nullptr);
       break;
     }
     case MessageType::kStatus:
-      node.last_status = std::get<StatusMsg>(m->body);
+      registry_.SetReportedStatus(known, std::get<StatusMsg>(m->body));
       break;
     case MessageType::kThumbnail: {
       auto& th = std::get<ThumbnailMsg>(m->body);
@@ -289,130 +265,75 @@ void Main::HandleFrame(const std::string& routing_id, std::string_view bytes,
       break;
     }
     default:
-      Reject(routing_id, known, peer + ": nodes do not send " + MessageTypeName(m->type()));
+      Reject(known, peer + ": nodes do not send " + MessageTypeName(m->type()), out);
   }
 }
 
-void Main::UpdateOnline(int64_t now) {
-  // mutex_ held.
-  for (auto& [id, node] : nodes_) {
-    if (!node.online) continue;
-    const int64_t silent = now - last_seen_mono_[id];
-    if (silent <= options_.offline_after_ms * kMs) continue;
-    node.online = false;
-    OfflinePeriod gap;
-    gap.from_wall_ns = WallNs();
-    gap.first_missed_sequence = next_sequence_;
-    node.offline_periods.push_back(gap);
-    if (node.offline_periods.size() > kMaxOfflinePeriods) {
-      node.offline_periods.erase(node.offline_periods.begin());
-    }
-    for (const CameraInfo& c : node.cameras) assembler_.ForgetCamera(c.camera_id);
-    auto r = routing_id_of_node_.find(id);
-    if (r != routing_id_of_node_.end()) {
-      node_of_routing_id_.erase(r->second);
-      routing_id_of_node_.erase(r);
-    }
-    spdlog::warn("main: node {} offline (silent for {} ms); its cameras count as not visible", id,
-                 silent / kMs);
+void Main::MarkSilentOffline(int64_t now, Outbox* out) {
+  for (const NodeRegistry::WentOffline& w :
+       registry_.MarkSilentOffline(now, WallNs(), scheduler_.next_sequence())) {
+    for (CameraId c : w.cameras) assembler_.ForgetCamera(c);
+    out->logs.emplace_back(
+        spdlog::level::warn,
+        fmt::format("node {} offline (silent for {} ms); its cameras count as not visible",
+                    w.node_id.value, w.silent_ns / kNsPerMs));
   }
 }
 
-void Main::SendTrigger(int64_t now) {
-  // mutex_ held.
-  const std::vector<CameraId> cameras = OnlineCameras();
-  const int64_t sequence = next_sequence_++;
-  const double time_s = options_.start_time_s + sequence * options_.frame_period_s;
-  assembler_.Open(sequence, time_s, cameras, now);
-  CameraId primary = options_.primary_camera;
-  if (!std::binary_search(cameras.begin(), cameras.end(), primary)) primary = cameras.front();
+void Main::Trigger(const ScheduledTrigger& t, int64_t now, Outbox* out) {
+  assembler_.Open(t.sequence, t.time_s, t.cameras, now);
   const int64_t wall = WallNs();
-  for (const auto& [id, node] : nodes_) {
-    if (!node.online) continue;
-    auto r = routing_id_of_node_.find(id);
-    if (r == routing_id_of_node_.end()) continue;
-    const bool fire = std::any_of(node.cameras.begin(), node.cameras.end(),
-                                  [&](const CameraInfo& c) { return c.camera_id == primary; });
-    SendTo(r->second, TriggerMsg{sequence, time_s, wall, fire});
+  for (const NodeRegistry::Route& r : registry_.OnlineRoutes()) {
+    const bool fire = registry_.HasCamera(r.node_id, t.primary);
+    Queue(r.routing_id, TriggerMsg{t.sequence, t.time_s, wall, fire}, out);
   }
   ++in_flight_;
-  if (counters_.triggers_sent == 0) counters_.first_trigger_wall_ns = wall;
-  ++counters_.triggers_sent;
-  counters_.next_sequence = next_sequence_;
+  stats_.CountTrigger(wall, scheduler_.next_sequence());
 }
 
 void Main::IoLoop() {
   int64_t next_heartbeat = 0;
-  const int64_t trigger_period =
-      options_.rate_hz > 0 ? static_cast<int64_t>(std::llround(1e9 / options_.rate_hz)) : 0;
+  Outbox out;
   while (running_) {
     const int64_t now = MonotonicNs();
     std::vector<AssembledSet> released;
     {
       std::lock_guard<std::mutex> lock(mutex_);
+      const std::vector<NodeRegistry::Route> routes = registry_.OnlineRoutes();
       for (auto& [node, control] : pending_control_) {
-        for (const auto& [id, r] : routing_id_of_node_) {
-          if (!node.valid() || node.value == id) SendTo(r, control);
+        for (const NodeRegistry::Route& r : routes) {
+          if (!node.valid() || node == r.node_id) Queue(r.routing_id, control, &out);
         }
       }
       pending_control_.clear();
-      UpdateOnline(now);
+      MarkSilentOffline(now, &out);
       if (now >= next_heartbeat) {
-        for (const auto& [id, r] : routing_id_of_node_) {
-          if (nodes_[id].online) SendTo(r, HeartbeatMsg{now});
+        for (const NodeRegistry::Route& r : registry_.OnlineRoutes()) {
+          Queue(r.routing_id, HeartbeatMsg{now}, &out);
         }
-        next_heartbeat = now + options_.heartbeat_ms * kMs;
+        next_heartbeat = now + options_.heartbeat_ms * kNsPerMs;
       }
-      const std::vector<CameraId> online = OnlineCameras();
-      bool ready = !online.empty();
-      if (!triggering_started_) {  // wait_for_cameras only holds back the first trigger
-        for (CameraId c : options_.wait_for_cameras) {
-          if (!std::binary_search(online.begin(), online.end(), c)) ready = false;
-        }
-        triggering_started_ = ready;
-      }
+      const std::vector<CameraId> online = registry_.OnlineCameras();
       if (options_.trigger_mode == TriggerMode::kSequence) {
-        const bool more = options_.num_frames == 0 || next_sequence_ < options_.num_frames;
-        if (ready && more && in_flight_ < options_.max_in_flight && now >= next_trigger_ns_) {
-          SendTrigger(now);
-          // Keep the rate without bursts after a stall.
-          next_trigger_ns_ =
-              trigger_period > 0 ? std::max(next_trigger_ns_ + trigger_period, now) : now;
+        if (std::optional<ScheduledTrigger> t = scheduler_.NextTrigger(now, online, in_flight_)) {
+          Trigger(*t, now, &out);
         }
-      } else if (ready && !free_running_started_) {
-        free_running_started_ = true;
-        free_start_wall_ns_ = WallNs() + 100 * kMs;
-        ControlMsg start;
-        start.command = ControlMsg::Command::kStart;
-        start.start_wall_ns = free_start_wall_ns_;
-        start.period_ns = trigger_period;
-        for (const auto& [id, r] : routing_id_of_node_) SendTo(r, start);
+      } else if (std::optional<ControlMsg> start = scheduler_.FreeRunningStart(WallNs(), online)) {
+        for (const NodeRegistry::Route& r : registry_.OnlineRoutes()) {
+          Queue(r.routing_id, *start, &out);
+        }
       }
       released = assembler_.Poll(now);
-      for (const AssembledSet& s : released) {
-        for (auto& [id, node] : nodes_) {
-          if (node.online || node.offline_periods.empty()) continue;
-          const bool missed =
-              std::any_of(node.cameras.begin(), node.cameras.end(), [&](const CameraInfo& ci) {
-                return std::binary_search(s.missing.begin(), s.missing.end(), ci.camera_id) ||
-                       std::none_of(s.frame_set.cameras.begin(), s.frame_set.cameras.end(),
-                                    [&](const CameraObservations& o) {
-                                      return o.camera_id == ci.camera_id;
-                                    });
-              });
-          if (missed) ++node.offline_periods.back().frame_sets_missed;
-        }
-      }
-      counters_.assembler = assembler_.stats();
-      if (zap_) {
-        counters_.refused_keys = zap_->refused();
-      }
+      for (const AssembledSet& s : released) registry_.CountMissed(s);
+      stats_.SetAssembler(assembler_.stats());
+      if (zap_) stats_.SetRefusedKeys(zap_->refused());
     }
+    Flush(&out);
     for (AssembledSet& s : released) {
       if (!process_queue_.Push(std::move(s))) {
         --in_flight_;  // the oldest waiting set was dropped
         std::lock_guard<std::mutex> lock(mutex_);
-        ++counters_.process_drops;
+        stats_.CountProcessDrop();
       }
     }
     if (options_.num_frames > 0 && assembler_.last_released() >= options_.num_frames - 1 &&
@@ -421,18 +342,18 @@ void Main::IoLoop() {
     }
 
     int64_t wake = next_heartbeat;
-    if (options_.trigger_mode == TriggerMode::kSequence) wake = std::min(wake, next_trigger_ns_);
+    if (std::optional<int64_t> due = scheduler_.NextDueNs()) wake = std::min(wake, *due);
     if (std::optional<int64_t> d = assembler_.NextDeadlineNs()) wake = std::min(wake, *d);
-    const int64_t wait_ns = std::clamp<int64_t>(wake - MonotonicNs(), 0, 20 * kMs);
+    const int64_t wait_ns = std::clamp<int64_t>(wake - MonotonicNs(), 0, kMaxPollWaitNs);
     zmq::pollitem_t items[3] = {{router_->handle(), 0, ZMQ_POLLIN, 0},
                                 {nullptr, wakeup_.fd(), ZMQ_POLLIN, 0},
                                 {zap_ ? zap_->socket().handle() : nullptr, 0, ZMQ_POLLIN, 0}};
     // zmq_poll has ms resolution; sub-ms waits poll without blocking.
-    zmq::poll(items, zap_ ? 3 : 2, std::chrono::milliseconds(wait_ns / kMs));
+    zmq::poll(items, zap_ ? 3 : 2, std::chrono::milliseconds(wait_ns / kNsPerMs));
     if (items[1].revents & ZMQ_POLLIN) wakeup_.Drain();
     if (zap_ && (items[2].revents & ZMQ_POLLIN)) zap_->HandleRequest();
     if (items[0].revents & ZMQ_POLLIN) {
-      for (int i = 0; i < 1000; ++i) {
+      for (int i = 0; i < kMaxReceivesPerPoll; ++i) {
         zmq::message_t id;
         if (!router_->recv(id, zmq::recv_flags::dontwait)) break;
         const std::string routing_id = id.to_string();
@@ -442,10 +363,12 @@ void Main::IoLoop() {
           zmq::message_t rest;
           while (router_->recv(rest, zmq::recv_flags::dontwait) && rest.more()) {
           }
-          std::lock_guard<std::mutex> lock(mutex_);
-          auto k = node_of_routing_id_.find(routing_id);
-          Reject(routing_id, k == node_of_routing_id_.end() ? NodeId() : NodeId(k->second),
-                 "multi-frame message (the protocol sends one frame per message)");
+          {
+            std::lock_guard<std::mutex> lock(mutex_);
+            Reject(registry_.NodeOf(routing_id),
+                   "multi-frame message (the protocol sends one frame per message)", &out);
+          }
+          Flush(&out);
           continue;
         }
         const char* user = nullptr;
@@ -454,7 +377,12 @@ void Main::IoLoop() {
         } catch (const zmq::error_t&) {
           user = nullptr;
         }
-        HandleFrame(routing_id, payload.to_string_view(), user ? std::string(user) : std::string());
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          HandleFrame(routing_id, payload.to_string_view(),
+                      user ? std::string(user) : std::string(), &out);
+        }
+        Flush(&out);
       }
     }
   }
@@ -462,7 +390,7 @@ void Main::IoLoop() {
 
 void Main::ProcessLoop() {
   while (true) {
-    std::optional<AssembledSet> set = process_queue_.Pop(std::chrono::milliseconds(50));
+    std::optional<AssembledSet> set = process_queue_.Pop(kProcessPopTimeout);
     if (!set) {
       if (!running_) break;
       continue;
@@ -478,22 +406,7 @@ void Main::ProcessLoop() {
     const int64_t done_mono = MonotonicNs();
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      ++counters_.frame_sets_processed;
-      counters_.last_output_wall_ns = done_wall;
-      if (set->last_sent_wall_ns > 0) {
-        const double ms = (done_wall - set->last_sent_wall_ns) * 1e-6;
-        if (latencies_ms_.size() < kLatencyWindow) {
-          latencies_ms_.push_back(ms);
-        } else {
-          latencies_ms_[latency_next_] = ms;
-          latency_next_ = (latency_next_ + 1) % kLatencyWindow;
-        }
-      }
-      processed_times_ns_.push_back(done_mono);
-      while (!processed_times_ns_.empty() &&
-             done_mono - processed_times_ns_.front() > 1'000'000'000) {
-        processed_times_ns_.erase(processed_times_ns_.begin());
-      }
+      stats_.RecordOutput(done_wall, done_mono, set->last_sent_wall_ns);
       latest_.sequence = set->frame_set.sequence;
       latest_.time_s = set->frame_set.time_s;
       latest_.cameras.clear();
@@ -510,21 +423,9 @@ void Main::ProcessLoop() {
 
 MainStatus Main::status() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  MainStatus s = counters_;
+  MainStatus s = stats_.Snapshot();
   s.recent_refusals = zap_ ? zap_->recent_refusals() : std::vector<std::string>{};
-  s.process_drops = counters_.process_drops;
-  s.fps = static_cast<double>(processed_times_ns_.size());
-  if (!latencies_ms_.empty()) {
-    std::vector<double> v = latencies_ms_;
-    auto pct = [&](double p) {
-      const size_t k = std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5));
-      std::nth_element(v.begin(), v.begin() + k, v.end());
-      return v[k];
-    };
-    s.latency_p50_ms = pct(0.50);
-    s.latency_p99_ms = pct(0.99);
-  }
-  for (const auto& [id, n] : nodes_) s.nodes.push_back(n);
+  s.nodes = registry_.Snapshot();
   return s;
 }
 

@@ -1,4 +1,7 @@
-// The main (the papers' "control application" PC, seed 000 sec. 2; seed 001 fig. 7):
+// The main (the papers' "control application" PC: Bamrungthai & Sangveraphunsiri, "A
+// PC-cluster based multi-camera system for real-time multiple objects tracking", sec. 2;
+// Sangveraphunsiri, Uttamang & Pedpunsri, "A multi-camera system on PC-cluster for
+// real-time 3-D tracking", fig. 7):
 // accepts camera nodes, sends the software trigger, assembles the nodes' observations
 // into frame sets by trigger sequence with a deadline, runs the main-side stage
 // (reconstruct + 3-D track) on each and hands the markers to a sink.
@@ -16,10 +19,19 @@
 // stop being waited for (until then, the deadline bounds the wait); when it registers
 // again it is used from the next trigger. Every loss is counted in MainStatus.
 //
-// Threads: an I/O thread owns the ROUTER (and the ZAP handler); a processing thread runs
-// the frame-set processor and the sink. status() and latest() are safe from any thread:
-// they are the snapshot API of the control app.
+// Structure: NodeRegistry (node_registry.h) keeps the nodes, TriggerScheduler
+// (trigger_scheduler.h) decides when to trigger, MainStats (main_stats.h) keeps the
+// figures; Main owns the sockets and the threads and wires them together.
+//
+// Threads: an I/O thread owns the ROUTER (and the ZAP handler) and is the only one that
+// sends; a processing thread runs the frame-set processor and the sink. One mutex guards
+// what other threads read (registry, stats, latest markers, thumbnails, pending control
+// messages); nothing is sent or logged while it is held: what to send is collected
+// under it and sent after. status() and latest() are safe from any thread: they are the
+// snapshot API of the control app.
 #pragma once
+
+#include <spdlog/common.h>
 
 #include <atomic>
 #include <cstdint>
@@ -28,14 +40,18 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "ocelli/cluster/assembler.h"
+#include "ocelli/cluster/main_stats.h"
 #include "ocelli/cluster/messages.h"
+#include "ocelli/cluster/node_registry.h"
 #include "ocelli/cluster/security.h"
 #include "ocelli/cluster/transport.h"
+#include "ocelli/cluster/trigger_scheduler.h"
 #include "ocelli/recon/marker3d.h"
 #include "ocelli/util/bounded_queue.h"
 #include "ocelli/util/status.h"
@@ -47,7 +63,7 @@ using FrameSetProcessor = std::function<std::vector<Marker3d>(const FrameSet&)>;
 // Called on the processing thread for every processed frame set, in sequence order.
 using MarkerSink = std::function<void(const AssembledSet&, const std::vector<Marker3d>&)>;
 
-enum class TriggerMode { kSequence, kFreeRunning };
+// TriggerMode (trigger_scheduler.h): kSequence or kFreeRunning.
 
 struct MainOptions {
   // Endpoints the ROUTER binds (several for several interfaces). A port of `*` lets the
@@ -77,51 +93,7 @@ struct MainOptions {
   std::string Validate() const;
 };
 
-struct OfflinePeriod {
-  int64_t from_wall_ns = 0;
-  int64_t to_wall_ns = 0;  // 0: still offline
-  int64_t first_missed_sequence = -1;
-  int64_t frame_sets_missed = 0;  // frame sets assembled without this node
-};
-
-struct NodeState {
-  NodeId node_id;
-  bool online = false;
-  std::vector<CameraInfo> cameras;
-  std::string software_version;
-  std::string calibration_hash;
-  std::string user;  // the allow-list name of its CURVE key
-  int64_t registered_wall_ns = 0;
-  int64_t last_seen_wall_ns = 0;
-  uint64_t registrations = 0;
-  uint64_t messages = 0;
-  uint64_t observations = 0;
-  uint64_t rejected = 0;                       // malformed or invalid messages from it
-  uint64_t send_drops = 0;                     // messages to it that ZeroMQ refused
-  StatusMsg last_status;                       // what the node reported about itself
-  std::vector<OfflinePeriod> offline_periods;  // the gaps, newest last (at most 16)
-};
-
-struct MainStatus {
-  bool running = false;
-  std::vector<std::string> endpoints;  // as bound (a `*` port resolved)
-  int64_t triggers_sent = 0;
-  int64_t next_sequence = 0;
-  uint64_t frame_sets_processed = 0;
-  uint64_t process_drops = 0;  // frame sets dropped by the processing queue
-  uint64_t rejected = 0;       // all malformed messages
-  uint64_t rejected_unknown_peer = 0;
-  uint64_t refused_keys = 0;  // CURVE handshakes refused by the ZAP handler
-  std::vector<std::string> recent_refusals;
-  std::string last_reject;  // the last rejection's message
-  AssemblerStats assembler;
-  double fps = 0;                     // frame sets per second over the last second
-  int64_t first_trigger_wall_ns = 0;  // when triggering began
-  int64_t last_output_wall_ns = 0;    // when the newest frame set left the processor
-  double latency_p50_ms = 0;          // node send (last camera) -> 3-D output, last 1000 sets
-  double latency_p99_ms = 0;
-  std::vector<NodeState> nodes;
-};
+// OfflinePeriod and NodeState: node_registry.h. MainStatus: main_stats.h.
 
 struct LatestMarkers {
   int64_t sequence = -1;
@@ -156,15 +128,32 @@ class Main {
   void SendControl(NodeId node, ControlMsg control);
 
  private:
+  // A message to send once the mutex is released; `node` (invalid for a peer that is
+  // not registered) is charged with a send drop if ZeroMQ refuses it.
+  struct Outgoing {
+    std::string routing_id;
+    NodeId node;
+    MessageBody body;
+  };
+  // What the I/O thread does after releasing the mutex: sends, then logs.
+  struct Outbox {
+    std::vector<Outgoing> messages;
+    std::vector<std::pair<spdlog::level::level_enum, std::string>> logs;
+  };
+
   void IoLoop();
   void ProcessLoop();
-  void HandleFrame(const std::string& routing_id, std::string_view bytes, const std::string& user);
-  void HandleRegister(const std::string& routing_id, const Message& m);
-  void Reject(const std::string& routing_id, NodeId known, const std::string& what);
-  void SendTo(const std::string& routing_id, MessageBody body);
-  void UpdateOnline(int64_t now_mono);
-  std::vector<CameraId> OnlineCameras() const;  // with mutex_ held
-  void SendTrigger(int64_t now_mono);
+  // The steps of one I/O loop iteration, with mutex_ held; they only fill `out`.
+  void HandleFrame(const std::string& routing_id, std::string_view bytes, const std::string& user,
+                   Outbox* out);
+  void HandleRegister(const std::string& routing_id, const Message& m, const std::string& user,
+                      Outbox* out);
+  void Reject(NodeId known, const std::string& what, Outbox* out);
+  void Queue(const std::string& routing_id, MessageBody body, Outbox* out) const;
+  void MarkSilentOffline(int64_t now_mono, Outbox* out);
+  void Trigger(const ScheduledTrigger& trigger, int64_t now_mono, Outbox* out);
+  // Without the mutex: sends and logs what `out` holds, then charges the send drops.
+  void Flush(Outbox* out);
 
   MainOptions options_;
   FrameSetProcessor processor_;
@@ -173,32 +162,21 @@ class Main {
   std::unique_ptr<ZapHandler> zap_;
   std::unique_ptr<zmq::socket_t> router_;
   Wakeup wakeup_;
+  // I/O thread only.
   FrameSetAssembler assembler_;
+  TriggerScheduler scheduler_;
   BoundedQueue<AssembledSet> process_queue_;
   std::atomic<bool> running_{false};
   std::atomic<bool> finished_{false};
   std::atomic<int> in_flight_{0};
   std::atomic<uint64_t> message_sequence_{0};
-  int64_t next_sequence_ = 0;    // I/O thread
-  int64_t next_trigger_ns_ = 0;  // I/O thread
-  int64_t released_total_ = 0;   // I/O thread
-  bool free_running_started_ = false;
-  bool triggering_started_ = false;
-  int64_t free_start_wall_ns_ = 0;
 
-  mutable std::mutex mutex_;                           // guards everything below
-  std::map<int64_t, NodeState> nodes_;                 // by node id
-  std::map<std::string, int64_t> node_of_routing_id_;  // current connections
-  std::map<int64_t, std::string> routing_id_of_node_;
-  std::map<int64_t, int64_t> last_seen_mono_;  // by node id
-  std::map<std::string, int64_t> reregister_sent_mono_;
-  MainStatus counters_;
+  mutable std::mutex mutex_;  // guards everything below
+  NodeRegistry registry_;
+  MainStats stats_;
   LatestMarkers latest_;
   std::map<CameraId, ThumbnailMsg> thumbnails_;
   std::vector<std::pair<NodeId, ControlMsg>> pending_control_;
-  std::vector<double> latencies_ms_;  // ring of the last 1000
-  size_t latency_next_ = 0;
-  std::vector<int64_t> processed_times_ns_;  // for fps
   std::thread io_thread_;
   std::thread process_thread_;
 };

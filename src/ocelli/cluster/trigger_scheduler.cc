@@ -1,0 +1,72 @@
+#include "ocelli/cluster/trigger_scheduler.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ocelli {
+
+TriggerScheduler::TriggerScheduler(const TriggerSchedulerOptions& options)
+    : options_(options),
+      period_ns_(options.rate_hz > 0 ? static_cast<int64_t>(std::llround(1e9 / options.rate_hz))
+                                     : 0) {}
+
+bool TriggerScheduler::CamerasReady(const std::vector<CameraId>& online) {
+  bool ready = !online.empty();
+  if (!triggering_started_) {
+    for (CameraId c : options_.wait_for_cameras) {
+      if (!std::binary_search(online.begin(), online.end(), c)) ready = false;
+    }
+    triggering_started_ = ready;
+  }
+  return ready;
+}
+
+std::optional<ScheduledTrigger> TriggerScheduler::NextTrigger(int64_t now,
+                                                              const std::vector<CameraId>& online,
+                                                              int in_flight) {
+  const bool ready = CamerasReady(online);
+  if (options_.mode != TriggerMode::kSequence) return std::nullopt;
+  const bool more = options_.num_frames == 0 || next_sequence_ < options_.num_frames;
+  if (!ready || !more || in_flight >= options_.max_in_flight || now < next_trigger_ns_) {
+    return std::nullopt;
+  }
+  ScheduledTrigger t;
+  t.sequence = next_sequence_++;
+  t.time_s = options_.start_time_s + t.sequence * options_.frame_period_s;
+  t.cameras = online;
+  t.primary = options_.primary_camera;
+  if (!std::binary_search(online.begin(), online.end(), t.primary)) t.primary = online.front();
+  next_trigger_ns_ = period_ns_ > 0 ? std::max(next_trigger_ns_ + period_ns_, now) : now;
+  return t;
+}
+
+ControlMsg TriggerScheduler::Start() const {
+  ControlMsg start;
+  start.command = ControlMsg::Command::kStart;
+  start.start_wall_ns = free_start_wall_ns_;
+  start.period_ns = period_ns_;
+  return start;
+}
+
+std::optional<ControlMsg> TriggerScheduler::FreeRunningStart(int64_t now_wall,
+                                                             const std::vector<CameraId>& online) {
+  const bool ready = CamerasReady(online);
+  if (options_.mode != TriggerMode::kFreeRunning || !ready || free_running_started_) {
+    return std::nullopt;
+  }
+  free_running_started_ = true;
+  free_start_wall_ns_ = now_wall + kFreeRunningStartLeadNs;
+  return Start();
+}
+
+std::optional<ControlMsg> TriggerScheduler::StartForLateNode() const {
+  if (options_.mode != TriggerMode::kFreeRunning || !free_running_started_) return std::nullopt;
+  return Start();
+}
+
+std::optional<int64_t> TriggerScheduler::NextDueNs() const {
+  if (options_.mode != TriggerMode::kSequence) return std::nullopt;
+  return next_trigger_ns_;
+}
+
+}  // namespace ocelli

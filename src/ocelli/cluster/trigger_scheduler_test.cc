@@ -1,0 +1,113 @@
+// TriggerScheduler on a fake clock: it waits for the configured cameras, never has more
+// than max_in_flight frame sets out, keeps the rate without bursting after a stall,
+// stops after num_frames, and in free-running mode sends one START.
+#include "ocelli/cluster/trigger_scheduler.h"
+
+#include <gtest/gtest.h>
+
+namespace ocelli {
+namespace {
+
+constexpr int64_t kT0 = 5'000'000'000;  // fake monotonic start
+const std::vector<CameraId> kCams01 = {CameraId(0), CameraId(1)};
+
+TEST(TriggerScheduler, WaitsForTheConfiguredCamerasBeforeTheFirstTriggerOnly) {
+  TriggerSchedulerOptions o;
+  o.rate_hz = 0;
+  o.wait_for_cameras = {CameraId(0), CameraId(1)};
+  TriggerScheduler s(o);
+  EXPECT_FALSE(s.NextTrigger(kT0, {}, 0));
+  EXPECT_FALSE(s.NextTrigger(kT0, {CameraId(0)}, 0));
+  EXPECT_FALSE(s.started());
+  const auto t = s.NextTrigger(kT0, kCams01, 0);
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->sequence, 0);
+  EXPECT_EQ(t->cameras, kCams01);
+  // Afterwards a camera dropping out does not stop the trigger (the deadline covers it),
+  // but no camera at all does.
+  const auto t1 = s.NextTrigger(kT0, {CameraId(1)}, 0);
+  ASSERT_TRUE(t1);
+  EXPECT_EQ(t1->sequence, 1);
+  EXPECT_EQ(t1->primary, CameraId(1));  // the primary (0) is gone: the lowest online
+  EXPECT_FALSE(s.NextTrigger(kT0, {}, 0));
+}
+
+TEST(TriggerScheduler, NeverMoreThanMaxInFlight) {
+  TriggerSchedulerOptions o;
+  o.rate_hz = 0;  // as fast as the in-flight bound allows
+  o.max_in_flight = 3;
+  TriggerScheduler s(o);
+  int in_flight = 0;
+  for (int i = 0; i < 10; ++i) {
+    if (s.NextTrigger(kT0, kCams01, in_flight)) ++in_flight;
+  }
+  EXPECT_EQ(in_flight, o.max_in_flight);
+  EXPECT_EQ(s.next_sequence(), 3);
+  --in_flight;  // one frame set came out
+  ASSERT_TRUE(s.NextTrigger(kT0, kCams01, in_flight));
+  EXPECT_FALSE(s.NextTrigger(kT0, kCams01, in_flight + 1));
+  EXPECT_EQ(s.next_sequence(), 4);
+}
+
+TEST(TriggerScheduler, KeepsTheRateAndDoesNotBurstAfterAStall) {
+  TriggerSchedulerOptions o;
+  o.rate_hz = 100;
+  o.max_in_flight = 1000;
+  o.start_time_s = 2.0;
+  o.frame_period_s = 0.01;
+  TriggerScheduler s(o);
+  const int64_t period = s.period_ns();
+  ASSERT_EQ(period, 10'000'000);
+  ASSERT_TRUE(s.NextTrigger(kT0, kCams01, 0));
+  EXPECT_FALSE(s.NextTrigger(kT0, kCams01, 0));
+  EXPECT_FALSE(s.NextTrigger(kT0 + period - 1, kCams01, 0));
+  EXPECT_EQ(s.NextDueNs(), kT0 + period);
+  const auto t1 = s.NextTrigger(kT0 + period, kCams01, 0);
+  ASSERT_TRUE(t1);
+  EXPECT_DOUBLE_EQ(t1->time_s, o.start_time_s + 1 * o.frame_period_s);
+  // A stall of 10 periods: not 10 triggers to catch up, at most one extra, then the
+  // period again from the stall's end.
+  const int64_t late = kT0 + 11 * period;
+  int at_once = 0;
+  while (s.NextTrigger(late, kCams01, 0)) ++at_once;
+  EXPECT_GE(at_once, 1);
+  EXPECT_LE(at_once, 2);
+  EXPECT_FALSE(s.NextTrigger(late + period - 1, kCams01, 0));
+  EXPECT_TRUE(s.NextTrigger(late + period, kCams01, 0));
+}
+
+TEST(TriggerScheduler, StopsAfterNumFrames) {
+  TriggerSchedulerOptions o;
+  o.rate_hz = 0;
+  o.num_frames = 5;
+  TriggerScheduler s(o);
+  int n = 0;
+  for (int i = 0; i < 20; ++i) n += s.NextTrigger(kT0 + i, kCams01, 0) ? 1 : 0;
+  EXPECT_EQ(n, 5);
+}
+
+TEST(TriggerScheduler, FreeRunningSendsOneStartOnceTheCamerasAreThere) {
+  TriggerSchedulerOptions o;
+  o.mode = TriggerMode::kFreeRunning;
+  o.rate_hz = 30;
+  o.wait_for_cameras = {CameraId(0), CameraId(1)};
+  TriggerScheduler s(o);
+  const int64_t wall = 1'700'000'000'000'000'000;
+  EXPECT_FALSE(s.NextDueNs());
+  EXPECT_FALSE(s.NextTrigger(kT0, kCams01, 0));  // the nodes time their frames
+  EXPECT_FALSE(s.FreeRunningStart(wall, {CameraId(0)}));
+  EXPECT_FALSE(s.StartForLateNode());
+  const auto start = s.FreeRunningStart(wall, kCams01);
+  ASSERT_TRUE(start);
+  EXPECT_EQ(start->command, ControlMsg::Command::kStart);
+  EXPECT_EQ(start->start_wall_ns, wall + kFreeRunningStartLeadNs);
+  EXPECT_EQ(start->period_ns, 33'333'333);              // 1 s / 30, rounded to the nearest ns
+  EXPECT_FALSE(s.FreeRunningStart(wall + 1, kCams01));  // once
+  const auto late = s.StartForLateNode();
+  ASSERT_TRUE(late);
+  EXPECT_EQ(late->start_wall_ns, start->start_wall_ns);
+  EXPECT_EQ(late->period_ns, start->period_ns);
+}
+
+}  // namespace
+}  // namespace ocelli
