@@ -10,6 +10,7 @@
 #include "ocelli/capture/sim_source.h"
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/sim/scenario.h"
+#include "ocelli/util/stats.h"
 #include "ocelli/util/string_util.h"
 #include "ocelli/util/time.h"
 
@@ -45,15 +46,14 @@ void Summarise(const std::vector<double>& camera_s, const std::vector<double>& m
     mainv += main_s[i];
     total.push_back(camera_s[i] + main_s[i]);
   }
-  std::sort(total.begin(), total.end());
   std::set<int64_t> ids;
   for (const TrackRow& r : result->tracks) ids.insert(r.id);
   j["frames"] = n;
   j["framesets_per_s"] = (cam + mainv) > 0 ? n / (cam + mainv) : 0.0;
   j["camera_stage_ms_mean"] = n ? 1e3 * cam / n : 0.0;
   j["main_stage_ms_mean"] = n ? 1e3 * mainv / n : 0.0;
-  j["latency_p50_ms"] = n ? 1e3 * total[n / 2] : 0.0;
-  j["latency_p99_ms"] = n ? 1e3 * total[std::min(n - 1, n * 99 / 100)] : 0.0;
+  j["latency_p50_ms"] = 1e3 * Percentile(total, 0.5);
+  j["latency_p99_ms"] = 1e3 * Percentile(total, 0.99);
   j["wall_s"] = wall_s;
   j["markers"] = ids.size();
   j["track_rows"] = result->tracks.size();

@@ -10,6 +10,7 @@
 #include "ocelli/recon/marker_tracker.h"
 #include "ocelli/sim/synthetic.h"
 #include "ocelli/util/check.h"
+#include "ocelli/util/stats.h"
 
 namespace ocelli {
 namespace {
@@ -76,10 +77,7 @@ nlohmann::json RunForm(const Rig& rig, const std::vector<FrameSet>& frame_sets,
   std::sort(sorted.begin(), sorted.end());
   double total = 0;
   for (double v : latency_us) total += v;
-  auto pct = [&](double p) {
-    if (sorted.empty()) return 0.0;
-    return sorted[std::min(sorted.size() - 1, static_cast<size_t>(p * (sorted.size() - 1) + 0.5))];
-  };
+  auto pct = [&](double p) { return Percentile(sorted, p); };
   nlohmann::json j;
   j["framesets_per_s"] = sorted.empty() ? 0.0 : 1e6 * sorted.size() / total;
   // The median's rate: robust to other processes taking the CPU now and then.

@@ -7,6 +7,7 @@
 #include "ocelli/bench/reconstruct_benchmark.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/process.h"
+#include "ocelli/util/stats.h"
 #include "ocelli/util/time.h"
 
 namespace ocelli {
@@ -63,15 +64,14 @@ nlohmann::json RunTrackBenchmark(const TrackBenchmarkOptions& ctx) {
   };
   std::vector<double> sorted = latency_ms;
   std::sort(sorted.begin(), sorted.end());
-  const size_t n = sorted.size();
   nlohmann::json out;
   out["scenario"] = "paper-helix-z-3 (4 cameras 640x480, 3 spheres), pre-rendered";
   out["frames"] = frames;
   out["framesets_per_s"] = frames / total_s;
   out["camera_stage_ms_mean"] = mean(camera_ms);
   out["main_stage_ms_mean"] = mean(main_ms);
-  out["latency_p50_ms"] = sorted[n / 2];
-  out["latency_p99_ms"] = sorted[std::min(n - 1, n * 99 / 100)];
+  out["latency_p50_ms"] = Percentile(sorted, 0.5);
+  out["latency_p99_ms"] = Percentile(sorted, 0.99);
   out["papers_framesets_per_s"] = 12.0;
   out["rss_before_tracker_mb"] = rss_before;
   out["rss_growth_mb"] = rss_after - rss_before;
