@@ -49,6 +49,10 @@ foreach(layer ${OCELLI_LAYERS})
   endif()
 endforeach()
 
+# The control app's page (web/: npm + Vite), served by `ocelli main` and `ocelli demo`.
+if(EXISTS ${CMAKE_SOURCE_DIR}/web/CMakeLists.txt)
+  add_subdirectory(web)
+endif()
 if(OCELLI_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()

@@ -7,3 +7,7 @@ if(TARGET ocelli AND TARGET ocelli_cluster AND TARGET ocelli_pipeline)
   add_dependencies(tests_cluster_multiprocess_test ocelli)
   set_tests_properties(tests/cluster_multiprocess_test PROPERTIES TIMEOUT 300)
 endif()
+# The control app in a browser (node + Chromium + playwright-core).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/CMakeLists.txt)
+  add_subdirectory(web)
+endif()

@@ -44,7 +44,7 @@ nlohmann::json StatusJson(const MainStatus& s) {
 }  // namespace
 
 Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>& stop,
-                              const std::function<void(Main&)>& on_started) {
+                              const MainHooks& hooks) {
   MainOptions options = config.main;
   Rig rig;
   std::shared_ptr<const Scenario> scenario;
@@ -69,12 +69,15 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   std::mutex mutex;
   Main main(options, MakeMainStageProcessor(rig, config.main_stage),
             [&](const AssembledSet& set, const std::vector<Marker3d>& markers) {
-              std::lock_guard<std::mutex> lock(mutex);
-              AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, markers,
-                              &result.tracks);
+              {
+                std::lock_guard<std::mutex> lock(mutex);
+                AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, markers,
+                                &result.tracks);
+              }
+              if (hooks.on_frame) hooks.on_frame(set, markers);
             });
   if (Status s = main.Start(); !s.ok()) return s;
-  if (on_started) on_started(main);
+  if (hooks.on_started) hooks.on_started(main);
   Stopwatch wall;
   int64_t next_status = 0;
   while (!stop && !main.Finished()) {
@@ -85,6 +88,7 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
     }
   }
   result.status = main.status();
+  if (hooks.on_stopping) hooks.on_stopping();
   main.Stop();
   result.wall_s = wall.ElapsedSeconds();
   result.peak_rss_bytes = PeakRssBytes();
@@ -129,7 +133,8 @@ Status RunNode(const NodeConfig& config, const std::atomic<bool>& stop) {
   return Status::Ok();
 }
 
-Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& stop) {
+Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& stop,
+                               const MainHooks& hooks) {
   Result<SimSetup> setup = LoadSimSetup(o.scenario, CameraStageOptions());
   if (!setup.ok()) return setup.status();
   const Rig& rig = setup->scenario->rig;
@@ -173,7 +178,7 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     std::ofstream cfg(dir + "/" + name + ".yaml", std::ios::trunc);
     cfg << "# written by ocelli demo\nnode_id: " << n << "\nmain: " << endpoint
         << "\nsource: sim:" << o.scenario << "\ncameras: [" << cams
-        << "]\nthumbnail_interval_ms: 1000\n";
+        << "]\nthumbnail_interval_ms: 250\n";
     if (o.insecure) {
       cfg << "insecure: true\n";
     } else {
@@ -210,7 +215,7 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     if (!child.ok()) return child.status();
     children.push_back(std::move(*child));
   }
-  Result<MainRunResult> run = RunMain(*main_config, stop);
+  Result<MainRunResult> run = RunMain(*main_config, stop, hooks);
   std::vector<int64_t> node_rss;
   for (ChildProcess& c : children) {
     node_rss.push_back(c.PeakRssBytes());

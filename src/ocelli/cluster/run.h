@@ -20,11 +20,17 @@ struct MainRunResult {
   int64_t peak_rss_bytes = 0;
 };
 
+// Hooks into a running main, e.g. for the control app's server; all optional.
+struct MainHooks {
+  std::function<void(Main&)> on_started;  // once the main listens
+  MarkerSink on_frame;                    // every processed frame set (processing thread)
+  std::function<void()> on_stopping;      // before the main stops: drop references to it
+};
+
 // Runs the main until its frames are done (config frames, or the scenario's) or `stop`
 // turns true; writes out_dir/tracks.csv (+ truth.csv) and status_out when configured.
-// `on_started` (optional) is called once the main listens.
 Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>& stop,
-                              const std::function<void(Main&)>& on_started = nullptr);
+                              const MainHooks& hooks = {});
 // Runs a node until `stop`.
 Status RunNode(const NodeConfig& config, const std::atomic<bool>& stop);
 
@@ -41,6 +47,7 @@ struct DemoOptions {
   double rate_hz = 0;  // 0: the scenario's fps (real time)
 };
 // Returns the summary JSON (frame sets, rates, latency, accuracy against truth).
-Result<nlohmann::json> RunDemo(const DemoOptions& options, const std::atomic<bool>& stop);
+Result<nlohmann::json> RunDemo(const DemoOptions& options, const std::atomic<bool>& stop,
+                               const MainHooks& hooks = {});
 
 }  // namespace ocelli

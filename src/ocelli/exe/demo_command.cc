@@ -3,11 +3,16 @@
 // Built when the cluster layer has its pipeline roles (OCELLI_HAVE_CLUSTER_RUN).
 #ifdef OCELLI_HAVE_CLUSTER_RUN
 #include <csignal>
+#include <filesystem>
 #include <iostream>
+#include <thread>
 
 #include "ocelli/cluster/process.h"
 #include "ocelli/cluster/run.h"
 #include "ocelli/exe/command.h"
+#ifdef OCELLI_HAVE_CONTROL_SERVER
+#include "ocelli/server/control_app.h"
+#endif
 
 namespace ocelli {
 namespace {
@@ -19,12 +24,17 @@ std::function<int()> SetupDemo(CLI::App* app) {
     DemoOptions demo;
     bool headless = false;
     int port = 8080;
+    std::string bind = "127.0.0.1";
+    std::string web_root;
     bool json = false;
   };
   auto a = std::make_shared<Args>();
   app->add_flag("--headless", a->headless, "no control app (for scripts)");
   app->add_option("--duration", a->demo.duration_s, "seconds of the scenario to run (0: all)");
-  app->add_option("--port", a->port, "control app port")->capture_default_str();
+  app->add_option("--port", a->port, "control app port (0: any free one)")->capture_default_str();
+  app->add_option("--bind", a->bind, "control app address (not loopback: a token is required)")
+      ->capture_default_str();
+  app->add_option("--web-root", a->web_root, "the built page (default: next to the binary)");
   app->add_option("--cluster-port", a->demo.cluster_port, "port of the main's cluster socket")
       ->capture_default_str();
   app->add_option("--out", a->demo.out_dir,
@@ -36,19 +46,48 @@ std::function<int()> SetupDemo(CLI::App* app) {
   app->add_flag("--json", a->json, "print the summary as one JSON object");
   return [=]() {
     a->demo.exe = SelfExecutable();
-    if (!a->headless) {
-      std::cerr << "ocelli demo: the control app is not part of this build yet; running headless "
-                   "(status: "
-                << (a->demo.out_dir.empty() ? "<tmp>" : a->demo.out_dir) << "/status.json)\n";
-    }
     std::signal(SIGINT, [](int) { g_demo_stop = true; });
     std::signal(SIGTERM, [](int) { g_demo_stop = true; });
-    Result<nlohmann::json> r = RunDemo(a->demo, g_demo_stop);
+    MainHooks hooks;
+#ifdef OCELLI_HAVE_CONTROL_SERVER
+    std::unique_ptr<ControlApp> control;
+    if (!a->headless) {
+      if (a->demo.out_dir.empty()) {
+        a->demo.out_dir =
+            (std::filesystem::temp_directory_path() / ("ocelli-demo-" + std::to_string(::getpid())))
+                .string();
+      }
+      Result<ControlAppOptions> o =
+          ControlAppOptionsFor(a->demo, a->bind, a->port, a->web_root, &g_demo_stop);
+      Result<std::unique_ptr<ControlApp>> c =
+          o.ok() ? ControlApp::Start(*o) : Result<std::unique_ptr<ControlApp>>(o.status());
+      if (!c.ok()) {
+        std::cerr << "ocelli demo: control app: " << c.status().message() << "\n";
+        return kExitFailure;
+      }
+      control = std::move(*c);
+      hooks = control->hooks();
+      if (control->server().web_root().empty())
+        std::cerr << "ocelli demo: the page is not built (make build): serving the API only\n";
+      std::cerr << "ocelli demo: control app at " << control->url() << std::endl;
+    }
+#else
+    if (!a->headless) std::cerr << "ocelli demo: built without the control app; headless\n";
+#endif
+    Result<nlohmann::json> r = RunDemo(a->demo, g_demo_stop, hooks);
     if (!r.ok()) {
       std::cerr << "ocelli demo: " << r.status().message() << "\n";
       return kExitFailure;
     }
-    std::cout << (a->json ? r->dump() : r->dump(2)) << "\n";
+    std::cout << (a->json ? r->dump() : r->dump(2)) << std::endl;
+#ifdef OCELLI_HAVE_CONTROL_SERVER
+    if (control && !g_demo_stop) {
+      // Recordings and calibration stay reachable after the scenario's end.
+      std::cerr << "ocelli demo: the run is over; the control app stays at " << control->url()
+                << " until Ctrl-C" << std::endl;
+      while (!g_demo_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+#endif
     return kExitOk;
   };
 }

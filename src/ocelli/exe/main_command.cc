@@ -6,6 +6,9 @@
 
 #include "ocelli/cluster/run.h"
 #include "ocelli/exe/command.h"
+#ifdef OCELLI_HAVE_CONTROL_SERVER
+#include "ocelli/server/control_app.h"
+#endif
 
 namespace ocelli {
 namespace {
@@ -17,6 +20,15 @@ std::function<int()> SetupMain(CLI::App* app) {
   auto json = std::make_shared<bool>(false);
   app->add_option("--config", *config, "main YAML")->required();
   app->add_flag("--json", *json, "print the final status as one JSON object");
+  struct Web {
+    int port = -1;
+    std::string bind = "127.0.0.1", root;
+  };
+  auto web = std::make_shared<Web>();
+  app->add_option("--port", web->port, "serve the control app on this port (0: any free one)");
+  app->add_option("--bind", web->bind, "control app address (not loopback: a token is required)")
+      ->capture_default_str();
+  app->add_option("--web-root", web->root, "the built page (default: next to the binary)");
   return [=]() {
     Result<MainConfig> c = ReadMainConfig(*config);
     if (!c.ok()) {
@@ -25,7 +37,24 @@ std::function<int()> SetupMain(CLI::App* app) {
     }
     std::signal(SIGINT, [](int) { g_main_stop = true; });
     std::signal(SIGTERM, [](int) { g_main_stop = true; });
-    Result<MainRunResult> r = RunMain(*c, g_main_stop);
+    MainHooks hooks;
+#ifdef OCELLI_HAVE_CONTROL_SERVER
+    std::unique_ptr<ControlApp> control;
+    if (web->port >= 0) {
+      Result<ControlAppOptions> o =
+          ControlAppOptionsFor(*c, web->bind, web->port, web->root, &g_main_stop);
+      Result<std::unique_ptr<ControlApp>> started =
+          o.ok() ? ControlApp::Start(*o) : Result<std::unique_ptr<ControlApp>>(o.status());
+      if (!started.ok()) {
+        std::cerr << "ocelli main: control app: " << started.status().message() << "\n";
+        return kExitFailure;
+      }
+      control = std::move(*started);
+      hooks = control->hooks();
+      std::cerr << "ocelli main: control app at " << control->url() << std::endl;
+    }
+#endif
+    Result<MainRunResult> r = RunMain(*c, g_main_stop, hooks);
     if (!r.ok()) {
       std::cerr << "ocelli main: " << r.status().message() << "\n";
       return kExitFailure;

@@ -1,0 +1,46 @@
+// Calibrating the rig from the control app: board views are captured (every camera
+// at once, one board pose per capture), their coverage of each image is kept, the
+// calibration (Zhang's method per camera then the joint rig adjustment, or Tsai's per
+// camera) runs on a worker thread, and the result (parameters, RMS, residuals) can be
+// applied: written as the new rig file and served by GET /api/rig.
+//
+// Capture source: with a simulator scenario, a capture renders the board at the next
+// pose of a view plan (close, tilted views per camera for the intrinsics; poses in the
+// common volume seen by several cameras for the extrinsics), exactly what a careful
+// user would show the cameras, and detects it as real images are detected.
+#pragma once
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ocelli/calib/rig_calibration.h"
+#include "ocelli/camera/rig.h"
+#include "ocelli/util/status.h"
+
+namespace ocelli {
+
+class CalibrationSession {
+ public:
+  // `rig`: the cameras to calibrate (their ids and sizes; with a scenario, also the
+  // simulated truth the board is rendered through). `out_dir`: where "apply" writes.
+  CalibrationSession(const Rig& rig, const std::string& scenario, const std::string& out_dir = "");
+  ~CalibrationSession();
+
+  nlohmann::json ToJson();
+  // capture {"count": n}, run {"method": "zhang"|"tsai"}, apply, reset.
+  Result<nlohmann::json> Action(const std::string& action, const nlohmann::json& body);
+  // The applied rig, if any (what the page then shows as the rig).
+  std::optional<Rig> applied_rig();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ocelli

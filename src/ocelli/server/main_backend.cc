@@ -1,0 +1,487 @@
+#include "ocelli/server/main_backend.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "ocelli/detect/blob_detector.h"
+#include "ocelli/server/calibration_session.h"
+
+namespace ocelli {
+
+using nlohmann::json;
+
+namespace {
+
+int64_t WallNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+// The parameters the nodes' camera stages take live (PipelineNodeCameras::ApplyControl),
+// with what the page needs to offer them.
+struct ParameterSpec {
+  const char* name;
+  const char* type;  // number | integer | choice
+  double min, max;
+  std::vector<std::string> choices;
+  const char* description;
+};
+
+const std::vector<ParameterSpec>& Specs() {
+  static const std::vector<ParameterSpec> kSpecs = {
+      {"camera_stage.detector",
+       "choice",
+       0,
+       0,
+       {"fast", "hough"},
+       "sphere detector: fast (threshold + components + sub-pixel fit) or hough (the papers' "
+       "circular Hough transform)"},
+      {"camera_stage.threshold",
+       "choice",
+       0,
+       0,
+       {"auto", "adaptive", "fixed"},
+       "how the fast detector thresholds the image"},
+      {"camera_stage.fixed_threshold", "integer", 0, 255, {}, "grey level of the fixed threshold"},
+      {"camera_stage.min_radius_px", "number", 0.5, 500, {}, "smallest imaged sphere radius, px"},
+      {"camera_stage.max_radius_px", "number", 1, 1000, {}, "largest imaged sphere radius, px"},
+      {"camera_stage.sphere_radius_mm",
+       "number",
+       0,
+       1000,
+       {},
+       "sphere radius for the perspective centre correction, mm (0: off)"},
+  };
+  return kSpecs;
+}
+
+std::string FormatNumber(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string Base64(const std::string& in) {
+  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((in.size() + 2) / 3 * 4);
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const uint32_t n = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8) | uint8_t(in[i + 2]);
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += kAlphabet[(n >> 6) & 63];
+    out += kAlphabet[n & 63];
+  }
+  if (i + 1 == in.size()) {
+    const uint32_t n = uint8_t(in[i]) << 16;
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += "==";
+  } else if (i + 2 == in.size()) {
+    const uint32_t n = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8);
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += kAlphabet[(n >> 6) & 63];
+    out += '=';
+  }
+  return out;
+}
+
+}  // namespace
+
+MainBackend::MainBackend(const MainBackendOptions& options)
+    : options_(options),
+      recorder_({options.recordings_dir, options.frame_rate_hz}),
+      calibration_(std::make_unique<CalibrationSession>(options.rig, options.scenario,
+                                                        options.recordings_dir)) {
+  const CameraStageOptions& c = options_.camera_stage;
+  parameters_ = {{"camera_stage.detector", c.detector},
+                 {"camera_stage.threshold", std::string(ThresholdModeName(c.blob.threshold_mode))},
+                 {"camera_stage.fixed_threshold", std::to_string(c.blob.fixed_threshold)},
+                 {"camera_stage.min_radius_px", FormatNumber(c.min_radius_px)},
+                 {"camera_stage.max_radius_px", FormatNumber(c.max_radius_px)},
+                 {"camera_stage.sphere_radius_mm", FormatNumber(c.sphere_radius_mm)}};
+}
+
+MainBackend::~MainBackend() = default;
+
+void MainBackend::Attach(Main* main) {
+  std::lock_guard<std::mutex> lock(main_mutex_);
+  main_ = main;
+  stopped_ = false;
+}
+
+void MainBackend::Detach() {
+  std::lock_guard<std::mutex> lock(main_mutex_);
+  if (main_) last_status_ = main_->status();
+  main_ = nullptr;
+  stopped_ = true;
+}
+
+void MainBackend::OnFrame(const AssembledSet& set, const std::vector<Marker3d>& markers) {
+  auto frame = std::make_shared<LiveFrame>();
+  frame->sequence = set.frame_set.sequence;
+  frame->time_s = set.frame_set.time_s;
+  frame->out_wall_ns = WallNowNs();
+  frame->markers.reserve(markers.size());
+  for (const Marker3d& m : markers) {
+    frame->markers.push_back({m.id.value, m.p_in_world.x(), m.p_in_world.y(), m.p_in_world.z(),
+                              m.n_cameras, m.residual_px, m.predicted});
+  }
+  if (recorder_.active()) {
+    std::vector<TrackRow> rows;
+    for (const Marker3d& m : markers) {
+      if (m.predicted) continue;  // as tracks.csv: only markers seen in this frame set
+      rows.push_back({set.frame_set.sequence, set.frame_set.time_s, m.id.value, m.p_in_world,
+                      m.n_cameras, m.residual_px});
+    }
+    recorder_.Append(rows);
+  }
+  {
+    std::lock_guard<std::mutex> lock(recent_mutex_);
+    RecentFrame& r = recent_[static_cast<size_t>(set.frame_set.sequence) % kRecentFrames];
+    r.sequence = set.frame_set.sequence;
+    r.frame = frame;
+    r.detections.clear();
+    for (const CameraObservations& c : set.frame_set.cameras) {
+      std::vector<Detection2d>& d = r.detections[c.camera_id.value];
+      for (const Observation2d& o : c.observations) {
+        d.push_back({float(o.uv_px.x()), float(o.uv_px.y()), float(o.radius_px), o.track_id.value});
+      }
+    }
+  }
+  if (options_.publish) options_.publish(std::move(frame));
+}
+
+json MainBackend::StatusJson() {
+  MainStatus s;
+  bool attached = false, stopped = false;
+  {
+    std::lock_guard<std::mutex> lock(main_mutex_);
+    attached = main_ != nullptr;
+    stopped = stopped_;
+    s = attached ? main_->status() : last_status_;
+  }
+  const int64_t now = WallNowNs();
+  json run = {{"state", attached ? (s.running ? "running" : "stopping")
+                                 : (stopped ? "finished" : "starting")},
+              {"triggers_sent", s.triggers_sent},
+              {"frame_sets_processed", s.frame_sets_processed},
+              {"frame_sets_per_s", s.fps},
+              {"latency_p50_ms", s.latency_p50_ms},
+              {"latency_p99_ms", s.latency_p99_ms},
+              {"process_drops", s.process_drops},
+              {"rejected_messages", s.rejected},
+              {"refused_keys", s.refused_keys},
+              {"last_reject", s.last_reject},
+              {"frame_sets_complete", s.assembler.complete},
+              {"frame_sets_incomplete", s.assembler.incomplete},
+              {"late_observations", s.assembler.late}};
+  json nodes = json::array();
+  for (const NodeState& n : s.nodes) {
+    json cams = json::array();
+    for (const CameraInfo& c : n.cameras) {
+      json cj = {{"id", c.camera_id.value}, {"width", c.width}, {"height", c.height}};
+      for (const CameraStatusMsg& cs : n.last_status.cameras) {
+        if (cs.camera_id != c.camera_id) continue;
+        cj["fps"] = cs.fps;
+        cj["frames"] = cs.frames;
+        cj["drops"] = cs.drops;
+        cj["queue_depth"] = cs.queue_depth;
+        cj["last_sequence"] = cs.last_sequence;
+      }
+      cams.push_back(cj);
+    }
+    uint64_t sent = 0;
+    {
+      std::lock_guard<std::mutex> lock(main_mutex_);
+      sent = controls_sent_[n.node_id.value];
+    }
+    nodes.push_back(
+        {{"node_id", n.node_id.value},
+         {"online", n.online},
+         {"user", n.user},
+         {"software_version", n.software_version},
+         {"fps", n.last_status.fps},
+         {"drops", n.last_status.drops},
+         {"send_drops", n.send_drops},
+         {"rejected", n.rejected},
+         {"registrations", n.registrations},
+         {"send_queue_depth", n.last_status.send_queue_depth},
+         {"last_seen_ms_ago", n.last_seen_wall_ns > 0 ? (now - n.last_seen_wall_ns) / 1e6 : -1.0},
+         {"controls_sent", sent},
+         {"controls_applied", n.last_status.controls_applied},
+         {"control_refusal", n.last_status.control_refusal},
+         {"offline_periods", n.offline_periods.size()},
+         {"cameras", cams}});
+  }
+  json j = {{"run", run}, {"nodes", nodes}, {"wall_ns", now}};
+  j["recording"] = recorder_.ToJson()["active"];
+  return j;
+}
+
+json MainBackend::RigJson() {
+  json cams = json::array();
+  for (const Camera& c : options_.rig.cameras) {
+    const Rigid3d world_from_cam = c.cam_from_world.Inverse();
+    const Eigen::Matrix3d R = world_from_cam.rotation.toRotationMatrix();
+    json rays = json::array();
+    // The image corners' rays, clockwise from the top left: the frustum the page draws.
+    const double w = c.width - 0.5, h = c.height - 0.5;
+    for (const Eigen::Vector2d& uv : {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(w, -0.5),
+                                      Eigen::Vector2d(w, h), Eigen::Vector2d(-0.5, h)}) {
+      rays.push_back(Vec(c.WorldRayFromImg(uv).direction));
+    }
+    json params = json::object();
+    const auto& names = CameraModelParamNames(c.model_id);
+    for (size_t i = 0; i < names.size() && i < c.params.size(); ++i)
+      params[std::string(names[i])] = c.params[i];
+    cams.push_back(
+        {{"id", c.camera_id.value},
+         {"width", c.width},
+         {"height", c.height},
+         {"model", std::string(CameraModelName(c.model_id))},
+         {"params", params},
+         {"center_in_world", Vec(c.CenterInWorld())},
+         {"world_from_cam_rotation",
+          {Vec(R.row(0).transpose()), Vec(R.row(1).transpose()), Vec(R.row(2).transpose())}},
+         {"corner_rays_in_world", rays}});
+  }
+  return {{"units", "mm"}, {"cameras", cams}};
+}
+
+json MainBackend::ParametersJson() {
+  json schema = json::array();
+  for (const ParameterSpec& s : Specs()) {
+    json j = {{"name", s.name}, {"type", s.type}, {"description", s.description}};
+    if (std::string(s.type) == "choice") {
+      j["choices"] = s.choices;
+    } else {
+      j["min"] = s.min;
+      j["max"] = s.max;
+    }
+    schema.push_back(j);
+  }
+  std::lock_guard<std::mutex> lock(main_mutex_);
+  json values = json::object();
+  for (const auto& [k, v] : parameters_) {
+    const ParameterSpec* spec = nullptr;
+    for (const ParameterSpec& s : Specs())
+      if (k == s.name) spec = &s;
+    if (spec && std::string(spec->type) != "choice") {
+      values[k] = std::stod(v);
+    } else {
+      values[k] = v;
+    }
+  }
+  return {{"values", values}, {"schema", schema}, {"last_change", last_parameter_change_}};
+}
+
+Result<json> MainBackend::SetParameters(const json& values) {
+  if (values.empty()) return Status::InvalidArgument("no parameters given");
+  std::map<std::string, std::string> next;
+  {
+    std::lock_guard<std::mutex> lock(main_mutex_);
+    next = parameters_;
+  }
+  std::map<std::string, std::string> changed;
+  for (auto it = values.begin(); it != values.end(); ++it) {
+    const ParameterSpec* spec = nullptr;
+    for (const ParameterSpec& s : Specs())
+      if (it.key() == s.name) spec = &s;
+    if (!spec) return Status::InvalidArgument("unknown parameter '" + it.key() + "'");
+    const std::string type = spec->type;
+    std::string text;
+    if (type == "choice") {
+      if (!it.value().is_string()) return Status::InvalidArgument(it.key() + ": expected a string");
+      text = it.value().get<std::string>();
+      if (std::find(spec->choices.begin(), spec->choices.end(), text) == spec->choices.end()) {
+        std::string list;
+        for (const std::string& c : spec->choices) list += (list.empty() ? "" : ", ") + c;
+        return Status::InvalidArgument(it.key() + ": '" + text + "' is none of " + list);
+      }
+    } else {
+      if (!it.value().is_number()) return Status::InvalidArgument(it.key() + ": expected a number");
+      const double v = it.value().get<double>();
+      if (!std::isfinite(v) || v < spec->min || v > spec->max) {
+        return Status::InvalidArgument(it.key() + ": " + FormatNumber(v) + " is outside [" +
+                                       FormatNumber(spec->min) + ", " + FormatNumber(spec->max) +
+                                       "]");
+      }
+      if (type == "integer" && v != std::floor(v))
+        return Status::InvalidArgument(it.key() + ": expected an integer");
+      text = FormatNumber(v);
+    }
+    next[it.key()] = text;
+    changed[it.key()] = text;
+  }
+  // The checks the nodes make as a whole, made here first so the page hears at once.
+  if (!(std::stod(next["camera_stage.min_radius_px"]) <
+        std::stod(next["camera_stage.max_radius_px"]))) {
+    return Status::InvalidArgument("need camera_stage.min_radius_px < camera_stage.max_radius_px");
+  }
+  std::lock_guard<std::mutex> lock(main_mutex_);
+  if (!main_) return Status::Unavailable("the run is over: no nodes to send parameters to");
+  ControlMsg control;
+  control.parameters = changed;
+  // One message per node (not a broadcast) so each node's acknowledgement can be counted.
+  for (const NodeState& n : main_->status().nodes) {
+    if (!n.online) continue;
+    main_->SendControl(n.node_id, control);
+    ++controls_sent_[n.node_id.value];
+  }
+  parameters_ = next;
+  std::string summary;
+  for (const auto& [k, v] : changed) summary += (summary.empty() ? "" : ", ") + k + " = " + v;
+  last_parameter_change_ = summary;
+  json j = {{"sent", changed}};
+  return j;
+}
+
+std::optional<NodeId> MainBackend::NodeOfCamera(int64_t camera) {
+  if (!main_) return std::nullopt;
+  for (const NodeState& n : main_->status().nodes)
+    for (const CameraInfo& c : n.cameras)
+      if (c.camera_id.value == camera) return n.node_id;
+  return std::nullopt;
+}
+
+Result<json> MainBackend::SetCameraSettings(int64_t camera, const json& settings) {
+  if (!options_.rig.Find(CameraId(camera)))
+    return Status::NotFound("camera " + std::to_string(camera) + " is not in the rig");
+  CameraSettings c;
+  c.camera_id = CameraId(camera);
+  json applied = json::object();
+  for (auto it = settings.begin(); it != settings.end(); ++it) {
+    const std::string& k = it.key();
+    if (k != "exposure_us" && k != "gain_db" && k != "frame_rate_hz") {
+      return Status::InvalidArgument("unknown camera setting '" + k +
+                                     "' (exposure_us, gain_db, frame_rate_hz)");
+    }
+    if (!it.value().is_number()) return Status::InvalidArgument(k + ": expected a number");
+    const double v = it.value().get<double>();
+    if (!std::isfinite(v)) return Status::InvalidArgument(k + ": not finite");
+    if (k == "exposure_us") {
+      if (!(v > 0 && v <= 10e6)) return Status::InvalidArgument("exposure_us must be in (0, 1e7]");
+      c.exposure_us = v;
+    } else if (k == "gain_db") {
+      if (v < 0 || v > 100) return Status::InvalidArgument("gain_db must be in [0, 100]");
+      c.gain_db = v;
+    } else {
+      if (!(v > 0 && v <= 10000))
+        return Status::InvalidArgument("frame_rate_hz must be in (0, 10000]");
+      c.frame_rate_hz = v;
+    }
+    applied[k] = v;
+  }
+  if (applied.empty()) return Status::InvalidArgument("no settings given");
+  std::lock_guard<std::mutex> lock(main_mutex_);
+  if (!main_) return Status::Unavailable("the run is over: no camera to set");
+  std::optional<NodeId> node = NodeOfCamera(camera);
+  if (!node) return Status::Unavailable("camera " + std::to_string(camera) + " is not online");
+  ControlMsg control;
+  control.camera_settings.push_back(c);
+  main_->SendControl(*node, control);
+  ++controls_sent_[node->value];
+  camera_settings_[camera] = applied;
+  return json{{"camera", camera}, {"node_id", node->value}, {"sent", applied}};
+}
+
+Result<json> MainBackend::RunAction(const std::string& action) {
+  if (action != "stop") return Status::InvalidArgument("run action '" + action + "': stop");
+  if (!options_.request_stop) return Status::Unavailable("this run cannot be stopped from here");
+  options_.request_stop();
+  return json{{"state", "stopping"}};
+}
+
+Result<json> MainBackend::StartRecording(const std::string& name) {
+  {
+    std::lock_guard<std::mutex> lock(main_mutex_);
+    if (!main_) return Status::Unavailable("the run is over: nothing to record");
+  }
+  return recorder_.Start(name);
+}
+
+Result<json> MainBackend::StopRecording() { return recorder_.Stop(); }
+json MainBackend::RecordingsJson() { return recorder_.ToJson(); }
+
+Result<DownloadFile> MainBackend::RecordingFile(const std::string& name,
+                                                const std::string& format) {
+  return recorder_.File(name, format);
+}
+
+Result<ImageBytes> MainBackend::Thumbnail(int64_t camera) {
+  if (!options_.rig.Find(CameraId(camera)))
+    return Status::NotFound("camera " + std::to_string(camera) + " is not in the rig");
+  std::optional<ThumbnailMsg> t;
+  {
+    std::lock_guard<std::mutex> lock(main_mutex_);
+    if (main_) t = main_->thumbnail(CameraId(camera));
+  }
+  if (!t) return Status::NotFound("no thumbnail from camera " + std::to_string(camera) + " yet");
+  return ImageBytes{t->format == ThumbnailMsg::Format::kPng ? "image/png" : "image/jpeg",
+                    std::move(t->data), t->sequence};
+}
+
+Result<json> MainBackend::CameraView(int64_t camera) {
+  const Camera* cam = options_.rig.Find(CameraId(camera));
+  if (!cam) return Status::NotFound("camera " + std::to_string(camera) + " is not in the rig");
+  std::optional<ThumbnailMsg> t;
+  {
+    std::lock_guard<std::mutex> lock(main_mutex_);
+    if (main_) t = main_->thumbnail(CameraId(camera));
+  }
+  json j = {{"camera", camera}, {"width", cam->width}, {"height", cam->height}};
+  if (!t) {
+    j["sequence"] = -1;
+    j["image"] = nullptr;
+    j["detections"] = json::array();
+    j["markers"] = json::array();
+    return j;
+  }
+  j["sequence"] = t->sequence;
+  j["thumbnail_width"] = t->width;
+  j["thumbnail_height"] = t->height;
+  j["image"] = std::string(t->format == ThumbnailMsg::Format::kPng ? "data:image/png;base64,"
+                                                                   : "data:image/jpeg;base64,") +
+               Base64(t->data);
+  json dets = json::array(), marks = json::array();
+  std::shared_ptr<const LiveFrame> frame;
+  {
+    std::lock_guard<std::mutex> lock(recent_mutex_);
+    const RecentFrame& r = recent_[static_cast<size_t>(t->sequence) % kRecentFrames];
+    if (r.sequence == t->sequence) {
+      auto it = r.detections.find(camera);
+      if (it != r.detections.end()) {
+        for (const Detection2d& d : it->second)
+          dets.push_back({{"u", d.u_px}, {"v", d.v_px}, {"r", d.radius_px}, {"track", d.track_id}});
+      }
+      frame = r.frame;
+    }
+  }
+  // The 3-D markers of the same frame set, projected: where each ID sits in this image.
+  if (frame) {
+    for (const LiveMarker& m : frame->markers) {
+      std::optional<Eigen::Vector2d> uv =
+          cam->ImgFromWorld(Eigen::Vector3d(m.x_mm, m.y_mm, m.z_mm));
+      if (!uv || !cam->InImage(*uv)) continue;
+      marks.push_back({{"id", m.id}, {"u", uv->x()}, {"v", uv->y()}, {"predicted", m.predicted}});
+    }
+  }
+  j["frame_found"] = frame != nullptr;
+  j["detections"] = dets;
+  j["markers"] = marks;
+  return j;
+}
+
+json MainBackend::CalibrationJson() { return calibration_->ToJson(); }
+
+Result<json> MainBackend::CalibrationAction(const std::string& action, const json& body) {
+  return calibration_->Action(action, body);
+}
+
+}  // namespace ocelli

@@ -1,0 +1,104 @@
+// The control app's backend over the cluster's Main: its snapshot API (status(),
+// latest(), thumbnail()) for reading, SendControl() for the nodes' detection parameters
+// (camera_stage.*) and camera settings, a Recorder for recordings, and a
+// CalibrationSession (calibration_session.h) for calibrating the rig from the page.
+//
+// Life cycle: made before the main starts, Attach(main) once it listens, OnFrame() as
+// the main's sink hook for every processed frame set (the processing thread), Detach()
+// before the main stops. Between Detach and destruction it still answers with the last
+// status, so the page can download recordings after a run.
+#pragma once
+
+#include <array>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "ocelli/camera/rig.h"
+#include "ocelli/cluster/main_node.h"
+#include "ocelli/pipeline/camera_stage.h"
+#include "ocelli/server/control_backend.h"
+#include "ocelli/server/control_server.h"
+#include "ocelli/server/recorder.h"
+
+namespace ocelli {
+
+class CalibrationSession;
+
+struct MainBackendOptions {
+  Rig rig;
+  double frame_rate_hz = 30;   // of the frame sets (recordings)
+  std::string recordings_dir;  // NAME.csv, .trc, .c3d
+  // The camera-stage options the nodes start with (what GET /api/parameters shows
+  // until the page changes them).
+  CameraStageOptions camera_stage;
+  // Simulator scenario of the run (builtin:NAME or a file), empty for live cameras:
+  // with it, calibration captures render the board in the simulated cameras.
+  std::string scenario;
+  std::function<void()> request_stop;  // ends the run (POST /api/run stop)
+  // Where live frames go (ControlServer::Publish); called on the processing thread.
+  std::function<void(std::shared_ptr<const LiveFrame>)> publish;
+};
+
+class MainBackend : public ControlBackend {
+ public:
+  explicit MainBackend(const MainBackendOptions& options);
+  ~MainBackend() override;
+
+  void Attach(Main* main);
+  void Detach();
+  // The main's sink hook: never blocks on the server or the disk.
+  void OnFrame(const AssembledSet& set, const std::vector<Marker3d>& markers);
+
+  nlohmann::json StatusJson() override;
+  nlohmann::json RigJson() override;
+  nlohmann::json ParametersJson() override;
+  Result<nlohmann::json> SetParameters(const nlohmann::json& values) override;
+  Result<nlohmann::json> SetCameraSettings(int64_t camera, const nlohmann::json& settings) override;
+  Result<nlohmann::json> RunAction(const std::string& action) override;
+  Result<nlohmann::json> StartRecording(const std::string& name) override;
+  Result<nlohmann::json> StopRecording() override;
+  nlohmann::json RecordingsJson() override;
+  Result<DownloadFile> RecordingFile(const std::string& name, const std::string& format) override;
+  Result<ImageBytes> Thumbnail(int64_t camera) override;
+  Result<nlohmann::json> CameraView(int64_t camera) override;
+  nlohmann::json CalibrationJson() override;
+  Result<nlohmann::json> CalibrationAction(const std::string& action,
+                                           const nlohmann::json& body) override;
+
+ private:
+  // The 2-D detections of one camera in one frame set (for drawing over thumbnails).
+  struct Detection2d {
+    float u_px, v_px, radius_px;
+    int64_t track_id;
+  };
+  struct RecentFrame {
+    int64_t sequence = -1;
+    std::map<int64_t, std::vector<Detection2d>> detections;  // by camera id
+    std::shared_ptr<const LiveFrame> frame;
+  };
+  static constexpr size_t kRecentFrames = 128;
+
+  std::optional<NodeId> NodeOfCamera(int64_t camera);
+
+  MainBackendOptions options_;
+  Recorder recorder_;
+  std::unique_ptr<CalibrationSession> calibration_;
+
+  std::mutex main_mutex_;  // guards main_ and the fields below it
+  Main* main_ = nullptr;
+  bool stopped_ = false;
+  MainStatus last_status_;                             // at Detach
+  std::map<std::string, std::string> parameters_;      // in force (as sent)
+  std::map<int64_t, uint64_t> controls_sent_;          // by node
+  std::map<int64_t, nlohmann::json> camera_settings_;  // last requested, by camera
+  std::string last_parameter_change_;
+
+  std::mutex recent_mutex_;
+  std::array<RecentFrame, kRecentFrames> recent_;
+};
+
+}  // namespace ocelli

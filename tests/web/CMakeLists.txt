@@ -1,0 +1,15 @@
+# The control app end to end: Debian's Chromium, headless, through playwright-core (a dev
+# dependency of web/), against `ocelli demo`. Screenshots of every panel and the
+# measured figures (metrics.json) go to <build>/web-e2e.
+find_program(OCELLI_NODE node)
+find_program(OCELLI_CHROMIUM chromium)
+if(OCELLI_NODE AND OCELLI_CHROMIUM AND TARGET ocelli AND TARGET ocelli_web)
+  add_test(NAME web/e2e_test
+           COMMAND ${OCELLI_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/e2e.mjs
+                   --ocelli $<TARGET_FILE:ocelli> --out ${CMAKE_BINARY_DIR}/web-e2e
+           WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/test-cwd)
+  set_tests_properties(web/e2e_test PROPERTIES TIMEOUT 1500
+                       ENVIRONMENT "OCELLI_CHROMIUM=${OCELLI_CHROMIUM}")
+elseif(OCELLI_BUILD_TESTS)
+  message(WARNING "web/e2e_test not registered: needs node, chromium and the page's build")
+endif()

@@ -1,0 +1,130 @@
+// Shared by the end-to-end test and the benchmark: start `ocelli demo` on free ports,
+// launch Debian's Chromium headless through playwright-core, read CSV files.
+import { spawn } from "node:child_process";
+import { createRequire } from "node:module";
+import fs from "node:fs";
+import net from "node:net";
+import path from "node:path";
+import { fileURLToPath } from "node:url";
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+// playwright-core is a dev dependency of the page (web/package.json).
+const require = createRequire(path.join(here, "../../web/package.json"));
+export const { chromium } = require("playwright-core");
+
+export function parseArgs(argv) {
+  const a = {};
+  for (let i = 0; i < argv.length; i++) {
+    if (argv[i].startsWith("--")) a[argv[i].slice(2)] = argv[i + 1]?.startsWith("--") ? true : argv[++i];
+  }
+  return a;
+}
+
+// A port the OS hands out (bound, read back, released) for the cluster's ZeroMQ socket,
+// which `ocelli demo` needs before its nodes start. The control app binds port 0 itself.
+export function freePort() {
+  return new Promise((resolve, reject) => {
+    const s = net.createServer();
+    s.once("error", reject);
+    s.listen(0, "127.0.0.1", () => {
+      const { port } = s.address();
+      s.close(() => resolve(port));
+    });
+  });
+}
+
+// Starts the demo; resolves with { url, proc, outDir, log } once the control app listens.
+export async function startDemo({ exe, outDir, duration = 0, scenario, extra = [], timeoutMs = 120000 }) {
+  fs.rmSync(outDir, { recursive: true, force: true });
+  fs.mkdirSync(outDir, { recursive: true });
+  const clusterPort = await freePort();
+  const args = ["demo", "--port", "0", "--cluster-port", String(clusterPort), "--out", outDir, "--json"];
+  if (duration) args.push("--duration", String(duration));
+  if (scenario) args.push("--scenario", scenario);
+  args.push(...extra);
+  const proc = spawn(exe, args, { stdio: ["ignore", "pipe", "pipe"] });
+  let log = "";
+  let stdout = "";
+  proc.stdout.on("data", (d) => (stdout += d));
+  const url = await new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`no control app URL within ${timeoutMs} ms:\n${log}`)), timeoutMs);
+    proc.stderr.on("data", (d) => {
+      log += d;
+      const m = log.match(/control app at (http:\/\/\S+)/);
+      if (m) {
+        clearTimeout(timer);
+        resolve(m[1]);
+      }
+    });
+    proc.on("exit", (code) => reject(new Error(`ocelli demo exited (${code}) before listening:\n${log}`)));
+  });
+  return {
+    url,
+    proc,
+    outDir,
+    get log() {
+      return log;
+    },
+    get stdout() {
+      return stdout;
+    },
+    async stop() {
+      if (proc.exitCode !== null) return proc.exitCode;
+      proc.kill("SIGTERM");
+      return new Promise((resolve) => proc.on("exit", (code) => resolve(code)));
+    },
+  };
+}
+
+export async function launchBrowser() {
+  return chromium.launch({
+    executablePath: process.env.OCELLI_CHROMIUM || "/usr/bin/chromium",
+    headless: true,
+    // Root in CI needs --no-sandbox; WebGL without a GPU runs on SwiftShader.
+    args: ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist"],
+  });
+}
+
+export async function api(url, p, init = {}) {
+  const r = await fetch(new URL(p, url), init);
+  const text = await r.text();
+  let body;
+  try {
+    body = JSON.parse(text);
+  } catch {
+    body = text;
+  }
+  return { status: r.status, body };
+}
+
+export async function waitFor(what, fn, timeoutMs, intervalMs = 200) {
+  const until = Date.now() + timeoutMs;
+  let last;
+  while (Date.now() < until) {
+    try {
+      last = await fn();
+      if (last) return last;
+    } catch (e) {
+      last = e;
+    }
+    await new Promise((r) => setTimeout(r, intervalMs));
+  }
+  throw new Error(`timed out after ${timeoutMs} ms waiting for ${what} (last: ${last})`);
+}
+
+export function readCsv(text) {
+  const lines = text.trim().split("\n");
+  const header = lines[0].split(",");
+  return lines.slice(1).map((l) => {
+    const f = l.split(",");
+    const row = {};
+    header.forEach((h, i) => (row[h] = Number(f[i])));
+    return row;
+  });
+}
+
+export function percentile(values, p) {
+  if (!values.length) return NaN;
+  const s = [...values].sort((a, b) => a - b);
+  return s[Math.min(s.length - 1, Math.floor((p / 100) * s.length))];
+}
