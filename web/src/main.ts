@@ -112,11 +112,16 @@ function connect(): void {
   ws.onopen = () => {
     stats.wsOpen = true;
     // Ask for no more frames than this display can show.
-    ws.send(JSON.stringify({ type: "subscribe", max_rate_hz: 60 }));
+    // Acknowledged: the server sends the newest frame when this page has handled the
+    // last ones, so a busy page never works through a backlog of old frames.
+    ws.send(JSON.stringify({ type: "subscribe", max_rate_hz: 60, ack: true }));
   };
   ws.onmessage = (ev) => {
     const m = JSON.parse(ev.data);
-    if (m.type === "frame") handleFrame(m);
+    if (m.type === "frame") {
+      handleFrame(m);
+      ws.send('{"type":"ack"}');
+    }
   };
   ws.onclose = () => {
     stats.wsOpen = false;
@@ -186,7 +191,9 @@ async function pollStatus(): Promise<void> {
 function updateBar(): void {
   $("m-markers").textContent = lastFrame ? String(lastFrame.markers.length) : "–";
   $("m-view").textContent = `${view.fps} fps`;
-  $("m-ws").textContent = synthetic > 0 ? "synthetic" : stats.wsOpen ? "connected" : "reconnecting…";
+  const recent = stats.latenciesMs.slice(-100).sort((a, b) => a - b);
+  const link = recent.length ? ` · ${fmt(recent[Math.floor(recent.length / 2)], 1)} ms` : "";
+  $("m-ws").textContent = synthetic > 0 ? "synthetic" : stats.wsOpen ? `connected${link}` : "reconnecting…";
   $("m-ws").className = stats.wsOpen || synthetic > 0 ? "ok" : "warn";
   const legend = $("view3d-legend");
   const ms = lastFrame?.markers ?? [];
@@ -198,7 +205,7 @@ function updateBar(): void {
         { class: "legend-row" },
         el("i", { style: `background:hsl(${((m.id * 137.508) % 360).toFixed(0)},80%,60%)` }),
         el("b", {}, `ID ${m.id}`),
-        ` ${m.p.map((v) => v.toFixed(1)).join(", ")} mm`,
+        ` ${m.p.map((v) => fmt(v, 1)).join(", ")} mm`,
         m.predicted ? el("span", { class: "muted" }, " (predicted)") : "",
       ),
     ),

@@ -26,7 +26,9 @@ export function idHue(id: number): number {
 
 export function fmt(v: number | undefined | null, digits = 1): string {
   if (v === undefined || v === null || !Number.isFinite(v)) return "–";
-  return v.toFixed(digits);
+  const s = v.toFixed(digits);
+  return /^-0\.?0*$/.test(s) ? s.slice(1) : s; // no "-0.0"
+
 }
 
 let toastTimer = 0;

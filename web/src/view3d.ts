@@ -10,6 +10,16 @@ import { idHue } from "./util";
 const MAX_MARKERS = 1024;
 const TRAIL_LENGTH = 90; // positions per marker (3 s at 30 frame sets/s)
 const MARKER_RADIUS_MM = 10;
+const MIN_MARKER_PX = 11;
+
+function isSoftwareGl(): boolean {
+  const gl = document.createElement("canvas").getContext("webgl2");
+  if (!gl) return true;
+  const info = gl.getExtension("WEBGL_debug_renderer_info");
+  const renderer = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
+  gl.getExtension("WEBGL_lose_context")?.loseContext();
+  return /swiftshader|llvmpipe|software/i.test(renderer);
+}
 
 interface Trail {
   points: Float32Array; // TRAIL_LENGTH x 3, ring
@@ -23,26 +33,54 @@ export class View3d {
   private scene = new THREE.Scene();
   private camera: THREE.PerspectiveCamera;
   private controls: OrbitControls;
-  private markers: THREE.InstancedMesh;
+  private markers: THREE.Points;
+  private markerGeometry = new THREE.BufferGeometry();
+  private markerPositions: Float32Array;
+  private markerColors: Float32Array;
+  private markerMaterial: THREE.ShaderMaterial;
   private trails = new Map<number, Trail>();
   private trailGeometry = new THREE.BufferGeometry();
   private trailPositions: Float32Array;
   private trailColors: Float32Array;
   private trailLines: THREE.LineSegments;
-  private labels = new Map<number, THREE.Sprite>();
-  private labelGroup = new THREE.Group();
+  private overlay: HTMLCanvasElement;
+  private overlayCtx: CanvasRenderingContext2D;
+  private software: boolean;
   private rigGroup = new THREE.Group();
   private frame: LiveFrame | null = null;
   private dirty = true;
   private frameTimes: number[] = [];
-  showTrails = true;
-  showLabels = true;
+  private trailsOn = true;
+  get showTrails(): boolean {
+    return this.trailsOn;
+  }
+  set showTrails(v: boolean) {
+    this.trailsOn = v;
+    this.dirty = true;
+  }
+  private labelsOn = true;
+  get showLabels(): boolean {
+    return this.labelsOn;
+  }
+  set showLabels(v: boolean) {
+    this.labelsOn = v;
+    this.dirty = true;
+  }
 
   constructor(private container: HTMLElement) {
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, powerPreference: "high-performance" });
+    // Multisampling costs a software renderer (no GPU: SwiftShader) several times the
+    // fragment work; it is kept for real GPUs only.
+    this.software = isSoftwareGl();
+    this.renderer = new THREE.WebGLRenderer({ antialias: !this.software, powerPreference: "high-performance" });
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
     this.renderer.setClearColor(0x0b1220);
     container.appendChild(this.renderer.domElement);
+    // Marker IDs are drawn on a 2-D canvas over the 3-D one: one text call each instead
+    // of one textured sprite (a draw call and a texture) per ID.
+    this.overlay = document.createElement("canvas");
+    this.overlay.className = "overlay";
+    container.appendChild(this.overlay);
+    this.overlayCtx = this.overlay.getContext("2d")!;
     this.camera = new THREE.PerspectiveCamera(45, 1, 5, 20000);
     this.camera.up.set(0, 0, 1);
     this.controls = new OrbitControls(this.camera, this.renderer.domElement);
@@ -71,11 +109,45 @@ export class View3d {
       this.scene.add(s);
     }
 
-    const sphere = new THREE.SphereGeometry(MARKER_RADIUS_MM, 16, 12);
-    const material = new THREE.MeshStandardMaterial({ roughness: 0.35, metalness: 0.1 });
-    this.markers = new THREE.InstancedMesh(sphere, material, MAX_MARKERS);
-    this.markers.count = 0;
-    this.markers.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
+    // Markers as screen-space discs: their true size (20 mm) when near, never below
+    // MIN_MARKER_PX, so a marker across the room stays visible; one draw call for all.
+    this.markerPositions = new Float32Array(MAX_MARKERS * 3);
+    this.markerColors = new Float32Array(MAX_MARKERS * 3);
+    this.markerGeometry.setAttribute(
+      "position",
+      new THREE.BufferAttribute(this.markerPositions, 3).setUsage(THREE.DynamicDrawUsage),
+    );
+    this.markerGeometry.setAttribute(
+      "color",
+      new THREE.BufferAttribute(this.markerColors, 3).setUsage(THREE.DynamicDrawUsage),
+    );
+    this.markerGeometry.setDrawRange(0, 0);
+    this.markerMaterial = new THREE.ShaderMaterial({
+      uniforms: { scale: { value: 1 }, minPx: { value: MIN_MARKER_PX } },
+      vertexShader: `
+        uniform float scale;
+        uniform float minPx;
+        attribute vec3 color;
+        varying vec3 vColor;
+        void main() {
+          vColor = color;
+          vec4 mv = modelViewMatrix * vec4(position, 1.0);
+          gl_Position = projectionMatrix * mv;
+          gl_PointSize = max(minPx, scale * ${(2 * MARKER_RADIUS_MM).toFixed(1)} / -mv.z);
+        }`,
+      fragmentShader: `
+        varying vec3 vColor;
+        void main() {
+          vec2 d = gl_PointCoord * 2.0 - 1.0;
+          float r2 = dot(d, d);
+          if (r2 > 1.0) discard;
+          // A lit sphere's look: light from the upper left, a dark rim.
+          float z = sqrt(1.0 - r2);
+          float light = 0.35 + 0.65 * max(0.0, dot(vec3(d.x, -d.y, z), normalize(vec3(-0.4, 0.5, 0.8))));
+          gl_FragColor = vec4(vColor * light + 0.25 * pow(light, 12.0), 1.0);
+        }`,
+    });
+    this.markers = new THREE.Points(this.markerGeometry, this.markerMaterial);
     this.markers.frustumCulled = false;
     this.scene.add(this.markers);
 
@@ -97,7 +169,6 @@ export class View3d {
     );
     this.trailLines.frustumCulled = false;
     this.scene.add(this.trailLines);
-    this.scene.add(this.labelGroup);
     this.scene.add(this.rigGroup);
 
     new ResizeObserver(() => this.resize()).observe(container);
@@ -109,15 +180,21 @@ export class View3d {
     requestAnimationFrame(loop);
   }
 
+  // Looks at the world origin from outside the rig, far enough to see every camera.
   resetView(): void {
-    this.camera.position.set(900, -1300, 900);
-    this.controls.target.set(0, 0, 0);
+    const r = Math.max(600, this.rigRadius);
+    const dir = new THREE.Vector3(0.75, -1.1, 0.62).normalize();
+    this.camera.position.copy(dir.multiplyScalar(r * 2.0));
+    this.controls.target.set(0, 0, r * 0.12);
     this.controls.update();
     this.dirty = true;
   }
+  private rigRadius = 0;
 
   setRig(rig: Rig): void {
     this.rigGroup.clear();
+    this.rigRadius = Math.max(0, ...rig.cameras.map((c) => Math.hypot(...c.center_in_world)));
+    this.resetView();
     for (const cam of rig.cameras) {
       const c = new THREE.Vector3(...cam.center_in_world);
       const depth = 220; // mm along each corner ray
@@ -139,7 +216,7 @@ export class View3d {
       this.rigGroup.add(new THREE.Line(top, new THREE.LineBasicMaterial({ color: 0xfbbf24 })));
       const body = new THREE.Mesh(
         new THREE.SphereGeometry(14, 12, 8),
-        new THREE.MeshStandardMaterial({ color: 0xfbbf24, emissive: 0x4a3500 }),
+        new THREE.MeshLambertMaterial({ color: 0xfbbf24, emissive: 0x4a3500 }),
       );
       body.position.copy(c);
       this.rigGroup.add(body);
@@ -216,20 +293,18 @@ export class View3d {
     return s;
   }
 
-  private labelFor(id: number): THREE.Sprite {
-    let s = this.labels.get(id);
-    if (!s) {
-      const c = new THREE.Color().setHSL(idHue(id), 0.8, 0.65);
-      s = this.makeLabel(String(id), `#${c.getHexString()}`, 28);
-      this.labels.set(id, s);
-    }
-    return s;
-  }
-
   private resize(): void {
     const w = this.container.clientWidth, h = this.container.clientHeight;
     if (w === 0 || h === 0) return;
     this.renderer.setSize(w, h, false);
+    const ratio = this.renderer.getPixelRatio();
+    // Pixels per mm at 1 mm depth: the point size of a 20 mm sphere is scale * 20 / depth.
+    this.markerMaterial.uniforms.scale.value =
+      (h * ratio) / (2 * Math.tan((this.camera.fov * Math.PI) / 360));
+    this.markerMaterial.uniforms.minPx.value = MIN_MARKER_PX * ratio;
+    this.overlay.width = Math.round(w * ratio);
+    this.overlay.height = Math.round(h * ratio);
+    this.overlayCtx.setTransform(ratio, 0, 0, ratio, 0, 0);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
     this.dirty = true;
@@ -238,46 +313,42 @@ export class View3d {
   private rebuild(): void {
     const markers = this.frame?.markers ?? [];
     const n = Math.min(markers.length, MAX_MARKERS);
-    const m4 = new THREE.Matrix4();
     const color = new THREE.Color();
-    this.labelGroup.clear();
     for (let i = 0; i < n; i++) {
       const m = markers[i];
-      m4.makeTranslation(m.p[0], m.p[1], m.p[2]);
-      this.markers.setMatrixAt(i, m4);
+      this.markerPositions.set(m.p, i * 3);
       color.setHSL(idHue(m.id), 0.8, m.predicted ? 0.35 : 0.6);
-      this.markers.setColorAt(i, color);
-      if (this.showLabels) {
-        const s = this.labelFor(m.id);
-        s.position.set(m.p[0], m.p[1], m.p[2] + 26);
-        this.labelGroup.add(s);
-      }
+      this.markerColors[i * 3] = color.r;
+      this.markerColors[i * 3 + 1] = color.g;
+      this.markerColors[i * 3 + 2] = color.b;
     }
-    this.markers.count = n;
-    this.markers.instanceMatrix.needsUpdate = true;
-    if (this.markers.instanceColor) this.markers.instanceColor.needsUpdate = true;
+    this.markerGeometry.setDrawRange(0, n);
+    (this.markerGeometry.attributes.position as THREE.BufferAttribute).needsUpdate = true;
+    (this.markerGeometry.attributes.color as THREE.BufferAttribute).needsUpdate = true;
 
     let v = 0;
     if (this.showTrails) {
-      const bg = new THREE.Color(0x0b1220);
+      const pos = this.trailPositions, col = this.trailColors;
+      const limit = pos.length / 3 - TRAIL_LENGTH * 2;
       for (const [id, t] of this.trails) {
         color.setHSL(idHue(id), 0.8, 0.6);
         // Oldest to newest: alpha rises from 0 to 0.9 (the fade).
+        const oldest = (t.next - t.count + TRAIL_LENGTH) % TRAIL_LENGTH;
         for (let k = 1; k < t.count; k++) {
-          const a = (t.next - t.count + k - 1 + TRAIL_LENGTH) % TRAIL_LENGTH;
-          const b = (a + 1) % TRAIL_LENGTH;
-          for (const [idx, age] of [
-            [a, k - 1],
-            [b, k],
-          ]) {
-            this.trailPositions.set(t.points.subarray(idx * 3, idx * 3 + 3), v * 3);
-            const alpha = (0.9 * age) / (t.count - 1);
-            const c = bg.clone().lerp(color, 0.4 + 0.6 * alpha);
-            this.trailColors.set([c.r, c.g, c.b, alpha], v * 4);
+          for (let e = 0; e < 2; e++) {
+            const age = k - 1 + e;
+            const idx = ((oldest + age) % TRAIL_LENGTH) * 3;
+            pos[v * 3] = t.points[idx];
+            pos[v * 3 + 1] = t.points[idx + 1];
+            pos[v * 3 + 2] = t.points[idx + 2];
+            col[v * 4] = color.r;
+            col[v * 4 + 1] = color.g;
+            col[v * 4 + 2] = color.b;
+            col[v * 4 + 3] = (0.9 * age) / (t.count - 1);
             v++;
           }
         }
-        if (v >= this.trailPositions.length / 3 - TRAIL_LENGTH * 2) break;
+        if (v >= limit) break;
       }
     }
     this.trailGeometry.setDrawRange(0, v);
@@ -285,11 +356,37 @@ export class View3d {
     (this.trailGeometry.attributes.color as THREE.BufferAttribute).needsUpdate = true;
   }
 
+  // The IDs, beside each marker, projected with the current camera.
+  private drawLabels(): void {
+    const ctx = this.overlayCtx;
+    const w = this.container.clientWidth, h = this.container.clientHeight;
+    ctx.clearRect(0, 0, w, h);
+    if (!this.showLabels || !this.frame) return;
+    ctx.font = "600 12px system-ui, sans-serif";
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    const p = new THREE.Vector3();
+    const markers = this.frame.markers;
+    for (let i = 0; i < markers.length && i < MAX_MARKERS; i++) {
+      const m = markers[i];
+      p.set(m.p[0], m.p[1], m.p[2]).project(this.camera);
+      if (p.z > 1 || p.x < -1.1 || p.x > 1.1 || p.y < -1.1 || p.y > 1.1) continue;
+      const x = ((p.x + 1) / 2) * w + 12, y = ((1 - p.y) / 2) * h - 12;
+      const text = String(m.id);
+      const tw = ctx.measureText(text).width + 8;
+      ctx.fillStyle = "rgba(11,18,32,0.72)";
+      ctx.fillRect(x - tw / 2, y - 8, tw, 16);
+      ctx.fillStyle = `hsl(${(idHue(m.id) * 360).toFixed(0)}, 80%, 68%)`;
+      ctx.fillText(text, x, y + 1);
+    }
+  }
+
   private render(): void {
     this.controls.update();
     if (this.dirty) {
       this.rebuild();
       this.renderer.render(this.scene, this.camera);
+      this.drawLabels();
       this.dirty = false;
     }
     this.frameTimes.push(performance.now());

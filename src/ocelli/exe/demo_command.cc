@@ -42,6 +42,7 @@ std::function<int()> SetupDemo(CLI::App* app) {
   app->add_option("--scenario", a->demo.scenario, "builtin:NAME or a scenario YAML")
       ->capture_default_str();
   app->add_option("--nodes", a->demo.nodes, "camera nodes")->capture_default_str();
+  app->add_option("--rate", a->demo.rate_hz, "trigger rate, Hz (0: the scenario's, real time)");
   app->add_flag("--insecure", a->demo.insecure, "plaintext instead of CURVE (loopback only)");
   app->add_flag("--json", a->json, "print the summary as one JSON object");
   return [=]() {
@@ -69,7 +70,8 @@ std::function<int()> SetupDemo(CLI::App* app) {
       hooks = control->hooks();
       if (control->server().web_root().empty())
         std::cerr << "ocelli demo: the page is not built (make build): serving the API only\n";
-      std::cerr << "ocelli demo: control app at " << control->url() << std::endl;
+      std::cerr << "ocelli demo: control app at " << control->url() << " (open it in a browser)"
+                << std::endl;
     }
 #else
     if (!a->headless) std::cerr << "ocelli demo: built without the control app; headless\n";

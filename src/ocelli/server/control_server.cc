@@ -318,13 +318,22 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       } else {
         const double hz = std::min(r.get<double>(), server_.options.max_rate_hz);
         period_ns_ = static_cast<int64_t>(1e9 / hz);
-        reply = {{"type", "subscribed"}, {"max_rate_hz", hz}};
+        // Acknowledged mode: at most kAckWindow frames the client has not yet handled,
+        // so a browser busy drawing gets the newest frame when it is ready, not a
+        // backlog of old ones queued in its socket.
+        ack_mode_ = m.contains("ack") && m["ack"].is_boolean() && m["ack"].get<bool>();
+        unacked_ = 0;
+        reply = {{"type", "subscribed"}, {"max_rate_hz", hz}, {"ack", ack_mode_}};
       }
+    } else if (m["type"] == "ack") {
+      if (unacked_ > 0) --unacked_;
+      MaybeSend();
+      return DoRead();
     } else if (m["type"] == "ping") {
       reply = {{"type", "pong"}, {"server_wall_ns", WallNowNs()}};
       if (m.contains("t")) reply["t"] = m["t"];
     } else {
-      reply = {{"type", "error"}, {"error", "unknown message type (subscribe, ping)"}};
+      reply = {{"type", "error"}, {"error", "unknown message type (subscribe, ack, ping)"}};
     }
     OfferMessage(std::make_shared<const std::string>(reply.dump()));
     DoRead();
@@ -338,6 +347,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       next = std::move(queue_.front());
       queue_.pop_front();
     } else if (pending_frame_) {
+      if (ack_mode_ && unacked_ >= kAckWindow) return;  // the ack calls MaybeSend
       const int64_t now = SteadyNs();
       if (now < next_frame_ns_) {
         if (!timer_armed_) {
@@ -356,6 +366,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       next = std::move(pending_frame_);
       pending_frame_.reset();
       is_frame = true;
+      if (ack_mode_) ++unacked_;
     } else {
       return;
     }
@@ -391,6 +402,9 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   bool writing_ = false;
   bool timer_armed_ = false;
   bool closed_ = false;
+  bool ack_mode_ = false;
+  int unacked_ = 0;
+  static constexpr int kAckWindow = 2;
   int64_t period_ns_ = 0;
   int64_t next_frame_ns_ = 0;
 };

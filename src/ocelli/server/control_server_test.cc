@@ -371,5 +371,28 @@ TEST(ControlServer, AClientGetsNoMoreFramesThanItAskedFor) {
   EXPECT_GE(frames.load(), 2);
 }
 
+TEST(ControlServer, AcknowledgedClientsGetTheNewestFrameWhenReady) {
+  auto server = StartServer(std::make_shared<FakeBackend>());
+  WsClient c(server->port());
+  EXPECT_EQ(c.Read()["type"], "hello");
+  c.ws.write(asio::buffer(std::string(R"({"type":"subscribe","max_rate_hz":1000,"ack":true})")));
+  ASSERT_EQ(c.Read()["ack"], true);
+  // Two frames go out unacknowledged (the window)...
+  server->Publish(MakeFrame(0, 3));
+  ASSERT_EQ(c.Read()["sequence"], 0);
+  server->Publish(MakeFrame(1, 3));
+  ASSERT_EQ(c.Read()["sequence"], 1);
+  // ... the rest wait in the latest-wins slot.
+  for (int k = 2; k < 200; ++k) server->Publish(MakeFrame(k, 3));
+  // The window is full: the answer to a ping comes before any further frame.
+  c.ws.write(asio::buffer(std::string(R"({"type":"ping","t":1})")));
+  EXPECT_EQ(c.Read()["type"], "pong");
+  // One ack: the newest frame, not the backlog.
+  c.ws.write(asio::buffer(std::string(R"({"type":"ack"})")));
+  json n = c.Read();
+  ASSERT_EQ(n["type"], "frame");
+  EXPECT_EQ(n["sequence"], 199);
+}
+
 }  // namespace
 }  // namespace ocelli

@@ -118,6 +118,7 @@ void MainBackend::Attach(Main* main) {
 void MainBackend::Detach() {
   std::lock_guard<std::mutex> lock(main_mutex_);
   if (main_) last_status_ = main_->status();
+  detached_wall_ns_ = WallNowNs();
   main_ = nullptr;
   stopped_ = true;
 }
@@ -166,7 +167,8 @@ json MainBackend::StatusJson() {
     stopped = stopped_;
     s = attached ? main_->status() : last_status_;
   }
-  const int64_t now = WallNowNs();
+  // After the run, the nodes' figures are those of its end.
+  const int64_t now = attached || !stopped ? WallNowNs() : detached_wall_ns_;
   json run = {{"state", attached ? (s.running ? "running" : "stopping")
                                  : (stopped ? "finished" : "starting")},
               {"triggers_sent", s.triggers_sent},
@@ -219,7 +221,7 @@ json MainBackend::StatusJson() {
          {"offline_periods", n.offline_periods.size()},
          {"cameras", cams}});
   }
-  json j = {{"run", run}, {"nodes", nodes}, {"wall_ns", now}};
+  json j = {{"run", run}, {"nodes", nodes}, {"wall_ns", WallNowNs()}};
   j["recording"] = recorder_.ToJson()["active"];
   return j;
 }
@@ -475,6 +477,15 @@ Result<json> MainBackend::CameraView(int64_t camera) {
   j["frame_found"] = frame != nullptr;
   j["detections"] = dets;
   j["markers"] = marks;
+  // A node sends a frame's thumbnail right after its observations, so the newest
+  // thumbnail may show a frame set still waiting for other nodes: until that one is
+  // processed, the previous complete view is the consistent answer.
+  std::lock_guard<std::mutex> lock(recent_mutex_);
+  if (frame) {
+    last_view_[camera] = j;
+  } else if (auto it = last_view_.find(camera); it != last_view_.end()) {
+    return it->second;
+  }
   return j;
 }
 

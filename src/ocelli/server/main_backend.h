@@ -91,7 +91,8 @@ class MainBackend : public ControlBackend {
   std::mutex main_mutex_;  // guards main_ and the fields below it
   Main* main_ = nullptr;
   bool stopped_ = false;
-  MainStatus last_status_;                             // at Detach
+  MainStatus last_status_;  // at Detach
+  int64_t detached_wall_ns_ = 0;
   std::map<std::string, std::string> parameters_;      // in force (as sent)
   std::map<int64_t, uint64_t> controls_sent_;          // by node
   std::map<int64_t, nlohmann::json> camera_settings_;  // last requested, by camera
@@ -99,6 +100,7 @@ class MainBackend : public ControlBackend {
 
   std::mutex recent_mutex_;
   std::array<RecentFrame, kRecentFrames> recent_;
+  std::map<int64_t, nlohmann::json> last_view_;  // by camera: the newest with its frame set
 };
 
 }  // namespace ocelli
