@@ -220,6 +220,7 @@ try {
   );
   check(fs.existsSync(appliedState.applied_path), `the new rig written (${appliedState.applied_path})`);
   await page.waitForTimeout(1500);
+  await page.locator(".calib-result").scrollIntoViewIfNeeded();
   await page.locator("#right").screenshot({ path: path.join(out, "11-calibration-result.png") });
 
   // ---- the recording against the simulator's truth ----

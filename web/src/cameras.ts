@@ -30,7 +30,7 @@ export class CameraViews {
       const tile = el(
         "div",
         { class: "cam-tile", "data-camera": String(cam.id) },
-        el("div", { class: "cam-head" }, el("b", {}, `camera ${cam.id}`), info),
+        el("div", { class: "cam-head" }, el("b", {}, `cam ${cam.id}`), info),
         canvas,
       );
       this.grid.append(tile);
@@ -101,7 +101,8 @@ export class CameraViews {
         ctx.fillStyle = idColor(m.id);
         ctx.fillText(text, x + 10, y - 8);
       }
-      info.textContent = `frame ${view.sequence} · ${view.detections.length} detections`;
+      info.textContent = `frame ${view.sequence} · ${view.detections.length} det.`;
+      info.title = `${view.detections.length} detections, ${view.markers.length} markers in view`;
     };
     image.src = view.image;
   }

@@ -90,6 +90,9 @@ const stats = {
   get drawn() {
     return view.drawn;
   },
+  get cost() {
+    return view.cost;
+  },
 };
 (window as any).__ocelli = stats;
 

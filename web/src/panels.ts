@@ -16,7 +16,7 @@ export function renderNodes(root: HTMLElement, status: any): void {
       kv("run", run.state ?? "–"),
       kv("frame sets", String(run.frame_sets_processed ?? "–")),
       kv("rate", `${fmt(run.frame_sets_per_s, 1)} /s`),
-      kv("latency p50 / p99", `${fmt(run.latency_p50_ms, 2)} / ${fmt(run.latency_p99_ms, 2)} ms`),
+      kv("tracking latency p50 / p99", `${fmt(run.latency_p50_ms, 2)} / ${fmt(run.latency_p99_ms, 2)} ms`, true),
       kv("incomplete sets", String(run.frame_sets_incomplete ?? 0)),
       kv("dropped sets", String(run.process_drops ?? 0)),
       kv("rejected messages", String(run.rejected_messages ?? 0)),
@@ -76,8 +76,8 @@ export function renderNodes(root: HTMLElement, status: any): void {
   root.replaceChildren(...rows);
 }
 
-function kv(k: string, v: string): HTMLElement {
-  return el("div", { class: "kv" }, el("span", { class: "k" }, k), el("span", { class: "v" }, v));
+function kv(k: string, v: string, wide = false): HTMLElement {
+  return el("div", { class: wide ? "kv wide" : "kv" }, el("span", { class: "k" }, k), el("span", { class: "v" }, v));
 }
 
 // ---- parameters ------------------------------------------------------------------
@@ -230,8 +230,8 @@ export class RecordingPanel {
               { class: "downloads" },
               ...(x.active
                 ? [el("span", { class: "muted" }, "recording…")]
-                : Object.entries(x.downloads as Record<string, string>).map(([f, url]) =>
-                    el("a", { href: withToken(url.replace(/^\//, "")), download: `${x.name}.${f}`, class: "chip" }, f.toUpperCase()),
+                : (x.formats as string[]).map((f) =>
+                    el("a", { href: withToken(x.downloads[f].replace(/^\//, "")), download: `${x.name}.${f}`, class: "chip" }, f.toUpperCase()),
                   )),
             ),
           ),
@@ -301,10 +301,14 @@ export class CameraSettingsPanel {
         elRefusal.textContent = "camera not online";
         continue;
       }
-      elRefusal.className = node.control_refusal ? "refusal small" : "muted small";
-      elRefusal.textContent = node.control_refusal
-        ? `node ${node.node_id} refused: ${node.control_refusal}`
-        : `node ${node.node_id}: ${node.controls_applied} controls applied, none refused`;
+      // A node reports what it refused of its last control message; it concerns this
+      // camera when it names it.
+      const refusal: string = node.control_refusal ?? "";
+      const mine = new RegExp(`camera ${cam}\\b`).test(refusal);
+      elRefusal.className = mine ? "refusal small" : "muted small";
+      elRefusal.textContent = mine
+        ? `node ${node.node_id} refused: ${refusal}`
+        : `node ${node.node_id}: ${node.controls_applied} control messages applied`;
     }
   }
 }

@@ -2,9 +2,10 @@
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
 import type { LiveFrame } from "./types";
-import { el } from "./util";
+import { el, fmt } from "./util";
 
 const WINDOW_S = 20;
+const SPEED_SPAN = 5;
 
 export class MarkerPlot {
   private select = el("select", { id: "plot-marker" });
@@ -55,7 +56,7 @@ export class MarkerPlot {
     );
     this.speedPlot = new uPlot(
       {
-        ...common("speed (mm/s)"),
+        ...common(`speed (mm/s, over ${SPEED_SPAN} frames)`),
         series: [{ label: "t" }, { label: "speed", stroke: "#fbbf24", width: 1.5 }],
       },
       [[], []],
@@ -95,11 +96,14 @@ export class MarkerPlot {
     if (this.t.length && frame.time_s < this.t[this.t.length - 1]) this.clear();
     const m = frame.markers.find((k) => k.id === this.chosen && !k.predicted);
     if (!m) return;
+    // Speed over the last SPEED_SPAN samples: frame-to-frame differences of positions
+    // good to hundredths of a millimetre would be mostly noise at slow speeds.
     const n = this.t.length;
     let v: number | null = null;
     if (n > 0) {
-      const dt = frame.time_s - this.t[n - 1];
-      if (dt > 0) v = Math.hypot(m.p[0] - this.x[n - 1], m.p[1] - this.y[n - 1], m.p[2] - this.z[n - 1]) / dt;
+      const k = Math.max(0, n - SPEED_SPAN);
+      const dt = frame.time_s - this.t[k];
+      if (dt > 0) v = Math.hypot(m.p[0] - this.x[k], m.p[1] - this.y[k], m.p[2] - this.z[k]) / dt;
     }
     this.t.push(frame.time_s);
     this.x.push(m.p[0]);
@@ -124,7 +128,7 @@ export class MarkerPlot {
     this.speedPlot.setData([this.t, this.speed as number[]]);
     const n = this.t.length;
     if (n) {
-      this.summary.textContent = `now (${this.x[n - 1].toFixed(1)}, ${this.y[n - 1].toFixed(1)}, ${this.z[n - 1].toFixed(1)}) mm · ${(this.speed[n - 1] ?? 0).toFixed(1)} mm/s`;
+      this.summary.textContent = `now (${fmt(this.x[n - 1])}, ${fmt(this.y[n - 1])}, ${fmt(this.z[n - 1])}) mm · ${fmt(this.speed[n - 1] ?? 0)} mm/s`;
     }
   }
 }

@@ -50,6 +50,7 @@ export class View3d {
   private frame: LiveFrame | null = null;
   private dirty = true;
   private frameTimes: number[] = [];
+  readonly cost = { rebuildMs: 0, renderMs: 0, labelsMs: 0 };
   private trailsOn = true;
   get showTrails(): boolean {
     return this.trailsOn;
@@ -184,8 +185,8 @@ export class View3d {
   resetView(): void {
     const r = Math.max(600, this.rigRadius);
     const dir = new THREE.Vector3(0.75, -1.1, 0.62).normalize();
-    this.camera.position.copy(dir.multiplyScalar(r * 2.0));
-    this.controls.target.set(0, 0, r * 0.12);
+    this.camera.position.copy(dir.multiplyScalar(r * 1.45));
+    this.controls.target.set(0, 0, r * 0.1);
     this.controls.update();
     this.dirty = true;
   }
@@ -367,11 +368,17 @@ export class View3d {
     ctx.textBaseline = "middle";
     const p = new THREE.Vector3();
     const markers = this.frame.markers;
+    // A label only where no other one is (cells of 28 x 16 px): in a crowd the IDs stay
+    // readable, and the cost stays that of the labels that can be read.
+    const taken = new Set<number>();
     for (let i = 0; i < markers.length && i < MAX_MARKERS; i++) {
       const m = markers[i];
       p.set(m.p[0], m.p[1], m.p[2]).project(this.camera);
       if (p.z > 1 || p.x < -1.1 || p.x > 1.1 || p.y < -1.1 || p.y > 1.1) continue;
-      const x = ((p.x + 1) / 2) * w + 12, y = ((1 - p.y) / 2) * h - 12;
+      const x = ((p.x + 1) / 2) * w + 14, y = ((1 - p.y) / 2) * h - 14;
+      const cell = Math.floor(x / 28) * 4096 + Math.floor(y / 16);
+      if (taken.has(cell)) continue;
+      taken.add(cell);
       const text = String(m.id);
       const tw = ctx.measureText(text).width + 8;
       ctx.fillStyle = "rgba(11,18,32,0.72)";
@@ -384,10 +391,19 @@ export class View3d {
   private render(): void {
     this.controls.update();
     if (this.dirty) {
+      const t0 = performance.now();
       this.rebuild();
+      const t1 = performance.now();
       this.renderer.render(this.scene, this.camera);
+      const t2 = performance.now();
       this.drawLabels();
+      const t3 = performance.now();
       this.dirty = false;
+      // Exponential averages of the CPU time of each part (for the benchmark).
+      const a = 0.05;
+      this.cost.rebuildMs += a * (t1 - t0 - this.cost.rebuildMs);
+      this.cost.renderMs += a * (t2 - t1 - this.cost.renderMs);
+      this.cost.labelsMs += a * (t3 - t2 - this.cost.labelsMs);
     }
     this.frameTimes.push(performance.now());
   }

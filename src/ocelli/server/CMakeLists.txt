@@ -16,7 +16,7 @@ ocelli_add_library(NAME server SRCS ${OCELLI_SERVER_SRCS} DEPS ${OCELLI_SERVER_D
 if(OCELLI_SERVER_HAVE_MAIN)
   # `ocelli main` and `ocelli demo` serve the control app only then.
   target_compile_definitions(ocelli_server PUBLIC OCELLI_HAVE_CONTROL_SERVER=1)
-  
+  ocelli_add_test(NAME server/main_backend_test SRCS main_backend_test.cc DEPS ocelli_server)
 endif()
 ocelli_add_test(NAME server/control_server_test SRCS control_server_test.cc DEPS ocelli_server)
 ocelli_add_test(NAME server/recorder_test SRCS recorder_test.cc DEPS ocelli_server)
