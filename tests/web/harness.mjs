@@ -9,7 +9,7 @@ import { fileURLToPath } from "node:url";
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 // playwright-core is a dev dependency of the page (web/package.json).
-const require = createRequire(path.join(here, "../../web/package.json"));
+const require = createRequire(path.join(here, "..", "..", "web", "package.json"));
 export const { chromium } = require("playwright-core");
 
 export function parseArgs(argv) {

@@ -66,7 +66,7 @@ TEST(Recorder, RefusesBadAndUsedNames) {
   const std::string dir = ::testing::TempDir() + "/recorder_names_" + std::to_string(::getpid());
   std::filesystem::remove_all(dir);
   Recorder rec({dir, 30, 10});
-  for (const char* bad : {"../x", "a/b", "a b", ".hidden", "x;rm"})
+  for (const char* bad : {"up/../x", "a/b", "a b", ".hidden", "x;rm", ".."})
     EXPECT_EQ(rec.Start(bad).status().code(), StatusCode::kInvalidArgument) << bad;
   EXPECT_EQ(rec.Start(std::string(65, 'a')).status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(rec.Stop().status().code(), StatusCode::kUnavailable);
