@@ -63,7 +63,11 @@ const browser = await launchBrowser();
 try {
   // ---- 1. throughput with and without clients ----
   {
-    const demo = await startDemo({ exe, outDir: path.join(out, "run-max"), extra: ["--rate", "10000"] });
+    // The papers' circle, long enough that the cluster at full speed does not run out
+    // of frames during the phases.
+    const scenario = path.join(out, "long-circle.yaml");
+    fs.writeFileSync(scenario, "base: builtin:paper-circle-xy-3\nduration_s: 900\n");
+    const demo = await startDemo({ exe, outDir: path.join(out, "run-max"), scenario, extra: ["--rate", "10000"] });
     await waitFor("triggering", async () => (await api(demo.url, "api/status")).body.run.frame_sets_processed > 50, 60000);
     const none1 = await throughput(demo.url);
     const pages = [];

@@ -26,7 +26,7 @@ export class CameraViews {
     this.tiles.clear();
     for (const cam of rig.cameras) {
       const canvas = el("canvas", { width: "320", height: String(Math.round((320 * cam.height) / cam.width)) });
-      const info = el("span", { class: "cam-info" }, "waiting for the first thumbnail…");
+      const info = el("span", { class: "cam-info" }, "no image yet");
       const tile = el(
         "div",
         { class: "cam-tile", "data-camera": String(cam.id) },
@@ -35,7 +35,7 @@ export class CameraViews {
       );
       this.grid.append(tile);
       this.tiles.set(cam.id, { canvas, info });
-      this.drawEmpty(canvas, `camera ${cam.id}: no image yet`);
+      this.drawEmpty(canvas, "waiting for the first thumbnail");
     }
   }
 

@@ -12,6 +12,118 @@ const TRAIL_LENGTH = 90; // positions per marker (3 s at 30 frame sets/s)
 const MARKER_RADIUS_MM = 10;
 const MIN_MARKER_PX = 11;
 
+const MAX_ID_DIGITS = 6;
+const GLYPH_PX = 15;
+
+// Marker IDs as point sprites of single digits cut from a 10-glyph atlas, shifted in
+// screen space beside their marker: a crowd of IDs costs one draw call.
+class LabelLayer {
+  readonly points: THREE.Points;
+  private geometry = new THREE.BufferGeometry();
+  private positions: Float32Array;
+  private digits: Float32Array;
+  private slots: Float32Array;
+  private colors: Float32Array;
+  private material: THREE.ShaderMaterial;
+
+  constructor(private capacity: number) {
+    this.positions = new Float32Array(capacity * 3);
+    this.digits = new Float32Array(capacity);
+    this.slots = new Float32Array(capacity);
+    this.colors = new Float32Array(capacity * 3);
+    const attr = (a: Float32Array, n: number) =>
+      new THREE.BufferAttribute(a, n).setUsage(THREE.DynamicDrawUsage);
+    this.geometry.setAttribute("position", attr(this.positions, 3));
+    this.geometry.setAttribute("digit", attr(this.digits, 1));
+    this.geometry.setAttribute("slot", attr(this.slots, 1));
+    this.geometry.setAttribute("color", attr(this.colors, 3));
+    this.geometry.setDrawRange(0, 0);
+    const atlas = document.createElement("canvas");
+    atlas.width = 320;
+    atlas.height = 32;
+    const ctx = atlas.getContext("2d")!;
+    ctx.font = "700 26px system-ui, sans-serif";
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    ctx.lineJoin = "round";
+    for (let d = 0; d < 10; d++) {
+      // A dark outline keeps a light digit readable over grid, trails and markers.
+      ctx.lineWidth = 6;
+      ctx.strokeStyle = "#000";
+      ctx.strokeText(String(d), d * 32 + 16, 17);
+      ctx.fillStyle = "#fff";
+      ctx.fillText(String(d), d * 32 + 16, 17);
+    }
+    const tex = new THREE.CanvasTexture(atlas);
+    tex.minFilter = THREE.LinearFilter;
+    tex.generateMipmaps = false;
+    this.material = new THREE.ShaderMaterial({
+      uniforms: {
+        atlas: { value: tex },
+        viewport: { value: new THREE.Vector2(1, 1) },
+        glyphPx: { value: GLYPH_PX },
+      },
+      transparent: true,
+      depthTest: false,
+      depthWrite: false,
+      vertexShader: `
+        uniform vec2 viewport;
+        uniform float glyphPx;
+        attribute float digit;
+        attribute float slot;
+        attribute vec3 color;
+        varying float vDigit;
+        varying vec3 vColor;
+        void main() {
+          vDigit = digit;
+          vColor = color;
+          vec4 clip = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
+          vec2 offsetPx = vec2(glyphPx * (0.9 + 0.62 * slot), glyphPx * 0.9);
+          clip.xy += offsetPx * 2.0 / viewport * clip.w;
+          gl_Position = clip;
+          gl_PointSize = glyphPx;
+        }`,
+      fragmentShader: `
+        uniform sampler2D atlas;
+        varying float vDigit;
+        varying vec3 vColor;
+        void main() {
+          vec4 t = texture2D(atlas, vec2((vDigit + gl_PointCoord.x) / 10.0, 1.0 - gl_PointCoord.y));
+          if (t.a < 0.05) discard;
+          gl_FragColor = vec4(mix(vec3(0.03, 0.05, 0.1), vColor, t.r), t.a);
+        }`,
+    });
+    this.points = new THREE.Points(this.geometry, this.material);
+    this.points.frustumCulled = false;
+    this.points.renderOrder = 20;
+  }
+
+  setViewport(widthPx: number, heightPx: number, ratio: number): void {
+    this.material.uniforms.viewport.value.set(widthPx, heightPx);
+    this.material.uniforms.glyphPx.value = GLYPH_PX * ratio;
+  }
+
+  update(markers: { id: number; p: [number, number, number] }[]): void {
+    const color = new THREE.Color();
+    let n = 0;
+    for (const m of markers) {
+      const text = String(Math.max(0, m.id)).slice(0, MAX_ID_DIGITS);
+      color.setHSL(idHue(m.id), 0.85, 0.7);
+      for (let k = 0; k < text.length && n < this.capacity; k++, n++) {
+        this.positions.set(m.p, n * 3);
+        this.digits[n] = text.charCodeAt(k) - 48;
+        this.slots[n] = k;
+        this.colors[n * 3] = color.r;
+        this.colors[n * 3 + 1] = color.g;
+        this.colors[n * 3 + 2] = color.b;
+      }
+    }
+    this.geometry.setDrawRange(0, n);
+    for (const name of ["position", "digit", "slot", "color"])
+      (this.geometry.attributes[name] as THREE.BufferAttribute).needsUpdate = true;
+  }
+}
+
 function isSoftwareGl(): boolean {
   const gl = document.createElement("canvas").getContext("webgl2");
   if (!gl) return true;
@@ -43,8 +155,7 @@ export class View3d {
   private trailPositions: Float32Array;
   private trailColors: Float32Array;
   private trailLines: THREE.LineSegments;
-  private overlay: HTMLCanvasElement;
-  private overlayCtx: CanvasRenderingContext2D;
+  private labelLayer = new LabelLayer(MAX_MARKERS * MAX_ID_DIGITS);
   private software: boolean;
   private rigGroup = new THREE.Group();
   private frame: LiveFrame | null = null;
@@ -76,12 +187,7 @@ export class View3d {
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
     this.renderer.setClearColor(0x0b1220);
     container.appendChild(this.renderer.domElement);
-    // Marker IDs are drawn on a 2-D canvas over the 3-D one: one text call each instead
-    // of one textured sprite (a draw call and a texture) per ID.
-    this.overlay = document.createElement("canvas");
-    this.overlay.className = "overlay";
-    container.appendChild(this.overlay);
-    this.overlayCtx = this.overlay.getContext("2d")!;
+
     this.camera = new THREE.PerspectiveCamera(45, 1, 5, 20000);
     this.camera.up.set(0, 0, 1);
     this.controls = new OrbitControls(this.camera, this.renderer.domElement);
@@ -171,6 +277,7 @@ export class View3d {
     this.trailLines.frustumCulled = false;
     this.scene.add(this.trailLines);
     this.scene.add(this.rigGroup);
+    this.scene.add(this.labelLayer.points);
 
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
@@ -303,9 +410,7 @@ export class View3d {
     this.markerMaterial.uniforms.scale.value =
       (h * ratio) / (2 * Math.tan((this.camera.fov * Math.PI) / 360));
     this.markerMaterial.uniforms.minPx.value = MIN_MARKER_PX * ratio;
-    this.overlay.width = Math.round(w * ratio);
-    this.overlay.height = Math.round(h * ratio);
-    this.overlayCtx.setTransform(ratio, 0, 0, ratio, 0, 0);
+    this.labelLayer.setViewport(w * ratio, h * ratio, ratio);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
     this.dirty = true;
@@ -357,35 +462,10 @@ export class View3d {
     (this.trailGeometry.attributes.color as THREE.BufferAttribute).needsUpdate = true;
   }
 
-  // The IDs, beside each marker, projected with the current camera.
-  private drawLabels(): void {
-    const ctx = this.overlayCtx;
-    const w = this.container.clientWidth, h = this.container.clientHeight;
-    ctx.clearRect(0, 0, w, h);
-    if (!this.showLabels || !this.frame) return;
-    ctx.font = "600 12px system-ui, sans-serif";
-    ctx.textAlign = "center";
-    ctx.textBaseline = "middle";
-    const p = new THREE.Vector3();
-    const markers = this.frame.markers;
-    // A label only where no other one is (cells of 28 x 16 px): in a crowd the IDs stay
-    // readable, and the cost stays that of the labels that can be read.
-    const taken = new Set<number>();
-    for (let i = 0; i < markers.length && i < MAX_MARKERS; i++) {
-      const m = markers[i];
-      p.set(m.p[0], m.p[1], m.p[2]).project(this.camera);
-      if (p.z > 1 || p.x < -1.1 || p.x > 1.1 || p.y < -1.1 || p.y > 1.1) continue;
-      const x = ((p.x + 1) / 2) * w + 14, y = ((1 - p.y) / 2) * h - 14;
-      const cell = Math.floor(x / 28) * 4096 + Math.floor(y / 16);
-      if (taken.has(cell)) continue;
-      taken.add(cell);
-      const text = String(m.id);
-      const tw = ctx.measureText(text).width + 8;
-      ctx.fillStyle = "rgba(11,18,32,0.72)";
-      ctx.fillRect(x - tw / 2, y - 8, tw, 16);
-      ctx.fillStyle = `hsl(${(idHue(m.id) * 360).toFixed(0)}, 80%, 68%)`;
-      ctx.fillText(text, x, y + 1);
-    }
+  // The IDs beside the markers: digits from a glyph atlas, one draw call for all.
+  private updateLabels(): void {
+    const markers = this.labelsOn && this.frame ? this.frame.markers : [];
+    this.labelLayer.update(markers.slice(0, MAX_MARKERS));
   }
 
   private render(): void {
@@ -394,16 +474,16 @@ export class View3d {
       const t0 = performance.now();
       this.rebuild();
       const t1 = performance.now();
-      this.renderer.render(this.scene, this.camera);
+      this.updateLabels();
       const t2 = performance.now();
-      this.drawLabels();
+      this.renderer.render(this.scene, this.camera);
       const t3 = performance.now();
       this.dirty = false;
       // Exponential averages of the CPU time of each part (for the benchmark).
       const a = 0.05;
       this.cost.rebuildMs += a * (t1 - t0 - this.cost.rebuildMs);
-      this.cost.renderMs += a * (t2 - t1 - this.cost.renderMs);
-      this.cost.labelsMs += a * (t3 - t2 - this.cost.labelsMs);
+      this.cost.labelsMs += a * (t2 - t1 - this.cost.labelsMs);
+      this.cost.renderMs += a * (t3 - t2 - this.cost.renderMs);
     }
     this.frameTimes.push(performance.now());
   }
