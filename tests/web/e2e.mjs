@@ -69,7 +69,7 @@ try {
   check(ids.every((id) => legendIds.includes(`ID ${id}`)), `the view lists the IDs (${legendIds})`);
   await waitFor(
     "camera thumbnails with detections",
-    async () => (await page.locator(".cam-info").allTextContents()).every((t) => /detections/.test(t)),
+    async () => (await page.locator(".cam-info").allTextContents()).every((t) => /frame \d+ · [1-9]\d* det\./.test(t)),
     s(20000),
   );
   await shot("01-overview");
