@@ -1,13 +1,14 @@
 # The control app's page (TypeScript, three.js, uPlot; Vite). `cmake --build` runs
-# `npm ci` when package-lock.json changed and `vite build` into <build>/web, where the
-# ocelli binary (<build>/bin/ocelli) looks for it.
+# `npm ci` when package-lock.json changed and `vite build` into <build>/share/ocelli/web,
+# where the ocelli binary (<build>/bin/ocelli) looks for it (../share/ocelli/web).
 find_program(OCELLI_NPM npm)
 if(NOT OCELLI_NPM)
   message(WARNING "npm not found: the control app's page is not built (scripts/install-deps)")
   return()
 endif()
 file(GLOB_RECURSE OCELLI_WEB_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*)
-set(OCELLI_WEB_OUT ${CMAKE_BINARY_DIR}/web)
+set(OCELLI_WEB_OUT ${CMAKE_BINARY_DIR}/share/ocelli/web)
+# Outside the page's folder, which every build empties.
 set(OCELLI_WEB_MODULES_STAMP ${CMAKE_CURRENT_BINARY_DIR}/npm-ci.stamp)
 add_custom_command(
   OUTPUT ${OCELLI_WEB_MODULES_STAMP}
@@ -26,3 +27,4 @@ add_custom_command(
   COMMENT "web: type check and build the page into ${OCELLI_WEB_OUT}"
   VERBATIM)
 add_custom_target(ocelli_web ALL DEPENDS ${OCELLI_WEB_OUT}/index.html)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/ocelli)

@@ -43,7 +43,7 @@ MainHooks ControlApp::hooks() {
 std::string DefaultWebRoot(const std::string& exe) {
   std::error_code ec;
   const fs::path dir = fs::path(exe).parent_path();
-  for (const fs::path& p : {dir / ".." / "web", dir / "web"}) {
+  for (const fs::path& p : {dir.parent_path() / "share" / "ocelli" / "web", dir / "web"}) {
     if (fs::exists(p / "index.html", ec)) return fs::canonical(p, ec).string();
   }
   return "";

@@ -43,8 +43,8 @@ Result<ControlAppOptions> ControlAppOptionsFor(const DemoOptions& demo, const st
                                                int port, const std::string& web_root,
                                                std::atomic<bool>* stop);
 
-// The built page next to the executable: <dir of exe>/../web (the build folder's web/,
-// where `make build` puts it), or "" if there is none.
+// The built page next to the executable: <dir of exe>/../share/ocelli/web (where
+// `make build` puts it in the build folder), or "" if there is none.
 std::string DefaultWebRoot(const std::string& exe);
 
 // The backend's options for a main config (its rig or scenario, its out folder).
