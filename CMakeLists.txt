@@ -47,6 +47,9 @@ foreach(layer ${OCELLI_LAYERS})
   endif()
 endforeach()
 
+# The control app's page (web/: npm + Vite), served by `ocelli main` and `ocelli demo`.
+add_subdirectory(web)
+
 if(OCELLI_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

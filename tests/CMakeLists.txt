@@ -5,3 +5,5 @@ ocelli_add_test(NAME tests/cluster_multiprocess_test SRCS cluster_multiprocess_t
 target_compile_definitions(tests_cluster_multiprocess_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
 add_dependencies(tests_cluster_multiprocess_test ocelli)
 set_tests_properties(tests/cluster_multiprocess_test PROPERTIES TIMEOUT 300)
+# The control app in a browser (node + Chromium + playwright-core).
+add_subdirectory(web)

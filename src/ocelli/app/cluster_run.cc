@@ -60,8 +60,7 @@ std::string StatusLine(const MainStatus& s, const LatestMarkers& latest, double 
 }
 
 Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>& stop,
-                              const std::function<void(Main&)>& on_started,
-                              const std::function<void(const Main&)>& every_second) {
+                              const MainHooks& hooks) {
   MainOptions options = config.main;
   Rig rig;
   std::shared_ptr<const Scenario> scenario;
@@ -86,12 +85,15 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   std::mutex mutex;
   Main main(options, MakeMainStageProcessor(rig, config.main_stage),
             [&](const AssembledSet& set, const std::vector<Marker3d>& markers) {
-              std::lock_guard<std::mutex> lock(mutex);
-              AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, markers,
-                              &result.tracks);
+              {
+                std::lock_guard<std::mutex> lock(mutex);
+                AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, markers,
+                                &result.tracks);
+              }
+              if (hooks.on_frame) hooks.on_frame(set, markers);
             });
   if (Status s = main.Start(); !s.ok()) return s;
-  if (on_started) on_started(main);
+  if (hooks.on_started) hooks.on_started(main);
   Stopwatch wall;
   int64_t next_status = 0;
   int64_t next_tick = MonotonicNs() + 1'000'000'000;
@@ -105,12 +107,13 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
       }
       next_status = MonotonicNs() + 1'000'000'000;
     }
-    if (every_second && MonotonicNs() >= next_tick) {
-      every_second(main);
+    if (hooks.every_second && MonotonicNs() >= next_tick) {
+      hooks.every_second(main);
       next_tick += 1'000'000'000;
     }
   }
   result.status = main.status();
+  if (hooks.on_stopping) hooks.on_stopping();
   main.Stop();
   result.wall_s = wall.ElapsedSeconds();
   result.peak_rss_bytes = PeakRssBytes();
@@ -144,7 +147,8 @@ Status RunNode(const NodeConfig& config, const std::atomic<bool>& stop) {
   return Status::Ok();
 }
 
-Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& stop) {
+Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& stop,
+                               const MainHooks& hooks) {
   Result<SimSetup> setup = LoadSimSetup(o.scenario, CameraStageOptions());
   if (!setup.ok()) return setup.status();
   const Rig& rig = setup->scenario->rig;
@@ -188,7 +192,7 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     std::ofstream cfg(dir + "/" + name + ".yaml", std::ios::trunc);
     cfg << "# written by ocelli demo\nnode_id: " << n << "\nmain: " << endpoint
         << "\nsource: sim:" << o.scenario << "\ncameras: [" << cams
-        << "]\nthumbnail_interval_ms: 1000\n";
+        << "]\nthumbnail_interval_ms: 250\n";
     if (o.insecure) {
       cfg << "insecure: true\n";
     } else {
@@ -229,8 +233,11 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     *o.progress << "ocelli demo: a main and " << o.nodes << " camera nodes on localhost, "
                 << rig.cameras.size() << " simulated cameras (" << o.scenario << "), " << frames
                 << " frame sets at " << (o.rate_hz > 0 ? o.rate_hz : fps) << " per second\n"
-                << "  output: " << dir << " (tracks.csv, truth.csv, status.json, logs)\n"
-                << "  stop:   Ctrl-C (the summary follows)\n";
+                << "  output: " << dir << " (tracks.csv, truth.csv, status.json, logs)\n";
+    if (!o.control_url.empty()) {
+      *o.progress << "  control app: " << o.control_url << " (open it in a browser)\n";
+    }
+    *o.progress << "  stop:   Ctrl-C (the summary follows)\n";
     o.progress->flush();
   }
   Stopwatch since_start;
@@ -239,7 +246,12 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     *o.progress << StatusLine(main.status(), main.latest(), since_start.ElapsedSeconds(), o.nodes)
                 << std::endl;
   };
-  Result<MainRunResult> run = RunMain(*main_config, stop, nullptr, print_status);
+  MainHooks run_hooks = hooks;
+  run_hooks.every_second = [&](const Main& main) {
+    print_status(main);
+    if (hooks.every_second) hooks.every_second(main);
+  };
+  Result<MainRunResult> run = RunMain(*main_config, stop, run_hooks);
   // Peak RSS from the kernel's account of each node's whole run, once it has exited.
   for (ChildProcess& c : children) c.Signal(SIGTERM);
   std::vector<int64_t> node_rss;

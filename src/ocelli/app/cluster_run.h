@@ -21,13 +21,20 @@ struct MainRunResult {
   int64_t peak_rss_bytes = 0;
 };
 
+// Hooks into a running main, e.g. for the control app's server; all optional.
+struct MainHooks {
+  std::function<void(Main&)> on_started;          // once the main listens
+  MarkerSink on_frame;                            // every processed frame set (processing thread)
+  std::function<void()> on_stopping;              // before the main stops: drop references to it
+  std::function<void(const Main&)> every_second;  // while it runs (on the calling thread)
+};
+
 // Runs the main until its frames are done (config frames, or the scenario's) or `stop`
 // turns true; writes out_dir/tracks.csv (+ truth.csv) and status_out when configured.
-// `on_started` (optional) is called once the main listens, `every_second` (optional)
-// once a second while it runs (on the calling thread).
+// `hooks` (all optional) let a caller see the running main: the control app's server,
+// the demo's status line (every_second).
 Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>& stop,
-                              const std::function<void(Main&)>& on_started = nullptr,
-                              const std::function<void(const Main&)>& every_second = nullptr);
+                              const MainHooks& hooks = {});
 // Runs a node until `stop`.
 Status RunNode(const NodeConfig& config, const std::atomic<bool>& stop);
 
@@ -45,6 +52,7 @@ struct DemoOptions {
   // Where the progress goes: a header (what runs, where the output goes, how to stop),
   // then one status line a second. Null: silent.
   std::ostream* progress = nullptr;
+  std::string control_url;  // the control app's address, for the header (empty: none)
 };
 
 // One line of a running main's state: frame sets/s, markers tracked, nodes online,
@@ -53,6 +61,7 @@ struct DemoOptions {
 std::string StatusLine(const MainStatus& status, const LatestMarkers& latest, double elapsed_s,
                        int expected_nodes = 0);
 // Returns the summary JSON (frame sets, rates, latency, accuracy against truth).
-Result<nlohmann::json> RunDemo(const DemoOptions& options, const std::atomic<bool>& stop);
+Result<nlohmann::json> RunDemo(const DemoOptions& options, const std::atomic<bool>& stop,
+                               const MainHooks& hooks = {});
 
 }  // namespace ocelli
