@@ -16,6 +16,8 @@
 #include <set>
 #include <thread>
 
+#include "ocelli/util/time.h"
+
 namespace ocelli {
 
 namespace asio = boost::asio;
@@ -27,12 +29,6 @@ using tcp = asio::ip::tcp;
 using nlohmann::json;
 
 namespace {
-
-int64_t WallNowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 std::string RandomToken() {
   unsigned char bytes[16];
@@ -203,12 +199,9 @@ std::string LiveFrameJson(const LiveFrame& f) {
                        {"residual_px", m.residual_px},
                        {"predicted", m.predicted}});
   }
-  json j = {{"type", "frame"},
-            {"sequence", f.sequence},
-            {"time_s", f.time_s},
-            {"out_wall_ns", f.out_wall_ns},
-            {"sent_wall_ns", WallNowNs()},
-            {"markers", std::move(markers)}};
+  json j = {{"type", "frame"},          {"sequence", f.sequence},
+            {"time_s", f.time_s},       {"out_wall_ns", f.out_wall_ns},
+            {"sent_wall_ns", WallNs()}, {"markers", std::move(markers)}};
   return j.dump();
 }
 
@@ -290,7 +283,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     server_.client_count = static_cast<int>(server_.clients.size());
     json hello = {{"type", "hello"},
                   {"max_rate_hz", server_.options.max_rate_hz},
-                  {"server_wall_ns", WallNowNs()}};
+                  {"server_wall_ns", WallNs()}};
     OfferMessage(std::make_shared<const std::string>(hello.dump()));
     // The newest frame right away, so a page shows the markers without waiting.
     if (std::shared_ptr<const LiveFrame> f = server_.latest.load())
@@ -330,7 +323,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       MaybeSend();
       return DoRead();
     } else if (m["type"] == "ping") {
-      reply = {{"type", "pong"}, {"server_wall_ns", WallNowNs()}};
+      reply = {{"type", "pong"}, {"server_wall_ns", WallNs()}};
       if (m.contains("t")) reply["t"] = m["t"];
     } else {
       reply = {{"type", "error"}, {"error", "unknown message type (subscribe, ack, ping)"}};

@@ -5,18 +5,13 @@
 
 #include "ocelli/detect/blob_detector.h"
 #include "ocelli/server/calibration_session.h"
+#include "ocelli/util/time.h"
 
 namespace ocelli {
 
 using nlohmann::json;
 
 namespace {
-
-int64_t WallNowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
@@ -118,7 +113,7 @@ void MainBackend::Attach(Main* main) {
 void MainBackend::Detach() {
   std::lock_guard<std::mutex> lock(main_mutex_);
   if (main_) last_status_ = main_->status();
-  detached_wall_ns_ = WallNowNs();
+  detached_wall_ns_ = WallNs();
   main_ = nullptr;
   stopped_ = true;
 }
@@ -127,7 +122,7 @@ void MainBackend::OnFrame(const AssembledSet& set, const std::vector<Marker3d>& 
   auto frame = std::make_shared<LiveFrame>();
   frame->sequence = set.frame_set.sequence;
   frame->time_s = set.frame_set.time_s;
-  frame->out_wall_ns = WallNowNs();
+  frame->out_wall_ns = WallNs();
   frame->markers.reserve(markers.size());
   for (const Marker3d& m : markers) {
     frame->markers.push_back({m.id.value, m.p_in_world.x(), m.p_in_world.y(), m.p_in_world.z(),
@@ -168,7 +163,7 @@ json MainBackend::StatusJson() {
     s = attached ? main_->status() : last_status_;
   }
   // After the run, the nodes' figures are those of its end.
-  const int64_t now = attached || !stopped ? WallNowNs() : detached_wall_ns_;
+  const int64_t now = attached || !stopped ? WallNs() : detached_wall_ns_;
   json run = {{"state", attached ? (s.running ? "running" : "stopping")
                                  : (stopped ? "finished" : "starting")},
               {"triggers_sent", s.triggers_sent},
@@ -221,7 +216,7 @@ json MainBackend::StatusJson() {
          {"offline_periods", n.offline_periods.size()},
          {"cameras", cams}});
   }
-  json j = {{"run", run}, {"nodes", nodes}, {"wall_ns", WallNowNs()}};
+  json j = {{"run", run}, {"nodes", nodes}, {"wall_ns", WallNs()}};
   j["recording"] = recorder_.ToJson()["active"];
   return j;
 }

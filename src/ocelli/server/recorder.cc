@@ -10,6 +10,7 @@
 
 #include "ocelli/io/c3d.h"
 #include "ocelli/io/trc_writer.h"
+#include "ocelli/util/time.h"
 
 namespace ocelli {
 
@@ -17,12 +18,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-int64_t WallNowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 bool ValidName(const std::string& name) {
   if (name.empty() || name.size() > 64) return false;
@@ -87,7 +82,7 @@ Result<json> Recorder::Start(const std::string& requested) {
   }
   Entry e;
   e.name = name;
-  e.started_wall_ns = WallNowNs();
+  e.started_wall_ns = WallNs();
   entries_[name] = e;
   active_ = name;
   pending_.clear();
@@ -162,7 +157,7 @@ Result<json> Recorder::Stop() {
   }
   std::lock_guard<std::mutex> lock(mutex_);
   Entry& e = entries_[name];
-  e.stopped_wall_ns = WallNowNs();
+  e.stopped_wall_ns = WallNs();
   e.formats = formats;
   if (!error.empty()) e.error += (e.error.empty() ? "" : "; ") + error;
   return EntryJson(e);
