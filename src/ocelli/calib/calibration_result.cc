@@ -99,4 +99,13 @@ std::string ResidualTable(const std::vector<ViewResidual>& views) {
   return os.str();
 }
 
+nlohmann::json CameraParamsJson(const Camera& camera) {
+  nlohmann::json params = nlohmann::json::object();
+  const auto& names = CameraModelParamNames(camera.model_id);
+  for (size_t i = 0; i < names.size() && i < camera.params.size(); ++i) {
+    params[std::string(names[i])] = camera.params[i];
+  }
+  return params;
+}
+
 }  // namespace ocelli

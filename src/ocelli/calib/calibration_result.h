@@ -56,6 +56,8 @@ double OverallRms(const std::vector<ViewResidual>& views);
 // "R": [9, row-major], "t": [3], "rms_px", "max_px"}]}. Intrinsics are named as in the
 // paper (camera_models.h's parameter names; for Tsai the sensor constants too).
 nlohmann::json CalibrationJson(const CalibrationResult& result);
+// A camera's model parameters by their names in camera_models.h: {"fx": ..., "k1": ...}.
+nlohmann::json CameraParamsJson(const Camera& camera);
 // A plain-text table: one line per image (name, points, rms, max), then the total.
 std::string ResidualTable(const std::vector<ViewResidual>& views);
 

@@ -259,9 +259,7 @@ nlohmann::json RigCalibrationJson(const RigCalibrationResult& res) {
   j["cameras"] = nlohmann::json::array();
   for (size_t c = 0; c < res.rig.cameras.size(); ++c) {
     const Camera& cam = res.rig.cameras[c];
-    const auto& names = CameraModelParamNames(cam.model_id);
-    nlohmann::json intr;
-    for (size_t k = 0; k < names.size(); ++k) intr[std::string(names[k])] = cam.params[k];
+    const nlohmann::json intr = CameraParamsJson(cam);
     const Eigen::Vector3d centre = cam.CenterInWorld();
     j["cameras"].push_back({{"id", cam.camera_id.value},
                             {"model", std::string(CameraModelName(cam.model_id))},

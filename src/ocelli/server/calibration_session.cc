@@ -8,6 +8,7 @@
 #include <random>
 
 #include "ocelli/calib/board_detector.h"
+#include "ocelli/calib/calibration_result.h"
 #include "ocelli/calib/correspondences.h"
 #include "ocelli/calib/tsai.h"
 #include "ocelli/sim/render.h"
@@ -140,14 +141,14 @@ std::vector<PlannedView> PlanViews(const Rig& rig, const ChessboardSpec& board, 
 
 json CameraJson(const Camera& c) {
   const Eigen::Matrix3d K = c.CalibrationMatrix();
-  json params = json::object();
-  const auto& names = CameraModelParamNames(c.model_id);
-  for (size_t i = 0; i < names.size() && i < c.params.size(); ++i)
-    params[std::string(names[i])] = c.params[i];
-  return {{"id", c.camera_id.value}, {"model", std::string(CameraModelName(c.model_id))},
-          {"params", params},        {"fx", K(0, 0)},
-          {"fy", K(1, 1)},           {"cx", K(0, 2)},
-          {"cy", K(1, 2)},           {"center_in_world", Vec(c.CenterInWorld())}};
+  return {{"id", c.camera_id.value},
+          {"model", std::string(CameraModelName(c.model_id))},
+          {"params", CameraParamsJson(c)},
+          {"fx", K(0, 0)},
+          {"fy", K(1, 1)},
+          {"cx", K(0, 2)},
+          {"cy", K(1, 2)},
+          {"center_in_world", Vec(c.CenterInWorld())}};
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "ocelli/app/run_tracking.h"
+#include "ocelli/calib/calibration_result.h"
 #include "ocelli/detect/blob_detector.h"
 #include "ocelli/server/calibration_session.h"
 #include "ocelli/util/time.h"
@@ -129,12 +131,8 @@ void MainBackend::OnFrame(const AssembledSet& set, const std::vector<Marker3d>& 
                               m.n_cameras, m.residual_px, m.predicted});
   }
   if (recorder_.active()) {
-    std::vector<TrackRow> rows;
-    for (const Marker3d& m : markers) {
-      if (m.predicted) continue;  // as tracks.csv: only markers seen in this frame set
-      rows.push_back({set.frame_set.sequence, set.frame_set.time_s, m.id.value, m.p_in_world,
-                      m.n_cameras, m.residual_px});
-    }
+    std::vector<TrackRow> rows;  // as tracks.csv: only markers seen in this frame set
+    AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, markers, &rows);
     recorder_.Append(rows);
   }
   {
@@ -233,16 +231,12 @@ json MainBackend::RigJson() {
                                       Eigen::Vector2d(w, h), Eigen::Vector2d(-0.5, h)}) {
       rays.push_back(Vec(c.WorldRayFromImg(uv).direction));
     }
-    json params = json::object();
-    const auto& names = CameraModelParamNames(c.model_id);
-    for (size_t i = 0; i < names.size() && i < c.params.size(); ++i)
-      params[std::string(names[i])] = c.params[i];
     cams.push_back(
         {{"id", c.camera_id.value},
          {"width", c.width},
          {"height", c.height},
          {"model", std::string(CameraModelName(c.model_id))},
-         {"params", params},
+         {"params", CameraParamsJson(c)},
          {"center_in_world", Vec(c.CenterInWorld())},
          {"world_from_cam_rotation",
           {Vec(R.row(0).transpose()), Vec(R.row(1).transpose()), Vec(R.row(2).transpose())}},
