@@ -13,13 +13,12 @@
 #include <random>
 
 #include "ocelli/calib/board_detector.h"
+#include "ocelli/sim/board_views.h"
 #include "ocelli/sim/render.h"
 #include "ocelli/sim/scenario.h"
 
 namespace ocelli {
 namespace {
-
-constexpr double kDeg = M_PI / 180;
 
 // The views (docs/calibration.md, "How to take the views"): each camera gets close views
 // that fill much of its image at strong tilts (its intrinsics), and the board is moved
@@ -45,57 +44,16 @@ struct PlannedFrame {
   std::vector<int> cameras;  // the cameras that see it
 };
 
-Eigen::Vector3d BoardCentre() {
-  const ChessboardSpec b;
-  return Eigen::Vector3d(0.5 * (b.squares_x - 2) * b.square_mm,
-                         0.5 * (b.squares_y - 2) * b.square_mm, 0);
-}
-
-// The camera sees the printed face (a real board's back is blank), at most
-// max_oblique_deg from face-on, with the squares and half the white margin inside the
-// image (the detector needs the quiet zone).
-bool Sees(const Camera& cam, const Rigid3d& world_from_board, double max_oblique_deg) {
-  const ChessboardSpec b;
-  const Rigid3d cb = cam.cam_from_world * world_from_board;
-  const Eigen::Vector3d n = cb.RotationMatrix().col(2);
-  const Eigen::Vector3d c = cb * BoardCentre();
-  if (c.z() <= 0) return false;
-  if (-n.dot(c.normalized()) < std::cos(max_oblique_deg * kDeg)) return false;
-  const double s = b.square_mm, m = 0.5 * b.margin_mm;
-  const double x0 = -s - m, y0 = -s - m;
-  const double x1 = (b.squares_x - 1) * s + m, y1 = (b.squares_y - 1) * s + m;
-  for (int k = 0; k <= 8; ++k) {
-    const double f = k / 8.0;
-    for (const Eigen::Vector3d& q :
-         {Eigen::Vector3d(x0 + f * (x1 - x0), y0, 0), Eigen::Vector3d(x0 + f * (x1 - x0), y1, 0),
-          Eigen::Vector3d(x0, y0 + f * (y1 - y0), 0), Eigen::Vector3d(x1, y0 + f * (y1 - y0), 0)}) {
-      const Eigen::Vector3d pc = cb * q;
-      if (pc.z() <= 0) return false;
-      const Eigen::Vector2d uv = cam.ImgFromCam(pc);
-      if (uv.x() < 2 || uv.y() < 2 || uv.x() > cam.width - 3 || uv.y() > cam.height - 3) {
-        return false;
-      }
-    }
-  }
-  return true;
-}
-
-// A tilt of [tmin, tmax] degrees about a random axis in the board's plane.
-Eigen::Quaterniond RandomTilt(std::mt19937_64& rng, double tmin, double tmax) {
-  std::uniform_real_distribution<double> u(0, 1);
-  const double az = 2 * M_PI * u(rng), t = (tmin + (tmax - tmin) * u(rng)) * kDeg;
-  return Eigen::Quaterniond(Eigen::AngleAxisd(t, Eigen::Vector3d(std::cos(az), std::sin(az), 0)));
-}
-
 // Shared frames 0..n_shared-1; camera c's close frames 1000 (c + 1) + k.
 std::vector<PlannedFrame> PlanViews(const Rig& rig, const ViewDesign& d, uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
-  const Eigen::Vector3d centre = BoardCentre();
+  const Eigen::Vector3d centre = BoardCentreInBoard(ChessboardSpec());
   auto seen_by = [&](const Rigid3d& p) {
     std::vector<int> cams;
     for (size_t c = 0; c < rig.cameras.size(); ++c) {
-      if (Sees(rig.cameras[c], p, d.max_oblique_deg)) cams.push_back(static_cast<int>(c));
+      if (CameraSeesBoard(rig.cameras[c], ChessboardSpec(), p, d.max_oblique_deg))
+        cams.push_back(static_cast<int>(c));
     }
     return cams;
   };
@@ -107,7 +65,7 @@ std::vector<PlannedFrame> PlanViews(const Rig& rig, const ViewDesign& d, uint64_
                              (2 * u(rng) - 1) * d.shared_lateral_mm,
                              d.shared_z_min_mm + (d.shared_z_max_mm - d.shared_z_min_mm) * u(rng));
     const Eigen::Quaterniond R =
-        RandomTilt(rng, 0, d.shared_tilt_deg) *
+        RandomBoardTilt(rng, 0, d.shared_tilt_deg) *
         Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
     const Rigid3d pose(R, at - R * centre);
     std::vector<int> cams = seen_by(pose);
@@ -124,11 +82,11 @@ std::vector<PlannedFrame> PlanViews(const Rig& rig, const ViewDesign& d, uint64_
                                (u(rng) - 0.5) * cam.height * z / fx, z);
       // Board +z towards the camera: flip about x, turn, then tilt.
       const Eigen::Quaterniond R =
-          RandomTilt(rng, d.close_tilt_min_deg, d.close_tilt_max_deg) *
+          RandomBoardTilt(rng, d.close_tilt_min_deg, d.close_tilt_max_deg) *
           Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
           Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
       const Rigid3d pose = world_from_cam * Rigid3d(R, at - R * centre);
-      if (!Sees(cam, pose, d.max_oblique_deg)) continue;
+      if (!CameraSeesBoard(cam, ChessboardSpec(), pose, d.max_oblique_deg)) continue;
       out.push_back({1000 * static_cast<int>(c + 1) + k++, pose, {static_cast<int>(c)}});
     }
   }

@@ -11,6 +11,7 @@
 #include "ocelli/calib/calibration_result.h"
 #include "ocelli/calib/correspondences.h"
 #include "ocelli/calib/tsai.h"
+#include "ocelli/sim/board_views.h"
 #include "ocelli/sim/render.h"
 #include "ocelli/sim/scenario.h"
 
@@ -20,7 +21,6 @@ using nlohmann::json;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180;
 constexpr int kCoverageCols = 16, kCoverageRows = 12;
 constexpr size_t kMaxResidualsPerCamera = 1500;  // for the page's plot
 
@@ -28,47 +28,8 @@ json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 // The reference view (frame 0) lies face up with its centre on the world origin, axes
 // along the world's: the world of the calibrated rig is that board pose, by convention.
-Eigen::Vector3d BoardCentre(const ChessboardSpec& b) {
-  return Eigen::Vector3d(0.5 * (b.squares_x - 2) * b.square_mm,
-                         0.5 * (b.squares_y - 2) * b.square_mm, 0);
-}
-
 Rigid3d WorldFromReferenceBoard(const ChessboardSpec& b) {
-  return Rigid3d(Eigen::Quaterniond::Identity(), -BoardCentre(b));
-}
-
-// The camera sees the printed face at most max_oblique_deg from face-on, with the
-// squares and half the white margin inside the image (the detector needs the quiet zone).
-bool Sees(const Camera& cam, const ChessboardSpec& b, const Rigid3d& world_from_board,
-          double max_oblique_deg) {
-  const Rigid3d cb = cam.cam_from_world * world_from_board;
-  const Eigen::Vector3d n = cb.RotationMatrix().col(2);
-  const Eigen::Vector3d c = cb * BoardCentre(b);
-  if (c.z() <= 0) return false;
-  if (-n.dot(c.normalized()) < std::cos(max_oblique_deg * kDeg)) return false;
-  const double s = b.square_mm, m = 0.5 * b.margin_mm;
-  const double x0 = -s - m, y0 = -s - m;
-  const double x1 = (b.squares_x - 1) * s + m, y1 = (b.squares_y - 1) * s + m;
-  for (int k = 0; k <= 8; ++k) {
-    const double f = k / 8.0;
-    for (const Eigen::Vector3d& q :
-         {Eigen::Vector3d(x0 + f * (x1 - x0), y0, 0), Eigen::Vector3d(x0 + f * (x1 - x0), y1, 0),
-          Eigen::Vector3d(x0, y0 + f * (y1 - y0), 0), Eigen::Vector3d(x1, y0 + f * (y1 - y0), 0)}) {
-      const Eigen::Vector3d pc = cb * q;
-      if (pc.z() <= 0) return false;
-      const Eigen::Vector2d uv = cam.ImgFromCam(pc);
-      if (uv.x() < 2 || uv.y() < 2 || uv.x() > cam.width - 3 || uv.y() > cam.height - 3) {
-        return false;
-      }
-    }
-  }
-  return true;
-}
-
-Eigen::Quaterniond RandomTilt(std::mt19937_64& rng, double tmin, double tmax) {
-  std::uniform_real_distribution<double> u(0, 1);
-  const double az = 2 * M_PI * u(rng), t = (tmin + (tmax - tmin) * u(rng)) * kDeg;
-  return Eigen::Quaterniond(Eigen::AngleAxisd(t, Eigen::Vector3d(std::cos(az), std::sin(az), 0)));
+  return Rigid3d(Eigen::Quaterniond::Identity(), -BoardCentreInBoard(b));
 }
 
 struct PlannedView {
@@ -87,11 +48,12 @@ std::vector<PlannedView> PlanViews(const Rig& rig, const ChessboardSpec& board, 
   const double max_oblique_deg = 65;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
-  const Eigen::Vector3d centre = BoardCentre(board);
+  const Eigen::Vector3d centre = BoardCentreInBoard(board);
   auto seen_by = [&](const Rigid3d& p) {
     std::vector<int> cams;
     for (size_t c = 0; c < rig.cameras.size(); ++c)
-      if (Sees(rig.cameras[c], board, p, max_oblique_deg)) cams.push_back(static_cast<int>(c));
+      if (CameraSeesBoard(rig.cameras[c], board, p, max_oblique_deg))
+        cams.push_back(static_cast<int>(c));
     return cams;
   };
   std::vector<PlannedView> shared;
@@ -100,7 +62,7 @@ std::vector<PlannedView> PlanViews(const Rig& rig, const ChessboardSpec& board, 
   for (int k = 1, tries = 0; k < n_shared && tries < 100 * n_shared; ++tries) {
     const Eigen::Vector3d at((2 * u(rng) - 1) * 250, (2 * u(rng) - 1) * 250, -150 + 350 * u(rng));
     const Eigen::Quaterniond R =
-        RandomTilt(rng, 0, 40) *
+        RandomBoardTilt(rng, 0, 40) *
         Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
     const Rigid3d pose(R, at - R * centre);
     std::vector<int> cams = seen_by(pose);
@@ -118,11 +80,11 @@ std::vector<PlannedView> PlanViews(const Rig& rig, const ChessboardSpec& board, 
                                (u(rng) - 0.5) * cam.height * z / fx, z);
       // Board +z towards the camera: flip about x, turn, then tilt.
       const Eigen::Quaterniond R =
-          RandomTilt(rng, 30, 55) *
+          RandomBoardTilt(rng, 30, 55) *
           Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
           Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
       const Rigid3d pose = world_from_cam * Rigid3d(R, at - R * centre);
-      if (!Sees(cam, board, pose, max_oblique_deg)) continue;
+      if (!CameraSeesBoard(cam, board, pose, max_oblique_deg)) continue;
       close[c].push_back({1000 * static_cast<int>(c + 1) + k++, pose, {static_cast<int>(c)}});
     }
   }
