@@ -4,6 +4,6 @@ ocelli_add_test(NAME tests/cluster_multiprocess_test SRCS cluster_multiprocess_t
                 DEPS ocelli_app)
 target_compile_definitions(tests_cluster_multiprocess_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
 add_dependencies(tests_cluster_multiprocess_test ocelli)
-set_tests_properties(tests/cluster_multiprocess_test PROPERTIES TIMEOUT 300)
+set_tests_properties(tests/cluster_multiprocess_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK cpu_heavy)
 # The control app in a browser (node + Chromium + playwright-core).
 add_subdirectory(web)

@@ -209,10 +209,17 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
   std::mutex mutex;
   std::map<int64_t, int> cameras_of;  // sequence -> cameras in the frame set
   std::map<int64_t, int> markers_of;  // sequence -> reconstructed markers
+  // sequence -> the set counted a camera of node 2 (received or missing)
+  std::map<int64_t, bool> expected_node2;
   Main main(mo, MakeMainStageProcessor(setup->scenario->rig, MainStageOptions()),
             [&](const AssembledSet& s, const std::vector<Marker3d>& m) {
               std::lock_guard<std::mutex> lock(mutex);
               cameras_of[s.frame_set.sequence] = static_cast<int>(s.frame_set.cameras.size());
+              bool node2 = false;
+              for (const CameraObservations& o : s.frame_set.cameras)
+                node2 |= o.camera_id == CameraId(1) || o.camera_id == CameraId(3);
+              for (CameraId c : s.missing) node2 |= c == CameraId(1) || c == CameraId(3);
+              expected_node2[s.frame_set.sequence] = node2;
               int seen = 0;
               for (const Marker3d& x : m) seen += x.predicted ? 0 : 1;
               markers_of[s.frame_set.sequence] = seen;
@@ -235,20 +242,32 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
   // machine).
   ASSERT_TRUE(
       WaitFor([&] { return !node2().online; }, 2 * (mo.offline_after_ms + mo.heartbeat_ms) * 1e-3));
-  // Tracking goes on with cameras 0 and 2: every frame set triggered since has two
-  // cameras, and markers are still seen.
+  // Tracking goes on with cameras 0 and 2: no frame set triggered since waits for or
+  // counts node 2's cameras, and node 1's two cameras keep delivering with markers seen.
+  // (A set node 1 delivered late on a loaded machine is released without it; that is the
+  // assembler's deadline at work, not a failure, so the test waits for 15 complete ones.)
   const int64_t offline_seq = main.status().next_sequence;
+  auto complete_since = [&] {
+    int n = 0;
+    for (auto it = cameras_of.lower_bound(offline_seq); it != cameras_of.end(); ++it)
+      n += it->second == 2 ? 1 : 0;
+    return n;
+  };
   ASSERT_TRUE(WaitFor(
       [&] {
         std::lock_guard<std::mutex> lock(mutex);
-        return !cameras_of.empty() && cameras_of.rbegin()->first >= offline_seq + 15;
+        return complete_since() >= 15;
       },
-      10.0));
+      20.0))
+      << "node 1 delivered too few frame sets after node 2 went offline (see "
+      << (dir_ / "n1.log") << ")";
   {
     std::lock_guard<std::mutex> lock(mutex);
     int two_camera_sets = 0, with_markers = 0;
     for (auto it = cameras_of.lower_bound(offline_seq); it != cameras_of.end(); ++it) {
-      EXPECT_EQ(it->second, 2) << "sequence " << it->first;
+      EXPECT_FALSE(expected_node2[it->first]) << "sequence " << it->first;
+      EXPECT_LE(it->second, 2) << "sequence " << it->first;
+      if (it->second != 2) continue;
       ++two_camera_sets;
       with_markers += markers_of[it->first] > 0 ? 1 : 0;
     }
