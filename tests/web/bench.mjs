@@ -10,10 +10,15 @@
 //      message handled in the page (p50, p99), 3 pages connected;
 //   3. the 3-D view's frame rate in headless Chromium with 200 markers and trails
 //      (?synthetic=200: frames made in the page at 60 Hz, through the same code path).
+// The browsers stand for PCs of their own: with 2 or more cores the demo (main and
+// nodes) runs on core 0 and Chromium on core 1 (taskset), so a ratio measures what the
+// server costs the tracker, not the browsers' software rendering stealing its core.
+// --no-pin shares all cores between them.
 // Prints one JSON object and writes it to --out/bench.json.
 import crypto from "node:crypto";
 import fs from "node:fs";
 import http from "node:http";
+import os from "node:os";
 import path from "node:path";
 import { api, launchBrowser, parseArgs, percentile, startDemo, waitFor } from "./harness.mjs";
 
@@ -23,7 +28,15 @@ const out = path.resolve(args.out || "web-bench");
 const phaseS = Number(args["phase-s"] || 6);
 fs.mkdirSync(out, { recursive: true });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-const results = { phase_s: phaseS };
+const pin = !args["no-pin"] && os.cpus().length >= 2;
+const results = { phase_s: phaseS, pinned: pin ? "demo on core 0, Chromium on core 1" : "no" };
+const wrap = pin ? ["taskset", "-c", "0"] : [];
+let chromiumPath = process.env.OCELLI_CHROMIUM || "/usr/bin/chromium";
+if (pin) {
+  const launcher = path.join(out, "chromium-core1.sh");
+  fs.writeFileSync(launcher, `#!/bin/sh\nexec taskset -c 1 ${chromiumPath} "$@"\n`, { mode: 0o755 });
+  chromiumPath = launcher;
+}
 
 // Frame sets processed per second over a phase, from the run's own counter.
 async function throughput(url) {
@@ -59,7 +72,7 @@ function wsConnect(base) {
   });
 }
 
-const browser = await launchBrowser();
+const browser = await launchBrowser(chromiumPath);
 try {
   // ---- 1. throughput with and without clients ----
   {
@@ -67,7 +80,7 @@ try {
     // of frames during the phases.
     const scenario = path.join(out, "long-circle.yaml");
     fs.writeFileSync(scenario, "base: builtin:paper-circle-xy-3\nduration_s: 900\n");
-    const demo = await startDemo({ exe, outDir: path.join(out, "run-max"), scenario, extra: ["--rate", "10000"] });
+    const demo = await startDemo({ exe, outDir: path.join(out, "run-max"), scenario, extra: ["--rate", "10000"], wrap });
     await waitFor("triggering", async () => (await api(demo.url, "api/status")).body.run.frame_sets_processed > 50, 60000);
     const none1 = await throughput(demo.url);
     const pages = [];
@@ -98,14 +111,14 @@ try {
       browsers_view_fps: viewFps,
       websocket_bytes_received: wsBytes,
       server: status.server,
-      note: "browsers and tracker share this machine's cores",
+      note: pin ? "the demo on core 0, the browsers on core 1" : "browsers and tracker share this machine's cores",
     };
     await demo.stop();
   }
 
   // ---- 2. latency at the scenario's rate ----
   {
-    const demo = await startDemo({ exe, outDir: path.join(out, "run-live") });
+    const demo = await startDemo({ exe, outDir: path.join(out, "run-live"), wrap });
     const pages = [];
     for (let i = 0; i < 3; i++) {
       const p = await (await browser.newContext({ viewport: { width: 1280, height: 720 } })).newPage();

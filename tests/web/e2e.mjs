@@ -34,7 +34,9 @@ function check(ok, what) {
 
 // 60 s of the scenario at its real rate: the live checks happen while it runs, truth.csv
 // is written when it ends.
-const DURATION_S = 60;
+// Long enough that the run is still going when the calibration is applied on a loaded
+// machine; the test ends it from the page's Stop button.
+const DURATION_S = 300;
 const demo = await startDemo({ exe, outDir: path.join(out, "run"), duration: DURATION_S });
 console.log(`demo at ${demo.url}`);
 const browser = await launchBrowser();
@@ -108,6 +110,18 @@ try {
   );
   check(applied.nodes.every((n) => n.control_refusal === ""), "no node refused the parameter");
   await page.locator("#right").screenshot({ path: path.join(out, "05-parameters.png") });
+
+  // ---- pause and resume tracking from the top bar ----
+  await page.click("#btn-pause-run");
+  const pausedAt = await waitFor("paused", async () => { const r = (await api(demo.url, "api/status")).body.run; return r.paused && r.state === "paused" ? r : null; }, s(10000));
+  await page.waitForTimeout(300); // frame sets already triggered finish
+  const p0 = (await api(demo.url, "api/status")).body.run.frame_sets_processed;
+  await page.waitForTimeout(1000);
+  const p1 = (await api(demo.url, "api/status")).body.run.frame_sets_processed;
+  check(p1 === p0 && (await page.textContent("#btn-pause-run")) === "Start", `paused: no frame set in 1 s (${p0} -> ${p1}), the button offers Start`);
+  await page.click("#btn-pause-run");
+  await waitFor("resumed", async () => (await api(demo.url, "api/status")).body.run.frame_sets_processed > p1 + 15, s(10000));
+  check(pausedAt.paused, "tracking resumed from the page");
 
   // ---- a recording: start, stop, download ----
   await page.click('button[data-tab="recording"]');
@@ -209,6 +223,9 @@ try {
   check(worst.f < 1e-3, "calibrated focal lengths within 0.1 % of the simulated rig");
   check(worst.c < 0.5, "calibrated principal points within 0.5 px");
   check(worst.centre < 0.1, "calibrated camera centres within 0.1 mm");
+  const idsBefore = Math.max(...(await page.evaluate(() => window.__ocelli.drawn)).map((m) => m.id));
+  const runningAtApply = (await api(demo.url, "api/status")).body.run.state;
+  check(runningAtApply === "running", `the run still going when the rig is applied (${runningAtApply})`);
   await page.click("#btn-calib-apply");
   const appliedState = await waitFor(
     "applied",
@@ -219,12 +236,25 @@ try {
     s(10000),
   );
   check(fs.existsSync(appliedState.applied_path), `the new rig written (${appliedState.applied_path})`);
+  // The main tracks with the new rig at once: its tracks restart with IDs after the old.
+  const after = await waitFor(
+    "tracking with the applied rig",
+    async () => {
+      const d = await page.evaluate(() => window.__ocelli.drawn);
+      return d.length === 3 && d.every((m) => m.id > idsBefore) ? d : null;
+    },
+    s(10000),
+  );
+  check(!!after, `tracking goes on with the applied rig (IDs ${after.map((m) => m.id).join(", ")} after ${idsBefore})`);
   await page.waitForTimeout(1500);
   await page.locator(".calib-result").scrollIntoViewIfNeeded();
   await page.locator("#right").screenshot({ path: path.join(out, "11-calibration-result.png") });
 
   // ---- the recording against the simulator's truth ----
-  await waitFor("the run to finish", async () => (await api(demo.url, "api/status")).body.run.state === "finished", s((DURATION_S + 60) * 1000), 1000);
+  page.once("dialog", (d) => d.accept());
+  await page.click("#btn-stop-run");
+  await waitFor("the run to finish", async () => (await api(demo.url, "api/status")).body.run.state === "finished", s(60000), 500);
+  check(true, "the run ended from the page's Stop button");
   await shot("12-finished");
   const truthRows = readCsv(fs.readFileSync(path.join(demo.outDir, "truth.csv"), "utf8"));
   const recRows = readCsv(fs.readFileSync(downloads.CSV, "utf8"));

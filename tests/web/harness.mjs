@@ -3,7 +3,6 @@
 import { spawn } from "node:child_process";
 import { createRequire } from "node:module";
 import fs from "node:fs";
-import net from "node:net";
 import path from "node:path";
 import { fileURLToPath } from "node:url";
 
@@ -20,29 +19,19 @@ export function parseArgs(argv) {
   return a;
 }
 
-// A port the OS hands out (bound, read back, released) for the cluster's ZeroMQ socket,
-// which `ocelli demo` needs before its nodes start. The control app binds port 0 itself.
-export function freePort() {
-  return new Promise((resolve, reject) => {
-    const s = net.createServer();
-    s.once("error", reject);
-    s.listen(0, "127.0.0.1", () => {
-      const { port } = s.address();
-      s.close(() => resolve(port));
-    });
-  });
-}
-
 // Starts the demo; resolves with { url, proc, outDir, log } once the control app listens.
-export async function startDemo({ exe, outDir, duration = 0, scenario, extra = [], timeoutMs = 120000 }) {
+// Both the control app and the cluster socket bind port 0: no free-port guess to race.
+// `wrap` runs the demo under another command (e.g. taskset -c 0).
+export async function startDemo({ exe, outDir, duration = 0, scenario, extra = [], wrap = [], timeoutMs = 120000 }) {
   fs.rmSync(outDir, { recursive: true, force: true });
   fs.mkdirSync(outDir, { recursive: true });
-  const clusterPort = await freePort();
-  const args = ["demo", "--port", "0", "--cluster-port", String(clusterPort), "--out", outDir, "--json"];
+  const args = ["demo", "--port", "0", "--cluster-port", "0", "--out", outDir, "--json"];
   if (duration) args.push("--duration", String(duration));
   if (scenario) args.push("--scenario", scenario);
   args.push(...extra);
-  const proc = spawn(exe, args, { stdio: ["ignore", "pipe", "pipe"] });
+  const proc = wrap.length
+    ? spawn(wrap[0], [...wrap.slice(1), exe, ...args], { stdio: ["ignore", "pipe", "pipe"] })
+    : spawn(exe, args, { stdio: ["ignore", "pipe", "pipe"] });
   let log = "";
   let stdout = "";
   proc.stdout.on("data", (d) => (stdout += d));
@@ -76,9 +65,10 @@ export async function startDemo({ exe, outDir, duration = 0, scenario, extra = [
   };
 }
 
-export async function launchBrowser() {
+// `executablePath`: another Chromium launcher (the benchmark's CPU-pinned one).
+export async function launchBrowser(executablePath = process.env.OCELLI_CHROMIUM || "/usr/bin/chromium") {
   return chromium.launch({
-    executablePath: process.env.OCELLI_CHROMIUM || "/usr/bin/chromium",
+    executablePath,
     headless: true,
     // Root in CI needs --no-sandbox; WebGL without a GPU runs on SwiftShader.
     args: ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist"],

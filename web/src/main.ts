@@ -66,8 +66,22 @@ async function refreshTab(): Promise<void> {
   view.showLabels = (e.target as HTMLInputElement).checked;
 });
 $("btn-reset-view").addEventListener("click", () => view.resetView());
+let paused = false;
+$("btn-pause-run").addEventListener("click", async () => {
+  try {
+    const r = (await post("api/run", { action: paused ? "start" : "pause" })) as { paused: boolean };
+    paused = r.paused;
+    showPaused();
+    toast(paused ? "Tracking paused" : "Tracking resumed");
+  } catch (e) {
+    toast(errorText(e), "error");
+  }
+});
+function showPaused(): void {
+  $("btn-pause-run").textContent = paused ? "Start" : "Pause";
+}
 $("btn-stop-run").addEventListener("click", async () => {
-  if (!confirm("End the run? The main finishes as on Ctrl-C; recordings stay downloadable.")) return;
+  if (!confirm("End the run? The main writes its outputs; this page and its recordings stay available.")) return;
   try {
     await post("api/run", { action: "stop" });
     toast("Stopping the run");
@@ -178,6 +192,10 @@ async function pollStatus(): Promise<void> {
     const run = s.run ?? {};
     const pill = $("run-state");
     pill.textContent = run.state ?? "–";
+    if (typeof run.paused === "boolean" && run.paused !== paused) {
+      paused = run.paused;
+      showPaused();
+    }
     pill.className = `pill ${run.state}`;
     $("m-fps").textContent = fmt(run.frame_sets_per_s, 1);
     $("m-latency").textContent = `${fmt(run.latency_p50_ms, 1)} / ${fmt(run.latency_p99_ms, 1)} ms`;

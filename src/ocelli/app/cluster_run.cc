@@ -97,7 +97,7 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   Stopwatch wall;
   int64_t next_status = 0;
   int64_t next_tick = MonotonicNs() + 1'000'000'000;
-  while (!stop && !main.Finished()) {
+  while (!stop && !main.Finished() && !(hooks.should_stop && hooks.should_stop())) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!config.status_out.empty() && MonotonicNs() >= next_status) {
       // A status file that cannot be written is said once a second, and the run goes on:
@@ -176,33 +176,23 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
   if (!o.insecure) {
     if (auto k = key_pair("main"); !k.ok()) return k.status();
   }
-  const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(o.cluster_port);
+  const std::string endpoint =
+      "tcp://127.0.0.1:" +
+      (o.cluster_port == 0 ? std::string("*") : std::to_string(o.cluster_port));
   const double fps = setup->scenario->fps;
   int64_t frames = setup->scenario->NumFrames();
   if (o.duration_s > 0)
     frames = std::min<int64_t>(frames, static_cast<int64_t>(o.duration_s * fps));
 
-  std::vector<ChildProcess> children;
-  for (int n = 1; n <= o.nodes; ++n) {
-    std::string cams;
-    for (size_t i = n - 1; i < rig.cameras.size(); i += o.nodes) {
-      cams += (cams.empty() ? "" : ", ") + std::to_string(rig.cameras[i].camera_id.value);
-    }
-    const std::string name = "node" + std::to_string(n);
-    std::ofstream cfg(dir + "/" + name + ".yaml", std::ios::trunc);
-    cfg << "# written by ocelli demo\nnode_id: " << n << "\nmain: " << endpoint
-        << "\nsource: sim:" << o.scenario << "\ncameras: [" << cams
-        << "]\nthumbnail_interval_ms: 250\n";
-    if (o.insecure) {
-      cfg << "insecure: true\n";
-    } else {
+  if (!o.insecure) {
+    for (int n = 1; n <= o.nodes; ++n) {
+      const std::string name = "node" + std::to_string(n);
       Result<CurveKeyPair> k = key_pair(name);
       if (!k.ok()) return k.status();
       fs::copy_file(dir + "/keys/" + name + ".pub", dir + "/keys/allowed/" + name + ".pub",
                     fs::copy_options::overwrite_existing, ec);
-      cfg << "key: keys/" << name << ".key\nmain_public_key: keys/main.pub\n";
+      if (ec) return Status::IoError(dir + "/keys/allowed: " + ec.message());
     }
-    cfg.close();
   }
   {
     std::ofstream cfg(dir + "/main.yaml", std::ios::trunc);
@@ -222,13 +212,35 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
   }
   Result<MainConfig> main_config = ReadMainConfig(dir + "/main.yaml");
   if (!main_config.ok()) return main_config.status();
-  for (int n = 1; n <= o.nodes; ++n) {
-    const std::string name = "node" + std::to_string(n);
-    Result<ChildProcess> child = ChildProcess::Spawn(
-        {o.exe, "node", "--config", dir + "/" + name + ".yaml"}, dir + "/" + name + ".log");
-    if (!child.ok()) return child.status();
-    children.push_back(std::move(*child));
-  }
+  // The nodes are written and started once the main listens: with cluster port 0 only
+  // then is the port known.
+  std::vector<ChildProcess> children;
+  Status nodes_status;
+  auto start_nodes = [&](const std::string& endpoint) -> Status {
+    for (int n = 1; n <= o.nodes; ++n) {
+      std::string cams;
+      for (size_t i = n - 1; i < rig.cameras.size(); i += o.nodes) {
+        cams += (cams.empty() ? "" : ", ") + std::to_string(rig.cameras[i].camera_id.value);
+      }
+      const std::string name = "node" + std::to_string(n);
+      std::ofstream cfg(dir + "/" + name + ".yaml", std::ios::trunc);
+      cfg << "# written by ocelli demo\nnode_id: " << n << "\nmain: " << endpoint
+          << "\nsource: sim:" << o.scenario << "\ncameras: [" << cams
+          << "]\nthumbnail_interval_ms: 250\n";
+      if (o.insecure) {
+        cfg << "insecure: true\n";
+      } else {
+        cfg << "key: keys/" << name << ".key\nmain_public_key: keys/main.pub\n";
+      }
+      cfg.close();
+      if (!cfg) return Status::IoError(dir + "/" + name + ".yaml: cannot write");
+      Result<ChildProcess> child = ChildProcess::Spawn(
+          {o.exe, "node", "--config", dir + "/" + name + ".yaml"}, dir + "/" + name + ".log");
+      if (!child.ok()) return child.status();
+      children.push_back(std::move(*child));
+    }
+    return Status::Ok();
+  };
   if (o.progress) {
     *o.progress << "ocelli demo: a main and " << o.nodes << " camera nodes on localhost, "
                 << rig.cameras.size() << " simulated cameras (" << o.scenario << "), " << frames
@@ -247,6 +259,16 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
                 << std::endl;
   };
   MainHooks run_hooks = hooks;
+  run_hooks.on_started = [&](Main& main) {
+    const std::vector<std::string> bound = main.status().endpoints;
+    nodes_status = bound.empty() ? Status::Internal("demo: the main reports no endpoint")
+                                 : start_nodes(bound.front());
+    if (!nodes_status.ok()) spdlog::error("demo: {}", nodes_status.message());
+    if (hooks.on_started) hooks.on_started(main);
+  };
+  run_hooks.should_stop = [&] {
+    return !nodes_status.ok() || (hooks.should_stop && hooks.should_stop());
+  };
   run_hooks.every_second = [&](const Main& main) {
     print_status(main);
     if (hooks.every_second) hooks.every_second(main);
@@ -263,6 +285,7 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     node_rss.push_back(c.PeakRssBytes());
   }
   if (!run.ok()) return run.status();
+  if (!nodes_status.ok()) return nodes_status;
   nlohmann::json j;
   j["scenario"] = o.scenario;
   j["out_dir"] = dir;

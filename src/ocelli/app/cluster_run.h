@@ -27,6 +27,7 @@ struct MainHooks {
   MarkerSink on_frame;                            // every processed frame set (processing thread)
   std::function<void()> on_stopping;              // before the main stops: drop references to it
   std::function<void(const Main&)> every_second;  // while it runs (on the calling thread)
+  std::function<bool()> should_stop;              // polled with `stop`: true ends the run
 };
 
 // Runs the main until its frames are done (config frames, or the scenario's) or `stop`
@@ -43,9 +44,9 @@ Status RunNode(const NodeConfig& config, const std::atomic<bool>& stop);
 struct DemoOptions {
   std::string exe;  // the ocelli binary (SelfExecutable())
   std::string scenario = "builtin:paper-circle-xy-3";
-  double duration_s = 0;  // 0: the scenario's length
-  int cluster_port = 7100;
-  std::string out_dir;  // empty: a temporary folder
+  double duration_s = 0;    // 0: the scenario's length
+  int cluster_port = 7100;  // 0: any free port (the nodes are told the one bound)
+  std::string out_dir;      // empty: a temporary folder
   int nodes = 2;
   bool insecure = false;
   double rate_hz = 0;  // 0: the scenario's fps (real time)

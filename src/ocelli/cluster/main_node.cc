@@ -148,6 +148,17 @@ void Main::SendControl(NodeId node, ControlMsg control) {
   wakeup_.Signal();
 }
 
+void Main::SetProcessor(FrameSetProcessor processor) {
+  std::lock_guard<std::mutex> lock(next_processor_mutex_);
+  next_processor_ = std::move(processor);
+  has_next_processor_ = true;
+}
+
+void Main::SetPaused(bool paused) {
+  pause_requested_ = paused;
+  wakeup_.Signal();
+}
+
 void Main::Queue(const std::string& routing_id, MessageBody body, Outbox* out) const {
   out->messages.push_back({routing_id, registry_.NodeOf(routing_id), std::move(body)});
 }
@@ -306,6 +317,15 @@ void Main::IoLoop() {
         }
       }
       pending_control_.clear();
+      if (pause_requested_ != scheduler_.paused()) {
+        const bool pause = pause_requested_;
+        if (std::optional<ControlMsg> c = scheduler_.SetPaused(pause, now)) {
+          for (const NodeRegistry::Route& r : routes) Queue(r.routing_id, *c, &out);
+        }
+        stats_.SetPaused(pause);
+        out.logs.emplace_back(spdlog::level::info,
+                              pause ? "triggering paused" : "triggering resumed");
+      }
       MarkSilentOffline(now, &out);
       if (now >= next_heartbeat) {
         for (const NodeRegistry::Route& r : registry_.OnlineRoutes()) {
@@ -395,6 +415,12 @@ void Main::ProcessLoop() {
       if (!running_) break;
       continue;
     }
+    if (has_next_processor_) {
+      std::lock_guard<std::mutex> lock(next_processor_mutex_);
+      processor_ = std::move(next_processor_);
+      next_processor_ = nullptr;
+      has_next_processor_ = false;
+    }
     std::vector<Marker3d> markers;
     try {
       markers = processor_(set->frame_set);
@@ -444,6 +470,7 @@ std::optional<ThumbnailMsg> Main::thumbnail(CameraId camera) const {
 nlohmann::json ToJson(const MainStatus& s) {
   nlohmann::json j;
   j["running"] = s.running;
+  j["paused"] = s.paused;
   j["endpoints"] = s.endpoints;
   j["triggers_sent"] = s.triggers_sent;
   j["frame_sets_processed"] = s.frame_sets_processed;

@@ -126,6 +126,12 @@ class Main {
   std::optional<ThumbnailMsg> thumbnail(CameraId camera) const;
   // Sends a control message to one node (or to all with an invalid id), from any thread.
   void SendControl(NodeId node, ControlMsg control);
+  // Stops or resumes triggering, from any thread (TriggerScheduler::SetPaused): the
+  // nodes, the 2-D and 3-D tracks stay; frame sets simply stop coming.
+  void SetPaused(bool paused);
+  // Replaces the processor from the next frame set on (a new rig applied from the
+  // control app), from any thread; the old one finishes the set it is working on.
+  void SetProcessor(FrameSetProcessor processor);
 
  private:
   // A message to send once the mutex is released; `node` (invalid for a peer that is
@@ -169,6 +175,10 @@ class Main {
   std::atomic<bool> running_{false};
   std::atomic<bool> finished_{false};
   std::atomic<int> in_flight_{0};
+  std::atomic<bool> pause_requested_{false};
+  std::mutex next_processor_mutex_;  // guards next_processor_
+  FrameSetProcessor next_processor_;
+  std::atomic<bool> has_next_processor_{false};
   std::atomic<uint64_t> message_sequence_{0};
 
   mutable std::mutex mutex_;  // guards everything below

@@ -18,6 +18,7 @@ namespace ocelli {
 
 struct MainStatus {
   bool running = false;
+  bool paused = false;                 // triggering paused (Main::SetPaused)
   std::vector<std::string> endpoints;  // as bound (a `*` port resolved)
   int64_t triggers_sent = 0;
   int64_t next_sequence = 0;
@@ -47,6 +48,7 @@ constexpr int64_t kFpsWindowNs = 1'000'000'000;
 class MainStats {
  public:
   void SetRunning(bool running) { status_.running = running; }
+  void SetPaused(bool paused) { status_.paused = paused; }
   void SetEndpoints(std::vector<std::string> endpoints) {
     status_.endpoints = std::move(endpoints);
   }

@@ -27,7 +27,7 @@ std::optional<ScheduledTrigger> TriggerScheduler::NextTrigger(int64_t now,
   const bool ready = CamerasReady(online);
   if (options_.mode != TriggerMode::kSequence) return std::nullopt;
   const bool more = options_.num_frames == 0 || next_sequence_ < options_.num_frames;
-  if (!ready || !more || in_flight >= options_.max_in_flight || now < next_trigger_ns_) {
+  if (!ready || !more || paused_ || in_flight >= options_.max_in_flight || now < next_trigger_ns_) {
     return std::nullopt;
   }
   ScheduledTrigger t;
@@ -51,7 +51,7 @@ ControlMsg TriggerScheduler::Start() const {
 std::optional<ControlMsg> TriggerScheduler::FreeRunningStart(int64_t now_wall,
                                                              const std::vector<CameraId>& online) {
   const bool ready = CamerasReady(online);
-  if (options_.mode != TriggerMode::kFreeRunning || !ready || free_running_started_) {
+  if (options_.mode != TriggerMode::kFreeRunning || !ready || free_running_started_ || paused_) {
     return std::nullopt;
   }
   free_running_started_ = true;
@@ -60,12 +60,28 @@ std::optional<ControlMsg> TriggerScheduler::FreeRunningStart(int64_t now_wall,
 }
 
 std::optional<ControlMsg> TriggerScheduler::StartForLateNode() const {
-  if (options_.mode != TriggerMode::kFreeRunning || !free_running_started_) return std::nullopt;
+  if (options_.mode != TriggerMode::kFreeRunning || !free_running_started_ || paused_) {
+    return std::nullopt;
+  }
   return Start();
 }
 
+std::optional<ControlMsg> TriggerScheduler::SetPaused(bool paused, int64_t now) {
+  if (paused == paused_) return std::nullopt;
+  paused_ = paused;
+  if (options_.mode == TriggerMode::kSequence) {
+    if (!paused) next_trigger_ns_ = now;
+    return std::nullopt;
+  }
+  if (!free_running_started_) return std::nullopt;
+  if (!paused) return Start();
+  ControlMsg stop;
+  stop.command = ControlMsg::Command::kStop;
+  return stop;
+}
+
 std::optional<int64_t> TriggerScheduler::NextDueNs() const {
-  if (options_.mode != TriggerMode::kSequence) return std::nullopt;
+  if (options_.mode != TriggerMode::kSequence || paused_) return std::nullopt;
   return next_trigger_ns_;
 }
 

@@ -71,6 +71,15 @@ class TriggerScheduler {
   // The START for a node that registers after free running began; nothing before.
   std::optional<ControlMsg> StartForLateNode() const;
 
+  // Pauses or resumes triggering (the control app's stop / start of tracking). Sequence
+  // mode: no trigger while paused, the next one due at once on resume, sequence numbers
+  // and scene time go on where they stopped. Free-running mode: the returned STOP (on
+  // pause) or START (on resume, with the original start time and period, so frame
+  // indices stay those of the wall clock and never repeat) goes to every node; nothing
+  // before free running began or when the state does not change.
+  std::optional<ControlMsg> SetPaused(bool paused, int64_t now_mono_ns);
+  bool paused() const { return paused_; }
+
   // When the next sequence trigger may be due (monotonic ns); none in free-running mode.
   std::optional<int64_t> NextDueNs() const;
   int64_t next_sequence() const { return next_sequence_; }
@@ -89,6 +98,7 @@ class TriggerScheduler {
   int64_t next_trigger_ns_ = 0;
   bool triggering_started_ = false;
   bool free_running_started_ = false;
+  bool paused_ = false;
   int64_t free_start_wall_ns_ = 0;
 };
 

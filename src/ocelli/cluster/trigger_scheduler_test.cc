@@ -1,6 +1,7 @@
 // TriggerScheduler on a fake clock: it waits for the configured cameras, never has more
 // than max_in_flight frame sets out, keeps the rate without bursting after a stall,
-// stops after num_frames, and in free-running mode sends one START.
+// stops after num_frames, in free-running mode sends one START, and pauses and resumes
+// without losing or repeating a sequence number.
 #include "ocelli/cluster/trigger_scheduler.h"
 
 #include <gtest/gtest.h>
@@ -113,6 +114,51 @@ TEST(TriggerScheduler, FreeRunningSendsOneStartOnceTheCamerasAreThere) {
   ASSERT_TRUE(late);
   EXPECT_EQ(late->start_wall_ns, start->start_wall_ns);
   EXPECT_EQ(late->period_ns, start->period_ns);
+}
+
+TEST(TriggerScheduler, PauseStopsTriggersAndResumeGoesOnWithTheNextSequence) {
+  TriggerSchedulerOptions o;
+  o.rate_hz = 100;  // a trigger every 10 ms
+  TriggerScheduler s(o);
+  const int64_t ms = 1'000'000;
+  ASSERT_TRUE(s.NextTrigger(kT0, kCams01, 0));
+  ASSERT_TRUE(s.NextTrigger(kT0 + 10 * ms, kCams01, 0));
+  EXPECT_FALSE(s.SetPaused(true, kT0 + 12 * ms));  // sequence mode: no message to send
+  EXPECT_TRUE(s.paused());
+  EXPECT_FALSE(s.NextDueNs());
+  for (int64_t t = 12; t < 500; t += 5) EXPECT_FALSE(s.NextTrigger(kT0 + t * ms, kCams01, 0));
+  EXPECT_FALSE(s.SetPaused(true, kT0 + 500 * ms));  // no change
+  s.SetPaused(false, kT0 + 500 * ms);
+  // Due at once, not in a burst for the paused half second, and numbered on.
+  const auto t = s.NextTrigger(kT0 + 500 * ms, kCams01, 0);
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->sequence, 2);
+  EXPECT_DOUBLE_EQ(t->time_s, 2 * o.frame_period_s);
+  EXPECT_FALSE(s.NextTrigger(kT0 + 501 * ms, kCams01, 0));
+  EXPECT_TRUE(s.NextTrigger(kT0 + 510 * ms, kCams01, 0));
+}
+
+TEST(TriggerScheduler, FreeRunningPauseSendsStopAndResumeTheSameStart) {
+  TriggerSchedulerOptions o;
+  o.mode = TriggerMode::kFreeRunning;
+  o.rate_hz = 50;
+  TriggerScheduler s(o);
+  const int64_t wall = 1'700'000'000'000'000'000;
+  EXPECT_FALSE(s.SetPaused(true, kT0));             // before free running began: nothing to stop
+  EXPECT_FALSE(s.FreeRunningStart(wall, kCams01));  // paused: no start either
+  EXPECT_FALSE(s.SetPaused(false, kT0).has_value());
+  const auto start = s.FreeRunningStart(wall, kCams01);
+  ASSERT_TRUE(start);
+  const auto stop = s.SetPaused(true, kT0 + 1);
+  ASSERT_TRUE(stop);
+  EXPECT_EQ(stop->command, ControlMsg::Command::kStop);
+  EXPECT_FALSE(s.StartForLateNode());  // a node joining during the pause waits too
+  const auto resume = s.SetPaused(false, kT0 + 2);
+  ASSERT_TRUE(resume);
+  EXPECT_EQ(resume->command, ControlMsg::Command::kStart);
+  // The same time base: frame indices keep counting the wall clock, none repeats.
+  EXPECT_EQ(resume->start_wall_ns, start->start_wall_ns);
+  EXPECT_EQ(resume->period_ns, start->period_ns);
 }
 
 }  // namespace

@@ -14,6 +14,7 @@ namespace ocelli {
 namespace {
 
 std::atomic<bool> g_demo_stop{false};
+std::atomic<bool> g_demo_run_stop{false};  // POST /api/run stop: the run ends, the app stays
 
 std::function<int()> SetupDemo(CLI::App* app) {
   struct Args {
@@ -31,8 +32,10 @@ std::function<int()> SetupDemo(CLI::App* app) {
   app->add_option("--bind", a->bind, "control app address (not loopback: a token is required)")
       ->capture_default_str();
   app->add_option("--web-root", a->web_root, "the built page (default: next to the binary)");
-  app->add_option("--cluster-port", a->demo.cluster_port, "port of the main's cluster socket")
-      ->capture_default_str();
+  app->add_option("--cluster-port", a->demo.cluster_port,
+                  "port of the main's cluster socket (0: any free one)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 65535));
   app->add_option("--out", a->demo.out_dir,
                   "write tracks.csv, truth.csv, status.json, configs and logs here");
   app->add_option("--scenario", a->demo.scenario, "builtin:NAME or a scenario YAML")
@@ -55,7 +58,7 @@ std::function<int()> SetupDemo(CLI::App* app) {
                 .string();
       }
       Result<ControlAppOptions> o =
-          ControlAppOptionsFor(a->demo, a->bind, a->port, a->web_root, &g_demo_stop);
+          ControlAppOptionsFor(a->demo, a->bind, a->port, a->web_root, &g_demo_run_stop);
       Result<std::unique_ptr<ControlApp>> c =
           o.ok() ? ControlApp::Start(*o) : Result<std::unique_ptr<ControlApp>>(o.status());
       if (!c.ok()) {
@@ -64,6 +67,8 @@ std::function<int()> SetupDemo(CLI::App* app) {
       }
       control = std::move(*c);
       hooks = control->hooks();
+      // The page's Stop ends the run, not the process: its recordings stay downloadable.
+      hooks.should_stop = [] { return g_demo_run_stop.load(); };
       if (control->server().web_root().empty())
         std::cerr << "ocelli demo: the page is not built (make build): serving the API only\n";
       a->demo.control_url = control->url();

@@ -1,6 +1,8 @@
 // `ocelli main --config FILE [--json]`: the main (docs/cluster-setup.md).
+#include <chrono>
 #include <csignal>
 #include <iostream>
+#include <thread>
 
 #include "ocelli/app/cluster_run.h"
 #include "ocelli/exe/command.h"
@@ -10,6 +12,7 @@ namespace ocelli {
 namespace {
 
 std::atomic<bool> g_main_stop{false};
+std::atomic<bool> g_main_run_stop{false};  // POST /api/run stop: the run ends, the app stays
 
 std::function<int()> SetupMain(CLI::App* app) {
   auto config = std::make_shared<std::string>();
@@ -37,7 +40,7 @@ std::function<int()> SetupMain(CLI::App* app) {
     std::unique_ptr<ControlApp> control;
     if (web->port >= 0) {
       Result<ControlAppOptions> o =
-          ControlAppOptionsFor(*c, web->bind, web->port, web->root, &g_main_stop);
+          ControlAppOptionsFor(*c, web->bind, web->port, web->root, &g_main_run_stop);
       Result<std::unique_ptr<ControlApp>> started =
           o.ok() ? ControlApp::Start(*o) : Result<std::unique_ptr<ControlApp>>(o.status());
       if (!started.ok()) {
@@ -46,6 +49,7 @@ std::function<int()> SetupMain(CLI::App* app) {
       }
       control = std::move(*started);
       hooks = control->hooks();
+      hooks.should_stop = [] { return g_main_run_stop.load(); };
       std::cerr << "ocelli main: control app at " << control->url() << std::endl;
     }
     Result<MainRunResult> r = RunMain(*c, g_main_stop, hooks);
@@ -64,6 +68,12 @@ std::function<int()> SetupMain(CLI::App* app) {
                 << r->status.assembler.complete << " complete, " << r->status.assembler.incomplete
                 << " with cameras missing), " << r->tracks.size() << " track rows, latency p50 "
                 << r->status.latency_p50_ms << " ms p99 " << r->status.latency_p99_ms << " ms\n";
+    }
+    if (control && g_main_run_stop && !g_main_stop) {
+      // Ended from the page: its recordings stay downloadable until Ctrl-C.
+      std::cerr << "ocelli main: the run is over; the control app stays at " << control->url()
+                << " until Ctrl-C" << std::endl;
+      while (!g_main_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     return kExitOk;
   };

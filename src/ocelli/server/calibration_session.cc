@@ -169,6 +169,11 @@ std::optional<Rig> CalibrationSession::applied_rig() {
   return impl_->applied;
 }
 
+std::optional<Rig> CalibrationSession::calibrated_rig() {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->calibrated;
+}
+
 void CalibrationSession::Impl::Capture(int count) {
   if (plan.empty()) plan = PlanViews(rig, board, 2);
   BoardDetectorOptions dopts;
@@ -434,6 +439,9 @@ Result<json> CalibrationSession::Action(const std::string& action, const json& b
     if (!s.calibrated) return Status::Unavailable("apply: run a calibration first");
     std::string path;
     if (!s.out_dir.empty()) {
+      std::error_code ec;
+      std::filesystem::create_directories(s.out_dir, ec);
+      if (ec) return Status::IoError(s.out_dir + ": " + ec.message());
       path = s.out_dir + "/calibrated-rig.yaml";
       if (Status st = WriteRig(path, *s.calibrated); !st.ok()) return st;
     }

@@ -37,6 +37,8 @@ class CalibrationSession {
   Result<nlohmann::json> Action(const std::string& action, const nlohmann::json& body);
   // The applied rig, if any (what the page then shows as the rig).
   std::optional<Rig> applied_rig();
+  // The result of the last calibration run, applied or not.
+  std::optional<Rig> calibrated_rig();
 
  private:
   struct Impl;

@@ -64,6 +64,7 @@ Result<MainBackendOptions> BackendOptionsFor(const MainConfig& config) {
     b.rig = *r;
     b.frame_rate_hz = config.main.frame_period_s > 0 ? 1.0 / config.main.frame_period_s : 30;
   }
+  b.main_stage = config.main_stage;
   const std::string out = config.out_dir.empty() ? "." : config.out_dir;
   b.recordings_dir = (fs::absolute(out) / "recordings").lexically_normal().string();
   return b;

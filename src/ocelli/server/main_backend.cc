@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_tracking.h"
 #include "ocelli/calib/calibration_result.h"
 #include "ocelli/detect/blob_detector.h"
@@ -94,7 +95,8 @@ MainBackend::MainBackend(const MainBackendOptions& options)
     : options_(options),
       recorder_({options.recordings_dir, options.frame_rate_hz}),
       calibration_(std::make_unique<CalibrationSession>(options.rig, options.scenario,
-                                                        options.recordings_dir)) {
+                                                        options.recordings_dir)),
+      rig_(std::make_shared<const Rig>(options.rig)) {
   const CameraStageOptions& c = options_.camera_stage;
   parameters_ = {{"camera_stage.detector", c.detector},
                  {"camera_stage.threshold", std::string(ThresholdModeName(c.blob.threshold_mode))},
@@ -127,6 +129,7 @@ void MainBackend::OnFrame(const AssembledSet& set, const std::vector<Marker3d>& 
   frame->out_wall_ns = WallNs();
   frame->markers.reserve(markers.size());
   for (const Marker3d& m : markers) {
+    if (m.id.value > max_marker_id_.load()) max_marker_id_ = m.id.value;
     frame->markers.push_back({m.id.value, m.p_in_world.x(), m.p_in_world.y(), m.p_in_world.z(),
                               m.n_cameras, m.residual_px, m.predicted});
   }
@@ -162,8 +165,12 @@ json MainBackend::StatusJson() {
   }
   // After the run, the nodes' figures are those of its end.
   const int64_t now = attached || !stopped ? WallNs() : detached_wall_ns_;
-  json run = {{"state", attached ? (s.running ? "running" : "stopping")
-                                 : (stopped ? "finished" : "starting")},
+  const char* state = attached ? (!s.running ? "stopping"
+                                  : s.paused ? "paused"
+                                             : "running")
+                               : (stopped ? "finished" : "starting");
+  json run = {{"state", state},
+              {"paused", s.paused},
               {"triggers_sent", s.triggers_sent},
               {"frame_sets_processed", s.frame_sets_processed},
               {"frame_sets_per_s", s.fps},
@@ -219,9 +226,15 @@ json MainBackend::StatusJson() {
   return j;
 }
 
+std::shared_ptr<const Rig> MainBackend::CurrentRig() {
+  std::lock_guard<std::mutex> lock(rig_mutex_);
+  return rig_;
+}
+
 json MainBackend::RigJson() {
   json cams = json::array();
-  for (const Camera& c : options_.rig.cameras) {
+  const std::shared_ptr<const Rig> rig = CurrentRig();
+  for (const Camera& c : rig->cameras) {
     const Rigid3d world_from_cam = c.cam_from_world.Inverse();
     const Eigen::Matrix3d R = world_from_cam.rotation.toRotationMatrix();
     json rays = json::array();
@@ -342,7 +355,7 @@ std::optional<NodeId> MainBackend::NodeOfCamera(int64_t camera) {
 }
 
 Result<json> MainBackend::SetCameraSettings(int64_t camera, const json& settings) {
-  if (!options_.rig.Find(CameraId(camera)))
+  if (!CurrentRig()->Find(CameraId(camera)))
     return Status::NotFound("camera " + std::to_string(camera) + " is not in the rig");
   CameraSettings c;
   c.camera_id = CameraId(camera);
@@ -383,7 +396,15 @@ Result<json> MainBackend::SetCameraSettings(int64_t camera, const json& settings
 }
 
 Result<json> MainBackend::RunAction(const std::string& action) {
-  if (action != "stop") return Status::InvalidArgument("run action '" + action + "': stop");
+  if (action == "pause" || action == "start") {
+    std::lock_guard<std::mutex> lock(main_mutex_);
+    if (!main_) return Status::Unavailable("run action '" + action + "': the main is not running");
+    main_->SetPaused(action == "pause");
+    return json{{"paused", action == "pause"}};
+  }
+  if (action != "stop") {
+    return Status::InvalidArgument("run action '" + action + "': start, pause or stop");
+  }
   if (!options_.request_stop) return Status::Unavailable("this run cannot be stopped from here");
   options_.request_stop();
   return json{{"state", "stopping"}};
@@ -406,7 +427,7 @@ Result<DownloadFile> MainBackend::RecordingFile(const std::string& name,
 }
 
 Result<ImageBytes> MainBackend::Thumbnail(int64_t camera) {
-  if (!options_.rig.Find(CameraId(camera)))
+  if (!CurrentRig()->Find(CameraId(camera)))
     return Status::NotFound("camera " + std::to_string(camera) + " is not in the rig");
   std::optional<ThumbnailMsg> t;
   {
@@ -419,7 +440,8 @@ Result<ImageBytes> MainBackend::Thumbnail(int64_t camera) {
 }
 
 Result<json> MainBackend::CameraView(int64_t camera) {
-  const Camera* cam = options_.rig.Find(CameraId(camera));
+  const std::shared_ptr<const Rig> rig = CurrentRig();
+  const Camera* cam = rig->Find(CameraId(camera));
   if (!cam) return Status::NotFound("camera " + std::to_string(camera) + " is not in the rig");
   std::optional<ThumbnailMsg> t;
   {
@@ -481,7 +503,45 @@ Result<json> MainBackend::CameraView(int64_t camera) {
 json MainBackend::CalibrationJson() { return calibration_->ToJson(); }
 
 Result<json> MainBackend::CalibrationAction(const std::string& action, const json& body) {
-  return calibration_->Action(action, body);
+  if (action != "apply") return calibration_->Action(action, body);
+  // The new rig must describe the running cameras: same ids and image sizes.
+  std::optional<Rig> next = calibration_->calibrated_rig();
+  if (!next) return Status::Unavailable("apply: run a calibration first");
+  const std::shared_ptr<const Rig> now = CurrentRig();
+  for (const Camera& c : now->cameras) {
+    const Camera* n = next->Find(c.camera_id);
+    if (!n || n->width != c.width || n->height != c.height) {
+      return Status::Degenerate("apply: the calibrated rig has no camera " +
+                                std::to_string(c.camera_id.value) + " of " +
+                                std::to_string(c.width) + "x" + std::to_string(c.height));
+    }
+  }
+  Result<json> r = calibration_->Action(action, body);
+  if (!r.ok()) return r;
+  auto rig = std::make_shared<const Rig>(*next);
+  {
+    std::lock_guard<std::mutex> lock(main_mutex_);
+    if (main_) {
+      // The 3-D tracks start again in the new frame; their IDs go on after the highest
+      // one given so far, so no ID names two markers in one run or recording.
+      const int64_t offset = max_marker_id_.load() + 1;
+      FrameSetProcessor inner = MakeMainStageProcessor(*rig, options_.main_stage);
+      main_->SetProcessor([inner, offset](const FrameSet& set) {
+        std::vector<Marker3d> m = inner(set);
+        for (Marker3d& x : m) x.id = MarkerId(x.id.value + offset);
+        return m;
+      });
+      (*r)["tracker"] = "restarted with the new rig";
+      (*r)["marker_ids_from"] = offset;
+    } else {
+      (*r)["tracker"] = "not running: the rig applies to the next run through the file";
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(rig_mutex_);
+    rig_ = std::move(rig);
+  }
+  return r;
 }
 
 }  // namespace ocelli

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <functional>
 #include <map>
 #include <memory>
@@ -20,6 +21,7 @@
 #include "ocelli/camera/rig.h"
 #include "ocelli/cluster/main_node.h"
 #include "ocelli/pipeline/camera_stage.h"
+#include "ocelli/pipeline/main_stage.h"
 #include "ocelli/server/control_backend.h"
 #include "ocelli/server/control_server.h"
 #include "ocelli/server/recorder.h"
@@ -35,6 +37,9 @@ struct MainBackendOptions {
   // The camera-stage options the nodes start with (what GET /api/parameters shows
   // until the page changes them).
   CameraStageOptions camera_stage;
+  // The main stage's options: a rig applied from the calibration panel restarts the
+  // main stage with these and the new rig.
+  MainStageOptions main_stage;
   // Simulator scenario of the run (builtin:NAME or a file), empty for live cameras:
   // with it, calibration captures render the board in the simulated cameras.
   std::string scenario;
@@ -83,6 +88,8 @@ class MainBackend : public ControlBackend {
   static constexpr size_t kRecentFrames = 128;
 
   std::optional<NodeId> NodeOfCamera(int64_t camera);
+  // The rig in force: the run's, or the one applied from the calibration panel.
+  std::shared_ptr<const Rig> CurrentRig();
 
   MainBackendOptions options_;
   Recorder recorder_;
@@ -97,6 +104,10 @@ class MainBackend : public ControlBackend {
   std::map<int64_t, uint64_t> controls_sent_;          // by node
   std::map<int64_t, nlohmann::json> camera_settings_;  // last requested, by camera
   std::string last_parameter_change_;
+
+  std::mutex rig_mutex_;  // guards rig_
+  std::shared_ptr<const Rig> rig_;
+  std::atomic<int64_t> max_marker_id_{0};  // the highest marker ID output so far
 
   std::mutex recent_mutex_;
   std::array<RecentFrame, kRecentFrames> recent_;
