@@ -48,7 +48,8 @@ export class CalibrationPanel {
         "div",
         { class: "row wrap" },
         action("btn-capture-1", "Capture 1", () => post("api/calibration/capture", { count: 1 })),
-        action("btn-capture-20", "Capture 20", () => post("api/calibration/capture", { count: 20 })),
+        // Live cameras: 20 captures half a second apart, the time to move the board.
+        action("btn-capture-20", "Capture 20", () => post("api/calibration/capture", { count: 20, interval_ms: 500 })),
         action("btn-capture-all", "Capture the whole plan", () =>
           post("api/calibration/capture", { count: Math.max(1, (this.state?.planned_captures ?? 180) - (this.state?.captures ?? 0)) }),
         ),
@@ -62,7 +63,7 @@ export class CalibrationPanel {
         action("btn-calib-run", "Run calibration", () => post("api/calibration/run", { method: this.method }), "primary"),
         action("btn-calib-apply", "Apply the new rig", async () => {
           const r = await post("api/calibration/apply");
-          toast(r.path ? `Rig written to ${r.path}` : "Rig applied");
+          toast((r.path ? `Rig written to ${r.path}` : "Rig applied") + (r.tracker ? `; tracker ${r.tracker}` : ""));
         }),
       ),
       this.result,
@@ -73,7 +74,12 @@ export class CalibrationPanel {
     const s = await get("api/calibration");
     this.state = s;
     const busy = !!s.job;
-    for (const b of this.buttons) b.toggleAttribute("disabled", busy || (!s.can_capture && b.id.startsWith("btn-capture")));
+    // Only the simulator has a view plan to run through; live views are the user's poses.
+    const planned = String(s.source ?? "").startsWith("simulator");
+    for (const b of this.buttons) {
+      const capture = b.id.startsWith("btn-capture");
+      b.toggleAttribute("disabled", busy || (capture && !s.can_capture) || (b.id === "btn-capture-all" && !planned));
+    }
     this.progress.textContent = busy
       ? `${s.job}… ${s.job_done} / ${s.job_total}`
       : `${s.captures} captures${s.planned_captures ? ` of ${s.planned_captures} planned` : ""}, ${s.board_views} board views found` +

@@ -20,77 +20,11 @@
 namespace ocelli {
 namespace {
 
-// The views (docs/calibration.md, "How to take the views"): each camera gets close views
-// that fill much of its image at strong tilts (its intrinsics), and the board is moved
-// through the whole common volume, turned and tilted, seen by several cameras at once
-// (their relative poses, and each camera's focal length against its distance: boards
-// at many depths along a camera's axis, placed by the other cameras, separate the two).
-struct ViewDesign {
-  int n_close = 20;  // per camera, 400-600 mm from it, tilted 30-55 degrees
-  double close_min_mm = 400, close_max_mm = 600;
-  double close_tilt_min_deg = 30, close_tilt_max_deg = 55;
-  // Frames in the common volume (frame 0, the world: face up at the origin), centres in
-  // +-lateral x +-lateral x [z_min, z_max] mm, tilted up to shared_tilt_deg; a frame is
-  // kept if at least two cameras see it.
-  int n_shared = 100;
-  double shared_lateral_mm = 250, shared_z_min_mm = -150, shared_z_max_mm = 200;
-  double shared_tilt_deg = 40;
-  double max_oblique_deg = 65;  // a camera sees a board only this far from face-on
-};
-
-struct PlannedFrame {
-  int frame;
-  Rigid3d world_from_board;
-  std::vector<int> cameras;  // the cameras that see it
-};
-
-// Shared frames 0..n_shared-1; camera c's close frames 1000 (c + 1) + k.
+// The views of docs/calibration.md ("How to take the views"): sim/board_views.h.
+using ViewDesign = BoardViewDesign;
+using PlannedFrame = PlannedBoardView;
 std::vector<PlannedFrame> PlanViews(const Rig& rig, const ViewDesign& d, uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0, 1);
-  const Eigen::Vector3d centre = BoardCentreInBoard(ChessboardSpec());
-  auto seen_by = [&](const Rigid3d& p) {
-    std::vector<int> cams;
-    for (size_t c = 0; c < rig.cameras.size(); ++c) {
-      if (CameraSeesBoard(rig.cameras[c], ChessboardSpec(), p, d.max_oblique_deg))
-        cams.push_back(static_cast<int>(c));
-    }
-    return cams;
-  };
-  std::vector<PlannedFrame> out;
-  const Rigid3d world(Eigen::Quaterniond::Identity(), -centre);
-  out.push_back({0, world, seen_by(world)});
-  for (int k = 1, tries = 0; k < d.n_shared && tries < 100 * d.n_shared; ++tries) {
-    const Eigen::Vector3d at((2 * u(rng) - 1) * d.shared_lateral_mm,
-                             (2 * u(rng) - 1) * d.shared_lateral_mm,
-                             d.shared_z_min_mm + (d.shared_z_max_mm - d.shared_z_min_mm) * u(rng));
-    const Eigen::Quaterniond R =
-        RandomBoardTilt(rng, 0, d.shared_tilt_deg) *
-        Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
-    const Rigid3d pose(R, at - R * centre);
-    std::vector<int> cams = seen_by(pose);
-    if (cams.size() < 2) continue;
-    out.push_back({k++, pose, cams});
-  }
-  for (size_t c = 0; c < rig.cameras.size(); ++c) {
-    const Camera& cam = rig.cameras[c];
-    const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
-    const double fx = cam.params[0];
-    for (int k = 0, tries = 0; k < d.n_close && tries < 200 * d.n_close; ++tries) {
-      const double z = d.close_min_mm + (d.close_max_mm - d.close_min_mm) * u(rng);
-      const Eigen::Vector3d at((u(rng) - 0.5) * cam.width * z / fx,
-                               (u(rng) - 0.5) * cam.height * z / fx, z);
-      // Board +z towards the camera: flip about x, turn, then tilt.
-      const Eigen::Quaterniond R =
-          RandomBoardTilt(rng, d.close_tilt_min_deg, d.close_tilt_max_deg) *
-          Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
-          Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
-      const Rigid3d pose = world_from_cam * Rigid3d(R, at - R * centre);
-      if (!CameraSeesBoard(cam, ChessboardSpec(), pose, d.max_oblique_deg)) continue;
-      out.push_back({1000 * static_cast<int>(c + 1) + k++, pose, {static_cast<int>(c)}});
-    }
-  }
-  return out;
+  return PlanBoardViews(rig, ChessboardSpec(), d, seed);
 }
 
 std::vector<RigCameraInput> Inputs(const Rig& rig) {

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <opencv2/imgcodecs.hpp>
 #include <thread>
 
 #include "ocelli/cluster/main_node.h"
@@ -204,6 +205,81 @@ TEST(Cluster, ControlReachesTheNodesCameras) {
       10))
       << ToJson(main.status()).dump(2);
   node.Stop();
+  main.Stop();
+}
+
+// SyntheticCameras that also give images whose pixels say which camera and frame they
+// are: grey (sequence mod 251) everywhere, the camera id in the top-left pixel.
+class ImagingCameras : public SyntheticCameras {
+ public:
+  explicit ImagingCameras(std::vector<int64_t> ids) : SyntheticCameras(ids) {}
+  Output Process(int64_t sequence, double time_s, bool want_images) override {
+    Output out = SyntheticCameras::Process(sequence, time_s, want_images);
+    if (!want_images) return out;
+    for (const CameraInfo& c : cameras()) {
+      cv::Mat im(c.height, c.width, CV_8U, cv::Scalar(static_cast<int>(sequence % 251)));
+      im.at<uint8_t>(0, 0) = static_cast<uint8_t>(c.camera_id.value);
+      out.images.emplace_back(c.camera_id, im);
+    }
+    return out;
+  }
+};
+
+// A grab (board views for calibration) brings one full-resolution, lossless image of
+// every camera, all of the same frame, the first triggered after the request; a node
+// whose cameras give no images says so in its control refusal.
+TEST(Cluster, GrabBringsEveryCamerasFullImageOfOneFrame) {
+  MainOptions mo = InsecureMain(0);
+  mo.rate_hz = 100;
+  mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2), CameraId(3)};
+  Main main(
+      mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
+      [](const AssembledSet&, const std::vector<Marker3d>&) {});
+  ASSERT_TRUE(main.Start().ok());
+  const std::string ep = EndpointOf(main);
+  NodeOptions with_thumbnails = InsecureNode(ep, 1);
+  with_thumbnails.thumbnail_interval_ms = 20;  // thumbnails go on beside the grab
+  Node n1(with_thumbnails, std::make_unique<ImagingCameras>(std::vector<int64_t>{0, 2}));
+  Node n2(InsecureNode(ep, 2), std::make_unique<ImagingCameras>(std::vector<int64_t>{1}));
+  Node n3(InsecureNode(ep, 3), std::make_unique<SyntheticCameras>(std::vector<int64_t>{3}));
+  for (Node* n : {&n1, &n2, &n3}) ASSERT_TRUE(n->Start().ok());
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed > 20; }, 10));
+  for (int round = 0; round < 3; ++round) {
+    const int64_t from = main.RequestGrab();
+    ASSERT_TRUE(WaitFor(
+        [&] {
+          for (int64_t c : {0, 1, 2}) {
+            std::optional<ThumbnailMsg> g = main.grab(CameraId(c));
+            if (!g || g->sequence < from) return false;
+          }
+          return true;
+        },
+        10))
+        << "round " << round;
+    const int64_t seq = main.grab(CameraId(0))->sequence;
+    EXPECT_EQ(seq, from) << "the first frame triggered after the request";
+    for (int64_t c : {0, 1, 2}) {
+      const ThumbnailMsg g = *main.grab(CameraId(c));
+      EXPECT_EQ(g.sequence, seq) << "camera " << c;
+      EXPECT_TRUE(g.full_resolution);
+      EXPECT_EQ(g.format, ThumbnailMsg::Format::kPng);
+      const cv::Mat im =
+          cv::imdecode(std::vector<uchar>(g.data.begin(), g.data.end()), cv::IMREAD_UNCHANGED);
+      ASSERT_EQ(im.cols, 640);
+      ASSERT_EQ(im.rows, 480);
+      EXPECT_EQ(im.at<uint8_t>(0, 0), c);
+      EXPECT_EQ(im.at<uint8_t>(479, 639), seq % 251) << "camera " << c;
+    }
+    // The regular thumbnail stays what it was: scaled down.
+    std::optional<ThumbnailMsg> t = main.thumbnail(CameraId(0));
+    ASSERT_TRUE(t);
+    EXPECT_FALSE(t->full_resolution);
+    EXPECT_LE(std::max(t->width, t->height), 320);
+  }
+  EXPECT_FALSE(main.grab(CameraId(3)));
+  EXPECT_NE(n3.counters().last_control_refusal.find("camera 3 has no image"), std::string::npos)
+      << n3.counters().last_control_refusal;
+  for (Node* n : {&n1, &n2, &n3}) n->Stop();
   main.Stop();
 }
 

@@ -26,6 +26,10 @@ constexpr int64_t kMaxPollWaitNs = 20 * kNsPerMs;
 constexpr int kMaxReceivesPerPoll = 1000;
 // How long the processing thread waits for a frame set before it looks at running_.
 constexpr auto kProcessPopTimeout = std::chrono::milliseconds(50);
+// Free running, a grab asks for the frame this many frames after the newest processed
+// one: the request reaches every node before that frame is exposed (frames are >= 1 ms
+// apart, a LAN delivers in well under that) even behind the processing delay.
+constexpr int64_t kFreeRunningGrabLeadFrames = 5;
 // WaitFinished's polling interval: a fraction of a frame period at 30 Hz.
 constexpr auto kWaitFinishedPoll = std::chrono::milliseconds(5);
 
@@ -272,7 +276,11 @@ void Main::HandleFrame(const std::string& routing_id, std::string_view bytes,
       break;
     case MessageType::kThumbnail: {
       auto& th = std::get<ThumbnailMsg>(m->body);
-      thumbnails_[th.camera_id] = std::move(th);
+      if (th.full_resolution) {
+        grabs_[th.camera_id] = std::move(th);
+      } else {
+        thumbnails_[th.camera_id] = std::move(th);
+      }
       break;
     }
     default:
@@ -464,6 +472,30 @@ std::optional<ThumbnailMsg> Main::thumbnail(CameraId camera) const {
   std::lock_guard<std::mutex> lock(mutex_);
   auto it = thumbnails_.find(camera);
   if (it == thumbnails_.end()) return std::nullopt;
+  return it->second;
+}
+
+int64_t Main::RequestGrab() {
+  ControlMsg c;
+  c.grab = true;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    // Sequence triggers: the control leaves before the next trigger on the same socket,
+    // so every node sees the same first frame. Free running: the nodes number frames by
+    // the wall clock; a few frames ahead lets the request reach them all first.
+    c.grab_from_sequence = options_.trigger_mode == TriggerMode::kSequence
+                               ? scheduler_.next_sequence()
+                               : latest_.sequence + kFreeRunningGrabLeadFrames;
+    pending_control_.emplace_back(NodeId(), c);
+  }
+  wakeup_.Signal();
+  return c.grab_from_sequence;
+}
+
+std::optional<ThumbnailMsg> Main::grab(CameraId camera) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = grabs_.find(camera);
+  if (it == grabs_.end()) return std::nullopt;
   return it->second;
 }
 

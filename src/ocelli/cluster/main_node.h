@@ -124,6 +124,11 @@ class Main {
   LatestMarkers latest() const;
   // The newest thumbnail of a camera, if any node sent one.
   std::optional<ThumbnailMsg> thumbnail(CameraId camera) const;
+  // Asks every online node for one full-resolution image of each camera, all of the same
+  // frame (the first triggered from now on); returns that frame's sequence. grab() then
+  // gives each camera's image once it has come (its sequence >= the one returned).
+  int64_t RequestGrab();
+  std::optional<ThumbnailMsg> grab(CameraId camera) const;
   // Sends a control message to one node (or to all with an invalid id), from any thread.
   void SendControl(NodeId node, ControlMsg control);
   // Stops or resumes triggering, from any thread (TriggerScheduler::SetPaused): the
@@ -186,6 +191,7 @@ class Main {
   MainStats stats_;
   LatestMarkers latest_;
   std::map<CameraId, ThumbnailMsg> thumbnails_;
+  std::map<CameraId, ThumbnailMsg> grabs_;  // the newest full-resolution image per camera
   std::vector<std::pair<NodeId, ControlMsg>> pending_control_;
   std::thread io_thread_;
   std::thread process_thread_;

@@ -103,6 +103,9 @@ std::string CheckBody(const ControlMsg& m) {
     if (k.empty() || k.size() > 128 || v.size() > 4096) return "control: bad parameter '" + k + "'";
   }
   if (m.camera_settings.size() > kMaxCamerasPerNode) return "control: too many camera settings";
+  if (m.grab && m.grab_from_sequence < 0) {
+    return Cat("control: grab from negative sequence ", m.grab_from_sequence);
+  }
   for (const CameraSettings& c : m.camera_settings) {
     if (!Finite(c.exposure_us) || (c.gain_db && !Finite(*c.gain_db)) || !Finite(c.frame_rate_hz) ||
         c.exposure_us < 0 || c.frame_rate_hz < 0) {
@@ -196,6 +199,8 @@ void ToWire(const ControlMsg& m, wire::Envelope* e) {
   }
   w->set_start_wall_ns(m.start_wall_ns);
   w->set_period_ns(m.period_ns);
+  w->set_grab(m.grab);
+  w->set_grab_from_sequence(m.grab_from_sequence);
 }
 void ToWire(const StatusMsg& m, wire::Envelope* e) {
   wire::Status* w = e->mutable_status();
@@ -223,6 +228,7 @@ void ToWire(const ThumbnailMsg& m, wire::Envelope* e) {
   w->set_width(m.width);
   w->set_height(m.height);
   w->set_data(m.data);
+  w->set_full_resolution(m.full_resolution);
 }
 
 // ---- wire -> C++ ----------------------------------------------------------------
@@ -284,6 +290,8 @@ MessageBody FromWire(const wire::Envelope& e) {
       }
       m.start_wall_ns = w.start_wall_ns();
       m.period_ns = w.period_ns();
+      m.grab = w.grab();
+      m.grab_from_sequence = w.grab_from_sequence();
       return m;
     }
     case wire::Envelope::kStatus: {
@@ -310,6 +318,7 @@ MessageBody FromWire(const wire::Envelope& e) {
       m.width = w.width();
       m.height = w.height();
       m.data = w.data();
+      m.full_resolution = w.full_resolution();
       return m;
     }
     case wire::Envelope::BODY_NOT_SET:

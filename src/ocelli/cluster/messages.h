@@ -96,6 +96,10 @@ struct ControlMsg {
   std::vector<CameraSettings> camera_settings;
   int64_t start_wall_ns = 0;  // free-running: frame k is exposed at start + k * period
   int64_t period_ns = 0;
+  // Send one full-resolution image of every camera, of the first frame with sequence >=
+  // grab_from_sequence (board views for calibration).
+  bool grab = false;
+  int64_t grab_from_sequence = 0;
 };
 
 struct CameraStatusMsg {
@@ -124,7 +128,8 @@ struct ThumbnailMsg {
   Format format = Format::kJpeg;
   int width = 0;
   int height = 0;
-  std::string data;  // the encoded image
+  std::string data;              // the encoded image
+  bool full_resolution = false;  // a grab: the camera's whole image, unscaled
 };
 
 using MessageBody = std::variant<RegisterMsg, RegisterAckMsg, HeartbeatMsg, ObservationsMsg,

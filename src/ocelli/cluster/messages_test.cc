@@ -72,9 +72,11 @@ TEST(Messages, EveryTypeRoundTrips) {
   ctl.camera_settings = {{CameraId(1), 500, 3.0, 60}, {CameraId(2), 800, std::nullopt, 0}};
   ctl.start_wall_ns = 5;
   ctl.period_ns = 33'333'333;
+  ctl.grab = true;
+  ctl.grab_from_sequence = 1234;
   StatusMsg st{29.5, 3, 1, 2, {{CameraId(0), 29.5, 100, 1, 0, 99}}, 4, "parameter x: unknown"};
-  ThumbnailMsg th{CameraId(1), 17,  ThumbnailMsg::Format::kPng,
-                  160,         120, std::string("\x89PNG\0\1", 6)};
+  ThumbnailMsg th{
+      CameraId(1), 17, ThumbnailMsg::Format::kPng, 160, 120, std::string("\x89PNG\0\1", 6), true};
   std::vector<MessageBody> bodies = {reg,
                                      RegisterAckMsg{true, "", 100, 500},
                                      HeartbeatMsg{42},
@@ -96,11 +98,14 @@ TEST(Messages, EveryTypeRoundTrips) {
   EXPECT_EQ(c.camera_settings.at(0).frame_rate_hz, 60);
   EXPECT_EQ(c.camera_settings.at(0).gain_db, 3.0);
   EXPECT_FALSE(c.camera_settings.at(1).gain_db.has_value());  // absent stays absent
+  EXPECT_TRUE(c.grab);
+  EXPECT_EQ(c.grab_from_sequence, 1234);
   Result<Message> st_out = Decode(Encode(Wrap(st)), "x");
   EXPECT_EQ(std::get<StatusMsg>(st_out->body).controls_applied, 4u);
   EXPECT_EQ(std::get<StatusMsg>(st_out->body).control_refusal, "parameter x: unknown");
   Result<Message> th_out = Decode(Encode(Wrap(th)), "x");
   EXPECT_EQ(std::get<ThumbnailMsg>(th_out->body).data, th.data);
+  EXPECT_TRUE(std::get<ThumbnailMsg>(th_out->body).full_resolution);
 }
 
 void ExpectRejected(std::string_view bytes, const std::string& needle) {

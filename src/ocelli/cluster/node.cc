@@ -244,6 +244,7 @@ void Node::HandleMessage(const Message& message) {
       case ControlMsg::Command::kNone:
         break;
     }
+    if (c->grab) grab_from_sequence_ = c->grab_from_sequence;
     if (!c->parameters.empty() || !c->camera_settings.empty()) {
       std::lock_guard<std::mutex> lock(mutex_);
       pending_controls_.push_back(*c);
@@ -271,6 +272,44 @@ void Node::ApplyPendingControls() {
     std::lock_guard<std::mutex> lock(mutex_);
     ++counters_.controls_applied;
     counters_.last_control_refusal = joined;
+  }
+}
+
+void Node::SendGrabs(int64_t sequence, const std::vector<std::pair<CameraId, cv::Mat>>& images) {
+  std::string refused;
+  for (const CameraInfo& c : cameras_->cameras()) {
+    const cv::Mat* image = nullptr;
+    for (const auto& [camera, im] : images)
+      if (camera == c.camera_id && !im.empty()) image = &im;
+    if (!image) {
+      refused += (refused.empty() ? "" : "; ") + std::string("grab: camera ") +
+                 std::to_string(c.camera_id.value) + " has no image of frame " +
+                 std::to_string(sequence);
+      continue;
+    }
+    // Lossless where it fits a message; a fine JPEG (corners move < 0.01 px) otherwise.
+    std::vector<uchar> bytes;
+    ThumbnailMsg::Format format = ThumbnailMsg::Format::kPng;
+    bool ok = cv::imencode(".png", *image, bytes, {cv::IMWRITE_PNG_COMPRESSION, 3});
+    for (int quality : {95, 85}) {
+      if (ok && bytes.size() <= kMaxThumbnailBytes) break;
+      format = ThumbnailMsg::Format::kJpeg;
+      ok = cv::imencode(".jpg", *image, bytes, {cv::IMWRITE_JPEG_QUALITY, quality});
+    }
+    if (!ok || bytes.size() > kMaxThumbnailBytes) {
+      refused += (refused.empty() ? "" : "; ") + std::string("grab: camera ") +
+                 std::to_string(c.camera_id.value) + " image does not fit a message";
+      continue;
+    }
+    ThumbnailMsg th{c.camera_id, sequence,    format,
+                    image->cols, image->rows, std::string(bytes.begin(), bytes.end()),
+                    true};
+    outgoing_.Push(EncodeFromWorker(std::move(th)));
+  }
+  if (!refused.empty()) {
+    spdlog::warn("node {}: {}", options_.node_id.value, refused);
+    std::lock_guard<std::mutex> lock(mutex_);
+    counters_.last_control_refusal = refused;
   }
 }
 
@@ -307,10 +346,13 @@ void Node::WorkerLoop() {
     }
     if (num_frames >= 0 && trigger.sequence >= num_frames) continue;
     const int64_t now = MonotonicNs();
-    const bool want_images = options_.thumbnail_interval_ms > 0 &&
-                             now - last_thumbnail_ns_ >= options_.thumbnail_interval_ms * kMs;
+    const bool want_thumbnails = options_.thumbnail_interval_ms > 0 &&
+                                 now - last_thumbnail_ns_ >= options_.thumbnail_interval_ms * kMs;
+    int64_t grab_from = grab_from_sequence_.load();
+    const bool grab = grab_from >= 0 && trigger.sequence >= grab_from;
     ApplyPendingControls();
-    NodeCameras::Output out = cameras_->Process(trigger.sequence, trigger.time_s, want_images);
+    NodeCameras::Output out =
+        cameras_->Process(trigger.sequence, trigger.time_s, want_thumbnails || grab);
     {
       std::lock_guard<std::mutex> lock(mutex_);
       ++counters_.frames;
@@ -318,7 +360,12 @@ void Node::WorkerLoop() {
     for (ObservationsMsg& o : out.observations) {
       outgoing_.Push(EncodeFromWorker(std::move(o)));
     }
-    if (want_images) {
+    if (grab) {
+      // Only this request is done: a newer one that came meanwhile stays pending.
+      grab_from_sequence_.compare_exchange_strong(grab_from, -1);
+      SendGrabs(trigger.sequence, out.images);
+    }
+    if (want_thumbnails) {
       last_thumbnail_ns_ = now;
       for (const auto& [camera, image] : out.images) {
         if (image.empty()) continue;

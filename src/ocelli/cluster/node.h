@@ -116,6 +116,9 @@ class Node {
  private:
   void IoLoop();
   void WorkerLoop();
+  // A grab's full-resolution images, one per camera; a camera without one is reported
+  // in the node's control refusal.
+  void SendGrabs(int64_t sequence, const std::vector<std::pair<CameraId, cv::Mat>>& images);
   void ApplyPendingControls();  // worker thread, between frames
   void HandleMessage(const Message& message);
   void SendMessage(MessageBody body);  // from the I/O thread only
@@ -141,6 +144,9 @@ class Node {
   // Free-running mode (Control START with a period): the worker times its own frames.
   std::atomic<int64_t> free_start_wall_ns_{0};
   std::atomic<int64_t> free_period_ns_{0};
+  // A grab asked for by the main (ControlMsg::grab): the first sequence to send in full
+  // resolution, -1 for none.
+  std::atomic<int64_t> grab_from_sequence_{-1};
   std::thread io_thread_;
   std::thread worker_thread_;
 };

@@ -26,81 +26,6 @@ constexpr size_t kMaxResidualsPerCamera = 1500;  // for the page's plot
 
 json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
-// The reference view (frame 0) lies face up with its centre on the world origin, axes
-// along the world's: the world of the calibrated rig is that board pose, by convention.
-Rigid3d WorldFromReferenceBoard(const ChessboardSpec& b) {
-  return Rigid3d(Eigen::Quaterniond::Identity(), -BoardCentreInBoard(b));
-}
-
-struct PlannedView {
-  int frame = 0;
-  Rigid3d world_from_board;
-  std::vector<int> cameras;  // indices into the rig
-};
-
-// How docs/calibration.md says to take the views: the reference pose first; poses in
-// the common volume seen by at least two cameras (extrinsics; many depths along each
-// camera's axis separate focal length from distance); close, strongly tilted views that
-// fill each camera's image (intrinsics). Interleaved, so that every prefix of the plan
-// already serves every camera.
-std::vector<PlannedView> PlanViews(const Rig& rig, const ChessboardSpec& board, uint64_t seed) {
-  const int n_shared = 100, n_close = 20;
-  const double max_oblique_deg = 65;
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0, 1);
-  const Eigen::Vector3d centre = BoardCentreInBoard(board);
-  auto seen_by = [&](const Rigid3d& p) {
-    std::vector<int> cams;
-    for (size_t c = 0; c < rig.cameras.size(); ++c)
-      if (CameraSeesBoard(rig.cameras[c], board, p, max_oblique_deg))
-        cams.push_back(static_cast<int>(c));
-    return cams;
-  };
-  std::vector<PlannedView> shared;
-  const Rigid3d reference = WorldFromReferenceBoard(board);
-  shared.push_back({0, reference, seen_by(reference)});
-  for (int k = 1, tries = 0; k < n_shared && tries < 100 * n_shared; ++tries) {
-    const Eigen::Vector3d at((2 * u(rng) - 1) * 250, (2 * u(rng) - 1) * 250, -150 + 350 * u(rng));
-    const Eigen::Quaterniond R =
-        RandomBoardTilt(rng, 0, 40) *
-        Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
-    const Rigid3d pose(R, at - R * centre);
-    std::vector<int> cams = seen_by(pose);
-    if (cams.size() < 2) continue;
-    shared.push_back({k++, pose, cams});
-  }
-  std::vector<std::vector<PlannedView>> close(rig.cameras.size());
-  for (size_t c = 0; c < rig.cameras.size(); ++c) {
-    const Camera& cam = rig.cameras[c];
-    const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
-    const double fx = cam.CalibrationMatrix()(0, 0);
-    for (int k = 0, tries = 0; k < n_close && tries < 200 * n_close; ++tries) {
-      const double z = 400 + 200 * u(rng);
-      const Eigen::Vector3d at((u(rng) - 0.5) * cam.width * z / fx,
-                               (u(rng) - 0.5) * cam.height * z / fx, z);
-      // Board +z towards the camera: flip about x, turn, then tilt.
-      const Eigen::Quaterniond R =
-          RandomBoardTilt(rng, 30, 55) *
-          Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
-          Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
-      const Rigid3d pose = world_from_cam * Rigid3d(R, at - R * centre);
-      if (!CameraSeesBoard(cam, board, pose, max_oblique_deg)) continue;
-      close[c].push_back({1000 * static_cast<int>(c + 1) + k++, pose, {static_cast<int>(c)}});
-    }
-  }
-  std::vector<PlannedView> plan;
-  size_t s = 0, k = 0;
-  while (s < shared.size() || k < static_cast<size_t>(n_close)) {
-    if (s < shared.size()) plan.push_back(shared[s++]);
-    for (int extra = 0; extra < 4 && s < shared.size() && s % 5 != 0; ++extra)
-      plan.push_back(shared[s++]);
-    for (auto& c : close)
-      if (k < c.size()) plan.push_back(c[k]);
-    ++k;
-  }
-  return plan;
-}
-
 json CameraJson(const Camera& c) {
   const Eigen::Matrix3d K = c.CalibrationMatrix();
   return {{"id", c.camera_id.value},
@@ -113,6 +38,27 @@ json CameraJson(const Camera& c) {
           {"center_in_world", Vec(c.CenterInWorld())}};
 }
 
+// {"squares_x": 8, "squares_y": 8, "square_mm": 20}: the board a live capture looks for.
+Result<ChessboardSpec> BoardFromJson(const json& j) {
+  ChessboardSpec b;
+  if (!j.is_object()) return Status::InvalidArgument("capture: board must be an object");
+  for (const auto& [k, v] : j.items()) {
+    if (k == "squares_x" || k == "squares_y") {
+      if (!v.is_number_integer() || v.get<int>() < 3 || v.get<int>() > 64)
+        return Status::InvalidArgument("capture: board." + k + " must be an integer in 3..64");
+      (k == "squares_x" ? b.squares_x : b.squares_y) = v.get<int>();
+    } else if (k == "square_mm") {
+      if (!v.is_number() || !(v.get<double>() > 0) || v.get<double>() > 1000)
+        return Status::InvalidArgument("capture: board.square_mm must be in (0, 1000]");
+      b.square_mm = v.get<double>();
+    } else {
+      return Status::InvalidArgument("capture: board." + k +
+                                     ": unknown (squares_x, squares_y, square_mm)");
+    }
+  }
+  return b;
+}
+
 }  // namespace
 
 struct CalibrationSession::Impl {
@@ -120,7 +66,7 @@ struct CalibrationSession::Impl {
   bool simulated = false;
   std::string out_dir;
   ChessboardSpec board;
-  std::vector<PlannedView> plan;
+  std::vector<PlannedBoardView> plan;
 
   std::mutex mutex;  // guards everything below
   size_t next_view = 0;
@@ -142,15 +88,21 @@ struct CalibrationSession::Impl {
     if (worker.joinable()) worker.join();
   }
 
+  FrameGrabber grabber;  // live cameras (no scenario)
+
   void Capture(int count);
+  void CaptureLive(int count, int interval_ms);
+  // One camera's image of capture `frame`: the board detected, its coverage counted.
+  void AddView(size_t camera_index, int frame, const cv::Mat& image);
   void Run(const std::string& method);
 };
 
 CalibrationSession::CalibrationSession(const Rig& rig, const std::string& scenario,
-                                       const std::string& out_dir)
+                                       const std::string& out_dir, FrameGrabber grabber)
     : impl_(std::make_unique<Impl>()) {
   impl_->rig = rig;
   impl_->out_dir = out_dir;
+  impl_->grabber = std::move(grabber);
   if (!scenario.empty()) {
     Result<Scenario> s = LoadScenario(scenario);
     if (s.ok()) {
@@ -174,55 +126,99 @@ std::optional<Rig> CalibrationSession::calibrated_rig() {
   return impl_->calibrated;
 }
 
-void CalibrationSession::Impl::Capture(int count) {
-  if (plan.empty()) plan = PlanViews(rig, board, 2);
+void CalibrationSession::Impl::AddView(size_t c, int frame, const cv::Mat& img) {
   BoardDetectorOptions dopts;
   dopts.board = board;
-  dopts.use_sb = false;  // the classic detector finds rendered boards; SB is slow
+  // The classic detector finds rendered boards; SB is slow, and a live board held still
+  // in front of a marker camera is as sharp as a rendered one.
+  dopts.use_sb = false;
+  const Camera& cam = rig.cameras[c];
+  Result<BoardDetection> det = DetectBoard(img, dopts);
+  std::lock_guard<std::mutex> lock(mutex);
+  if (!det.ok()) {
+    ++views_not_found;
+    return;
+  }
+  // Coverage: the cells of the image under the board's corner grid.
+  const int cols = board.inner_cols(), rows = board.num_corners() / cols;
+  std::vector<cv::Point> hull;
+  for (int idx : {0, cols - 1, rows * cols - 1, (rows - 1) * cols}) {
+    const Eigen::Vector2d& p = det->corners[idx];
+    hull.emplace_back(static_cast<int>(p.x() / cam.width * kCoverageCols * 8),
+                      static_cast<int>(p.y() / cam.height * kCoverageRows * 8));
+  }
+  cv::Mat mask = cv::Mat::zeros(kCoverageRows * 8, kCoverageCols * 8, CV_8U);
+  cv::fillConvexPoly(mask, hull, cv::Scalar(1));
+  for (int r = 0; r < kCoverageRows; ++r) {
+    for (int q = 0; q < kCoverageCols; ++q) {
+      if (cv::countNonZero(mask(cv::Rect(q * 8, r * 8, 8, 8))) > 16)
+        ++coverage[c][r * kCoverageCols + q];
+    }
+  }
+  ++views_per_camera[c];
+  observations.push_back(
+      {static_cast<int>(c), frame,
+       "camera " + std::to_string(cam.camera_id.value) + " view " + std::to_string(frame),
+       det->corners});
+}
+
+void CalibrationSession::Impl::Capture(int count) {
+  if (plan.empty()) {
+    plan =
+        InterleaveBoardViews(PlanBoardViews(rig, board, BoardViewDesign(), 2), rig.cameras.size());
+  }
   RenderOptions ro;
   ro.background = 40;
   ro.noise_sigma = 1.0;
   ro.supersamples_per_axis = 4;
   std::mt19937_64 rng(99 + next_view);
   for (int i = 0; i < count; ++i) {
-    PlannedView view;
+    PlannedBoardView view;
     {
       std::lock_guard<std::mutex> lock(mutex);
       if (next_view >= plan.size()) break;
       view = plan[next_view++];
     }
     for (int c : view.cameras) {
-      const Camera& cam = rig.cameras[c];
-      const cv::Mat img = RenderBoard(cam, board, view.world_from_board, ro, &rng);
-      Result<BoardDetection> det = DetectBoard(img, dopts);
-      std::lock_guard<std::mutex> lock(mutex);
-      if (!det.ok()) {
-        ++views_not_found;
-        continue;
-      }
-      // Coverage: the cells of the image under the board's corner grid.
-      const int cols = board.inner_cols(), rows = board.num_corners() / cols;
-      std::vector<cv::Point> hull;
-      for (int idx : {0, cols - 1, rows * cols - 1, (rows - 1) * cols}) {
-        const Eigen::Vector2d& p = det->corners[idx];
-        hull.emplace_back(static_cast<int>(p.x() / cam.width * kCoverageCols * 8),
-                          static_cast<int>(p.y() / cam.height * kCoverageRows * 8));
-      }
-      cv::Mat mask = cv::Mat::zeros(kCoverageRows * 8, kCoverageCols * 8, CV_8U);
-      cv::fillConvexPoly(mask, hull, cv::Scalar(1));
-      for (int r = 0; r < kCoverageRows; ++r) {
-        for (int q = 0; q < kCoverageCols; ++q) {
-          if (cv::countNonZero(mask(cv::Rect(q * 8, r * 8, 8, 8))) > 16)
-            ++coverage[c][r * kCoverageCols + q];
-        }
-      }
-      ++views_per_camera[c];
-      observations.push_back(
-          {c, view.frame,
-           "camera " + std::to_string(cam.camera_id.value) + " view " + std::to_string(view.frame),
-           det->corners});
+      AddView(c, view.frame, RenderBoard(rig.cameras[c], board, view.world_from_board, ro, &rng));
     }
     std::lock_guard<std::mutex> lock(mutex);
+    ++job_done;
+  }
+  std::lock_guard<std::mutex> lock(mutex);
+  job.clear();
+}
+
+void CalibrationSession::Impl::CaptureLive(int count, int interval_ms) {
+  for (int i = 0; i < count; ++i) {
+    if (i > 0) std::this_thread::sleep_for(std::chrono::milliseconds(interval_ms));
+    Result<GrabbedFrame> g = grabber();
+    if (!g.ok()) {
+      std::lock_guard<std::mutex> lock(mutex);
+      last_error = "capture: " + g.status().message();
+      break;
+    }
+    int frame = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      frame = static_cast<int>(next_view++);  // one board pose per capture
+    }
+    std::string wrong_size;
+    for (const auto& [id, image] : g->images) {
+      const int c = rig.IndexOf(id);
+      if (c < 0) continue;
+      const Camera& cam = rig.cameras[c];
+      if (image.cols != cam.width || image.rows != cam.height || image.type() != CV_8U) {
+        wrong_size += (wrong_size.empty() ? "" : "; ") + std::string("camera ") +
+                      std::to_string(id.value) + " sent " + std::to_string(image.cols) + "x" +
+                      std::to_string(image.rows) + ", the rig has " + std::to_string(cam.width) +
+                      "x" + std::to_string(cam.height);
+        continue;
+      }
+      AddView(c, frame, image);
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!wrong_size.empty()) last_error = "capture: " + wrong_size;
     ++job_done;
   }
   std::lock_guard<std::mutex> lock(mutex);
@@ -369,8 +365,9 @@ json CalibrationSession::ToJson() {
                     {"coverage_fraction", double(covered) / (kCoverageRows * kCoverageCols)}});
   }
   return {{"source", s.simulated ? "simulator: the board rendered through the scenario's cameras"
-                                 : "live cameras"},
-          {"can_capture", s.simulated},
+                     : s.grabber ? "live cameras: one full frame of each per capture"
+                                 : "none: this run has no cameras to capture from"},
+          {"can_capture", s.simulated || static_cast<bool>(s.grabber)},
           {"methods", {"zhang", "tsai"}},
           {"board",
            {{"squares_x", s.board.squares_x},
@@ -399,11 +396,8 @@ Result<json> CalibrationSession::Action(const std::string& action, const json& b
   s.Join();
   lock.lock();
   if (action == "capture") {
-    if (!s.simulated) {
-      return Status::Unavailable(
-          "calibration: capturing board views from live cameras needs their full "
-          "frames at the main, which the nodes do not send yet; calibrate with "
-          "`ocelli calibrate rig` from recorded images");
+    if (!s.simulated && !s.grabber) {
+      return Status::Unavailable("capture: this run has no cameras to capture board views from");
     }
     int count = 1;
     if (body.contains("count")) {
@@ -413,10 +407,33 @@ Result<json> CalibrationSession::Action(const std::string& action, const json& b
       }
       count = body["count"].get<int>();
     }
+    int interval_ms = 500;  // time to move the board to the next pose
+    if (body.contains("interval_ms")) {
+      if (!body["interval_ms"].is_number_integer() || body["interval_ms"].get<int>() < 0 ||
+          body["interval_ms"].get<int>() > 60000) {
+        return Status::InvalidArgument("capture: interval_ms must be an integer in 0..60000");
+      }
+      interval_ms = body["interval_ms"].get<int>();
+    }
+    if (body.contains("board")) {
+      if (!s.observations.empty() || s.simulated) {
+        return Status::InvalidArgument(
+            "capture: the board can only be set before the first view (and not for the "
+            "simulator, whose board is the scenario's)");
+      }
+      Result<ChessboardSpec> b = BoardFromJson(body["board"]);
+      if (!b.ok()) return b.status();
+      s.board = *b;
+    }
     s.job = "capturing";
     s.job_done = 0;
     s.job_total = count;
-    s.worker = std::thread([&s, count] { s.Capture(count); });
+    s.last_error.clear();
+    if (s.simulated) {
+      s.worker = std::thread([&s, count] { s.Capture(count); });
+    } else {
+      s.worker = std::thread([&s, count, interval_ms] { s.CaptureLive(count, interval_ms); });
+    }
     return json{{"job", "capturing"}, {"count", count}};
   }
   if (action == "run") {

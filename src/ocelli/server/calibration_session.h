@@ -7,10 +7,14 @@
 // Capture source: with a simulator scenario, a capture renders the board at the next
 // pose of a view plan (close, tilted views per camera for the intrinsics; poses in the
 // common volume seen by several cameras for the extrinsics), exactly what a careful
-// user would show the cameras, and detects it as real images are detected.
+// user would show the cameras, and detects it as real images are detected. With live
+// cameras, a capture grabs one full-resolution frame of every camera (the nodes send
+// it on request, ControlMsg::grab) while the user holds the board still; `interval_ms`
+// between captures gives them time to move it to the next pose.
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -23,17 +27,33 @@
 #include "ocelli/camera/rig.h"
 #include "ocelli/util/status.h"
 
+namespace cv {
+class Mat;
+}
+
 namespace ocelli {
+
+// One frame of the live cameras for a capture: the images (8-bit grey, full size) of the
+// cameras that sent one, all of the same frame.
+struct GrabbedFrame {
+  int64_t sequence = -1;
+  std::vector<std::pair<CameraId, cv::Mat>> images;
+};
+// Blocks until the frame has come (or fails: no main, no camera answered in time).
+using FrameGrabber = std::function<Result<GrabbedFrame>()>;
 
 class CalibrationSession {
  public:
   // `rig`: the cameras to calibrate (their ids and sizes; with a scenario, also the
   // simulated truth the board is rendered through). `out_dir`: where "apply" writes.
-  CalibrationSession(const Rig& rig, const std::string& scenario, const std::string& out_dir = "");
+  // Without a scenario, captures come from `grabber` (none: no capture).
+  CalibrationSession(const Rig& rig, const std::string& scenario, const std::string& out_dir = "",
+                     FrameGrabber grabber = nullptr);
   ~CalibrationSession();
 
   nlohmann::json ToJson();
-  // capture {"count": n}, run {"method": "zhang"|"tsai"}, apply, reset.
+  // capture {"count": n, "interval_ms": t (live), "board": {...} (before the first)},
+  // run {"method": "zhang"|"tsai"}, apply, reset.
   Result<nlohmann::json> Action(const std::string& action, const nlohmann::json& body);
   // The applied rig, if any (what the page then shows as the rig).
   std::optional<Rig> applied_rig();

@@ -2,6 +2,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <thread>
 
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_tracking.h"
@@ -11,6 +13,10 @@
 #include "ocelli/util/time.h"
 
 namespace ocelli {
+
+// How long a calibration capture waits for every online camera's full frame: frames come
+// at the trigger rate, a full image crosses a LAN in milliseconds.
+constexpr int64_t kGrabTimeoutMs = 3000;
 
 using nlohmann::json;
 
@@ -94,8 +100,10 @@ std::string Base64(const std::string& in) {
 MainBackend::MainBackend(const MainBackendOptions& options)
     : options_(options),
       recorder_({options.recordings_dir, options.frame_rate_hz}),
-      calibration_(std::make_unique<CalibrationSession>(options.rig, options.scenario,
-                                                        options.recordings_dir)),
+      calibration_(std::make_unique<CalibrationSession>(
+          options.rig, options.scenario, options.recordings_dir,
+          options.scenario.empty() ? FrameGrabber([this] { return GrabFrame(); })
+                                   : FrameGrabber())),
       rig_(std::make_shared<const Rig>(options.rig)) {
   const CameraStageOptions& c = options_.camera_stage;
   parameters_ = {{"camera_stage.detector", c.detector},
@@ -224,6 +232,50 @@ json MainBackend::StatusJson() {
   json j = {{"run", run}, {"nodes", nodes}, {"wall_ns", WallNs()}};
   j["recording"] = recorder_.ToJson()["active"];
   return j;
+}
+
+Result<GrabbedFrame> MainBackend::GrabFrame() {
+  int64_t from = -1;
+  std::vector<CameraId> online;
+  {
+    std::lock_guard<std::mutex> lock(main_mutex_);
+    if (!main_) return Status::Unavailable("the main is not running");
+    for (const NodeState& n : main_->status().nodes) {
+      if (!n.online) continue;
+      for (const CameraInfo& c : n.cameras) online.push_back(c.camera_id);
+    }
+    if (online.empty()) return Status::Unavailable("no camera is online");
+    from = main_->RequestGrab();
+  }
+  // Every online camera's image of frame `from`, or what came of it in time: a camera
+  // that misses a capture only misses that view.
+  const int64_t deadline = MonotonicNs() + kGrabTimeoutMs * 1'000'000;
+  std::map<CameraId, ThumbnailMsg> got;
+  while (true) {
+    {
+      std::lock_guard<std::mutex> lock(main_mutex_);
+      if (!main_) return Status::Unavailable("the main stopped during the capture");
+      for (CameraId c : online) {
+        std::optional<ThumbnailMsg> g = main_->grab(c);
+        if (g && g->sequence >= from) got[c] = std::move(*g);
+      }
+    }
+    if (got.size() == online.size() || MonotonicNs() > deadline) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (got.empty()) {
+    return Status::Unavailable("no camera sent its frame within " + std::to_string(kGrabTimeoutMs) +
+                               " ms");
+  }
+  GrabbedFrame f;
+  f.sequence = from;
+  for (auto& [camera, g] : got) {
+    if (g.sequence != from) continue;  // a later frame: another board pose, perhaps
+    cv::Mat im =
+        cv::imdecode(std::vector<uchar>(g.data.begin(), g.data.end()), cv::IMREAD_GRAYSCALE);
+    if (!im.empty()) f.images.emplace_back(camera, std::move(im));
+  }
+  return f;
 }
 
 std::shared_ptr<const Rig> MainBackend::CurrentRig() {

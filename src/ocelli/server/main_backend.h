@@ -22,13 +22,12 @@
 #include "ocelli/cluster/main_node.h"
 #include "ocelli/pipeline/camera_stage.h"
 #include "ocelli/pipeline/main_stage.h"
+#include "ocelli/server/calibration_session.h"
 #include "ocelli/server/control_backend.h"
 #include "ocelli/server/control_server.h"
 #include "ocelli/server/recorder.h"
 
 namespace ocelli {
-
-class CalibrationSession;
 
 struct MainBackendOptions {
   Rig rig;
@@ -88,6 +87,8 @@ class MainBackend : public ControlBackend {
   static constexpr size_t kRecentFrames = 128;
 
   std::optional<NodeId> NodeOfCamera(int64_t camera);
+  // A live capture for the calibration session: every online camera's full frame.
+  Result<GrabbedFrame> GrabFrame();
   // The rig in force: the run's, or the one applied from the calibration panel.
   std::shared_ptr<const Rig> CurrentRig();
 

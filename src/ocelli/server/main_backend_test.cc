@@ -11,6 +11,8 @@
 #include <thread>
 
 #include "ocelli/server/calibration_session.h"
+#include "ocelli/sim/board_views.h"
+#include "ocelli/sim/render.h"
 #include "ocelli/sim/scenario.h"
 
 namespace ocelli {
@@ -104,6 +106,82 @@ TEST(CalibrationSession, TsaiFromThePagesCapturesRecoversThePaperRig) {
   Result<Rig> written = ReadRig(s["applied_path"].get<std::string>());
   ASSERT_TRUE(written.ok()) << written.status().message();
   EXPECT_EQ(written->cameras.size(), 4u);
+}
+
+// Live cameras: each capture is one grabbed frame of every camera (what the nodes send
+// on a grab), here the board rendered where a careful user holds it, pose after pose of
+// the documented view plan; no scenario, so the session knows nothing of the truth.
+// Zhang's method and the rig adjustment must recover the rig within the rig
+// calibration test's bounds (f 0.1 %, principal point 0.5 px, centres 0.1 mm).
+TEST(CalibrationSession, LiveCapturesFromGrabbedFramesRecoverThePaperRig) {
+  const Rig truth = PaperRig();
+  const ChessboardSpec board;
+  const std::vector<PlannedBoardView> plan = InterleaveBoardViews(
+      PlanBoardViews(truth, board, BoardViewDesign(), 5), truth.cameras.size());
+  size_t next = 0;
+  std::mt19937_64 rng(7);
+  bool wrong_size = false;
+  FrameGrabber grabber = [&]() -> Result<GrabbedFrame> {
+    if (next >= plan.size()) return Status::Unavailable("the user went home");
+    const PlannedBoardView& v = plan[next];
+    GrabbedFrame f;
+    f.sequence = static_cast<int64_t>(100 + 7 * next++);
+    RenderOptions ro;
+    ro.background = 40;
+    ro.noise_sigma = 1.0;
+    ro.supersamples_per_axis = 4;
+    for (int c : v.cameras) {
+      f.images.emplace_back(truth.cameras[c].camera_id,
+                            RenderBoard(truth.cameras[c], board, v.world_from_board, ro, &rng));
+    }
+    if (wrong_size) f.images.emplace_back(truth.cameras[0].camera_id, cv::Mat(100, 100, CV_8U));
+    return f;
+  };
+  const std::string dir = ::testing::TempDir() + "/calib_live_" + std::to_string(::getpid());
+  CalibrationSession session(truth, "", dir, grabber);
+  auto wait_idle = [&] {
+    while (!session.ToJson()["job"].is_null())
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    return session.ToJson();
+  };
+  json s = session.ToJson();
+  EXPECT_TRUE(s["can_capture"].get<bool>());
+  EXPECT_EQ(session.Action("capture", {{"interval_ms", -1}}).status().code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(session.Action("capture", {{"board", {{"squares_x", 1}}}}).status().code(),
+            StatusCode::kInvalidArgument);
+  ASSERT_TRUE(session.Action("capture", {{"count", 1000}, {"interval_ms", 0}}).ok());
+  s = wait_idle();
+  // Every planned pose captured, then the grabber's refusal reported, not swallowed.
+  EXPECT_EQ(s["captures"], plan.size());
+  EXPECT_NE(s["error"].get<std::string>().find("the user went home"), std::string::npos)
+      << s["error"];
+  // The plan keeps a view when the board is inside the image and face-on enough; the
+  // detector may still miss a grazing one now and then (3 of 360 here).
+  EXPECT_LE(s["views_not_found"].get<int>(), s["board_views"].get<int>() / 50);
+  ASSERT_TRUE(session.Action("run", {{"method", "zhang"}}).ok());
+  s = wait_idle();
+  ASSERT_EQ(s["error"], "") << s["error"];
+  const json& r = s["result"];
+  std::printf("live Zhang: %zu captures, rms %.4f px\n", plan.size(), r["rms_px"].get<double>());
+  for (const json& c : r["cameras"]) {
+    const json& d = c["vs_rig_in_use"];
+    std::printf("camera %d: f %+.4f %%, c (%+.3f, %+.3f) px, centre %.4f mm\n", c["id"].get<int>(),
+                100 * d["fx_rel"].get<double>(), d["cx_px"].get<double>(), d["cy_px"].get<double>(),
+                d["center_mm"].get<double>());
+    EXPECT_LT(std::abs(d["fx_rel"].get<double>()), 1e-3);
+    EXPECT_LT(std::hypot(d["cx_px"].get<double>(), d["cy_px"].get<double>()), 0.5);
+    EXPECT_LT(d["center_mm"].get<double>(), 0.1);
+  }
+  // An image of another size than the rig's camera is named, not fed to the detector.
+  ASSERT_TRUE(session.Action("reset", {}).ok());
+  next = 0;
+  wrong_size = true;
+  ASSERT_TRUE(session.Action("capture", {{"count", 1}}).ok());
+  s = wait_idle();
+  EXPECT_NE(s["error"].get<std::string>().find("camera 0 sent 100x100, the rig has 640x480"),
+            std::string::npos)
+      << s["error"];
 }
 
 }  // namespace
