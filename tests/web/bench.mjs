@@ -126,14 +126,22 @@ try {
       pages.push(p);
     }
     await waitFor("frames", () => pages[0].evaluate(() => window.__ocelli.framesReceived > 30), 60000);
-    await pages[0].evaluate(() => (window.__ocelli.latenciesMs.length = 0));
+    await pages[0].evaluate(() => {
+      window.__ocelli.latenciesMs.length = 0;
+      window.__ocelli.handledLatenciesMs.length = 0;
+    });
     await sleep(Math.max(10, 2 * phaseS) * 1000);
     const lat = await pages[0].evaluate(() => window.__ocelli.latenciesMs);
+    const handled = await pages[0].evaluate(() => window.__ocelli.handledLatenciesMs);
     results.latency = {
       frames: lat.length,
       p50_ms: percentile(lat, 50),
       p99_ms: percentile(lat, 99),
       max_ms: Math.max(...lat),
+      // The same frames when the page's drawing thread took them (after its current
+      // display frame): what the 3-D view lags behind the main.
+      handed_to_view_p50_ms: percentile(handled, 50),
+      handed_to_view_p99_ms: percentile(handled, 99),
     };
     for (const p of pages) await p.context().close();
     // ---- 3. the 3-D view with 200 markers and trails ----

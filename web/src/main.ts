@@ -96,7 +96,8 @@ $("btn-stop-run").addEventListener("click", async () => {
 const stats = {
   framesReceived: 0,
   lastSequence: -1,
-  latenciesMs: [] as number[], // main's 3-D output -> message handled here
+  latenciesMs: [] as number[], // main's 3-D output -> received by the page (its socket worker)
+  handledLatenciesMs: [] as number[], // main's 3-D output -> handed to the 3-D view (main thread)
   wsOpen: false,
   get fps() {
     return view.fps;
@@ -111,11 +112,13 @@ const stats = {
 (window as any).__ocelli = stats;
 
 let lastFrame: LiveFrame | null = null;
-function handleFrame(f: LiveFrame): void {
-  const nowMs = performance.timeOrigin + performance.now();
-  if (f.out_wall_ns > 0) {
-    stats.latenciesMs.push(nowMs - f.out_wall_ns / 1e6);
+// latencyMs: main's 3-D output -> received by the page's socket worker (NaN: unknown).
+function handleFrame(f: LiveFrame, latencyMs = NaN): void {
+  if (Number.isFinite(latencyMs)) {
+    stats.latenciesMs.push(latencyMs);
     if (stats.latenciesMs.length > 5000) stats.latenciesMs.splice(0, 1000);
+    stats.handledLatenciesMs.push(performance.timeOrigin + performance.now() - f.out_wall_ns / 1e6);
+    if (stats.handledLatenciesMs.length > 5000) stats.handledLatenciesMs.splice(0, 1000);
   }
   stats.framesReceived++;
   stats.lastSequence = f.sequence;
@@ -124,27 +127,18 @@ function handleFrame(f: LiveFrame): void {
   plot.add(f);
 }
 
+// The socket lives in a worker (live.worker.ts): frames are received and acknowledged
+// while this thread draws.
 function connect(): void {
-  const ws = new WebSocket(liveUrl());
-  ws.onopen = () => {
-    stats.wsOpen = true;
-    // Ask for no more frames than this display can show.
-    // Acknowledged: the server sends the newest frame when this page has handled the
-    // last ones, so a busy page never works through a backlog of old frames.
-    ws.send(JSON.stringify({ type: "subscribe", max_rate_hz: 60, ack: true }));
+  const worker = new Worker(new URL("./live.worker.ts", import.meta.url), { type: "module" });
+  worker.onmessage = (ev) => {
+    const m = ev.data;
+    if (m.type === "frame") handleFrame(m.frame as LiveFrame, m.latencyMs);
+    else if (m.type === "open") stats.wsOpen = true;
+    else if (m.type === "closed") stats.wsOpen = false;
   };
-  ws.onmessage = (ev) => {
-    const m = JSON.parse(ev.data);
-    if (m.type === "frame") {
-      handleFrame(m);
-      ws.send('{"type":"ack"}');
-    }
-  };
-  ws.onclose = () => {
-    stats.wsOpen = false;
-    setTimeout(connect, 1000);
-  };
-  ws.onerror = () => ws.close();
+  // No more frames than this display can show.
+  worker.postMessage({ type: "start", url: liveUrl(), maxRateHz: 60 });
 }
 
 // ?synthetic=N: N markers on Lissajous paths at 60 Hz, generated here instead of the
