@@ -164,6 +164,12 @@ class ClusterProcesses : public ::testing::Test {
     const std::vector<TrackRow> want = SingleProcessTracks();
     const int rc = main->Wait(120);
     ASSERT_EQ(rc, 0) << "main exit code (see " << (dir_ / "main.log") << ")";
+    // The main's SHUTDOWN ends the nodes too (on_main_end: exit, the default): exit code 0
+    // within their main timeout, not a loop of registrations to a main that is gone.
+    for (size_t i = 0; i < nodes.size(); ++i) {
+      EXPECT_EQ(children_.at(i).Wait(5), 0)
+          << "node " << nodes[i].id << " (see " << (dir_ / nodes[i].log) << ")";
+    }
     Result<std::vector<TrackRow>> got = ReadTracksCsv((dir_ / "out/tracks.csv").string());
     ASSERT_TRUE(got.ok()) << got.status().message();
     std::ifstream st(dir_ / "status.json");
@@ -259,8 +265,8 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
         return complete_since() >= 15;
       },
       20.0))
-      << "node 1 delivered too few frame sets after node 2 went offline (see "
-      << (dir_ / "n1.log") << ")";
+      << "node 1 delivered too few frame sets after node 2 went offline (see " << (dir_ / "n1.log")
+      << ")";
   {
     std::lock_guard<std::mutex> lock(mutex);
     int two_camera_sets = 0, with_markers = 0;

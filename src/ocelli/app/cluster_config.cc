@@ -88,6 +88,12 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
   r.Get(y, "", "main_timeout_ms", &c.node.main_timeout_ms);
   r.Get(y, "", "status_interval_ms", &c.node.status_interval_ms);
   r.Get(y, "", "thumbnail_interval_ms", &c.node.thumbnail_interval_ms);
+  std::string on_main_end = "exit";
+  r.Get(y, "", "on_main_end", &on_main_end);
+  if (r.ok() && on_main_end != "exit" && on_main_end != "wait") {
+    r.Fail(y["on_main_end"], "on_main_end", "'" + on_main_end + "' is neither exit nor wait");
+  }
+  c.node.exit_when_main_ends = on_main_end == "exit";
   r.Get(y, "", "replay_frames", &c.replay_frames);
   int64_t trigger_queue = static_cast<int64_t>(c.node.trigger_queue);
   int64_t send_queue = static_cast<int64_t>(c.node.send_queue);

@@ -138,7 +138,7 @@ Status RunNode(const NodeConfig& config, const std::atomic<bool>& stop) {
   if (!cameras.ok()) return cameras.status();
   Node node(options, std::move(*cameras));
   if (Status s = node.Start(); !s.ok()) return s;
-  while (!stop) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  while (!stop && !node.main_ended()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   const NodeCounters c = node.counters();
   node.Stop();
   spdlog::info("node {}: {} frames, {} sent, {} send drops, {} trigger drops, peak RSS {:.1f} MB",

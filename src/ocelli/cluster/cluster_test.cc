@@ -584,6 +584,7 @@ TEST(Cluster, NodesReconnectWhenTheMainRestarts) {
   auto main = make_main();
   endpoint = EndpointOf(*main);
   NodeOptions no = InsecureNode(endpoint, 1);
+  no.exit_when_main_ends = false;  // wait for the next main
   Node a(no, std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
   ASSERT_TRUE(a.Start().ok());
   ASSERT_TRUE(WaitFor([&] { return main->status().frame_sets_processed >= 10; }, 10));
@@ -598,9 +599,31 @@ TEST(Cluster, NodesReconnectWhenTheMainRestarts) {
       << ToJson(main->status()).dump(2);
   // Back within a few register retries and ten frame sets at the trigger rate, with the
   // margin a loaded 2-core machine needs.
-  const double bound_s = 3 * (no.register_retry_ms * 1e-3 + 10.0 / InsecureMain(0).rate_hz) + 1.0;
+  const double bound_s =
+      3 * (kWaitingForMainRegisterMs * 1e-3 + 10.0 / InsecureMain(0).rate_hz) + 1.0;
   EXPECT_LT((MonotonicNs() - t0) * 1e-9, bound_s);
   EXPECT_EQ(a.counters().registrations, 2u);
+  EXPECT_FALSE(a.main_ended());
+}
+
+// A main that ends its run says so: a node set to exit (the default) learns it at once
+// and stops registering, instead of calling a main that is gone for good.
+TEST(Cluster, NodesLearnThatTheMainEndedAndStopRegistering) {
+  Main main(InsecureMain(0), [](const FrameSet&) { return std::vector<Marker3d>{}; });
+  ASSERT_TRUE(main.Start().ok());
+  Node a(InsecureNode(EndpointOf(main), 1),
+         std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
+  ASSERT_TRUE(a.Start().ok());
+  ASSERT_TRUE(WaitFor([&] { return main.status().frame_sets_processed >= 10; }, 10));
+  EXPECT_FALSE(a.main_ended());
+  main.Stop();
+  // SHUTDOWN travels on the open connection: well within the node's main timeout.
+  ASSERT_TRUE(WaitFor([&] { return a.main_ended(); }, 1e-3 * InsecureNode("", 1).main_timeout_ms));
+  EXPECT_FALSE(a.counters().registered);
+  const uint64_t attempts = a.counters().register_attempts;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(a.counters().register_attempts, attempts);
+  a.Stop();
 }
 
 }  // namespace

@@ -30,6 +30,8 @@ constexpr auto kProcessPopTimeout = std::chrono::milliseconds(50);
 // one: the request reaches every node before that frame is exposed (frames are >= 1 ms
 // apart, a LAN delivers in well under that) even behind the processing delay.
 constexpr int64_t kFreeRunningGrabLeadFrames = 5;
+// How long closing the main's socket may wait for the SHUTDOWN to reach the nodes.
+constexpr int kShutdownLingerMs = 500;
 // WaitFinished's polling interval: a fraction of a frame period at 30 Hz.
 constexpr auto kWaitFinishedPoll = std::chrono::milliseconds(5);
 
@@ -132,6 +134,19 @@ void Main::Stop() {
   wakeup_.Signal();
   if (io_thread_.joinable()) io_thread_.join();
   if (process_thread_.joinable()) process_thread_.join();
+  // The nodes hear that the run is over (and exit, or wait quietly, as configured)
+  // instead of finding the main silent and registering in a loop.
+  {
+    Outbox out;
+    ControlMsg bye;
+    bye.command = ControlMsg::Command::kShutdown;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (const NodeRegistry::Route& r : registry_.OnlineRoutes()) Queue(r.routing_id, bye, &out);
+    }
+    Flush(&out);
+    router_->set(zmq::sockopt::linger, kShutdownLingerMs);
+  }
   router_.reset();
   zap_.reset();
   std::lock_guard<std::mutex> lock(mutex_);

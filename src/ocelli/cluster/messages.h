@@ -90,7 +90,7 @@ struct CameraSettings {
 };
 
 struct ControlMsg {
-  enum class Command { kNone = 0, kStart = 1, kStop = 2, kReregister = 3 };
+  enum class Command { kNone = 0, kStart = 1, kStop = 2, kReregister = 3, kShutdown = 4 };
   Command command = Command::kNone;
   std::map<std::string, std::string> parameters;
   std::vector<CameraSettings> camera_settings;

@@ -115,6 +115,10 @@ void Node::IoLoop() {
                    (now - last_heard) / kMs);
       next_register = now;
     }
+    if (main_ended_) {  // nothing more to say to a main that has ended
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      continue;
+    }
     if (!registered_ && now >= next_register) {
       RegisterMsg reg{camera_info_, options_.software_version, options_.calibration_hash};
       SendMessage(reg);
@@ -122,7 +126,9 @@ void Node::IoLoop() {
         std::lock_guard<std::mutex> lock(mutex_);
         ++counters_.register_attempts;
       }
-      next_register = now + options_.register_retry_ms * kMs;
+      // A main that ended is awaited at a calmer pace than one that went briefly silent.
+      next_register =
+          now + (waiting_for_main_ ? kWaitingForMainRegisterMs : options_.register_retry_ms) * kMs;
     }
     if (registered_ && now >= next_heartbeat) {
       SendMessage(HeartbeatMsg{now});
@@ -194,6 +200,7 @@ void Node::IoLoop() {
         if (std::holds_alternative<RegisterAckMsg>(m->body)) {
           const auto& ack = std::get<RegisterAckMsg>(m->body);
           if (ack.accepted) {
+            waiting_for_main_ = false;
             if (!registered_) {
               spdlog::info("node {}: registered with the main", options_.node_id.value);
               std::lock_guard<std::mutex> lock(mutex_);
@@ -231,6 +238,18 @@ void Node::HandleMessage(const Message& message) {
     switch (c->command) {
       case ControlMsg::Command::kReregister:
         registered_ = false;
+        break;
+      case ControlMsg::Command::kShutdown:
+        registered_ = false;
+        free_period_ns_ = 0;
+        if (options_.exit_when_main_ends) {
+          spdlog::info("node {}: the main ended its run; exiting", options_.node_id.value);
+          main_ended_ = true;
+        } else {
+          spdlog::info("node {}: the main ended its run; waiting for the next one",
+                       options_.node_id.value);
+          waiting_for_main_ = true;
+        }
         break;
       case ControlMsg::Command::kStart:
         if (c->period_ns > 0) {

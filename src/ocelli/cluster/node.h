@@ -59,6 +59,10 @@ class NodeCameras {
   }
 };
 
+// Registration retries, ms, while waiting for the next main after one ended its run
+// (exit_when_main_ends = false): calmer than after a brief silence.
+constexpr int64_t kWaitingForMainRegisterMs = 1000;
+
 struct NodeOptions {
   NodeId node_id{1};
   std::string main_endpoint = "tcp://127.0.0.1:7100";
@@ -74,6 +78,9 @@ struct NodeOptions {
   int main_timeout_ms = 1000;
   int register_retry_ms = 100;
   int status_interval_ms = 1000;
+  // When the main ends its run (Control SHUTDOWN): true, main_ended() turns true (the
+  // node's process exits); false, the node waits quietly for the next main.
+  bool exit_when_main_ends = true;
   // One thumbnail per camera every this many ms (0: none); long side at most this, px.
   int thumbnail_interval_ms = 0;
   int thumbnail_max_side_px = 320;
@@ -112,6 +119,8 @@ class Node {
   Status Start();
   void Stop();
   NodeCounters counters() const;
+  // The main said its run is over and exit_when_main_ends is set: time to exit.
+  bool main_ended() const { return main_ended_.load(); }
 
  private:
   void IoLoop();
@@ -134,6 +143,8 @@ class Node {
   BoundedQueue<std::string> outgoing_;
   std::atomic<bool> running_{false};
   std::atomic<bool> registered_{false};
+  std::atomic<bool> main_ended_{false};
+  bool waiting_for_main_ = false;  // I/O thread: the main ended, waiting quietly
   std::atomic<uint64_t> message_sequence_{0};
   std::atomic<int64_t> last_thumbnail_ns_{0};
   mutable std::mutex mutex_;
