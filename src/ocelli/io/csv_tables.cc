@@ -7,6 +7,9 @@
 #include <fstream>
 #include <sstream>
 
+#include "ocelli/util/atomic_file.h"
+#include "ocelli/util/input_file.h"
+#include "ocelli/util/limits.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -16,6 +19,7 @@ namespace {
 template <typename Row, typename Parse>
 Result<std::vector<Row>> ReadTable(const std::string& path, const std::string& header,
                                    Parse parse) {
+  if (Status s = CheckInputFile(path); !s.ok()) return s;
   std::ifstream in(path);
   if (!in) return Status::NotFound(path + ": cannot be opened");
   std::string line;
@@ -59,6 +63,22 @@ bool ParseInt(const std::string& s, const char* name, int64_t* out, std::string*
   return true;
 }
 
+// A frame number or a camera id: 0 <= v < limit.
+bool ParseIndex(const std::string& s, const char* name, int64_t limit, int64_t* out,
+                std::string* error) {
+  if (!ParseInt(s, name, out, error)) return false;
+  if (*out < 0) {
+    *error = std::string("field '") + name + "' is negative: " + s;
+    return false;
+  }
+  if (*out >= limit) {
+    *error = std::string("field '") + name + "' is " + s + ", beyond the limit " +
+             std::to_string(limit - 1);
+    return false;
+  }
+  return true;
+}
+
 bool ParseReal(const std::string& s, const char* name, double* out, std::string* error) {
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
@@ -70,15 +90,18 @@ bool ParseReal(const std::string& s, const char* name, double* out, std::string*
   return true;
 }
 
+// Atomically: a failed write leaves no file, or the old one.
 Status WriteLines(const std::string& path, const std::string& header,
                   const std::vector<std::string>& lines) {
-  std::ofstream out(path);
-  if (!out) return Status::IoError(path + ": cannot be opened for writing");
-  out << header << "\n";
-  for (const std::string& l : lines) out << l << "\n";
-  out.flush();
-  if (!out) return Status::IoError(path + ": write failed (disk full?)");
-  return Status::Ok();
+  return WriteFileAtomically(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp);
+    if (!out) return Status::IoError(path + ": cannot be opened for writing");
+    out << header << "\n";
+    for (const std::string& l : lines) out << l << "\n";
+    out.close();
+    if (!out) return Status::IoError(path + ": write failed (disk full?)");
+    return Status::Ok();
+  });
 }
 
 constexpr const char* kTruthHeader = "frame,time_s,marker,x_mm,y_mm,z_mm";
@@ -105,7 +128,8 @@ std::string FormatDouble(double v) {
 Result<std::vector<TruthRow>> ReadTruthCsv(const std::string& path) {
   return ReadTable<TruthRow>(
       path, kTruthHeader, [](const std::vector<std::string>& f, TruthRow* r, std::string* e) {
-        return ParseInt(f[0], "frame", &r->frame, e) && ParseReal(f[1], "time_s", &r->time_s, e) &&
+        return ParseIndex(f[0], "frame", kMaxFrames, &r->frame, e) &&
+               ParseReal(f[1], "time_s", &r->time_s, e) &&
                ParseInt(f[2], "marker", &r->marker, e) &&
                ParseReal(f[3], "x_mm", &r->p_mm.x(), e) &&
                ParseReal(f[4], "y_mm", &r->p_mm.y(), e) && ParseReal(f[5], "z_mm", &r->p_mm.z(), e);
@@ -131,7 +155,8 @@ Result<std::vector<DetectionRow>> ReadDetectionsCsv(const std::string& path) {
   return ReadTable<DetectionRow>(
       path, kDetectionsHeader,
       [](const std::vector<std::string>& f, DetectionRow* r, std::string* e) {
-        return ParseInt(f[0], "frame", &r->frame, e) && ParseInt(f[1], "camera", &r->camera, e) &&
+        return ParseIndex(f[0], "frame", kMaxFrames, &r->frame, e) &&
+               ParseIndex(f[1], "camera", int64_t{1} << 31, &r->camera, e) &&
                ParseReal(f[2], "u_px", &r->u_px, e) && ParseReal(f[3], "v_px", &r->v_px, e) &&
                ParseReal(f[4], "radius_px", &r->radius_px, e) &&
                ParseReal(f[5], "score", &r->score, e);

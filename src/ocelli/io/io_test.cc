@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "ocelli/io/csv_tables.h"
 #include "ocelli/io/frame_folder.h"
@@ -170,6 +171,138 @@ TEST(FrameFolder, IndexesFramesAndNamesWhatIsNotAFrame) {
   ASSERT_FALSE(huge.ok());
   EXPECT_NE(huge.status().message().find("999999999.png"), std::string::npos);
   EXPECT_EQ(IndexFrameFolder((dir / "nothing").string()).status().code(), StatusCode::kNotFound);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace ocelli
+
+#include "ocelli/io/track_files.h"
+
+namespace ocelli {
+namespace {
+
+TrackRow Row(int64_t frame, int64_t id, double x) {
+  return {frame, frame / 100.0, id, Eigen::Vector3d(x, -2.0 * x, 1000 + x), 3, 0.4};
+}
+
+// Rows of C3D contents back as (frame, label) -> x, for comparing with what was written.
+std::map<std::pair<int64_t, std::string>, double> ByLabel(const C3dContents& c) {
+  std::map<std::pair<int64_t, std::string>, double> m;
+  for (const TrackRow& r : c.rows) m[{r.frame, c.labels.at(r.id)}] = r.p_mm.x();
+  return m;
+}
+std::map<std::pair<int64_t, std::string>, double> ByLabel(const std::vector<TrackRow>& rows,
+                                                          int64_t first_frame) {
+  std::map<std::pair<int64_t, std::string>, double> m;
+  for (const TrackRow& r : rows)
+    m[{r.frame - first_frame, "M" + std::to_string(r.id)}] = r.p_mm.x();
+  return m;
+}
+
+// The file is read while the writer still has it open, as a crash would leave it: after
+// every Append it holds exactly the rows so far, through new markers beyond the reserved
+// slots (the file laid out anew), a gap of frames and a late row written into its frame.
+TEST(C3dStream, ReadsBackAfterEveryAppendAndFinishesExact) {
+  const std::string path = TempPath("stream.c3d");
+  Result<std::unique_ptr<C3dStreamWriter>> w = C3dStreamWriter::Create(path, 100.0);
+  ASSERT_TRUE(w.ok()) << w.status().message();
+  std::vector<TrackRow> all;
+  auto append = [&](const std::vector<TrackRow>& rows) {
+    all.insert(all.end(), rows.begin(), rows.end());
+    ASSERT_TRUE((*w)->Append(rows, all).ok());
+    Result<C3dContents> c = ReadC3d(path);
+    ASSERT_TRUE(c.ok()) << c.status().message();
+    EXPECT_EQ(ByLabel(*c), ByLabel(all, 5));
+  };
+  append({Row(5, 1, 1.5), Row(5, 2, 2.5)});
+  append({Row(6, 1, 3.5), Row(8, 2, 4.5)});  // frame 7: nobody
+  std::vector<TrackRow> many;
+  for (int id = 10; id < 40; ++id) many.push_back(Row(9, id, id + 0.25));  // > 16 slots
+  append(many);
+  append({Row(7, 3, 7.75)});  // late: a frame already on disk
+  append({Row(1000, 2, 9.0)});
+  ASSERT_TRUE((*w)->Finish(all).ok());
+  Result<C3dContents> c = ReadC3d(path);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->labels.size(), 33u);  // exactly the markers seen: 1, 2, 10..39, 3
+  EXPECT_EQ(c->labels.back(), "M3");
+  EXPECT_EQ(ByLabel(*c), ByLabel(all, 5));
+  EXPECT_EQ(std::filesystem::file_size(path) % 512, 0u);
+}
+
+// Past one byte of labels (255) and 16 bits of frames, the file still reads back whole.
+TEST(C3d, MoreThan255MarkersAndMoreThan65535Frames) {
+  std::vector<TrackRow> rows;
+  for (int id = 0; id < 300; ++id) rows.push_back(Row(0, id, id));
+  rows.push_back(Row(1, 299, -1));
+  const std::string wide = TempPath("wide.c3d");
+  ASSERT_TRUE(WriteC3d(wide, rows, 50.0).ok());
+  Result<C3dContents> c = ReadC3d(wide);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  ASSERT_EQ(c->labels.size(), 300u);
+  EXPECT_EQ(c->labels[256], "M256");
+  EXPECT_EQ(ByLabel(*c), ByLabel(rows, 0));
+
+  const std::vector<TrackRow> longer = {Row(0, 4, 1), Row(70000, 4, 2)};
+  const std::string tall = TempPath("tall.c3d");
+  ASSERT_TRUE(WriteC3d(tall, longer, 50.0).ok());
+  c = ReadC3d(tall);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(ByLabel(*c), ByLabel(longer, 0));
+}
+
+TEST(C3d, CutFileAndAbsurdFrameSpanAreNamedErrors) {
+  std::vector<TrackRow> rows;
+  for (int f = 0; f < 200; ++f) rows.push_back(Row(f, 1, f));
+  const std::string path = TempPath("cut.c3d");
+  ASSERT_TRUE(WriteC3d(path, rows, 50.0).ok());
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 1024);
+  Result<C3dContents> c = ReadC3d(path);
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("truncated at frame"), std::string::npos)
+      << c.status().message();
+  // One row at frame 1e9 would be 1e9 empty frames.
+  const Status s = WriteC3d(path, {Row(0, 1, 0), Row(1'000'000'000, 1, 0)}, 50.0);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("at most"), std::string::npos) << s.message();
+}
+
+// CSV and C3D on disk after each Flush, while the writer is open (what kill -9 leaves);
+// TRC only after Close; Remove leaves nothing.
+TEST(TrackFiles, FlushedRowsAreOnDiskBeforeClose) {
+  namespace fs = std::filesystem;
+  const fs::path dir = TempPath("track_files_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  TrackFilesOptions o;
+  o.dir = dir.string();
+  o.formats = {"csv", "trc", "c3d"};
+  o.frame_rate_hz = 100;
+  Result<std::unique_ptr<TrackFileWriter>> w = TrackFileWriter::Open(o);
+  ASSERT_TRUE(w.ok()) << w.status().message();
+  std::vector<TrackRow> all;
+  for (int f = 0; f < 30; ++f) {
+    std::vector<TrackRow> frame = {Row(f, 7, f + 0.5), Row(f, 9, -f - 0.5)};
+    all.insert(all.end(), frame.begin(), frame.end());
+    (*w)->Append(frame);
+    if (f % 10 != 9) continue;
+    ASSERT_TRUE((*w)->Flush().ok());
+    Result<std::vector<TrackRow>> csv = ReadTracksCsv((dir / "tracks.csv").string());
+    ASSERT_TRUE(csv.ok()) << csv.status().message();
+    ASSERT_EQ(csv->size(), all.size());
+    for (size_t i = 0; i < all.size(); ++i) EXPECT_NEAR((*csv)[i].p_mm.x(), all[i].p_mm.x(), 1e-10);
+    Result<C3dContents> c3d = ReadC3d((dir / "tracks.c3d").string());
+    ASSERT_TRUE(c3d.ok()) << c3d.status().message();
+    EXPECT_EQ(ByLabel(*c3d), ByLabel(all, 0));
+    EXPECT_EQ((*w)->flushed_last_frame(), f);
+    EXPECT_FALSE(fs::exists(dir / "tracks.trc"));
+  }
+  ASSERT_TRUE((*w)->Close().ok());
+  EXPECT_TRUE(fs::exists(dir / "tracks.trc"));
+  (*w)->Remove();
+  EXPECT_FALSE(fs::exists(dir / "tracks.csv"));
+  EXPECT_FALSE(fs::exists(dir / "tracks.c3d"));
+  EXPECT_FALSE(fs::exists(dir / "tracks.trc"));
   fs::remove_all(dir);
 }
 

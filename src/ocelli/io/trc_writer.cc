@@ -1,26 +1,34 @@
 #include "ocelli/io/trc_writer.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <unordered_set>
+
+#include "ocelli/util/atomic_file.h"
 
 namespace ocelli {
 
-Status WriteTrc(const std::string& path, const std::vector<TrackRow>& rows, double frame_rate_hz) {
+namespace {
+
+Status WriteTrcFile(const std::string& path, const std::string& name,
+                    const std::vector<TrackRow>& rows, double frame_rate_hz) {
   std::vector<int64_t> ids;
+  std::unordered_set<int64_t> seen;
   std::map<int64_t, std::map<int64_t, const TrackRow*>> by_frame;  // frame -> id -> row
   for (const TrackRow& r : rows) {
-    if (std::find(ids.begin(), ids.end(), r.id) == ids.end()) ids.push_back(r.id);
+    if (seen.insert(r.id).second) ids.push_back(r.id);
     by_frame[r.frame][r.id] = &r;
   }
   std::ofstream out(path);
-  if (!out) return Status::IoError(path + ": cannot be opened for writing");
+  if (!out) return Status::IoError(name + ": cannot be opened for writing");
   const int64_t first = by_frame.empty() ? 0 : by_frame.begin()->first;
   const int64_t last = by_frame.empty() ? -1 : by_frame.rbegin()->first;
   const int64_t nframes = last - first + 1;
-  out << "PathFileType\t4\t(X/Y/Z)\t" << std::filesystem::path(path).filename().string() << "\n";
+  out << "PathFileType\t4\t(X/Y/Z)\t" << std::filesystem::path(name).filename().string() << "\n";
   out << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame"
          "\tOrigNumFrames\n";
   out << frame_rate_hz << "\t" << frame_rate_hz << "\t" << nframes << "\t" << ids.size() << "\tmm\t"
@@ -54,9 +62,18 @@ Status WriteTrc(const std::string& path, const std::vector<TrackRow>& rows, doub
     }
     out << "\n";
   }
-  out.flush();
-  if (!out) return Status::IoError(path + ": write failed (disk full?)");
+  out.close();
+  if (!out) return Status::IoError(name + ": write failed (disk full?)");
   return Status::Ok();
+}
+
+}  // namespace
+
+Status WriteTrc(const std::string& path, const std::vector<TrackRow>& rows, double frame_rate_hz) {
+  if (!(frame_rate_hz > 0) || !std::isfinite(frame_rate_hz))
+    return Status::InvalidArgument(path + ": frame rate must be positive");
+  return WriteFileAtomically(
+      path, [&](const std::string& tmp) { return WriteTrcFile(tmp, path, rows, frame_rate_hz); });
 }
 
 }  // namespace ocelli

@@ -3,15 +3,14 @@
 #include <filesystem>
 #include <sstream>
 
+#include "ocelli/util/input_file.h"
+
 namespace ocelli {
 
 namespace fs = std::filesystem;
 
 Result<YAML::Node> LoadYamlFile(const std::string& path) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) return Status::NotFound(path + ": no such file");
-  if (fs::is_directory(path, ec))
-    return Status::InvalidArgument(path + ": is a folder, not a file");
+  if (Status s = CheckInputFile(path); !s.ok()) return s;
   try {
     YAML::Node root = YAML::LoadFile(path);
     if (!root.IsMap())
