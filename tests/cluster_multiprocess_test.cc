@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -18,6 +19,7 @@
 #include "ocelli/app/cluster_run.h"
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_tracking.h"
+#include "ocelli/io/c3d.h"
 #include "ocelli/io/csv_tables.h"
 #include "ocelli/util/process.h"
 #include "ocelli/util/time.h"
@@ -91,20 +93,20 @@ class ClusterProcesses : public ::testing::Test {
     return &children_.back();
   }
 
-  static std::vector<TrackRow> SingleProcessTracks() {
+  static std::vector<TrackRow> SingleProcessTracks(int64_t frames = kFrames) {
     TrackRunOptions o;
     o.source = std::string("sim:") + kScenario;
-    o.max_frames = kFrames;
+    o.max_frames = frames;
     Result<TrackRunResult> r = RunTracking(o);
     EXPECT_TRUE(r.ok()) << r.status().message();
     return r.ok() ? r->tracks : std::vector<TrackRow>{};
   }
 
   // Same rows, positions and residuals within 1e-9 (the CSV keeps 10 decimals).
-  static void ExpectSameTracks(const std::vector<TrackRow>& want,
-                               const std::vector<TrackRow>& got) {
+  static void ExpectSameTracks(const std::vector<TrackRow>& want, const std::vector<TrackRow>& got,
+                               int64_t frames = kFrames) {
     ASSERT_EQ(got.size(), want.size());
-    ASSERT_GT(want.size(), static_cast<size_t>(kFrames));  // several markers tracked
+    ASSERT_GT(want.size(), static_cast<size_t>(frames));  // several markers tracked
     double worst = 0;
     for (size_t i = 0; i < want.size(); ++i) {
       ASSERT_EQ(got[i].frame, want[i].frame) << "row " << i;
@@ -195,6 +197,87 @@ TEST_F(ClusterProcesses, FourNodesGiveTheSingleProcessTracks) {
   RunMainChildAndCompare({"tcp://127.0.0.1:*"}, nodes, {});
 }
 
+// kill -9 of the main mid-recording: tracks.csv and tracks.c3d hold every frame set the
+// main said was on disk (status.json's tracks_on_disk, written after each flush, at least
+// once a second), and are exactly the single-process tracker's rows of those frames.
+TEST_F(ClusterProcesses, KilledMainLeavesTracksUpToItsLastFlush) {
+  MakeKeys("n1", true);
+  MakeKeys("n2", true);
+  Result<SimSetup> setup = LoadSimSetup(kScenario, CameraStageOptions());
+  ASSERT_TRUE(setup.ok());
+  const int64_t frames = setup->scenario->NumFrames();
+  ASSERT_GT(frames, 150);
+  WriteFile(dir_ / "main.yaml",
+            std::string("bind: tcp://127.0.0.1:*\nscenario: ") + kScenario +
+                "\nout: out\nformats: [csv, c3d]\nstatus_out: status.json\ndeadline_ms: 5000\n"
+                "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
+                "allowed_keys: keys/allowed\ntrigger: {rate_hz: 30, max_in_flight: 4}\n");
+  Result<ChildProcess> main =
+      ChildProcess::Spawn({OCELLI_EXE, "main", "--config", (dir_ / "main.yaml").string()},
+                          (dir_ / "main.log").string());
+  ASSERT_TRUE(main.ok());
+  auto status = [&] {
+    std::ifstream in(dir_ / "status.json");
+    return nlohmann::json::parse(in, nullptr, false);
+  };
+  std::vector<std::string> endpoints;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const nlohmann::json j = status();
+        if (j.is_discarded() || !j.contains("endpoints")) return false;
+        endpoints = j["endpoints"].get<std::vector<std::string>>();
+        return !endpoints.empty();
+      },
+      30))
+      << "see " << (dir_ / "main.log");
+  StartNode(NodeConfigFile(1, endpoints[0], "0, 2", "n1"), "n1.log");
+  StartNode(NodeConfigFile(2, endpoints[0], "1, 3", "n2"), "n2.log");
+  // Three seconds of frame sets on disk, then the kill (the run would go on for seconds).
+  int64_t on_disk = -1;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const nlohmann::json j = status();
+        if (j.is_discarded() || !j.contains("tracks_on_disk")) return false;
+        on_disk = j["tracks_on_disk"]["last_frame"].get<int64_t>();
+        return on_disk >= 90;
+      },
+      60))
+      << "see " << (dir_ / "main.log");
+  main->Signal(SIGKILL);
+  ASSERT_EQ(main->Wait(10), 128 + SIGKILL);
+  ASSERT_FALSE(status().value("finished", false));
+
+  Result<std::vector<TrackRow>> csv = ReadTracksCsv((dir_ / "out/tracks.csv").string());
+  ASSERT_TRUE(csv.ok()) << csv.status().message();
+  ASSERT_FALSE(csv->empty());
+  const int64_t csv_last = csv->back().frame;
+  EXPECT_GE(csv_last, on_disk);
+  std::vector<TrackRow> want;
+  for (const TrackRow& r : SingleProcessTracks(csv_last + 1))
+    if (r.frame <= csv_last) want.push_back(r);
+  ExpectSameTracks(want, *csv, csv_last + 1);
+
+  Result<C3dContents> c3d = ReadC3d((dir_ / "out/tracks.c3d").string());
+  ASSERT_TRUE(c3d.ok()) << c3d.status().message();
+  int64_t c3d_last = -1;
+  for (const TrackRow& r : c3d->rows) c3d_last = std::max(c3d_last, r.frame);
+  EXPECT_GE(c3d_last, on_disk);
+  size_t compared = 0;
+  std::map<std::pair<int64_t, std::string>, const TrackRow*> c3d_rows;
+  for (const TrackRow& r : c3d->rows) c3d_rows[{r.frame, c3d->labels.at(r.id)}] = &r;
+  for (const TrackRow& r : *csv) {
+    if (r.frame > c3d_last) break;
+    const auto it = c3d_rows.find({r.frame, "M" + std::to_string(r.id)});
+    ASSERT_NE(it, c3d_rows.end()) << "frame " << r.frame << " marker " << r.id;
+    // float32 in the C3D: 1e-3 mm is 20 of its ulps at 2 m.
+    EXPECT_LE((it->second->p_mm - r.p_mm).cwiseAbs().maxCoeff(), 1e-3) << "frame " << r.frame;
+    ++compared;
+  }
+  EXPECT_EQ(compared, c3d->rows.size());
+  std::cout << "killed with frame " << on_disk << " said on disk: tracks.csv to frame " << csv_last
+            << ", tracks.c3d to frame " << c3d_last << "\n";
+}
+
 // The main in this process (to watch its status closely), nodes as child processes.
 TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
   Result<SimSetup> setup = LoadSimSetup(kScenario, CameraStageOptions());
@@ -259,8 +342,8 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
         return complete_since() >= 15;
       },
       20.0))
-      << "node 1 delivered too few frame sets after node 2 went offline (see "
-      << (dir_ / "n1.log") << ")";
+      << "node 1 delivered too few frame sets after node 2 went offline (see " << (dir_ / "n1.log")
+      << ")";
   {
     std::lock_guard<std::mutex> lock(mutex);
     int two_camera_sets = 0, with_markers = 0;

@@ -12,6 +12,7 @@
 #include "ocelli/capture/recorded_source.h"
 #include "ocelli/capture/sim_source.h"
 #include "ocelli/io/yaml_reader.h"
+#include "ocelli/util/limits.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -184,7 +185,14 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   }
   r.CheckUnknown(y, "");
   if (!r.ok()) return Status::InvalidArgument(r.error());
-  if (!(deadline_ms > 0)) return Status::InvalidArgument(path + ": deadline_ms: must be > 0");
+  if (!(deadline_ms > 0) || !(deadline_ms <= 3'600'000))
+    return Status::InvalidArgument(path + ": deadline_ms: must be > 0 and at most an hour");
+  if (c.main.num_frames < 0 || c.main.num_frames > kMaxFrames) {
+    return Status::InvalidArgument(path + ": frames: must be 0.." + std::to_string(kMaxFrames) +
+                                   " (0: the scenario's, or until stopped)");
+  }
+  if (!(c.main.rate_hz >= 0) || !(c.main.rate_hz <= 100'000))
+    return Status::InvalidArgument(path + ": trigger.rate_hz: must be 0..100000");
   if (Status s = ValidateOutputFormats(c.formats); !s.ok()) {
     return Status::InvalidArgument(path + ": formats: " + s.message());
   }

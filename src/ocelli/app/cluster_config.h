@@ -45,6 +45,7 @@ struct MainConfig {
   std::string out_dir;                         // tracks.csv (and truth.csv for scenarios)
   std::vector<std::string> formats = {"csv"};  // of the tracks in out_dir: csv, trc, c3d
   std::string status_out;                      // status JSON, rewritten every second and at the end
+  bool force = false;  // overwrite an earlier run's outputs in out_dir (`ocelli main --force`)
 };
 
 Result<NodeConfig> ReadNodeConfig(const std::string& path);

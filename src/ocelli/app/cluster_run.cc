@@ -82,27 +82,61 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   options.calibration_hash = RigHash(rig);
 
   MainRunResult result;
+  // The outputs before anything runs: a folder that cannot be written is found now, not
+  // after the recording. The tracks go on disk as they come (a crash of the main loses
+  // at most the last flush interval).
+  std::unique_ptr<TrackFileWriter> out;
+  if (!config.out_dir.empty()) {
+    Result<std::unique_ptr<TrackFileWriter>> w =
+        OpenRunOutputs(config.out_dir, config.formats, 1.0 / options.frame_period_s, config.force);
+    if (!w.ok()) return w.status();
+    out = std::move(*w);
+  }
   std::mutex mutex;
   Main main(options, MakeMainStageProcessor(rig, config.main_stage),
             [&](const AssembledSet& set, const std::vector<Marker3d>& markers) {
-              {
+              std::vector<TrackRow> rows;
+              AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, markers, &rows);
+              if (out) {
+                out->Append(rows);
+              } else {
                 std::lock_guard<std::mutex> lock(mutex);
-                AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, markers,
-                                &result.tracks);
+                result.tracks.insert(result.tracks.end(), rows.begin(), rows.end());
               }
               if (hooks.on_frame) hooks.on_frame(set, markers);
             });
-  if (Status s = main.Start(); !s.ok()) return s;
+  if (Status s = main.Start(); !s.ok()) {
+    if (out) out->Remove();
+    return s;
+  }
   if (hooks.on_started) hooks.on_started(main);
   Stopwatch wall;
   int64_t next_status = 0;
+  int64_t next_flush = 0;
   int64_t next_tick = MonotonicNs() + 1'000'000'000;
+  Status write_error;
+  // What the status file says is on disk: a reader (or a test killing the main) knows
+  // that much survives.
+  auto status_json = [&] {
+    nlohmann::json j = StatusJson(main.status());
+    if (out) {
+      j["tracks_on_disk"] = {{"rows", out->flushed_rows()},
+                             {"last_frame", out->flushed_last_frame()}};
+    }
+    return j;
+  };
   while (!stop && !main.Finished()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (out && MonotonicNs() >= next_flush) {
+      // A recording that cannot be written ends the run: going on would only lose more.
+      write_error = out->Flush();
+      if (!write_error.ok()) break;
+      next_flush = MonotonicNs() + kTrackFlushIntervalNs;
+    }
     if (!config.status_out.empty() && MonotonicNs() >= next_status) {
       // A status file that cannot be written is said once a second, and the run goes on:
-      // the tracks are what matters, and they are written (or their failure is) at the end.
-      if (Status s = WriteJsonFile(config.status_out, StatusJson(main.status())); !s.ok()) {
+      // the tracks are what matters.
+      if (Status s = WriteJsonFile(config.status_out, status_json()); !s.ok()) {
         spdlog::warn("main: {}", s.message());
       }
       next_status = MonotonicNs() + 1'000'000'000;
@@ -118,13 +152,20 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   result.wall_s = wall.ElapsedSeconds();
   result.peak_rss_bytes = PeakRssBytes();
   if (scenario) result.truth = ScenarioTruth(*scenario, result.status.next_sequence);
-  if (!config.out_dir.empty()) {
-    Status s = WriteRunOutputs(config.out_dir, config.formats, result.tracks, result.truth,
-                               1.0 / options.frame_period_s);
+  if (out) {
+    // A live recording cannot be run again: what reached the disk stays, and the error
+    // says up to which frame.
+    Status s = write_error.ok() ? FinishRunOutputs(out.get(), config.out_dir, result.truth, true)
+                                : write_error;
+    result.tracks = out->rows();
     if (!s.ok()) return s;
   }
   if (!config.status_out.empty()) {
     nlohmann::json j = StatusJson(result.status);
+    if (out) {
+      j["tracks_on_disk"] = {{"rows", out->flushed_rows()},
+                             {"last_frame", out->flushed_last_frame()}};
+    }
     j["finished"] = true;
     j["wall_s"] = result.wall_s;
     if (Status s = WriteJsonFile(config.status_out, j); !s.ok()) return s;
@@ -222,6 +263,7 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
   }
   Result<MainConfig> main_config = ReadMainConfig(dir + "/main.yaml");
   if (!main_config.ok()) return main_config.status();
+  main_config->force = o.force;
   for (int n = 1; n <= o.nodes; ++n) {
     const std::string name = "node" + std::to_string(n);
     Result<ChildProcess> child = ChildProcess::Spawn(

@@ -46,6 +46,7 @@ struct DemoOptions {
   double duration_s = 0;  // 0: the scenario's length
   int cluster_port = 7100;
   std::string out_dir;  // empty: a temporary folder
+  bool force = false;   // overwrite an earlier run's tracks in out_dir
   int nodes = 2;
   bool insecure = false;
   double rate_hz = 0;  // 0: the scenario's fps (real time)

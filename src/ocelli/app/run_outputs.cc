@@ -1,9 +1,8 @@
 #include "ocelli/app/run_outputs.h"
 
-#include <filesystem>
+#include <unistd.h>
 
-#include "ocelli/io/c3d.h"
-#include "ocelli/io/trc_writer.h"
+#include <filesystem>
 
 namespace ocelli {
 
@@ -30,27 +29,41 @@ std::vector<TruthRow> ScenarioTruth(const Scenario& scenario, int64_t frames) {
   return rows;
 }
 
-Status WriteRunOutputs(const std::string& out_dir, const std::vector<std::string>& formats,
-                       const std::vector<TrackRow>& tracks, const std::vector<TruthRow>& truth,
-                       double fps) {
+Result<std::unique_ptr<TrackFileWriter>> OpenRunOutputs(const std::string& out_dir,
+                                                        const std::vector<std::string>& formats,
+                                                        double fps, bool force) {
   if (Status s = ValidateOutputFormats(formats); !s.ok()) return s;
   std::error_code ec;
+  if (fs::exists(out_dir, ec) && !fs::is_directory(out_dir, ec))
+    return Status::InvalidArgument(out_dir + ": --out is not a folder");
+  if (!force) {
+    for (const char* name : {"tracks.csv", "tracks.trc", "tracks.c3d", "truth.csv"}) {
+      if (fs::exists(fs::path(out_dir) / name, ec)) {
+        return Status::InvalidArgument(out_dir + ": holds the outputs of an earlier run (" + name +
+                                       "); choose another folder or give --force");
+      }
+    }
+  }
   fs::create_directories(out_dir, ec);
   if (ec) return Status::IoError(out_dir + ": cannot create folder: " + ec.message());
-  const fs::path dir(out_dir);
-  for (const std::string& f : formats) {
-    Status s;
-    if (f == "csv") {
-      s = WriteTracksCsv((dir / "tracks.csv").string(), tracks);
-    } else if (f == "trc") {
-      s = WriteTrc((dir / "tracks.trc").string(), tracks, fps);
-    } else {
-      s = WriteC3d((dir / "tracks.c3d").string(), tracks, fps);
-    }
-    if (!s.ok()) return s;
-  }
-  if (!truth.empty()) return WriteTruthCsv((dir / "truth.csv").string(), truth);
-  return Status::Ok();
+  if (::access(out_dir.c_str(), W_OK) != 0)
+    return Status::IoError(out_dir + ": folder is not writable");
+  // A truth.csv of an earlier run would pass for this run's.
+  if (force) fs::remove(fs::path(out_dir) / "truth.csv", ec);
+  TrackFilesOptions o;
+  o.dir = out_dir;
+  o.formats = formats;
+  o.frame_rate_hz = fps;
+  return TrackFileWriter::Open(o);
+}
+
+Status FinishRunOutputs(TrackFileWriter* writer, const std::string& out_dir,
+                        const std::vector<TruthRow>& truth, bool keep_on_error) {
+  Status s = writer->Close();
+  if (s.ok() && !truth.empty())
+    s = WriteTruthCsv((fs::path(out_dir) / "truth.csv").string(), truth);
+  if (!s.ok() && !keep_on_error) writer->Remove();
+  return s;
 }
 
 }  // namespace ocelli

@@ -1,13 +1,16 @@
 // What a tracking run leaves in its output folder, the same for `ocelli track` and the
-// cluster's main: tracks in each asked format (tracks.csv, tracks.trc, tracks.c3d) and,
-// for simulated runs, the truth beside them (truth.csv); docs/recordings.md.
+// cluster's main: tracks in each asked format (tracks.csv, tracks.trc, tracks.c3d),
+// written as the run goes (io/track_files.h) and, for simulated runs, the truth beside
+// them (truth.csv) at the end; docs/recordings.md.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "ocelli/io/csv_tables.h"
+#include "ocelli/io/track_files.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/status.h"
 
@@ -19,10 +22,19 @@ Status ValidateOutputFormats(const std::vector<std::string>& formats);
 // The simulator's truth of frames [0, frames).
 std::vector<TruthRow> ScenarioTruth(const Scenario& scenario, int64_t frames);
 
-// Writes the tracks in every format (each file atomically) and truth.csv if `truth` is
-// not empty. `fps`: the frame rate written into TRC and C3D headers.
-Status WriteRunOutputs(const std::string& out_dir, const std::vector<std::string>& formats,
-                       const std::vector<TrackRow>& tracks, const std::vector<TruthRow>& truth,
-                       double fps);
+// How often a run puts its tracks on disk: a crash loses at most this much.
+constexpr int64_t kTrackFlushIntervalNs = 200'000'000;
+
+// Before any work: the formats, the folder (created; it must be writable), and no
+// earlier run's outputs in it unless `force` (they would be overwritten, or mixed into
+// this run's by whoever reads the folder).
+Result<std::unique_ptr<TrackFileWriter>> OpenRunOutputs(const std::string& out_dir,
+                                                        const std::vector<std::string>& formats,
+                                                        double fps, bool force);
+// Closes the track files and writes truth.csv if `truth` is not empty. `keep_on_error`:
+// a live recording keeps what reached the disk when a write fails (the error says up to
+// which frame); otherwise every output of the run is removed.
+Status FinishRunOutputs(TrackFileWriter* writer, const std::string& out_dir,
+                        const std::vector<TruthRow>& truth, bool keep_on_error);
 
 }  // namespace ocelli

@@ -10,6 +10,7 @@
 #include "ocelli/capture/sim_source.h"
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/sim/scenario.h"
+#include "ocelli/util/limits.h"
 #include "ocelli/util/stats.h"
 #include "ocelli/util/string_util.h"
 #include "ocelli/util/time.h"
@@ -76,13 +77,45 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
   TrackRunResult result;
   TrackerOptions tracker_options = options.tracker;
   std::vector<double> camera_s, main_s;
+  // The output files, opened once the source gives the frame rate and before the first
+  // frame; the tracks go on disk as the run goes.
+  std::unique_ptr<TrackFileWriter> out;
+  auto open_outputs = [&](double frame_rate) -> Status {
+    if (options.out_dir.empty()) return Status::Ok();
+    Result<std::unique_ptr<TrackFileWriter>> w =
+        OpenRunOutputs(options.out_dir, options.formats, frame_rate, options.force);
+    if (!w.ok()) return w.status();
+    out = std::move(*w);
+    return Status::Ok();
+  };
+  int64_t next_flush = 0;
+  Status write_error;
   // Keeps one frame set's markers and stage times (every source does the same).
   auto record = [&](const Tracker& tracker, int64_t frame, double t,
                     const std::vector<Marker3d>& markers) {
     camera_s.push_back(tracker.last_times().camera_s);
     main_s.push_back(tracker.last_times().main_s);
+    const size_t before = result.tracks.size();
     AppendTrackRows(frame, t, markers, &result.tracks);
+    if (!out) return true;
+    out->Append({result.tracks.begin() + static_cast<std::ptrdiff_t>(before), result.tracks.end()});
+    if (MonotonicNs() >= next_flush) {
+      write_error = out->Flush();
+      next_flush = MonotonicNs() + kTrackFlushIntervalNs;
+    }
+    return write_error.ok();
   };
+  // A run that fails (a write, a source, a file read after the frames) leaves none of
+  // its outputs.
+  bool finished = false;
+  struct RemoveUnlessFinished {
+    std::unique_ptr<TrackFileWriter>& writer;
+    const bool& finished;
+    ~RemoveUnlessFinished() {
+      if (writer && !finished) writer->Remove();
+    }
+  } cleanup{out, finished};
+  auto fail_write = [&]() -> Status { return write_error; };
   Stopwatch wall;
   double fps = 30;
 
@@ -107,12 +140,13 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
     if (!source.ok()) return source.status();
     int64_t frames = shared->NumFrames();
     if (options.max_frames >= 0) frames = std::min(frames, options.max_frames);
+    if (Status s = open_outputs(fps); !s.ok()) return s;
     Tracker tracker(shared->rig, tracker_options);
     for (int64_t k = 0; k < frames; ++k) {
       const std::vector<CapturedFrame> captured = (*source)->Capture(k);
       const double t = captured.empty() ? shared->FrameTime(int(k)) : captured[0].time_s;
       const std::vector<Marker3d> markers = tracker.ProcessFrames(captured, k, t);
-      record(tracker, k, t, markers);
+      if (!record(tracker, k, t, markers)) return fail_write();
     }
     result.truth = ScenarioTruth(*shared, frames);
   } else if (IsRecordedSourceSpec(options.source)) {
@@ -133,11 +167,30 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
     std::unique_ptr<FrameSource>& source = recorded->source;
     int64_t frames = source->num_frames();
     if (options.max_frames >= 0) frames = std::min(frames, options.max_frames);
+    if (Status s = open_outputs(fps); !s.ok()) return s;
     Tracker tracker(*rig, tracker_options);
-    int64_t bad_frames = 0;
+    int64_t bad_frames = 0, good_images = 0;
     for (int64_t k = 0; k < frames; ++k) {
-      const std::vector<CapturedFrame> captured = source->Capture(k);
-      for (const CapturedFrame& f : captured) {
+      std::vector<CapturedFrame> captured = source->Capture(k);
+      for (CapturedFrame& f : captured) {
+        // An image of another size or kind than the rig's camera is reported like an
+        // unreadable one (the camera stage takes only the rig's size).
+        if (f.status.ok() && !f.image.empty()) {
+          const Camera* cam = rig->Find(f.camera_id);
+          if (cam == nullptr) {
+            f.status = Status::InvalidArgument("camera " + std::to_string(f.camera_id.value) +
+                                               " of " + dir + " is not in the rig " + rig_path);
+          } else if (f.image.type() != CV_8UC1 || f.image.cols != cam->width ||
+                     f.image.rows != cam->height) {
+            f.status = Status::InvalidArgument(
+                options.source + ": camera " + std::to_string(f.camera_id.value) + " frame " +
+                std::to_string(k) + ": image " + std::to_string(f.image.cols) + "x" +
+                std::to_string(f.image.rows) + ", the rig's camera is " +
+                std::to_string(cam->width) + "x" + std::to_string(cam->height));
+          }
+          if (!f.status.ok()) f.image.release();
+        }
+        if (f.status.ok() && !f.image.empty()) ++good_images;
         if (!f.status.ok()) {
           ++bad_frames;
           if (bad_frames <= 10)
@@ -146,7 +199,7 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       }
       const double t = captured.empty() ? k / fps : captured[0].time_s;
       const std::vector<Marker3d> markers = tracker.ProcessFrames(captured, k, t);
-      record(tracker, k, t, markers);
+      if (!record(tracker, k, t, markers)) return fail_write();
     }
     const std::string truth = (fs::path(dir) / "truth.csv").string();
     if (fs::exists(truth)) {
@@ -157,6 +210,10 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       }
     }
     result.summary["unreadable_images"] = bad_frames;
+    if (frames > 0 && good_images == 0) {
+      return Status::InvalidArgument(dir + ": none of the " + std::to_string(bad_frames) +
+                                     " images could be used (see the messages above)");
+    }
   } else if (StartsWith(options.source, "detections:")) {
     if (options.rig_path.empty()) {
       return Status::InvalidArgument("a detections: source needs --rig RIG.yaml");
@@ -167,17 +224,44 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       tracker_options.camera.sphere_radius_mm = options.sphere_radius_mm;
     }
     if (std::string e = tracker_options.Validate(); !e.empty()) return Status::InvalidArgument(e);
-    auto rows = ReadDetectionsCsv(options.source.substr(11));
+    const std::string path = options.source.substr(11);
+    auto rows = ReadDetectionsCsv(path);
     if (!rows.ok()) return rows.status();
     if (options.fps > 0) fps = options.fps;
     std::map<int64_t, std::map<int64_t, std::vector<Detection>>> by_frame;
     for (const DetectionRow& r : *rows) {
+      // A camera the rig does not have would be dropped without a word.
+      if (rig->Find(CameraId(r.camera)) == nullptr) {
+        return Status::InvalidArgument(path + ": frame " + std::to_string(r.frame) + ": camera " +
+                                       std::to_string(r.camera) + " is not in the rig " +
+                                       options.rig_path);
+      }
       Detection d;
       d.uv_px = Eigen::Vector2d(r.u_px, r.v_px);
       d.radius_px = r.radius_px;
       d.score = r.score;
-      by_frame[r.frame][r.camera].push_back(d);
+      std::vector<Detection>& image = by_frame[r.frame][r.camera];
+      if (image.size() >= static_cast<size_t>(kMaxDetectionsPerImage)) {
+        return Status::InvalidArgument(
+            path + ": frame " + std::to_string(r.frame) + " camera " + std::to_string(r.camera) +
+            ": more than " + std::to_string(kMaxDetectionsPerImage) + " detections in one image");
+      }
+      image.push_back(d);
     }
+    // The same detection twice would be two spheres at one place: a ghost marker.
+    for (auto& [frame, cameras] : by_frame) {
+      for (auto& [camera, dets] : cameras) {
+        std::vector<std::pair<double, double>> uv;
+        for (const Detection& d : dets) uv.emplace_back(d.uv_px.x(), d.uv_px.y());
+        std::sort(uv.begin(), uv.end());
+        if (std::adjacent_find(uv.begin(), uv.end()) != uv.end()) {
+          return Status::InvalidArgument(path + ": frame " + std::to_string(frame) + " camera " +
+                                         std::to_string(camera) +
+                                         ": the same detection given twice");
+        }
+      }
+    }
+    if (Status s = open_outputs(fps); !s.ok()) return s;
     Tracker tracker(*rig, tracker_options);
     const int64_t last = by_frame.empty() ? -1 : by_frame.rbegin()->first;
     int64_t frames = last + 1;
@@ -195,7 +279,7 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       }
       const double t = k / fps;
       const std::vector<Marker3d> markers = tracker.ProcessDetections(dets, k, t);
-      record(tracker, k, t, markers);
+      if (!record(tracker, k, t, markers)) return fail_write();
     }
   } else {
     return Status::InvalidArgument(
@@ -204,10 +288,11 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
   }
   Summarise(camera_s, main_s, wall.ElapsedSeconds(), &result);
   result.summary["source"] = options.source;
-  if (!options.out_dir.empty()) {
-    Status s = WriteRunOutputs(options.out_dir, options.formats, result.tracks, result.truth, fps);
-    if (!s.ok()) return s;
+  if (out) {
+    if (Status s = FinishRunOutputs(out.get(), options.out_dir, result.truth, false); !s.ok())
+      return s;
   }
+  finished = true;
   return result;
 }
 

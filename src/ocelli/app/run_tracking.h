@@ -24,6 +24,7 @@ struct TrackRunOptions {
   std::string rig_path;                        // required for detections:, optional for dir:
   int64_t max_frames = -1;                     // < 0: all
   std::string out_dir;                         // empty: write nothing
+  bool force = false;                          // overwrite an earlier run's outputs in out_dir
   std::vector<std::string> formats = {"csv"};  // csv, trc, c3d
   uint64_t seed = 1;                           // simulator noise seed
   double fps = 0;                              // > 0 overrides the scenario's frame rate

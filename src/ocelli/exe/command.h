@@ -10,6 +10,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
@@ -19,6 +20,29 @@ namespace ocelli {
 constexpr int kExitOk = 0;
 constexpr int kExitFailure = 1;
 constexpr int kExitBadInput = 2;
+
+// A flag's number must be finite and in [lo, hi] (`lo_open`: > lo). CLI11's own range
+// checks let NaN through ("nan" compares false either way), so every real-valued flag a
+// run depends on goes through this; the error names the flag (exit 2).
+inline CLI::Validator FiniteIn(double lo, double hi, bool lo_open = false) {
+  return CLI::Validator(
+      [=](std::string& in) -> std::string {
+        double v = 0;
+        try {
+          size_t used = 0;
+          v = std::stod(in, &used);
+          if (used != in.size()) return "'" + in + "' is not a number";
+        } catch (const std::exception&) {
+          return "'" + in + "' is not a number";
+        }
+        if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo)) {
+          return "'" + in + "' is outside " + std::string(lo_open ? "(" : "[") +
+                 std::to_string(lo) + ", " + std::to_string(hi) + "]";
+        }
+        return "";
+      },
+      "FINITE");
+}
 
 using CommandSetup = std::function<std::function<int()>(CLI::App*)>;
 

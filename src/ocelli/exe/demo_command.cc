@@ -26,7 +26,8 @@ std::function<int()> SetupDemo(CLI::App* app) {
   };
   auto a = std::make_shared<Args>();
   app->add_flag("--headless", a->headless, "no control app (for scripts)");
-  app->add_option("--duration", a->demo.duration_s, "seconds of the scenario to run (0: all)");
+  app->add_option("--duration", a->demo.duration_s, "seconds of the scenario to run (0: all)")
+      ->check(FiniteIn(0, 86'400));
   app->add_option("--port", a->port, "control app port (0: any free one)")->capture_default_str();
   app->add_option("--bind", a->bind, "control app address (not loopback: a token is required)")
       ->capture_default_str();
@@ -38,7 +39,9 @@ std::function<int()> SetupDemo(CLI::App* app) {
   app->add_option("--scenario", a->demo.scenario, "builtin:NAME or a scenario YAML")
       ->capture_default_str();
   app->add_option("--nodes", a->demo.nodes, "camera nodes")->capture_default_str();
-  app->add_option("--rate", a->demo.rate_hz, "trigger rate, Hz (0: the scenario's, real time)");
+  app->add_option("--rate", a->demo.rate_hz, "trigger rate, Hz (0: the scenario's, real time)")
+      ->check(FiniteIn(0, 100'000));
+  app->add_flag("--force", a->demo.force, "overwrite the tracks of an earlier run in --out");
   app->add_flag("--insecure", a->demo.insecure, "plaintext instead of CURVE (loopback only)");
   app->add_flag("--json", a->json, "print the summary as one JSON object");
   return [=]() {

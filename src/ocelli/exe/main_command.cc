@@ -16,6 +16,8 @@ std::function<int()> SetupMain(CLI::App* app) {
   auto json = std::make_shared<bool>(false);
   app->add_option("--config", *config, "main YAML")->required();
   app->add_flag("--json", *json, "print the final status as one JSON object");
+  auto force = std::make_shared<bool>(false);
+  app->add_flag("--force", *force, "overwrite the outputs of an earlier run in the config's out");
   struct Web {
     int port = -1;
     std::string bind = "127.0.0.1", root;
@@ -31,6 +33,7 @@ std::function<int()> SetupMain(CLI::App* app) {
       std::cerr << "ocelli main: " << c.status().message() << "\n";
       return kExitBadInput;
     }
+    c->force = *force;
     std::signal(SIGINT, [](int) { g_main_stop = true; });
     std::signal(SIGTERM, [](int) { g_main_stop = true; });
     MainHooks hooks;
@@ -51,7 +54,7 @@ std::function<int()> SetupMain(CLI::App* app) {
     Result<MainRunResult> r = RunMain(*c, g_main_stop, hooks);
     if (!r.ok()) {
       std::cerr << "ocelli main: " << r.status().message() << "\n";
-      return kExitFailure;
+      return r.status().code() == StatusCode::kInvalidArgument ? kExitBadInput : kExitFailure;
     }
     nlohmann::json j = ToJson(r->status);
     j["wall_s"] = r->wall_s;

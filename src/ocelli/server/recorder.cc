@@ -8,8 +8,6 @@
 #include <filesystem>
 #include <fstream>
 
-#include "ocelli/io/c3d.h"
-#include "ocelli/io/trc_writer.h"
 #include "ocelli/util/time.h"
 
 namespace ocelli {
@@ -27,13 +25,6 @@ bool ValidName(const std::string& name) {
     if (!ok) return false;
   }
   return true;
-}
-
-std::string CsvLine(const TrackRow& r) {
-  return std::to_string(r.frame) + "," + FormatDouble(r.time_s) + "," + std::to_string(r.id) + "," +
-         FormatDouble(r.p_mm.x()) + "," + FormatDouble(r.p_mm.y()) + "," +
-         FormatDouble(r.p_mm.z()) + "," + std::to_string(r.n_cameras) + "," +
-         FormatDouble(r.residual_px) + "\n";
 }
 
 }  // namespace
@@ -73,53 +64,56 @@ Result<json> Recorder::Start(const std::string& requested) {
   std::error_code ec;
   fs::create_directories(options_.dir, ec);
   if (ec) return Status::IoError(options_.dir + ": " + ec.message());
-  const std::string path = options_.dir + "/" + name + ".csv";
-  if (fs::exists(path)) return Status::InvalidArgument(path + " exists");
-  {
-    std::ofstream out(path, std::ios::trunc);
-    out << "frame,time_s,id,x_mm,y_mm,z_mm,n_cameras,residual_px\n";
-    if (!out) return Status::IoError(path + ": cannot write");
+  for (const char* ext : {".csv", ".trc", ".c3d"}) {
+    const std::string path = options_.dir + "/" + name + ext;
+    if (fs::exists(path)) return Status::InvalidArgument(path + " exists");
   }
+  TrackFilesOptions files;
+  files.dir = options_.dir;
+  files.base = name;
+  files.formats = {"csv", "trc", "c3d"};
+  files.frame_rate_hz = options_.frame_rate_hz;
+  Result<std::unique_ptr<TrackFileWriter>> opened = TrackFileWriter::Open(files);
+  if (!opened.ok()) return opened.status();
+  files_ = std::move(*opened);
   Entry e;
   e.name = name;
   e.started_wall_ns = WallNs();
   entries_[name] = e;
   active_ = name;
-  pending_.clear();
-  rows_.clear();
   stop_writer_ = false;
-  writer_ = std::thread([this, path, name] { WriterLoop(path, name); });
+  writer_ = std::thread([this, name] { WriterLoop(name); });
   return EntryJson(entries_[name]);
 }
 
 void Recorder::Append(const std::vector<TrackRow>& rows) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (active_.empty() || rows.empty()) return;
-  pending_.insert(pending_.end(), rows.begin(), rows.end());
+  files_->Append(rows);
   Entry& e = entries_[active_];
   e.rows += rows.size();
   if (e.first_frame < 0) e.first_frame = rows.front().frame;
   e.last_frame = rows.back().frame;
 }
 
-void Recorder::WriterLoop(std::string path, std::string name) {
-  std::ofstream out(path, std::ios::app);
+void Recorder::WriterLoop(std::string name) {
+  // CSV and C3D are on disk after every pass (a crash of the process loses at most the
+  // last interval); a failed write is kept as the recording's error and ends the writing.
   std::unique_lock<std::mutex> lock(mutex_);
   while (true) {
     wake_.wait_for(lock, std::chrono::milliseconds(options_.flush_interval_ms),
                    [&] { return stop_writer_; });
-    std::vector<TrackRow> batch;
-    batch.swap(pending_);
     const bool stopping = stop_writer_;
     lock.unlock();
-    std::string text;
-    for (const TrackRow& r : batch) text += CsvLine(r);
-    out << text;
-    out.flush();
-    const bool failed = !out;
+    const Status s = files_->Flush();
     lock.lock();
-    rows_.insert(rows_.end(), batch.begin(), batch.end());
-    if (failed) entries_[name].error = path + ": write failed";
+    if (!s.ok()) {
+      Entry& e = entries_[name];
+      if (e.error.empty()) {
+        e.error = s.message();
+        spdlog::error("recorder: {}", s.message());
+      }
+    }
     if (stopping) return;
   }
 }
@@ -135,31 +129,19 @@ Result<json> Recorder::Stop() {
   }
   wake_.notify_all();
   writer_.join();
-  std::vector<TrackRow> rows;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    rows.swap(rows_);
-  }
-  // TRC and C3D from the rows the CSV has, off the lock (the tracker keeps appending to
-  // nothing meanwhile: Append ignores rows when no recording is active).
-  const std::string base = options_.dir + "/" + name;
-  std::vector<std::string> formats = {"csv"};
-  std::string error;
-  if (Status s = WriteTrc(base + ".trc", rows, options_.frame_rate_hz); s.ok()) {
-    formats.push_back("trc");
-  } else {
-    error = s.message();
-  }
-  if (Status s = WriteC3d(base + ".c3d", rows, options_.frame_rate_hz); s.ok()) {
-    formats.push_back("c3d");
-  } else {
-    error += (error.empty() ? "" : "; ") + s.message();
-  }
+  // TRC and the final C3D off the lock (Append ignores rows when none is active).
+  const Status closed = files_->Close();
+  files_.reset();
   std::lock_guard<std::mutex> lock(mutex_);
   Entry& e = entries_[name];
   e.stopped_wall_ns = WallNs();
-  e.formats = formats;
-  if (!error.empty()) e.error += (e.error.empty() ? "" : "; ") + error;
+  // A file that failed is not offered for download; the CSV keeps its whole lines.
+  e.formats = {"csv"};
+  if (closed.ok()) {
+    e.formats = {"csv", "trc", "c3d"};
+  } else if (e.error.empty()) {
+    e.error = closed.message();
+  }
   return EntryJson(e);
 }
 

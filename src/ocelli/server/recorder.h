@@ -1,7 +1,8 @@
 // Recordings of the 3-D tracks made from the control app: while one is active, every
-// processed frame set's markers are appended to NAME.csv (the tracks.csv format of
-// docs/file-formats.md) by a writer thread, so the tracker only hands rows over under a
-// short lock; at stop, NAME.trc and NAME.c3d are written from the same rows.
+// processed frame set's markers go to NAME.csv (the tracks.csv format of
+// docs/file-formats.md) and NAME.c3d, put on disk by a writer thread every
+// flush_interval_ms (io/track_files.h: a crash loses at most that), so the tracker only
+// hands rows over under a short lock; at stop, NAME.trc and the final NAME.c3d.
 #pragma once
 
 #include <condition_variable>
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "ocelli/io/csv_tables.h"
+#include "ocelli/io/track_files.h"
 #include "ocelli/server/control_backend.h"
 #include "ocelli/util/status.h"
 
@@ -52,16 +54,15 @@ class Recorder {
     std::vector<std::string> formats;  // files ready to download
     std::string error;                 // of writing, if any
   };
-  void WriterLoop(std::string path, std::string name);
+  void WriterLoop(std::string name);
   nlohmann::json EntryJson(const Entry& e) const;
 
   RecorderOptions options_;
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   std::map<std::string, Entry> entries_;
-  std::string active_;             // name, empty when none
-  std::vector<TrackRow> pending_;  // not yet on disk
-  std::vector<TrackRow> rows_;     // all of the active recording (TRC, C3D at stop)
+  std::string active_;                      // name, empty when none
+  std::unique_ptr<TrackFileWriter> files_;  // of the active recording
   bool stop_writer_ = false;
   std::thread writer_;
 };

@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
+#include <thread>
 
 #include "ocelli/io/c3d.h"
 
@@ -60,6 +62,41 @@ TEST(Recorder, WritesEveryRowAsCsvTrcAndC3d) {
   EXPECT_GT(std::filesystem::file_size(rec.File("take-1", "trc")->path), 1000u);
   EXPECT_EQ(rec.File("take-1", "xls").status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(rec.File("nope", "csv").status().code(), StatusCode::kNotFound);
+}
+
+// While a recording is active its CSV and C3D are on disk (a crash of the main keeps
+// them): read back before Stop, both hold every row handed over.
+TEST(Recorder, ActiveRecordingIsOnDiskBeforeStop) {
+  const std::string dir = ::testing::TempDir() + "/recorder_live_" + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  Recorder rec({dir, 30, 10});
+  ASSERT_TRUE(rec.Start("live").ok());
+  std::vector<TrackRow> expected;
+  for (int64_t f = 0; f < 100; ++f) {
+    std::vector<TrackRow> rows = FrameRows(f);
+    rec.Append(rows);
+    expected.insert(expected.end(), rows.begin(), rows.end());
+  }
+  // The writer thread's next pass puts them on disk; no deadline is asserted, the wait
+  // only bounds a hung writer.
+  Result<std::vector<TrackRow>> csv = Status::NotFound("");
+  for (int tries = 0; tries < 3000; ++tries) {
+    csv = ReadTracksCsv(dir + "/live.csv");
+    if (csv.ok() && csv->size() == expected.size()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(csv.ok()) << csv.status().message();
+  ASSERT_EQ(csv->size(), expected.size());
+  EXPECT_TRUE(rec.active());
+  Result<C3dContents> c = ReadC3d(dir + "/live.c3d");
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  ASSERT_EQ(c->rows.size(), expected.size());
+  for (size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(c->rows[i].frame, expected[i].frame);
+    EXPECT_EQ(c->labels.at(c->rows[i].id), "M" + std::to_string(expected[i].id));
+    EXPECT_NEAR((c->rows[i].p_mm - expected[i].p_mm).norm(), 0, 1e-3);  // float32
+  }
+  ASSERT_TRUE(rec.Stop().ok());
 }
 
 TEST(Recorder, RefusesBadAndUsedNames) {
