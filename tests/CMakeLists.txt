@@ -7,3 +7,7 @@ add_dependencies(tests_cluster_multiprocess_test ocelli)
 set_tests_properties(tests/cluster_multiprocess_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK cpu_heavy)
 # The control app in a browser (node + Chromium + playwright-core).
 add_subdirectory(web)
+# The commands on a full disk (a tmpfs the test mounts: root only, skipped otherwise).
+ocelli_add_test(NAME tests/full_disk_test SRCS full_disk_test.cc DEPS ocelli_io)
+target_compile_definitions(tests_full_disk_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
+add_dependencies(tests_full_disk_test ocelli)

@@ -1,5 +1,7 @@
 #include "ocelli/app/folder_detection.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -12,6 +14,7 @@
 #include "ocelli/camera/rig.h"
 #include "ocelli/detect/sphere_center.h"
 #include "ocelli/io/frame_folder.h"
+#include "ocelli/util/atomic_file.h"
 
 namespace ocelli {
 
@@ -63,9 +66,12 @@ Result<FolderDetectionSummary> DetectFolder(const FolderDetectionOptions& option
     if (rig_cams[c]) expected[c] = cv::Size(rig_cams[c]->width, rig_cams[c]->height);
   }
 
-  std::ofstream out(options.out_csv);
-  if (!out) return Status::IoError(options.out_csv + ": cannot open for writing");
-  out << "frame,camera,u_px,v_px,radius_px,score\n";
+  // Collected, then written atomically with every write checked: a full disk leaves no
+  // partial table. The folder is checked writable before the images are read.
+  const std::string out_dir = fs::path(options.out_csv).parent_path().string();
+  if (::access(out_dir.empty() ? "." : out_dir.c_str(), W_OK) != 0)
+    return Status::IoError(options.out_csv + ": its folder is missing or not writable");
+  std::string out = "frame,camera,u_px,v_px,radius_px,score\n";
 
   FrameSetDetector detector(n_cams, options.method, options.blob, options.hough,
                             options.num_threads);
@@ -120,13 +126,12 @@ Result<FolderDetectionSummary> DetectFolder(const FolderDetectionOptions& option
         std::snprintf(line, sizeof(line), "%lld,%lld,%.4f,%.4f,%.3f,%.3f\n",
                       static_cast<long long>(frame), static_cast<long long>(cam_ids[c]),
                       d.uv_px.x(), d.uv_px.y(), d.radius_px, d.score);
-        out << line;
+        out += line;
         ++summary.detections;
       }
     }
   }
-  out.flush();
-  if (!out) return Status::IoError(options.out_csv + ": write failed");
+  if (Status s = WriteTextFileAtomically(options.out_csv, out); !s.ok()) return s;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }

@@ -44,10 +44,6 @@ Result<std::unique_ptr<TrackFileWriter>> OpenRunOutputs(const std::string& out_d
       }
     }
   }
-  fs::create_directories(out_dir, ec);
-  if (ec) return Status::IoError(out_dir + ": cannot create folder: " + ec.message());
-  if (::access(out_dir.c_str(), W_OK) != 0)
-    return Status::IoError(out_dir + ": folder is not writable");
   // A truth.csv of an earlier run would pass for this run's.
   if (force) fs::remove(fs::path(out_dir) / "truth.csv", ec);
   TrackFilesOptions o;

@@ -5,6 +5,8 @@
 #include <map>
 #include <sstream>
 
+#include "ocelli/util/atomic_file.h"
+#include "ocelli/util/input_file.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -36,6 +38,7 @@ std::string At(const std::string& path, int line) { return path + ":" + std::to_
 }  // namespace
 
 Result<std::vector<ViewCorrespondences>> ReadCorrespondencesCsv(const std::string& path) {
+  if (Status s = CheckInputFile(path); !s.ok()) return s;
   std::ifstream in(path);
   if (!in) return Status::NotFound(path + ": cannot be opened");
   std::string line;
@@ -84,8 +87,7 @@ Result<std::vector<ViewCorrespondences>> ReadCorrespondencesCsv(const std::strin
 
 Status WriteCorrespondencesCsv(const std::string& path,
                                const std::vector<ViewCorrespondences>& views) {
-  std::ofstream out(path);
-  if (!out) return Status::IoError(path + ": cannot be opened for writing");
+  std::ostringstream out;  // then atomically, every write checked
   out << "view,x,y,z,u,v\n";
   out.precision(17);
   for (const ViewCorrespondences& v : views) {
@@ -94,14 +96,14 @@ Status WriteCorrespondencesCsv(const std::string& path,
           << "," << v.pixels[k].x() << "," << v.pixels[k].y() << "\n";
     }
   }
-  if (!out) return Status::IoError(path + ": write failed");
-  return Status::Ok();
+  return WriteTextFileAtomically(path, out.str());
 }
 
 namespace {
 
 // Zhang's layout: lines of 8 numbers (4 points of one square).
 Result<std::vector<Eigen::Vector2d>> ReadZhangPairs(const std::string& path) {
+  if (Status s = CheckInputFile(path); !s.ok()) return s;
   std::ifstream in(path);
   if (!in) return Status::NotFound(path + ": cannot be opened");
   std::vector<Eigen::Vector2d> pts;
@@ -152,6 +154,7 @@ Result<std::vector<ViewCorrespondences>> ReadZhangData(const std::string& model_
 }
 
 Result<ViewCorrespondences> ReadWillsonCd(const std::string& path) {
+  if (Status s = CheckInputFile(path); !s.ok()) return s;
   std::ifstream in(path);
   if (!in) return Status::NotFound(path + ": cannot be opened");
   ViewCorrespondences v;

@@ -6,6 +6,8 @@
 #include <sstream>
 
 #include "ocelli/util/atomic_file.h"
+#include "ocelli/util/input_file.h"
+#include "ocelli/util/limits.h"
 
 namespace ocelli {
 
@@ -155,7 +157,7 @@ cv::Mat ToCv(const Eigen::MatrixXd& m) {
 }  // namespace
 
 Result<Rig> ReadRig(const std::string& path) {
-  if (!std::filesystem::exists(path)) return Status::NotFound(path + ": no such file");
+  if (Status s = CheckInputFile(path); !s.ok()) return s;
   Rig rig;
   try {
     cv::FileStorage fs(path, cv::FileStorage::READ);
@@ -179,10 +181,14 @@ Result<Rig> ReadRig(const std::string& path) {
     return Status::InvalidArgument(path + ": " + e.err);
   }
   if (rig.cameras.empty()) return Status::InvalidArgument(path + ": 'cameras' is empty");
+  if (rig.cameras.size() > static_cast<size_t>(kMaxCameras)) {
+    return Status::InvalidArgument(path + ": " + std::to_string(rig.cameras.size()) +
+                                   " cameras, at most " + std::to_string(kMaxCameras));
+  }
   return rig;
 }
 
-static Status WriteRigTo(const std::string& tmp, const std::string& path, const Rig& rig);
+static Status WriteRigTo(std::string* text, const std::string& path, const Rig& rig);
 
 Status WriteRig(const std::string& path, const Rig& rig) {
   // Validate everything before the file is opened, so a bad rig never leaves a
@@ -193,15 +199,19 @@ Status WriteRig(const std::string& path, const Rig& rig) {
                                      ": " + e);
     }
   }
-  // Through a temporary file renamed into place: a failure never leaves a partial rig.
-  return WriteFileAtomically(path,
-                             [&](const std::string& tmp) { return WriteRigTo(tmp, path, rig); });
+  // Composed in memory (FileStorage does not report a failed write to its file), then
+  // through a temporary file renamed into place, every write checked: a full disk never
+  // leaves a partial or empty rig.
+  std::string text;
+  if (Status s = WriteRigTo(&text, path, rig); !s.ok()) return s;
+  return WriteTextFileAtomically(path, text);
 }
 
-static Status WriteRigTo(const std::string& tmp, const std::string& path, const Rig& rig) {
+static Status WriteRigTo(std::string* text, const std::string& path, const Rig& rig) {
   try {
-    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-    if (!fs.isOpened()) return Status::IoError(path + ": cannot be opened for writing");
+    cv::FileStorage fs(
+        ".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened()) return Status::Internal(path + ": cannot compose the YAML");
     fs << "cameras"
        << "[";
     for (const Camera& cam : rig.cameras) {
@@ -221,7 +231,7 @@ static Status WriteRigTo(const std::string& tmp, const std::string& path, const 
       fs << "}";
     }
     fs << "]";
-    fs.release();
+    *text = fs.releaseAndGetString();
   } catch (const cv::Exception& e) {
     return Status::IoError(path + ": " + e.err);
   }

@@ -33,6 +33,7 @@
 #include "ocelli/calib/zhang.h"
 #include "ocelli/camera/rig.h"
 #include "ocelli/exe/command.h"
+#include "ocelli/util/atomic_file.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -89,8 +90,12 @@ std::vector<std::string> Glob(const std::string& pattern) {
 
 int Fail(const Status& s) {
   std::cerr << "ocelli calibrate: " << s.message() << "\n";
-  return s.code() == StatusCode::kDegenerate || s.code() == StatusCode::kInternal ? kExitFailure
-                                                                                  : kExitBadInput;
+  // Bad input: 2; a failed write (disk full, no permission) or a calibration that has no
+  // answer: 1.
+  return s.code() == StatusCode::kDegenerate || s.code() == StatusCode::kInternal ||
+                 s.code() == StatusCode::kIoError
+             ? kExitFailure
+             : kExitBadInput;
 }
 
 // ---- intrinsics ---------------------------------------------------------------------
@@ -201,8 +206,19 @@ int RunIntrinsics(const IntrinsicsFlags& f) {
   if (Status s = WriteRig(f.out, rig); !s.ok()) return Fail(s);
   if (!f.residual_plot.empty()) {
     const cv::Mat plot = DrawResidualPlot(width, height, views, result->views);
-    if (!cv::imwrite(f.residual_plot, plot)) {
-      return Fail(Status::IoError(f.residual_plot + ": cannot be written"));
+    std::vector<uchar> png;
+    const std::string ext = fs::path(f.residual_plot).extension().string();
+    if (!cv::imencode(ext.empty() ? ".png" : ext, plot, png)) {
+      std::error_code ec;
+      fs::remove(f.out, ec);
+      return Fail(Status::InvalidArgument(f.residual_plot + ": not an image file name (.png)"));
+    }
+    // The calibration and its plot go together: without the plot, no calibration either.
+    if (Status s = WriteTextFileAtomically(f.residual_plot, std::string(png.begin(), png.end()));
+        !s.ok()) {
+      std::error_code ec;
+      fs::remove(f.out, ec);
+      return Fail(s);
     }
   }
   if (f.json) {

@@ -24,7 +24,7 @@ std::function<int()> SetupExperiment(CLI::App* app) {
       auto rep = RunAccuracyExperiment(*opts);
       if (!rep.ok()) {
         std::cerr << "ocelli experiment accuracy: " << rep.status().message() << "\n";
-        return kExitBadInput;
+        return rep.status().code() == StatusCode::kIoError ? kExitFailure : kExitBadInput;
       }
       if (*json) {
         std::cout << rep->ToJson().dump() << "\n";

@@ -1,5 +1,7 @@
 #include "ocelli/experiment/accuracy.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -12,6 +14,7 @@
 #include "ocelli/calib/board_detector.h"
 #include "ocelli/recon/triangulate.h"
 #include "ocelli/sim/scenario.h"
+#include "ocelli/util/atomic_file.h"
 
 namespace ocelli {
 
@@ -61,7 +64,7 @@ std::string CameraList(const std::vector<int>& c) {
   return s;
 }
 
-void DrawPlot(const AccuracyReport& rep, const std::string& path) {
+cv::Mat DrawPlot(const AccuracyReport& rep) {
   const int w = 900, h = 420, left = 70, bottom = 90, top = 40;
   cv::Mat img(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
   double vmax = 0;
@@ -100,7 +103,7 @@ void DrawPlot(const AccuracyReport& rep, const std::string& path) {
     cv::putText(img, names[b], {left + b * 200 + 20, h - 28}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
                 {0, 0, 0});
   }
-  cv::imwrite(path, img);
+  return img;
 }
 
 }  // namespace
@@ -128,6 +131,17 @@ nlohmann::json AccuracyReport::ToJson() const {
 }
 
 Result<AccuracyReport> RunAccuracyExperiment(const AccuracyOptions& options) {
+  if (!options.out_dir.empty()) {
+    // Before the work: a report folder that is a file, or one that cannot be made or
+    // written, is found now, not after the experiment.
+    std::error_code ec;
+    fs::path p = fs::absolute(options.out_dir, ec);
+    if (fs::exists(p, ec) && !fs::is_directory(p, ec))
+      return Status::InvalidArgument(options.out_dir + ": --out is not a folder");
+    while (!p.empty() && !fs::exists(p, ec) && p != p.parent_path()) p = p.parent_path();
+    if (::access(p.c_str(), W_OK) != 0)
+      return Status::IoError(options.out_dir + ": " + p.string() + " is not writable");
+  }
   auto scenario = LoadScenario(options.scenario);
   if (!scenario.ok()) return scenario.status();
   if (!scenario->IsBoard()) {
@@ -223,10 +237,13 @@ Result<AccuracyReport> RunAccuracyExperiment(const AccuracyOptions& options) {
 
   if (!options.out_dir.empty()) {
     std::error_code ec;
+    const bool existed = fs::exists(options.out_dir, ec);
     fs::create_directories(options.out_dir, ec);
     if (ec) return Status::IoError(options.out_dir + ": " + ec.message());
     const fs::path dir(options.out_dir);
-    std::ofstream csv(dir / "accuracy.csv");
+    // Composed in memory, then each file written atomically with every write checked; a
+    // report that cannot be written whole leaves none of its files.
+    std::ostringstream csv, md;
     csv << "cameras,corners,ls_mean_mm,ls_std_mm,ls_max_mm,lm_mean_mm,lm_std_mm,lm_max_mm,"
            "paper_mean_mm,paper_std_mm,paper_max_mm\n";
     for (const auto& r : rep.rows) {
@@ -237,8 +254,6 @@ Result<AccuracyReport> RunAccuracyExperiment(const AccuracyOptions& options) {
           << (r.paper_std_mm < 0 ? "" : Fmt(r.paper_std_mm)) << ","
           << (r.paper_max_mm < 0 ? "" : Fmt(r.paper_max_mm)) << "\n";
     }
-    if (!csv) return Status::IoError((dir / "accuracy.csv").string() + ": write failed");
-    std::ofstream md(dir / "report.md");
     md << "# Accuracy: the papers' Table 1, reproduced\n\n"
        << "The 7x7 inner corners of the 8x8-square, 20 mm board (`" << options.scenario << "`, "
        << rep.board_poses << " poses, " << rep.images_with_board << " of " << rep.images
@@ -262,8 +277,20 @@ Result<AccuracyReport> RunAccuracyExperiment(const AccuracyOptions& options) {
     }
     md << "\nAll figures in mm. The papers did not publish the subset (1 3) "
           "(7411015 + 7411065).\n\n![mean error per subset](accuracy.png)\n";
-    if (!md) return Status::IoError((dir / "report.md").string() + ": write failed");
-    DrawPlot(rep, (dir / "accuracy.png").string());
+    std::vector<uchar> png;
+    if (!cv::imencode(".png", DrawPlot(rep), png))
+      return Status::Internal("accuracy.png: cannot be encoded");
+    const std::vector<std::pair<std::string, std::string>> files = {
+        {"accuracy.csv", csv.str()},
+        {"report.md", md.str()},
+        {"accuracy.png", std::string(png.begin(), png.end())}};
+    for (size_t k = 0; k < files.size(); ++k) {
+      Status s = WriteTextFileAtomically((dir / files[k].first).string(), files[k].second);
+      if (s.ok()) continue;
+      for (size_t j = 0; j < k; ++j) fs::remove(dir / files[j].first, ec);
+      if (!existed) fs::remove(dir, ec);
+      return s;
+    }
   }
   return rep;
 }

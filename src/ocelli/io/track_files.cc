@@ -73,9 +73,16 @@ Result<std::unique_ptr<TrackFileWriter>> TrackFileWriter::Open(const TrackFilesO
   if (!(options.frame_rate_hz > 0) || !std::isfinite(options.frame_rate_hz))
     return Status::InvalidArgument("frame rate must be a positive number");
   std::error_code ec;
+  const bool existed = fs::exists(options.dir, ec);
   fs::create_directories(options.dir, ec);
   if (ec) return Status::IoError(options.dir + ": cannot create folder: " + ec.message());
   std::unique_ptr<TrackFileWriter> w(new TrackFileWriter(options));
+  w->created_dir_ = !existed;
+  // Formats written only at Close (TRC) would find a read-only folder only then.
+  if (::access(options.dir.c_str(), W_OK) != 0) {
+    w->Remove();
+    return Status::IoError(options.dir + ": folder is not writable");
+  }
   if (w->Wants("csv")) {
     const std::string path = w->PathOf("csv");
     w->csv_fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
@@ -170,6 +177,8 @@ void TrackFileWriter::Remove() {
   std::error_code ec;
   for (const char* f : {"csv", "trc", "c3d"})
     if (Wants(f)) fs::remove(PathOf(f), ec);
+  // A folder this writer made goes too if nothing else is in it.
+  if (created_dir_ && fs::is_empty(options_.dir, ec)) fs::remove(options_.dir, ec);
   closed_ = true;
 }
 

@@ -40,7 +40,8 @@ class TrackFileWriter {
   Status Flush();
   // Flush, then TRC and the final C3D (atomically). Idempotent.
   Status Close();
-  // A failed run: deletes every file this writer made.
+  // A failed run: deletes every file this writer made (and its folder if it made it and
+  // nothing else is in it).
   void Remove();
 
   // Rows on disk and the last frame among them (-1: none yet).
@@ -67,6 +68,7 @@ class TrackFileWriter {
   int64_t flushed_last_frame_ = -1;
   Status error_;
   bool closed_ = false;
+  bool created_dir_ = false;
 };
 
 // The tracks.csv line of a row, with its newline.
