@@ -11,3 +11,7 @@ add_subdirectory(web)
 ocelli_add_test(NAME tests/full_disk_test SRCS full_disk_test.cc DEPS ocelli_io)
 target_compile_definitions(tests_full_disk_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
 add_dependencies(tests_full_disk_test ocelli)
+# Hostile and careless inputs to the command: named errors, exit 2, nothing written.
+ocelli_add_test(NAME tests/hostile_input_test SRCS hostile_input_test.cc DEPS ocelli_camera)
+target_compile_definitions(tests_hostile_input_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
+add_dependencies(tests_hostile_input_test ocelli)

@@ -15,6 +15,7 @@
 #include "ocelli/detect/sphere_center.h"
 #include "ocelli/io/frame_folder.h"
 #include "ocelli/util/atomic_file.h"
+#include "ocelli/util/limits.h"
 
 namespace ocelli {
 
@@ -86,10 +87,20 @@ Result<FolderDetectionSummary> DetectFolder(const FolderDetectionOptions& option
       const auto it = by_camera.find(cam_ids[c]);
       paths[c] = it == by_camera.end() ? "" : it->second;
       if (paths[c].empty()) continue;
-      cv::Mat img = cv::imread(paths[c], cv::IMREAD_UNCHANGED);
+      cv::Mat img;
       std::string err;
-      if (img.empty()) {
+      try {
+        img = cv::imread(paths[c], cv::IMREAD_UNCHANGED);
+      } catch (const cv::Exception& e) {
+        // A header claiming more pixels than OpenCV decodes (65535 x 65535) throws.
+        err = "cannot read the image (" + e.err + ")";
+      }
+      if (!err.empty()) {
+        // said above
+      } else if (img.empty()) {
         err = "cannot read the image";
+      } else if (img.cols > kMaxImageSide || img.rows > kMaxImageSide) {
+        err = "larger than " + std::to_string(kMaxImageSide) + " px a side";
       } else if (img.type() != CV_8UC1) {
         err = "not an 8-bit grey image (" + std::to_string(img.channels()) + " channels, depth " +
               std::to_string(img.depth()) + ")";
@@ -130,6 +141,12 @@ Result<FolderDetectionSummary> DetectFolder(const FolderDetectionOptions& option
         ++summary.detections;
       }
     }
+  }
+  // Nothing read is no result: an empty table with exit 0 would pass for "no spheres".
+  if (summary.images_read == 0 && summary.images_failed > 0) {
+    return Status::InvalidArgument(options.in_dir + ": none of the " +
+                                   std::to_string(summary.images_failed) +
+                                   " images could be used (first: " + summary.errors.front() + ")");
   }
   if (Status s = WriteTextFileAtomically(options.out_csv, out); !s.ok()) return s;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -4,6 +4,8 @@
 
 #include <filesystem>
 
+#include "ocelli/util/input_file.h"
+
 namespace ocelli {
 
 namespace fs = std::filesystem;
@@ -34,8 +36,7 @@ Result<std::unique_ptr<TrackFileWriter>> OpenRunOutputs(const std::string& out_d
                                                         double fps, bool force) {
   if (Status s = ValidateOutputFormats(formats); !s.ok()) return s;
   std::error_code ec;
-  if (fs::exists(out_dir, ec) && !fs::is_directory(out_dir, ec))
-    return Status::InvalidArgument(out_dir + ": --out is not a folder");
+  if (Status s = CheckOutputFolder(out_dir); !s.ok()) return s;
   if (!force) {
     for (const char* name : {"tracks.csv", "tracks.trc", "tracks.c3d", "truth.csv"}) {
       if (fs::exists(fs::path(out_dir) / name, ec)) {

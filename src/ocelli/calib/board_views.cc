@@ -4,6 +4,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "ocelli/io/frame_folder.h"
+#include "ocelli/util/limits.h"
 
 namespace ocelli {
 
@@ -14,8 +15,17 @@ namespace {
 // Reads an image as 8-bit grey and checks it against the camera's size so far (0: the
 // first image sets it).
 Result<cv::Mat> ReadBoardImage(const std::string& file, int* width, int* height) {
-  const cv::Mat img = cv::imread(file, cv::IMREAD_GRAYSCALE);
+  cv::Mat img;
+  try {
+    img = cv::imread(file, cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& e) {
+    // A header claiming more pixels than OpenCV decodes (65535 x 65535) throws.
+    return Status::InvalidArgument(file + ": not a readable image (" + e.err + ")");
+  }
   if (img.empty()) return Status::InvalidArgument(file + ": not a readable image");
+  if (img.cols > kMaxImageSide || img.rows > kMaxImageSide)
+    return Status::InvalidArgument(file + ": image larger than " + std::to_string(kMaxImageSide) +
+                                   " px a side");
   if (*width == 0) {
     *width = img.cols;
     *height = img.rows;

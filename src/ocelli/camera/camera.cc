@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "ocelli/util/check.h"
+#include "ocelli/util/limits.h"
 
 namespace ocelli {
 
@@ -99,6 +100,11 @@ std::string Camera::Validate() const {
   std::ostringstream os;
   if (width <= 0 || height <= 0) {
     os << "image size " << width << "x" << height << " is not positive";
+    return os.str();
+  }
+  if (width > kMaxImageSide || height > kMaxImageSide) {
+    os << "image size " << width << "x" << height << " is larger than " << kMaxImageSide
+       << " pixels a side";
     return os.str();
   }
   const int n = CameraModelNumParams(model_id);

@@ -46,8 +46,16 @@ std::vector<CapturedFrame> DirSource::Capture(int64_t sequence) {
     if (path.empty()) {
       f.status = Status::NotFound(FrameImagePath(dir_, id.value, sequence) + ": missing frame");
     } else {
-      cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
-      if (img.empty()) {
+      cv::Mat img;
+      try {
+        img = cv::imread(path, cv::IMREAD_UNCHANGED);
+      } catch (const cv::Exception& e) {
+        // A header claiming more pixels than OpenCV decodes (65535 x 65535) throws.
+        f.status = Status::InvalidArgument(path + ": not a readable image (" + e.err + ")");
+      }
+      if (!f.status.ok()) {
+        // said above
+      } else if (img.empty()) {
         f.status = Status::InvalidArgument(path + ": not a readable image");
       } else if (f.status = ToGrey8(&img, path); f.status.ok()) {
         f.image = img;

@@ -19,17 +19,17 @@
 
 #include "ocelli/scene/frame_set.h"
 #include "ocelli/util/ids.h"
+#include "ocelli/util/limits.h"
 #include "ocelli/util/status.h"
 
 namespace ocelli {
 
 constexpr uint32_t kProtocolVersion = 1;
 constexpr size_t kMaxMessageBytes = 4u << 20;  // 4 MiB: anything bigger is refused unread
-constexpr size_t kMaxDetections = 10000;       // per camera per trigger
-constexpr size_t kMaxCamerasPerNode = 64;
+constexpr size_t kMaxDetections = kMaxDetectionsPerImage;  // per camera per trigger
+constexpr size_t kMaxCamerasPerNode = kMaxCameras;
 constexpr size_t kMaxThumbnailBytes = 2u << 20;
 constexpr size_t kMaxParameters = 256;
-constexpr int kMaxImageSide = 65536;  // px
 constexpr int64_t kMainNodeId = 0;
 
 enum class MessageType {

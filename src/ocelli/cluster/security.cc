@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "ocelli/util/input_file.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -26,6 +27,7 @@ bool IsZ85Key(const std::string& s) {
 
 // Reads `key = "value"` lines of a key file.
 Status ParseKeyFile(const std::string& path, std::string* public_key, std::string* secret_key) {
+  if (Status s = CheckInputFile(path); !s.ok()) return s;
   std::string text;
   if (!ReadTextFile(path, &text)) return Status::NotFound(path + ": cannot read key file");
   int line_no = 0;

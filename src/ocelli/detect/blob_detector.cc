@@ -5,6 +5,8 @@
 #include <bit>
 #include <cmath>
 #include <numbers>
+#include <sstream>
+#include <string>
 
 #include "ocelli/detect/ellipse_fit.h"
 #include "ocelli/detect/row_moments.h"
@@ -116,23 +118,62 @@ inline double Bilinear(const cv::Mat& img, double u, double v, bool* inside) {
 
 }  // namespace
 
+std::string BlobDetectorOptions::Validate() const {
+  std::ostringstream os;
+  if (!(fixed_threshold >= 0 && fixed_threshold < 255)) {
+    os << "fixed_threshold " << fixed_threshold;
+    return os.str();
+  }
+  if (!(auto_k_sigma >= 0)) {
+    os << "auto_k_sigma " << auto_k_sigma;
+    return os.str();
+  }
+  if (!(min_contrast > 0 && min_contrast < 255)) {
+    os << "min_contrast " << min_contrast;
+    return os.str();
+  }
+  if (!(sample_step >= 1)) {
+    os << "sample_step " << sample_step;
+    return os.str();
+  }
+  if (!(adaptive_tile_px >= kChunk && adaptive_tile_px % kChunk == 0)) {
+    os << "adaptive_tile_px must be a positive multiple of 32: " << adaptive_tile_px;
+    return os.str();
+  }
+  if (!(min_radius_px >= 1 && max_radius_px > min_radius_px)) {
+    os << "radius range [" << min_radius_px << ", " << max_radius_px << "]";
+    return os.str();
+  }
+  if (!(min_roundness > 0 && min_roundness <= 1)) {
+    os << "min_roundness " << min_roundness;
+    return os.str();
+  }
+  if (!(merged_min_area_factor >= 1)) {
+    os << "merged_min_area_factor " << merged_min_area_factor;
+    return os.str();
+  }
+  if (!(window_margin_px >= 1)) {
+    os << "window_margin_px " << window_margin_px;
+    return os.str();
+  }
+  if (!(saturation_fraction <= 1)) {
+    os << "saturation_fraction " << saturation_fraction;
+    return os.str();
+  }
+  if (!(centroid_iterations >= 1)) {
+    os << "centroid_iterations " << centroid_iterations;
+    return os.str();
+  }
+  if (!(max_runs > 0 && max_detections > 0)) {
+    os << "max_runs / max_detections";
+    return os.str();
+  }
+  return "";
+}
+
 void BlobDetectorOptions::Check() const {
-  OCELLI_CHECK_MSG(fixed_threshold >= 0 && fixed_threshold < 255,
-                   "fixed_threshold " << fixed_threshold);
-  OCELLI_CHECK_MSG(auto_k_sigma >= 0, "auto_k_sigma " << auto_k_sigma);
-  OCELLI_CHECK_MSG(min_contrast > 0 && min_contrast < 255, "min_contrast " << min_contrast);
-  OCELLI_CHECK_MSG(sample_step >= 1, "sample_step " << sample_step);
-  OCELLI_CHECK_MSG(adaptive_tile_px >= kChunk && adaptive_tile_px % kChunk == 0,
-                   "adaptive_tile_px must be a positive multiple of 32: " << adaptive_tile_px);
-  OCELLI_CHECK_MSG(min_radius_px >= 1 && max_radius_px > min_radius_px,
-                   "radius range [" << min_radius_px << ", " << max_radius_px << "]");
-  OCELLI_CHECK_MSG(min_roundness > 0 && min_roundness <= 1, "min_roundness " << min_roundness);
-  OCELLI_CHECK_MSG(merged_min_area_factor >= 1,
-                   "merged_min_area_factor " << merged_min_area_factor);
-  OCELLI_CHECK_MSG(window_margin_px >= 1, "window_margin_px " << window_margin_px);
-  OCELLI_CHECK_MSG(saturation_fraction <= 1, "saturation_fraction " << saturation_fraction);
-  OCELLI_CHECK_MSG(centroid_iterations >= 1, "centroid_iterations " << centroid_iterations);
-  OCELLI_CHECK_MSG(max_runs > 0 && max_detections > 0, "max_runs / max_detections");
+  const std::string e = Validate();
+  OCELLI_CHECK_MSG(e.empty(), e);
 }
 
 BlobDetector::BlobDetector(const BlobDetectorOptions& options) : options_(options) {

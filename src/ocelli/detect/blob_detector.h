@@ -118,7 +118,9 @@ struct BlobDetectorOptions {
   int max_runs = 200000;
   int max_detections = 512;
 
-  // Throws CheckError naming the field if a value is out of range.
+  // The first value out of range, named ("fixed_threshold 1000"); empty when all are
+  // in range. Check throws CheckError with it (for values no user gave).
+  std::string Validate() const;
   void Check() const;
 };
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <string>
 
 #include "ocelli/detect/ellipse_fit.h"
 #include "ocelli/util/check.h"
@@ -40,18 +42,50 @@ inline void Splat(cv::Mat& acc, float u, float v, float w) {
 
 }  // namespace
 
+std::string HoughDetectorOptions::Validate() const {
+  std::ostringstream os;
+  if (!(min_radius_px >= 1 && max_radius_px > min_radius_px)) {
+    os << "radius range [" << min_radius_px << ", " << max_radius_px << "]";
+    return os.str();
+  }
+  if (!(radius_step_px > 0 && radius_step_px <= 2)) {
+    os << "radius_step_px " << radius_step_px;
+    return os.str();
+  }
+  if (!(gradient_threshold > 0)) {
+    os << "gradient_threshold " << gradient_threshold;
+    return os.str();
+  }
+  if (!(min_vote_fraction > 0)) {
+    os << "min_vote_fraction " << min_vote_fraction;
+    return os.str();
+  }
+  if (!(min_center_distance_px > 0)) {
+    os << "min_center_distance_px " << min_center_distance_px;
+    return os.str();
+  }
+  if (!(accumulator_sigma_px >= 0)) {
+    os << "accumulator_sigma_px " << accumulator_sigma_px;
+    return os.str();
+  }
+  if (!(min_support_fraction > 0 && min_support_fraction <= 1)) {
+    os << "min_support_fraction " << min_support_fraction;
+    return os.str();
+  }
+  if (!(support_band_px > 0)) {
+    os << "support_band_px " << support_band_px;
+    return os.str();
+  }
+  if (!(max_detections > 0)) {
+    os << "max_detections " << max_detections;
+    return os.str();
+  }
+  return "";
+}
+
 void HoughDetectorOptions::Check() const {
-  OCELLI_CHECK_MSG(min_radius_px >= 1 && max_radius_px > min_radius_px,
-                   "radius range [" << min_radius_px << ", " << max_radius_px << "]");
-  OCELLI_CHECK_MSG(radius_step_px > 0 && radius_step_px <= 2, "radius_step_px " << radius_step_px);
-  OCELLI_CHECK_MSG(gradient_threshold > 0, "gradient_threshold " << gradient_threshold);
-  OCELLI_CHECK_MSG(min_vote_fraction > 0, "min_vote_fraction " << min_vote_fraction);
-  OCELLI_CHECK_MSG(min_center_distance_px > 0, "min_center_distance_px " << min_center_distance_px);
-  OCELLI_CHECK_MSG(accumulator_sigma_px >= 0, "accumulator_sigma_px " << accumulator_sigma_px);
-  OCELLI_CHECK_MSG(min_support_fraction > 0 && min_support_fraction <= 1,
-                   "min_support_fraction " << min_support_fraction);
-  OCELLI_CHECK_MSG(support_band_px > 0, "support_band_px " << support_band_px);
-  OCELLI_CHECK_MSG(max_detections > 0, "max_detections " << max_detections);
+  const std::string e = Validate();
+  OCELLI_CHECK_MSG(e.empty(), e);
 }
 
 HoughDetector::HoughDetector(const HoughDetectorOptions& options) : options_(options) {

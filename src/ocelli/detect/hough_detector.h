@@ -22,6 +22,7 @@
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -51,7 +52,8 @@ struct HoughDetectorOptions {
   double support_band_px = 1.5;
   int max_detections = 512;
 
-  void Check() const;
+  std::string Validate() const;  // the first value out of range, named; empty: all good
+  void Check() const;            // throws CheckError with Validate's message
 };
 
 class HoughDetector final : public SphereDetector {

@@ -34,6 +34,7 @@
 #include "ocelli/camera/rig.h"
 #include "ocelli/exe/command.h"
 #include "ocelli/util/atomic_file.h"
+#include "ocelli/util/input_file.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -117,7 +118,20 @@ struct IntrinsicsFlags {
   std::string residual_plot;
 };
 
+// Before the work: the folders the outputs go to can be written.
+Status CheckOutputs(const std::vector<std::string>& files) {
+  for (const std::string& f : files) {
+    if (f.empty()) continue;
+    if (Status s = CheckOutputFolder(fs::path(f).parent_path().string()); !s.ok())
+      return Status::InvalidArgument(f + ": " + s.message());
+    std::error_code ec;
+    if (fs::is_directory(f, ec)) return Status::InvalidArgument(f + ": is a folder");
+  }
+  return Status::Ok();
+}
+
 int RunIntrinsics(const IntrinsicsFlags& f) {
+  if (Status s = CheckOutputs({f.out, f.residual_plot}); !s.ok()) return Fail(s);
   std::vector<ViewCorrespondences> views;
   std::vector<std::string> skipped;
   int width = 0, height = 0;
@@ -254,6 +268,7 @@ struct RigFlags {
 };
 
 int RunRig(const RigFlags& f) {
+  if (Status s = CheckOutputs({f.out}); !s.ok()) return Fail(s);
   Result<ChessboardSpec> board = MakeBoard(f.board);
   if (!board.ok()) return Fail(board.status());
   RigCalibrationOptions opts;

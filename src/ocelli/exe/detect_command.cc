@@ -24,9 +24,12 @@ std::function<int()> SetupDetect(CLI::App* app) {
   app->add_option("--out", a->o.out_csv, "CSV: frame,camera,u_px,v_px,radius_px,score")->required();
   app->add_option("--method", a->method, "fast (default) | hough (the papers' CHT)");
   app->add_option("--rig", a->o.rig_path, "rig YAML: enables the sphere-centre correction");
-  app->add_option("--sphere-radius", a->o.sphere_radius_mm, "sphere radius, mm (with --rig)");
-  app->add_option("--min-radius", a->o.blob.min_radius_px, "smallest image radius, px");
-  app->add_option("--max-radius", a->o.blob.max_radius_px, "largest image radius, px");
+  app->add_option("--sphere-radius", a->o.sphere_radius_mm, "sphere radius, mm (with --rig)")
+      ->check(FiniteIn(0, 10'000));
+  app->add_option("--min-radius", a->o.blob.min_radius_px, "smallest image radius, px")
+      ->check(FiniteIn(1, 5'000));
+  app->add_option("--max-radius", a->o.blob.max_radius_px, "largest image radius, px")
+      ->check(FiniteIn(1, 5'000));
   app->add_option("--threshold", a->threshold, "fast: auto | adaptive | fixed");
   app->add_option("--fixed-threshold", a->o.blob.fixed_threshold,
                   "fast: grey level for --threshold fixed");
@@ -51,6 +54,18 @@ std::function<int()> SetupDetect(CLI::App* app) {
     if (!(a->o.blob.min_radius_px >= 1 && a->o.blob.max_radius_px > a->o.blob.min_radius_px)) {
       std::cerr << "ocelli detect: need 1 <= --min-radius < --max-radius\n";
       return kExitBadInput;
+    }
+    if (!(a->o.blob.fixed_threshold >= 0 && a->o.blob.fixed_threshold <= 254)) {
+      std::cerr << "ocelli detect: --fixed-threshold must be a grey level 0..254, not "
+                << a->o.blob.fixed_threshold << "\n";
+      return kExitBadInput;
+    }
+    // Whatever else the flags set, checked here rather than by the detector's own checks.
+    for (const std::string& e : {a->o.blob.Validate(), a->o.hough.Validate()}) {
+      if (!e.empty()) {
+        std::cerr << "ocelli detect: " << e << "\n";
+        return kExitBadInput;
+      }
     }
     Result<FolderDetectionSummary> r = DetectFolder(a->o);
     if (!r.ok()) {

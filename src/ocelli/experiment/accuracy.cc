@@ -1,7 +1,5 @@
 #include "ocelli/experiment/accuracy.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -15,6 +13,7 @@
 #include "ocelli/recon/triangulate.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/atomic_file.h"
+#include "ocelli/util/input_file.h"
 
 namespace ocelli {
 
@@ -132,15 +131,9 @@ nlohmann::json AccuracyReport::ToJson() const {
 
 Result<AccuracyReport> RunAccuracyExperiment(const AccuracyOptions& options) {
   if (!options.out_dir.empty()) {
-    // Before the work: a report folder that is a file, or one that cannot be made or
-    // written, is found now, not after the experiment.
-    std::error_code ec;
-    fs::path p = fs::absolute(options.out_dir, ec);
-    if (fs::exists(p, ec) && !fs::is_directory(p, ec))
-      return Status::InvalidArgument(options.out_dir + ": --out is not a folder");
-    while (!p.empty() && !fs::exists(p, ec) && p != p.parent_path()) p = p.parent_path();
-    if (::access(p.c_str(), W_OK) != 0)
-      return Status::IoError(options.out_dir + ": " + p.string() + " is not writable");
+    // Before the work: a report folder that cannot be made or written is found now,
+    // not after the experiment.
+    if (Status s = CheckOutputFolder(options.out_dir); !s.ok()) return s;
   }
   auto scenario = LoadScenario(options.scenario);
   if (!scenario.ok()) return scenario.status();

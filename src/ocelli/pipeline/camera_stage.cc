@@ -1,5 +1,6 @@
 #include "ocelli/pipeline/camera_stage.h"
 
+#include <cmath>
 #include <sstream>
 
 #include "ocelli/detect/frame_set_detector.h"
@@ -12,10 +13,17 @@ namespace ocelli {
 std::string CameraStageOptions::Validate() const {
   DetectMethod m;
   if (!DetectMethodFromName(detector, &m)) return "detector must be 'fast' or 'hough'";
-  if (sphere_radius_mm < 0) return "sphere_radius_mm must be >= 0";
-  if (!(min_radius_px > 0) || !(max_radius_px > min_radius_px)) {
+  if (!(sphere_radius_mm >= 0) || !std::isfinite(sphere_radius_mm))
+    return "sphere_radius_mm must be a number >= 0";
+  if (!(min_radius_px > 0) || !(max_radius_px > min_radius_px) || !std::isfinite(max_radius_px)) {
     return "need 0 < min_radius_px < max_radius_px";
   }
+  // The detector's own options (a fixed threshold from a flag or the network), named
+  // here so that no value reaches the detector's internal checks.
+  BlobDetectorOptions b = blob;
+  b.min_radius_px = min_radius_px;
+  b.max_radius_px = max_radius_px;
+  if (std::string e = b.Validate(); !e.empty()) return "blob detector: " + e;
   if (std::string e = tracker.Validate(); !e.empty()) return "tracker: " + e;
   return "";
 }

@@ -42,7 +42,7 @@ const std::vector<ParameterSpec>& Specs() {
        0,
        {"auto", "adaptive", "fixed"},
        "how the fast detector thresholds the image"},
-      {"camera_stage.fixed_threshold", "integer", 0, 255, {}, "grey level of the fixed threshold"},
+      {"camera_stage.fixed_threshold", "integer", 0, 254, {}, "grey level of the fixed threshold"},
       {"camera_stage.min_radius_px", "number", 0.5, 500, {}, "smallest imaged sphere radius, px"},
       {"camera_stage.max_radius_px", "number", 1, 1000, {}, "largest imaged sphere radius, px"},
       {"camera_stage.sphere_radius_mm",

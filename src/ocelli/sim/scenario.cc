@@ -10,6 +10,7 @@
 
 #include "ocelli/io/frame_folder.h"
 #include "ocelli/util/check.h"
+#include "ocelli/util/limits.h"
 
 namespace ocelli {
 namespace {
@@ -143,6 +144,10 @@ std::vector<Eigen::Vector3d> Scenario::BoardCornersInWorld(int k) const {
 std::string Scenario::Validate() const {
   std::ostringstream os;
   if (rig.cameras.empty()) return "the rig has no cameras";
+  if (rig.cameras.size() > static_cast<size_t>(kMaxCameras)) {
+    os << rig.cameras.size() << " cameras, at most " << kMaxCameras;
+    return os.str();
+  }
   std::set<CameraId> ids;
   for (const Camera& cam : rig.cameras) {
     if (!ids.insert(cam.camera_id).second) {
@@ -154,6 +159,12 @@ std::string Scenario::Validate() const {
   }
   if (!(fps > 0) || !std::isfinite(fps)) return "fps must be > 0";
   if (!(duration_s >= 0) || !std::isfinite(duration_s)) return "duration_s must be >= 0";
+  // The frame count is an int: 1e9 s would wrap it (and be a run without end).
+  if (duration_s * fps + 1 > static_cast<double>(kMaxFrames)) {
+    os << "duration_s " << duration_s << " at " << fps << " fps is more than " << kMaxFrames
+       << " frames";
+    return os.str();
+  }
   if (!std::isfinite(start_time_s)) return "start_time_s must be finite";
   std::string e = render.Validate();
   if (!e.empty()) return "render: " + e;

@@ -1,9 +1,11 @@
 #include "ocelli/util/input_file.h"
 
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 
 namespace ocelli {
 
@@ -19,6 +21,20 @@ Status CheckInputFile(const std::string& path) {
                      : S_ISSOCK(st.st_mode) ? "a socket"
                                             : "a device";
   return Status::InvalidArgument(path + ": is " + std::string(what) + ", not a regular file");
+}
+
+Status CheckOutputFolder(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::path p = fs::absolute(dir.empty() ? "." : dir, ec);
+  if (fs::exists(p, ec) && !fs::is_directory(p, ec))
+    return Status::InvalidArgument(dir + ": is a file, not a folder");
+  while (!fs::exists(p, ec) && p.has_parent_path() && p != p.parent_path()) p = p.parent_path();
+  if (!fs::is_directory(p, ec))
+    return Status::InvalidArgument(dir + ": cannot be made (" + p.string() + " is a file)");
+  if (::access(p.c_str(), W_OK) != 0)
+    return Status::InvalidArgument(dir + ": " + p.string() + " is not writable");
+  return Status::Ok();
 }
 
 }  // namespace ocelli

@@ -13,4 +13,9 @@ namespace ocelli {
 // is, when it is a folder, a FIFO, a socket or a device.
 Status CheckInputFile(const std::string& path);
 
+// Before a run's work: the folder an output goes to (`dir`, made later if missing) can be
+// made and written. InvalidArgument naming `dir`: it is a file, or the nearest folder
+// that exists is not writable.
+Status CheckOutputFolder(const std::string& dir);
+
 }  // namespace ocelli
