@@ -138,12 +138,16 @@ class ClusterProcesses : public ::testing::Test {
     std::string binds_yaml = "[";
     for (size_t i = 0; i < binds.size(); ++i) binds_yaml += (i ? ", " : "") + binds[i];
     binds_yaml += "]";
-    WriteFile(dir_ / "main.yaml",
-              "bind: " + binds_yaml + "\nscenario: " + kScenario +
-                  "\nframes: " + std::to_string(kFrames) +
-                  "\nout: out\nstatus_out: status.json\ndeadline_ms: 5000\n"
-                  "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
-                  "allowed_keys: keys/allowed\ntrigger: {rate_hz: 0, max_in_flight: 4}\n");
+    std::string node_keys = "{";
+    for (const NodeSpec& n : nodes)
+      node_keys += (node_keys.size() > 1 ? ", " : "") + std::to_string(n.id) + ": " + n.key;
+    node_keys += "}";
+    WriteFile(dir_ / "main.yaml", "bind: " + binds_yaml + "\nscenario: " + kScenario +
+                                      "\nframes: " + std::to_string(kFrames) +
+                                      "\nout: out\nstatus_out: status.json\ndeadline_ms: 5000\n"
+                                      "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
+                                      "allowed_keys: keys/allowed\nnode_keys: " +
+                                      node_keys + "\ntrigger: {rate_hz: 0, max_in_flight: 4}\n");
     std::vector<std::string> argv = prefix_main;
     for (const char* a : {OCELLI_EXE, "main", "--config"}) argv.push_back(a);
     argv.push_back((dir_ / "main.yaml").string());
@@ -211,7 +215,8 @@ TEST_F(ClusterProcesses, KilledMainLeavesTracksUpToItsLastFlush) {
             std::string("bind: tcp://127.0.0.1:*\nscenario: ") + kScenario +
                 "\nout: out\nformats: [csv, c3d]\nstatus_out: status.json\ndeadline_ms: 5000\n"
                 "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
-                "allowed_keys: keys/allowed\ntrigger: {rate_hz: 30, max_in_flight: 4}\n");
+                "allowed_keys: keys/allowed\nnode_keys: {1: n1, 2: n2}\n"
+                "trigger: {rate_hz: 30, max_in_flight: 4}\n");
   Result<ChildProcess> main =
       ChildProcess::Spawn({OCELLI_EXE, "main", "--config", (dir_ / "main.yaml").string()},
                           (dir_ / "main.log").string());
@@ -386,6 +391,76 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
   std::lock_guard<std::mutex> lock(mutex);
   int64_t expect = cameras_of.begin()->first;
   for (const auto& [seq, c] : cameras_of) ASSERT_EQ(seq, expect++);
+}
+
+// A node on the allow-list posing as another: "other" is bound to node 3 in the main's
+// node_keys and registers as node 1. Refused, said once in the main's log (then counted,
+// at most once per 10 s), and the real node 1 registers and tracks. No message shows the
+// main's calibration hash.
+TEST_F(ClusterProcesses, AKeyOfAnotherNodeIsRefusedAndSaidOnce) {
+  MakeKeys("good", true);
+  MakeKeys("other", true);
+  Result<SimSetup> setup = LoadSimSetup(kScenario, CameraStageOptions());
+  ASSERT_TRUE(setup.ok());
+  WriteFile(dir_ / "main.yaml",
+            std::string("bind: tcp://127.0.0.1:*\nscenario: ") + kScenario +
+                "\nstatus_out: status.json\ndeadline_ms: 5000\nwait_for_cameras: [0, 2]\n"
+                "key: keys/main.key\nallowed_keys: keys/allowed\nnode_keys: {1: good, 3: other}\n"
+                "trigger: {rate_hz: 30, max_in_flight: 4}\n");
+  Result<ChildProcess> main =
+      ChildProcess::Spawn({OCELLI_EXE, "main", "--config", (dir_ / "main.yaml").string()},
+                          (dir_ / "main.log").string());
+  ASSERT_TRUE(main.ok());
+  auto status = [&] {
+    std::ifstream in(dir_ / "status.json");
+    return nlohmann::json::parse(in, nullptr, false);
+  };
+  std::string ep;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const nlohmann::json j = status();
+        if (j.is_discarded() || !j.contains("endpoints") || j["endpoints"].empty()) return false;
+        ep = j["endpoints"][0].get<std::string>();
+        return true;
+      },
+      30));
+  const int64_t start = MonotonicNs();
+  StartNode(NodeConfigFile(1, ep, "1, 3", "other"), "posing.log");
+  const std::string refusal = "refused registration of node 1: key 'other' belongs to node 3";
+  auto count_in_log = [&] {
+    std::ifstream in(dir_ / "main.log");
+    std::string line;
+    int n = 0;
+    while (std::getline(in, line)) n += line.find(refusal) != std::string::npos ? 1 : 0;
+    return n;
+  };
+  ASSERT_TRUE(WaitFor([&] { return count_in_log() >= 1; }, 30)) << "see " << (dir_ / "main.log");
+  StartNode(NodeConfigFile(1, ep, "0, 2", "good"), "good.log");
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const nlohmann::json j = status();
+        return !j.is_discarded() && j.value("frame_sets_processed", 0) >= 30;
+      },
+      60))
+      << "see " << (dir_ / "main.log");
+  const double elapsed_s = (MonotonicNs() - start) * 1e-9;
+  const nlohmann::json j = status();
+  ASSERT_EQ(j["nodes"].size(), 1u) << j.dump(2);
+  EXPECT_EQ(j["nodes"][0]["node_id"], 1);
+  EXPECT_EQ(j["nodes"][0]["user"], "good");
+  main->Signal(SIGTERM);
+  EXPECT_EQ(main->Wait(30), 0);
+  // The posing node retried every second; the log said it once per 10 s at most.
+  EXPECT_GE(count_in_log(), 1);
+  EXPECT_LE(count_in_log(), 1 + static_cast<int>(elapsed_s / 10) + 1) << elapsed_s << " s";
+  std::ifstream node_log(dir_ / "posing.log");
+  const std::string node_text((std::istreambuf_iterator<char>(node_log)), {});
+  EXPECT_NE(node_text.find("belongs to node 3"), std::string::npos) << node_text;
+  const std::string hash = RigHash(setup->scenario->rig);
+  std::ifstream main_log(dir_ / "main.log");
+  const std::string main_text((std::istreambuf_iterator<char>(main_log)), {});
+  EXPECT_EQ(main_text.find(hash), std::string::npos);
+  EXPECT_EQ(node_text.find(hash), std::string::npos);
 }
 
 TEST_F(ClusterProcesses, NodeWithAWrongKeyGetsNothingThrough) {

@@ -1,5 +1,6 @@
 #include "ocelli/app/cluster_config.h"
 
+#include <spdlog/spdlog.h>
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
@@ -166,6 +167,28 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   r.GetPath(y, "", "out", &c.out_dir);
   r.GetStrings(y, "", "formats", &c.formats);
   r.GetPath(y, "", "status_out", &c.status_out);
+  // node id -> the allow-list name of its key
+  if (YAML::Node nk = r.Child(y, "", "node_keys")) {
+    if (!nk.IsMap()) {
+      r.Fail(nk, "node_keys", "expected a mapping of node id to key name ({1: node1, 2: node2})");
+    } else {
+      for (const auto& kv : nk) {
+        int64_t id = 0;
+        std::string name;
+        try {
+          id = kv.first.as<int64_t>();
+          name = kv.second.as<std::string>();
+        } catch (const YAML::Exception&) {
+          r.Fail(kv.first, "node_keys", "expected node id: key name");
+          break;
+        }
+        if (!c.main.node_keys.emplace(id, name).second) {
+          r.Fail(kv.first, "node_keys", "node " + std::to_string(id) + " given twice");
+          break;
+        }
+      }
+    }
+  }
   if (YAML::Node t = r.Child(y, "", "trigger")) {
     std::string mode = "sequence";
     r.Get(t, "trigger.", "mode", &mode);
@@ -212,7 +235,13 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
     if (!allowed.ok())
       return Status::InvalidArgument(path + ": allowed_keys: " + allowed.status().message());
     c.main.allowed_nodes = *allowed;
+    if (c.main.node_keys.empty()) {
+      spdlog::warn("{}: no node_keys: each node id is bound to the first key it registers with",
+                   path);
+    }
   }
+  if (std::string e = c.main.Validate(); e.rfind("node_keys", 0) == 0)
+    return Status::InvalidArgument(path + ": " + e);
   if (std::string e = c.main_stage.Validate(); !e.empty())
     return Status::InvalidArgument(path + ": " + e);
   return c;

@@ -258,7 +258,9 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     if (o.insecure) {
       cfg << "insecure: true\n";
     } else {
-      cfg << "key: keys/main.key\nallowed_keys: keys/allowed\n";
+      cfg << "key: keys/main.key\nallowed_keys: keys/allowed\nnode_keys: {";
+      for (int n = 1; n <= o.nodes; ++n) cfg << (n > 1 ? ", " : "") << n << ": node" << n;
+      cfg << "}\n";
     }
   }
   Result<MainConfig> main_config = ReadMainConfig(dir + "/main.yaml");

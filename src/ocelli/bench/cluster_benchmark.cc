@@ -87,7 +87,9 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
     std::ofstream cfg(dir / "main.yaml");
     cfg << "bind: " << ep << "\nscenario: " << scenario << "\nframes: " << o.frames
         << "\nstatus_out: status.json\ndeadline_ms: 1000\nkey: keys/main.key\nallowed_keys: "
-           "keys/allowed\n"
+           "keys/allowed\nnode_keys: {";
+    for (int n = 0; n < o.nodes; ++n) cfg << (n ? ", " : "") << n + 1 << ": node" << n + 1;
+    cfg << "}\n"
         << "trigger: {rate_hz: 0, max_in_flight: 16}\nwait_for_cameras: [";
     for (int c = 0; c < n_cameras; ++c) cfg << (c ? ", " : "") << c;
     cfg << "]\n";

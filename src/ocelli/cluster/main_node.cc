@@ -59,6 +59,17 @@ std::string MainOptions::Validate() const {
     return "heartbeat_ms must be > 0 and offline_after_ms > heartbeat_ms";
   }
   if (process_queue == 0) return "process_queue must be > 0";
+  std::map<std::string, int64_t> node_of_key;
+  for (const auto& [id, key] : node_keys) {
+    if (id <= kMainNodeId) return "node_keys: node ids are >= 1";
+    bool allowed = false;
+    for (const AllowedKey& a : allowed_nodes) allowed |= a.name == key;
+    if (!allowed) return "node_keys: node " + std::to_string(id) + ": no key '" + key + "' allowed";
+    if (!node_of_key.emplace(key, id).second) {
+      return "node_keys: key '" + key + "' is given to nodes " + std::to_string(node_of_key[key]) +
+             " and " + std::to_string(id);
+    }
+  }
   return assembler.Validate();
 }
 
@@ -76,6 +87,7 @@ Main::Main(const MainOptions& options, FrameSetProcessor processor, MarkerSink s
       registry_(static_cast<int64_t>(options.offline_after_ms) * kNsPerMs,
                 options.calibration_hash) {
   OCELLI_CHECK(processor_ != nullptr);
+  registry_.SetKeyBindings(options.node_keys);
 }
 
 Main::~Main() { Stop(); }
@@ -184,7 +196,13 @@ void Main::HandleRegister(const std::string& routing_id, const Message& m, const
   const NodeRegistry::Registration r =
       registry_.Register(routing_id, m.node_id, reg, user, MonotonicNs(), WallNs());
   if (!r.accepted) {
-    out->logs.emplace_back(spdlog::level::err, "refused registration of " + who + ": " + r.reason);
+    // A misconfigured node retries every second: said once, then counted.
+    if (std::optional<uint64_t> n = refusal_log_.Admit(who + ": " + r.reason, MonotonicNs())) {
+      out->logs.emplace_back(
+          spdlog::level::err,
+          "refused registration of " + who + ": " + r.reason +
+              (*n > 1 ? " (" + std::to_string(*n) + " times since the last message)" : ""));
+    }
     Queue(routing_id, RegisterAckMsg{false, r.reason, 0, 0}, out);
     return;
   }

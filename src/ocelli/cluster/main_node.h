@@ -54,6 +54,7 @@
 #include "ocelli/cluster/trigger_scheduler.h"
 #include "ocelli/scene/marker3d.h"
 #include "ocelli/util/bounded_queue.h"
+#include "ocelli/util/log_limiter.h"
 #include "ocelli/util/status.h"
 
 namespace ocelli {
@@ -73,6 +74,9 @@ struct MainOptions {
   bool insecure = false;
   CurveKeyPair keys;
   std::vector<AllowedKey> allowed_nodes;
+  // Node id -> the allow-list name of the only key that may register it (the config's
+  // node_keys). Empty: each id is bound to the first key it registers with.
+  std::map<int64_t, std::string> node_keys;
   std::string calibration_hash;  // nodes with another non-empty hash are refused
 
   TriggerMode trigger_mode = TriggerMode::kSequence;
@@ -160,6 +164,7 @@ class Main {
   MarkerSink sink_;
   zmq::context_t context_;
   std::unique_ptr<ZapHandler> zap_;
+  LogLimiter refusal_log_;  // refused registrations: once, then counted
   std::unique_ptr<zmq::socket_t> router_;
   Wakeup wakeup_;
   // I/O thread only.

@@ -16,10 +16,42 @@ NodeRegistry::Registration NodeRegistry::Register(const std::string& routing_id,
       out.reason = "node id must be >= 1";
       return out;
     }
+    if (!user.empty()) {
+      // A key registers only its own node id: node 3's key must not pose as node 1.
+      const auto bound_key = key_of_node_.find(id.value);
+      const auto bound_id = node_of_key_.find(user);
+      if (bound_id != node_of_key_.end() && bound_id->second != id.value) {
+        out.reason = "key '" + user + "' belongs to node " + std::to_string(bound_id->second);
+        return out;
+      }
+      if (bound_key != key_of_node_.end() && bound_key->second != user) {
+        out.reason = "node " + std::to_string(id.value) + " registers with another key";
+        return out;
+      }
+      if (bindings_from_config_ && bound_key == key_of_node_.end()) {
+        out.reason = "node " + std::to_string(id.value) + " is not in the main's node_keys";
+        return out;
+      }
+    }
+    // Another rig: the node is told that, not the main's hash (which is all a peer
+    // would need to claim the right rig).
     if (!calibration_hash_.empty() && !reg.calibration_hash.empty() &&
         reg.calibration_hash != calibration_hash_) {
-      out.reason = "calibration hash " + reg.calibration_hash + " differs from the main's " +
-                   calibration_hash_ + " (different rig files)";
+      out.reason =
+          "calibration hash " + reg.calibration_hash + " is not the main's (different rig files)";
+      return out;
+    }
+    // Two nodes with one id would take the id from each other at every registration. A
+    // restarted node comes on a new connection too, but its old one has been silent since
+    // the process died (longer than half offline_after: a start takes that at least); a
+    // second node's twin is still heard.
+    const auto current = routing_id_of_node_.find(id.value);
+    const auto known = nodes_.find(id.value);
+    if (current != routing_id_of_node_.end() && current->second != routing_id &&
+        known != nodes_.end() && known->second.state.online &&
+        now_mono - known->second.last_seen_mono_ns < offline_after_ns_ / 2) {
+      out.reason = "node " + std::to_string(id.value) +
+                   " is online on another connection (two nodes with one id?)";
       return out;
     }
     for (const auto& [other_id, other] : nodes_) {
@@ -57,11 +89,24 @@ NodeRegistry::Registration NodeRegistry::Register(const std::string& routing_id,
       node.offline_periods.back().to_wall_ns = now_wall;
     }
     e.last_seen_mono_ns = now_mono;
+    if (!user.empty() && !bindings_from_config_) {
+      key_of_node_[id.value] = user;
+      node_of_key_[user] = id.value;
+    }
     return out;
   }();
+  // The node's key as its status shows it: only an accepted registration's (a refused
+  // key posing as the node must not take its place there).
   auto it = nodes_.find(id.value);
-  if (!user.empty() && it != nodes_.end()) it->second.state.user = user;
+  if (r.accepted && !user.empty() && it != nodes_.end()) it->second.state.user = user;
   return r;
+}
+
+void NodeRegistry::SetKeyBindings(std::map<int64_t, std::string> key_of_node) {
+  bindings_from_config_ = !key_of_node.empty();
+  key_of_node_ = std::move(key_of_node);
+  node_of_key_.clear();
+  for (const auto& [id, key] : key_of_node_) node_of_key_[key] = id;
 }
 
 NodeId NodeRegistry::NodeOf(const std::string& routing_id) const {

@@ -68,13 +68,24 @@ class NodeRegistry {
  public:
   NodeRegistry(int64_t offline_after_ns, std::string calibration_hash);
 
+  // Which CURVE key (its allow-list name) may register which node id. Given (the main's
+  // config `node_keys`), a key registers only its own id and an id only with its key;
+  // empty, an id is bound to the first key it registers with and a key to the first id,
+  // for the main's lifetime. Plaintext registrations (no key) are not bound.
+  void SetKeyBindings(std::map<int64_t, std::string> key_of_node);
+
   struct Registration {
     bool accepted = false;
     std::string reason;        // why it was refused
     bool came_online = false;  // accepted and was not online before
   };
   // A RegisterMsg from node `id` on connection `routing_id`. `user` (the CURVE key's
-  // allow-list name, may be empty) is recorded for a node known before, refused or not.
+  // allow-list name, may be empty) is recorded as the node's when it is accepted.
+  // Refused: a key bound to another id or an id bound to another key, an id online on
+  // another connection heard within the last half of offline_after (two nodes with one
+  // id; a restarted node's old connection is silent), cameras of another online node,
+  // another rig. Reasons never
+  // hold what a refused peer would need to pass (the main's calibration hash).
   Registration Register(const std::string& routing_id, NodeId id, const RegisterMsg& reg,
                         const std::string& user, int64_t now_mono_ns, int64_t now_wall_ns);
 
@@ -129,6 +140,9 @@ class NodeRegistry {
   std::map<std::string, int64_t> node_of_routing_id_;  // current connections
   std::map<int64_t, std::string> routing_id_of_node_;
   std::map<std::string, int64_t> reregister_asked_mono_ns_;
+  bool bindings_from_config_ = false;
+  std::map<int64_t, std::string> key_of_node_;  // node id -> key name
+  std::map<std::string, int64_t> node_of_key_;
 };
 
 }  // namespace ocelli

@@ -73,8 +73,10 @@ TEST(NodeRegistry, ReregisteringOnTheSameConnectionKeepsItOnline) {
 TEST(NodeRegistry, TheSameIdFromAnotherConnectionTakesOverAsARestartedNode) {
   NodeRegistry reg(kOfflineAfterNs, "");
   ASSERT_TRUE(reg.Register("old", NodeId(4), Reg({7}), "", kT0, kWall0).accepted);
-  // Its own camera is not "taken": the camera check skips the node itself.
-  const auto r = reg.Register("new", NodeId(4), Reg({7}), "", kT0 + 1, kWall0 + 1);
+  // Its own camera is not "taken": the camera check skips the node itself. The old
+  // connection has been silent since the process died (half offline_after at least).
+  const int64_t later = kOfflineAfterNs / 2;
+  const auto r = reg.Register("new", NodeId(4), Reg({7}), "", kT0 + later, kWall0 + later);
   EXPECT_TRUE(r.accepted) << r.reason;
   EXPECT_FALSE(r.came_online);
   EXPECT_EQ(reg.NodeOf("new"), NodeId(4));
@@ -82,6 +84,59 @@ TEST(NodeRegistry, TheSameIdFromAnotherConnectionTakesOverAsARestartedNode) {
   ASSERT_EQ(reg.OnlineRoutes().size(), 1u);
   EXPECT_EQ(reg.OnlineRoutes()[0].routing_id, "new");
   EXPECT_EQ(reg.Snapshot().size(), 1u);
+}
+
+// Two nodes configured with one id: the second is refused while the first is heard (it
+// once took the id over at each registration, 101 times in 10 s).
+TEST(NodeRegistry, ASecondNodeWithTheSameIdIsRefusedWhileTheFirstIsHeard) {
+  NodeRegistry reg(kOfflineAfterNs, "");
+  ASSERT_TRUE(reg.Register("first", NodeId(1), Reg({1}), "", kT0, kWall0).accepted);
+  reg.Seen(NodeId(1), kT0 + 100'000'000, kWall0);
+  const auto twin = reg.Register("twin", NodeId(1), Reg({1}), "", kT0 + 150'000'000, kWall0);
+  EXPECT_FALSE(twin.accepted);
+  EXPECT_NE(twin.reason.find("online on another connection"), std::string::npos) << twin.reason;
+  EXPECT_EQ(reg.NodeOf("first"), NodeId(1));
+  EXPECT_FALSE(reg.NodeOf("twin").valid());
+}
+
+// A node's CURVE key registers only its own id: node 3's key must not pose as node 1,
+// bound in the config (node_keys) or, without it, by the first registration.
+TEST(NodeRegistry, AKeyRegistersOnlyTheNodeItIsBoundTo) {
+  NodeRegistry bound(kOfflineAfterNs, "");
+  bound.SetKeyBindings({{1, "n1"}, {3, "n3"}});
+  const auto posing = bound.Register("c3", NodeId(1), Reg({1}), "n3", kT0, kWall0);
+  EXPECT_FALSE(posing.accepted);
+  EXPECT_EQ(posing.reason, "key 'n3' belongs to node 3");
+  EXPECT_FALSE(bound.Register("c9", NodeId(9), Reg({9}), "n9", kT0, kWall0).accepted);
+  EXPECT_TRUE(bound.Register("c1", NodeId(1), Reg({1}), "n1", kT0, kWall0).accepted);
+  EXPECT_TRUE(bound.Register("c3", NodeId(3), Reg({3}), "n3", kT0, kWall0).accepted);
+  EXPECT_TRUE(bound.Snapshot().size() == 2u);
+  // Refused again, node 1 keeps its own key in the status.
+  EXPECT_FALSE(bound.Register("c3x", NodeId(1), Reg({1}), "n3", kT0, kWall0).accepted);
+  ASSERT_NE(bound.Find(NodeId(1)), nullptr);
+  EXPECT_EQ(bound.Find(NodeId(1))->user, "n1");
+
+  NodeRegistry first_use(kOfflineAfterNs, "");
+  ASSERT_TRUE(first_use.Register("c1", NodeId(1), Reg({1}), "n1", kT0, kWall0).accepted);
+  ASSERT_TRUE(first_use.Register("c3", NodeId(3), Reg({3}), "n3", kT0, kWall0).accepted);
+  const int64_t later = kT0 + 10 * kOfflineAfterNs;  // both long silent: not the twin check
+  const auto as_one = first_use.Register("c3b", NodeId(1), Reg({1}), "n3", later, kWall0);
+  EXPECT_FALSE(as_one.accepted);
+  EXPECT_EQ(as_one.reason, "key 'n3' belongs to node 3");
+  const auto other_key = first_use.Register("c1b", NodeId(1), Reg({1}), "n7", later, kWall0);
+  EXPECT_FALSE(other_key.accepted);
+  EXPECT_EQ(other_key.reason, "node 1 registers with another key");
+  EXPECT_TRUE(first_use.Register("c1b", NodeId(1), Reg({1}), "n1", later, kWall0).accepted);
+}
+
+// The refusal of another rig names the node's hash, never the main's: that is what a
+// peer would need to pass the check.
+TEST(NodeRegistry, AnotherRigsRefusalDoesNotTellTheMainsHash) {
+  NodeRegistry reg(kOfflineAfterNs, "secret-rig-hash");
+  const auto r = reg.Register("c", NodeId(1), Reg({1}, "guess"), "", kT0, kWall0);
+  EXPECT_FALSE(r.accepted);
+  EXPECT_NE(r.reason.find("guess"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.reason.find("secret-rig-hash"), std::string::npos) << r.reason;
 }
 
 TEST(NodeRegistry, SilenceLongerThanOfflineAfterMakesANodeOffline) {

@@ -13,6 +13,7 @@
 
 #include "ocelli/util/input_file.h"
 #include "ocelli/util/string_util.h"
+#include "ocelli/util/time.h"
 
 namespace ocelli {
 namespace {
@@ -223,8 +224,12 @@ void ZapHandler::HandleRequest() {
     spdlog::debug("zap: accepted '{}' from {}", user_id, address);
   } else {
     ++refused_;
-    spdlog::warn("zap: refused connection from {} ({} key {}): {}", address, mechanism, client_key,
-                 status_text);
+    // A peer retrying (or flooding) is said once, then counted. The key is not logged:
+    // it is the peer's own, and unknown keys are not worth a line each.
+    if (std::optional<uint64_t> n = log_.Admit(address + " " + status_text, MonotonicNs())) {
+      spdlog::warn("zap: refused connection from {} ({}): {}{}", address, mechanism, status_text,
+                   *n > 1 ? " (" + std::to_string(*n) + " times since the last message)" : "");
+    }
     std::lock_guard<std::mutex> lock(mutex_);
     recent_refusals_.push_back(address + " key " + client_key);
     if (recent_refusals_.size() > 8) recent_refusals_.erase(recent_refusals_.begin());

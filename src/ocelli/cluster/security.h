@@ -23,6 +23,7 @@
 #include <vector>
 #include <zmq.hpp>
 
+#include "ocelli/util/log_limiter.h"
 #include "ocelli/util/status.h"
 
 namespace ocelli {
@@ -73,6 +74,7 @@ class ZapHandler {
   std::atomic<uint64_t> refused_{0};
   mutable std::mutex mutex_;
   std::vector<std::string> recent_refusals_;
+  LogLimiter log_;
 };
 
 // Applies CURVE server options (the main's key pair) to a socket before bind.

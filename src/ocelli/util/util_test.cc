@@ -5,6 +5,7 @@
 #include "ocelli/util/bounded_queue.h"
 #include "ocelli/util/check.h"
 #include "ocelli/util/ids.h"
+#include "ocelli/util/log_limiter.h"
 #include "ocelli/util/status.h"
 #include "ocelli/util/string_util.h"
 
@@ -61,6 +62,22 @@ TEST(StringUtil, SplitKeepsEmptyFields) {
   ASSERT_EQ(f.size(), 3u);
   EXPECT_EQ(f[1], "");
   EXPECT_EQ(Trim("  x \n"), "x");
+}
+
+// A peer retrying every 100 ms for 25 s: said at 0, 10 and 20 s, each with the count of
+// the events it stands for (1, then 100 and 100), every event counted once.
+TEST(LogLimiter, SaysTheFirstThenOncePerIntervalWithCounts) {
+  LogLimiter limiter(10'000'000'000);
+  std::vector<std::pair<int64_t, uint64_t>> said;
+  for (int64_t t = 0; t <= 25'000'000'000; t += 100'000'000) {
+    if (std::optional<uint64_t> n = limiter.Admit("node 1: refused", t)) said.push_back({t, *n});
+  }
+  ASSERT_EQ(said.size(), 3u);
+  EXPECT_EQ(said[0], (std::pair<int64_t, uint64_t>{0, 1}));
+  EXPECT_EQ(said[1], (std::pair<int64_t, uint64_t>{10'000'000'000, 100}));
+  EXPECT_EQ(said[2], (std::pair<int64_t, uint64_t>{20'000'000'000, 100}));
+  // Another kind is its own first.
+  EXPECT_EQ(limiter.Admit("node 2: refused", 25'000'000'000), std::optional<uint64_t>(1));
 }
 
 }  // namespace
