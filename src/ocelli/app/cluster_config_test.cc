@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/camera/rig.h"
@@ -66,6 +67,35 @@ TEST(NodeConfig, DirNodeSendsWhatTheSimulatorNodeSends) {
       for (size_t i = 0; i < oa.size(); ++i) EXPECT_EQ(oa[i].uv_px, ob[i].uv_px);
     }
   }
+}
+
+// A frame of another size than the rig's (an image replaced in the folder) once ended in
+// the camera stage's internal check and killed the camera's stream: now that camera is
+// not visible for that trigger, and the next frame is processed again.
+TEST(NodeConfig, AFrameOfAnotherSizeIsSkippedAndTheStreamGoesOn) {
+  const fs::path dir = fs::temp_directory_path() / "ocelli_node_config_size";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto scenario = LoadScenario("builtin:paper-circle-xy-3");
+  ASSERT_TRUE(scenario.ok());
+  ASSERT_TRUE(WriteSimulation(*scenario, (dir / "frames").string(), 3, 5).ok());
+  ASSERT_TRUE(cv::imwrite((dir / "frames/cam0/000001.png").string(),
+                          cv::Mat(100, 120, CV_8UC1, cv::Scalar(0))));
+  auto cfg = ReadNodeConfig(
+      WriteConfig(dir, "dir.yaml", "source: dir:frames\ncameras: [0, 2]\n").string());
+  ASSERT_TRUE(cfg.ok()) << cfg.status().message();
+  std::string hash;
+  auto cams = MakeNodeCameras(*cfg, &hash);
+  ASSERT_TRUE(cams.ok()) << cams.status().message();
+  const std::vector<size_t> want = {2, 1, 2};  // frame 1: camera 2 only
+  for (int64_t k = 0; k < 3; ++k) {
+    const NodeCameras::Output out = (*cams)->Process(k, k / 30.0, false);
+    ASSERT_EQ(out.observations.size(), want[k]) << "frame " << k;
+    if (k == 1) {
+      EXPECT_EQ(out.observations[0].observations.camera_id, CameraId(2));
+    }
+  }
+  fs::remove_all(dir);
 }
 
 TEST(NodeConfig, AravisNodeOpensItsCameras) {

@@ -1,5 +1,7 @@
 #include "ocelli/app/pipeline_roles.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -7,6 +9,7 @@
 #include <stdexcept>
 
 #include "ocelli/util/check.h"
+#include "ocelli/util/time.h"
 
 namespace ocelli {
 
@@ -89,6 +92,18 @@ NodeCameras::Output PipelineNodeCameras::Process(int64_t sequence, double, bool 
   for (size_t i = 0; i < frames.size() && i < stages_.size(); ++i) {
     const CapturedFrame& f = frames[i];
     if (!f.status.ok() || f.image.empty()) continue;  // not visible this trigger
+    // A frame of another size or kind than the rig's camera (a file replaced, a camera
+    // reconfigured) is not visible this trigger, said once a while: the camera stage
+    // takes only the rig's size, and one bad frame must not end the camera's stream.
+    const CameraInfo& want = info_[i];
+    if (f.image.type() != CV_8UC1 || f.image.cols != want.width || f.image.rows != want.height) {
+      if (bad_frame_log_.Admit("camera " + std::to_string(want.camera_id.value), MonotonicNs())) {
+        spdlog::warn("camera {}: frame {} is {}x{} ({} channels), the rig says {}x{} grey: skipped",
+                     want.camera_id.value, sequence, f.image.cols, f.image.rows, f.image.channels(),
+                     want.width, want.height);
+      }
+      continue;
+    }
     ObservationsMsg m;
     m.observations = stages_[i].Process(f.image, sequence, f.time_s, f.timestamp_ns);
     m.observations.camera_id = f.camera_id;

@@ -14,6 +14,7 @@
 #include "ocelli/pipeline/camera_stage.h"
 #include "ocelli/pipeline/main_stage.h"
 #include "ocelli/sim/scenario.h"
+#include "ocelli/util/log_limiter.h"
 
 namespace ocelli {
 
@@ -37,6 +38,7 @@ class PipelineNodeCameras : public NodeCameras {
   std::unique_ptr<FrameSource> source_;
   std::vector<CameraInfo> info_;
   std::vector<CameraStage> stages_;  // in source camera order
+  LogLimiter bad_frame_log_;         // frames of the wrong size: once, then a while
 };
 
 // Precomputes every frame of another NodeCameras once and replays the observations:
