@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -18,6 +19,7 @@
 #include "ocelli/app/cluster_run.h"
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_tracking.h"
+#include "ocelli/io/c3d.h"
 #include "ocelli/io/csv_tables.h"
 #include "ocelli/util/process.h"
 #include "ocelli/util/time.h"
@@ -91,20 +93,20 @@ class ClusterProcesses : public ::testing::Test {
     return &children_.back();
   }
 
-  static std::vector<TrackRow> SingleProcessTracks() {
+  static std::vector<TrackRow> SingleProcessTracks(int64_t frames = kFrames) {
     TrackRunOptions o;
     o.source = std::string("sim:") + kScenario;
-    o.max_frames = kFrames;
+    o.max_frames = frames;
     Result<TrackRunResult> r = RunTracking(o);
     EXPECT_TRUE(r.ok()) << r.status().message();
     return r.ok() ? r->tracks : std::vector<TrackRow>{};
   }
 
   // Same rows, positions and residuals within 1e-9 (the CSV keeps 10 decimals).
-  static void ExpectSameTracks(const std::vector<TrackRow>& want,
-                               const std::vector<TrackRow>& got) {
+  static void ExpectSameTracks(const std::vector<TrackRow>& want, const std::vector<TrackRow>& got,
+                               int64_t frames = kFrames) {
     ASSERT_EQ(got.size(), want.size());
-    ASSERT_GT(want.size(), static_cast<size_t>(kFrames));  // several markers tracked
+    ASSERT_GT(want.size(), static_cast<size_t>(frames));  // several markers tracked
     double worst = 0;
     for (size_t i = 0; i < want.size(); ++i) {
       ASSERT_EQ(got[i].frame, want[i].frame) << "row " << i;
@@ -136,12 +138,16 @@ class ClusterProcesses : public ::testing::Test {
     std::string binds_yaml = "[";
     for (size_t i = 0; i < binds.size(); ++i) binds_yaml += (i ? ", " : "") + binds[i];
     binds_yaml += "]";
-    WriteFile(dir_ / "main.yaml",
-              "bind: " + binds_yaml + "\nscenario: " + kScenario +
-                  "\nframes: " + std::to_string(kFrames) +
-                  "\nout: out\nstatus_out: status.json\ndeadline_ms: 5000\n"
-                  "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
-                  "allowed_keys: keys/allowed\ntrigger: {rate_hz: 0, max_in_flight: 4}\n");
+    std::string node_keys = "{";
+    for (const NodeSpec& n : nodes)
+      node_keys += (node_keys.size() > 1 ? ", " : "") + std::to_string(n.id) + ": " + n.key;
+    node_keys += "}";
+    WriteFile(dir_ / "main.yaml", "bind: " + binds_yaml + "\nscenario: " + kScenario +
+                                      "\nframes: " + std::to_string(kFrames) +
+                                      "\nout: out\nstatus_out: status.json\ndeadline_ms: 5000\n"
+                                      "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
+                                      "allowed_keys: keys/allowed\nnode_keys: " +
+                                      node_keys + "\ntrigger: {rate_hz: 0, max_in_flight: 4}\n");
     std::vector<std::string> argv = prefix_main;
     for (const char* a : {OCELLI_EXE, "main", "--config"}) argv.push_back(a);
     argv.push_back((dir_ / "main.yaml").string());
@@ -199,6 +205,88 @@ TEST_F(ClusterProcesses, FourNodesGiveTheSingleProcessTracks) {
     nodes.push_back({i + 1, std::to_string(3 - i), name, name + ".log"});
   }
   RunMainChildAndCompare({"tcp://127.0.0.1:*"}, nodes, {});
+}
+
+// kill -9 of the main mid-recording: tracks.csv and tracks.c3d hold every frame set the
+// main said was on disk (status.json's tracks_on_disk, written after each flush, at least
+// once a second), and are exactly the single-process tracker's rows of those frames.
+TEST_F(ClusterProcesses, KilledMainLeavesTracksUpToItsLastFlush) {
+  MakeKeys("n1", true);
+  MakeKeys("n2", true);
+  Result<SimSetup> setup = LoadSimSetup(kScenario, CameraStageOptions());
+  ASSERT_TRUE(setup.ok());
+  const int64_t frames = setup->scenario->NumFrames();
+  ASSERT_GT(frames, 150);
+  WriteFile(dir_ / "main.yaml",
+            std::string("bind: tcp://127.0.0.1:*\nscenario: ") + kScenario +
+                "\nout: out\nformats: [csv, c3d]\nstatus_out: status.json\ndeadline_ms: 5000\n"
+                "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
+                "allowed_keys: keys/allowed\nnode_keys: {1: n1, 2: n2}\n"
+                "trigger: {rate_hz: 30, max_in_flight: 4}\n");
+  Result<ChildProcess> main =
+      ChildProcess::Spawn({OCELLI_EXE, "main", "--config", (dir_ / "main.yaml").string()},
+                          (dir_ / "main.log").string());
+  ASSERT_TRUE(main.ok());
+  auto status = [&] {
+    std::ifstream in(dir_ / "status.json");
+    return nlohmann::json::parse(in, nullptr, false);
+  };
+  std::vector<std::string> endpoints;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const nlohmann::json j = status();
+        if (j.is_discarded() || !j.contains("endpoints")) return false;
+        endpoints = j["endpoints"].get<std::vector<std::string>>();
+        return !endpoints.empty();
+      },
+      30))
+      << "see " << (dir_ / "main.log");
+  StartNode(NodeConfigFile(1, endpoints[0], "0, 2", "n1"), "n1.log");
+  StartNode(NodeConfigFile(2, endpoints[0], "1, 3", "n2"), "n2.log");
+  // Three seconds of frame sets on disk, then the kill (the run would go on for seconds).
+  int64_t on_disk = -1;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const nlohmann::json j = status();
+        if (j.is_discarded() || !j.contains("tracks_on_disk")) return false;
+        on_disk = j["tracks_on_disk"]["last_frame"].get<int64_t>();
+        return on_disk >= 90;
+      },
+      60))
+      << "see " << (dir_ / "main.log");
+  main->Signal(SIGKILL);
+  ASSERT_EQ(main->Wait(10), 128 + SIGKILL);
+  ASSERT_FALSE(status().value("finished", false));
+
+  Result<std::vector<TrackRow>> csv = ReadTracksCsv((dir_ / "out/tracks.csv").string());
+  ASSERT_TRUE(csv.ok()) << csv.status().message();
+  ASSERT_FALSE(csv->empty());
+  const int64_t csv_last = csv->back().frame;
+  EXPECT_GE(csv_last, on_disk);
+  std::vector<TrackRow> want;
+  for (const TrackRow& r : SingleProcessTracks(csv_last + 1))
+    if (r.frame <= csv_last) want.push_back(r);
+  ExpectSameTracks(want, *csv, csv_last + 1);
+
+  Result<C3dContents> c3d = ReadC3d((dir_ / "out/tracks.c3d").string());
+  ASSERT_TRUE(c3d.ok()) << c3d.status().message();
+  int64_t c3d_last = -1;
+  for (const TrackRow& r : c3d->rows) c3d_last = std::max(c3d_last, r.frame);
+  EXPECT_GE(c3d_last, on_disk);
+  size_t compared = 0;
+  std::map<std::pair<int64_t, std::string>, const TrackRow*> c3d_rows;
+  for (const TrackRow& r : c3d->rows) c3d_rows[{r.frame, c3d->labels.at(r.id)}] = &r;
+  for (const TrackRow& r : *csv) {
+    if (r.frame > c3d_last) break;
+    const auto it = c3d_rows.find({r.frame, "M" + std::to_string(r.id)});
+    ASSERT_NE(it, c3d_rows.end()) << "frame " << r.frame << " marker " << r.id;
+    // float32 in the C3D: 1e-3 mm is 20 of its ulps at 2 m.
+    EXPECT_LE((it->second->p_mm - r.p_mm).cwiseAbs().maxCoeff(), 1e-3) << "frame " << r.frame;
+    ++compared;
+  }
+  EXPECT_EQ(compared, c3d->rows.size());
+  std::cout << "killed with frame " << on_disk << " said on disk: tracks.csv to frame " << csv_last
+            << ", tracks.c3d to frame " << c3d_last << "\n";
 }
 
 // The main in this process (to watch its status closely), nodes as child processes.
@@ -309,6 +397,76 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
   std::lock_guard<std::mutex> lock(mutex);
   int64_t expect = cameras_of.begin()->first;
   for (const auto& [seq, c] : cameras_of) ASSERT_EQ(seq, expect++);
+}
+
+// A node on the allow-list posing as another: "other" is bound to node 3 in the main's
+// node_keys and registers as node 1. Refused, said once in the main's log (then counted,
+// at most once per 10 s), and the real node 1 registers and tracks. No message shows the
+// main's calibration hash.
+TEST_F(ClusterProcesses, AKeyOfAnotherNodeIsRefusedAndSaidOnce) {
+  MakeKeys("good", true);
+  MakeKeys("other", true);
+  Result<SimSetup> setup = LoadSimSetup(kScenario, CameraStageOptions());
+  ASSERT_TRUE(setup.ok());
+  WriteFile(dir_ / "main.yaml",
+            std::string("bind: tcp://127.0.0.1:*\nscenario: ") + kScenario +
+                "\nstatus_out: status.json\ndeadline_ms: 5000\nwait_for_cameras: [0, 2]\n"
+                "key: keys/main.key\nallowed_keys: keys/allowed\nnode_keys: {1: good, 3: other}\n"
+                "trigger: {rate_hz: 30, max_in_flight: 4}\n");
+  Result<ChildProcess> main =
+      ChildProcess::Spawn({OCELLI_EXE, "main", "--config", (dir_ / "main.yaml").string()},
+                          (dir_ / "main.log").string());
+  ASSERT_TRUE(main.ok());
+  auto status = [&] {
+    std::ifstream in(dir_ / "status.json");
+    return nlohmann::json::parse(in, nullptr, false);
+  };
+  std::string ep;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const nlohmann::json j = status();
+        if (j.is_discarded() || !j.contains("endpoints") || j["endpoints"].empty()) return false;
+        ep = j["endpoints"][0].get<std::string>();
+        return true;
+      },
+      30));
+  const int64_t start = MonotonicNs();
+  StartNode(NodeConfigFile(1, ep, "1, 3", "other"), "posing.log");
+  const std::string refusal = "refused registration of node 1: key 'other' belongs to node 3";
+  auto count_in_log = [&] {
+    std::ifstream in(dir_ / "main.log");
+    std::string line;
+    int n = 0;
+    while (std::getline(in, line)) n += line.find(refusal) != std::string::npos ? 1 : 0;
+    return n;
+  };
+  ASSERT_TRUE(WaitFor([&] { return count_in_log() >= 1; }, 30)) << "see " << (dir_ / "main.log");
+  StartNode(NodeConfigFile(1, ep, "0, 2", "good"), "good.log");
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const nlohmann::json j = status();
+        return !j.is_discarded() && j.value("frame_sets_processed", 0) >= 30;
+      },
+      60))
+      << "see " << (dir_ / "main.log");
+  const double elapsed_s = (MonotonicNs() - start) * 1e-9;
+  const nlohmann::json j = status();
+  ASSERT_EQ(j["nodes"].size(), 1u) << j.dump(2);
+  EXPECT_EQ(j["nodes"][0]["node_id"], 1);
+  EXPECT_EQ(j["nodes"][0]["user"], "good");
+  main->Signal(SIGTERM);
+  EXPECT_EQ(main->Wait(30), 0);
+  // The posing node retried every second; the log said it once per 10 s at most.
+  EXPECT_GE(count_in_log(), 1);
+  EXPECT_LE(count_in_log(), 1 + static_cast<int>(elapsed_s / 10) + 1) << elapsed_s << " s";
+  std::ifstream node_log(dir_ / "posing.log");
+  const std::string node_text((std::istreambuf_iterator<char>(node_log)), {});
+  EXPECT_NE(node_text.find("belongs to node 3"), std::string::npos) << node_text;
+  const std::string hash = RigHash(setup->scenario->rig);
+  std::ifstream main_log(dir_ / "main.log");
+  const std::string main_text((std::istreambuf_iterator<char>(main_log)), {});
+  EXPECT_EQ(main_text.find(hash), std::string::npos);
+  EXPECT_EQ(node_text.find(hash), std::string::npos);
 }
 
 TEST_F(ClusterProcesses, NodeWithAWrongKeyGetsNothingThrough) {

@@ -47,6 +47,7 @@ struct DemoOptions {
   double duration_s = 0;    // 0: the scenario's length
   int cluster_port = 7100;  // 0: any free port (the nodes are told the one bound)
   std::string out_dir;      // empty: a temporary folder
+  bool force = false;       // overwrite an earlier run's tracks in out_dir
   int nodes = 2;
   bool insecure = false;
   double rate_hz = 0;  // 0: the scenario's fps (real time)

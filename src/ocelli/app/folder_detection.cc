@@ -1,5 +1,7 @@
 #include "ocelli/app/folder_detection.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -12,6 +14,8 @@
 #include "ocelli/camera/rig.h"
 #include "ocelli/detect/sphere_center.h"
 #include "ocelli/io/frame_folder.h"
+#include "ocelli/util/atomic_file.h"
+#include "ocelli/util/limits.h"
 
 namespace ocelli {
 
@@ -63,9 +67,12 @@ Result<FolderDetectionSummary> DetectFolder(const FolderDetectionOptions& option
     if (rig_cams[c]) expected[c] = cv::Size(rig_cams[c]->width, rig_cams[c]->height);
   }
 
-  std::ofstream out(options.out_csv);
-  if (!out) return Status::IoError(options.out_csv + ": cannot open for writing");
-  out << "frame,camera,u_px,v_px,radius_px,score\n";
+  // Collected, then written atomically with every write checked: a full disk leaves no
+  // partial table. The folder is checked writable before the images are read.
+  const std::string out_dir = fs::path(options.out_csv).parent_path().string();
+  if (::access(out_dir.empty() ? "." : out_dir.c_str(), W_OK) != 0)
+    return Status::IoError(options.out_csv + ": its folder is missing or not writable");
+  std::string out = "frame,camera,u_px,v_px,radius_px,score\n";
 
   FrameSetDetector detector(n_cams, options.method, options.blob, options.hough,
                             options.num_threads);
@@ -80,10 +87,20 @@ Result<FolderDetectionSummary> DetectFolder(const FolderDetectionOptions& option
       const auto it = by_camera.find(cam_ids[c]);
       paths[c] = it == by_camera.end() ? "" : it->second;
       if (paths[c].empty()) continue;
-      cv::Mat img = cv::imread(paths[c], cv::IMREAD_UNCHANGED);
+      cv::Mat img;
       std::string err;
-      if (img.empty()) {
+      try {
+        img = cv::imread(paths[c], cv::IMREAD_UNCHANGED);
+      } catch (const cv::Exception& e) {
+        // A header claiming more pixels than OpenCV decodes (65535 x 65535) throws.
+        err = "cannot read the image (" + e.err + ")";
+      }
+      if (!err.empty()) {
+        // said above
+      } else if (img.empty()) {
         err = "cannot read the image";
+      } else if (img.cols > kMaxImageSide || img.rows > kMaxImageSide) {
+        err = "larger than " + std::to_string(kMaxImageSide) + " px a side";
       } else if (img.type() != CV_8UC1) {
         err = "not an 8-bit grey image (" + std::to_string(img.channels()) + " channels, depth " +
               std::to_string(img.depth()) + ")";
@@ -120,13 +137,18 @@ Result<FolderDetectionSummary> DetectFolder(const FolderDetectionOptions& option
         std::snprintf(line, sizeof(line), "%lld,%lld,%.4f,%.4f,%.3f,%.3f\n",
                       static_cast<long long>(frame), static_cast<long long>(cam_ids[c]),
                       d.uv_px.x(), d.uv_px.y(), d.radius_px, d.score);
-        out << line;
+        out += line;
         ++summary.detections;
       }
     }
   }
-  out.flush();
-  if (!out) return Status::IoError(options.out_csv + ": write failed");
+  // Nothing read is no result: an empty table with exit 0 would pass for "no spheres".
+  if (summary.images_read == 0 && summary.images_failed > 0) {
+    return Status::InvalidArgument(options.in_dir + ": none of the " +
+                                   std::to_string(summary.images_failed) +
+                                   " images could be used (first: " + summary.errors.front() + ")");
+  }
+  if (Status s = WriteTextFileAtomically(options.out_csv, out); !s.ok()) return s;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }
