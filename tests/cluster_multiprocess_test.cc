@@ -259,8 +259,8 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
         return complete_since() >= 15;
       },
       20.0))
-      << "node 1 delivered too few frame sets after node 2 went offline (see "
-      << (dir_ / "n1.log") << ")";
+      << "node 1 delivered too few frame sets after node 2 went offline (see " << (dir_ / "n1.log")
+      << ")";
   {
     std::lock_guard<std::mutex> lock(mutex);
     int two_camera_sets = 0, with_markers = 0;

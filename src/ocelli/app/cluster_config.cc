@@ -8,6 +8,7 @@
 
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_outputs.h"
+#include "ocelli/app/tracker_config.h"
 #include "ocelli/camera/rig.h"
 #include "ocelli/capture/recorded_source.h"
 #include "ocelli/capture/sim_source.h"
@@ -93,6 +94,13 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
   int64_t send_queue = static_cast<int64_t>(c.node.send_queue);
   r.Get(y, "", "trigger_queue", &trigger_queue);
   r.Get(y, "", "send_queue", &send_queue);
+  // The tracker settings (its detection and 2-D tracking are the node's part); the older
+  // camera_stage section, read after them, overrides their three keys.
+  if (YAML::Node t = r.Child(y, "", "tracker")) {
+    TrackerOptions tracker;
+    ReadTrackerOptions(r, t, "tracker.", &tracker);
+    c.camera_stage = tracker.camera;
+  }
   if (YAML::Node cs = r.Child(y, "", "camera_stage")) {
     r.Get(cs, "camera_stage.", "detector", &c.camera_stage.detector);
     r.Get(cs, "camera_stage.", "min_radius_px", &c.camera_stage.min_radius_px);
@@ -165,6 +173,13 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   r.GetPath(y, "", "out", &c.out_dir);
   r.GetStrings(y, "", "formats", &c.formats);
   r.GetPath(y, "", "status_out", &c.status_out);
+  // The tracker settings; correspondence, reconstruction and 3-D tracking are the main's
+  // part.
+  if (YAML::Node t = r.Child(y, "", "tracker")) {
+    TrackerOptions tracker;
+    ReadTrackerOptions(r, t, "tracker.", &tracker);
+    c.main_stage = tracker.main;
+  }
   if (YAML::Node t = r.Child(y, "", "trigger")) {
     std::string mode = "sequence";
     r.Get(t, "trigger.", "mode", &mode);

@@ -12,6 +12,7 @@
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_outputs.h"
 #include "ocelli/app/run_tracking.h"
+#include "ocelli/app/tracker_config.h"
 #include "ocelli/camera/rig.h"
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/util/atomic_file.h"
@@ -164,6 +165,19 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
   if (ec) return Status::IoError(dir + ": " + ec.message());
   dir = fs::absolute(dir).string();
 
+  // The tracker settings go into the run folder, so that its configs are complete; main
+  // and nodes read them from there.
+  std::string tracker_line;
+  if (!o.tracker_config.empty()) {
+    TrackerOptions tracker;
+    if (Status s = ReadTrackerConfigFile(o.tracker_config, &tracker); !s.ok()) return s;
+    if (Status s = WriteTextFileAtomically(dir + "/tracker.yaml", TrackerConfigYaml(tracker));
+        !s.ok()) {
+      return s;
+    }
+    tracker_line = "tracker: tracker.yaml\n";
+  }
+
   // Keys for this run (reused when the folder already has them).
   auto key_pair = [&](const std::string& name) -> Result<CurveKeyPair> {
     const std::string path = dir + "/keys/" + name + ".key";
@@ -192,7 +206,8 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     std::ofstream cfg(dir + "/" + name + ".yaml", std::ios::trunc);
     cfg << "# written by ocelli demo\nnode_id: " << n << "\nmain: " << endpoint
         << "\nsource: sim:" << o.scenario << "\ncameras: [" << cams
-        << "]\nthumbnail_interval_ms: 250\n";
+        << "]\nthumbnail_interval_ms: 250\n"
+        << tracker_line;
     if (o.insecure) {
       cfg << "insecure: true\n";
     } else {
@@ -209,7 +224,8 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     cfg << "# written by ocelli demo\nbind: " << endpoint << "\nscenario: " << o.scenario
         << "\nframes: " << frames << "\nout: .\nstatus_out: status.json\ndeadline_ms: 100\n"
         << "trigger:\n  mode: sequence\n  rate_hz: " << (o.rate_hz > 0 ? o.rate_hz : fps)
-        << "\n  max_in_flight: 4\n";
+        << "\n  max_in_flight: 4\n"
+        << tracker_line;
     cfg << "wait_for_cameras: [";
     for (size_t i = 0; i < rig.cameras.size(); ++i)
       cfg << (i ? ", " : "") << rig.cameras[i].camera_id.value;

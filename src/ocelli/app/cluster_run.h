@@ -49,6 +49,8 @@ struct DemoOptions {
   int nodes = 2;
   bool insecure = false;
   double rate_hz = 0;  // 0: the scenario's fps (real time)
+  // Tracker settings (docs/tracker-config.md) for main and nodes; empty: the defaults.
+  std::string tracker_config;
   // Where the progress goes: a header (what runs, where the output goes, how to stop),
   // then one status line a second. Null: silent.
   std::ostream* progress = nullptr;

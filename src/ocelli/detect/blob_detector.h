@@ -120,6 +120,7 @@ struct BlobDetectorOptions {
 
   // Throws CheckError naming the field if a value is out of range.
   void Check() const;
+  bool operator==(const BlobDetectorOptions&) const = default;
 };
 
 // Per-frame figures, for diagnostics and tests.

@@ -52,6 +52,7 @@ struct HoughDetectorOptions {
   int max_detections = 512;
 
   void Check() const;
+  bool operator==(const HoughDetectorOptions&) const = default;
 };
 
 class HoughDetector final : public SphereDetector {

@@ -39,6 +39,8 @@ std::function<int()> SetupDemo(CLI::App* app) {
       ->capture_default_str();
   app->add_option("--nodes", a->demo.nodes, "camera nodes")->capture_default_str();
   app->add_option("--rate", a->demo.rate_hz, "trigger rate, Hz (0: the scenario's, real time)");
+  app->add_option("--config", a->demo.tracker_config,
+                  "tracker settings for main and nodes (YAML, docs/tracker-config.md)");
   app->add_flag("--insecure", a->demo.insecure, "plaintext instead of CURVE (loopback only)");
   app->add_flag("--json", a->json, "print the summary as one JSON object");
   return [=]() {

@@ -1,7 +1,9 @@
-// `ocelli track --source ... --out DIR [--json]`: the single-process tracker.
+// `ocelli track --source ... --out DIR [--json] [--config FILE]`: the single-process
+// tracker. `--print-config` writes the tracker settings (the defaults, or FILE's) instead.
 #include <iostream>
 
 #include "ocelli/app/run_tracking.h"
+#include "ocelli/app/tracker_config.h"
 #include "ocelli/exe/command.h"
 #include "ocelli/util/string_util.h"
 
@@ -13,14 +15,23 @@ std::function<int()> SetupTrack(CLI::App* app) {
     TrackRunOptions run;
     std::string formats = "csv";
     bool json = false;
-    std::string association = "exact";
-    std::string correspondence = "seeded";
+    std::string config;
+    bool print_config = false;
+    // Shortcuts for a few settings of the file; given, they override it.
+    std::string detector;
+    std::string association;
+    std::string correspondence;
+    int n_min = 0;
+    int threads = 1;
   };
   auto a = std::make_shared<Args>();
   app->add_option("--source", a->run.source,
                   "sim:builtin:NAME | sim:FILE | dir:DIR | video:DIR (cam<k>.avi/.mp4) | "
-                  "detections:FILE.csv")
-      ->required();
+                  "detections:FILE.csv");
+  app->add_option("--config", a->config,
+                  "tracker settings (YAML, docs/tracker-config.md); flags below override it");
+  app->add_flag("--print-config", a->print_config,
+                "write the tracker settings (the defaults, or --config's) and exit");
   app->add_option("--rig", a->run.rig_path,
                   "rig YAML (detections: sources; dir: and video: default DIR/rig.yaml)");
   app->add_option("--frames", a->run.max_frames, "process at most N frames");
@@ -30,23 +41,44 @@ std::function<int()> SetupTrack(CLI::App* app) {
   app->add_option("--fps", a->run.fps, "frame rate override (sim, dir, detections)");
   app->add_option("--sphere-radius", a->run.sphere_radius_mm,
                   "sphere radius in mm for the centre correction (default: the scenario's, or 10)");
-  app->add_option("--detector", a->run.tracker.camera.detector, "fast | hough");
-  app->add_option("--association", a->association, "2-D association: exact | papers | hungarian");
-  app->add_option("--n-min", a->run.tracker.main.tracker.correspondence.n_min_cameras,
-                  "a marker needs more than this many cameras (the papers' n_min)");
-  app->add_option("--correspondence", a->correspondence,
-                  "3-D correspondence: seeded | papers (older names: fast, paper)");
-  app->add_option("--threads", a->run.tracker.camera_threads, "threads for the camera stages");
+  CLI::Option* detector = app->add_option("--detector", a->detector, "fast | hough");
+  CLI::Option* association = app->add_option("--association", a->association,
+                                             "2-D association: exact | papers | hungarian");
+  CLI::Option* n_min = app->add_option(
+      "--n-min", a->n_min, "a marker needs more than this many cameras (the papers' n_min)");
+  CLI::Option* correspondence =
+      app->add_option("--correspondence", a->correspondence,
+                      "3-D correspondence: seeded | papers (older names: fast, paper)");
+  CLI::Option* threads = app->add_option("--threads", a->threads, "threads for the camera stages");
   app->add_flag("--json", a->json, "print the summary as one JSON object");
-  return [a]() {
+  return [=]() {
     a->run.formats = Split(a->formats, ',');
-    if (!ParseAssociationMethod(a->association, &a->run.tracker.camera.tracker.method)) {
+    TrackerOptions& t = a->run.tracker;
+    if (!a->config.empty()) {
+      if (Status s = ReadTrackerConfigFile(a->config, &t); !s.ok()) {
+        std::cerr << "ocelli track: " << s.message() << "\n";
+        return kExitBadInput;
+      }
+    }
+    if (detector->count() > 0) t.camera.detector = a->detector;
+    if (n_min->count() > 0) t.main.tracker.correspondence.n_min_cameras = a->n_min;
+    if (threads->count() > 0) t.camera_threads = a->threads;
+    if (association->count() > 0 &&
+        !ParseAssociationMethod(a->association, &t.camera.tracker.method)) {
       std::cerr << "ocelli track: --association must be exact, papers or hungarian\n";
       return kExitBadInput;
     }
-    if (!ParseCorrespondenceMethod(a->correspondence,
-                                   &a->run.tracker.main.tracker.correspondence.method)) {
+    if (correspondence->count() > 0 &&
+        !ParseCorrespondenceMethod(a->correspondence, &t.main.tracker.correspondence.method)) {
       std::cerr << "ocelli track: --correspondence must be seeded or papers\n";
+      return kExitBadInput;
+    }
+    if (a->print_config) {
+      std::cout << TrackerConfigYaml(t);
+      return kExitOk;
+    }
+    if (a->run.source.empty()) {
+      std::cerr << "ocelli track: --source is required\n";
       return kExitBadInput;
     }
     Result<TrackRunResult> r = RunTracking(a->run);

@@ -54,6 +54,7 @@ struct PointLmOptions {
   // Stop when the relative decrease of the cost is below this.
   double cost_tolerance = 1e-14;
   std::string Validate() const;
+  bool operator==(const PointLmOptions&) const = default;
 };
 
 struct PointLmSummary {

@@ -17,6 +17,21 @@ std::string CameraStageOptions::Validate() const {
     return "need 0 < min_radius_px < max_radius_px";
   }
   if (std::string e = tracker.Validate(); !e.empty()) return "tracker: " + e;
+  // The detectors' own checks, with the radius range they will get.
+  BlobDetectorOptions b = blob;
+  HoughDetectorOptions h = hough;
+  b.min_radius_px = h.min_radius_px = min_radius_px;
+  b.max_radius_px = h.max_radius_px = max_radius_px;
+  try {
+    b.Check();
+  } catch (const CheckError& e) {
+    return std::string("blob: ") + e.what();
+  }
+  try {
+    h.Check();
+  } catch (const CheckError& e) {
+    return std::string("hough: ") + e.what();
+  }
   return "";
 }
 

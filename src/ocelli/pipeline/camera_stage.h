@@ -32,6 +32,7 @@ struct CameraStageOptions {
   // 2-D identification and tracking (the papers' best-first search or the exact one).
   Tracker2dOptions tracker;
   std::string Validate() const;
+  bool operator==(const CameraStageOptions&) const = default;
 };
 
 class CameraStage {

@@ -19,6 +19,7 @@ struct MainStageOptions {
   // (DLT + LM, outlier rejection) and 3-D tracks (prediction, coasting, re-acquisition).
   MarkerTrackerOptions tracker;
   std::string Validate() const { return tracker.Validate(); }
+  bool operator==(const MainStageOptions&) const = default;
 };
 
 class MainStage {

@@ -21,6 +21,7 @@ struct TrackerOptions {
   // Run the camera stages of one frame set on this many threads (1 = in-line).
   int camera_threads = 1;
   std::string Validate() const;
+  bool operator==(const TrackerOptions&) const = default;
 };
 
 struct StageTimes {

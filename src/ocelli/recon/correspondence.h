@@ -100,6 +100,7 @@ struct CorrespondenceOptions {
   // Ray pairs closer to parallel than this sine of their angle give no midpoint.
   double min_ray_sin_angle = 0.02;
   std::string Validate() const;
+  bool operator==(const CorrespondenceOptions&) const = default;
 };
 
 // "papers", "seeded".

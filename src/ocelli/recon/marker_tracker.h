@@ -58,6 +58,7 @@ struct MarkerTrackerOptions {
   // A 2-D track -> marker entry not confirmed for this many frame sets is forgotten.
   int id_map_ttl_frames = 60;
   std::string Validate() const;
+  bool operator==(const MarkerTrackerOptions&) const = default;
 };
 
 // Wall time of the steps of the last Process, microseconds.

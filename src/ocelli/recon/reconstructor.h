@@ -25,6 +25,7 @@ struct ReconstructorOptions {
   // Fewest cameras a marker is triangulated from (>= 2).
   int min_cameras = 2;
   std::string Validate() const;
+  bool operator==(const ReconstructorOptions&) const = default;
 };
 
 struct ReconstructionResult {

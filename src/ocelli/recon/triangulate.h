@@ -63,6 +63,7 @@ struct TriangulationOptions {
   // Default 0.3 px: a sub-pixel sphere centre.
   double sigma_px = 0.3;
   std::string Validate() const;
+  bool operator==(const TriangulationOptions&) const = default;
 };
 
 struct TriangulatedPoint {

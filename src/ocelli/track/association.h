@@ -65,6 +65,7 @@ struct AssociationOptions {
 
   double Reward(double distance) const { return C / (distance + C); }
   double NullReward() const { return C / (d_max + C); }
+  bool operator==(const AssociationOptions&) const = default;
 };
 
 // kPapersSearch is the older spelling of kPapers, kept for existing callers.

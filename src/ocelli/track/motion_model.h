@@ -55,6 +55,7 @@ struct ConstantAccelerationOptions {
 
   // Empty when valid, otherwise the name of the first bad field and why.
   std::string Validate() const;
+  bool operator==(const ConstantAccelerationOptions&) const = default;
 };
 
 template <int Dim>

@@ -44,6 +44,7 @@ struct Tracker2dOptions {
 
   // Empty when valid, else which field and why.
   std::string Validate() const;
+  bool operator==(const Tracker2dOptions&) const = default;
 };
 
 // A snapshot of one track, for inspection and tests.
