@@ -87,6 +87,11 @@ std::vector<Key> Keys(TrackerOptions* o) {
          "prior standard deviation of a new track's velocity"},
         {section, "initial_acceleration_std_" + unit + "_per_s2", &m->initial_acceleration_std,
          kPositive, "prior standard deviation of a new track's acceleration"},
+        {section, "two_point_start", &m->two_point_start, kAny,
+         "a track's second position starts its velocity (two-point differencing)"},
+        {section, "inflation_sigmas", &m->inflation_sigmas, kNonNegative,
+         "a measurement farther than this many standard deviations from the prediction "
+         "inflates the covariance to reach it (impacts, stops; 0: off)"},
     };
   };
   std::vector<Key> k = {
@@ -106,6 +111,10 @@ std::vector<Key> Keys(TrackerOptions* o) {
       {"detection", "sphere_radius_mm", &cam.sphere_radius_mm, kNonNegative,
        "radius of the spheres for the perspective correction of their centres (0: none); "
        "simulated scenes use the scenario's"},
+      {"detection", "noise_sigma_px", &rec.triangulation.sigma_px, kPositive,
+       "standard deviation of a detected centre per coordinate: the triangulation "
+       "covariance (and so the 3-D filter's measurement noise), the reprojection limit "
+       "and the rays' agreement scale with it (used by the main)"},
       {"detection", "min_radius_px", &cam.min_radius_px, kAtLeastOne,
        "smallest imaged sphere radius accepted"},
       {"detection", "max_radius_px", &cam.max_radius_px, kPositive,
@@ -190,6 +199,11 @@ std::vector<Key> Keys(TrackerOptions* o) {
        "papers: node budget of the search"},
       {"tracking_2d", "exact_max_nodes", &t2.association.exact_max_nodes, kAtLeastOne,
        "exact: node budget per connected component, then Hungarian"},
+      {"tracking_2d", "gate_sigmas", &t2.gate_sigmas, kNonNegative,
+       "a track's gate is at least this many standard deviations of its predicted "
+       "measurement (chi-square: 4 holds 99.97 %)"},
+      {"tracking_2d", "turn_gate_factor", &t2.turn_gate_factor, kNonNegative,
+       "... and at least this many times the distance it moves per frame (2: a reversal)"},
       {"tracking_2d", "max_coast_frames", &t2.max_coast_frames, kNonNegative,
        "a track missing this many frames in a row keeps its id; one more and it ends"},
       {"tracking_2d", "skip_merged_updates", &t2.skip_merged_updates, kAny,
@@ -222,13 +236,16 @@ std::vector<Key> Keys(TrackerOptions* o) {
        "a known marker adopts a camera's unclaimed detection this close to it"},
       {"correspondence", "min_ray_sin_angle", &corr.min_ray_sin_angle, kFraction,
        "ray pairs closer to parallel than this sine give no intersection"},
+      {"correspondence", "gate_sigmas", &corr.gate_sigmas, kNonNegative,
+       "the mm thresholds above widen, per ray, to this many detection.noise_sigma_px seen "
+       "at the point's range (0: fixed)"},
 
       {"reconstruction", "refine_lm", &rec.triangulation.refine_lm, kAny,
        "refine the DLT point by Levenberg-Marquardt on the reprojection error"},
-      {"reconstruction", "sigma_px", &rec.triangulation.sigma_px, kPositive,
-       "2-D noise of an observation per coordinate: scales the point's covariance"},
       {"reconstruction", "max_reprojection_error_px", &rec.max_reprojection_error_px, kPositive,
-       "an observation farther than this from its reprojection is dropped"},
+       "an observation farther than this from its reprojection is dropped ..."},
+      {"reconstruction", "reprojection_sigmas", &rec.reprojection_sigmas, kNonNegative,
+       "... or than this many detection.noise_sigma_px, when larger"},
       {"reconstruction", "min_cameras", &rec.min_cameras, Range{2, kInf},
        "fewest cameras a marker is triangulated from"},
       {"reconstruction", "lm_max_iterations", &rec.triangulation.lm.max_iterations, kAtLeastOne,
@@ -240,19 +257,20 @@ std::vector<Key> Keys(TrackerOptions* o) {
       {"reconstruction", "lm_cost_tolerance", &rec.triangulation.lm.cost_tolerance, kPositive,
        "LM stops when the cost falls by less than this fraction"},
 
-      {"tracking_3d", "max_coast_frames", &t3.max_coast_frames, kNonNegative,
-       "a track not reconstructed keeps its id this many frame sets, then ends"},
+      {"tracking_3d", "max_coast_s", &t3.max_coast_s, kNonNegative,
+       "a track not reconstructed keeps its id this long, then ends"},
       {"tracking_3d", "confirm_frames", &t3.confirm_frames, kAtLeastOne,
        "a new track is output from its n-th consecutive frame set on"},
       {"tracking_3d", "output_coasting", &t3.output_coasting, kAny,
        "output coasting tracks at their prediction (not written to tracks.csv)"},
       {"tracking_3d", "reacquire_distance_mm", &t3.reacquire_distance_mm, kNonNegative,
-       "a new marker this close (plus reacquire_sigmas) to an unseen track's prediction "
-       "takes its id"},
+       "a new marker this close to an unseen track's prediction takes its id ..."},
       {"tracking_3d", "reacquire_sigmas", &t3.reacquire_sigmas, kNonNegative,
-       "... plus this many standard deviations of the prediction"},
+       "... or this many standard deviations of the prediction and the new point ..."},
+      {"tracking_3d", "turn_gate_factor", &t3.turn_gate_factor, kNonNegative,
+       "... or this many times the distance the track moves at its speed since it was seen"},
       {"tracking_3d", "max_reacquire_distance_mm", &t3.max_reacquire_distance_mm, kNonNegative,
-       "... at most this far"},
+       "... whichever is largest, at most this far"},
       {"tracking_3d", "id_map_ttl_frames", &t3.id_map_ttl_frames, kAtLeastOne,
        "a 2-D track's marker id not confirmed for this many frame sets is forgotten"},
   };

@@ -43,7 +43,7 @@ TEST(TrackerConfig, PrintedDefaultsReadBackToTheDefaults) {
   read.main.tracker.correspondence.c_mm = 1;
   read.main.tracker.reconstruction.max_reprojection_error_px = 9;
   read.main.tracker.motion.process_jerk_std = 1;
-  read.main.tracker.max_coast_frames = 99;
+  read.main.tracker.max_coast_s = 99;
   ASSERT_TRUE(ReadTrackerConfigFile(file, &read).ok());
   EXPECT_TRUE(read == defaults);
   EXPECT_EQ(TrackerConfigYaml(read), TrackerConfigYaml(defaults));

@@ -71,6 +71,29 @@ MultiViewCorrespondence::MultiViewCorrespondence(const Rig& rig,
   num_cameras_ = static_cast<int>(rig.cameras.size());
   OCELLI_CHECK_LE(num_cameras_, kMaxTriangulationViews);
   cam_begin_.resize(num_cameras_ + 1);
+  // The angle of one pixel at the image centre (normalised coordinates per pixel).
+  for (const Camera& cam : rig.cameras) {
+    const Eigen::Vector2d c(0.5 * (cam.width - 1), 0.5 * (cam.height - 1));
+    const double a = (cam.CamFromImg(c + Eigen::Vector2d(1, 0)) - cam.CamFromImg(c)).norm();
+    rad_per_px_.push_back(std::isfinite(a) && a > 0 ? a : 0.0);
+  }
+}
+
+double MultiViewCorrespondence::Widening(int c, const Eigen::Vector3d& p) const {
+  if (!(options_.sigma_px > 0) || !(options_.gate_sigmas > 0)) return 1.0;
+  const double sd =
+      options_.sigma_px * rad_per_px_[c] * (p - projectors_[c].center_in_world()).norm();
+  return std::max(1.0, options_.gate_sigmas * sd / options_.goal_distance_threshold_mm);
+}
+
+double MultiViewCorrespondence::Distance(int det, const Eigen::Vector3d& p) const {
+  return RayPointDistance(dets_[det].ray, p) / Widening(dets_[det].ref.rig_camera, p);
+}
+
+double MultiViewCorrespondence::PairDistance(int a, int b, const RayPairClosest& pair) const {
+  const double w = 0.5 * (Widening(dets_[a].ref.rig_camera, pair.midpoint) +
+                          Widening(dets_[b].ref.rig_camera, pair.midpoint));
+  return pair.distance / w;
 }
 
 const Ray3d& MultiViewCorrespondence::RayOf(const ObservationRef& ref) const {
@@ -176,14 +199,14 @@ bool MultiViewCorrespondence::Intersection(const Path& path, int origin, Eigen::
 
 double MultiViewCorrespondence::DistanceToPath(const Path& path, int origin, int det) const {
   Eigen::Vector3d p;
-  if (Intersection(path, origin, &p)) return RayPointDistance(dets_[det].ray, p);
+  if (Intersection(path, origin, &p)) return Distance(det, p);
   if (path.n_rays == 0) return options_.d_max_mm;  // the null object's first ray
   // The null object with rays but no valid pair yet: the closest approach to them.
   double best = kInf;
   for (int i = 0; i < path.n_rays; ++i) {
     const auto c =
         ClosestPointsOfRays(dets_[path.dets[i]].ray, dets_[det].ray, options_.min_ray_sin_angle);
-    if (c) best = std::min(best, c->distance);
+    if (c) best = std::min(best, PairDistance(path.dets[i], det, *c));
   }
   return best;
 }
@@ -195,7 +218,7 @@ bool MultiViewCorrespondence::EvaluateGoal(const Path& path, int origin, Goal* g
   goal->mean_distance = kInf;
   if (path.n_rays == 0 || !Intersection(path, origin, &goal->p)) return false;
   double sum = 0;
-  for (int i = 0; i < path.n_rays; ++i) sum += RayPointDistance(dets_[path.dets[i]].ray, goal->p);
+  for (int i = 0; i < path.n_rays; ++i) sum += Distance(path.dets[i], goal->p);
   goal->mean_distance = sum / path.n_rays;
   const int n_min = origin >= 0 ? options_.n_min_cameras : options_.n_min_cameras_new;
   return path.n_rays > n_min && goal->mean_distance < options_.goal_distance_threshold_mm;
@@ -305,12 +328,14 @@ void MultiViewCorrespondence::CompletePath(Path* path, int a, int b, int origin)
     // |xy - xy_p| <= d_max |(xy_p, 1)| / (z - d_max) (see docs/reconstruction.md).
     const CameraProjector& proj = projectors_[c];
     const Eigen::Vector3d pc = proj.rotation() * p + proj.cam_from_world().col(3);
-    const bool far = pc.z() > 2 * d_max;
+    // This camera's d_max in mm at p.
+    const double d_max_c = d_max * Widening(c, p);
+    const bool far = pc.z() > 2 * d_max_c;
     Eigen::Vector2d xy_p = Eigen::Vector2d::Zero();
     double r2 = kInf;
     if (far) {
       xy_p = pc.head<2>() / pc.z();
-      const double r = d_max * std::sqrt(1.0 + xy_p.squaredNorm()) / (pc.z() - d_max);
+      const double r = d_max_c * std::sqrt(1.0 + xy_p.squaredNorm()) / (pc.z() - d_max_c);
       r2 = r * r;
     }
     int best_det = -1;
@@ -319,7 +344,7 @@ void MultiViewCorrespondence::CompletePath(Path* path, int a, int b, int origin)
       if (dets_[k].used) continue;
       if (origin >= 0 && dets_[k].estimate >= 0 && dets_[k].estimate != origin) continue;
       if ((dets_[k].xy - xy_p).squaredNorm() > r2) continue;
-      const double d = RayPointDistance(dets_[k].ray, p);
+      const double d = Distance(k, p);
       if (d < best_d || (d == best_d && best_det < 0)) {
         best_d = d;
         best_det = k;
@@ -340,7 +365,7 @@ bool MultiViewCorrespondence::AnchoredGoal(int e, Goal* best) {
   const double gate = options_.anchor_distance_mm;
   auto candidate = [&](int k) {
     const Det& d = dets_[k];
-    return !d.used && (d.estimate < 0 || d.estimate == e) && RayPointDistance(d.ray, pred) <= gate;
+    return !d.used && (d.estimate < 0 || d.estimate == e) && Distance(k, pred) <= gate;
   };
   bool have = false;
   Path path;
@@ -353,7 +378,8 @@ bool MultiViewCorrespondence::AnchoredGoal(int e, Goal* best) {
           if (!candidate(t)) continue;
           const auto pair =
               ClosestPointsOfRays(dets_[s].ray, dets_[t].ray, options_.min_ray_sin_angle);
-          if (!pair || pair->distance > options_.d_max_mm || (pair->midpoint - pred).norm() > gate)
+          if (!pair || PairDistance(s, t, *pair) > options_.d_max_mm ||
+              (pair->midpoint - pred).norm() > gate * Widening(a, pred))
             continue;
           path = Path{};
           path.total += Reward(DistanceToPath(path, e, s));
@@ -410,7 +436,7 @@ void MultiViewCorrespondence::ComputeSeeded(CorrespondenceResult* result) {
       int worst = -1;
       double worst_d = -1;
       for (int i = 0; i < path.n_rays; ++i) {
-        const double d = RayPointDistance(dets_[path.dets[i]].ray, goal.p);
+        const double d = Distance(path.dets[i], goal.p);
         if (d > worst_d) {
           worst_d = d;
           worst = path.dets[i];
@@ -445,11 +471,13 @@ void MultiViewCorrespondence::ComputeSeeded(CorrespondenceResult* result) {
           if (dets_[t].used) continue;
           const auto pair =
               ClosestPointsOfRays(dets_[s].ray, dets_[t].ray, options_.min_ray_sin_angle);
-          if (!pair || pair->distance > d_max) continue;
+          if (!pair) continue;
+          const double pair_d = PairDistance(s, t, *pair);
+          if (pair_d > d_max) continue;
           path = Path{};
           path.total = rho_phi;  // the first ray has no reference: d = d_max
           AddRay(&path, s);
-          path.total += Reward(pair->distance);
+          path.total += Reward(pair_d);
           AddRay(&path, t);
           ++grown;
           CompletePath(&path, a, b, -1);
@@ -489,7 +517,7 @@ void MultiViewCorrespondence::AdoptOrphans(CorrespondenceResult* result) {
       double best_d = options_.adopt_distance_mm;
       for (int k = cam_begin_[c]; k < cam_begin_[c + 1]; ++k) {
         if (dets_[k].used || dets_[k].estimate >= 0) continue;
-        const double d = RayPointDistance(dets_[k].ray, g.intersection);
+        const double d = Distance(k, g.intersection);
         if (d < best_d) {
           best_d = d;
           best = k;

@@ -99,6 +99,16 @@ struct CorrespondenceOptions {
   double adopt_distance_mm = 4.0;
   // Ray pairs closer to parallel than this sine of their angle give no midpoint.
   double min_ray_sin_angle = 0.02;
+  // The thresholds above (c_mm, d_max_mm, goal_distance_threshold_mm, adopt and anchor
+  // distances) are floors at near range. A ray's distance to the true point is the
+  // detection noise seen at the point's range: sd = sigma_px * (range / focal length in
+  // px). Where gate_sigmas * sd exceeds goal_distance_threshold_mm (far cameras, noisy
+  // detections) that ray's distances are divided by gate_sigmas * sd /
+  // goal_distance_threshold_mm before they meet any of those thresholds, so all of them
+  // grow with the noise and the geometry. sigma_px is set from
+  // MarkerTrackerOptions::detection_sigma_px by the 3-D tracker. 0 keeps the fixed ones.
+  double sigma_px = 0.3;
+  double gate_sigmas = 3.0;
   std::string Validate() const;
   bool operator==(const CorrespondenceOptions&) const = default;
 };
@@ -126,8 +136,10 @@ struct CorrespondenceGroup {
   MarkerId marker_id;  // the estimated object's id; invalid for a new marker
   int begin = 0;       // [begin, end) in CorrespondenceResult::members, by rig camera
   int end = 0;
-  double total_reward = 0;      // sum of rho over all cameras (phi included)
-  double mean_distance_mm = 0;  // average distance of the rays to p(M)
+  double total_reward = 0;  // sum of rho over all cameras (phi included)
+  // Average distance of the rays to p(M), each divided by its widening (see
+  // CorrespondenceOptions::gate_sigmas): mm at near range.
+  double mean_distance_mm = 0;
   Eigen::Vector3d intersection = Eigen::Vector3d::Zero();  // p(M) of the goal
   int size() const { return end - begin; }
 };
@@ -202,6 +214,12 @@ class MultiViewCorrespondence {
   void Prepare(const FrameSet& frame_set, std::span<const PredictedMarker> predicted,
                CorrespondenceResult* result);
   double Reward(double d) const { return options_.c_mm / (d + options_.c_mm); }
+  // How much wider than the mm thresholds camera c's statistical gate is at p (>= 1).
+  double Widening(int c, const Eigen::Vector3d& p) const;
+  // det's ray to p, divided by its widening.
+  double Distance(int det, const Eigen::Vector3d& p) const;
+  // Two rays' closest distance, divided by their mean widening at the midpoint.
+  double PairDistance(int a, int b, const RayPairClosest& pair) const;
   // Adds det to the path: its midpoints with the rays already there.
   void AddRay(Path* path, int det) const;
   // p(M) of a path; false if it has none (fewer than one valid pair, no prediction).
@@ -224,6 +242,7 @@ class MultiViewCorrespondence {
   const Rig& rig_;
   CorrespondenceOptions options_;
   std::vector<CameraProjector> projectors_;
+  std::vector<double> rad_per_px_;  // per rig camera, at the image centre
   int num_cameras_ = 0;
 
   // Per Compute.

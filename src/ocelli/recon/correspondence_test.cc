@@ -232,6 +232,44 @@ TEST(Correspondence, ManyMarkersManyCamerasFast) {
   ExpectPerfectGrouping(fs, r, 100);
 }
 
+// Truth: 3 markers 1 m apart seen by 3 cameras 15 m away (1280x720, f = 1000 px, so a
+// pixel is 15 mm there), detections with N(0, 2 px) noise: a ray misses the marker by
+// ~40 mm, ten times the fixed 4 mm agreement. With the detection noise given, the
+// thresholds widen with it and the range, and every marker of 50 frame sets is grouped
+// whole and pure; with the fixed thresholds (gate_sigmas 0) almost none is.
+TEST(Correspondence, FarNoisyCamerasGroupWithTheNoiseGiven) {
+  SyntheticRigOptions ro;
+  ro.num_cameras = 3;
+  ro.width = 1280;
+  ro.height = 720;
+  ro.focal_px = 1000;
+  ro.distance_mm = 15000;
+  ro.height_mm = 3000;
+  const Rig rig = MakeRingRig(ro);
+  SyntheticObservationOptions so;
+  so.noise_px = 2.0;
+  auto grouped = [&](double gate_sigmas) {
+    CorrespondenceOptions o;
+    o.sigma_px = 2.0;
+    o.gate_sigmas = gate_sigmas;
+    MultiViewCorrespondence corr(rig, o);
+    std::mt19937_64 rng(4);
+    int whole = 0;
+    for (int f = 0; f < 50; ++f) {
+      const auto pts = RandomPoints(3, 1500, 1000, &rng);
+      const FrameSet fs = MakeSyntheticFrameSet(rig, pts, Iota(3), f, f / 25.0, so, &rng);
+      CorrespondenceResult r;
+      corr.Compute(fs, {}, &r);
+      for (const auto& g : r.groups) whole += GroupTruth(fs, r, g) >= 0 && g.size() == 3;
+    }
+    return whole;
+  };
+  const int widened = grouped(3.0), fixed = grouped(0.0);
+  std::printf("15 m, 2 px noise: %d / 150 markers grouped widened, %d fixed\n", widened, fixed);
+  EXPECT_EQ(widened, 150);
+  EXPECT_LT(fixed, 15);
+}
+
 TEST(Correspondence, OptionsValidate) {
   CorrespondenceOptions o;
   EXPECT_EQ(o.Validate(), "");

@@ -20,8 +20,10 @@ std::string MarkerTrackerOptions::Validate() const {
     os << "motion: " << e;
   else if (confirm_frames < 1)
     os << "confirm_frames must be >= 1 (got " << confirm_frames << ")";
-  else if (max_coast_frames < 0)
-    os << "max_coast_frames must be >= 0 (got " << max_coast_frames << ")";
+  else if (!(max_coast_s >= 0))
+    os << "max_coast_s must be >= 0 (got " << max_coast_s << ")";
+  else if (!(turn_gate_factor >= 0))
+    os << "turn_gate_factor must be >= 0 (got " << turn_gate_factor << ")";
   else if (!(reacquire_distance_mm >= 0))
     os << "reacquire_distance_mm must be >= 0 (got " << reacquire_distance_mm << ")";
   else if (!(reacquire_sigmas >= 0))
@@ -42,10 +44,28 @@ const MarkerTrackerOptions& Checked(const MarkerTrackerOptions& o) {
 }
 }  // namespace
 
+namespace {
+// The correspondence's ray agreement grows with the detection noise of the triangulation.
+CorrespondenceOptions WithNoise(const MarkerTrackerOptions& o) {
+  CorrespondenceOptions c = o.correspondence;
+  c.sigma_px = o.reconstruction.triangulation.sigma_px;
+  return c;
+}
+
+}  // namespace
+
+// A point's variance per axis for the filter: the mean of its covariance's diagonal
+// (the filter keeps one variance for all axes); measurement_std^2 without a covariance.
+double MarkerTracker3d::PointVariance(const Marker3d& m) const {
+  const double v = m.covariance.trace() / 3.0;
+  if (std::isfinite(v) && v > 0) return v;
+  return options_.motion.measurement_std * options_.motion.measurement_std;
+}
+
 MarkerTracker3d::MarkerTracker3d(const Rig& rig, const MarkerTrackerOptions& options)
     : rig_(rig),
       options_(Checked(options)),
-      correspondence_(rig, options.correspondence),
+      correspondence_(rig, WithNoise(options)),
       reconstructor_(rig, options.reconstruction),
       id_maps_(rig.cameras.size()) {}
 
@@ -120,9 +140,12 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
   for (int k : new_markers_) {
     for (int ti = 0; ti < static_cast<int>(tracks_.size()); ++ti) {
       if (tracks_[ti].marker >= 0) continue;
-      const double sigma = std::sqrt(tracks_[ti].filter.PredictedCovariance(t)(0, 0));
+      const Track& tr = tracks_[ti];
+      const double sigma = tr.filter.InnovationStd(t, PointVariance(markers[k]));
       const double gate =
-          std::min(options_.reacquire_distance_mm + options_.reacquire_sigmas * sigma,
+          std::min(std::max({options_.reacquire_distance_mm, options_.reacquire_sigmas * sigma,
+                             options_.turn_gate_factor * tr.filter.velocity().norm() *
+                                 (t - tr.last_seen_s)}),
                    options_.max_reacquire_distance_mm);
       const double d = (predicted_[ti].p_in_world - markers[k].p_in_world).norm();
       if (d <= gate) reacquire_pairs_.push_back({d, {k, ti}});
@@ -138,8 +161,9 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
   // Filters of the tracks seen, coasting of the others.
   for (Track& tr : tracks_) {
     if (tr.marker >= 0) {
-      tr.filter.Update(markers[tr.marker].p_in_world, t);
+      tr.filter.Update(markers[tr.marker].p_in_world, t, PointVariance(markers[tr.marker]));
       tr.missed = 0;
+      tr.last_seen_s = t;
       ++tr.seen;
     } else {
       tr.filter.Coast(t);
@@ -151,11 +175,12 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
     if (markers[k].id.valid()) continue;
     markers[k].id = MarkerId(next_id_++);
     tracks_.push_back(Track{markers[k].id,
-                            ConstantAccelerationFilter3d(options_.motion, markers[k].p_in_world, t),
-                            0, 1, k});
+                            ConstantAccelerationFilter3d(options_.motion, markers[k].p_in_world, t,
+                                                         PointVariance(markers[k])),
+                            0, t, 1, k});
   }
-  std::erase_if(tracks_, [this](const Track& tr) {
-    return tr.missed > options_.max_coast_frames ||
+  std::erase_if(tracks_, [this, t](const Track& tr) {
+    return t - tr.last_seen_s > options_.max_coast_s ||
            (tr.missed > 0 && tr.seen < options_.confirm_frames);
   });
 

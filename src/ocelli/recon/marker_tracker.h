@@ -14,8 +14,10 @@
 //      (track/motion_model.h, ConstantAccelerationFilter3d); a new marker near the
 //      prediction of a track that was not seen takes that track's id (a marker that
 //      comes back after being hidden, or whose 2-D tracks restarted), else it gets a new
-//      MarkerId; a track not seen coasts on its prediction for max_coast_frames frame
-//      sets, then ends.
+//      MarkerId; a track not seen coasts on its prediction for max_coast_s seconds, then
+//      ends. The filter's measurement noise is each point's triangulation covariance,
+//      and the detection noise the covariance comes from (reconstruction.triangulation
+//      .sigma_px) also widens the correspondence's ray agreement (recon/correspondence.h).
 //
 // Deterministic: the same frame sets in give the same markers out, bit for bit. The
 // steady state (the same markers frame after frame) allocates nothing in the
@@ -41,8 +43,9 @@ struct MarkerTrackerOptions {
   CorrespondenceOptions correspondence;
   ReconstructorOptions reconstruction;
   ConstantAccelerationOptions motion = ConstantAccelerationOptions::ForMillimetres();
-  // A track not reconstructed keeps its id this many frame sets, then ends.
-  int max_coast_frames = 15;
+  // A track not reconstructed keeps its id this long, then ends, s. 1 s: a marker hidden
+  // by a passing arm or a turning body comes back under its id.
+  double max_coast_s = 1.0;
   // A new track is output from its confirm_frames-th consecutive frame set on; a track
   // not yet confirmed ends at its first miss. 1: at once. 2 removes almost all ghosts
   // (false detections that happen to meet in 3 cameras) at one frame set of delay.
@@ -50,11 +53,16 @@ struct MarkerTrackerOptions {
   // Output coasting tracks (predicted = true, position = prediction, n_cameras = 0).
   bool output_coasting = false;
   // A new marker takes the id of an unseen track when it is within
-  //   min(reacquire_distance_mm + reacquire_sigmas * sigma_prediction, max_reacquire_distance_mm)
-  // of the track's prediction (sigma_prediction: the filter's predicted position std).
+  //   min(max(reacquire_distance_mm, reacquire_sigmas * sigma, turn_gate_factor * |v| dt),
+  //       max_reacquire_distance_mm)
+  // of the track's prediction (nearest pairs first); sigma: the standard deviation per
+  // axis of the predicted position and the new point (the filter's covariance, wider
+  // the longer the track coasts), |v| dt: the distance the track moves at its speed
+  // since it was last seen (2: every point reachable by reversing, a bounce).
   double reacquire_distance_mm = 20.0;
-  double reacquire_sigmas = 3.0;
-  double max_reacquire_distance_mm = 150.0;
+  double reacquire_sigmas = 4.0;
+  double turn_gate_factor = 2.0;
+  double max_reacquire_distance_mm = 1000.0;
   // A 2-D track -> marker entry not confirmed for this many frame sets is forgotten.
   int id_map_ttl_frames = 60;
   std::string Validate() const;
@@ -98,7 +106,8 @@ class MarkerTracker3d {
   struct Track {
     MarkerId id;
     ConstantAccelerationFilter3d filter;
-    int missed = 0;   // consecutive frame sets not reconstructed
+    int missed = 0;  // consecutive frame sets not reconstructed
+    double last_seen_s = 0;
     int seen = 1;     // frame sets reconstructed
     int marker = -1;  // this frame set: index into the reconstruction's markers, or -1
   };
@@ -106,7 +115,8 @@ class MarkerTracker3d {
     MarkerId marker;
     int64_t last_frame = 0;
   };
-  int TrackIndex(MarkerId id) const;  // binary search; tracks_ are ordered by id
+  int TrackIndex(MarkerId id) const;
+  double PointVariance(const Marker3d& m) const;  // binary search; tracks_ are ordered by id
   void LearnIds(const FrameSet& frame_set);
   void ForgetIds();
 

@@ -166,6 +166,29 @@ TEST(MarkerTracker3d, HiddenTenFramesKeepsItsId) {
   }
 }
 
+// Marker 1 hidden from all cameras for 0.9 s (54 frames at 60 Hz), its 2-D tracks new
+// after the gap, so only the 3-D re-acquisition near its prediction can give its id
+// back. Ground truth: one id per marker. Coasting is in seconds (1 s), and the gate
+// grows with the coasting prediction's covariance; with the coasting cut to 0.5 s the
+// marker must come back under a new id, which shows the check can fail.
+TEST(MarkerTracker3d, HiddenNineTenthsOfASecondKeepsItsId) {
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  auto hidden = [](int k, int f) {
+    return (k == 1 && f >= 60 && f < 114) ? std::vector<int>{0, 1, 2, 3} : std::vector<int>{};
+  };
+  auto track_id = [](int k, int f) { return static_cast<int64_t>(k + (f >= 114 ? 100 : 0)); };
+  MarkerTrackerOptions o;
+  const SequenceStats s = RunSequence(rig, o, 3, 200, CirclePoint, hidden, track_id, 0.2, 2);
+  std::printf("hidden 0.9 s: found %d/%d, %d id switches\n", s.found, s.marker_frames,
+              s.id_switches);
+  EXPECT_EQ(s.id_switches, 0);
+  for (const auto& [k, ids] : s.ids_of_truth) EXPECT_EQ(ids.size(), 1u) << "marker " << k;
+  o.max_coast_s = 0.5;
+  const SequenceStats short_coast =
+      RunSequence(rig, o, 3, 200, CirclePoint, hidden, track_id, 0.2, 2);
+  EXPECT_EQ(short_coast.ids_of_truth.at(1).size(), 2u);
+}
+
 // 12 markers on crossing straight paths through the centre (they pass within a few mm
 // of each other mid-way), some cameras missing each marker now and then. The figures
 // are reported; the checks are what a tracker must do at least.

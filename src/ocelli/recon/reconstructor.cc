@@ -13,6 +13,8 @@ std::string ReconstructorOptions::Validate() const {
   const std::string t = triangulation.Validate();
   if (!t.empty())
     os << "triangulation: " << t;
+  else if (!(reprojection_sigmas >= 0))
+    os << "reprojection_sigmas must be >= 0 (got " << reprojection_sigmas << ")";
   else if (!(max_reprojection_error_px > 0))
     os << "max_reprojection_error_px must be > 0 (got " << max_reprojection_error_px << ")";
   else if (min_cameras < 2)
@@ -61,7 +63,9 @@ void Reconstructor::Reconstruct(const FrameSet& frame_set, const CorrespondenceR
       point = *r;
       // The worst reprojection error; drop that observation while it is an outlier.
       int worst = -1;
-      double worst_e2 = options_.max_reprojection_error_px * options_.max_reprojection_error_px;
+      const double limit = std::max(options_.max_reprojection_error_px,
+                                    options_.reprojection_sigmas * options_.triangulation.sigma_px);
+      double worst_e2 = limit * limit;
       Eigen::Vector2d p;
       Matrix23d J;
       for (int i = 0; i < n; ++i) {

@@ -22,6 +22,11 @@ struct ReconstructorOptions {
   // An observation farther than this from its reprojection is an outlier, px. 2 px:
   // ~7 sigma of a sub-pixel detector, well below a wrong match (> d_max ~ 20 px).
   double max_reprojection_error_px = 2.0;
+  // ... or reprojection_sigmas standard deviations of the detection noise
+  // (triangulation.sigma_px) when that is larger: a 2-D residual of a Gaussian
+  // detection is beyond 4 sigma with probability exp(-8) = 0.03 %, so noisy detections
+  // (far cameras, small blobs) are not thrown away as outliers. 0: the fixed limit only.
+  double reprojection_sigmas = 4.0;
   // Fewest cameras a marker is triangulated from (>= 2).
   int min_cameras = 2;
   std::string Validate() const;

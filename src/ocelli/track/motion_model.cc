@@ -25,6 +25,10 @@ std::string ConstantAccelerationOptions::Validate() const {
     return "ConstantAccelerationOptions.initial_acceleration_std must be > 0 and finite, got " +
            std::to_string(initial_acceleration_std);
   }
+  if (!(inflation_sigmas >= 0) || !std::isfinite(inflation_sigmas)) {
+    return "ConstantAccelerationOptions.inflation_sigmas must be >= 0 and finite, got " +
+           std::to_string(inflation_sigmas);
+  }
   return "";
 }
 

@@ -22,6 +22,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "ocelli/util/check.h"
@@ -41,9 +43,22 @@ struct ConstantAccelerationOptions {
   // track starts from a single position: wide, so two or three measurements decide.
   double initial_velocity_std = 1000.0;
   double initial_acceleration_std = 10000.0;
+  // A track's second measurement starts its velocity: v = (z2 - z1) / T, with the
+  // variance of that difference (Bar-Shalom et al. 2001, sec. 5.5.3, two-point
+  // differencing), instead of the zero velocity of the prior, so a fast object's third
+  // frame is predicted where it is.
+  bool two_point_start = true;
+  // Innovation-driven covariance inflation: when a measurement lies more than this many
+  // standard deviations (Mahalanobis distance) from the prediction, the predicted
+  // covariance is scaled so that it lies on that boundary before the update. An impact
+  // or a sudden stop then moves the state onto the measurements at once instead of
+  // dragging behind for many frames (a fading-memory filter only while the model is
+  // wrong). 0 turns it off.
+  double inflation_sigmas = 4.0;
 
   // Preset for 3-D tracks in mm: markers moved by hand or a robot at up to ~2 m/s,
-  // triangulated to ~0.5 mm.
+  // triangulated to ~0.5 mm (the 3-D tracker replaces measurement_std by each point's
+  // triangulation covariance).
   static ConstantAccelerationOptions ForMillimetres() {
     ConstantAccelerationOptions o;
     o.process_jerk_std = 20000.0;
@@ -66,18 +81,25 @@ class ConstantAccelerationFilter {
 
   // Starts a track at first_position seen at time_s, velocity and acceleration zero
   // with the options' prior uncertainty. Throws CheckError on invalid options.
+  // first_variance > 0: the first position's variance per axis, else measurement_std^2.
   ConstantAccelerationFilter(const ConstantAccelerationOptions& options, const Vec& first_position,
-                             double time_s)
+                             double time_s, double first_variance = -1)
       : q_(options.process_jerk_std * options.process_jerk_std),
         r_(options.measurement_std * options.measurement_std),
         time_s_(time_s),
         position_(first_position),
         velocity_(Vec::Zero()),
-        acceleration_(Vec::Zero()) {
+        acceleration_(Vec::Zero()),
+        first_position_(first_position),
+        initial_acceleration_var_(options.initial_acceleration_std *
+                                  options.initial_acceleration_std),
+        two_point_start_(options.two_point_start),
+        inflation_sigmas_(options.inflation_sigmas) {
     const std::string error = options.Validate();
     OCELLI_CHECK_MSG(error.empty(), error);
     covariance_.setZero();
-    covariance_(0, 0) = r_;
+    if (first_variance > 0) first_variance_ = first_variance;
+    covariance_(0, 0) = first_variance_;
     covariance_(1, 1) = options.initial_velocity_std * options.initial_velocity_std;
     covariance_(2, 2) = options.initial_acceleration_std * options.initial_acceleration_std;
   }
@@ -94,20 +116,65 @@ class ConstantAccelerationFilter {
     return PredictedAxisCovariance(Interval(time_s))(0, 0) * Mat::Identity();
   }
 
+  // Standard deviation per axis of the next measurement at time_s about Predict(time_s):
+  // sqrt(predicted position variance + measurement variance). Gates are multiples of it.
+  double InnovationStd(double time_s, double measurement_variance = -1) const {
+    const double r = measurement_variance >= 0 ? measurement_variance : r_;
+    return std::sqrt(PredictedAxisCovariance(Interval(time_s))(0, 0) + r);
+  }
+
   // Predicts to time_s, then corrects with the measured position.
   void Update(const Vec& measured_position, double time_s) {
+    Update(measured_position, time_s, r_);
+  }
+
+  // The same with this measurement's own variance per axis (a triangulated point's
+  // covariance, say) instead of measurement_std^2.
+  void Update(const Vec& measured_position, double time_s, double measurement_variance) {
+    OCELLI_CHECK_MSG(measurement_variance > 0 && std::isfinite(measurement_variance),
+                     "measurement variance " << measurement_variance);
+    const double r = measurement_variance;
+    const double t = Interval(time_s);
+    if (num_updates_ == 0 && two_point_start_ && t > 0) {
+      // Two-point differencing: p = z2, v = (z2 - z1) / T; the first point's variance is
+      // the one it was started with (covariance_(0, 0) before any coasting).
+      const double r1 = first_variance_;
+      velocity_ = (measured_position - first_position_) / t;
+      position_ = measured_position;
+      acceleration_.setZero();
+      covariance_.setZero();
+      covariance_(0, 0) = r;
+      covariance_(0, 1) = covariance_(1, 0) = r / t;
+      covariance_(1, 1) = (r + r1) / (t * t);
+      covariance_(2, 2) = initial_acceleration_var_;
+      time_s_ = time_s;
+      ++num_updates_;
+      return;
+    }
     Coast(time_s);
-    // H = [1 0 0]: the gain is the first column of P over the innovation variance.
-    const double s = covariance_(0, 0) + r_;
-    const Eigen::Vector3d k = covariance_.col(0) / s;
     const Vec innovation = measured_position - position_;
+    // H = [1 0 0]: the gain is the first column of P over the innovation variance.
+    double s = covariance_(0, 0) + r;
+    if (inflation_sigmas_ > 0) {
+      const double nis = innovation.squaredNorm() / s;  // Mahalanobis distance squared
+      const double limit = inflation_sigmas_ * inflation_sigmas_;
+      if (nis > limit) {
+        // Scale P so that the innovation variance becomes |nu|^2 / limit.
+        const double scale = std::max(
+            1.0, (innovation.squaredNorm() / limit - r) / std::max(covariance_(0, 0), 1e-300));
+        covariance_ *= scale;
+        s = covariance_(0, 0) + r;
+        ++num_inflations_;
+      }
+    }
+    const Eigen::Vector3d k = covariance_.col(0) / s;
     position_ += k(0) * innovation;
     velocity_ += k(1) * innovation;
     acceleration_ += k(2) * innovation;
     // Joseph form (I-KH) P (I-KH)^T + K r K^T keeps P symmetric positive definite.
     Eigen::Matrix3d i_kh = Eigen::Matrix3d::Identity();
     i_kh.col(0) -= k;
-    covariance_ = i_kh * covariance_ * i_kh.transpose() + r_ * k * k.transpose();
+    covariance_ = i_kh * covariance_ * i_kh.transpose() + r * k * k.transpose();
     ++num_updates_;
   }
 
@@ -125,7 +192,8 @@ class ConstantAccelerationFilter {
   Vec velocity() const { return velocity_; }
   Vec acceleration() const { return acceleration_; }
   double time_s() const { return time_s_; }
-  int num_updates() const { return num_updates_; }  // measurements after the first
+  int num_updates() const { return num_updates_; }        // measurements after the first
+  int num_inflations() const { return num_inflations_; }  // updates that inflated P
   // Covariance of [p, v, a] of any one axis (all axes are equal, see above).
   const Eigen::Matrix3d& axis_covariance() const { return covariance_; }
 
@@ -152,7 +220,13 @@ class ConstantAccelerationFilter {
   Vec velocity_;
   Vec acceleration_;
   Eigen::Matrix3d covariance_;
+  Vec first_position_;
+  double initial_acceleration_var_;
+  double first_variance_ = r_;
+  bool two_point_start_;
+  double inflation_sigmas_;
   int num_updates_ = 0;
+  int num_inflations_ = 0;
 };
 
 using ConstantAccelerationFilter2d = ConstantAccelerationFilter<2>;

@@ -114,6 +114,66 @@ TEST(ConstantAccelerationFilter, CoastingGrowsUncertaintyAndExtrapolates) {
   EXPECT_NEAR(filter.time_s(), 1.2, 1e-12);
 }
 
+// Truth: a point at 10 m/s (400 mm per frame at 25 Hz), measured exactly. The second
+// measurement starts the velocity by differencing, so the third frame is predicted where
+// it is (to rounding), whatever the velocity prior was.
+TEST(ConstantAccelerationFilter, SecondPointStartsTheVelocity) {
+  const Eigen::Vector3d v(10000, -2000, 500);  // mm/s
+  const double dt = 0.04;
+  ConstantAccelerationOptions options = ConstantAccelerationOptions::ForMillimetres();
+  options.initial_velocity_std = 1.0;  // a prior that knows nothing of the speed
+  ConstantAccelerationFilter3d filter(options, Eigen::Vector3d::Zero(), 0.0);
+  filter.Update(v * dt, dt);
+  EXPECT_LT((filter.velocity() - v).norm(), 1e-9);
+  EXPECT_LT((filter.Predict(2 * dt) - 2 * dt * v).norm(), 1e-9);
+  // Its variance is that of a difference of two measurements over dt.
+  const double r = options.measurement_std * options.measurement_std;
+  EXPECT_NEAR(filter.axis_covariance()(1, 1), 2 * r / (dt * dt), 1e-9);
+  // Without it the tight prior holds the velocity near zero.
+  options.two_point_start = false;
+  ConstantAccelerationFilter3d prior_only(options, Eigen::Vector3d::Zero(), 0.0);
+  prior_only.Update(v * dt, dt);
+  EXPECT_GT((prior_only.velocity() - v).norm(), 0.5 * v.norm());
+}
+
+// Truth: x = 1000 t px until t = 0.5 s, then the motion reverses (a bounce): x falls at
+// 1000 px/s; 100 Hz, N(0, 0.5 px) noise. Without inflation the filter overshoots and
+// drags behind for many frames; with it the first measurement past the bounce (far
+// outside 4 sigma) opens the covariance and the filter is back on the path within a few
+// frames. Before the bounce the model is right and inflation (4 sigma: 0.03 % per
+// update in 2-D) is nearly never triggered.
+TEST(ConstantAccelerationFilter, InflationFollowsABounce) {
+  auto truth = [](double t) { return t < 0.5 ? 1000 * t : 1000 * (1.0 - t); };
+  auto run = [&](double inflation_sigmas, int* inflations_before) {
+    ConstantAccelerationOptions options;
+    options.measurement_std = 0.5;
+    options.inflation_sigmas = inflation_sigmas;
+    std::mt19937 rng(3);
+    std::normal_distribution<double> noise(0.0, 0.5);
+    ConstantAccelerationFilter<2> f(options, Eigen::Vector2d(truth(0), 0), 0.0);
+    double sq = 0;
+    int n = 0;
+    for (int k = 1; k <= 80; ++k) {
+      const double t = k * 0.01;
+      f.Update(Eigen::Vector2d(truth(t) + noise(rng), noise(rng)), t);
+      if (t < 0.5) *inflations_before = f.num_inflations();
+      if (t > 0.5 && t <= 0.6) {  // the ten frames after the bounce
+        sq += std::pow(f.position().x() - truth(t), 2);
+        ++n;
+      }
+    }
+    return std::sqrt(sq / n);
+  };
+  int before_on = 0, before_off = 0;
+  const double rms_on = run(4.0, &before_on);
+  const double rms_off = run(0.0, &before_off);
+  std::printf("bounce: rms error over 10 frames after it %.2f px with inflation, %.2f without\n",
+              rms_on, rms_off);
+  EXPECT_LT(rms_on, 0.5 * rms_off);
+  EXPECT_LT(rms_on, 10.0);  // one frame of motion is 10 px
+  EXPECT_LE(before_on, 1);  // of 49 updates on the right model
+}
+
 TEST(ConstantAccelerationFilter, RejectsBadOptionsAndBackwardTime) {
   ConstantAccelerationOptions options;
   EXPECT_EQ(options.Validate(), "");

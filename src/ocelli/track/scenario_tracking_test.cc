@@ -118,7 +118,7 @@ TEST(ScenarioTracking, Crossing12SwitchesAreCounted) {
   const ScenarioReport r = TrackScenario("crossing-12", 600, 3);
   EXPECT_EQ(r.frames, 600);
   EXPECT_GT(r.matched, 0.8 * 12 * r.cameras * r.frames);
-  EXPECT_LE(r.switches, 120);  // 94 measured (seed 3, k = 15), docs/tracking.md
+  EXPECT_LE(r.switches, 120);  // 93 measured (seed 3, k = 15), docs/tracking.md
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "ocelli/track/tracker2d.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "ocelli/util/check.h"
 
@@ -10,6 +11,13 @@ std::string Tracker2dOptions::Validate() const {
   if (std::string e = motion.Validate(); !e.empty()) return "Tracker2dOptions.motion: " + e;
   if (std::string e = association.Validate(); !e.empty()) {
     return "Tracker2dOptions.association: " + e;
+  }
+  if (!(gate_sigmas >= 0) || !std::isfinite(gate_sigmas)) {
+    return "Tracker2dOptions.gate_sigmas must be >= 0, got " + std::to_string(gate_sigmas);
+  }
+  if (!(turn_gate_factor >= 0) || !std::isfinite(turn_gate_factor)) {
+    return "Tracker2dOptions.turn_gate_factor must be >= 0, got " +
+           std::to_string(turn_gate_factor);
   }
   if (max_coast_frames < 0) {
     return "Tracker2dOptions.max_coast_frames must be >= 0, got " +
@@ -40,9 +48,28 @@ std::vector<Observation2d> Tracker2d::Update(const std::vector<Detection>& detec
 
   // Estimated objects: every track's prediction at this frame's time.
   distances_.resize(nd, nt);
+  const double d_max = options_.association.d_max;
+  // A track's covariance gate as of its last measurement: coasting tracks keep it, as
+  // their covariance grows with every missed frame and their gate would soon cover the
+  // tracks around them (on crossing-12 that cost 60 % more ID switches). A marker gone
+  // for long comes back through the 3-D stage's re-acquisition instead.
+  auto covariance_gate = [&](int j) {
+    Track& t = tracks_[j];
+    if (t.consecutive_misses == 0) {
+      t.covariance_gate_px = options_.gate_sigmas * t.filter.InnovationStd(time_s);
+    }
+    return t.covariance_gate_px;
+  };
   for (int j = 0; j < nt; ++j) {
-    const Eigen::Vector2d predicted = tracks_[j].filter.Predict(time_s);
-    for (int i = 0; i < nd; ++i) distances_(i, j) = (detections[i].uv_px - predicted).norm();
+    const ConstantAccelerationFilter<2>& f = tracks_[j].filter;
+    const Eigen::Vector2d predicted = f.Predict(time_s);
+    const double interval = time_s - f.time_s();
+    const double gate = std::max(
+        {d_max, covariance_gate(j), options_.turn_gate_factor * f.velocity().norm() * interval});
+    const double to_d_max = d_max / gate;
+    for (int i = 0; i < nd; ++i) {
+      distances_(i, j) = (detections[i].uv_px - predicted).norm() * to_d_max;
+    }
   }
   last_association_ = associator_.Solve(options_.method, distances_);
   const std::vector<int>& object_of_detection = last_association_.object_of_detection;

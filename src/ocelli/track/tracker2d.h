@@ -37,6 +37,17 @@ struct Tracker2dOptions {
   // id. On crossing-12 k = 5 / 10 / 15 / 20 gave 45 / 35 / 19 / 17 ID switches in
   // camera 0 (docs/tracking.md); longer coasting extrapolates too far to help more.
   int max_coast_frames = 15;
+  // The gate of each track, in px: the largest of the association's d_max, gate_sigmas
+  // standard deviations of its predicted measurement (the filter's covariance: wide for
+  // a new track, narrow for a steady one; a coasting track keeps the one of its last
+  // measured frame; a disc of radius k holds
+  // 1 - exp(-k^2 / 2) of a 2-D Gaussian, 99.97 % for 4), and turn_gate_factor times the
+  // distance it moves in the interval at its current speed (2: every position reachable
+  // by reversing, as in a bounce). Distances are divided by gate / d_max, so a detection
+  // on any track's gate weighs what one at d_max does; a track whose gate is d_max
+  // associates exactly as with the fixed gate.
+  double gate_sigmas = 4.0;
+  double turn_gate_factor = 2.0;
   // Detections flagged `merged` (several touching spheres in one blob) are not used to
   // correct a track (its centre is between spheres) but still get a track id from the
   // association; they never start a new track. Default true.
@@ -88,6 +99,7 @@ class Tracker2d {
     int hits = 1;
     int consecutive_misses = 0;
     int age_frames = 1;
+    double covariance_gate_px = 0;  // at the last frame it was associated
   };
 
   Tracker2dOptions options_;

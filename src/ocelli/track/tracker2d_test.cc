@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <numeric>
 #include <random>
+#include <set>
 
 #include "ocelli/util/check.h"
 
@@ -98,14 +99,66 @@ TEST(Tracker2d, TwoMarkersCrossingKeepTheirIds) {
     EXPECT_EQ(c.switches, 0) << AssociationMethodName(method);
     EXPECT_EQ(c.tracks_started, 2) << AssociationMethodName(method);
   }
-  // The counter itself: a gate smaller than one frame of motion (6.7 px) cannot follow
-  // anything, so every frame starts new tracks and every marker switches ids.
+  // The counter itself: a fixed gate (no statistical widening) smaller than one frame of
+  // motion (6.7 px) cannot follow anything, so every frame starts new tracks and every
+  // marker switches ids.
   Tracker2dOptions blind;
   blind.association.d_max = 3;
+  blind.gate_sigmas = 0;
+  blind.turn_gate_factor = 0;
   Tracker2d tracker(blind);
   const SwitchCount c = RunScene(tracker, paths, 90, 30.0, 0.3, 0.0, 1);
   EXPECT_GT(c.switches, 100);
   EXPECT_GT(c.tracks_started, 100);
+}
+
+// Truth: a ball thrown across the image at 1250 px/s (50 px per frame at 25 Hz) under
+// gravity 2000 px/s^2, bouncing on a floor at v = 400 px with restitution 0.8, detected
+// with N(0, 2 px) noise (the configured measurement noise). One ball, so one track id for
+// the whole flight, bounces included: the gate follows the track's predicted covariance
+// (wide while it has one or two points) and its speed (a bounce reverses it). The same
+// scene with the fixed 25 px gate loses the ball: the counter can fail.
+TEST(Tracker2d, FastBouncingBallKeepsOneTrack) {
+  std::vector<Eigen::Vector2d> positions;
+  {
+    double x = 20, y = 100, vx = 1250, vy = 0;
+    const double g = 2000, floor_y = 400, h = 1e-5, frame = 0.04;
+    double next = 0;
+    for (double t = 0; t < 1.0 + 1e-9; t += h) {
+      if (t >= next - 1e-12) {
+        positions.emplace_back(x, y);
+        next += frame;
+      }
+      vy += g * h;
+      x += vx * h;
+      y += vy * h;
+      if (y > floor_y && vy > 0) {
+        y = 2 * floor_y - y;
+        vy = -0.8 * vy;
+      }
+    }
+  }
+  auto tracks_used = [&](const Tracker2dOptions& options) {
+    Tracker2d tracker(options);
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> noise(0.0, 2.0);
+    std::set<int64_t> ids;
+    for (size_t k = 0; k < positions.size(); ++k) {
+      Detection d;
+      d.uv_px = positions[k] + Eigen::Vector2d(noise(rng), noise(rng));
+      d.radius_px = 4;
+      const std::vector<Observation2d> obs = tracker.Update({d}, k * 0.04);
+      ids.insert(obs[0].track_id.value);
+    }
+    return ids.size();
+  };
+  Tracker2dOptions options;
+  options.motion.measurement_std = 2.0;
+  EXPECT_EQ(tracks_used(options), 1u);
+  Tracker2dOptions fixed = options;
+  fixed.gate_sigmas = 0;
+  fixed.turn_gate_factor = 0;
+  EXPECT_GT(tracks_used(fixed), 1u);
 }
 
 // Truth: 20 scenes of 8 markers on parabolic paths all crossing the image centre at
