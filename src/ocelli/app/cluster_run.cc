@@ -119,6 +119,7 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   result.wall_s = wall.ElapsedSeconds();
   result.peak_rss_bytes = PeakRssBytes();
   if (scenario) result.truth = ScenarioTruth(*scenario, result.status.next_sequence);
+  SmoothTrackRows(config.main_stage.tracker.motion, &result.tracks);
   if (!config.out_dir.empty()) {
     Status s = WriteRunOutputs(config.out_dir, config.formats, result.tracks, result.truth,
                                1.0 / options.frame_period_s);

@@ -1,6 +1,7 @@
 #include "ocelli/app/run_tracking.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -10,6 +11,7 @@
 #include "ocelli/capture/sim_source.h"
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/sim/scenario.h"
+#include "ocelli/track/rts_smoother.h"
 #include "ocelli/util/stats.h"
 #include "ocelli/util/string_util.h"
 #include "ocelli/util/time.h"
@@ -29,7 +31,39 @@ void AppendTrackRows(int64_t frame, double time_s, const std::vector<Marker3d>& 
     r.p_mm = m.p_in_world;
     r.n_cameras = m.n_cameras;
     r.residual_px = m.residual_px;
+    r.sd_mm = std::sqrt(std::max(m.covariance.trace() / 3.0, 0.0));
+    r.filtered.p_mm = m.filtered_p_in_world;
+    r.filtered.sd_mm = m.filtered_sd_mm;
+    r.filtered.v_mm_per_s = m.velocity_mm_per_s;
+    r.filtered.v_sd_mm_per_s = m.velocity_sd_mm_per_s;
     rows->push_back(r);
+  }
+}
+
+void SmoothTrackRows(const ConstantAccelerationOptions& motion, std::vector<TrackRow>* rows) {
+  std::map<int64_t, std::vector<size_t>> by_id;
+  for (size_t i = 0; i < rows->size(); ++i) by_id[(*rows)[i].id].push_back(i);
+  for (auto& [id, index] : by_id) {
+    std::stable_sort(index.begin(), index.end(),
+                     [&](size_t a, size_t b) { return (*rows)[a].time_s < (*rows)[b].time_s; });
+    std::vector<double> t, r;
+    std::vector<Eigen::Vector3d> z;
+    for (size_t i : index) {
+      const TrackRow& row = (*rows)[i];
+      t.push_back(row.time_s);
+      z.push_back(row.p_mm);
+      // Rows without a covariance take the model's measurement noise.
+      r.push_back(row.sd_mm > 0 ? row.sd_mm * row.sd_mm
+                                : motion.measurement_std * motion.measurement_std);
+    }
+    const TrackEstimates e = FilterAndSmooth(t, z, r, motion);
+    for (size_t k = 0; k < index.size(); ++k) {
+      TrackRow::Estimate& s = (*rows)[index[k]].smoothed;
+      s.p_mm = e.smoothed[k].position;
+      s.sd_mm = e.smoothed[k].position_sd;
+      s.v_mm_per_s = e.smoothed[k].velocity;
+      s.v_sd_mm_per_s = e.smoothed[k].velocity_sd;
+    }
   }
 }
 
@@ -59,6 +93,15 @@ void Summarise(const std::vector<double>& camera_s, const std::vector<double>& m
   j["track_rows"] = result->tracks.size();
   if (!result->truth.empty()) {
     const EvaluationSummary e = EvaluateTracks(result->tracks, result->truth);
+    // The same rows with the filtered and the smoothed positions.
+    for (const auto& [name, pick] :
+         {std::pair{"filtered", &TrackRow::filtered}, std::pair{"smoothed", &TrackRow::smoothed}}) {
+      std::vector<TrackRow> rows = result->tracks;
+      for (TrackRow& r : rows) r.p_mm = (r.*pick).p_mm;
+      const EvaluationSummary f = EvaluateTracks(rows, result->truth);
+      j[std::string("rmse_") + name + "_mm"] = f.rmse_mm;
+      j[std::string("max_error_") + name + "_mm"] = f.max_error_mm;
+    }
     j["rmse_mm"] = e.rmse_mm;
     j["max_error_mm"] = e.max_error_mm;
     j["id_switches"] = e.id_switches;
@@ -202,6 +245,7 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
         "unknown source '" + options.source +
         "' (sim:builtin:NAME, sim:FILE, dir:DIR, video:DIR, detections:FILE.csv)");
   }
+  SmoothTrackRows(tracker_options.main.tracker.motion, &result.tracks);
   Summarise(camera_s, main_s, wall.ElapsedSeconds(), &result);
   result.summary["source"] = options.source;
   if (!options.out_dir.empty()) {

@@ -40,8 +40,14 @@ struct TrackRunResult {
 
 Result<TrackRunResult> RunTracking(const TrackRunOptions& options);
 
-// Marker3d -> tracks.csv rows (predicted markers are not written).
+// Marker3d -> tracks.csv rows (predicted markers are not written): the raw point, its
+// sd, and the tracker's causal (filtered) estimate.
 void AppendTrackRows(int64_t frame, double time_s, const std::vector<Marker3d>& markers,
                      std::vector<TrackRow>* rows);
+
+// Fills the smoothed estimate of every row: per track id, the raw points (with their
+// variances) through the filter of `motion` and the Rauch-Tung-Striebel smoother
+// (track/rts_smoother.h). Rows keep their order.
+void SmoothTrackRows(const ConstantAccelerationOptions& motion, std::vector<TrackRow>* rows);
 
 }  // namespace ocelli

@@ -36,6 +36,9 @@ void ExpectPaperQuality(const TrackRunResult& r) {
   EXPECT_EQ(r.summary["id_switches"].get<int64_t>(), 0);
   EXPECT_EQ(r.summary["markers"].get<int64_t>(), 3);
   EXPECT_LE(r.summary["rmse_mm"].get<double>(), 0.1);
+  // The tracker's filtered and smoothed positions keep that quality.
+  EXPECT_LE(r.summary["rmse_filtered_mm"].get<double>(), 0.1);
+  EXPECT_LE(r.summary["rmse_smoothed_mm"].get<double>(), 0.1);
   EXPECT_EQ(r.summary["false_rows"].get<int64_t>(), 0);
 }
 

@@ -82,7 +82,14 @@ Status WriteLines(const std::string& path, const std::string& header,
 }
 
 constexpr const char* kTruthHeader = "frame,time_s,marker,x_mm,y_mm,z_mm";
-constexpr const char* kTracksHeader = "frame,time_s,id,x_mm,y_mm,z_mm,n_cameras,residual_px";
+constexpr const char* kTracksHeaderV1 = "frame,time_s,id,x_mm,y_mm,z_mm,n_cameras,residual_px";
+// The first 8 columns are those of the older form, unchanged.
+constexpr const char* kTracksHeader =
+    "frame,time_s,id,x_mm,y_mm,z_mm,n_cameras,residual_px,sd_mm,"
+    "filtered_x_mm,filtered_y_mm,filtered_z_mm,filtered_sd_mm,"
+    "filtered_vx_mm_per_s,filtered_vy_mm_per_s,filtered_vz_mm_per_s,filtered_v_sd_mm_per_s,"
+    "smoothed_x_mm,smoothed_y_mm,smoothed_z_mm,smoothed_sd_mm,"
+    "smoothed_vx_mm_per_s,smoothed_vy_mm_per_s,smoothed_vz_mm_per_s,smoothed_v_sd_mm_per_s";
 constexpr const char* kDetectionsHeader = "frame,camera,u_px,v_px,radius_px,score";
 
 }  // namespace
@@ -113,8 +120,15 @@ Result<std::vector<TruthRow>> ReadTruthCsv(const std::string& path) {
 }
 
 Result<std::vector<TrackRow>> ReadTracksCsv(const std::string& path) {
+  std::string header;
+  {
+    std::ifstream in(path);
+    std::getline(in, header);
+  }
+  const bool v1 = Trim(header) == kTracksHeaderV1;
   return ReadTable<TrackRow>(
-      path, kTracksHeader, [](const std::vector<std::string>& f, TrackRow* r, std::string* e) {
+      path, v1 ? kTracksHeaderV1 : kTracksHeader,
+      [v1](const std::vector<std::string>& f, TrackRow* r, std::string* e) {
         int64_t n = 0;
         bool ok = ParseInt(f[0], "frame", &r->frame, e) &&
                   ParseReal(f[1], "time_s", &r->time_s, e) && ParseInt(f[2], "id", &r->id, e) &&
@@ -123,6 +137,16 @@ Result<std::vector<TrackRow>> ReadTracksCsv(const std::string& path) {
                   ParseReal(f[5], "z_mm", &r->p_mm.z(), e) && ParseInt(f[6], "n_cameras", &n, e) &&
                   ParseReal(f[7], "residual_px", &r->residual_px, e);
         r->n_cameras = static_cast<int>(n);
+        if (v1 || !ok) return ok;
+        ok = ParseReal(f[8], "sd_mm", &r->sd_mm, e);
+        size_t i = 9;
+        for (TrackRow::Estimate* est : {&r->filtered, &r->smoothed}) {
+          for (int a = 0; a < 3 && ok; ++a) ok = ParseReal(f[i++], "position", &est->p_mm[a], e);
+          ok = ok && ParseReal(f[i++], "position sd", &est->sd_mm, e);
+          for (int a = 0; a < 3 && ok; ++a)
+            ok = ParseReal(f[i++], "velocity", &est->v_mm_per_s[a], e);
+          ok = ok && ParseReal(f[i++], "velocity sd", &est->v_sd_mm_per_s, e);
+        }
         return ok;
       });
 }
@@ -157,6 +181,14 @@ Status WriteTracksCsv(const std::string& path, const std::vector<TrackRow>& rows
                     std::to_string(r.id) + "," + FormatDouble(r.p_mm.x()) + "," +
                     FormatDouble(r.p_mm.y()) + "," + FormatDouble(r.p_mm.z()) + "," +
                     std::to_string(r.n_cameras) + "," + FormatDouble(r.residual_px));
+    std::string& l = lines.back();
+    l += "," + FormatDouble(r.sd_mm);
+    for (const TrackRow::Estimate* est : {&r.filtered, &r.smoothed}) {
+      for (int a = 0; a < 3; ++a) l += "," + FormatDouble(est->p_mm[a]);
+      l += "," + FormatDouble(est->sd_mm);
+      for (int a = 0; a < 3; ++a) l += "," + FormatDouble(est->v_mm_per_s[a]);
+      l += "," + FormatDouble(est->v_sd_mm_per_s);
+    }
   }
   return WriteLines(path, kTracksHeader, lines);
 }

@@ -28,6 +28,19 @@ struct TrackRow {
   Eigen::Vector3d p_mm = Eigen::Vector3d::Zero();
   int n_cameras = 0;
   double residual_px = 0;
+  // The triangulated point's standard deviation per axis (its covariance), mm.
+  double sd_mm = 0;
+  // The 3-D track's causal Kalman estimate (what a live run outputs) and the
+  // Rauch-Tung-Striebel estimate over the whole recording: position (mm), velocity (mm/s),
+  // their standard deviations per axis. Files of the older 8-column form read as zeros.
+  struct Estimate {
+    Eigen::Vector3d p_mm = Eigen::Vector3d::Zero();
+    double sd_mm = 0;
+    Eigen::Vector3d v_mm_per_s = Eigen::Vector3d::Zero();
+    double v_sd_mm_per_s = 0;
+  };
+  Estimate filtered;
+  Estimate smoothed;
 };
 
 struct DetectionRow {

@@ -26,6 +26,15 @@ TEST(CsvTables, TracksRoundTripKeepsValuesTo1e10) {
     r.p_mm = Eigen::Vector3d(1.0 / 3.0 + f, -2.5e-3, 1234.56789012345);
     r.n_cameras = 4;
     r.residual_px = 0.0123;
+    r.sd_mm = 0.05;
+    r.filtered.p_mm = r.p_mm + Eigen::Vector3d(0.01, 0, 0);
+    r.filtered.v_mm_per_s = Eigen::Vector3d(100, -2, 0.5);
+    r.filtered.sd_mm = 0.04;
+    r.filtered.v_sd_mm_per_s = 3;
+    r.smoothed.p_mm = r.p_mm - Eigen::Vector3d(0, 0.01, 0);
+    r.smoothed.v_mm_per_s = Eigen::Vector3d(99, -2, 0.5);
+    r.smoothed.sd_mm = 0.03;
+    r.smoothed.v_sd_mm_per_s = 2;
     rows.push_back(r);
   }
   const std::string path = TempPath("tracks.csv");
@@ -37,7 +46,29 @@ TEST(CsvTables, TracksRoundTripKeepsValuesTo1e10) {
     EXPECT_NEAR(((*back)[i].p_mm - rows[i].p_mm).norm(), 0.0, 1e-10);
     EXPECT_EQ((*back)[i].id, 7);
     EXPECT_EQ((*back)[i].n_cameras, 4);
+    EXPECT_EQ((*back)[i].sd_mm, 0.05);
+    for (auto pick : {&TrackRow::filtered, &TrackRow::smoothed}) {
+      EXPECT_NEAR(((*back)[i].*pick).p_mm.x() - (rows[i].*pick).p_mm.x(), 0.0, 1e-10);
+      EXPECT_NEAR(((*back)[i].*pick).v_mm_per_s.x() - (rows[i].*pick).v_mm_per_s.x(), 0.0, 1e-10);
+      EXPECT_EQ(((*back)[i].*pick).sd_mm, (rows[i].*pick).sd_mm);
+      EXPECT_EQ(((*back)[i].*pick).v_sd_mm_per_s, (rows[i].*pick).v_sd_mm_per_s);
+    }
   }
+}
+
+// Files of the older form (8 columns, no estimates) still read.
+TEST(CsvTables, OlderTracksFormReads) {
+  const std::string path = TempPath("tracks_v1.csv");
+  {
+    std::ofstream out(path);
+    out << "frame,time_s,id,x_mm,y_mm,z_mm,n_cameras,residual_px\n0,0,3,1,2,3,4,0.1\n";
+  }
+  auto back = ReadTracksCsv(path);
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  ASSERT_EQ(back->size(), 1u);
+  EXPECT_EQ((*back)[0].id, 3);
+  EXPECT_EQ((*back)[0].p_mm, Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ((*back)[0].smoothed.sd_mm, 0);
 }
 
 TEST(CsvTables, BadFieldNamesFileAndLine) {

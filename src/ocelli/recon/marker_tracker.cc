@@ -192,6 +192,11 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
     if (tr.seen < options_.confirm_frames) continue;
     if (tr.marker >= 0) {
       out->push_back(markers[tr.marker]);
+      Marker3d& m = out->back();
+      m.filtered_p_in_world = tr.filter.position();
+      m.velocity_mm_per_s = tr.filter.velocity();
+      m.filtered_sd_mm = std::sqrt(tr.filter.axis_covariance()(0, 0));
+      m.velocity_sd_mm_per_s = std::sqrt(tr.filter.axis_covariance()(1, 1));
     } else if (options_.output_coasting) {
       Marker3d m;
       m.id = tr.id;

@@ -147,6 +147,7 @@ class ConstantAccelerationFilter {
       covariance_(0, 1) = covariance_(1, 0) = r / t;
       covariance_(1, 1) = (r + r1) / (t * t);
       covariance_(2, 2) = initial_acceleration_var_;
+      prior_covariance_ = PredictedAxisCovariance(t);
       time_s_ = time_s;
       ++num_updates_;
       return;
@@ -167,6 +168,7 @@ class ConstantAccelerationFilter {
         ++num_inflations_;
       }
     }
+    prior_covariance_ = covariance_;
     const Eigen::Vector3d k = covariance_.col(0) / s;
     position_ += k(0) * innovation;
     velocity_ += k(1) * innovation;
@@ -196,6 +198,9 @@ class ConstantAccelerationFilter {
   int num_inflations() const { return num_inflations_; }  // updates that inflated P
   // Covariance of [p, v, a] of any one axis (all axes are equal, see above).
   const Eigen::Matrix3d& axis_covariance() const { return covariance_; }
+  // The covariance predicted to the last Update's time before its correction, as used
+  // (after any inflation): what a smoother needs (track/rts_smoother.h).
+  const Eigen::Matrix3d& last_prior_axis_covariance() const { return prior_covariance_; }
 
  private:
   double Interval(double time_s) const {
@@ -220,6 +225,7 @@ class ConstantAccelerationFilter {
   Vec velocity_;
   Vec acceleration_;
   Eigen::Matrix3d covariance_;
+  Eigen::Matrix3d prior_covariance_ = Eigen::Matrix3d::Zero();
   Vec first_position_;
   double initial_acceleration_var_;
   double first_variance_ = r_;
