@@ -4,13 +4,17 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#include <random>
+#include <tuple>
 
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/sim/scenario.h"
+#include "ocelli/sim/synthetic.h"
 
 namespace ocelli {
 namespace {
@@ -108,6 +112,120 @@ TEST(Tracker, BadSourceIsAClearError) {
   r = RunTracking(opts);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("--rig"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace ocelli
+
+namespace ocelli {
+namespace {
+
+// Tracks the ball of the test below from noisy detections; the raw evaluation and the
+// filtered and smoothed RMSE.
+std::tuple<EvaluationSummary, double, double> RunBall(const Rig& rig,
+                                                      const std::vector<Eigen::Vector3d>& truth,
+                                                      double fps, const TrackerOptions& options);
+
+// A far ball at the level of detections (no rendering): a 40 mm ball thrown back and
+// forth under gravity (9.81 m/s^2), bouncing on the floor with restitution 0.75 (thrown
+// up again when it bounces below 3 m/s), at up to 8 m/s; 3 cameras 1280x720, f = 1000 px,
+// on a 15 m ring (the ball 9-21 m from them); 25 fps for 6 s; every projection with
+// N(0, 2 px) noise. The user's settings are only the noise: detection.noise_sigma_px and
+// the 2-D filter's measurement noise, 2 px. Truth: the simulated centres. Checked:
+// coverage >= 99.5 %, one id for the ball (no switch), filtered RMSE below raw, smoothed
+// <= 0.8 raw.
+TEST(Tracker, FarBouncingBallFromNoisyDetections) {
+  SyntheticRigOptions ro;
+  ro.num_cameras = 3;
+  ro.width = 1280;
+  ro.height = 720;
+  ro.focal_px = 1000;
+  ro.distance_mm = 15000;
+  ro.height_mm = 3000;
+  const Rig rig = MakeRingRig(ro);
+  const double fps = 25, g = 9810, e = 0.75;
+  std::vector<Eigen::Vector3d> truth;
+  {
+    Eigen::Vector3d p(-5000, -1000, 1500), v(4000, 800, 0);
+    const double h = 1e-5;
+    double next = 0;
+    for (double t = 0; truth.size() < 150; t += h) {
+      if (t >= next - 1e-12) {
+        truth.push_back(p);
+        next += 1 / fps;
+      }
+      v.z() -= g * h;
+      p += v * h;
+      if (p.z() < 0 && v.z() < 0) {
+        p.z() = -p.z();
+        v.z() = -e * v.z();
+        if (v.z() < 3000) v.z() = 7000;  // thrown up again
+      }
+      if (std::abs(p.x()) > 5000 && p.x() * v.x() > 0) v.x() = -v.x();  // and back
+    }
+  }
+  TrackerOptions options;
+  options.camera.sphere_radius_mm = 0;  // the detections are centres already
+  options.camera.tracker.motion.measurement_std = 2.0;
+  options.main.tracker.reconstruction.triangulation.sigma_px = 2.0;
+  const auto [raw, rmse_f, rmse_s] = RunBall(rig, truth, fps, options);
+  std::printf(
+      "far bouncing ball: coverage %.4f, %lld ids, %lld switches, rmse raw %.1f filtered %.1f "
+      "smoothed %.1f mm\n",
+      raw.coverage, static_cast<long long>(raw.distinct_track_ids),
+      static_cast<long long>(raw.id_switches), raw.rmse_mm, rmse_f, rmse_s);
+  EXPECT_GE(raw.coverage, 0.995);
+  EXPECT_EQ(raw.id_switches, 0);
+  EXPECT_EQ(raw.distinct_track_ids, 1);
+  EXPECT_LT(rmse_f, raw.rmse_mm);
+  EXPECT_LE(rmse_s, 0.8 * raw.rmse_mm);
+  // The same settings with the fixed gates (no widening with the noise, the speed or the
+  // covariance): the ball is mostly lost, so the figures above are the gates' doing.
+  TrackerOptions fixed = options;
+  fixed.camera.tracker.gate_sigmas = 0;
+  fixed.camera.tracker.turn_gate_factor = 0;
+  fixed.main.tracker.correspondence.gate_sigmas = 0;
+  fixed.main.tracker.reconstruction.reprojection_sigmas = 0;
+  const EvaluationSummary fixed_raw = std::get<0>(RunBall(rig, truth, fps, fixed));
+  std::printf("with fixed gates: coverage %.4f, %lld ids\n", fixed_raw.coverage,
+              static_cast<long long>(fixed_raw.distinct_track_ids));
+  EXPECT_LT(fixed_raw.coverage, 0.9);
+}
+
+std::tuple<EvaluationSummary, double, double> RunBall(const Rig& rig,
+                                                      const std::vector<Eigen::Vector3d>& truth,
+                                                      double fps, const TrackerOptions& options) {
+  Tracker tracker(rig, options);
+  std::mt19937_64 rng(13);
+  std::normal_distribution<double> noise(0.0, 2.0);
+  std::vector<TrackRow> rows;
+  std::vector<TruthRow> truth_rows;
+  for (int k = 0; k < static_cast<int>(truth.size()); ++k) {
+    std::vector<std::pair<CameraId, std::vector<Detection>>> dets;
+    for (const Camera& cam : rig.cameras) {
+      std::vector<Detection> v;
+      if (auto uv = cam.ImgFromWorld(truth[k]); uv && cam.InImage(*uv)) {
+        Detection d;
+        d.uv_px = *uv + Eigen::Vector2d(noise(rng), noise(rng));
+        d.radius_px = 3;
+        v.push_back(d);
+      }
+      dets.emplace_back(cam.camera_id, std::move(v));
+    }
+    const double t = k / fps;
+    AppendTrackRows(k, t, tracker.ProcessDetections(dets, k, t), &rows);
+    truth_rows.push_back({k, t, 0, truth[k]});
+  }
+  SmoothTrackRows(options.main.tracker.motion, &rows);
+  EvaluationOptions eo;
+  eo.gate_mm = 500;  // ~10 times the raw error here
+  const EvaluationSummary raw = EvaluateTracks(rows, truth_rows, eo);
+  std::vector<TrackRow> filtered = rows, smoothed = rows;
+  for (TrackRow& r : filtered) r.p_mm = r.filtered.p_mm;
+  for (TrackRow& r : smoothed) r.p_mm = r.smoothed.p_mm;
+  const double rmse_f = EvaluateTracks(filtered, truth_rows, eo).rmse_mm;
+  const double rmse_s = EvaluateTracks(smoothed, truth_rows, eo).rmse_mm;
+  return {raw, rmse_f, rmse_s};
 }
 
 }  // namespace
