@@ -12,6 +12,7 @@
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_outputs.h"
 #include "ocelli/app/run_tracking.h"
+#include "ocelli/app/tracker_config.h"
 #include "ocelli/camera/rig.h"
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/util/atomic_file.h"
@@ -153,12 +154,19 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   result.peak_rss_bytes = PeakRssBytes();
   if (scenario) result.truth = ScenarioTruth(*scenario, result.status.next_sequence);
   if (out) {
+    // The smoothed estimates need the whole run: every row on disk first, then the
+    // final tracks.csv (and TRC, C3D) with them.
+    if (write_error.ok()) write_error = out->Flush();
+    result.tracks = out->rows();
+    SmoothTrackRows(config.main_stage.tracker.motion, &result.tracks);
     // A live recording cannot be run again: what reached the disk stays, and the error
     // says up to which frame.
-    Status s = write_error.ok() ? FinishRunOutputs(out.get(), config.out_dir, result.truth, true)
-                                : write_error;
-    result.tracks = out->rows();
+    Status s = write_error.ok()
+                   ? FinishRunOutputs(out.get(), config.out_dir, result.truth, true, &result.tracks)
+                   : write_error;
     if (!s.ok()) return s;
+  } else {
+    SmoothTrackRows(config.main_stage.tracker.motion, &result.tracks);
   }
   if (!config.status_out.empty()) {
     nlohmann::json j = StatusJson(result.status);
@@ -205,6 +213,19 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
   if (ec) return Status::IoError(dir + ": " + ec.message());
   dir = fs::absolute(dir).string();
 
+  // The tracker settings go into the run folder, so that its configs are complete; main
+  // and nodes read them from there.
+  std::string tracker_line;
+  if (!o.tracker_config.empty()) {
+    TrackerOptions tracker;
+    if (Status s = ReadTrackerConfigFile(o.tracker_config, &tracker); !s.ok()) return s;
+    if (Status s = WriteTextFileAtomically(dir + "/tracker.yaml", TrackerConfigYaml(tracker));
+        !s.ok()) {
+      return s;
+    }
+    tracker_line = "tracker: tracker.yaml\n";
+  }
+
   // Keys for this run (reused when the folder already has them).
   auto key_pair = [&](const std::string& name) -> Result<CurveKeyPair> {
     const std::string path = dir + "/keys/" + name + ".key";
@@ -240,7 +261,8 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     cfg << "# written by ocelli demo\nbind: " << endpoint << "\nscenario: " << o.scenario
         << "\nframes: " << frames << "\nout: .\nstatus_out: status.json\ndeadline_ms: 100\n"
         << "trigger:\n  mode: sequence\n  rate_hz: " << (o.rate_hz > 0 ? o.rate_hz : fps)
-        << "\n  max_in_flight: 4\n";
+        << "\n  max_in_flight: 4\n"
+        << tracker_line;
     cfg << "wait_for_cameras: [";
     for (size_t i = 0; i < rig.cameras.size(); ++i)
       cfg << (i ? ", " : "") << rig.cameras[i].camera_id.value;
@@ -270,7 +292,8 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
       std::ofstream cfg(dir + "/" + name + ".yaml", std::ios::trunc);
       cfg << "# written by ocelli demo\nnode_id: " << n << "\nmain: " << endpoint
           << "\nsource: sim:" << o.scenario << "\ncameras: [" << cams
-          << "]\nthumbnail_interval_ms: 250\n";
+          << "]\nthumbnail_interval_ms: 250\n"
+          << tracker_line;
       if (o.insecure) {
         cfg << "insecure: true\n";
       } else {

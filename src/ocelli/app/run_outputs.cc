@@ -55,8 +55,9 @@ Result<std::unique_ptr<TrackFileWriter>> OpenRunOutputs(const std::string& out_d
 }
 
 Status FinishRunOutputs(TrackFileWriter* writer, const std::string& out_dir,
-                        const std::vector<TruthRow>& truth, bool keep_on_error) {
-  Status s = writer->Close();
+                        const std::vector<TruthRow>& truth, bool keep_on_error,
+                        const std::vector<TrackRow>* final_rows) {
+  Status s = writer->Close(final_rows);
   if (s.ok() && !truth.empty())
     s = WriteTruthCsv((fs::path(out_dir) / "truth.csv").string(), truth);
   if (!s.ok() && !keep_on_error) writer->Remove();

@@ -34,7 +34,9 @@ Result<std::unique_ptr<TrackFileWriter>> OpenRunOutputs(const std::string& out_d
 // Closes the track files and writes truth.csv if `truth` is not empty. `keep_on_error`:
 // a live recording keeps what reached the disk when a write fails (the error says up to
 // which frame); otherwise every output of the run is removed.
+// `final_rows`: the run's rows with the smoothed estimates (TrackFileWriter::Close).
 Status FinishRunOutputs(TrackFileWriter* writer, const std::string& out_dir,
-                        const std::vector<TruthRow>& truth, bool keep_on_error);
+                        const std::vector<TruthRow>& truth, bool keep_on_error,
+                        const std::vector<TrackRow>* final_rows = nullptr);
 
 }  // namespace ocelli

@@ -122,6 +122,7 @@ struct BlobDetectorOptions {
   // in range. Check throws CheckError with it (for values no user gave).
   std::string Validate() const;
   void Check() const;
+  bool operator==(const BlobDetectorOptions&) const = default;
 };
 
 // Per-frame figures, for diagnostics and tests.

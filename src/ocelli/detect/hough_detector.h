@@ -54,6 +54,7 @@ struct HoughDetectorOptions {
 
   std::string Validate() const;  // the first value out of range, named; empty: all good
   void Check() const;            // throws CheckError with Validate's message
+  bool operator==(const HoughDetectorOptions&) const = default;
 };
 
 class HoughDetector final : public SphereDetector {

@@ -45,6 +45,8 @@ std::function<int()> SetupDemo(CLI::App* app) {
   app->add_option("--rate", a->demo.rate_hz, "trigger rate, Hz (0: the scenario's, real time)")
       ->check(FiniteIn(0, 100'000));
   app->add_flag("--force", a->demo.force, "overwrite the tracks of an earlier run in --out");
+  app->add_option("--config", a->demo.tracker_config,
+                  "tracker settings for main and nodes (YAML, docs/tracker-config.md)");
   app->add_flag("--insecure", a->demo.insecure, "plaintext instead of CURVE (loopback only)");
   app->add_flag("--json", a->json, "print the summary as one JSON object");
   return [=]() {

@@ -28,6 +28,19 @@ struct TrackRow {
   Eigen::Vector3d p_mm = Eigen::Vector3d::Zero();
   int n_cameras = 0;
   double residual_px = 0;
+  // The triangulated point's standard deviation per axis (its covariance), mm.
+  double sd_mm = 0;
+  // The 3-D track's causal Kalman estimate (what a live run outputs) and the
+  // Rauch-Tung-Striebel estimate over the whole recording: position (mm), velocity (mm/s),
+  // their standard deviations per axis. Files of the older 8-column form read as zeros.
+  struct Estimate {
+    Eigen::Vector3d p_mm = Eigen::Vector3d::Zero();
+    double sd_mm = 0;
+    Eigen::Vector3d v_mm_per_s = Eigen::Vector3d::Zero();
+    double v_sd_mm_per_s = 0;
+  };
+  Estimate filtered;
+  Estimate smoothed;
 };
 
 struct DetectionRow {
@@ -42,6 +55,10 @@ Result<std::vector<DetectionRow>> ReadDetectionsCsv(const std::string& path);
 
 Status WriteTruthCsv(const std::string& path, const std::vector<TruthRow>& rows);
 Status WriteTracksCsv(const std::string& path, const std::vector<TrackRow>& rows);
+// One tracks.csv line (no newline) and the header: what WriteTracksCsv writes and the
+// live writer (track_files.h) appends.
+std::string TrackCsvLine(const TrackRow& row);
+std::string TracksCsvHeader();
 Status WriteDetectionsCsv(const std::string& path, const std::vector<DetectionRow>& rows);
 
 // Formats a double so that reading it back gives the same value (17 significant digits

@@ -17,8 +17,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr const char* kTracksHeader = "frame,time_s,id,x_mm,y_mm,z_mm,n_cameras,residual_px\n";
-
 // All of `text` at the end of `fd`, or the errno of the failure.
 int WriteAllAppend(int fd, const std::string& text) {
   const char* p = text.data();
@@ -35,13 +33,6 @@ int WriteAllAppend(int fd, const std::string& text) {
 }
 
 }  // namespace
-
-std::string TrackCsvLine(const TrackRow& r) {
-  return std::to_string(r.frame) + "," + FormatDouble(r.time_s) + "," + std::to_string(r.id) + "," +
-         FormatDouble(r.p_mm.x()) + "," + FormatDouble(r.p_mm.y()) + "," +
-         FormatDouble(r.p_mm.z()) + "," + std::to_string(r.n_cameras) + "," +
-         FormatDouble(r.residual_px) + "\n";
-}
 
 TrackFileWriter::TrackFileWriter(const TrackFilesOptions& options) : options_(options) {}
 
@@ -88,11 +79,12 @@ Result<std::unique_ptr<TrackFileWriter>> TrackFileWriter::Open(const TrackFilesO
     w->csv_fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
     if (w->csv_fd_ < 0)
       return Status::IoError(path + ": cannot be opened for writing: " + std::strerror(errno));
-    if (int e = WriteAllAppend(w->csv_fd_, kTracksHeader); e != 0) {
+    const std::string header = TracksCsvHeader() + "\n";
+    if (int e = WriteAllAppend(w->csv_fd_, header); e != 0) {
       w->Remove();
       return Status::IoError(path + ": write failed: " + std::strerror(e));
     }
-    w->csv_good_bytes_ = static_cast<int64_t>(std::strlen(kTracksHeader));
+    w->csv_good_bytes_ = static_cast<int64_t>(header.size());
   }
   if (w->Wants("c3d")) {
     Result<std::unique_ptr<C3dStreamWriter>> c =
@@ -129,7 +121,7 @@ Status TrackFileWriter::Flush() {
   all_.insert(all_.end(), batch.begin(), batch.end());
   if (csv_fd_ >= 0) {
     std::string text;
-    for (const TrackRow& r : batch) text += TrackCsvLine(r);
+    for (const TrackRow& r : batch) text += TrackCsvLine(r) + "\n";
     if (int e = WriteAllAppend(csv_fd_, text); e != 0) {
       // Back to the last whole line, so the file reads as the run up to the last Flush.
       const bool cut = ::ftruncate(csv_fd_, csv_good_bytes_) == 0;
@@ -152,7 +144,7 @@ Status TrackFileWriter::Flush() {
   return Status::Ok();
 }
 
-Status TrackFileWriter::Close() {
+Status TrackFileWriter::Close(const std::vector<TrackRow>* final_rows) {
   if (Status s = Flush(); !s.ok()) return s;
   std::lock_guard<std::mutex> io(io_mutex_);
   if (closed_) return error_;
@@ -162,6 +154,14 @@ Status TrackFileWriter::Close() {
     csv_fd_ = -1;
     if (rc != 0)
       error_ = Status::IoError(PathOf("csv") + ": close failed: " + std::strerror(errno));
+  }
+  if (final_rows && error_.ok()) {
+    if (final_rows->size() != all_.size()) {
+      error_ = Status::Internal(PathOf("csv") + ": the final rows are not the streamed ones");
+    } else {
+      all_ = *final_rows;
+      if (Wants("csv")) error_ = WriteTracksCsv(PathOf("csv"), all_);
+    }
   }
   if (error_.ok() && Wants("trc")) error_ = WriteTrc(PathOf("trc"), all_, options_.frame_rate_hz);
   if (error_.ok() && c3d_) error_ = c3d_->Finish(all_);

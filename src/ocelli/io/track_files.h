@@ -38,8 +38,11 @@ class TrackFileWriter {
   // good Flush (a CSV is cut back to its last whole line) and the error is returned by
   // every later call.
   Status Flush();
-  // Flush, then TRC and the final C3D (atomically). Idempotent.
-  Status Close();
+  // Flush, then TRC and the final C3D (atomically). Idempotent. `final_rows` (the same
+  // rows with what only the whole run gives, the smoothed estimates): tracks.csv is
+  // rewritten with them (atomically: the streamed file stays until the new one is whole)
+  // and TRC and C3D are made from them.
+  Status Close(const std::vector<TrackRow>* final_rows = nullptr);
   // A failed run: deletes every file this writer made (and its folder if it made it and
   // nothing else is in it).
   void Remove();
@@ -70,8 +73,5 @@ class TrackFileWriter {
   bool closed_ = false;
   bool created_dir_ = false;
 };
-
-// The tracks.csv line of a row, with its newline.
-std::string TrackCsvLine(const TrackRow& r);
 
 }  // namespace ocelli
