@@ -18,28 +18,15 @@ std::string CameraStageOptions::Validate() const {
   if (!(min_radius_px > 0) || !(max_radius_px > min_radius_px) || !std::isfinite(max_radius_px)) {
     return "need 0 < min_radius_px < max_radius_px";
   }
-  // The detector's own options (a fixed threshold from a flag or the network), named
-  // here so that no value reaches the detector's internal checks.
-  BlobDetectorOptions b = blob;
-  b.min_radius_px = min_radius_px;
-  b.max_radius_px = max_radius_px;
-  if (std::string e = b.Validate(); !e.empty()) return "blob detector: " + e;
   if (std::string e = tracker.Validate(); !e.empty()) return "tracker: " + e;
-  // The detectors' own checks, with the radius range they will get.
+  // The detectors' own options (a fixed threshold from a flag or the network) with the
+  // radius range they will get, named here so that no value reaches their internal checks.
   BlobDetectorOptions b = blob;
   HoughDetectorOptions h = hough;
   b.min_radius_px = h.min_radius_px = min_radius_px;
   b.max_radius_px = h.max_radius_px = max_radius_px;
-  try {
-    b.Check();
-  } catch (const CheckError& e) {
-    return std::string("blob: ") + e.what();
-  }
-  try {
-    h.Check();
-  } catch (const CheckError& e) {
-    return std::string("hough: ") + e.what();
-  }
+  if (std::string e = b.Validate(); !e.empty()) return "blob detector: " + e;
+  if (std::string e = h.Validate(); !e.empty()) return "hough detector: " + e;
   return "";
 }
 
