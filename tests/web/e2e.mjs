@@ -109,6 +109,35 @@ try {
     s(10000),
   );
   check(applied.nodes.every((n) => n.control_refusal === ""), "no node refused the parameter");
+  // Every tracker option, edited as the settings file in the page: a 2-D tracking value
+  // goes to the nodes, a 3-D tracking value restarts the main's 3-D tracker.
+  const yamlBefore = await page.inputValue("#tracker-yaml");
+  check(/max_coast_s: 1\n/.test(yamlBefore) && /reward_c_px: 5\n/.test(yamlBefore), "the tracker settings shown in the page");
+  const sentBefore = (await api(demo.url, "api/status")).body.nodes.map((n) => n.controls_sent);
+  await page.fill("#tracker-yaml", yamlBefore.replace("max_coast_s: 1\n", "max_coast_s: 0.8\n").replace("reward_c_px: 5\n", "reward_c_px: 6\n"));
+  await page.click("#btn-apply-tracker");
+  const settingsBack = await waitFor(
+    "the settings read back",
+    async () => {
+      const y = (await api(demo.url, "api/parameters")).body.tracker_yaml;
+      return /max_coast_s: 0.8\n/.test(y) && /reward_c_px: 6\n/.test(y) ? y : null;
+    },
+    s(10000),
+  );
+  check(!!settingsBack, "tracker settings applied and read back through the API (max_coast_s 0.8, reward_c_px 6)");
+  await waitFor(
+    "every node to apply the settings",
+    async () => {
+      const st = (await api(demo.url, "api/status")).body;
+      return st.nodes.every((n, i) => n.controls_sent > sentBefore[i] && n.controls_applied >= n.controls_sent) ? st : null;
+    },
+    s(10000),
+  );
+  check((await api(demo.url, "api/status")).body.nodes.every((n) => n.control_refusal === ""), "no node refused the settings");
+  const bad = await api(demo.url, "api/parameters", { method: "PUT", body: JSON.stringify({ values: { tracker_yaml: "tracking_3d:\n  max_coast_s: -3\n" } }) });
+  check(bad.status === 400 && /tracker settings:2: tracking_3d.max_coast_s/.test(bad.body.error), `a bad setting refused with its line (${bad.body.error})`);
+  await waitFor("markers after the restart", async () => (await page.evaluate(() => window.__ocelli.drawn)).length === 3, s(10000));
+  await page.locator("#tracker-yaml").scrollIntoViewIfNeeded();
   await page.locator("#right").screenshot({ path: path.join(out, "05-parameters.png") });
 
   // ---- pause and resume tracking from the top bar ----

@@ -86,6 +86,9 @@ export class ParametersPanel {
   private inputs = new Map<string, HTMLInputElement | HTMLSelectElement>();
   private inForce: HTMLElement;
   private built = false;
+  // Every tracker setting (docs/tracker-config.md) as the server has them in force.
+  private settings = el("textarea", { id: "tracker-yaml", class: "yaml", spellcheck: "false", rows: "18", wrap: "off" }) as HTMLTextAreaElement;
+  private settingsState = el("div", { class: "muted small", id: "tracker-yaml-state" });
 
   constructor(private root: HTMLElement) {
     this.inForce = el("div", { class: "kv-grid small" });
@@ -103,6 +106,8 @@ export class ParametersPanel {
       const input = this.inputs.get(k);
       if (input && fillForm) input.value = String(v);
     }
+    if (fillForm && typeof p.tracker_yaml === "string") this.settings.value = p.tracker_yaml;
+    this.settingsState.textContent = p.last_change ? `last change: ${p.last_change}` : "";
     this.inForce.replaceChildren(
       ...Object.entries(p.values).map(([k, v]) => kv(k.replace("camera_stage.", ""), String(v))),
     );
@@ -152,12 +157,34 @@ export class ParametersPanel {
         toast(errorText(e), "error");
       }
     });
+    const applySettings = el("button", { class: "primary", id: "btn-apply-tracker" }, "Apply the settings");
+    applySettings.addEventListener("click", async () => {
+      try {
+        const r = await post("api/parameters", { values: { tracker_yaml: this.settings.value } }, "PUT");
+        const what = [r.sent_to_nodes ? "sent to every node" : "", r.tracker_restarted ? `3-D tracker restarted (IDs from ${r.marker_ids_from})` : ""]
+          .filter(Boolean)
+          .join("; ");
+        toast(`Tracker settings applied${what ? ": " + what : " (nothing changed)"}`);
+        await this.load(true);
+      } catch (e) {
+        toast(errorText(e), "error");
+      }
+    });
     this.root.replaceChildren(
       el("h3", {}, "Detection (camera nodes)"),
       el("p", { class: "muted small" }, "Applied live by every node between frames; the 2-D tracks go on."),
       form,
       el("h3", {}, "In force (read back from the server)"),
       this.inForce,
+      el("h3", {}, "Tracker settings (every option)"),
+      el(
+        "p",
+        { class: "muted small" },
+        "Detection and 2-D tracking go to the nodes (new 2-D tracking options restart the 2-D tracks); correspondence, reconstruction and 3-D tracking restart the main's 3-D tracker, its IDs going on. Errors name the line.",
+      ),
+      this.settings,
+      el("div", { class: "row" }, applySettings),
+      this.settingsState,
     );
   }
 }

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "ocelli/app/tracker_config.h"
 #include "ocelli/util/check.h"
 #include "ocelli/util/time.h"
 
@@ -31,7 +32,12 @@ std::vector<std::string> PipelineNodeCameras::ApplyControl(
   std::vector<std::string> refused;
   if (!parameters.empty() && !stages_.empty()) {
     CameraStageOptions next = stages_.front().options();
+    const std::string* tracker_yaml = nullptr;  // the whole settings file (the control app's)
     for (const auto& [key, value] : parameters) {
+      if (key == "tracker") {
+        tracker_yaml = &value;
+        continue;
+      }
       auto number = [&](double* out) {
         try {
           size_t used = 0;
@@ -61,16 +67,26 @@ std::vector<std::string> PipelineNodeCameras::ApplyControl(
         next.blob.fixed_threshold = static_cast<int>(std::lround(t));
       } else {
         refused.push_back("parameter " + key +
-                          ": unknown (camera_stage.detector, min_radius_px, "
+                          ": unknown (tracker, camera_stage.detector, min_radius_px, "
                           "max_radius_px, sphere_radius_mm, threshold, fixed_threshold)");
       }
+    }
+    if (tracker_yaml) {
+      // Detection and 2-D tracking from the settings (the main's part is the main's).
+      TrackerOptions t;
+      t.camera = next;
+      if (Status st = ReadTrackerYaml(*tracker_yaml, "tracker settings", &t); !st.ok()) {
+        refused.push_back("parameter tracker: " + st.message());
+        return refused;
+      }
+      next = t.camera;
     }
     // All cameras or none: a value refused by one stage is refused by all.
     const CameraStageOptions before = stages_.front().options();
     for (size_t i = 0; i < stages_.size(); ++i) {
-      if (std::string e = stages_[i].SetDetection(next); !e.empty()) {
+      if (std::string e = stages_[i].SetOptions(next); !e.empty()) {
         refused.push_back("parameters refused, the previous ones kept: " + e);
-        for (size_t j = 0; j < i; ++j) stages_[j].SetDetection(before);
+        for (size_t j = 0; j < i; ++j) stages_[j].SetOptions(before);
         break;
       }
     }

@@ -410,6 +410,34 @@ Status ReadTrackerConfigFile(const std::string& file, TrackerOptions* options) {
   return Status::Ok();
 }
 
+Status ReadTrackerYaml(const std::string& text, const std::string& name, TrackerOptions* options) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    return Status::InvalidArgument(name + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+  if (root.IsNull()) return Status::Ok();  // nothing given: nothing changes
+  if (!root.IsMap()) return Status::InvalidArgument(name + ": expected a mapping of settings");
+  YamlReader r(name);
+  TrackerOptions next = *options;
+  ReadTrackerOptions(r, root, "", &next);
+  if (!r.ok()) return Status::InvalidArgument(r.error());
+  *options = next;
+  return Status::Ok();
+}
+
+std::string CompactTrackerConfigYaml(const TrackerOptions& options) {
+  std::istringstream in(TrackerConfigYaml(options));
+  std::string out, line;
+  while (std::getline(in, line)) {
+    const size_t first = line.find_first_not_of(' ');
+    if (first == std::string::npos || line[first] == '#') continue;
+    out += line + "\n";
+  }
+  return out;
+}
+
 std::string TrackerConfigYaml(const TrackerOptions& options) {
   TrackerOptions o = options;
   const std::vector<Key> keys = Keys(&o);

@@ -31,6 +31,14 @@ void ReadTrackerOptions(YamlReader& r, const YAML::Node& map, const std::string&
 // A whole tracker file over *options (usually the built-in defaults).
 Status ReadTrackerConfigFile(const std::string& file, TrackerOptions* options);
 
+// The same from a text (the control app's editor, a node's CONTROL): `name` starts the
+// errors ("tracker settings:3: tracking_3d.max_coast_s: ...").
+Status ReadTrackerYaml(const std::string& text, const std::string& name, TrackerOptions* options);
+
+// TrackerConfigYaml without its comments and blank lines: every key, compact (what a
+// CONTROL message carries to the nodes).
+std::string CompactTrackerConfigYaml(const TrackerOptions& options);
+
 // The file that ReadTrackerConfigFile reads back to `options`: every key, with its
 // meaning and unit as a comment. Numbers are printed in the shortest form that reads back
 // to the same double.

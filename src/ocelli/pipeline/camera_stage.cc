@@ -117,4 +117,17 @@ std::string CameraStage::SetDetection(const CameraStageOptions& options) {
   return "";
 }
 
+std::string CameraStage::SetOptions(const CameraStageOptions& options) {
+  if (std::string e = options.Validate(); !e.empty()) return e;
+  try {
+    impl_->MakeDetector(options);  // the old detector stays if the new options are refused
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  // New 2-D tracking options need new 2-D tracks; the same ones keep them.
+  if (!(options.tracker == impl_->options.tracker)) impl_->tracker = Tracker2d(options.tracker);
+  impl_->options = options;
+  return "";
+}
+
 }  // namespace ocelli

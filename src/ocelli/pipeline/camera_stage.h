@@ -55,6 +55,9 @@ class CameraStage {
   // parameters); the 2-D tracks go on. `options.tracker` is not changed.
   // Empty string if applied, else why not (the stage keeps its options).
   std::string SetDetection(const CameraStageOptions& options);
+  // Every option, the 2-D tracking ones too: with other 2-D tracking options the 2-D
+  // tracks start again. Refused as a whole (the message; the old options stay) or "".
+  std::string SetOptions(const CameraStageOptions& options);
 
  private:
   struct Impl;

@@ -7,6 +7,7 @@
 
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_tracking.h"
+#include "ocelli/app/tracker_config.h"
 #include "ocelli/calib/calibration_result.h"
 #include "ocelli/detect/blob_detector.h"
 #include "ocelli/server/calibration_session.h"
@@ -97,6 +98,16 @@ std::string Base64(const std::string& in) {
 
 }  // namespace
 
+// The camera_stage.* shortcuts of the parameters panel, as the options give them.
+std::map<std::string, std::string> QuickParameters(const CameraStageOptions& c) {
+  return {{"camera_stage.detector", c.detector},
+          {"camera_stage.threshold", std::string(ThresholdModeName(c.blob.threshold_mode))},
+          {"camera_stage.fixed_threshold", std::to_string(c.blob.fixed_threshold)},
+          {"camera_stage.min_radius_px", FormatNumber(c.min_radius_px)},
+          {"camera_stage.max_radius_px", FormatNumber(c.max_radius_px)},
+          {"camera_stage.sphere_radius_mm", FormatNumber(c.sphere_radius_mm)}};
+}
+
 MainBackend::MainBackend(const MainBackendOptions& options)
     : options_(options),
       recorder_({options.recordings_dir, options.frame_rate_hz}),
@@ -105,13 +116,9 @@ MainBackend::MainBackend(const MainBackendOptions& options)
           options.scenario.empty() ? FrameGrabber([this] { return GrabFrame(); })
                                    : FrameGrabber())),
       rig_(std::make_shared<const Rig>(options.rig)) {
-  const CameraStageOptions& c = options_.camera_stage;
-  parameters_ = {{"camera_stage.detector", c.detector},
-                 {"camera_stage.threshold", std::string(ThresholdModeName(c.blob.threshold_mode))},
-                 {"camera_stage.fixed_threshold", std::to_string(c.blob.fixed_threshold)},
-                 {"camera_stage.min_radius_px", FormatNumber(c.min_radius_px)},
-                 {"camera_stage.max_radius_px", FormatNumber(c.max_radius_px)},
-                 {"camera_stage.sphere_radius_mm", FormatNumber(c.sphere_radius_mm)}};
+  tracker_.camera = options_.camera_stage;
+  tracker_.main = options_.main_stage;
+  parameters_ = QuickParameters(tracker_.camera);
 }
 
 MainBackend::~MainBackend() = default;
@@ -278,6 +285,50 @@ Result<GrabbedFrame> MainBackend::GrabFrame() {
   return f;
 }
 
+int64_t MainBackend::RestartMainStage(const Rig& rig, const MainStageOptions& options) {
+  // The 3-D tracks start again; their IDs go on after the highest one given so far, so
+  // no ID names two markers in one run or recording.
+  const int64_t offset = max_marker_id_.load() + 1;
+  FrameSetProcessor inner = MakeMainStageProcessor(rig, options);
+  main_->SetProcessor([inner, offset](const FrameSet& set) {
+    std::vector<Marker3d> m = inner(set);
+    for (Marker3d& x : m) x.id = MarkerId(x.id.value + offset);
+    return m;
+  });
+  return offset;
+}
+
+Result<json> MainBackend::SetTrackerSettings(const json& text) {
+  if (!text.is_string()) return Status::InvalidArgument("tracker_yaml: expected a string");
+  std::lock_guard<std::mutex> lock(main_mutex_);
+  TrackerOptions next = tracker_;
+  if (Status s = ReadTrackerYaml(text.get<std::string>(), "tracker settings", &next); !s.ok())
+    return s;
+  if (!main_) return Status::Unavailable("the run is over: no tracker to change");
+  json j = {{"sent_to_nodes", false}, {"tracker_restarted", false}};
+  if (!(next.camera == tracker_.camera)) {
+    // Every key (the nodes' own defaults may differ from this main's).
+    ControlMsg control;
+    control.parameters = {{"tracker", CompactTrackerConfigYaml(next)}};
+    for (const NodeState& n : main_->status().nodes) {
+      if (!n.online) continue;
+      main_->SendControl(n.node_id, control);
+      ++controls_sent_[n.node_id.value];
+    }
+    j["sent_to_nodes"] = true;
+  }
+  if (!(next.main == tracker_.main)) {
+    j["tracker_restarted"] = true;
+    j["marker_ids_from"] = RestartMainStage(*CurrentRig(), next.main);
+  }
+  tracker_ = next;
+  parameters_ = QuickParameters(tracker_.camera);
+  last_parameter_change_ =
+      std::string("tracker settings") + (j["sent_to_nodes"].get<bool>() ? ": to the nodes" : "") +
+      (j["tracker_restarted"].get<bool>() ? ", the main's 3-D tracker restarted" : "");
+  return j;
+}
+
 std::shared_ptr<const Rig> MainBackend::CurrentRig() {
   std::lock_guard<std::mutex> lock(rig_mutex_);
   return rig_;
@@ -334,11 +385,19 @@ json MainBackend::ParametersJson() {
       values[k] = v;
     }
   }
-  return {{"values", values}, {"schema", schema}, {"last_change", last_parameter_change_}};
+  return {{"values", values},
+          {"schema", schema},
+          {"tracker_yaml", TrackerConfigYaml(tracker_)},
+          {"last_change", last_parameter_change_}};
 }
 
 Result<json> MainBackend::SetParameters(const json& values) {
   if (values.empty()) return Status::InvalidArgument("no parameters given");
+  if (values.contains("tracker_yaml")) {
+    if (values.size() != 1)
+      return Status::InvalidArgument("tracker_yaml: send it alone, not with other parameters");
+    return SetTrackerSettings(values["tracker_yaml"]);
+  }
   std::map<std::string, std::string> next;
   {
     std::lock_guard<std::mutex> lock(main_mutex_);
@@ -391,6 +450,14 @@ Result<json> MainBackend::SetParameters(const json& values) {
     ++controls_sent_[n.node_id.value];
   }
   parameters_ = next;
+  // The settings file shown beside them says the same.
+  CameraStageOptions& c = tracker_.camera;
+  c.detector = next["camera_stage.detector"];
+  ThresholdModeFromName(next["camera_stage.threshold"], &c.blob.threshold_mode);
+  c.blob.fixed_threshold = std::stoi(next["camera_stage.fixed_threshold"]);
+  c.min_radius_px = std::stod(next["camera_stage.min_radius_px"]);
+  c.max_radius_px = std::stod(next["camera_stage.max_radius_px"]);
+  c.sphere_radius_mm = std::stod(next["camera_stage.sphere_radius_mm"]);
   std::string summary;
   for (const auto& [k, v] : changed) summary += (summary.empty() ? "" : ", ") + k + " = " + v;
   last_parameter_change_ = summary;
@@ -576,13 +643,7 @@ Result<json> MainBackend::CalibrationAction(const std::string& action, const jso
     if (main_) {
       // The 3-D tracks start again in the new frame; their IDs go on after the highest
       // one given so far, so no ID names two markers in one run or recording.
-      const int64_t offset = max_marker_id_.load() + 1;
-      FrameSetProcessor inner = MakeMainStageProcessor(*rig, options_.main_stage);
-      main_->SetProcessor([inner, offset](const FrameSet& set) {
-        std::vector<Marker3d> m = inner(set);
-        for (Marker3d& x : m) x.id = MarkerId(x.id.value + offset);
-        return m;
-      });
+      const int64_t offset = RestartMainStage(*rig, tracker_.main);
       (*r)["tracker"] = "restarted with the new rig";
       (*r)["marker_ids_from"] = offset;
     } else {

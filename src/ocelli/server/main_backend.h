@@ -22,6 +22,7 @@
 #include "ocelli/cluster/main_node.h"
 #include "ocelli/pipeline/camera_stage.h"
 #include "ocelli/pipeline/main_stage.h"
+#include "ocelli/pipeline/tracker.h"
 #include "ocelli/server/calibration_session.h"
 #include "ocelli/server/control_backend.h"
 #include "ocelli/server/control_server.h"
@@ -89,6 +90,12 @@ class MainBackend : public ControlBackend {
   std::optional<NodeId> NodeOfCamera(int64_t camera);
   // A live capture for the calibration session: every online camera's full frame.
   Result<GrabbedFrame> GrabFrame();
+  // The whole tracker settings file from the page (PUT /api/parameters tracker_yaml):
+  // detection and 2-D tracking to the nodes, the rest restarts the main's 3-D tracker.
+  Result<nlohmann::json> SetTrackerSettings(const nlohmann::json& text);
+  // A new main stage from the next frame set; returns the first marker ID it gives.
+  // main_mutex_ held, main_ set.
+  int64_t RestartMainStage(const Rig& rig, const MainStageOptions& options);
   // The rig in force: the run's, or the one applied from the calibration panel.
   std::shared_ptr<const Rig> CurrentRig();
 
@@ -102,6 +109,7 @@ class MainBackend : public ControlBackend {
   MainStatus last_status_;  // at Detach
   int64_t detached_wall_ns_ = 0;
   std::map<std::string, std::string> parameters_;      // in force (as sent)
+  TrackerOptions tracker_;                             // the settings in force
   std::map<int64_t, uint64_t> controls_sent_;          // by node
   std::map<int64_t, nlohmann::json> camera_settings_;  // last requested, by camera
   std::string last_parameter_change_;
