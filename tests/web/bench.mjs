@@ -10,10 +10,11 @@
 //      message handled in the page (p50, p99), 3 pages connected;
 //   3. the 3-D view's frame rate in headless Chromium with 200 markers and trails
 //      (?synthetic=200: frames made in the page at 60 Hz, through the same code path).
-// The browsers stand for PCs of their own: with 2 or more cores the demo (main and
-// nodes) runs on core 0 and Chromium on core 1 (taskset), so a ratio measures what the
-// server costs the tracker, not the browsers' software rendering stealing its core.
-// --no-pin shares all cores between them.
+// --pin: the browsers stand for PCs of their own: the demo (main and nodes) runs on
+// core 0 and Chromium on core 1 (taskset), so a ratio measures what the server costs the
+// tracker, not the browsers' software rendering stealing its core. (On this 2-core
+// machine three software-rendering pages on one core may not finish loading.) Without
+// it all cores are shared.
 // Prints one JSON object and writes it to --out/bench.json.
 import crypto from "node:crypto";
 import fs from "node:fs";
@@ -28,7 +29,7 @@ const out = path.resolve(args.out || "web-bench");
 const phaseS = Number(args["phase-s"] || 6);
 fs.mkdirSync(out, { recursive: true });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-const pin = !args["no-pin"] && os.cpus().length >= 2;
+const pin = !!args.pin && os.cpus().length >= 2;
 const results = { phase_s: phaseS, pinned: pin ? "demo on core 0, Chromium on core 1" : "no" };
 const wrap = pin ? ["taskset", "-c", "0"] : [];
 let chromiumPath = process.env.OCELLI_CHROMIUM || "/usr/bin/chromium";
@@ -86,7 +87,7 @@ try {
     const pages = [];
     for (let i = 0; i < 3; i++) {
       const p = await (await browser.newContext({ viewport: { width: 1280, height: 720 } })).newPage();
-      await p.goto(demo.url);
+      await p.goto(demo.url, { timeout: 120000 });
       pages.push(p);
     }
     await waitFor("3 browsers", async () => (await api(demo.url, "api/status")).body.server.clients === 3, 30000);
@@ -122,7 +123,7 @@ try {
     const pages = [];
     for (let i = 0; i < 3; i++) {
       const p = await (await browser.newContext({ viewport: { width: 1280, height: 720 } })).newPage();
-      await p.goto(demo.url);
+      await p.goto(demo.url, { timeout: 120000 });
       pages.push(p);
     }
     await waitFor("frames", () => pages[0].evaluate(() => window.__ocelli.framesReceived > 30), 60000);
