@@ -32,6 +32,7 @@ constexpr auto kProcessPopTimeout = std::chrono::milliseconds(50);
 constexpr int64_t kFreeRunningGrabLeadFrames = 5;
 // How long closing the main's socket may wait for the SHUTDOWN to reach the nodes.
 constexpr int kShutdownLingerMs = 500;
+constexpr int kShutdownGraceMs = 100;
 // WaitFinished's polling interval: a fraction of a frame period at 30 Hz.
 constexpr auto kWaitFinishedPoll = std::chrono::milliseconds(5);
 
@@ -157,6 +158,9 @@ void Main::Stop() {
       for (const NodeRegistry::Route& r : registry_.OnlineRoutes()) Queue(r.routing_id, bye, &out);
     }
     Flush(&out);
+    // The socket stays open a moment so ZeroMQ's I/O thread puts the SHUTDOWN on the
+    // wire (closing at once lost it now and then, linger or not), then lingers.
+    std::this_thread::sleep_for(std::chrono::milliseconds(kShutdownGraceMs));
     router_->set(zmq::sockopt::linger, kShutdownLingerMs);
   }
   router_.reset();
