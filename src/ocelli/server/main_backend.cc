@@ -118,7 +118,6 @@ MainBackend::MainBackend(const MainBackendOptions& options)
       rig_(std::make_shared<const Rig>(options.rig)) {
   tracker_.camera = options_.camera_stage;
   tracker_.main = options_.main_stage;
-  parameters_ = QuickParameters(tracker_.camera);
 }
 
 MainBackend::~MainBackend() = default;
@@ -322,7 +321,6 @@ Result<json> MainBackend::SetTrackerSettings(const json& text) {
     j["marker_ids_from"] = RestartMainStage(*CurrentRig(), next.main);
   }
   tracker_ = next;
-  parameters_ = QuickParameters(tracker_.camera);
   last_parameter_change_ =
       std::string("tracker settings") + (j["sent_to_nodes"].get<bool>() ? ": to the nodes" : "") +
       (j["tracker_restarted"].get<bool>() ? ", the main's 3-D tracker restarted" : "");
@@ -375,7 +373,7 @@ json MainBackend::ParametersJson() {
   }
   std::lock_guard<std::mutex> lock(main_mutex_);
   json values = json::object();
-  for (const auto& [k, v] : parameters_) {
+  for (const auto& [k, v] : QuickParameters(tracker_.camera)) {
     const ParameterSpec* spec = nullptr;
     for (const ParameterSpec& s : Specs())
       if (k == s.name) spec = &s;
@@ -401,7 +399,7 @@ Result<json> MainBackend::SetParameters(const json& values) {
   std::map<std::string, std::string> next;
   {
     std::lock_guard<std::mutex> lock(main_mutex_);
-    next = parameters_;
+    next = QuickParameters(tracker_.camera);
   }
   std::map<std::string, std::string> changed;
   for (auto it = values.begin(); it != values.end(); ++it) {
@@ -449,8 +447,7 @@ Result<json> MainBackend::SetParameters(const json& values) {
     main_->SendControl(n.node_id, control);
     ++controls_sent_[n.node_id.value];
   }
-  parameters_ = next;
-  // The settings file shown beside them says the same.
+  // In force from now on (the shortcuts are read back from these options).
   CameraStageOptions& c = tracker_.camera;
   c.detector = next["camera_stage.detector"];
   ThresholdModeFromName(next["camera_stage.threshold"], &c.blob.threshold_mode);

@@ -108,8 +108,7 @@ class MainBackend : public ControlBackend {
   bool stopped_ = false;
   MainStatus last_status_;  // at Detach
   int64_t detached_wall_ns_ = 0;
-  std::map<std::string, std::string> parameters_;      // in force (as sent)
-  TrackerOptions tracker_;                             // the settings in force
+  TrackerOptions tracker_;  // the settings in force (the shortcuts: QuickParameters)
   std::map<int64_t, uint64_t> controls_sent_;          // by node
   std::map<int64_t, nlohmann::json> camera_settings_;  // last requested, by camera
   std::string last_parameter_change_;
