@@ -19,8 +19,8 @@ struct BodyPose {
   // Covariance of the pose, 6x6: a small rotation about the world axes (rad) first, then
   // the translation (mm). Zero when not estimated.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
-  double rmse_mm = 0;  // RMS distance of the matched markers from the body's design
-  int n_markers = 0;   // markers of the design found this frame set
+  double rmse_mm = 0;      // RMS distance of the matched markers from the body's design
+  int n_markers = 0;       // markers of the design found this frame set
   bool predicted = false;  // not found this frame set: the pose is the prediction
   // The 3-D markers the body took, in the design's marker order (invalid where missing).
   std::vector<MarkerId> marker_ids;
