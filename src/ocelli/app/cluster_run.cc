@@ -95,16 +95,16 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   }
   std::mutex mutex;
   Main main(options, MakeMainStageProcessor(rig, config.main_stage),
-            [&](const AssembledSet& set, const std::vector<Marker3d>& markers) {
+            [&](const AssembledSet& set, const TrackedSet& tracked) {
               std::vector<TrackRow> rows;
-              AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, markers, &rows);
+              AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, tracked.markers, &rows);
               if (out) {
                 out->Append(rows);
               } else {
                 std::lock_guard<std::mutex> lock(mutex);
                 result.tracks.insert(result.tracks.end(), rows.begin(), rows.end());
               }
-              if (hooks.on_frame) hooks.on_frame(set, markers);
+              if (hooks.on_frame) hooks.on_frame(set, tracked);
             });
   if (Status s = main.Start(); !s.ok()) {
     if (out) out->Remove();

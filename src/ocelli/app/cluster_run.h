@@ -24,7 +24,7 @@ struct MainRunResult {
 // Hooks into a running main, e.g. for the control app's server; all optional.
 struct MainHooks {
   std::function<void(Main&)> on_started;          // once the main listens
-  MarkerSink on_frame;                            // every processed frame set (processing thread)
+  TrackedSetSink on_frame;                        // every processed frame set (processing thread)
   std::function<void()> on_stopping;              // before the main stops: drop references to it
   std::function<void(const Main&)> every_second;  // while it runs (on the calling thread)
   std::function<bool()> should_stop;              // polled with `stop`: true ends the run

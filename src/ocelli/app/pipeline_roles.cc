@@ -154,7 +154,7 @@ FrameSetProcessor MakeMainStageProcessor(const Rig& rig, const MainStageOptions&
                      [&](const CameraObservations& a, const CameraObservations& b) {
                        return r.IndexOf(a.camera_id) < r.IndexOf(b.camera_id);
                      });
-    return stage->Process(set);
+    return TrackedSet{stage->Process(set), {}};
   };
 }
 

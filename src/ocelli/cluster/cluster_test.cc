@@ -123,8 +123,8 @@ TEST(Cluster, TwoNodesDeliverBitIdenticalFrameSets) {
   MainOptions mo = InsecureMain(60);
   mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2), CameraId(3)};
   Main main(
-      mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
-      [&](const AssembledSet& s, const std::vector<Marker3d>&) {
+      mo, [](const FrameSet&) { return TrackedSet{}; },
+      [&](const AssembledSet& s, const TrackedSet&) {
         std::lock_guard<std::mutex> lock(got.mutex);
         got.sets[s.frame_set.sequence] = s;
       });
@@ -168,8 +168,8 @@ TEST(Cluster, ControlReachesTheNodesCameras) {
   mo.rate_hz = 100;
   mo.wait_for_cameras = {CameraId(0)};
   Main main(
-      mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
-      [](const AssembledSet&, const std::vector<Marker3d>&) {});
+      mo, [](const FrameSet&) { return TrackedSet{}; },
+      [](const AssembledSet&, const TrackedSet&) {});
   ASSERT_TRUE(main.Start().ok());
   const std::string ep = EndpointOf(main);
   auto cams = std::make_unique<ControlledCameras>(std::vector<int64_t>{0});
@@ -233,8 +233,8 @@ TEST(Cluster, GrabBringsEveryCamerasFullImageOfOneFrame) {
   mo.rate_hz = 100;
   mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2), CameraId(3)};
   Main main(
-      mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
-      [](const AssembledSet&, const std::vector<Marker3d>&) {});
+      mo, [](const FrameSet&) { return TrackedSet{}; },
+      [](const AssembledSet&, const TrackedSet&) {});
   ASSERT_TRUE(main.Start().ok());
   const std::string ep = EndpointOf(main);
   NodeOptions with_thumbnails = InsecureNode(ep, 1);
@@ -294,8 +294,8 @@ TEST(Cluster, FreeRunningNodesAgreeOnTheFrameIndex) {
   mo.rate_hz = 100;
   mo.wait_for_cameras = {CameraId(0), CameraId(1), CameraId(2)};
   Main main(
-      mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
-      [&](const AssembledSet& s, const std::vector<Marker3d>&) {
+      mo, [](const FrameSet&) { return TrackedSet{}; },
+      [&](const AssembledSet& s, const TrackedSet&) {
         std::lock_guard<std::mutex> lock(got.mutex);
         got.sets[s.frame_set.sequence] = s;
       });
@@ -359,7 +359,7 @@ TEST(Cluster, FreeRunningNodesAgreeOnTheFrameIndex) {
 TEST(Cluster, PlaintextOffLoopbackIsRefused) {
   MainOptions mo = InsecureMain(1);
   mo.bind_endpoints = {"tcp://0.0.0.0:7999"};
-  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; });
+  Main main(mo, [](const FrameSet&) { return TrackedSet{}; });
   Status s = main.Start();
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("refusing plaintext"), std::string::npos) << s.message();
@@ -415,7 +415,7 @@ TEST_F(KeyDir, CurveAdmitsAllowListedNodesOnlyAndWrongKeysGetNothingThrough) {
   mo.insecure = false;
   mo.keys = main_keys;
   mo.allowed_nodes = *ReadAllowList((dir_ / "allowed").string());
-  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; });
+  Main main(mo, [](const FrameSet&) { return TrackedSet{}; });
   ASSERT_TRUE(main.Start().ok());
   const std::string ep = EndpointOf(main);
   auto node_options = [&](int64_t id, const CurveKeyPair& keys) {
@@ -453,7 +453,7 @@ TEST_F(KeyDir, CurveAdmitsAllowListedNodesOnlyAndWrongKeysGetNothingThrough) {
 TEST(Cluster, MalformedMessagesAreCountedAndTheMainKeepsRunning) {
   MainOptions mo = InsecureMain(0);
   mo.offline_after_ms = 30000;  // the hostile peer sends no heartbeats; keep it registered
-  Main main(mo, [](const FrameSet&) { return std::vector<Marker3d>{}; });
+  Main main(mo, [](const FrameSet&) { return TrackedSet{}; });
   ASSERT_TRUE(main.Start().ok());
   const std::string ep = EndpointOf(main);
   Node good(InsecureNode(ep, 1), std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));
@@ -517,8 +517,8 @@ TEST(Cluster, StoppedNodeGoesOfflineOthersContinueAndItComesBack) {
   mo.assembler.deadline_ns = 50'000'000;
   mo.wait_for_cameras = {CameraId(0), CameraId(1)};
   Main main(
-      mo, [](const FrameSet&) { return std::vector<Marker3d>{}; },
-      [&](const AssembledSet& s, const std::vector<Marker3d>&) {
+      mo, [](const FrameSet&) { return TrackedSet{}; },
+      [&](const AssembledSet& s, const TrackedSet&) {
         std::lock_guard<std::mutex> lock(mutex);
         cameras_in_set[s.frame_set.sequence] = s.frame_set.cameras.size();
       });
@@ -577,7 +577,7 @@ TEST(Cluster, NodesReconnectWhenTheMainRestarts) {
   auto make_main = [&] {
     MainOptions o = InsecureMain(0);
     o.bind_endpoints = {endpoint};  // the restarted main takes the first one's port
-    auto m = std::make_unique<Main>(o, [](const FrameSet&) { return std::vector<Marker3d>{}; });
+    auto m = std::make_unique<Main>(o, [](const FrameSet&) { return TrackedSet{}; });
     EXPECT_TRUE(m->Start().ok());
     return m;
   };
@@ -609,7 +609,7 @@ TEST(Cluster, NodesReconnectWhenTheMainRestarts) {
 // A main that ends its run says so: a node set to exit (the default) learns it at once
 // and stops registering, instead of calling a main that is gone for good.
 TEST(Cluster, NodesLearnThatTheMainEndedAndStopRegistering) {
-  Main main(InsecureMain(0), [](const FrameSet&) { return std::vector<Marker3d>{}; });
+  Main main(InsecureMain(0), [](const FrameSet&) { return TrackedSet{}; });
   ASSERT_TRUE(main.Start().ok());
   Node a(InsecureNode(EndpointOf(main), 1),
          std::make_unique<SyntheticCameras>(std::vector<int64_t>{0}));

@@ -80,7 +80,7 @@ std::string MainOptions::Validate() const {
   return assembler.Validate();
 }
 
-Main::Main(const MainOptions& options, FrameSetProcessor processor, MarkerSink sink)
+Main::Main(const MainOptions& options, FrameSetProcessor processor, TrackedSetSink sink)
     : options_(options),
       processor_(std::move(processor)),
       sink_(std::move(sink)),
@@ -466,13 +466,13 @@ void Main::ProcessLoop() {
       next_processor_ = nullptr;
       has_next_processor_ = false;
     }
-    std::vector<Marker3d> markers;
+    TrackedSet tracked;
     try {
-      markers = processor_(set->frame_set);
+      tracked = processor_(set->frame_set);
     } catch (const std::exception& e) {
       spdlog::error("main: frame set {}: processing failed: {}", set->frame_set.sequence, e.what());
     }
-    if (sink_) sink_(*set, markers);
+    if (sink_) sink_(*set, tracked);
     const int64_t done_wall = WallNs();
     const int64_t done_mono = MonotonicNs();
     {
@@ -483,7 +483,8 @@ void Main::ProcessLoop() {
       latest_.cameras.clear();
       for (const CameraObservations& c : set->frame_set.cameras)
         latest_.cameras.push_back(c.camera_id);
-      latest_.markers = std::move(markers);
+      latest_.markers = std::move(tracked.markers);
+      latest_.bodies = std::move(tracked.bodies);
     }
     if (options_.trigger_mode == TriggerMode::kSequence) --in_flight_;
     if (options_.num_frames > 0 && set->frame_set.sequence >= options_.num_frames - 1)

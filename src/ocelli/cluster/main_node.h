@@ -53,6 +53,7 @@
 #include "ocelli/cluster/transport.h"
 #include "ocelli/cluster/trigger_scheduler.h"
 #include "ocelli/scene/marker3d.h"
+#include "ocelli/scene/tracked_set.h"
 #include "ocelli/util/bounded_queue.h"
 #include "ocelli/util/log_limiter.h"
 #include "ocelli/util/status.h"
@@ -60,9 +61,9 @@
 namespace ocelli {
 
 // The main-side stage: a frame set in, markers out (MainStage::Process).
-using FrameSetProcessor = std::function<std::vector<Marker3d>(const FrameSet&)>;
+using FrameSetProcessor = std::function<TrackedSet(const FrameSet&)>;
 // Called on the processing thread for every processed frame set, in sequence order.
-using MarkerSink = std::function<void(const AssembledSet&, const std::vector<Marker3d>&)>;
+using TrackedSetSink = std::function<void(const AssembledSet&, const TrackedSet&)>;
 
 // TriggerMode (trigger_scheduler.h): kSequence or kFreeRunning.
 
@@ -104,13 +105,14 @@ struct LatestMarkers {
   double time_s = 0;
   std::vector<CameraId> cameras;  // cameras in the frame set
   std::vector<Marker3d> markers;
+  std::vector<BodyPose> bodies;
 };
 
 nlohmann::json ToJson(const MainStatus& status);
 
 class Main {
  public:
-  Main(const MainOptions& options, FrameSetProcessor processor, MarkerSink sink = nullptr);
+  Main(const MainOptions& options, FrameSetProcessor processor, TrackedSetSink sink = nullptr);
   ~Main();
   Main(const Main&) = delete;
   Main& operator=(const Main&) = delete;
@@ -172,7 +174,7 @@ class Main {
 
   MainOptions options_;
   FrameSetProcessor processor_;
-  MarkerSink sink_;
+  TrackedSetSink sink_;
   zmq::context_t context_;
   std::unique_ptr<ZapHandler> zap_;
   LogLimiter refusal_log_;  // refused registrations: once, then counted

@@ -33,8 +33,8 @@ MainHooks ControlApp::hooks() {
   MainHooks h;
   std::shared_ptr<MainBackend> b = backend_;
   h.on_started = [b](Main& main) { b->Attach(&main); };
-  h.on_frame = [b](const AssembledSet& set, const std::vector<Marker3d>& markers) {
-    b->OnFrame(set, markers);
+  h.on_frame = [b](const AssembledSet& set, const TrackedSet& tracked) {
+    b->OnFrame(set, tracked);
   };
   h.on_stopping = [b] { b->Detach(); };
   return h;

@@ -136,7 +136,8 @@ void MainBackend::Detach() {
   stopped_ = true;
 }
 
-void MainBackend::OnFrame(const AssembledSet& set, const std::vector<Marker3d>& markers) {
+void MainBackend::OnFrame(const AssembledSet& set, const TrackedSet& tracked) {
+  const std::vector<Marker3d>& markers = tracked.markers;
   auto frame = std::make_shared<LiveFrame>();
   frame->sequence = set.frame_set.sequence;
   frame->time_s = set.frame_set.time_s;
@@ -290,9 +291,13 @@ int64_t MainBackend::RestartMainStage(const Rig& rig, const MainStageOptions& op
   const int64_t offset = max_marker_id_.load() + 1;
   FrameSetProcessor inner = MakeMainStageProcessor(rig, options);
   main_->SetProcessor([inner, offset](const FrameSet& set) {
-    std::vector<Marker3d> m = inner(set);
-    for (Marker3d& x : m) x.id = MarkerId(x.id.value + offset);
-    return m;
+    TrackedSet t = inner(set);
+    for (Marker3d& x : t.markers) x.id = MarkerId(x.id.value + offset);
+    for (BodyPose& b : t.bodies) {
+      for (MarkerId& id : b.marker_ids)
+        if (id.valid()) id = MarkerId(id.value + offset);
+    }
+    return t;
   });
   return offset;
 }

@@ -56,7 +56,7 @@ class MainBackend : public ControlBackend {
   void Attach(Main* main);
   void Detach();
   // The main's sink hook: never blocks on the server or the disk.
-  void OnFrame(const AssembledSet& set, const std::vector<Marker3d>& markers);
+  void OnFrame(const AssembledSet& set, const TrackedSet& tracked);
 
   nlohmann::json StatusJson() override;
   nlohmann::json RigJson() override;
