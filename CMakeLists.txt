@@ -35,12 +35,12 @@ add_subdirectory(proto)
 # Layers, bottom-up (docs/architecture.md); each links only layers below it, and its
 # headers are visible only to what links it (cmake/OcelliHelpers.cmake).
 #   engine:       util geometry camera scene io sim detect calib track recon capture
-#                 pipeline cluster surface experiment
+#                 pipeline cluster stream surface experiment
 #   applications: app (single-process tracking, the cluster's runs and configs, folder
 #                 jobs), server (the control app's HTTP API), bench (the benchmarks),
 #                 exe (the `ocelli` command, a thin dispatcher)
 set(OCELLI_LAYERS util geometry camera scene io sim detect calib track recon capture pipeline
-    cluster surface experiment app server bench exe)
+    cluster stream surface experiment app server bench exe)
 foreach(layer ${OCELLI_LAYERS})
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/ocelli/${layer}/CMakeLists.txt)
     add_subdirectory(src/ocelli/${layer})
