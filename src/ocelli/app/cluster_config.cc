@@ -227,6 +227,25 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
     c.main.primary_camera = CameraId(primary);
     r.CheckUnknown(t, "trigger.");
   }
+  std::string stream_allowed_path;
+  bool stream_insecure_given = false;
+  if (const YAML::Node s = r.Child(y, "", "stream")) {
+    r.Get(s, "stream.", "protobuf", &c.stream.protobuf_endpoint);
+    r.Get(s, "stream.", "json", &c.stream.json_endpoint);
+    r.Get(s, "stream.", "osc", &c.stream.osc_target);
+    stream_insecure_given = s.IsMap() && static_cast<bool>(s["insecure"]);
+    r.Get(s, "stream.", "insecure", &c.stream.insecure);
+    r.GetPath(s, "stream.", "allowed_keys", &stream_allowed_path);
+    int64_t queue = static_cast<int64_t>(c.stream.queue_frames);
+    r.Get(s, "stream.", "queue_frames", &queue);
+    if (queue < 1 || queue > 100'000) {
+      r.Fail(s["queue_frames"], "stream.queue_frames", "must be 1..100000");
+    } else {
+      c.stream.queue_frames = static_cast<size_t>(queue);
+    }
+    r.Get(s, "stream.", "send_hwm", &c.stream.send_hwm);
+    r.CheckUnknown(s, "stream.");
+  }
   r.CheckUnknown(y, "");
   if (!r.ok()) return Status::InvalidArgument(r.error());
   if (!(deadline_ms > 0) || !(deadline_ms <= 3'600'000))
@@ -260,6 +279,31 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
       spdlog::warn("{}: no node_keys: each node id is bound to the first key it registers with",
                    path);
     }
+  }
+  // The stream is as secure as the cluster unless it says otherwise; CURVE uses the
+  // main's key pair and an allow-list of its own (subscribers are not nodes).
+  if (!stream_insecure_given) c.stream.insecure = c.main.insecure;
+  if (c.stream.enabled() && !c.stream.insecure &&
+      !(c.stream.protobuf_endpoint.empty() && c.stream.json_endpoint.empty())) {
+    if (c.main.insecure) {
+      return Status::InvalidArgument(
+          path + ": stream: a CURVE stream needs the main's key (key:), or stream.insecure: true");
+    }
+    if (stream_allowed_path.empty()) {
+      return Status::InvalidArgument(
+          path +
+          ": stream.allowed_keys: required for a CURVE stream (the subscribers' keys), "
+          "or stream.insecure: true on loopback");
+    }
+    Result<std::vector<AllowedKey>> allowed = ReadAllowList(stream_allowed_path);
+    if (!allowed.ok())
+      return Status::InvalidArgument(path + ": stream.allowed_keys: " + allowed.status().message());
+    c.stream.allowed_subscribers = *allowed;
+    c.stream.keys = c.main.keys;
+  }
+  if (c.stream.enabled()) {
+    if (std::string e = c.stream.Validate(); !e.empty())
+      return Status::InvalidArgument(path + ": stream: " + e);
   }
   if (std::string e = c.main.Validate(); e.rfind("node_keys", 0) == 0)
     return Status::InvalidArgument(path + ": " + e);

@@ -13,6 +13,7 @@
 #include "ocelli/cluster/node.h"
 #include "ocelli/pipeline/camera_stage.h"
 #include "ocelli/pipeline/main_stage.h"
+#include "ocelli/stream/live_stream.h"
 #include "ocelli/util/status.h"
 
 namespace ocelli {
@@ -46,6 +47,8 @@ struct MainConfig {
   std::vector<std::string> formats = {"csv"};  // of the tracks in out_dir: csv, trc, c3d
   std::string status_out;                      // status JSON, rewritten every second and at the end
   bool force = false;  // overwrite an earlier run's outputs in out_dir (`ocelli main --force`)
+  // The live stream to other programs (`stream:`; docs/stream.md); off unless configured.
+  LiveStreamOptions stream;
 };
 
 Result<NodeConfig> ReadNodeConfig(const std::string& path);

@@ -93,6 +93,18 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
     if (!w.ok()) return w.status();
     out = std::move(*w);
   }
+  // The live stream binds before the main does: a port in use is found before any node
+  // is triggered.
+  std::unique_ptr<LiveStream> stream;
+  if (config.stream.enabled()) {
+    Result<std::unique_ptr<LiveStream>> s = LiveStream::Start(config.stream);
+    if (!s.ok()) {
+      if (out) out->Remove();
+      return s.status();
+    }
+    stream = std::move(*s);
+    for (const std::string& e : stream->endpoints()) spdlog::info("main: streaming on {}", e);
+  }
   std::mutex mutex;
   Main main(options, MakeMainStageProcessor(rig, config.main_stage),
             [&](const AssembledSet& set, const TrackedSet& tracked) {
@@ -104,6 +116,7 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
                 std::lock_guard<std::mutex> lock(mutex);
                 result.tracks.insert(result.tracks.end(), rows.begin(), rows.end());
               }
+              if (stream) stream->Publish(StreamFrameOf(set, tracked));
               if (hooks.on_frame) hooks.on_frame(set, tracked);
             });
   if (Status s = main.Start(); !s.ok()) {
@@ -124,6 +137,7 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
       j["tracks_on_disk"] = {{"rows", out->flushed_rows()},
                              {"last_frame", out->flushed_last_frame()}};
     }
+    if (stream) j["stream"] = ToJson(stream->stats());
     return j;
   };
   while (!stop && !main.Finished() && !(hooks.should_stop && hooks.should_stop())) {
@@ -150,6 +164,7 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
   result.status = main.status();
   if (hooks.on_stopping) hooks.on_stopping();
   main.Stop();
+  if (stream) result.stream = stream->Close();
   result.wall_s = wall.ElapsedSeconds();
   result.peak_rss_bytes = PeakRssBytes();
   if (scenario) result.truth = ScenarioTruth(*scenario, result.status.next_sequence);
@@ -174,6 +189,7 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
       j["tracks_on_disk"] = {{"rows", out->flushed_rows()},
                              {"last_frame", out->flushed_last_frame()}};
     }
+    if (config.stream.enabled()) j["stream"] = ToJson(result.stream);
     j["finished"] = true;
     j["wall_s"] = result.wall_s;
     if (Status s = WriteJsonFile(config.status_out, j); !s.ok()) return s;
@@ -267,6 +283,13 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
     for (size_t i = 0; i < rig.cameras.size(); ++i)
       cfg << (i ? ", " : "") << rig.cameras[i].camera_id.value;
     cfg << "]\n";
+    if (!o.stream_protobuf.empty() || !o.stream_json.empty() || !o.stream_osc.empty()) {
+      // On loopback, so that any local program can read it without keys.
+      cfg << "stream:\n  insecure: true\n";
+      if (!o.stream_protobuf.empty()) cfg << "  protobuf: " << o.stream_protobuf << "\n";
+      if (!o.stream_json.empty()) cfg << "  json: " << o.stream_json << "\n";
+      if (!o.stream_osc.empty()) cfg << "  osc: \"" << o.stream_osc << "\"\n";
+    }
     if (o.insecure) {
       cfg << "insecure: true\n";
     } else {
@@ -371,6 +394,7 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
   j["node_peak_rss_mb"] = nlohmann::json::array();
   for (int64_t r : node_rss) j["node_peak_rss_mb"].push_back(r / 1e6);
   j["track_rows"] = run->tracks.size();
+  if (!run->stream.endpoints.empty()) j["stream"] = ToJson(run->stream);
   if (!run->truth.empty()) {
     const EvaluationSummary e = EvaluateTracks(run->tracks, run->truth);
     j["rmse_mm"] = e.rmse_mm;

@@ -19,6 +19,7 @@ struct MainRunResult {
   MainStatus status;
   double wall_s = 0;
   int64_t peak_rss_bytes = 0;
+  LiveStreamStats stream;  // zero when no stream was configured
 };
 
 // Hooks into a running main, e.g. for the control app's server; all optional.
@@ -57,6 +58,12 @@ struct DemoOptions {
   // then one status line a second. Null: silent.
   std::ostream* progress = nullptr;
   std::string control_url;  // the control app's address, for the header (empty: none)
+  // The live stream (docs/stream.md), plaintext on loopback: endpoints such as
+  // tcp://127.0.0.1:7201 (port 0: any free one; status.json names it) and an OSC
+  // HOST:PORT. Empty: off.
+  std::string stream_protobuf;
+  std::string stream_json;
+  std::string stream_osc;
 };
 
 // One line of a running main's state: frame sets/s, markers tracked, nodes online,

@@ -48,6 +48,12 @@ std::function<int()> SetupDemo(CLI::App* app) {
   app->add_option("--config", a->demo.tracker_config,
                   "tracker settings for main and nodes (YAML, docs/tracker-config.md)");
   app->add_flag("--insecure", a->demo.insecure, "plaintext instead of CURVE (loopback only)");
+  app->add_option(
+      "--stream", a->demo.stream_protobuf,
+      "publish the live stream as protobuf here (tcp://127.0.0.1:PORT; docs/stream.md)");
+  app->add_option("--stream-json", a->demo.stream_json,
+                  "publish the live stream as JSON here (tcp://127.0.0.1:PORT)");
+  app->add_option("--osc", a->demo.stream_osc, "send the live stream as OSC to HOST:PORT (UDP)");
   app->add_flag("--json", a->json, "print the summary as one JSON object");
   return [=]() {
     a->demo.exe = SelfExecutable();

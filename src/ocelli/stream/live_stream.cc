@@ -266,9 +266,35 @@ Result<std::unique_ptr<LiveStream>> LiveStream::Start(const LiveStreamOptions& o
 
 LiveStream::LiveStream(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
-LiveStream::~LiveStream() {
-  impl_->running = false;
-  impl_->thread.join();
+LiveStream::~LiveStream() { Close(); }
+
+LiveStreamStats LiveStream::Close() {
+  if (impl_->thread.joinable()) {
+    impl_->running = false;
+    impl_->thread.join();
+    impl_->queue.Close();
+  }
+  return stats();
+}
+
+nlohmann::json ToJson(const LiveStreamStats& s) {
+  return {{"endpoints", s.endpoints}, {"subscribers", s.subscribers},
+          {"published", s.published}, {"dropped", s.dropped},
+          {"refused", s.refused},     {"osc_send_errors", s.osc_send_errors}};
+}
+
+StreamFrameData StreamFrameOf(const AssembledSet& set, const TrackedSet& tracked) {
+  StreamFrameData f;
+  f.frame = set.frame_set.sequence;
+  f.time_s = set.frame_set.time_s;
+  for (const CameraObservations& c : set.frame_set.cameras) {
+    if (c.timestamp_ns != 0 && (f.exposure_ns == 0 || c.timestamp_ns < f.exposure_ns))
+      f.exposure_ns = c.timestamp_ns;
+  }
+  f.cameras = static_cast<int>(set.frame_set.cameras.size());
+  f.cameras_missing = static_cast<int>(set.missing.size());
+  f.tracked = tracked;
+  return f;
 }
 
 void LiveStream::Publish(StreamFrameData frame) { impl_->queue.Push(std::move(frame)); }

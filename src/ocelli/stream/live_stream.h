@@ -16,9 +16,11 @@
 
 #include <cstdint>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "ocelli/cluster/assembler.h"
 #include "ocelli/cluster/security.h"
 #include "ocelli/stream/stream_encoding.h"
 #include "ocelli/util/status.h"
@@ -54,18 +56,26 @@ struct LiveStreamStats {
   std::vector<std::string> endpoints;  // as bound: tcp://127.0.0.1:PORT, osc.udp://HOST:PORT
 };
 
+nlohmann::json ToJson(const LiveStreamStats& stats);
+
+// What the stream says about an assembled frame set and what the tracker made of it.
+StreamFrameData StreamFrameOf(const AssembledSet& set, const TrackedSet& tracked);
+
 class LiveStream {
  public:
   // Binds the endpoints and starts the sending thread; an endpoint that cannot be bound
   // is an error naming it.
   static Result<std::unique_ptr<LiveStream>> Start(const LiveStreamOptions& options);
-  ~LiveStream();  // sends what is queued (up to 100 ms), then closes
+  ~LiveStream();  // Close()
   LiveStream(const LiveStream&) = delete;
   LiveStream& operator=(const LiveStream&) = delete;
 
   // Queues a frame set; never blocks.
   void Publish(StreamFrameData frame);
   LiveStreamStats stats() const;
+  // Sends what is queued (for up to 100 ms), closes the endpoints and returns the final
+  // figures. Publish after Close is ignored.
+  LiveStreamStats Close();
   // The bound endpoints (ports resolved), protobuf first, then JSON, then OSC.
   std::vector<std::string> endpoints() const;
 
