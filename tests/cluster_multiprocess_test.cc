@@ -306,7 +306,7 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
   // sequence -> the set counted a camera of node 2 (received or missing)
   std::map<int64_t, bool> expected_node2;
   Main main(mo, MakeMainStageProcessor(setup->scenario->rig, MainStageOptions()),
-            [&](const AssembledSet& s, const std::vector<Marker3d>& m) {
+            [&](const AssembledSet& s, const TrackedSet& t) {
               std::lock_guard<std::mutex> lock(mutex);
               cameras_of[s.frame_set.sequence] = static_cast<int>(s.frame_set.cameras.size());
               bool node2 = false;
@@ -315,7 +315,7 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
               for (CameraId c : s.missing) node2 |= c == CameraId(1) || c == CameraId(3);
               expected_node2[s.frame_set.sequence] = node2;
               int seen = 0;
-              for (const Marker3d& x : m) seen += x.predicted ? 0 : 1;
+              for (const Marker3d& x : t.markers) seen += x.predicted ? 0 : 1;
               markers_of[s.frame_set.sequence] = seen;
             });
   ASSERT_TRUE(main.Start().ok());
