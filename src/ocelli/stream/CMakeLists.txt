@@ -2,7 +2,7 @@
 # markers and bodies as protobuf and JSON over ZeroMQ PUB (CURVE as the cluster), and as
 # OSC over UDP (liblo).
 ocelli_add_library(NAME stream
-  SRCS stream_encoding.cc live_stream.cc
+  SRCS stream_encoding.cc live_stream.cc stream_client.cc
   DEPS ocelli_cluster ocelli_proto ocelli_scene ocelli_util PkgConfig::ZMQ PkgConfig::LIBLO
        nlohmann_json::nlohmann_json spdlog::spdlog Eigen3::Eigen)
 

@@ -1,6 +1,8 @@
 #include "ocelli/stream/stream_encoding.h"
 
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "ocelli/proto/stream.pb.h"
 
@@ -34,7 +36,109 @@ OscArg String(const std::string& v) {
   return a;
 }
 
+Eigen::Vector3d FromProto(const stream::Vector3& v) { return {v.x(), v.y(), v.z()}; }
+
+Eigen::Vector3d FromJson(const nlohmann::json& v) {
+  if (!v.is_array() || v.size() != 3) throw std::invalid_argument("expected [x, y, z]");
+  return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
+}
+
 }  // namespace
+
+Result<StreamFrameData> DecodeStreamProtobuf(const void* data, size_t size) {
+  stream::StreamFrame in;
+  if (size > static_cast<size_t>(std::numeric_limits<int>::max()) ||
+      !in.ParseFromArray(data, static_cast<int>(size)))
+    return Status::InvalidArgument("not a stream frame (protobuf StreamFrame)");
+  if (in.version() != 1)
+    return Status::InvalidArgument("stream frame version " + std::to_string(in.version()) +
+                                   ", this reader knows 1");
+  StreamFrameData f;
+  f.frame = in.frame();
+  f.time_s = in.time_s();
+  f.exposure_ns = in.exposure_ns();
+  f.sent_unix_ns = in.sent_unix_ns();
+  f.sent_monotonic_ns = in.sent_monotonic_ns();
+  f.cameras = in.cameras();
+  f.cameras_missing = in.cameras_missing();
+  f.dropped_before = in.dropped_before();
+  for (const stream::StreamMarker& m : in.markers()) {
+    Marker3d o;
+    o.id = MarkerId(m.id());
+    o.p_in_world = FromProto(m.position_mm());
+    o.filtered_p_in_world = FromProto(m.filtered_position_mm());
+    o.velocity_mm_per_s = FromProto(m.velocity_mm_per_s());
+    o.covariance = Eigen::Matrix3d::Identity() * m.position_sd_mm() * m.position_sd_mm();
+    o.n_cameras = m.n_cameras();
+    o.residual_px = m.residual_px();
+    o.predicted = m.predicted();
+    f.tracked.markers.push_back(o);
+  }
+  for (const stream::StreamBody& b : in.bodies()) {
+    BodyPose o;
+    o.name = b.name();
+    o.world_from_body_translation = FromProto(b.position_mm());
+    o.world_from_body_rotation = Eigen::Quaterniond(b.orientation().w(), b.orientation().x(),
+                                                    b.orientation().y(), b.orientation().z());
+    o.rmse_mm = b.rmse_mm();
+    o.n_markers = b.n_markers();
+    o.predicted = b.predicted();
+    for (int64_t id : b.marker_ids()) o.marker_ids.push_back(MarkerId(id));
+    if (b.covariance_size() == 36) {
+      for (int i = 0; i < 36; ++i) o.covariance(i / 6, i % 6) = b.covariance(i);
+    }
+    f.tracked.bodies.push_back(o);
+  }
+  return f;
+}
+
+Result<StreamFrameData> DecodeStreamJson(const std::string& text) {
+  try {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    if (j.value("version", 0) != 1)
+      return Status::InvalidArgument("not a version 1 stream frame (JSON)");
+    StreamFrameData f;
+    f.frame = j.at("frame").get<int64_t>();
+    f.time_s = j.at("time_s").get<double>();
+    f.exposure_ns = j.value("exposure_ns", int64_t{0});
+    f.sent_unix_ns = j.value("sent_unix_ns", int64_t{0});
+    f.sent_monotonic_ns = j.value("sent_monotonic_ns", int64_t{0});
+    f.cameras = j.value("cameras", 0);
+    f.cameras_missing = j.value("cameras_missing", 0);
+    f.dropped_before = j.value("dropped_before", uint64_t{0});
+    for (const nlohmann::json& m : j.at("markers")) {
+      Marker3d o;
+      o.id = MarkerId(m.at("id").get<int64_t>());
+      o.p_in_world = FromJson(m.at("position_mm"));
+      o.filtered_p_in_world = FromJson(m.at("filtered_position_mm"));
+      o.velocity_mm_per_s = FromJson(m.at("velocity_mm_per_s"));
+      const double sd = m.value("position_sd_mm", 0.0);
+      o.covariance = Eigen::Matrix3d::Identity() * sd * sd;
+      o.n_cameras = m.value("n_cameras", 0);
+      o.residual_px = m.value("residual_px", 0.0);
+      o.predicted = m.value("predicted", false);
+      f.tracked.markers.push_back(o);
+    }
+    for (const nlohmann::json& b : j.at("bodies")) {
+      BodyPose o;
+      o.name = b.at("name").get<std::string>();
+      o.world_from_body_translation = FromJson(b.at("position_mm"));
+      const nlohmann::json& q = b.at("orientation_wxyz");
+      if (!q.is_array() || q.size() != 4) throw std::invalid_argument("expected [w, x, y, z]");
+      o.world_from_body_rotation = Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(),
+                                                      q[2].get<double>(), q[3].get<double>());
+      o.rmse_mm = b.value("rmse_mm", 0.0);
+      o.n_markers = b.value("n_markers", 0);
+      o.predicted = b.value("predicted", false);
+      for (const nlohmann::json& id : b.at("marker_ids"))
+        o.marker_ids.push_back(MarkerId(id.get<int64_t>()));
+      f.tracked.bodies.push_back(o);
+    }
+    return f;
+  } catch (const std::exception& e) {
+    return Status::InvalidArgument(std::string("not a stream frame (JSON): ") + e.what());
+  }
+}
 
 std::string EncodeStreamProtobuf(const StreamFrameData& in) {
   stream::StreamFrame out;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "ocelli/scene/tracked_set.h"
+#include "ocelli/util/status.h"
 
 namespace ocelli {
 
@@ -26,6 +27,11 @@ struct StreamFrameData {
 
 std::string EncodeStreamProtobuf(const StreamFrameData& frame);
 std::string EncodeStreamJson(const StreamFrameData& frame);
+// The receiving side (what `ocelli stream listen` and the tests read); a message that is
+// not a stream frame is an error saying why. Marker covariances come back as the
+// position_sd_mm on the diagonal.
+Result<StreamFrameData> DecodeStreamProtobuf(const void* data, size_t size);
+Result<StreamFrameData> DecodeStreamJson(const std::string& text);
 
 // One OSC message, before it is packed: its address and typed arguments (OSC types
 // 'i' int32, 'f' float32, 's' string).
