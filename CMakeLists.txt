@@ -47,6 +47,8 @@ foreach(layer ${OCELLI_LAYERS})
   endif()
 endforeach()
 
+add_subdirectory(examples)
+
 # The control app's page (web/: npm + Vite), served by `ocelli main` and `ocelli demo`.
 add_subdirectory(web)
 

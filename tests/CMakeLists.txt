@@ -15,3 +15,9 @@ add_dependencies(tests_full_disk_test ocelli)
 ocelli_add_test(NAME tests/hostile_input_test SRCS hostile_input_test.cc DEPS ocelli_camera)
 target_compile_definitions(tests_hostile_input_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
 add_dependencies(tests_hostile_input_test ocelli)
+# The live stream read by separate processes: the Python and C++ examples and oscdump.
+ocelli_add_test(NAME tests/stream_demo_test SRCS stream_demo_test.cc DEPS ocelli_io)
+target_compile_definitions(tests_stream_demo_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>"
+  OCELLI_STREAM_CLIENT_EXAMPLE="$<TARGET_FILE:stream_client_example>")
+add_dependencies(tests_stream_demo_test ocelli stream_client_example)
+set_tests_properties(tests/stream_demo_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK cpu_heavy)
