@@ -203,8 +203,6 @@ struct LiveStream::Impl {
         continue;
       }
       if (drain_until != 0 && MonotonicNs() > drain_until) break;
-      frame->sent_unix_ns = WallNs();
-      frame->sent_monotonic_ns = MonotonicNs();
       frame->dropped_before = queue.drops();
       for (Endpoint& e : pubs) {
         const std::string bytes = e.json ? EncodeStreamJson(*frame) : EncodeStreamProtobuf(*frame);
@@ -297,7 +295,12 @@ StreamFrameData StreamFrameOf(const AssembledSet& set, const TrackedSet& tracked
   return f;
 }
 
-void LiveStream::Publish(StreamFrameData frame) { impl_->queue.Push(std::move(frame)); }
+void LiveStream::Publish(StreamFrameData frame) {
+  // Stamped when the tracker hands it over: a subscriber's latency counts the queue too.
+  frame.sent_unix_ns = WallNs();
+  frame.sent_monotonic_ns = MonotonicNs();
+  impl_->queue.Push(std::move(frame));
+}
 
 LiveStreamStats LiveStream::stats() const {
   LiveStreamStats s;

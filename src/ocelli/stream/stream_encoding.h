@@ -19,7 +19,7 @@ struct StreamFrameData {
   int cameras = 0;
   int cameras_missing = 0;
   TrackedSet tracked;
-  // Filled when published.
+  // Filled by LiveStream::Publish: when the tracker handed the frame set over.
   int64_t sent_unix_ns = 0;
   int64_t sent_monotonic_ns = 0;
   uint64_t dropped_before = 0;
