@@ -201,3 +201,63 @@ TEST(NodeConfig, SourceErrorsNameFileAndKey) {
 
 }  // namespace
 }  // namespace ocelli
+
+namespace ocelli {
+namespace {
+
+// The stream section: CURVE by default as the cluster (the main's key, an allow-list of
+// its own), plaintext only when asked and only on loopback; every mistake names the key.
+TEST(MainConfig, StreamSectionIsReadAndItsMistakesNamed) {
+  const fs::path dir = fs::temp_directory_path() / "ocelli_main_config_stream";
+  fs::remove_all(dir);
+  fs::create_directories(dir / "subscribers");
+  auto main_keys = GenerateCurveKeyPair();
+  auto viewer = GenerateCurveKeyPair();
+  ASSERT_TRUE(main_keys.ok() && viewer.ok());
+  ASSERT_TRUE(WriteKeyPair((dir / "keys").string(), "main", *main_keys).ok());
+  ASSERT_TRUE(WriteKeyPair((dir / "allowed").string(), "node1", *viewer).ok());
+  fs::remove(dir / "allowed/node1.key");
+  ASSERT_TRUE(WriteKeyPair((dir / "subscribers").string(), "viewer", *viewer).ok());
+  fs::remove(dir / "subscribers/viewer.key");
+  const std::string head =
+      "bind: tcp://127.0.0.1:7100\nscenario: builtin:paper-circle-xy-3\nkey: keys/main.key\n"
+      "allowed_keys: allowed\n";
+  auto read = [&](const std::string& body) {
+    std::ofstream(dir / "main.yaml", std::ios::trunc) << head << body;
+    return ReadMainConfig((dir / "main.yaml").string());
+  };
+  auto ok = read(
+      "stream:\n  protobuf: tcp://0.0.0.0:7201\n  json: tcp://0.0.0.0:7202\n  osc: "
+      "10.0.0.5:9000\n  allowed_keys: subscribers\n  queue_frames: 32\n");
+  ASSERT_TRUE(ok.ok()) << ok.status().message();
+  EXPECT_EQ(ok->stream.protobuf_endpoint, "tcp://0.0.0.0:7201");
+  EXPECT_EQ(ok->stream.json_endpoint, "tcp://0.0.0.0:7202");
+  EXPECT_EQ(ok->stream.osc_target, "10.0.0.5:9000");
+  EXPECT_FALSE(ok->stream.insecure);
+  EXPECT_EQ(ok->stream.keys.public_z85, main_keys->public_z85);
+  ASSERT_EQ(ok->stream.allowed_subscribers.size(), 1u);
+  EXPECT_EQ(ok->stream.allowed_subscribers[0].public_z85, viewer->public_z85);
+  EXPECT_EQ(ok->stream.queue_frames, 32u);
+  auto none = read("");
+  ASSERT_TRUE(none.ok()) << none.status().message();
+  EXPECT_FALSE(none->stream.enabled());
+
+  auto expect_error = [&](const std::string& body, const std::string& says) {
+    auto r = read(body);
+    ASSERT_FALSE(r.ok()) << body;
+    EXPECT_NE(r.status().message().find(says), std::string::npos) << r.status().message();
+  };
+  expect_error("stream:\n  protobuf: tcp://0.0.0.0:7201\n", "stream.allowed_keys");
+  expect_error("stream:\n  protobuf: tcp://0.0.0.0:7201\n  insecure: true\n", "loopback");
+  expect_error("stream:\n  osc: nowhere\n", "HOST:PORT");
+  expect_error("stream:\n  protbuf: tcp://127.0.0.1:7201\n", "protbuf");
+  expect_error("stream:\n  json: tcp://127.0.0.1:7202\n  insecure: true\n  queue_frames: 0\n",
+               "stream.queue_frames");
+  auto loopback = read("stream:\n  json: tcp://127.0.0.1:7202\n  insecure: true\n");
+  ASSERT_TRUE(loopback.ok()) << loopback.status().message();
+  EXPECT_TRUE(loopback->stream.insecure);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace ocelli
