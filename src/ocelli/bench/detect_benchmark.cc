@@ -155,6 +155,29 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
   const double read_fps = fps[0], fast_fps = fps[1], hough_fps = fps[2], cv_fps = fps[3];
   cv::setNumThreads(prev_threads);
 
+  // The sphere-centre correction of the fast detector's detections: the chord iteration
+  // against Newton with a numeric Jacobian (the same equations, the same tolerance).
+  std::vector<std::vector<Detection>> detected(n);
+  size_t total_detections = 0;
+  for (int i = 0; i < n; ++i) {
+    blob.Detect(frames[i].image, &detected[i]);
+    total_detections += detected[i].size();
+  }
+  SphereCenterOptions chord, newton;
+  newton.chord_first = false;
+  std::vector<Detection> scratch;
+  const std::vector<double> cps = InterleavedFramesPerSecond(
+      n, 2 * secs, 3,
+      {[&](int i) {
+         scratch = detected[i];
+         CorrectSphereCenters(cam, so.sphere_radius_mm, &scratch, chord);
+       },
+       [&](int i) {
+         scratch = detected[i];
+         CorrectSphereCenters(cam, so.sphere_radius_mm, &scratch, newton);
+       }});
+  const double per_frame = static_cast<double>(total_detections) / n;
+
   nlohmann::json j;
   j["frames"] = n;
   j["image_width_px"] = so.width;
@@ -171,6 +194,11 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
   j["speedup_vs_opencv_hough"] = fast_fps / cv_fps;
   j["speedup_vs_hough"] = fast_fps / hough_fps;
   j["read_pass_ratio"] = read_fps / fast_fps;
+  j["sphere_centre_us_per_detection"] = 1e6 / (cps[0] * per_frame);
+  j["sphere_centre_newton_us_per_detection"] = 1e6 / (cps[1] * per_frame);
+  j["sphere_centre_speedup_vs_newton"] = cps[0] / cps[1];
+  // Detection with the correction, per frame, against the read pass.
+  j["read_pass_ratio_with_centre"] = read_fps * (1.0 / fast_fps + 1.0 / cps[0]);
   j["center_rmse_px"] = acc_fast.Rmse();
   j["blob_center_rmse_px"] = acc_blob.Rmse();
   j["hough_center_rmse_px"] = acc_hough.Rmse();

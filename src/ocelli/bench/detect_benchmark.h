@@ -12,6 +12,9 @@
 // blob_center_rmse_px (fast, uncorrected, vs the silhouette centroid), recall (fast),
 // hough_recall, opencv_recall, false_per_1000_frames (fast), and the ratios
 // speedup_vs_opencv_hough and read_pass_ratio (read pass / fast: 1 = as fast as reading).
+// sphere_centre_us_per_detection (the correction as the pipeline runs it: the chord
+// iteration) beside sphere_centre_newton_us_per_detection (Newton alone), and
+// read_pass_ratio_with_centre (detection + correction against the read pass).
 #pragma once
 
 #include <cstdint>

@@ -112,6 +112,43 @@ Result<SphereCenterResult> CorrectSphereCenter(const Camera& camera, double sphe
                          s.radius_px - radius_px);
     return true;
   };
+  SphereCenterResult out;
+  // The chord method first: the silhouette's centroid moves with the axis one for one
+  // (the correction changes by ~1e-4 px per px of image), and its radius grows in
+  // proportion to the half-angle, so "move the axis by the centroid's error, scale the
+  // half-angle by the radius' ratio" contracts by ~1e-4 per step: 2-3 evaluations of the
+  // model reach the tolerance where Newton with a numeric Jacobian needs ~7 per step.
+  // Newton below is the fallback (extreme lenses, large blobs).
+  if (options.chord_first) {
+    // The half-angle to start from: a cone of small half-angle alpha whose axis is theta
+    // off the optical axis images (pinhole, focal length f) with an area-equivalent
+    // radius of f alpha / cos^1.5(theta).
+    const double fx = camera.CalibrationMatrix()(0, 0);
+    const double cos_theta = AxisFromPixel(camera, centroid_px).z();
+    Eigen::Vector3d y(centroid_px.x(), centroid_px.y(),
+                      std::min(radius_px / std::max(fx, 1.0) * std::pow(cos_theta, 1.5), 1.0));
+    for (int it = 0; it < 8; ++it) {
+      SphereSilhouette s;
+      if (!ConeSilhouette(camera, params, AxisFromPixel(camera, y.head<2>()), y(2), n, &s) ||
+          !(s.radius_px > 0)) {
+        break;
+      }
+      const Eigen::Vector2d step = centroid_px - s.centroid_px;
+      const double next_alpha = y(2) * radius_px / s.radius_px;
+      const bool converged =
+          step.norm() < options.tolerance_px && std::abs(next_alpha - y(2)) < 1e-9 * y(2);
+      y.head<2>() += step;
+      y(2) = next_alpha;
+      if (!(y(2) > 0) || y(2) >= 1.5 || !y.allFinite()) break;
+      if (converged) {
+        out.uv_px = y.head<2>();
+        out.half_angle_rad = y(2);
+        out.distance_mm = sphere_radius_mm / std::sin(y(2));
+        out.iterations = it + 1;
+        return out;
+      }
+    }
+  }
   // Start: the axis through the measured centroid, the half-angle scaled from a probe.
   Eigen::Vector3d x(centroid_px.x(), centroid_px.y(), 0.01);
   {
@@ -121,7 +158,6 @@ Result<SphereCenterResult> CorrectSphereCenter(const Camera& camera, double sphe
     }
     x(2) = std::min(0.01 * radius_px / probe.radius_px, 1.0);
   }
-  SphereCenterResult out;
   for (int it = 0; it < options.max_iterations; ++it) {
     Eigen::Vector3d f;
     if (!model(x, &f)) return Status::Degenerate("sphere centre: model left the camera's view");
@@ -147,6 +183,7 @@ Result<SphereCenterResult> CorrectSphereCenter(const Camera& camera, double sphe
     }
   }
   out.uv_px = x.head<2>();
+  out.newton = true;
   out.half_angle_rad = x(2);
   out.distance_mm = sphere_radius_mm / std::sin(x(2));
   return out;

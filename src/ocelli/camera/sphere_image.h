@@ -16,8 +16,8 @@
 //   d(t) = cos(alpha) a + sin(alpha) (cos t e1 + sin t e2),  a = axis through (u, v),
 // are projected through the camera model and the area centroid and area-equivalent
 // radius of the closed curve are integrated with Green's theorem. The integrands are
-// smooth and periodic in t, so the trapezoidal rule converges exponentially (64
-// samples reach 1e-9 px); the curve's derivative comes from autodiff (ceres::Jet)
+// smooth and periodic in t, so the trapezoidal rule converges exponentially (16
+// samples reach 1e-12 px); the curve's derivative comes from autodiff (ceres::Jet)
 // through the model. Newton's method then solves model(u, v, alpha) = measured
 // (centroid, radius): 3 equations, 3 unknowns. The measured radius only fixes alpha,
 // to which the correction is quadratically insensitive (a 5 % radius error changes a
@@ -39,11 +39,18 @@
 namespace ocelli {
 
 struct SphereCenterOptions {
-  // Samples of the silhouette boundary for the Green integrals (trapezoidal rule).
-  int boundary_samples = 64;
+  // Samples of the silhouette boundary for the Green integrals (trapezoidal rule). The
+  // integrands are smooth and periodic, so few suffice: 16 give what 256 give to 1e-12 px
+  // on the papers' lens and on a strongly distorted one (k1 = -0.35), for spheres imaged
+  // 10-40 px in radius anywhere in the image (detect_test).
+  int boundary_samples = 16;
   // Newton iterations and the step size (pixels) that ends them.
   int max_iterations = 20;
   double tolerance_px = 1e-9;
+  // The chord iteration (2-3 evaluations of the forward model) with Newton as its
+  // fallback, or Newton with a numeric Jacobian alone (7 evaluations a step; the
+  // benchmarks' baseline). Both solve the same equations to the same tolerance.
+  bool chord_first = true;
 
   void Check() const;
 };
@@ -66,6 +73,7 @@ struct SphereCenterResult {
   double distance_mm = 0;  // camera centre to sphere centre, R / sin(alpha)
   double half_angle_rad = 0;
   int iterations = 0;
+  bool newton = false;  // the chord iteration did not converge and Newton did
 };
 
 // Inverse: the projection of the centre of a sphere of radius sphere_radius_mm whose

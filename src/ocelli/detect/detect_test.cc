@@ -210,6 +210,14 @@ TEST(SphereCenter, CornerBiasOfThePapersRigIsRemovedExactly) {
           CorrectSphereCenter(*cam, R, sil->centroid_px, sil->radius_px);
       ASSERT_TRUE(r.ok()) << r.status().message();
       EXPECT_LT((r->uv_px - proj).norm(), 1e-6) << "raw bias " << raw_bias;
+      EXPECT_FALSE(r->newton);  // the chord iteration converged
+      EXPECT_LE(r->iterations, 5);
+      SphereCenterOptions newton;
+      newton.chord_first = false;
+      const Result<SphereCenterResult> n =
+          CorrectSphereCenter(*cam, R, sil->centroid_px, sil->radius_px, newton);
+      ASSERT_TRUE(n.ok());
+      EXPECT_LT((n->uv_px - r->uv_px).norm(), 1e-8);  // one solution, two solvers
       EXPECT_NEAR(r->distance_mm, D, 1e-3);
       std::printf("%s corner (%.0f, %.0f): raw bias %.4f px, after correction %.1e px\n",
                   cam == &pinhole ? "pinhole" : "distorted", corner.x(), corner.y(), raw_bias,
@@ -511,6 +519,38 @@ TEST(EllipseFit, RecoversAnEllipseAndACircle) {
   EXPECT_NEAR(c->center.x(), 3, 1e-9);
   EXPECT_NEAR(c->center.y(), -2, 1e-9);
   EXPECT_NEAR(c->radius, 7, 1e-9);
+}
+
+}  // namespace
+}  // namespace ocelli
+namespace ocelli {
+namespace {
+
+// The default 16 boundary samples give the silhouette that 256 give (the trapezoidal rule
+// on a smooth periodic integrand), so the correction is exact with them: checked on a
+// strongly distorted lens (k1 = -0.35, k2 = 0.15) at the centre and near the corners, for
+// spheres imaged 10 to 40 px in radius.
+TEST(SphereCenter, SixteenBoundarySamplesAreExactOnAStronglyDistortedLens) {
+  SyntheticFramesOptions o;
+  Camera cam = SyntheticCamera(o);
+  cam.params[4] = -0.35;
+  cam.params[5] = 0.15;
+  SphereCenterOptions fine;
+  fine.boundary_samples = 256;
+  ASSERT_EQ(SphereCenterOptions().boundary_samples, 16);
+  for (double D : {1200.0, 600.0, 300.0}) {
+    for (const Eigen::Vector2d& at :
+         {Eigen::Vector2d(15, 15), Eigen::Vector2d(320, 240), Eigen::Vector2d(600, 400)}) {
+      const Eigen::Vector2d xy = cam.CamFromImg(at);
+      const Eigen::Vector3d c = D * Eigen::Vector3d(xy.x(), xy.y(), 1).normalized();
+      const auto sil = ProjectSphereSilhouette(cam, c, 10, fine);
+      ASSERT_TRUE(sil.has_value());
+      const auto r = CorrectSphereCenter(cam, 10, sil->centroid_px, sil->radius_px);
+      ASSERT_TRUE(r.ok()) << r.status().message();
+      EXPECT_LT((r->uv_px - cam.ImgFromCam(c)).norm(), 1e-9)
+          << "at " << at.transpose() << ", distance " << D;
+    }
+  }
 }
 
 }  // namespace
