@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "ocelli/sim/probe_parts.h"
 #include "ocelli/sim/scenario.h"
 
 namespace ocelli {
@@ -218,12 +219,34 @@ Rig PaperRig() {
   return rig;
 }
 
+// The sliding-sphere probe (sim/probe_parts.h): the papers' 20 mm sphere slid over the
+// part in strokes along x, 5 mm apart, at 20 mm/s (a hand-guided pace), zig-zag.
+Scenario ProbeScenario(const ProbePart& part) {
+  Scenario s = PaperBase(part.name);
+  SphereBody body = PaperBody(1);
+  const double r = body.radius_mm, h = part.half_size_mm, spacing = 5;
+  Trajectory& tr = body.trajectory;
+  tr.type = Trajectory::Type::kPolyline;
+  tr.speed_mm_per_s = 20;
+  bool forward = true;
+  for (double y = -h; y <= h + 1e-9; y += spacing, forward = !forward) {
+    const std::vector<Eigen::Vector3d> stroke =
+        part.Stroke(y, forward ? -h : h, forward ? h : -h, r, 0.5);
+    tr.waypoints_mm.insert(tr.waypoints_mm.end(), stroke.begin(), stroke.end());
+  }
+  tr.Prepare();
+  s.duration_s = tr.Duration();
+  s.bodies.push_back(body);
+  return s;
+}
+
 std::vector<std::string> BuiltinScenarioNames() {
   std::vector<std::string> names;
   for (const char* m : kPaperMotions) {
     for (int n : {1, 3}) names.push_back(std::string("paper-") + m + "-" + std::to_string(n));
   }
   for (const char* n : {"paper-board", "crossing-12", "occlusion-3", "fast-3"}) names.push_back(n);
+  for (const std::string& n : ProbePartNames()) names.push_back(n);
   return names;
 }
 
@@ -239,6 +262,10 @@ Result<Scenario> BuiltinScenario(const std::string& name) {
   if (name == "crossing-12") return Crossing12();
   if (name == "occlusion-3") return Occlusion3();
   if (name == "fast-3") return Fast3();
+  if (name.rfind("probe-", 0) == 0) {
+    Result<ProbePart> part = ProbePartByName(name);
+    if (part.ok()) return ProbeScenario(*part);
+  }
   std::ostringstream os;
   os << "unknown built-in scenario '" << name << "' (";
   const std::vector<std::string> names = BuiltinScenarioNames();

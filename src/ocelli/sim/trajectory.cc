@@ -111,8 +111,26 @@ Eigen::Vector3d Trajectory::PositionAt(double t) const {
         p[k] += amplitude_mm[k] * std::sin(rad_per_s3[k] * t + phase3_rad[k]);
       return p;
     }
+    case Type::kPolyline: {
+      if (waypoints_mm.empty()) return position_mm;
+      if (arc_mm.size() != waypoints_mm.size()) return waypoints_mm.front();  // not prepared
+      const double s = std::clamp(t * speed_mm_per_s, 0.0, arc_mm.back());
+      const size_t i = std::upper_bound(arc_mm.begin(), arc_mm.end(), s) - arc_mm.begin();
+      if (i == 0) return waypoints_mm.front();
+      if (i >= arc_mm.size()) return waypoints_mm.back();
+      const double len = arc_mm[i] - arc_mm[i - 1];
+      const double f = len > 0 ? (s - arc_mm[i - 1]) / len : 0.0;
+      return waypoints_mm[i - 1] + f * (waypoints_mm[i] - waypoints_mm[i - 1]);
+    }
   }
   return position_mm;
+}
+
+void Trajectory::Prepare() {
+  if (type != Type::kPolyline) return;
+  arc_mm.assign(waypoints_mm.size(), 0.0);
+  for (size_t i = 1; i < waypoints_mm.size(); ++i)
+    arc_mm[i] = arc_mm[i - 1] + (waypoints_mm[i] - waypoints_mm[i - 1]).norm();
 }
 
 double Trajectory::Duration() const {
@@ -129,6 +147,8 @@ double Trajectory::Duration() const {
       return 2 * M_PI / std::abs(rad_per_s);
     case Type::kHelix:
       return length_mm / std::abs(axial_mm_per_s);
+    case Type::kPolyline:
+      return arc_mm.empty() || !(speed_mm_per_s > 0) ? 0.0 : arc_mm.back() / speed_mm_per_s;
     default:
       return 0;
   }
@@ -162,6 +182,13 @@ std::string Trajectory::Validate() const {
         return "axial_mm_per_s must be non-zero";
       }
       if (!std::isfinite(rad_per_s)) return "rad_per_s must be finite";
+      break;
+    case Type::kPolyline:
+      if (waypoints_mm.size() < 2) return "a polyline needs at least 2 waypoints";
+      for (const Eigen::Vector3d& w : waypoints_mm)
+        if (!w.allFinite()) return "waypoints must be finite";
+      if (!(speed_mm_per_s > 0) || !std::isfinite(speed_mm_per_s))
+        return "speed_mm_per_s must be > 0";
       break;
     default:
       break;

@@ -28,6 +28,7 @@ struct Trajectory {
     kCircle,     // center_mm, radius_mm, plane, rad_per_s, phase_rad
     kHelix,      // center_mm, radius_mm, axis, rad_per_s, axial_mm_per_s, length_mm
     kLissajous,  // center_mm + amplitude_mm .* sin(rad_per_s3 .* t + phase3)
+    kPolyline,   // waypoints_mm at speed_mm_per_s along the path (a probe's strokes)
   };
   Type type = Type::kStatic;
   Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();  // kStatic; start for kLinear/kSCurve
@@ -51,12 +52,20 @@ struct Trajectory {
   Eigen::Vector3d amplitude_mm = Eigen::Vector3d::Zero();  // kLissajous
   Eigen::Vector3d rad_per_s3 = Eigen::Vector3d::Zero();    // kLissajous
   Eigen::Vector3d phase3_rad = Eigen::Vector3d::Zero();    // kLissajous
+  std::vector<Eigen::Vector3d> waypoints_mm;               // kPolyline, at least 2
+  double speed_mm_per_s = 20;                              // kPolyline
+  // kPolyline: the arc length at each waypoint (filled by Prepare(); empty until then).
+  std::vector<double> arc_mm;
+  // Precomputes what PositionAt needs (the polyline's arc lengths). Called by the
+  // scenario readers and builders; harmless for the other types.
+  void Prepare();
 
   // Position at time t (s, from the start of the motion). Before 0 and after Duration()
   // the bounded motions (s-curve, helix) hold their end points.
   Eigen::Vector3d PositionAt(double t) const;
   // The motion's natural length in seconds: s-curve and helix their whole run, a circle
-  // one turn, static/linear/lissajous 0 (unbounded; the scenario says how long).
+  // one turn, a polyline its length at its speed, static/linear/lissajous 0 (unbounded;
+  // the scenario says how long).
   double Duration() const;
   // "" if usable, else what is wrong.
   std::string Validate() const;
