@@ -31,8 +31,8 @@ TEST(ProbePipeline, TrackedCentresGiveTheKnownParts) {
     const MeshDeviation d =
         DeviationFromPart(*s, [&](const Eigen::Vector3d& p) { return part->DistanceMm(p); });
     std::printf("%s: %zu centres, %zu triangles, %d flagged; deviation RMS %.4f mm, max %.4f mm\n",
-                name.c_str(), centres.size(), s->part.faces.size(), s->flagged_vertices,
-                d.rms_mm, d.max_mm);
+                name.c_str(), centres.size(), s->part.faces.size(), s->flagged_vertices, d.rms_mm,
+                d.max_mm);
     EXPECT_LE(d.rms_mm, 0.1);
     EXPECT_LE(d.max_mm, 0.5);
     EXPECT_EQ(s->flagged_vertices > 0, part->kind == ProbePart::Kind::kStep);

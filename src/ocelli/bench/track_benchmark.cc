@@ -77,6 +77,25 @@ nlohmann::json RunTrackBenchmark(const TrackBenchmarkOptions& ctx) {
   out["rss_growth_mb"] = rss_after - rss_before;
   out["rss_growth_second_half_mb"] = rss_after - rss_mid;
   out["peak_rss_mb"] = peak_after;
+  // Two threads for the camera stages (the cameras of a frame set split between them),
+  // against the run above.
+  {
+    TrackerOptions two = options;
+    two.camera_threads = 2;
+    Tracker t2(scenario->rig, two);
+    std::vector<double> lat;
+    Stopwatch all;
+    for (int k = 0; k < frames; ++k) {
+      Stopwatch one;
+      t2.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
+      lat.push_back(one.ElapsedSeconds() * 1e3);
+    }
+    const double fps2 = frames / all.ElapsedSeconds();
+    std::sort(lat.begin(), lat.end());
+    out["framesets_per_s_2_threads"] = fps2;
+    out["latency_p99_ms_2_threads"] = Percentile(lat, 0.99);
+    out["two_thread_speedup"] = fps2 / out["framesets_per_s"].get<double>();
+  }
   out["reconstruction_100x16"] = BenchmarkReconstruction(ctx.quick ? 10 : 100, ctx.quick ? 4 : 16,
                                                          ctx.quick ? 10 : 200, ctx.seed);
   return out;

@@ -6,8 +6,8 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "ocelli/exe/command.h"
 #include "ocelli/camera/rig.h"
+#include "ocelli/exe/command.h"
 #include "ocelli/sim/probe_parts.h"
 #include "ocelli/surface/mesh_from_points.h"
 #include "ocelli/surface/probe_surface.h"
@@ -45,7 +45,9 @@ Result<Eigen::Vector3d> ProbeSide(const SurfaceFlags& f, const std::vector<Eigen
     // The cameras saw the sphere, so they were on its side of the part.
     Eigen::Vector3d d = Eigen::Vector3d::Zero();
     for (const Camera& c : rig->cameras) d += (c.CenterInWorld() - centroid).normalized();
-    if (!(d.norm() > 1e-6)) return Status::InvalidArgument("--probe-side cameras: the cameras surround the points; give the side");
+    if (!(d.norm() > 1e-6))
+      return Status::InvalidArgument(
+          "--probe-side cameras: the cameras surround the points; give the side");
     return d.normalized();
   }
   double x = 0, y = 0, z = 0;
@@ -115,13 +117,14 @@ int ProbeMesh(const SurfaceFlags& f, const std::vector<Eigen::Vector3d>& points)
   if (f.json) {
     std::cout << j.dump() << "\n";
   } else {
-    std::cout << "wrote " << f.out << ": the part under " << points.size()
-              << " probe centres, " << s->part.vertices.size() << " vertices, "
-              << s->part.faces.size() << " triangles, " << s->flagged_vertices
+    std::cout << "wrote " << f.out << ": the part under " << points.size() << " probe centres, "
+              << s->part.vertices.size() << " vertices, " << s->part.faces.size() << " triangles, "
+              << s->flagged_vertices
               << " vertices flagged (the ball could not reach the part there)";
     if (!f.part.empty()) {
-      std::cout << "; deviation from " << part.name << " RMS " << j["deviation_rms_mm"].get<double>()
-                << " mm, max " << j["deviation_max_mm"].get<double>() << " mm";
+      std::cout << "; deviation from " << part.name << " RMS "
+                << j["deviation_rms_mm"].get<double>() << " mm, max "
+                << j["deviation_max_mm"].get<double>() << " mm";
     }
     std::cout << "\n";
   }

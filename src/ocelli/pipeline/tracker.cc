@@ -1,7 +1,10 @@
 #include "ocelli/pipeline/tracker.h"
 
 #include <algorithm>
-#include <future>
+#include <condition_variable>
+#include <functional>
+#include <mutex>
+#include <thread>
 
 #include "ocelli/util/check.h"
 #include "ocelli/util/time.h"
@@ -15,12 +18,81 @@ std::string TrackerOptions::Validate() const {
   return "";
 }
 
+// Threads that stay for the tracker's life and run a share of each frame set's cameras:
+// thread t (the caller being thread 0) takes items t, t + n, t + 2n, ... Starting a thread
+// per camera per frame set costs more than the camera's work.
+class Tracker::CameraWorkers {
+ public:
+  explicit CameraWorkers(int threads) {
+    for (int t = 1; t < threads; ++t) threads_.emplace_back([this, t] { Loop(t); });
+  }
+  ~CameraWorkers() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+      ++generation_;
+    }
+    start_.notify_all();
+    for (std::thread& t : threads_) t.join();
+  }
+  void Run(size_t items, const std::function<void(size_t)>& job) {
+    const size_t n = threads_.size() + 1;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      job_ = &job;
+      items_ = items;
+      pending_ = threads_.size();
+      ++generation_;
+    }
+    start_.notify_all();
+    for (size_t k = 0; k < items; k += n) job(k);
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [&] { return pending_ == 0; });
+  }
+
+ private:
+  void Loop(size_t t) {
+    uint64_t seen = 0;
+    while (true) {
+      const std::function<void(size_t)>* job = nullptr;
+      size_t items = 0;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        start_.wait(lock, [&] { return generation_ != seen; });
+        seen = generation_;
+        if (stop_) return;
+        job = job_;
+        items = items_;
+      }
+      const size_t n = threads_.size() + 1;
+      for (size_t k = t; k < items; k += n) (*job)(k);
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        --pending_;
+      }
+      done_.notify_one();
+    }
+  }
+
+  std::vector<std::thread> threads_;
+  std::mutex mutex_;
+  std::condition_variable start_, done_;
+  const std::function<void(size_t)>* job_ = nullptr;
+  size_t items_ = 0, pending_ = 0;
+  uint64_t generation_ = 0;
+  bool stop_ = false;
+};
+
 Tracker::Tracker(const Rig& rig, const TrackerOptions& options)
     : rig_(rig), options_(options), main_stage_(rig, options.main) {
   const std::string e = options.Validate();
   OCELLI_CHECK_MSG(e.empty(), "TrackerOptions: " << e);
   for (const Camera& cam : rig_.cameras) camera_stages_.emplace_back(cam, options.camera);
   frame_set_.cameras.reserve(rig_.cameras.size());
+  if (options.camera_threads > 1 && rig_.cameras.size() > 1) {
+    workers_ = std::make_unique<CameraWorkers>(
+        std::min<int>(options.camera_threads, static_cast<int>(rig_.cameras.size())));
+  }
 }
 
 Tracker::~Tracker() = default;
@@ -41,14 +113,15 @@ std::vector<Marker3d> Tracker::ProcessFrames(const std::vector<CapturedFrame>& f
   }
   std::sort(work.begin(), work.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
-  if (options_.camera_threads > 1 && work.size() > 1) {
-    std::vector<std::future<CameraObservations>> futures;
-    for (const auto& [i, f] : work) {
-      futures.push_back(std::async(std::launch::async, [this, i = i, f = f, sequence, time_s] {
-        return camera_stages_[i].Process(f->image, sequence, time_s, f->timestamp_ns);
-      }));
-    }
-    for (auto& fut : futures) frame_set_.cameras.push_back(fut.get());
+  if (workers_ && work.size() > 1) {
+    // Each thread takes every n-th camera (the calling thread the first share): no
+    // hand-off per camera, one wake-up per frame set.
+    std::vector<CameraObservations> out(work.size());
+    workers_->Run(work.size(), [&](size_t k) {
+      const auto& [i, f] = work[k];
+      out[k] = camera_stages_[i].Process(f->image, sequence, time_s, f->timestamp_ns);
+    });
+    for (CameraObservations& o : out) frame_set_.cameras.push_back(std::move(o));
   } else {
     for (const auto& [i, f] : work) {
       frame_set_.cameras.push_back(

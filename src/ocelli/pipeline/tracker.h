@@ -52,6 +52,8 @@ class Tracker {
   MainStage main_stage_;
   StageTimes last_times_;
   FrameSet frame_set_;  // reused: no allocation per frame set in the steady state
+  class CameraWorkers;
+  std::unique_ptr<CameraWorkers> workers_;  // camera_threads > 1
 };
 
 }  // namespace ocelli
