@@ -34,12 +34,12 @@ add_subdirectory(proto)
 
 # Layers, bottom-up (docs/architecture.md); each links only layers below it, and its
 # headers are visible only to what links it (cmake/OcelliHelpers.cmake).
-#   engine:       util geometry camera scene io sim detect calib track recon capture
+#   engine:       util geometry camera scene io sim detect calib track recon bodies capture
 #                 pipeline cluster surface experiment
 #   applications: app (single-process tracking, the cluster's runs and configs, folder
 #                 jobs), server (the control app's HTTP API), bench (the benchmarks),
 #                 exe (the `ocelli` command, a thin dispatcher)
-set(OCELLI_LAYERS util geometry camera scene io sim detect calib track recon capture pipeline
+set(OCELLI_LAYERS util geometry camera scene io sim detect calib track recon bodies capture pipeline
     cluster surface experiment app server bench exe)
 foreach(layer ${OCELLI_LAYERS})
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/ocelli/${layer}/CMakeLists.txt)
