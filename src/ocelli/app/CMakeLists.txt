@@ -4,7 +4,7 @@
 ocelli_add_library(NAME app
   SRCS run_outputs.cc run_tracking.cc folder_detection.cc pipeline_roles.cc cluster_config.cc cluster_run.cc
        tracker_config.cc
-  DEPS ocelli_cluster ocelli_pipeline ocelli_capture ocelli_detect ocelli_sim ocelli_io
+  DEPS ocelli_cluster ocelli_pipeline ocelli_bodies ocelli_capture ocelli_detect ocelli_sim ocelli_io
        ocelli_camera ocelli_util yaml-cpp nlohmann_json::nlohmann_json opencv_imgcodecs)
 ocelli_add_test(NAME app/run_tracking_test SRCS run_tracking_test.cc
   DEPS ocelli_app opencv_imgcodecs opencv_videoio)

@@ -154,7 +154,10 @@ FrameSetProcessor MakeMainStageProcessor(const Rig& rig, const MainStageOptions&
                      [&](const CameraObservations& a, const CameraObservations& b) {
                        return r.IndexOf(a.camera_id) < r.IndexOf(b.camera_id);
                      });
-    return TrackedSet{stage->Process(set), {}};
+    TrackedSet out;
+    out.markers = stage->Process(set);
+    out.bodies = stage->last_bodies();
+    return out;
   };
 }
 

@@ -9,8 +9,10 @@
 #include <string>
 #include <vector>
 
+#include "ocelli/bodies/body_definition.h"
 #include "ocelli/io/csv_tables.h"
 #include "ocelli/io/track_files.h"
+#include "ocelli/scene/body_pose.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/status.h"
 
@@ -21,6 +23,16 @@ Status ValidateOutputFormats(const std::vector<std::string>& formats);
 
 // The simulator's truth of frames [0, frames).
 std::vector<TruthRow> ScenarioTruth(const Scenario& scenario, int64_t frames);
+// The true poses of the scenario's named bodies in frames [0, frames) (bodies_truth.csv;
+// n_markers: the spheres present, rmse_mm 0).
+std::vector<BodyRow> ScenarioBodyTruth(const Scenario& scenario, int64_t frames);
+// The definitions of the scenario's named bodies (their spheres' offsets), checked by
+// CheckBodySet; InvalidArgument if it has none or they are refused.
+Result<std::vector<BodyDefinition>> ScenarioBodyDefinitions(const Scenario& scenario,
+                                                            double tolerance_mm = 0.5);
+// BodyPose -> bodies.csv rows.
+void AppendBodyRows(int64_t frame, double time_s, const std::vector<BodyPose>& bodies,
+                    std::vector<BodyRow>* rows);
 
 // How often a run puts its tracks on disk: a crash loses at most this much.
 constexpr int64_t kTrackFlushIntervalNs = 200'000'000;

@@ -7,8 +7,10 @@
 #include <set>
 
 #include "ocelli/app/run_outputs.h"
+#include "ocelli/bodies/body_definition.h"
 #include "ocelli/capture/recorded_source.h"
 #include "ocelli/capture/sim_source.h"
+#include "ocelli/io/body_files.h"
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/track/rts_smoother.h"
@@ -119,16 +121,29 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
   }
   TrackRunResult result;
   TrackerOptions tracker_options = options.tracker;
+  const bool bodies_from_scenario = options.bodies == "scenario";
+  if (!options.bodies.empty() && !bodies_from_scenario) {
+    auto defs = ReadBodiesYaml(options.bodies);
+    if (!defs.ok()) return defs.status();
+    tracker_options.main.bodies = *defs;
+  }
   std::vector<double> camera_s, main_s;
   // The output files, opened once the source gives the frame rate and before the first
   // frame; the tracks go on disk as the run goes.
   std::unique_ptr<TrackFileWriter> out;
+  std::unique_ptr<BodyFileWriter> body_out;  // with bodies: DIR/bodies.csv
   auto open_outputs = [&](double frame_rate) -> Status {
     if (options.out_dir.empty()) return Status::Ok();
     Result<std::unique_ptr<TrackFileWriter>> w =
         OpenRunOutputs(options.out_dir, options.formats, frame_rate, options.force);
     if (!w.ok()) return w.status();
     out = std::move(*w);
+    if (!tracker_options.main.bodies.empty()) {
+      Result<std::unique_ptr<BodyFileWriter>> b =
+          BodyFileWriter::Open((fs::path(options.out_dir) / "bodies.csv").string());
+      if (!b.ok()) return b.status();
+      body_out = std::move(*b);
+    }
     return Status::Ok();
   };
   int64_t next_flush = 0;
@@ -140,10 +155,17 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
     main_s.push_back(tracker.last_times().main_s);
     const size_t before = result.tracks.size();
     AppendTrackRows(frame, t, markers, &result.tracks);
+    const size_t bodies_before = result.bodies.size();
+    AppendBodyRows(frame, t, tracker.last_bodies(), &result.bodies);
     if (!out) return true;
     out->Append({result.tracks.begin() + static_cast<std::ptrdiff_t>(before), result.tracks.end()});
+    if (body_out) {
+      body_out->Append({result.bodies.begin() + static_cast<std::ptrdiff_t>(bodies_before),
+                        result.bodies.end()});
+    }
     if (MonotonicNs() >= next_flush) {
       write_error = out->Flush();
+      if (body_out && write_error.ok()) write_error = body_out->Flush();
       next_flush = MonotonicNs() + kTrackFlushIntervalNs;
     }
     return write_error.ok();
@@ -153,11 +175,13 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
   bool finished = false;
   struct RemoveUnlessFinished {
     std::unique_ptr<TrackFileWriter>& writer;
+    std::unique_ptr<BodyFileWriter>& body_writer;
     const bool& finished;
     ~RemoveUnlessFinished() {
+      if (body_writer && !finished) body_writer->Remove();
       if (writer && !finished) writer->Remove();
     }
-  } cleanup{out, finished};
+  } cleanup{out, body_out, finished};
   auto fail_write = [&]() -> Status { return write_error; };
   Stopwatch wall;
   double fps = 30;
@@ -170,6 +194,11 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       return Status::InvalidArgument(options.source + ": a board scenario has no markers to track");
     }
     fps = scenario->fps;
+    if (bodies_from_scenario) {
+      auto defs = ScenarioBodyDefinitions(*scenario);
+      if (!defs.ok()) return defs.status();
+      tracker_options.main.bodies = *defs;
+    }
     if (options.sphere_radius_mm >= 0) {
       tracker_options.camera.sphere_radius_mm = options.sphere_radius_mm;
     } else if (!scenario->bodies.empty()) {
@@ -192,6 +221,7 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       if (!record(tracker, k, t, markers)) return fail_write();
     }
     result.truth = ScenarioTruth(*shared, frames);
+    result.bodies_truth = ScenarioBodyTruth(*shared, frames);
   } else if (IsRecordedSourceSpec(options.source)) {
     // Recorded frames: image folders (dir:) or one video per camera (video:), with the
     // rig in the folder unless --rig names it.
@@ -325,6 +355,8 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
       if (!record(tracker, k, t, markers)) return fail_write();
     }
   } else {
+    if (bodies_from_scenario)
+      return Status::InvalidArgument("--bodies scenario needs a sim: source");
     return Status::InvalidArgument(
         "unknown source '" + options.source +
         "' (sim:builtin:NAME, sim:FILE, dir:DIR, video:DIR, detections:FILE.csv)");
@@ -332,11 +364,38 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
   SmoothTrackRows(tracker_options.main.tracker.motion, &result.tracks);
   Summarise(camera_s, main_s, wall.ElapsedSeconds(), &result);
   result.summary["source"] = options.source;
+  if (!tracker_options.main.bodies.empty()) {
+    nlohmann::json& b = result.summary["bodies"];
+    b["defined"] = tracker_options.main.bodies.size();
+    b["rows"] = result.bodies.size();
+    if (!result.bodies_truth.empty()) {
+      const BodyEvaluation e = EvaluateBodies(result.bodies, result.bodies_truth);
+      b["truth_rows"] = e.truth_rows;
+      b["measured_rows"] = e.measured_rows;
+      b["predicted_rows"] = e.predicted_rows;
+      b["coverage"] = e.coverage;
+      b["position_rmse_mm"] = e.position_rmse_mm;
+      b["position_max_mm"] = e.position_max_mm;
+      b["orientation_rmse_deg"] = e.orientation_rmse_deg;
+      b["orientation_max_deg"] = e.orientation_max_deg;
+      b["swaps"] = e.swaps;
+    }
+  }
   if (out) {
     if (Status s =
             FinishRunOutputs(out.get(), options.out_dir, result.truth, false, &result.tracks);
         !s.ok())
       return s;
+    if (body_out) {
+      if (Status s = body_out->Close(); !s.ok()) return s;
+    }
+    if (!result.bodies_truth.empty()) {
+      const std::string path = (fs::path(options.out_dir) / "bodies_truth.csv").string();
+      if (Status s = WriteBodiesCsv(path, result.bodies_truth); !s.ok()) {
+        out->Remove();
+        return s;
+      }
+    }
   }
   finished = true;
   return result;

@@ -30,13 +30,19 @@ struct TrackRunOptions {
   double fps = 0;                              // > 0 overrides the scenario's frame rate
   // < 0: the scenario's sphere radius for sim sources, else the tracker options' value.
   double sphere_radius_mm = -1;
+  // Rigid bodies to track (docs/bodies.md): a bodies.yaml, or "scenario" for a sim
+  // source's named bodies; empty: none (or tracker.main.bodies as given). With bodies,
+  // DIR/bodies.csv is written as the run goes.
+  std::string bodies;
   TrackerOptions tracker;
 };
 
 struct TrackRunResult {
   std::vector<TrackRow> tracks;
-  std::vector<TruthRow> truth;  // empty when the source has none
-  nlohmann::json summary;       // the JSON `ocelli track --json` prints
+  std::vector<TruthRow> truth;        // empty when the source has none
+  std::vector<BodyRow> bodies;        // bodies.csv's rows
+  std::vector<BodyRow> bodies_truth;  // sim sources with named bodies: bodies_truth.csv
+  nlohmann::json summary;             // the JSON `ocelli track --json` prints
 };
 
 Result<TrackRunResult> RunTracking(const TrackRunOptions& options);

@@ -1,6 +1,7 @@
 #include "ocelli/bodies/body_definition.h"
 
 #include <Eigen/Eigenvalues>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -69,6 +70,10 @@ std::string CheckBodyDesign(const BodyDefinition& body, const BodyDesignOptions&
   if (std::string e = options.Validate(); !e.empty()) return "design options: " + e;
   const std::string who = body.name.empty() ? std::string("a body without a name") : body.name;
   if (body.name.empty()) return "a body needs a name";
+  for (char c : body.name) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.')
+      return "body name '" + body.name + "': letters, digits, '-', '_' and '.' only";
+  }
   const int n = static_cast<int>(body.markers_mm.size());
   if (n < 3) return who + ": " + std::to_string(n) + " markers, a rigid body needs at least 3";
   if (n > options.max_markers)

@@ -79,6 +79,7 @@ class BodyTracker {
     return MarkerId(options_.marker_id_base + body * options_.marker_ids_per_body + marker);
   }
   const std::vector<BodyDefinition>& bodies() const { return bodies_; }
+  const std::vector<BodyPose>& last_poses() const { return poses_; }
   const BodyTrackerTiming& last_timing() const { return timing_; }
   const BodyTrackerOptions& options() const { return options_; }
 

@@ -41,6 +41,9 @@ std::function<int()> SetupTrack(CLI::App* app) {
   app->add_option("--out", a->run.out_dir, "output folder (tracks.csv, truth.csv, ...)");
   app->add_option("--formats", a->formats, "comma-separated: csv,trc,c3d");
   app->add_flag("--force", a->run.force, "overwrite the outputs of an earlier run in --out");
+  app->add_option("--bodies", a->run.bodies,
+                  "rigid bodies to track: bodies.yaml, or 'scenario' (a sim source's named "
+                  "bodies); writes bodies.csv (docs/bodies.md)");
   app->add_option("--seed", a->run.seed, "simulator noise seed");
   app->add_option("--fps", a->run.fps, "frame rate override (sim, dir, detections)")
       ->check(FiniteIn(0, 100'000, true));

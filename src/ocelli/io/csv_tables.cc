@@ -105,6 +105,8 @@ Status WriteLines(const std::string& path, const std::string& header,
 }
 
 constexpr const char* kTruthHeader = "frame,time_s,marker,x_mm,y_mm,z_mm";
+constexpr const char* kBodiesHeader =
+    "frame,time_s,body,x_mm,y_mm,z_mm,qw,qx,qy,qz,rmse_mm,n_markers";
 constexpr const char* kTracksHeaderV1 = "frame,time_s,id,x_mm,y_mm,z_mm,n_cameras,residual_px";
 // The first 8 columns are those of the older form, unchanged.
 constexpr const char* kTracksHeader =
@@ -231,6 +233,45 @@ Status WriteDetectionsCsv(const std::string& path, const std::vector<DetectionRo
                     FormatDouble(r.radius_px) + "," + FormatDouble(r.score));
   }
   return WriteLines(path, kDetectionsHeader, lines);
+}
+
+std::string BodiesCsvHeader() { return kBodiesHeader; }
+
+std::string BodyCsvLine(const BodyRow& r) {
+  std::string l = std::to_string(r.frame) + "," + FormatDouble(r.time_s) + "," + r.body;
+  for (int a = 0; a < 3; ++a) l += "," + FormatDouble(r.p_mm[a]);
+  for (int a = 0; a < 4; ++a) l += "," + FormatDouble(r.q_wxyz[a]);
+  l += "," + FormatDouble(r.rmse_mm) + "," + std::to_string(r.n_markers);
+  return l;
+}
+
+Status WriteBodiesCsv(const std::string& path, const std::vector<BodyRow>& rows) {
+  std::vector<std::string> lines;
+  lines.reserve(rows.size());
+  for (const BodyRow& r : rows) lines.push_back(BodyCsvLine(r));
+  return WriteLines(path, kBodiesHeader, lines);
+}
+
+Result<std::vector<BodyRow>> ReadBodiesCsv(const std::string& path) {
+  return ReadTable<BodyRow>(path, kBodiesHeader,
+                            [](const std::vector<std::string>& f, BodyRow* r, std::string* e) {
+                              int64_t n = 0;
+                              bool ok = ParseIndex(f[0], "frame", kMaxFrames, &r->frame, e) &&
+                                        ParseReal(f[1], "time_s", &r->time_s, e);
+                              if (ok && f[2].empty()) {
+                                *e = "body: empty name";
+                                return false;
+                              }
+                              r->body = f[2];
+                              for (int a = 0; a < 3 && ok; ++a)
+                                ok = ParseReal(f[3 + a], "position", &r->p_mm[a], e);
+                              for (int a = 0; a < 4 && ok; ++a)
+                                ok = ParseReal(f[6 + a], "quaternion", &r->q_wxyz[a], e);
+                              ok = ok && ParseReal(f[10], "rmse_mm", &r->rmse_mm, e) &&
+                                   ParseIndex(f[11], "n_markers", 1 << 20, &n, e);
+                              r->n_markers = static_cast<int>(n);
+                              return ok;
+                            });
 }
 
 }  // namespace ocelli

@@ -2,6 +2,8 @@
 //   truth.csv       frame,time_s,marker,x_mm,y_mm,z_mm
 //   tracks.csv      frame,time_s,id,x_mm,y_mm,z_mm,n_cameras,residual_px
 //   detections.csv  frame,camera,u_px,v_px,radius_px,score
+//   bodies.csv      frame,time_s,body,x_mm,y_mm,z_mm,qw,qx,qy,qz,rmse_mm,n_markers
+//                   (and bodies_truth.csv, the simulator's, in the same columns)
 // Readers check the header and every field and name file and line on error.
 #pragma once
 
@@ -43,6 +45,19 @@ struct TrackRow {
   Estimate smoothed;
 };
 
+// One rigid body in one frame set: world_from_body (translation mm, unit quaternion
+// w,x,y,z), the RMS distance of its markers from the design (mm) and how many it was
+// found with (0: predicted through an occlusion; in a truth file, the markers present).
+struct BodyRow {
+  int64_t frame = 0;
+  double time_s = 0;
+  std::string body;  // the body's name (no commas, quotes or spaces)
+  Eigen::Vector3d p_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector4d q_wxyz = Eigen::Vector4d(1, 0, 0, 0);
+  double rmse_mm = 0;
+  int n_markers = 0;
+};
+
 struct DetectionRow {
   int64_t frame = 0;
   int64_t camera = 0;
@@ -60,6 +75,11 @@ Status WriteTracksCsv(const std::string& path, const std::vector<TrackRow>& rows
 std::string TrackCsvLine(const TrackRow& row);
 std::string TracksCsvHeader();
 Status WriteDetectionsCsv(const std::string& path, const std::vector<DetectionRow>& rows);
+
+Result<std::vector<BodyRow>> ReadBodiesCsv(const std::string& path);
+Status WriteBodiesCsv(const std::string& path, const std::vector<BodyRow>& rows);
+std::string BodyCsvLine(const BodyRow& row);
+std::string BodiesCsvHeader();
 
 // Formats a double so that reading it back gives the same value (17 significant digits
 // are not needed for mm; 10 decimals keep 1e-10 mm and make files diff-able).

@@ -1,9 +1,11 @@
 #include "ocelli/pipeline/evaluation.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <set>
+#include <string>
 #include <tuple>
 
 namespace ocelli {
@@ -57,6 +59,49 @@ EvaluationSummary EvaluateTracks(const std::vector<TrackRow>& tracks,
   s.rmse_mm = s.matched_instances ? std::sqrt(sum_sq / s.matched_instances) : 0.0;
   s.distinct_track_ids = static_cast<int64_t>(ids.size());
   return s;
+}
+
+BodyEvaluation EvaluateBodies(const std::vector<BodyRow>& bodies,
+                              const std::vector<BodyRow>& truth) {
+  BodyEvaluation e;
+  std::map<std::pair<int64_t, std::string>, const BodyRow*> truth_of;
+  std::map<int64_t, std::vector<const BodyRow*>> truth_in_frame;
+  for (const BodyRow& t : truth) {
+    truth_of[{t.frame, t.body}] = &t;
+    truth_in_frame[t.frame].push_back(&t);
+  }
+  e.truth_rows = static_cast<int64_t>(truth.size());
+  double se_p = 0, se_r = 0;
+  for (const BodyRow& b : bodies) {
+    if (b.n_markers == 0) {
+      ++e.predicted_rows;
+      continue;
+    }
+    auto it = truth_of.find({b.frame, b.body});
+    if (it == truth_of.end()) continue;
+    const BodyRow& t = *it->second;
+    ++e.measured_rows;
+    const double dp = (b.p_mm - t.p_mm).norm();
+    const Eigen::Quaterniond qb(b.q_wxyz[0], b.q_wxyz[1], b.q_wxyz[2], b.q_wxyz[3]);
+    const Eigen::Quaterniond qt(t.q_wxyz[0], t.q_wxyz[1], t.q_wxyz[2], t.q_wxyz[3]);
+    const double dr = qb.normalized().angularDistance(qt.normalized()) * 180.0 / M_PI;
+    se_p += dp * dp;
+    se_r += dr * dr;
+    e.position_max_mm = std::max(e.position_max_mm, dp);
+    e.orientation_max_deg = std::max(e.orientation_max_deg, dr);
+    for (const BodyRow* other : truth_in_frame[b.frame]) {
+      if (other->body != b.body && (b.p_mm - other->p_mm).norm() < dp) {
+        ++e.swaps;
+        break;
+      }
+    }
+  }
+  if (e.measured_rows > 0) {
+    e.position_rmse_mm = std::sqrt(se_p / e.measured_rows);
+    e.orientation_rmse_deg = std::sqrt(se_r / e.measured_rows);
+  }
+  e.coverage = e.truth_rows > 0 ? static_cast<double>(e.measured_rows) / e.truth_rows : 0;
+  return e;
 }
 
 }  // namespace ocelli

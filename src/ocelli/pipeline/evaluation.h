@@ -30,4 +30,23 @@ EvaluationSummary EvaluateTracks(const std::vector<TrackRow>& tracks,
                                  const std::vector<TruthRow>& truth,
                                  const EvaluationOptions& options = {});
 
+// Rigid bodies (bodies.csv) against their truth (bodies_truth.csv), matched by frame and
+// body name. Predicted rows (n_markers = 0) are counted apart and not in the errors. A
+// swap is a measured row nearer (in position) to another body's truth of that frame than
+// to its own.
+struct BodyEvaluation {
+  int64_t truth_rows = 0;
+  int64_t measured_rows = 0;   // found (n_markers > 0) and matched to a truth row
+  int64_t predicted_rows = 0;  // n_markers = 0
+  double coverage = 0;         // measured / truth rows
+  double position_rmse_mm = 0;
+  double position_max_mm = 0;
+  double orientation_rmse_deg = 0;
+  double orientation_max_deg = 0;
+  int64_t swaps = 0;
+};
+
+BodyEvaluation EvaluateBodies(const std::vector<BodyRow>& bodies,
+                              const std::vector<BodyRow>& truth);
+
 }  // namespace ocelli

@@ -7,8 +7,11 @@
 #include <memory>
 #include <vector>
 
+#include "ocelli/bodies/body_definition.h"
+#include "ocelli/bodies/body_tracker.h"
 #include "ocelli/camera/rig.h"
 #include "ocelli/recon/marker_tracker.h"
+#include "ocelli/scene/body_pose.h"
 #include "ocelli/scene/frame_set.h"
 #include "ocelli/scene/marker3d.h"
 
@@ -18,7 +21,10 @@ struct MainStageOptions {
   // Correspondence (the papers' best-first search or its fast form), reconstruction
   // (DLT + LM, outlier rejection) and 3-D tracks (prediction, coasting, re-acquisition).
   MarkerTrackerOptions tracker;
-  std::string Validate() const { return tracker.Validate(); }
+  // Rigid bodies tracked after the markers (bodies/body_tracker.h); none: markers only.
+  std::vector<BodyDefinition> bodies;
+  BodyTrackerOptions body_tracker;
+  std::string Validate() const;
   bool operator==(const MainStageOptions&) const = default;
 };
 
@@ -29,8 +35,11 @@ class MainStage {
   MainStage(MainStage&&) noexcept;
   MainStage& operator=(MainStage&&) noexcept;
 
-  // Cameras missing from the frame set count as "not visible".
+  // Cameras missing from the frame set count as "not visible". With bodies, the markers
+  // a body took carry the body's marker ids (bodies/body_tracker.h).
   std::vector<Marker3d> Process(const FrameSet& frame_set);
+  // The bodies of the last Process (found or predicted, in definition order).
+  const std::vector<BodyPose>& last_bodies() const;
   const Rig& rig() const;
 
  private:

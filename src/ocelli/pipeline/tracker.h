@@ -43,6 +43,8 @@ class Tracker {
       double time_s);
 
   const StageTimes& last_times() const { return last_times_; }
+  // The rigid bodies of the last frame set (TrackerOptions::main.bodies).
+  const std::vector<BodyPose>& last_bodies() const { return main_stage_.last_bodies(); }
   const Rig& rig() const { return rig_; }
 
  private:

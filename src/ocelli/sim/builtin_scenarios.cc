@@ -1,7 +1,8 @@
 // The built-in scenarios (names in docs/simulator.md): the papers' rig and motions, the board
-// for the accuracy table, and three harder ones.
+// for the accuracy table, three harder ones, and three with rigid bodies.
 #include <cmath>
 #include <sstream>
+#include <tuple>
 
 #include "ocelli/sim/scenario.h"
 
@@ -185,6 +186,89 @@ Scenario Fast3() {
   return s;
 }
 
+// Rigid bodies to track as bodies (docs/bodies.md): 16 mm spheres (radius 8 mm), each
+// design with all its distances at least 6 mm apart, so no design is symmetric and none
+// fits another (bodies/body_definition.h).
+constexpr double kBodySphereRadiusMm = 8;
+
+SphereBody NamedBody(const std::string& name, std::vector<Eigen::Vector3d> offsets,
+                     int64_t first_marker) {
+  SphereBody body;
+  body.name = name;
+  body.radius_mm = kBodySphereRadiusMm;
+  body.offsets_mm = std::move(offsets);
+  for (size_t i = 0; i < body.offsets_mm.size(); ++i)
+    body.markers.push_back(MarkerId(first_marker + static_cast<int64_t>(i)));
+  return body;
+}
+
+// The wand: four markers on a 160 mm stick with two side arms, origin near the centroid.
+std::vector<Eigen::Vector3d> WandDesign() {
+  return {{-80, -10, -10}, {80, -10, -10}, {-30, 60, -10}, {20, -40, 30}};
+}
+
+// A 4-marker wand waved fast: a Lissajous figure of 150 x 100 x 60 mm at 3-4 rad/s (up to
+// about 0.7 m/s) while it turns at 2.5 rad/s about a tilted axis; 100 fps, 1 ms exposure.
+Scenario BodyWandFast() {
+  Scenario s = PaperBase("body-wand-fast");
+  SphereBody wand = NamedBody("wand", WandDesign(), 0);
+  wand.trajectory.type = Trajectory::Type::kLissajous;
+  wand.trajectory.amplitude_mm = Eigen::Vector3d(150, 100, 60);
+  wand.trajectory.rad_per_s3 = Eigen::Vector3d(3.0, 4.0, 3.5);
+  wand.trajectory.phase3_rad = Eigen::Vector3d(0, M_PI / 3, M_PI / 5);
+  wand.world_from_body0 = RotationXYZDeg(20, -10, 30);
+  wand.spin_axis = Eigen::Vector3d(0.3, 0.5, 1).normalized();
+  wand.spin_rad_per_s = 2.5;
+  s.bodies.push_back(wand);
+  s.fps = 100;
+  s.duration_s = 3;
+  s.render.exposure_s = 0.001;
+  return s;
+}
+
+// Two drones of different designs (5 and 4 markers) flying straight lines that cross
+// above the origin, 80 mm apart in height, each yawing slowly: in every camera their
+// images pass through each other.
+Scenario DroneCrossing2() {
+  Scenario s = PaperBase("drone-crossing-2");
+  SphereBody a =
+      NamedBody("drone-a", {{100, 0, 0}, {0, 80, 5}, {-90, 0, 15}, {0, -60, 0}, {30, 30, 40}}, 0);
+  SphereBody b =
+      NamedBody("drone-b", {{70, 20, 0}, {-20, 90, 0}, {-80, -30, 10}, {10, -70, 25}}, 10);
+  const Eigen::Vector3d dir_a(1, 0, 0), dir_b(std::cos(70 * kDeg), std::sin(70 * kDeg), 0);
+  for (auto [body, dir, z, yaw] :
+       {std::tuple{&a, dir_a, 40.0, 0.4}, std::tuple{&b, dir_b, -40.0, -0.3}}) {
+    body->trajectory.type = Trajectory::Type::kLissajous;
+    body->trajectory.center_mm = Eigen::Vector3d(0, 0, z);
+    body->trajectory.amplitude_mm = 220 * dir;
+    body->trajectory.rad_per_s3 = Eigen::Vector3d::Constant(0.7);
+    body->trajectory.phase3_rad = Eigen::Vector3d::Constant(-M_PI / 2);
+    body->spin_axis = Eigen::Vector3d::UnitZ();
+    body->spin_rad_per_s = yaw;
+  }
+  s.bodies = {a, b};
+  s.duration_s = M_PI / 0.7;  // one pass each way through the centre
+  return s;
+}
+
+// A 4-marker body on the papers' 100 mm circle (0.5 rad/s, turning at 0.3 rad/s), one of
+// its markers taken away at a time: 0.5 s each in turn, then 0.5 s with all four.
+Scenario BodyOccluded1() {
+  Scenario s = PaperBase("body-occluded-1");
+  SphereBody body =
+      NamedBody("probe", {{-60, -35, 0}, {75, -20, 5}, {10, 55, -10}, {-15, 0, 60}}, 0);
+  body.trajectory.type = Trajectory::Type::kCircle;
+  body.trajectory.plane = "xy";
+  body.trajectory.radius_mm = 100;
+  body.trajectory.rad_per_s = 0.5;
+  body.spin_axis = Eigen::Vector3d(0.2, -0.3, 1).normalized();
+  body.spin_rad_per_s = 0.3;
+  body.hide_one_marker_period_s = 0.5;
+  s.bodies.push_back(body);
+  s.duration_s = 5;
+  return s;
+}
+
 }  // namespace
 
 Rig PaperRig() {
@@ -223,7 +307,9 @@ std::vector<std::string> BuiltinScenarioNames() {
   for (const char* m : kPaperMotions) {
     for (int n : {1, 3}) names.push_back(std::string("paper-") + m + "-" + std::to_string(n));
   }
-  for (const char* n : {"paper-board", "crossing-12", "occlusion-3", "fast-3"}) names.push_back(n);
+  for (const char* n : {"paper-board", "crossing-12", "occlusion-3", "fast-3", "body-wand-fast",
+                        "drone-crossing-2", "body-occluded-1"})
+    names.push_back(n);
   return names;
 }
 
@@ -239,6 +325,9 @@ Result<Scenario> BuiltinScenario(const std::string& name) {
   if (name == "crossing-12") return Crossing12();
   if (name == "occlusion-3") return Occlusion3();
   if (name == "fast-3") return Fast3();
+  if (name == "body-wand-fast") return BodyWandFast();
+  if (name == "drone-crossing-2") return DroneCrossing2();
+  if (name == "body-occluded-1") return BodyOccluded1();
   std::ostringstream os;
   os << "unknown built-in scenario '" << name << "' (";
   const std::vector<std::string> names = BuiltinScenarioNames();

@@ -45,6 +45,19 @@ std::string Fmt(const char* fmt, double v) {
 
 }  // namespace
 
+int SphereBody::HiddenMarkerAt(double t) const {
+  if (!(hide_one_marker_period_s > 0) || offsets_mm.empty()) return -1;
+  const int slots = static_cast<int>(offsets_mm.size()) + 1;
+  const int64_t k = static_cast<int64_t>(std::floor(t / hide_one_marker_period_s));
+  const int slot = static_cast<int>(((k % slots) + slots) % slots);
+  return slot < slots - 1 ? slot : -1;
+}
+
+Rigid3d SphereBody::WorldFromBodyAt(double t) const {
+  const double tb = t + time_offset_s;
+  return Rigid3d(BodyRotation(*this, tb), trajectory.PositionAt(tb));
+}
+
 uint64_t FrameCameraSeed(uint64_t seed, int64_t frame, CameraId camera) {
   uint64_t h = SplitMix64(seed);
   h = SplitMix64(h ^ static_cast<uint64_t>(frame));
@@ -64,7 +77,9 @@ SimFrame Scenario::Frame(int k) const {
   if (IsBoard()) return frame;
   const double t = frame.time_s, h = kVelocityStep_s;
   for (const SphereBody& body : bodies) {
+    const int hidden = body.HiddenMarkerAt(t);
     for (size_t i = 0; i < body.offsets_mm.size(); ++i) {
+      if (static_cast<int>(i) == hidden) continue;
       SphereInstance s;
       s.marker = body.markers[i];
       s.radius_mm = body.radius_mm;
@@ -169,9 +184,14 @@ std::string Scenario::Validate() const {
   std::string e = render.Validate();
   if (!e.empty()) return "render: " + e;
   std::set<MarkerId> markers;
+  std::set<std::string> names;
   for (size_t b = 0; b < bodies.size(); ++b) {
     const SphereBody& body = bodies[b];
     const std::string where = "bodies[" + std::to_string(b) + "]: ";
+    if (!body.name.empty() && !names.insert(body.name).second)
+      return where + "name '" + body.name + "' used twice";
+    if (!(body.hide_one_marker_period_s >= 0))
+      return where + "hide_one_marker_period_s must be >= 0";
     if (body.markers.size() != body.offsets_mm.size()) {
       return where + "markers and offsets_mm differ in length";
     }

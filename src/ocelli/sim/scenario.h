@@ -26,6 +26,10 @@ namespace ocelli {
 // A rigid body: spheres at fixed offsets from its origin, moved by a trajectory and
 // optionally spinning about an axis through its origin.
 struct SphereBody {
+  // A named body is a rigid body to track (docs/bodies.md): the simulator writes its true
+  // pose (bodies_truth.csv) and its design can be derived from the scenario. Empty: just
+  // spheres (the papers' targets).
+  std::string name;
   std::vector<MarkerId> markers;            // one per sphere, unique in the scenario
   std::vector<Eigen::Vector3d> offsets_mm;  // sphere centres in the body frame
   double radius_mm = 10;                    // the papers' spheres: 20 mm diameter
@@ -36,6 +40,13 @@ struct SphereBody {
   // Seconds added to the scenario time before evaluating the trajectory (so bodies can
   // share a motion shape but not be in step).
   double time_offset_s = 0;
+  // > 0: one sphere at a time is taken away (not rendered, not in the truth): in the n + 1
+  // slots of this length that repeat from t = 0, slot i < n hides sphere i, slot n none.
+  double hide_one_marker_period_s = 0;
+  // The sphere hidden at scenario time t, or -1.
+  int HiddenMarkerAt(double t) const;
+  // world_from_body at scenario time t (the trajectory's position, the spun rotation).
+  Rigid3d WorldFromBodyAt(double t) const;
 };
 
 struct SimFrame {

@@ -110,10 +110,14 @@ class Parser : public YamlReader {
 
   void Body(const YAML::Node& n, const std::string& path, int64_t* next_marker, SphereBody* body) {
     if (!CheckKeys(n, path,
-                   {"radius_mm", "markers", "offsets_mm", "orientation_deg", "spin",
-                    "time_offset_s", "trajectory"})) {
+                   {"name", "radius_mm", "markers", "offsets_mm", "orientation_deg", "spin",
+                    "time_offset_s", "trajectory", "hide_one_marker_period_s"})) {
       return;
     }
+    Get(n, path, "name", &body->name, false);
+    Get(n, path, "hide_one_marker_period_s", &body->hide_one_marker_period_s, false);
+    if (ok() && body->hide_one_marker_period_s < 0)
+      Fail(n["hide_one_marker_period_s"], Join(path, "hide_one_marker_period_s"), "must be >= 0");
     Get(n, path, "radius_mm", &body->radius_mm, true);
     if (ok() && !(body->radius_mm > 0))
       Fail(n["radius_mm"], Join(path, "radius_mm"), "must be > 0");
