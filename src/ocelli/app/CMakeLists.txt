@@ -3,7 +3,7 @@
 # their config files, the pipeline's stages in the cluster's roles, folder detection.
 ocelli_add_library(NAME app
   SRCS run_outputs.cc run_tracking.cc folder_detection.cc pipeline_roles.cc cluster_config.cc cluster_run.cc
-       tracker_config.cc
+       tracker_config.cc body_define.cc
   DEPS ocelli_cluster ocelli_pipeline ocelli_bodies ocelli_capture ocelli_detect ocelli_sim ocelli_io
        ocelli_camera ocelli_util yaml-cpp nlohmann_json::nlohmann_json opencv_imgcodecs)
 ocelli_add_test(NAME app/run_tracking_test SRCS run_tracking_test.cc
@@ -11,3 +11,4 @@ ocelli_add_test(NAME app/run_tracking_test SRCS run_tracking_test.cc
 ocelli_add_test(NAME app/folder_detection_test SRCS folder_detection_test.cc DEPS ocelli_app)
 ocelli_add_test(NAME app/cluster_config_test SRCS cluster_config_test.cc DEPS ocelli_app)
 ocelli_add_test(NAME app/tracker_config_test SRCS tracker_config_test.cc DEPS ocelli_app)
+ocelli_add_test(NAME app/body_tracking_test SRCS body_tracking_test.cc DEPS ocelli_app)

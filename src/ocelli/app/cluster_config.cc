@@ -10,6 +10,7 @@
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_outputs.h"
 #include "ocelli/app/tracker_config.h"
+#include "ocelli/bodies/body_definition.h"
 #include "ocelli/camera/rig.h"
 #include "ocelli/capture/recorded_source.h"
 #include "ocelli/capture/sim_source.h"
@@ -172,6 +173,7 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   r.GetPath(y, "", "allowed_keys", &allowed_path);
   r.GetPath(y, "", "scenario", &c.scenario);
   r.GetPath(y, "", "rig", &c.rig_path);
+  r.GetPath(y, "", "bodies", &c.bodies_path);
   r.Get(y, "", "frames", &c.main.num_frames);
   GetCameras(r, y, "", "wait_for_cameras", &c.main.wait_for_cameras);
   double deadline_ms = c.main.assembler.deadline_ns * 1e-6;
@@ -263,6 +265,12 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   }
   if (std::string e = c.main.Validate(); e.rfind("node_keys", 0) == 0)
     return Status::InvalidArgument(path + ": " + e);
+  if (!c.bodies_path.empty()) {
+    Result<std::vector<BodyDefinition>> bodies = ReadBodiesYaml(c.bodies_path);
+    if (!bodies.ok())
+      return Status::InvalidArgument(path + ": bodies: " + bodies.status().message());
+    c.main_stage.bodies = *bodies;
+  }
   if (std::string e = c.main_stage.Validate(); !e.empty())
     return Status::InvalidArgument(path + ": " + e);
   return c;

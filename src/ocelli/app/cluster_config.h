@@ -42,6 +42,9 @@ struct MainConfig {
   std::string scenario;  // sim scenario: its rig, frame count and truth
   std::string rig_path;  // or a rig file (live cameras)
   MainStageOptions main_stage;
+  // Rigid bodies to track (docs/bodies.md; read into main_stage.bodies); out_dir then
+  // gets bodies.csv (and bodies_truth.csv for scenarios with named bodies).
+  std::string bodies_path;
   std::string out_dir;                         // tracks.csv (and truth.csv for scenarios)
   std::vector<std::string> formats = {"csv"};  // of the tracks in out_dir: csv, trc, c3d
   std::string status_out;                      // status JSON, rewritten every second and at the end

@@ -14,6 +14,7 @@
 #include "ocelli/app/run_tracking.h"
 #include "ocelli/app/tracker_config.h"
 #include "ocelli/camera/rig.h"
+#include "ocelli/io/body_files.h"
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/util/atomic_file.h"
 #include "ocelli/util/process.h"
@@ -93,11 +94,27 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
     if (!w.ok()) return w.status();
     out = std::move(*w);
   }
+  std::unique_ptr<BodyFileWriter> body_out;  // with bodies: out_dir/bodies.csv
+  if (out && !config.main_stage.bodies.empty()) {
+    Result<std::unique_ptr<BodyFileWriter>> b =
+        BodyFileWriter::Open((std::filesystem::path(config.out_dir) / "bodies.csv").string());
+    if (!b.ok()) {
+      out->Remove();
+      return b.status();
+    }
+    body_out = std::move(*b);
+  }
   std::mutex mutex;
   Main main(options, MakeMainStageProcessor(rig, config.main_stage),
             [&](const AssembledSet& set, const TrackedSet& tracked) {
               std::vector<TrackRow> rows;
               AppendTrackRows(set.frame_set.sequence, set.frame_set.time_s, tracked.markers, &rows);
+              if (body_out) {
+                std::vector<BodyRow> body_rows;
+                AppendBodyRows(set.frame_set.sequence, set.frame_set.time_s, tracked.bodies,
+                               &body_rows);
+                body_out->Append(body_rows);
+              }
               if (out) {
                 out->Append(rows);
               } else {
@@ -107,6 +124,7 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
               if (hooks.on_frame) hooks.on_frame(set, tracked);
             });
   if (Status s = main.Start(); !s.ok()) {
+    if (body_out) body_out->Remove();
     if (out) out->Remove();
     return s;
   }
@@ -131,6 +149,7 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
     if (out && MonotonicNs() >= next_flush) {
       // A recording that cannot be written ends the run: going on would only lose more.
       write_error = out->Flush();
+      if (body_out && write_error.ok()) write_error = body_out->Flush();
       if (!write_error.ok()) break;
       next_flush = MonotonicNs() + kTrackFlushIntervalNs;
     }
@@ -157,6 +176,16 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
     // The smoothed estimates need the whole run: every row on disk first, then the
     // final tracks.csv (and TRC, C3D) with them.
     if (write_error.ok()) write_error = out->Flush();
+    if (body_out) {
+      const Status b = body_out->Close();
+      if (write_error.ok()) write_error = b;
+    }
+    if (write_error.ok() && scenario && body_out) {
+      const std::vector<BodyRow> truth = ScenarioBodyTruth(*scenario, result.status.next_sequence);
+      if (!truth.empty())
+        write_error = WriteBodiesCsv(
+            (std::filesystem::path(config.out_dir) / "bodies_truth.csv").string(), truth);
+    }
     result.tracks = out->rows();
     SmoothTrackRows(config.main_stage.tracker.motion, &result.tracks);
     // A live recording cannot be run again: what reached the disk stays, and the error

@@ -75,6 +75,9 @@ class BodyTracker {
   const std::vector<BodyPose>& Process(const FrameSet& frame_set, double time_s,
                                        std::vector<Marker3d>* markers);
 
+  // Forgets every body's last pose and ids: the next frame set identifies from scratch.
+  void Reset() { states_.assign(bodies_.size(), State()); }
+
   MarkerId BodyMarkerId(int body, int marker) const {
     return MarkerId(options_.marker_id_base + body * options_.marker_ids_per_body + marker);
   }
