@@ -2,9 +2,9 @@
 # baseline measured in the same run (a read pass, OpenCV, the papers' algorithms).
 ocelli_add_library(NAME bench
   SRCS detect_benchmark.cc render_benchmark.cc associate_benchmark.cc reconstruct_benchmark.cc
-       track_benchmark.cc
+       track_benchmark.cc bodies_benchmark.cc
        cluster_benchmark.cc
-  DEPS ocelli_app ocelli_cluster ocelli_recon ocelli_track ocelli_detect ocelli_sim ocelli_camera
+  DEPS ocelli_app ocelli_cluster ocelli_bodies ocelli_recon ocelli_track ocelli_detect ocelli_sim ocelli_camera
        ocelli_util nlohmann_json::nlohmann_json opencv_imgproc)
 ocelli_add_test(NAME bench/associate_benchmark_test SRCS associate_benchmark_test.cc
   DEPS ocelli_bench)

@@ -53,13 +53,19 @@ void BodyIdentifier::SetPoints(std::span<const Eigen::Vector3d> points,
   OCELLI_CHECK(points.size() == sd_mm.size());
   points_ = points;
   sd_ = sd_mm;
+  grid_built_ = false;
+  taken_.assign(points.size(), 0);
+}
+
+void BodyIdentifier::EnsureGrid() {
+  if (grid_built_) return;
   cells_.clear();
-  for (int i = 0; i < static_cast<int>(points.size()); ++i) {
-    if (!points[i].allFinite()) continue;
-    cells_.emplace_back(CellKey(points[i]), i);
+  for (int i = 0; i < static_cast<int>(points_.size()); ++i) {
+    if (!points_[i].allFinite()) continue;
+    cells_.emplace_back(CellKey(points_[i]), i);
   }
   std::sort(cells_.begin(), cells_.end());
-  taken_.assign(points.size(), 0);
+  grid_built_ = true;
 }
 
 double BodyIdentifier::Sd(int p) const {
@@ -146,6 +152,7 @@ bool BodyIdentifier::Warm(int body, std::span<const int> prior, const std::vecto
   if (count < options_.min_markers) return false;
   // Missing design markers: a free point near the others whose distances all agree.
   if (count < n) {
+    EnsureGrid();
     int anchor = -1;
     for (int i = 0; i < n && anchor < 0; ++i)
       if (assign[i] >= 0) anchor = assign[i];
@@ -221,6 +228,7 @@ bool BodyIdentifier::Cold(int body, const std::vector<char>& used, BodyMatch* ou
   const Pattern& pat = patterns_[body];
   const int n = static_cast<int>(bodies_[body].markers_mm.size());
   const double radius = pat.extent_mm + 4 * bodies_[body].tolerance_mm + 10;
+  EnsureGrid();
   BodyMatch best;
   bool complete = false;
   std::vector<int> assign(n, -1), candidates;

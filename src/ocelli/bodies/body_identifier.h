@@ -85,6 +85,7 @@ class BodyIdentifier {
   void Grow(int body, int k, const std::vector<int>& candidates, std::vector<int>* assign,
             std::vector<char>* taken, int n, BodyMatch* best, bool* complete);
   int64_t CellKey(const Eigen::Vector3d& p) const;
+  void EnsureGrid();  // the grid is built on first use: a tracked body never needs it
 
   std::vector<BodyDefinition> bodies_;
   std::vector<Pattern> patterns_;
@@ -93,6 +94,7 @@ class BodyIdentifier {
   std::span<const Eigen::Vector3d> points_;
   std::span<const double> sd_;
   std::vector<std::pair<int64_t, int>> cells_;  // (cell key, point), sorted
+  bool grid_built_ = false;
   int last_seeds_ = 0;
   // Scratch.
   std::vector<int> neighbours_;

@@ -86,66 +86,47 @@ void BodyTracker::EstimatePose(int body, const BodyMatch& match,
   bool refined = false;
   Matrix6d H = Matrix6d::Zero();
   if (options_.refine_2d && !obs_.empty()) {
-    // The observations of the matched markers, screened at the Kabsch pose.
-    struct Use {
-      int marker;
-      const Obs* obs;
-    };
-    std::vector<Use> uses;
+    // The observations of the matched markers; the first pass (at the Kabsch pose) drops
+    // those too far from their marker's projection. Each pass accumulates the normal
+    // equations at the current pose and takes one Gauss-Newton step. The Kabsch pose is
+    // within a few hundredths of a mm and degree of the optimum, where the problem is
+    // linear to far below the noise: one step reaches it (max_refine_iterations = 1), and
+    // the covariance uses the H of the last pass.
+    uses_.clear();
     for (int i = 0; i < n; ++i) {
       const int p = match.point_of_marker[i];
       if (p < 0) continue;
-      const int64_t id = markers[p].id.value;
-      auto lo = std::lower_bound(obs_.begin(), obs_.end(), id,
-                                 [](const Obs& o, int64_t v) { return o.marker < v; });
-      for (auto it = lo; it != obs_.end() && it->marker == id; ++it) {
+      for (int k = obs_start_[p]; k < obs_start_[p + 1]; ++k) uses_.push_back({i, k});
+    }
+    const int passes = std::max(options_.max_refine_iterations, 1);
+    for (int pass = 0; pass < passes && uses_.size() >= 6; ++pass) {
+      H.setZero();
+      Vector6d g = Vector6d::Zero();
+      size_t kept = 0;
+      for (size_t u = 0; u < uses_.size(); ++u) {
+        const Obs& o = obs_[uses_[u].second];
+        const Eigen::Vector3d rx = R * def.markers_mm[uses_[u].first];
         Eigen::Vector2d uv;
         Matrix23d J;
-        if (!projectors_[it->camera].ProjectWithJacobian(R * def.markers_mm[i] + t, &uv, &J))
-          continue;
-        if ((uv - it->uv).norm() > options_.max_observation_error_px) continue;
-        uses.push_back({i, &*it});
+        if (!projectors_[o.camera].ProjectWithJacobian(rx + t, &uv, &J)) continue;
+        const Eigen::Vector2d r = o.uv - uv;
+        if (pass == 0 && r.norm() > options_.max_observation_error_px) continue;
+        uses_[kept++] = uses_[u];
+        Eigen::Matrix<double, 2, 6> A;
+        A.leftCols<3>() = -J * Skew(rx);
+        A.rightCols<3>() = J;
+        H.noalias() += A.transpose() * A;
+        g.noalias() += A.transpose() * r;
       }
-    }
-    if (uses.size() >= 6) {
-      for (int iter = 0; iter < std::max(options_.max_refine_iterations, 1); ++iter) {
-        H.setZero();
-        Vector6d g = Vector6d::Zero();
-        for (const Use& u : uses) {
-          const Eigen::Vector3d rx = R * def.markers_mm[u.marker];
-          Eigen::Vector2d uv;
-          Matrix23d J;
-          if (!projectors_[u.obs->camera].ProjectWithJacobian(rx + t, &uv, &J)) continue;
-          Eigen::Matrix<double, 2, 6> A;
-          A.leftCols<3>() = -J * Skew(rx);
-          A.rightCols<3>() = J;
-          H += A.transpose() * A;
-          g += A.transpose() * (u.obs->uv - uv);
-        }
-        if (iter == options_.max_refine_iterations) break;  // H at the optimum only
-        Eigen::LDLT<Matrix6d> ldlt(H);
-        if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12)) break;
-        const Vector6d d = ldlt.solve(g);
-        if (!d.allFinite()) break;
-        R = ExpRotation(d.head<3>()).toRotationMatrix() * R;
-        t += d.tail<3>();
-        refined = true;
-        if (d.head<3>().norm() < 1e-10 && d.tail<3>().norm() < 1e-8) {
-          // Converged: H of this last pose.
-          H.setZero();
-          for (const Use& u : uses) {
-            const Eigen::Vector3d rx = R * def.markers_mm[u.marker];
-            Eigen::Vector2d uv;
-            Matrix23d J;
-            if (!projectors_[u.obs->camera].ProjectWithJacobian(rx + t, &uv, &J)) continue;
-            Eigen::Matrix<double, 2, 6> A;
-            A.leftCols<3>() = -J * Skew(rx);
-            A.rightCols<3>() = J;
-            H += A.transpose() * A;
-          }
-          break;
-        }
-      }
+      uses_.resize(kept);
+      if (kept < 6 || options_.max_refine_iterations == 0) break;
+      Eigen::LDLT<Matrix6d> ldlt(H);
+      if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12)) break;
+      const Vector6d d = ldlt.solve(g);
+      if (!d.allFinite()) break;
+      R = ExpRotation(d.head<3>()).toRotationMatrix() * R;
+      t += d.tail<3>();
+      refined = true;
     }
   }
   Matrix6d cov = Matrix6d::Zero();
@@ -205,20 +186,9 @@ const std::vector<BodyPose>& BodyTracker::Process(const FrameSet& frame_set, dou
     sd_[i] = std::sqrt(std::max(m.covariance.trace(), 0.0));
     point_of_id_.emplace_back(m.id.value, i);
   }
-  std::sort(point_of_id_.begin(), point_of_id_.end());
-  obs_.clear();
-  if (options_.refine_2d) {
-    for (const CameraObservations& co : frame_set.cameras) {
-      const int c = rig_.IndexOf(co.camera_id);
-      if (c < 0) continue;
-      for (const Observation2d& o : co.observations) {
-        if (o.marker_id.valid()) obs_.push_back({o.marker_id.value, c, o.uv_px});
-      }
-    }
-    std::sort(obs_.begin(), obs_.end(), [](const Obs& a, const Obs& b) {
-      return a.marker != b.marker ? a.marker < b.marker : a.camera < b.camera;
-    });
-  }
+  // The 3-D tracker's markers come ordered by id.
+  if (!std::is_sorted(point_of_id_.begin(), point_of_id_.end()))
+    std::sort(point_of_id_.begin(), point_of_id_.end());
   identifier_.SetPoints(points_, sd_);
   used_.assign(np, 0);
   const int nb = static_cast<int>(bodies_.size());
@@ -243,6 +213,32 @@ const std::vector<BodyPose>& BodyTracker::Process(const FrameSet& frame_set, dou
     }
   }
   const Clock::time_point t1 = Clock::now();
+  // The 2-D observations of the points the bodies took (by the 3-D marker id each was
+  // triangulated into).
+  obs_.clear();
+  obs_start_.assign(np + 1, 0);
+  if (options_.refine_2d) {
+    // Bucketed by point (a counting sort): EstimatePose takes a point's range.
+    for (const CameraObservations& co : frame_set.cameras) {
+      const int c = rig_.IndexOf(co.camera_id);
+      if (c < 0) continue;
+      for (const Observation2d& o : co.observations) {
+        if (!o.marker_id.valid()) continue;
+        auto it = std::lower_bound(point_of_id_.begin(), point_of_id_.end(),
+                                   std::make_pair(o.marker_id.value, -1));
+        if (it == point_of_id_.end() || it->first != o.marker_id.value || !used_[it->second])
+          continue;
+        obs_.push_back({it->second, c, o.uv_px});
+        ++obs_start_[it->second + 1];
+      }
+    }
+    for (int i = 0; i < np; ++i) obs_start_[i + 1] += obs_start_[i];
+    obs_sorted_.resize(obs_.size());
+    std::vector<int>& fill = fill_;
+    fill.assign(obs_start_.begin(), obs_start_.end() - 1);
+    for (const Obs& o : obs_) obs_sorted_[fill[o.point]++] = o;
+    obs_.swap(obs_sorted_);
+  }
   for (int b = 0; b < nb; ++b) {
     State& s = states_[b];
     BodyPose pose;

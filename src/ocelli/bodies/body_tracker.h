@@ -43,7 +43,9 @@ struct BodyTrackerOptions {
   bool refine_2d = true;
   // The 2-D detection noise, px (recon's TriangulationOptions::sigma_px).
   double sigma_px = 0.3;
-  int max_refine_iterations = 6;
+  // Gauss-Newton steps from the Kabsch pose (0: none; the covariance then comes from the
+  // 3-D points).
+  int max_refine_iterations = 1;
   // An observation farther than this from the projection of its marker at the Kabsch
   // pose is not used (a merged or mistaken detection), px.
   double max_observation_error_px = 3.0;
@@ -97,7 +99,7 @@ class BodyTracker {
     std::vector<MarkerId> track_ids;  // the 3-D tracker's ids the body took last
   };
   struct Obs {
-    int64_t marker;
+    int point;   // index into the frame set's markers
     int camera;  // rig index
     Eigen::Vector2d uv;
   };
@@ -116,9 +118,13 @@ class BodyTracker {
   std::vector<Eigen::Vector3d> points_;
   std::vector<double> sd_;
   std::vector<std::pair<int64_t, int>> point_of_id_;  // (tracker id, point), sorted
-  std::vector<Obs> obs_;                              // sorted by marker
+  std::vector<Obs> obs_;         // of the points the bodies took, grouped by point
+  std::vector<int> obs_start_;   // per point: its first observation in obs_ (size np + 1)
+  std::vector<Obs> obs_sorted_;  // scratch of the grouping
+  std::vector<int> fill_;
   std::vector<char> used_;
   std::vector<int> prior_;
+  std::vector<std::pair<int, int>> uses_;  // (design marker, index into obs_)
 };
 
 }  // namespace ocelli
