@@ -102,7 +102,8 @@ double Percentile(std::vector<double> v, double q) {
 BodiesBenchResult RunBodiesBench(const BodiesBenchOptions& o) {
   OCELLI_CHECK(o.bodies >= 1 && o.markers_per_body >= 3 && o.frame_sets >= 1);
   const Rig rig = PaperRig();
-  const Scene scene = MakeScene(o, rig);
+  // Not const: with rename_markers off the trackers read the sets' markers in place.
+  Scene scene = MakeScene(o, rig);
   BodiesBenchResult result;
   const int64_t budget_ns = static_cast<int64_t>(o.seconds_per_row * 1e9);
 
@@ -114,7 +115,7 @@ BodiesBenchResult RunBodiesBench(const BodiesBenchOptions& o) {
     double se = 0;
     const Clock::time_point start = Clock::now();
     for (int64_t k = 0;; ++k) {
-      const Scene::Set& set = scene.sets[k % scene.sets.size()];
+      Scene::Set& set = scene.sets[k % scene.sets.size()];
       const Clock::time_point t0 = Clock::now();
       const std::vector<BodyPose>* poses = one(set, k);
       const Clock::time_point t1 = Clock::now();
@@ -134,6 +135,7 @@ BodiesBenchResult RunBodiesBench(const BodiesBenchOptions& o) {
     for (double v : us) sum += v;
     row.frame_sets = static_cast<int64_t>(us.size());
     row.mean_us = us.empty() ? 0 : sum / us.size();
+    row.p50_us = Percentile(us, 0.5);
     row.p99_us = Percentile(us, 0.99);
     row.found_fraction = total ? static_cast<double>(found) / total : 0;
     row.position_rmse_mm = found ? std::sqrt(se / found) : 0;
@@ -145,34 +147,28 @@ BodiesBenchResult RunBodiesBench(const BodiesBenchOptions& o) {
   opt.sigma_px = 0.1;
   {
     BodyTracker tracker(rig, scene.defs, opt);
-    std::vector<Marker3d> markers;
-    time_rows("tracked", [&](const Scene::Set& set, int64_t k) {
-      markers = set.markers;
-      return &tracker.Process(set.frame_set, k * 0.01, &markers);
+    time_rows("tracked", [&](Scene::Set& set, int64_t k) {
+      return &tracker.Process(set.frame_set, k * 0.01, &set.markers);
     });
   }
   {
     BodyTrackerOptions o3 = opt;
     o3.refine_2d = false;
     BodyTracker tracker(rig, scene.defs, o3);
-    std::vector<Marker3d> markers;
-    time_rows("tracked_3d", [&](const Scene::Set& set, int64_t k) {
-      markers = set.markers;
-      return &tracker.Process(set.frame_set, k * 0.01, &markers);
+    time_rows("tracked_3d", [&](Scene::Set& set, int64_t k) {
+      return &tracker.Process(set.frame_set, k * 0.01, &set.markers);
     });
   }
   {
     BodyTracker tracker(rig, scene.defs, opt);
-    std::vector<Marker3d> markers;
-    time_rows("search", [&](const Scene::Set& set, int64_t k) {
+    time_rows("search", [&](Scene::Set& set, int64_t k) {
       tracker.Reset();  // no prior
-      markers = set.markers;
-      return &tracker.Process(set.frame_set, k * 0.01, &markers);
+      return &tracker.Process(set.frame_set, k * 0.01, &set.markers);
     });
   }
   {
     std::vector<BodyPose> poses(o.bodies);
-    time_rows("kabsch_only", [&](const Scene::Set& set, int64_t) {
+    time_rows("kabsch_only", [&](Scene::Set& set, int64_t) {
       int first = 0;
       for (int b = 0; b < o.bodies; ++b) {
         const int m = static_cast<int>(scene.defs[b].markers_mm.size());

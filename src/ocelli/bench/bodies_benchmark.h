@@ -28,6 +28,7 @@ struct BodiesBenchOptions {
 struct BodiesBenchRow {
   std::string method;
   double mean_us = 0;  // wall time per frame set
+  double p50_us = 0;   // the median: what a frame set takes when nothing preempts it
   double p99_us = 0;
   int64_t frame_sets = 0;
   double found_fraction = 0;  // bodies found / bodies, over the timed frame sets

@@ -125,7 +125,8 @@ bool BodyIdentifier::Warm(int body, std::span<const int> prior, const std::vecto
                           BodyMatch* out) {
   const int n = static_cast<int>(bodies_[body].markers_mm.size());
   if (static_cast<int>(prior.size()) != n) return false;
-  std::vector<int> assign(n, -1);
+  std::vector<int>& assign = out->point_of_marker;  // reuses the caller's buffer
+  assign.assign(n, -1);
   int count = 0;
   for (int i = 0; i < n; ++i) {
     const int p = prior[i];
@@ -180,7 +181,6 @@ bool BodyIdentifier::Warm(int body, std::span<const int> prior, const std::vecto
       }
     }
   }
-  out->point_of_marker = assign;
   out->n_markers = count;
   out->sse_mm2 = Sse(patterns_[body].dist, points_, assign);
   out->from_prior = true;

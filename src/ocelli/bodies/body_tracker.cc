@@ -68,7 +68,10 @@ void BodyTracker::EstimatePose(int body, const BodyMatch& match,
                                const std::vector<Marker3d>& markers, BodyPose* pose) {
   const BodyDefinition& def = bodies_[body];
   const int n = static_cast<int>(def.markers_mm.size());
-  Eigen::Matrix3Xd src(3, match.n_markers), dst(3, match.n_markers);
+  // At most max_markers (16) columns: on the stack.
+  using Points = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 16>;
+  OCELLI_CHECK_LE(match.n_markers, 16);
+  Points src(3, match.n_markers), dst(3, match.n_markers);
   int c = 0;
   for (int i = 0; i < n; ++i) {
     const int p = match.point_of_marker[i];
@@ -192,8 +195,10 @@ const std::vector<BodyPose>& BodyTracker::Process(const FrameSet& frame_set, dou
   identifier_.SetPoints(points_, sd_);
   used_.assign(np, 0);
   const int nb = static_cast<int>(bodies_.size());
-  std::vector<BodyMatch> matches(nb);
-  std::vector<char> found(nb, 0);
+  std::vector<BodyMatch>& matches = matches_;
+  matches.resize(nb);
+  std::vector<char>& found = found_;
+  found.assign(nb, 0);
   // Tracked bodies first (their priors are cheap and take their own points), then the rest.
   for (int pass = 0; pass < 2; ++pass) {
     for (int b = 0; b < nb; ++b) {

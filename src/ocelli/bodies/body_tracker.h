@@ -125,6 +125,8 @@ class BodyTracker {
   std::vector<char> used_;
   std::vector<int> prior_;
   std::vector<std::pair<int, int>> uses_;  // (design marker, index into obs_)
+  std::vector<BodyMatch> matches_;
+  std::vector<char> found_;
 };
 
 }  // namespace ocelli

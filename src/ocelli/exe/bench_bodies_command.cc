@@ -22,6 +22,7 @@ nlohmann::json RunBodies(const BenchContext& ctx) {
   for (const auto& row : r.rows) {
     rows.push_back({{"method", row.method},
                     {"mean_us_per_frame_set", row.mean_us},
+                    {"p50_us_per_frame_set", row.p50_us},
                     {"p99_us_per_frame_set", row.p99_us},
                     {"frame_sets", row.frame_sets},
                     {"found_fraction", row.found_fraction},

@@ -1,5 +1,6 @@
 #include "ocelli/pipeline/main_stage.h"
 
+#include <algorithm>
 #include <memory>
 
 #include "ocelli/util/check.h"
@@ -57,6 +58,9 @@ std::vector<Marker3d> MainStage::Process(const FrameSet& frame_set) {
   if (impl_->bodies) {
     impl_->MarkCurrentIds(&impl_->scratch);
     impl_->bodies->Process(impl_->scratch, frame_set.time_s, &impl_->markers);
+    // Renamed markers keep the output ordered by id.
+    std::sort(impl_->markers.begin(), impl_->markers.end(),
+              [](const Marker3d& a, const Marker3d& b) { return a.id < b.id; });
   }
   return impl_->markers;
 }
