@@ -10,3 +10,4 @@ ocelli_add_test(NAME bench/associate_benchmark_test SRCS associate_benchmark_tes
   DEPS ocelli_bench)
 ocelli_add_test(NAME bench/reconstruct_benchmark_test SRCS reconstruct_benchmark_test.cc
   DEPS ocelli_bench)
+ocelli_add_test(NAME bench/bodies_benchmark_test SRCS bodies_benchmark_test.cc DEPS ocelli_bench)

@@ -37,7 +37,7 @@ std::string WriteFile(const std::string& dir, const std::string& name, const std
 
 TEST(ScenarioTest, BuiltinsAllLoadAndValidate) {
   const std::vector<std::string> names = BuiltinScenarioNames();
-  EXPECT_EQ(names.size(), 18u);  // 7 motions x {1, 3} + board + 3 harder ones
+  EXPECT_EQ(names.size(), 21u);  // 7 motions x {1, 3} + board + 3 harder ones + 3 bodies
   for (const std::string& n : names) {
     const Scenario s = Builtin(n);
     EXPECT_EQ(s.Validate(), "") << n;
@@ -490,6 +490,44 @@ TEST(ScenarioTest, PaperBoardDetectableInEveryView) {
       }
       EXPECT_LT(worst, 0.3) << "pose " << k << " camera " << c;
       EXPECT_LT(worst_mark, 3.5) << "pose " << k << " camera " << c;
+    }
+  }
+}
+
+// The body scenarios: named bodies, and body-occluded-1 takes one of its 4 spheres away
+// at a time (0.5 s slots: sphere 0, 1, 2, 3, then none), from the images and the truth.
+TEST(ScenarioTest, BodyScenariosNameTheirBodiesAndHideOneMarkerAtATime) {
+  for (const char* name : {"body-wand-fast", "drone-crossing-2", "body-occluded-1"}) {
+    Result<Scenario> s = BuiltinScenario(name);
+    ASSERT_TRUE(s.ok()) << name;
+    for (const SphereBody& b : s->bodies) EXPECT_FALSE(b.name.empty()) << name;
+  }
+  Result<Scenario> s = BuiltinScenario("body-occluded-1");
+  ASSERT_TRUE(s.ok());
+  const SphereBody& b = s->bodies[0];
+  const double slot = b.hide_one_marker_period_s;
+  ASSERT_GT(slot, 0);
+  for (int k = 0; k < 10; ++k) {
+    const double t = (k + 0.5) * slot;
+    const int hidden = k % 5 < 4 ? k % 5 : -1;
+    EXPECT_EQ(b.HiddenMarkerAt(t), hidden) << t;
+    const SimFrame f = s->Frame(static_cast<int>(std::round(t * s->fps)));
+    EXPECT_EQ(f.spheres.size(), hidden >= 0 ? 3u : 4u) << t;
+    for (const SphereInstance& sp : f.spheres) {
+      if (hidden >= 0) {
+        EXPECT_NE(sp.marker, b.markers[hidden]);
+      }
+    }
+  }
+  // The body pose is the trajectory's position and the spun rotation.
+  const SimFrame f = s->Frame(static_cast<int>(std::round(1.0 * s->fps)));
+  const double t = s->FrameTime(static_cast<int>(std::round(1.0 * s->fps)));
+  const Rigid3d at = b.WorldFromBodyAt(t);
+  for (const SphereInstance& sp : f.spheres) {
+    for (size_t i = 0; i < b.markers.size(); ++i) {
+      if (b.markers[i] == sp.marker) {
+        EXPECT_LT((at * b.offsets_mm[i] - sp.center_in_world).norm(), 1e-9);
+      }
     }
   }
 }
