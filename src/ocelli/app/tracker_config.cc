@@ -64,6 +64,9 @@ const std::vector<std::pair<std::string, std::string>>& Sections() {
       {"tracking_3d", "3-D marker tracks: ids, coasting, re-acquisition."},
       {"tracking_3d.motion",
        "Constant-acceleration filter of the 3-D tracks, in millimetres and seconds."},
+      {"bodies",
+       "Rigid bodies (bodies/, docs/bodies.md): identification, pose, prediction. The "
+       "designs come from `ocelli track --bodies FILE` or the main's `bodies:` key."},
   };
   return s;
 }
@@ -274,6 +277,29 @@ std::vector<Key> Keys(TrackerOptions* o) {
       {"tracking_3d", "id_map_ttl_frames", &t3.id_map_ttl_frames, kAtLeastOne,
        "a 2-D track's marker id not confirmed for this many frame sets is forgotten"},
   };
+  BodyTrackerOptions& bt = o->main.body_tracker;
+  const std::vector<Key> bodies = {
+      {"bodies", "gate_sigmas", &bt.identify.gate_sigmas, kPositive,
+       "a distance agrees with the design within this many standard deviations of the "
+       "points' noise (plus twice the design's tolerance_mm)"},
+      {"bodies", "default_point_sd_mm", &bt.identify.default_point_sd_mm, kPositive,
+       "standard deviation of a point without a covariance"},
+      {"bodies", "min_markers", &bt.identify.min_markers, Range{3, kInf, false},
+       "fewest design markers a body is found with"},
+      {"bodies", "max_seeds", &bt.identify.max_seeds, kAtLeastOne,
+       "search without prior: seed pairs tried per body at most"},
+      {"bodies", "refine_2d", &bt.refine_2d, kAny,
+       "refine the Kabsch pose on the 2-D observations (reprojection error)"},
+      {"bodies", "max_refine_iterations", &bt.max_refine_iterations, kNonNegative,
+       "Gauss-Newton steps from the Kabsch pose"},
+      {"bodies", "max_observation_error_px", &bt.max_observation_error_px, kPositive,
+       "an observation farther than this from its marker's projection is not used"},
+      {"bodies", "max_predict_s", &bt.max_predict_s, kNonNegative,
+       "a body not found is predicted (constant velocity and turn rate) this long"},
+      {"bodies", "rename_markers", &bt.rename_markers, kAny,
+       "a body's markers take the body's ids (1000000 + 1000 body + marker)"},
+  };
+  for (const Key& b : bodies) k.push_back(b);
   for (auto& m : motion("tracking_2d.motion", &t2.motion, "px")) k.push_back(m);
   for (auto& m : motion("tracking_3d.motion", &t3.motion, "mm")) k.push_back(m);
   return k;

@@ -22,7 +22,12 @@ struct MainStage::Impl {
   std::vector<Marker3d> markers;
   std::vector<BodyPose> no_bodies;
   Impl(const Rig& r, const MainStageOptions& o) : rig(r), tracker(rig, o.tracker) {
-    if (!o.bodies.empty()) bodies = std::make_unique<BodyTracker>(rig, o.bodies, o.body_tracker);
+    if (!o.bodies.empty()) {
+      // One detection noise for the whole main side: the triangulation's.
+      BodyTrackerOptions b = o.body_tracker;
+      b.sigma_px = o.tracker.reconstruction.triangulation.sigma_px;
+      bodies = std::make_unique<BodyTracker>(rig, o.bodies, b);
+    }
   }
   // The observations of *frame_set get the marker each was triangulated into in this
   // frame set (the body pose's refinement looks them up by it); the others none.

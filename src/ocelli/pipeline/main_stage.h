@@ -22,6 +22,7 @@ struct MainStageOptions {
   // (DLT + LM, outlier rejection) and 3-D tracks (prediction, coasting, re-acquisition).
   MarkerTrackerOptions tracker;
   // Rigid bodies tracked after the markers (bodies/body_tracker.h); none: markers only.
+  // body_tracker.sigma_px is replaced by tracker.reconstruction.triangulation.sigma_px.
   std::vector<BodyDefinition> bodies;
   BodyTrackerOptions body_tracker;
   std::string Validate() const;
