@@ -148,5 +148,27 @@ TEST_F(FullDisk, TrackAtTheStartAndMidRun) {
   ExpectCleanFailure(with(Full("t"), "300"), Full("t").string());
 }
 
+// With rigid bodies, bodies.csv streams beside tracks.csv: a full disk at the start or
+// in the middle of the run leaves neither (nor bodies_truth.csv).
+TEST_F(FullDisk, TrackWithBodies) {
+  auto with = [&](const fs::path& out) {
+    return std::vector<std::string>{"track",     "--source", "sim:builtin:body-occluded-1",
+                                    "--bodies",  "scenario", "--out",
+                                    out.string()};
+  };
+  ASSERT_EQ(Run(with(*dir_ / "b")), 0) << ReadAll(*dir_ / "log.txt");
+  ASSERT_TRUE(fs::exists(*dir_ / "b/bodies.csv"));
+  ASSERT_TRUE(fs::exists(*dir_ / "b/bodies_truth.csv"));
+  ASSERT_GT(fs::file_size(*dir_ / "b/tracks.csv") + fs::file_size(*dir_ / "b/bodies.csv"),
+            64u << 10);  // the outputs do not fit in the tmpfs
+  ExpectCleanFailure(with(Full("b")), Full("b").string());
+  fs::remove(Full("fill"));
+  {
+    std::ofstream fill(Full("fill"), std::ios::binary);
+    fill << std::string(40 << 10, 'x');  // 24 KiB left: the first flushes fit
+  }
+  ExpectCleanFailure(with(Full("b")), Full("b").string());
+}
+
 }  // namespace
 }  // namespace ocelli

@@ -158,5 +158,40 @@ TEST(TrackerConfig, ClusterConfigsTakeTheTrackerSection) {
             bad + ":6: tracker.tracking_3d.confirm_frames: must be >= 1, got 0");
 }
 
+// The main takes a bodies file (`bodies:`) and the tracker's bodies section; a refused
+// design names the main's config and the bodies file's line.
+TEST(TrackerConfig, MainConfigTakesBodiesAndTheirSettings) {
+  Write("bodies.yaml",
+        "bodies:\n  - name: wand\n    markers_mm: [[0, 0, 0], [120, 0, 0], [40, 60, 0], "
+        "[75, -25, 30]]\n");
+  const std::string main =
+      Write("main_bodies.yaml",
+            "bind: tcp://127.0.0.1:1\ninsecure: true\nscenario: builtin:body-wand-fast\n"
+            "bodies: bodies.yaml\ntracker:\n  bodies:\n    max_predict_s: 0.5\n");
+  Result<MainConfig> m = ReadMainConfig(main);
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  ASSERT_EQ(m->main_stage.bodies.size(), 1u);
+  EXPECT_EQ(m->main_stage.bodies[0].name, "wand");
+  EXPECT_EQ(m->main_stage.body_tracker.max_predict_s, 0.5);
+
+  Write("square.yaml",
+        "bodies:\n  - name: sq\n    markers_mm: [[0, 0, 0], [100, 0, 0], [100, 100, 0], "
+        "[0, 100, 0]]\n");
+  const std::string bad =
+      Write("main_square.yaml",
+            "bind: tcp://127.0.0.1:1\ninsecure: true\nscenario: builtin:body-wand-fast\n"
+            "bodies: square.yaml\n");
+  m = ReadMainConfig(bad);
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("square.yaml:2"), std::string::npos) << m.status().message();
+  EXPECT_NE(m.status().message().find("symmetric"), std::string::npos) << m.status().message();
+
+  TrackerOptions o;
+  const std::string few = Write("few.yaml", "bodies:\n  min_markers: 2\n");
+  Status s = ReadTrackerConfigFile(few, &o);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("bodies.min_markers"), std::string::npos) << s.message();
+}
+
 }  // namespace
 }  // namespace ocelli
