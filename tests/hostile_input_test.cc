@@ -219,5 +219,33 @@ TEST_F(HostileInput, UsedOutputFoldersNeedForce) {
   EXPECT_FALSE(fs::exists(Path("frames2/cam0/000001.png")));  // the old run's frame is gone
 }
 
+// Rigid bodies: a design the identifier could not use, a bodies file that is not one, a
+// recording without the markers asked for: exit 2, the reason, nothing written.
+TEST_F(HostileInput, BodyDesignsAndFiles) {
+  const std::string square = Path("square.yaml").string();
+  WriteFile(square,
+            "bodies:\n  - name: sq\n    markers_mm: [[0, 0, 0], [100, 0, 0], [100, 100, 0], "
+            "[0, 100, 0]]\n");
+  ExpectRefused({"track", "--source", "sim:builtin:body-occluded-1", "--bodies", square, "--out",
+                 Path("sq_out").string()},
+                "square.yaml:2: .*symmetric", Path("sq_out").string());
+  const std::string garbage = Path("garbage.yaml").string();
+  WriteFile(garbage, "bodies: 7\n");
+  ExpectRefused({"track", "--source", "sim:builtin:body-occluded-1", "--bodies", garbage, "--out",
+                 Path("g_out").string()},
+                "garbage.yaml:1: bodies: expected a list", Path("g_out").string());
+  ExpectRefused({"track", "--source", "sim:builtin:paper-circle-xy-3", "--bodies", "scenario",
+                 "--out", Path("n_out").string()},
+                "no named bodies", Path("n_out").string());
+  ExpectRefused({"body", "define", "--out", Path("b.yaml").string()}, "give --from",
+                Path("b.yaml").string());
+  ExpectRefused({"body", "define", "--from", Path("missing.csv").string(), "--frame", "0",
+                 "--markers", "1,2,3", "--name", "a", "--out", Path("b.yaml").string()},
+                "missing.csv", Path("b.yaml").string());
+  ExpectRefused({"body", "define", "--from-scenario", "builtin:paper-circle-xy-3", "--out",
+                 Path("b.yaml").string()},
+                "no named bodies", Path("b.yaml").string());
+}
+
 }  // namespace
 }  // namespace ocelli
