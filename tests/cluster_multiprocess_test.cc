@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "ocelli/app/body_define.h"
 #include "ocelli/app/cluster_run.h"
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_tracking.h"
@@ -210,6 +211,65 @@ TEST_F(ClusterProcesses, FourNodesGiveTheSingleProcessTracks) {
 // kill -9 of the main mid-recording: tracks.csv and tracks.c3d hold every frame set the
 // main said was on disk (status.json's tracks_on_disk, written after each flush, at least
 // once a second), and are exactly the single-process tracker's rows of those frames.
+// Rigid bodies in the cluster: a main whose config names a bodies file writes bodies.csv
+// (and bodies_truth.csv), row for row the single-process tracker's on the same scenario.
+TEST_F(ClusterProcesses, MainWithBodiesWritesTheSingleProcessBodies) {
+  constexpr const char* kBodyScenario = "builtin:drone-crossing-2";
+  MakeKeys("n1", true);
+  BodyDefineOptions define;
+  define.from_scenario = kBodyScenario;
+  define.out = (dir_ / "bodies.yaml").string();
+  ASSERT_TRUE(DefineBodies(define).ok());
+  WriteFile(dir_ / "main.yaml",
+            std::string("bind: tcp://127.0.0.1:*\nscenario: ") + kBodyScenario +
+                "\nframes: " + std::to_string(kFrames) +
+                "\nout: out\nstatus_out: status.json\ndeadline_ms: 5000\n"
+                "wait_for_cameras: [0, 1, 2, 3]\nkey: keys/main.key\n"
+                "allowed_keys: keys/allowed\nnode_keys: {1: n1}\nbodies: bodies.yaml\n"
+                "trigger: {rate_hz: 0, max_in_flight: 4}\n");
+  Result<ChildProcess> main =
+      ChildProcess::Spawn({OCELLI_EXE, "main", "--config", (dir_ / "main.yaml").string()},
+                          (dir_ / "main.log").string());
+  ASSERT_TRUE(main.ok());
+  std::vector<std::string> endpoints;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        std::ifstream in(dir_ / "status.json");
+        const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+        if (j.is_discarded() || !j.contains("endpoints")) return false;
+        endpoints = j["endpoints"].get<std::vector<std::string>>();
+        return !endpoints.empty();
+      },
+      30))
+      << "see " << (dir_ / "main.log");
+  const fs::path node = dir_ / "node_bodies.yaml";
+  WriteFile(node,
+            "node_id: 1\nmain: " + endpoints[0] + "\nsource: sim:" + kBodyScenario +
+                "\ncameras: [0, 1, 2, 3]\nkey: keys/n1.key\nmain_public_key: keys/main.pub\n");
+  StartNode(node.string(), "n1.log");
+  TrackRunOptions o;
+  o.source = std::string("sim:") + kBodyScenario;
+  o.max_frames = kFrames;
+  o.bodies = define.out;
+  Result<TrackRunResult> want = RunTracking(o);
+  ASSERT_TRUE(want.ok()) << want.status().message();
+  ASSERT_EQ(main->Wait(120), 0) << "see " << (dir_ / "main.log");
+  Result<std::vector<BodyRow>> got = ReadBodiesCsv((dir_ / "out/bodies.csv").string());
+  ASSERT_TRUE(got.ok()) << got.status().message();
+  ASSERT_EQ(got->size(), want->bodies.size());
+  ASSERT_EQ(got->size(), 2u * kFrames);
+  for (size_t i = 0; i < got->size(); ++i) {
+    EXPECT_EQ((*got)[i].frame, want->bodies[i].frame) << i;
+    EXPECT_EQ((*got)[i].body, want->bodies[i].body) << i;
+    EXPECT_EQ((*got)[i].n_markers, want->bodies[i].n_markers) << i;
+    EXPECT_LE(((*got)[i].p_mm - want->bodies[i].p_mm).cwiseAbs().maxCoeff(), 1e-9) << i;
+    EXPECT_LE(((*got)[i].q_wxyz - want->bodies[i].q_wxyz).cwiseAbs().maxCoeff(), 1e-9) << i;
+  }
+  Result<std::vector<BodyRow>> truth = ReadBodiesCsv((dir_ / "out/bodies_truth.csv").string());
+  ASSERT_TRUE(truth.ok()) << truth.status().message();
+  EXPECT_EQ(truth->size(), 2u * kFrames);
+}
+
 TEST_F(ClusterProcesses, KilledMainLeavesTracksUpToItsLastFlush) {
   MakeKeys("n1", true);
   MakeKeys("n2", true);
@@ -306,7 +366,7 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
   // sequence -> the set counted a camera of node 2 (received or missing)
   std::map<int64_t, bool> expected_node2;
   Main main(mo, MakeMainStageProcessor(setup->scenario->rig, MainStageOptions()),
-            [&](const AssembledSet& s, const std::vector<Marker3d>& m) {
+            [&](const AssembledSet& s, const TrackedSet& t) {
               std::lock_guard<std::mutex> lock(mutex);
               cameras_of[s.frame_set.sequence] = static_cast<int>(s.frame_set.cameras.size());
               bool node2 = false;
@@ -315,7 +375,7 @@ TEST_F(ClusterProcesses, KilledNodeIsOfflineTrackingGoesOnRestartedNodeIsBack) {
               for (CameraId c : s.missing) node2 |= c == CameraId(1) || c == CameraId(3);
               expected_node2[s.frame_set.sequence] = node2;
               int seen = 0;
-              for (const Marker3d& x : m) seen += x.predicted ? 0 : 1;
+              for (const Marker3d& x : t.markers) seen += x.predicted ? 0 : 1;
               markers_of[s.frame_set.sequence] = seen;
             });
   ASSERT_TRUE(main.Start().ok());
