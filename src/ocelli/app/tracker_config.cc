@@ -296,6 +296,8 @@ std::vector<Key> Keys(TrackerOptions* o) {
        "an observation farther than this from its marker's projection is not used"},
       {"bodies", "max_predict_s", &bt.max_predict_s, kNonNegative,
        "a body not found is predicted (constant velocity and turn rate) this long"},
+      {"bodies", "search_interval_s", &bt.search_interval_s, kNonNegative,
+       "a body lost (or not yet seen) is searched for at most this often (0: every frame set)"},
       {"bodies", "rename_markers", &bt.rename_markers, kAny,
        "a body's markers take the body's ids (1000000 + 1000 body + marker)"},
   };

@@ -44,6 +44,7 @@ std::string BodyTrackerOptions::Validate() const {
   if (max_refine_iterations < 0) return "max_refine_iterations must be >= 0";
   if (!(max_observation_error_px > 0)) return "max_observation_error_px must be > 0";
   if (!(max_predict_s >= 0)) return "max_predict_s must be >= 0";
+  if (!(search_interval_s >= 0)) return "search_interval_s must be >= 0";
   if (marker_id_base < 0) return "marker_id_base must be >= 0";
   if (marker_ids_per_body < 1) return "marker_ids_per_body must be >= 1";
   return "";
@@ -205,6 +206,12 @@ const std::vector<BodyPose>& BodyTracker::Process(const FrameSet& frame_set, dou
       State& s = states_[b];
       const bool tracked = s.tracked && !s.track_ids.empty();
       if ((pass == 0) != tracked) continue;
+      if (pass == 1) {
+        // A body lost (or never seen) is searched for at most every search_interval_s:
+        // an absent body costs a full search, and would cost it every frame set.
+        if (time_s - s.last_search_s < options_.search_interval_s) continue;
+        s.last_search_s = time_s;
+      }
       prior_.assign(bodies_[b].markers_mm.size(), -1);
       for (size_t k = 0; k < s.track_ids.size() && k < prior_.size(); ++k) {
         if (!s.track_ids[k].valid()) continue;

@@ -9,7 +9,8 @@
 //       covariance is sigma_px^2 (J^T J)^-1 at the optimum (from the points' 3-D
 //       covariances when too few 2-D observations constrain the pose);
 //   predict: a body not found is carried at constant linear and angular velocity for
-//       max_predict_s seconds (predicted = true, n_markers = 0), then dropped until found.
+//       max_predict_s seconds (predicted = true, n_markers = 0), then dropped until found
+//       (searched for every search_interval_s).
 //
 // Pose perturbation (the covariance's order, scene/body_pose.h): world_from_body =
 // (exp([dtheta]) R, t + dt), i.e. a small rotation dtheta (rad, world axes, about the
@@ -24,6 +25,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -51,6 +53,9 @@ struct BodyTrackerOptions {
   double max_observation_error_px = 3.0;
   // A body not found is predicted this long, s.
   double max_predict_s = 0.25;
+  // A body lost for longer (or not seen yet) is searched for at most this often, s (0:
+  // every frame set). A tracked body whose prior fails is searched for at once.
+  double search_interval_s = 0.1;
   // Rename the matched markers with the bodies' ids (scheme above).
   bool rename_markers = true;
   int64_t marker_id_base = 1'000'000;
@@ -92,6 +97,7 @@ class BodyTracker {
   struct State {
     bool tracked = false;  // has a pose to predict from
     double last_seen_s = 0;
+    double last_search_s = -std::numeric_limits<double>::infinity();  // untracked: last search
     Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
     Eigen::Vector3d translation = Eigen::Vector3d::Zero();
     Eigen::Vector3d velocity_mm_per_s = Eigen::Vector3d::Zero();

@@ -191,5 +191,28 @@ TEST(BodyTrackerTest, ColdIdentificationWithoutIdsOrTwoDObservations) {
   }
 }
 
+// A body not seen yet is searched for every search_interval_s (0.1 s), not every frame
+// set: the drone that appears at 30 ms is found in the search at 100 ms.
+TEST(BodyTrackerTest, AnAbsentBodyIsSearchedForAtTheSearchInterval) {
+  const Rig rig = PaperRig();
+  const auto bodies = TwoBodies();
+  BodyTracker tracker(rig, bodies, {});
+  std::mt19937_64 rng(5);
+  for (int f = 0; f < 15; ++f) {
+    const double t = f / 100.0;
+    const std::vector<Rigid3d> poses = {PoseAt(0, t), PoseAt(1, t)};
+    std::vector<std::vector<bool>> hidden = {std::vector<bool>(4, false),
+                                             std::vector<bool>(5, f < 3)};
+    Synth s = Make(rig, bodies, poses, hidden, {}, 0.05, 0.1, &rng);
+    const auto& out = tracker.Process(s.frame_set, t, &s.markers);
+    ASSERT_EQ(out.size(), f < 10 ? 1u : 2u) << f;
+    EXPECT_EQ(out[0].name, "wand");
+    if (f >= 10) {
+      EXPECT_EQ(out[1].name, "drone");
+      EXPECT_FALSE(out[1].predicted);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace ocelli
