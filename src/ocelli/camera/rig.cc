@@ -176,6 +176,7 @@ Result<Rig> ReadRig(const std::string& path) {
       }
       rig.cameras.push_back(std::move(cam));
     }
+    if (const cv::FileNode wf = fs["world_frame"]; wf.isString()) rig.world_frame = wf.string();
   } catch (const cv::Exception& e) {
     // OpenCV's parser says where (line) in its message.
     return Status::InvalidArgument(path + ": " + e.err);
@@ -231,6 +232,7 @@ static Status WriteRigTo(std::string* text, const std::string& path, const Rig& 
       fs << "}";
     }
     fs << "]";
+    if (!rig.world_frame.empty()) fs << "world_frame" << rig.world_frame;
     *text = fs.releaseAndGetString();
   } catch (const cv::Exception& e) {
     return Status::IoError(path + ": " + e.err);

@@ -14,6 +14,8 @@
 //       cam_from_world: !!opencv-matrix {rows: 4, cols: 4, ...}            # mm
 //       parameters: {fx: ..., fy: ..., ...}  # the model's own parameters, by name;
 //                                           # authoritative when present
+//   world_frame: "..."                   # optional: how the world frame was set (e.g.
+//                                        # "floor L-frame, 4 markers, rms 0.03 mm")
 //
 // When `parameters` is absent the model's parameters are taken from camera_matrix and
 // distortion_coefficients (pinhole, opencv, zhang); zhang_inverse and tsai need it.
@@ -33,6 +35,9 @@ namespace ocelli {
 
 struct Rig {
   std::vector<Camera> cameras;
+  // How the world frame was set (`ocelli calibrate world`, or the calibration that made
+  // the rig); empty when unknown. Written as the top-level key `world_frame`.
+  std::string world_frame;
 
   const Camera* Find(CameraId id) const;
   int IndexOf(CameraId id) const;  // -1 if absent

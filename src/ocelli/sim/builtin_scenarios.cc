@@ -185,7 +185,103 @@ Scenario Fast3() {
   return s;
 }
 
+// The room: 8 cameras of 1280x1024 (f = 1100 px, mild distortion) around a 5 x 4 m room,
+// 2.5 m up at its corners and the middles of its walls, looking at (0, 0, 0.9 m); the
+// world origin on the floor at the room's centre, z up.
+Scenario RoomBase(const std::string& name) {
+  Scenario s;
+  s.name = "builtin:" + name;
+  s.rig = RoomRig();
+  s.fps = 30;
+  s.render.appearance = Appearance::kRetroReflective;
+  s.render.noise_sigma = 1.0;
+  return s;
+}
+
+// A wand of 3 markers (20 mm, at 0, 165 and 500 mm along it) waved through the room for
+// 60 s: its centre on a Lissajous figure over most of the room, the wand turning about a
+// tilted axis so it is seen at every orientation.
+Scenario RoomWand8() {
+  Scenario s = RoomBase("room-wand-8");
+  SphereBody wand;
+  wand.radius_mm = 10;
+  wand.offsets_mm = {Eigen::Vector3d(-250, 0, 0), Eigen::Vector3d(-85, 0, 0),
+                     Eigen::Vector3d(250, 0, 0)};
+  wand.markers = {MarkerId(0), MarkerId(1), MarkerId(2)};
+  wand.trajectory.type = Trajectory::Type::kLissajous;
+  wand.trajectory.center_mm = Eigen::Vector3d(0, 0, 1100);
+  wand.trajectory.amplitude_mm = Eigen::Vector3d(1600, 1200, 600);
+  wand.trajectory.rad_per_s3 = Eigen::Vector3d(0.31, 0.47, 0.83);
+  wand.trajectory.phase3_rad = Eigen::Vector3d(0, 0.5, 1.0);
+  wand.world_from_body0 = RotationXYZDeg(0, 50, 20);
+  wand.spin_axis = Eigen::Vector3d(0.3, 0.6, 0.74).normalized();
+  wand.spin_rad_per_s = 1.3;
+  s.bodies.push_back(wand);
+  s.duration_s = 60;
+  return s;
+}
+
+// The L-frame lying on the floor at the origin (LFrameSpec's default: markers at the
+// corner, 200 and 500 mm along +x, 300 mm along +y, centres 10 mm above the floor), for
+// `ocelli calibrate world --lframe`; 1 s.
+Scenario RoomLFrame8() {
+  Scenario s = RoomBase("room-lframe-8");
+  SphereBody frame;
+  frame.radius_mm = 10;
+  frame.offsets_mm = {Eigen::Vector3d(0, 0, 10), Eigen::Vector3d(200, 0, 10),
+                      Eigen::Vector3d(500, 0, 10), Eigen::Vector3d(0, 300, 10)};
+  frame.markers = {MarkerId(0), MarkerId(1), MarkerId(2), MarkerId(3)};
+  s.bodies.push_back(frame);
+  s.duration_s = 1;
+  return s;
+}
+
+// A studio-like scene in the room: six single markers (20 mm) moving on their own
+// Lissajous figures at 0.3-1 m/s through the middle of the room; 10 s.
+Scenario RoomMarkers8() {
+  Scenario s = RoomBase("room-markers-8");
+  for (int k = 0; k < 6; ++k) {
+    SphereBody m;
+    m.radius_mm = 10;
+    m.offsets_mm = {Eigen::Vector3d::Zero()};
+    m.markers = {MarkerId(k)};
+    m.trajectory.type = Trajectory::Type::kLissajous;
+    m.trajectory.center_mm = Eigen::Vector3d(-600 + 240 * k, 300 - 120 * k, 900 + 60 * k);
+    m.trajectory.amplitude_mm = Eigen::Vector3d(700, 500, 300);
+    m.trajectory.rad_per_s3 = Eigen::Vector3d(0.5 + 0.07 * k, 0.7 - 0.05 * k, 0.9);
+    m.trajectory.phase3_rad = Eigen::Vector3d(0.9 * k, 0.4 * k, 1.3 * k);
+    s.bodies.push_back(m);
+  }
+  s.duration_s = 10;
+  return s;
+}
 }  // namespace
+
+Rig RoomRig() {
+  Rig rig;
+  const double eyes[8][2] = {{-2400, -1900}, {0, -1950}, {2400, -1900}, {2450, 0},
+                             {2400, 1900},   {0, 1950},  {-2400, 1900}, {-2450, 0}};
+  for (int k = 0; k < 8; ++k) {
+    Camera cam;
+    cam.camera_id = CameraId(k);
+    cam.model_id = CameraModelId::kOpenCV;
+    cam.width = 1280;
+    cam.height = 1024;
+    cam.params = {1100,
+                  1100.5,
+                  639.5 + 2.0 * (k % 3) - 2,
+                  511.5 - 1.5 * (k % 4) + 2,
+                  -0.06 - 0.005 * k,
+                  0.03,
+                  1e-4,
+                  -1e-4,
+                  0.0};
+    const Eigen::Vector3d eye(eyes[k][0], eyes[k][1], 2500);
+    cam.cam_from_world = LookAt(eye, Eigen::Vector3d(0, 0, 900), Eigen::Vector3d::UnitZ());
+    rig.cameras.push_back(cam);
+  }
+  return rig;
+}
 
 Rig PaperRig() {
   Rig rig;
@@ -223,7 +319,10 @@ std::vector<std::string> BuiltinScenarioNames() {
   for (const char* m : kPaperMotions) {
     for (int n : {1, 3}) names.push_back(std::string("paper-") + m + "-" + std::to_string(n));
   }
-  for (const char* n : {"paper-board", "crossing-12", "occlusion-3", "fast-3"}) names.push_back(n);
+  for (const char* n : {"paper-board", "crossing-12", "occlusion-3", "fast-3", "room-wand-8",
+                        "room-lframe-8", "room-markers-8"}) {
+    names.push_back(n);
+  }
   return names;
 }
 
@@ -239,6 +338,9 @@ Result<Scenario> BuiltinScenario(const std::string& name) {
   if (name == "crossing-12") return Crossing12();
   if (name == "occlusion-3") return Occlusion3();
   if (name == "fast-3") return Fast3();
+  if (name == "room-wand-8") return RoomWand8();
+  if (name == "room-lframe-8") return RoomLFrame8();
+  if (name == "room-markers-8") return RoomMarkers8();
   std::ostringstream os;
   os << "unknown built-in scenario '" << name << "' (";
   const std::vector<std::string> names = BuiltinScenarioNames();

@@ -106,6 +106,10 @@ Result<Scenario> BuiltinScenario(const std::string& name);
 // from the working volume's centre (the world origin, z up), at azimuths 45, 135, 225,
 // 315 degrees and 45 degrees elevation, with mild OpenCV distortion (k1, k2, p1, p2).
 Rig PaperRig();
+// The room's rig (room-wand-8, room-lframe-8, room-markers-8): 8 cameras of 1280x1024,
+// f = 1100 px, mild OpenCV distortion, 2.5 m up at the corners and wall middles of a
+// 5 x 4 m room centred on the origin (floor z = 0), looking at (0, 0, 900) mm.
+Rig RoomRig();
 
 // Writes DIR/rig.yaml, DIR/cam<id>/<frame:06d>.png, DIR/truth.csv
 // (frame,time_s,marker,x_mm,y_mm,z_mm), DIR/truth_2d.csv

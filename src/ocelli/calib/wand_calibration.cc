@@ -1,0 +1,576 @@
+#include "ocelli/calib/wand_calibration.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <ceres/sphere_manifold.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <set>
+
+#include "ocelli/geometry/triangulation.h"
+#include "ocelli/util/check.h"
+
+namespace ocelli {
+
+std::string WandCalibrationOptions::Validate() const {
+  const double a = offsets_mm[1], b = offsets_mm[2];
+  if (offsets_mm[0] != 0) return "offsets_mm[0] must be 0 (marker 0 is the wand's origin)";
+  if (!(a > 0 && b > a)) return "offsets_mm must be 0 < a < b";
+  if (std::abs(a / b - 0.5) < 0.1)
+    return "offsets_mm[1] is too near the middle: the ends look alike";
+  if (!(noise_px > 0)) return "noise_px must be > 0";
+  if (!(gate_sigmas > 1)) return "gate_sigmas must be > 1";
+  if (!(collinear_tol_px > 0)) return "collinear_tol_px must be > 0";
+  if (min_pair_frames < 5) return "min_pair_frames must be >= 5";
+  if (coverage_cols < 1 || coverage_rows < 1) return "the coverage grid needs >= 1 cell";
+  if (max_iterations < 1) return "max_iterations must be >= 1";
+  return "";
+}
+
+namespace {
+
+// Reprojection of wand marker `offset` (mm along the unit axis d from marker 0 at o).
+template <typename Model>
+struct WandReprojectionCost {
+  WandReprojectionCost(double offset, const Eigen::Vector2d& observed)
+      : offset_(offset), observed_(observed) {}
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* aa, const T* t, const T* o, const T* d,
+                  T* residual) const {
+    const T p[3] = {o[0] + T(offset_) * d[0], o[1] + T(offset_) * d[1], o[2] + T(offset_) * d[2]};
+    T q[3];
+    ceres::AngleAxisRotatePoint(aa, p, q);
+    for (int k = 0; k < 3; ++k) q[k] += t[k];
+    T u, v;
+    Model::ImgFromCam(intrinsics, q[0], q[1], q[2], &u, &v);
+    residual[0] = u - T(observed_.x());
+    residual[1] = v - T(observed_.y());
+    return true;
+  }
+  static ceres::CostFunction* Create(double offset, const Eigen::Vector2d& obs) {
+    return new ceres::AutoDiffCostFunction<WandReprojectionCost, 2, Model::kNumParams, 3, 3, 3, 3>(
+        new WandReprojectionCost(offset, obs));
+  }
+  double offset_;
+  Eigen::Vector2d observed_;
+};
+
+ceres::CostFunction* MakeWandCost(CameraModelId id, double offset, const Eigen::Vector2d& obs) {
+  switch (id) {
+#define OCELLI_CASE(M) \
+  case M::kId:         \
+    return WandReprojectionCost<M>::Create(offset, obs);
+    OCELLI_CAMERA_MODEL_CASES(OCELLI_CASE)
+#undef OCELLI_CASE
+  }
+  OCELLI_CHECK_MSG(false, "unknown model");
+}
+
+struct PoseParams {
+  std::array<double, 3> aa{};
+  std::array<double, 3> t{};
+  static PoseParams From(const Rigid3d& r) {
+    PoseParams p;
+    const Eigen::Matrix3d R = r.RotationMatrix();
+    ceres::RotationMatrixToAngleAxis(ceres::ColumnMajorAdapter3x3(R.data()), p.aa.data());
+    for (int k = 0; k < 3; ++k) p.t[k] = r.translation(k);
+    return p;
+  }
+  Rigid3d ToRigid() const {
+    double Rm[9];
+    ceres::AngleAxisToRotationMatrix(aa.data(), ceres::ColumnMajorAdapter3x3(Rm));
+    return Rigid3d(Eigen::Matrix3d(Eigen::Map<const Eigen::Matrix3d>(Rm)),
+                   Eigen::Vector3d(t[0], t[1], t[2]));
+  }
+};
+
+// One camera's ordered wand in one frame.
+struct OrderedObs {
+  int frame = 0;
+  int camera = 0;
+  std::array<Eigen::Vector2d, 3> px;
+  std::array<Eigen::Vector2d, 3> xy;  // normalised undistorted
+  bool used = true;
+};
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + m, v.end());
+  return v[m];
+}
+
+// Free triangulation of one point from normalised views; nullopt if degenerate.
+std::optional<Eigen::Vector3d> Triangulate(const std::vector<Matrix34d>& P,
+                                           const std::vector<Eigen::Vector2d>& xy) {
+  if (P.size() < 2) return std::nullopt;
+  Result<Eigen::Vector3d> X = TriangulateDlt(P, xy);
+  if (!X.ok()) return std::nullopt;
+  return *X;
+}
+
+}  // namespace
+
+bool OrderWandBlobs(const Camera& camera, const WandCalibrationOptions& options,
+                    const std::vector<Eigen::Vector2d>& blobs_px,
+                    std::array<Eigen::Vector2d, 3>* ordered_px) {
+  if (blobs_px.size() != 3) return false;
+  // Undistorted pixels of a pinhole with the camera's focal length: lines stay lines.
+  const Eigen::Matrix3d K = camera.CalibrationMatrix();
+  const double f = 0.5 * (K(0, 0) + K(1, 1));
+  std::array<Eigen::Vector2d, 3> u;
+  for (int k = 0; k < 3; ++k) u[k] = f * camera.CamFromImg(blobs_px[k]);
+  // The ends are the farthest pair.
+  int mid = 0;
+  double longest = -1;
+  for (int k = 0; k < 3; ++k) {
+    const double d = (u[(k + 1) % 3] - u[(k + 2) % 3]).norm();
+    if (d > longest) {
+      longest = d;
+      mid = k;
+    }
+  }
+  if (longest < options.min_length_px) return false;
+  const int a = (mid + 1) % 3, b = (mid + 2) % 3;
+  const Eigen::Vector2d axis = (u[b] - u[a]) / longest;
+  const Eigen::Vector2d rel = u[mid] - u[a];
+  const double off_line = std::abs(axis.x() * rel.y() - axis.y() * rel.x());
+  if (off_line > options.collinear_tol_px) return false;
+  const double ratio = rel.dot(axis) / longest;  // of the middle marker, from end a
+  const double r0 = options.offsets_mm[1] / options.offsets_mm[2];
+  // Perspective moves the ratio; halfway between r0 and 1 - r0 is where it is ambiguous.
+  const double margin = 0.25 * std::abs(1 - 2 * r0);
+  if (std::abs(ratio - 0.5) < margin) return false;
+  const bool a_is_zero = std::abs(ratio - r0) < std::abs((1 - ratio) - r0);
+  (*ordered_px)[0] = blobs_px[a_is_zero ? a : b];
+  (*ordered_px)[1] = blobs_px[mid];
+  (*ordered_px)[2] = blobs_px[a_is_zero ? b : a];
+  return true;
+}
+
+Result<WandCalibrationResult> CalibrateWand(const Rig& rig,
+                                            const std::vector<WandObservation>& observations,
+                                            const WandCalibrationOptions& options) {
+  if (std::string e = options.Validate(); !e.empty()) {
+    return Status::InvalidArgument("wand calibration options: " + e);
+  }
+  const int nc = static_cast<int>(rig.cameras.size());
+  if (nc < 2) return Status::InvalidArgument("wand calibration needs >= 2 cameras");
+  const double length = options.offsets_mm[2];
+  auto cam_name = [&](int c) { return "camera " + std::to_string(rig.cameras[c].camera_id.value); };
+
+  // 1. Order each camera's wand.
+  WandCalibrationResult result;
+  result.quality.cameras.resize(nc);
+  std::vector<OrderedObs> obs;
+  std::set<std::pair<int, int>> seen;
+  for (const WandObservation& o : observations) {
+    if (o.camera < 0 || o.camera >= nc) {
+      return Status::InvalidArgument("wand observation of frame " + std::to_string(o.frame) +
+                                     " names camera index " + std::to_string(o.camera) + " of " +
+                                     std::to_string(nc));
+    }
+    if (!seen.insert({o.frame, o.camera}).second) {
+      return Status::InvalidArgument(cam_name(o.camera) + " has two observations of frame " +
+                                     std::to_string(o.frame));
+    }
+    OrderedObs w;
+    w.frame = o.frame;
+    w.camera = o.camera;
+    if (!OrderWandBlobs(rig.cameras[o.camera], options, o.blobs_px, &w.px)) {
+      ++result.quality.cameras[o.camera].rejected;
+      continue;
+    }
+    for (int k = 0; k < 3; ++k) w.xy[k] = rig.cameras[o.camera].CamFromImg(w.px[k]);
+    obs.push_back(w);
+  }
+  // frame -> camera -> index into obs
+  std::map<int, std::map<int, int>> by_frame;
+  for (size_t i = 0; i < obs.size(); ++i) by_frame[obs[i].frame][obs[i].camera] = i;
+
+  // 2. Pairwise relative poses.
+  struct Pair {
+    int inliers = 0;
+    Rigid3d j_from_i;
+  };
+  std::map<std::pair<int, int>, Pair> pairs;
+  for (int i = 0; i < nc; ++i) {
+    for (int j = i + 1; j < nc; ++j) {
+      std::vector<cv::Point2d> p1, p2;
+      std::vector<int> frames;
+      for (const auto& [frame, cams] : by_frame) {
+        auto a = cams.find(i), b = cams.find(j);
+        if (a == cams.end() || b == cams.end()) continue;
+        frames.push_back(frame);
+        for (int k = 0; k < 3; ++k) {
+          p1.emplace_back(obs[a->second].xy[k].x(), obs[a->second].xy[k].y());
+          p2.emplace_back(obs[b->second].xy[k].x(), obs[b->second].xy[k].y());
+        }
+      }
+      if (static_cast<int>(frames.size()) < options.min_pair_frames) continue;
+      const Eigen::Matrix3d Ki = rig.cameras[i].CalibrationMatrix();
+      const Eigen::Matrix3d Kj = rig.cameras[j].CalibrationMatrix();
+      const double f = 0.25 * (Ki(0, 0) + Ki(1, 1) + Kj(0, 0) + Kj(1, 1));
+      const double thr = std::max(1.0, 4 * options.noise_px) / f;
+      cv::Mat mask;
+      const cv::Mat E = cv::findEssentialMat(p1, p2, cv::Mat::eye(3, 3, CV_64F), cv::RANSAC, 0.9999,
+                                             thr, 2000, mask);
+      if (E.rows != 3 || E.cols != 3) continue;
+      cv::Mat R, t;
+      const int good = cv::recoverPose(E, p1, p2, cv::Mat::eye(3, 3, CV_64F), R, t, mask);
+      if (good < 3 * options.min_pair_frames) continue;
+      Eigen::Matrix3d Re;
+      Eigen::Vector3d te;
+      cv::cv2eigen(R, Re);
+      cv::cv2eigen(t, te);
+      // Scale: the triangulated wand's length.
+      const Rigid3d j_from_i(Re, te);
+      const std::vector<Matrix34d> P = {Rigid3d().ToMatrix3x4(), j_from_i.ToMatrix3x4()};
+      std::vector<double> lengths;
+      int inlier_frames = 0;
+      for (size_t fi = 0; fi < frames.size(); ++fi) {
+        bool all = true;
+        for (int k = 0; k < 3; ++k) all = all && mask.at<uchar>(3 * fi + k) != 0;
+        if (!all) continue;
+        std::optional<Eigen::Vector3d> X[3];
+        for (int k = 0; k < 3; k += 2) {
+          const int r = 3 * fi + k;
+          X[k] = Triangulate(
+              P, {Eigen::Vector2d(p1[r].x, p1[r].y), Eigen::Vector2d(p2[r].x, p2[r].y)});
+        }
+        if (!X[0] || !X[2]) continue;
+        lengths.push_back((*X[2] - *X[0]).norm());
+        ++inlier_frames;
+      }
+      if (inlier_frames < options.min_pair_frames) continue;
+      const double scale = length / Median(lengths);
+      pairs[{i, j}] = {inlier_frames, Rigid3d(Re, scale * te)};
+    }
+  }
+
+  // 3. Maximum spanning tree (Prim) from the best-connected camera.
+  std::vector<double> degree(nc, 0);
+  for (const auto& [ij, p] : pairs) {
+    degree[ij.first] += p.inliers;
+    degree[ij.second] += p.inliers;
+  }
+  const int root =
+      static_cast<int>(std::max_element(degree.begin(), degree.end()) - degree.begin());
+  result.root_camera = root;
+  std::vector<bool> placed(nc, false);
+  std::vector<Rigid3d> cam_from_world(nc);
+  placed[root] = true;
+  for (int added = 1; added < nc; ++added) {
+    int best_p = -1, best_c = -1, best_w = 0;
+    for (const auto& [ij, p] : pairs) {
+      const auto [i, j] = ij;
+      if (placed[i] == placed[j] || p.inliers <= best_w) continue;
+      best_w = p.inliers;
+      best_p = placed[i] ? i : j;
+      best_c = placed[i] ? j : i;
+    }
+    if (best_c < 0) {
+      std::string missing;
+      for (int c = 0; c < nc; ++c)
+        if (!placed[c]) missing += (missing.empty() ? "" : ", ") + cam_name(c);
+      return Status::Degenerate("wand calibration: " + missing +
+                                " shared too few wand frames with the other cameras (need " +
+                                std::to_string(options.min_pair_frames) +
+                                " per pair): wave the wand where they overlap");
+    }
+    const Pair& p = pairs.at({std::min(best_p, best_c), std::max(best_p, best_c)});
+    const Rigid3d c_from_p = best_p < best_c ? p.j_from_i : p.j_from_i.Inverse();
+    cam_from_world[best_c] = c_from_p * cam_from_world[best_p];
+    placed[best_c] = true;
+    result.tree.push_back({best_p, best_c});
+  }
+
+  // 4. Initial wands, then the bundle adjustment.
+  struct WandParams {
+    std::array<double, 3> o{};
+    std::array<double, 3> d{};
+  };
+  auto triangulate_markers = [&](const std::map<int, int>& cams, const std::vector<Rigid3d>& poses,
+                                 std::array<std::optional<Eigen::Vector3d>, 3>* X) {
+    std::vector<Matrix34d> P;
+    std::array<std::vector<Eigen::Vector2d>, 3> xy;
+    for (const auto& [c, i] : cams) {
+      if (!obs[i].used) continue;
+      P.push_back(poses[c].ToMatrix3x4());
+      for (int k = 0; k < 3; ++k) xy[k].push_back(obs[i].xy[k]);
+    }
+    for (int k = 0; k < 3; ++k) (*X)[k] = Triangulate(P, xy[k]);
+  };
+  std::map<int, WandParams> wands;
+  for (const auto& [frame, cams] : by_frame) {
+    if (cams.size() < 2) continue;
+    std::array<std::optional<Eigen::Vector3d>, 3> X;
+    triangulate_markers(cams, cam_from_world, &X);
+    if (!X[0] || !X[2]) continue;
+    const Eigen::Vector3d axis = *X[2] - *X[0];
+    if (std::abs(axis.norm() - length) > 0.2 * length) continue;
+    WandParams w;
+    const Eigen::Vector3d d = axis.normalized();
+    for (int k = 0; k < 3; ++k) {
+      w.o[k] = (*X[0])(k);
+      w.d[k] = d(k);
+    }
+    wands[frame] = w;
+  }
+  if (wands.empty()) return Status::Degenerate("wand calibration: no frame's wand triangulates");
+
+  std::vector<PoseParams> cam_params(nc);
+  for (int c = 0; c < nc; ++c) cam_params[c] = PoseParams::From(cam_from_world[c]);
+  std::vector<std::vector<double>> intrinsics(nc);
+  for (int c = 0; c < nc; ++c) intrinsics[c] = rig.cameras[c].params;
+
+  auto solve = [&](double huber_px) -> Status {
+    ceres::Problem problem;
+    for (const OrderedObs& o : obs) {
+      if (!o.used) continue;
+      auto w = wands.find(o.frame);
+      if (w == wands.end()) continue;
+      for (int k = 0; k < 3; ++k) {
+        problem.AddResidualBlock(
+            MakeWandCost(rig.cameras[o.camera].model_id, options.offsets_mm[k], o.px[k]),
+            new ceres::HuberLoss(huber_px), intrinsics[o.camera].data(),
+            cam_params[o.camera].aa.data(), cam_params[o.camera].t.data(), w->second.o.data(),
+            w->second.d.data());
+      }
+    }
+    for (int c = 0; c < nc; ++c) {
+      if (problem.HasParameterBlock(intrinsics[c].data()))
+        problem.SetParameterBlockConstant(intrinsics[c].data());
+    }
+    for (auto& [frame, w] : wands) {
+      if (problem.HasParameterBlock(w.d.data()))
+        problem.SetManifold(w.d.data(), new ceres::SphereManifold<3>());
+    }
+    if (problem.HasParameterBlock(cam_params[root].aa.data())) {
+      problem.SetParameterBlockConstant(cam_params[root].aa.data());
+      problem.SetParameterBlockConstant(cam_params[root].t.data());
+    }
+    ceres::Solver::Options sopts;
+    sopts.linear_solver_type = ceres::SPARSE_SCHUR;
+    sopts.max_num_iterations = options.max_iterations;
+    sopts.function_tolerance = 1e-12;
+    sopts.gradient_tolerance = 1e-12;
+    sopts.parameter_tolerance = 1e-12;
+    ceres::Solver::Summary summary;
+    ceres::Solve(sopts, &problem, &summary);
+    if (!summary.IsSolutionUsable()) {
+      return Status::Degenerate("wand bundle adjustment failed: " + summary.message);
+    }
+    return Status::Ok();
+  };
+  auto poses = [&]() {
+    std::vector<Rigid3d> out(nc);
+    for (int c = 0; c < nc; ++c) out[c] = cam_params[c].ToRigid();
+    return out;
+  };
+  // Worst marker residual (px) of each observation under the current solution.
+  auto residual_of = [&](const OrderedObs& o, const std::vector<Rigid3d>& pose,
+                         std::array<double, 3>* r) {
+    const WandParams& w = wands.at(o.frame);
+    const Eigen::Vector3d org(w.o[0], w.o[1], w.o[2]), d(w.d[0], w.d[1], w.d[2]);
+    Camera cam = rig.cameras[o.camera];
+    cam.cam_from_world = pose[o.camera];
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d p_cam = cam.cam_from_world * (org + options.offsets_mm[k] * d);
+      (*r)[k] = p_cam.z() > 0 ? (cam.ImgFromCam(p_cam) - o.px[k]).norm() : 1e9;
+    }
+  };
+
+  if (Status s = solve(2 * options.noise_px); !s.ok()) return s;
+  // The residual gate, from the noise the residuals show (a 2-D residual's norm has median
+  // 1.1774 sigma), never below the noise expected.
+  for (int round = 0; round < 2; ++round) {
+    const std::vector<Rigid3d> pose = poses();
+    std::vector<double> norms;
+    for (const OrderedObs& o : obs) {
+      if (!o.used || !wands.count(o.frame)) continue;
+      std::array<double, 3> r;
+      residual_of(o, pose, &r);
+      norms.insert(norms.end(), r.begin(), r.end());
+    }
+    const double sigma = std::max(Median(norms) / 1.1774, 0.25 * options.noise_px);
+    const double gate = options.gate_sigmas * sigma;
+    int dropped = 0;
+    for (OrderedObs& o : obs) {
+      if (!o.used || !wands.count(o.frame)) continue;
+      std::array<double, 3> r;
+      residual_of(o, pose, &r);
+      if (std::max({r[0], r[1], r[2]}) > gate) {
+        o.used = false;
+        ++result.quality.cameras[o.camera].rejected;
+        ++dropped;
+      }
+    }
+    if (dropped == 0) break;
+    // Frames left with one camera carry no information.
+    for (auto& [frame, cams] : by_frame) {
+      int n = 0;
+      for (const auto& [c, i] : cams) n += obs[i].used;
+      if (n < 2) wands.erase(frame);
+    }
+    if (Status s = solve(2 * sigma); !s.ok()) return s;
+  }
+
+  // Results and quality.
+  const std::vector<Rigid3d> pose = poses();
+  for (int c = 0; c < nc; ++c) {
+    Camera cam = rig.cameras[c];
+    cam.cam_from_world = pose[c];
+    result.rig.cameras.push_back(cam);
+  }
+  result.rig.world_frame = "wand: the frame of " + cam_name(root) + " (no floor set)";
+  WandQuality& q = result.quality;
+  q.coverage_cols = options.coverage_cols;
+  q.coverage_rows = options.coverage_rows;
+  std::vector<double> sse(nc, 0);
+  double sse_all = 0;
+  int n_all = 0;
+  for (int c = 0; c < nc; ++c) q.cameras[c].coverage.assign(q.coverage_cols * q.coverage_rows, 0);
+  for (const OrderedObs& o : obs) {
+    if (!o.used || !wands.count(o.frame)) continue;
+    std::array<double, 3> r;
+    residual_of(o, pose, &r);
+    WandCameraQuality& cq = q.cameras[o.camera];
+    ++cq.observations;
+    const Camera& cam = rig.cameras[o.camera];
+    for (int k = 0; k < 3; ++k) {
+      sse[o.camera] += r[k] * r[k];
+      sse_all += r[k] * r[k];
+      ++n_all;
+      const int col =
+          std::clamp(static_cast<int>((o.px[k].x() + 0.5) / cam.width * q.coverage_cols), 0,
+                     q.coverage_cols - 1);
+      const int row =
+          std::clamp(static_cast<int>((o.px[k].y() + 0.5) / cam.height * q.coverage_rows), 0,
+                     q.coverage_rows - 1);
+      ++cq.coverage[row * q.coverage_cols + col];
+    }
+  }
+  for (int c = 0; c < nc; ++c) {
+    WandCameraQuality& cq = q.cameras[c];
+    cq.rms_px = cq.observations > 0 ? std::sqrt(sse[c] / (3 * cq.observations)) : 0;
+    const int covered = static_cast<int>(
+        std::count_if(cq.coverage.begin(), cq.coverage.end(), [](int n) { return n > 0; }));
+    cq.coverage_fraction = static_cast<double>(covered) / cq.coverage.size();
+  }
+  q.rms_px = n_all > 0 ? std::sqrt(sse_all / n_all) : 0;
+
+  std::vector<double> errors;
+  q.volume_min_mm = Eigen::Vector3d::Constant(1e300);
+  q.volume_max_mm = Eigen::Vector3d::Constant(-1e300);
+  for (const auto& [frame, w] : wands) {
+    const Eigen::Vector3d org(w.o[0], w.o[1], w.o[2]), d(w.d[0], w.d[1], w.d[2]);
+    std::array<Eigen::Vector3d, 3> m;
+    for (int k = 0; k < 3; ++k) m[k] = org + options.offsets_mm[k] * d;
+    result.markers_in_world[frame] = m;
+    const Eigen::Vector3d centre = org + 0.5 * length * d;
+    q.volume_min_mm = q.volume_min_mm.cwiseMin(centre);
+    q.volume_max_mm = q.volume_max_mm.cwiseMax(centre);
+    std::array<std::optional<Eigen::Vector3d>, 3> X;
+    triangulate_markers(by_frame.at(frame), pose, &X);
+    if (X[0] && X[2]) errors.push_back((*X[2] - *X[0]).norm() - length);
+  }
+  q.frames = static_cast<int>(wands.size());
+  if (!errors.empty()) {
+    double s = 0, s2 = 0, worst = 0;
+    for (double e : errors) {
+      s += e;
+      s2 += e * e;
+      worst = std::max(worst, std::abs(e));
+    }
+    const double n = static_cast<double>(errors.size());
+    q.length_error_mean_mm = s / n;
+    q.length_error_rms_mm = std::sqrt(s2 / n);
+    q.length_error_sd_mm =
+        std::sqrt(std::max(0.0, s2 / n - q.length_error_mean_mm * q.length_error_mean_mm));
+    q.length_error_worst_mm = worst;
+  }
+  return result;
+}
+
+nlohmann::json WandCalibrationJson(const WandCalibrationResult& res) {
+  const WandQuality& q = res.quality;
+  nlohmann::json j;
+  j["method"] = "wand";
+  j["root_camera"] = res.rig.cameras.at(res.root_camera).camera_id.value;
+  j["rms_px"] = q.rms_px;
+  j["frames"] = q.frames;
+  j["wand_length_error_mean_mm"] = q.length_error_mean_mm;
+  j["wand_length_error_sd_mm"] = q.length_error_sd_mm;
+  j["wand_length_error_rms_mm"] = q.length_error_rms_mm;
+  j["wand_length_error_worst_mm"] = q.length_error_worst_mm;
+  j["volume_min_mm"] = {q.volume_min_mm.x(), q.volume_min_mm.y(), q.volume_min_mm.z()};
+  j["volume_max_mm"] = {q.volume_max_mm.x(), q.volume_max_mm.y(), q.volume_max_mm.z()};
+  j["cameras"] = nlohmann::json::array();
+  for (size_t c = 0; c < res.rig.cameras.size(); ++c) {
+    const WandCameraQuality& cq = q.cameras[c];
+    nlohmann::json grid = nlohmann::json::array();
+    for (int r = 0; r < q.coverage_rows; ++r) {
+      grid.push_back(std::vector<int>(cq.coverage.begin() + r * q.coverage_cols,
+                                      cq.coverage.begin() + (r + 1) * q.coverage_cols));
+    }
+    const Eigen::Vector3d centre = res.rig.cameras[c].CenterInWorld();
+    j["cameras"].push_back({{"id", res.rig.cameras[c].camera_id.value},
+                            {"observations", cq.observations},
+                            {"rejected", cq.rejected},
+                            {"rms_px", cq.rms_px},
+                            {"coverage_fraction", cq.coverage_fraction},
+                            {"center_mm", {centre.x(), centre.y(), centre.z()}},
+                            {"coverage", grid}});
+  }
+  return j;
+}
+
+std::string WandCalibrationReport(const WandCalibrationResult& res) {
+  const WandQuality& q = res.quality;
+  std::string out;
+  char line[160];
+  std::snprintf(line, sizeof(line), "%-8s %8s %8s %8s %9s\n", "camera", "frames", "rejected",
+                "rms_px", "coverage");
+  out += line;
+  for (size_t c = 0; c < res.rig.cameras.size(); ++c) {
+    const WandCameraQuality& cq = q.cameras[c];
+    std::snprintf(line, sizeof(line), "%-8lld %8d %8d %8.4f %8.0f%%\n",
+                  static_cast<long long>(res.rig.cameras[c].camera_id.value), cq.observations,
+                  cq.rejected, cq.rms_px, 100 * cq.coverage_fraction);
+    out += line;
+  }
+  std::snprintf(line, sizeof(line),
+                "wand length error over %d frames: mean %+.4f mm, sd %.4f mm, rms %.4f mm, "
+                "worst %.4f mm\n",
+                q.frames, q.length_error_mean_mm, q.length_error_sd_mm, q.length_error_rms_mm,
+                q.length_error_worst_mm);
+  out += line;
+  std::snprintf(line, sizeof(line),
+                "volume swept by the wand's centre: x %.0f..%.0f, y %.0f..%.0f, z %.0f..%.0f mm\n",
+                q.volume_min_mm.x(), q.volume_max_mm.x(), q.volume_min_mm.y(), q.volume_max_mm.y(),
+                q.volume_min_mm.z(), q.volume_max_mm.z());
+  out += line;
+  out += "coverage of each image (' ' none, '.' < 5, 'o' < 20, '#' more markers per cell):\n";
+  for (size_t c = 0; c < res.rig.cameras.size(); ++c) {
+    out += "camera " + std::to_string(res.rig.cameras[c].camera_id.value) + "\n";
+    const WandCameraQuality& cq = q.cameras[c];
+    out += "  +" + std::string(q.coverage_cols, '-') + "+\n";
+    for (int r = 0; r < q.coverage_rows; ++r) {
+      out += "  |";
+      for (int k = 0; k < q.coverage_cols; ++k) {
+        const int n = cq.coverage[r * q.coverage_cols + k];
+        out += n == 0 ? ' ' : n < 5 ? '.' : n < 20 ? 'o' : '#';
+      }
+      out += "|\n";
+    }
+    out += "  +" + std::string(q.coverage_cols, '-') + "+\n";
+  }
+  return out;
+}
+
+}  // namespace ocelli

@@ -1,0 +1,137 @@
+// Wand calibration and the world frame on the simulator's room (room-wand-8,
+// room-lframe-8): the projected marker centres of the truth (Scenario::Truth2d) with
+// Gaussian noise of 0.1 px per axis (seed 7) stand in for the detector; the calibrated
+// rig, moved into the world by the L-frame, is compared with the simulator's rig.
+#include "ocelli/calib/wand_calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "ocelli/calib/world_frame.h"
+#include "ocelli/sim/scenario.h"
+
+namespace ocelli {
+namespace {
+
+constexpr double kNoisePx = 0.1;
+
+// Visible markers of frame k per camera, with noise.
+std::vector<std::vector<Eigen::Vector2d>> Blobs(const Scenario& s, int k, std::mt19937_64* rng) {
+  std::normal_distribution<double> noise(0, kNoisePx);
+  std::vector<std::vector<Eigen::Vector2d>> blobs(s.rig.cameras.size());
+  for (const SphereTruth2d& t : s.Truth2d(k)) {
+    if (!t.visibility.visible || !t.uv_px) continue;
+    const int c = s.rig.IndexOf(t.camera);
+    blobs[c].push_back(*t.uv_px + Eigen::Vector2d(noise(*rng), noise(*rng)));
+  }
+  return blobs;
+}
+
+std::vector<WandObservation> WandObservations(const Scenario& s, int step, std::mt19937_64* rng) {
+  std::vector<WandObservation> obs;
+  for (int k = 0; k < s.NumFrames(); k += step) {
+    const auto blobs = Blobs(s, k, rng);
+    for (size_t c = 0; c < blobs.size(); ++c) {
+      if (!blobs[c].empty()) obs.push_back({k, static_cast<int>(c), blobs[c]});
+    }
+  }
+  return obs;
+}
+
+// The floor L-frame in the world it defines: LFrameSpec's markers, 10 mm up.
+std::vector<Eigen::Vector3d> LFrameTruth() {
+  std::vector<Eigen::Vector3d> m = LFrameSpec().markers_mm;
+  for (Eigen::Vector3d& p : m) p.z() += 10;
+  return m;
+}
+
+TEST(WandCalibration, OrdersTheWandsMarkers) {
+  const Rig rig = RoomRig();
+  WandCalibrationOptions o;
+  const Camera& cam = rig.cameras[0];
+  const Eigen::Vector3d a(0, 0, 1000), d = Eigen::Vector3d(1, 0.3, 0.2).normalized();
+  std::vector<Eigen::Vector2d> px;
+  for (int k : {2, 0, 1}) px.push_back(*cam.ImgFromWorld(a + o.offsets_mm[k] * d));
+  std::array<Eigen::Vector2d, 3> ordered;
+  ASSERT_TRUE(OrderWandBlobs(cam, o, px, &ordered));
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_LT((ordered[k] - *cam.ImgFromWorld(a + o.offsets_mm[k] * d)).norm(), 1e-9) << k;
+  }
+  // Not on a line: not a wand.
+  px[1] += Eigen::Vector2d(0, 20);
+  EXPECT_FALSE(OrderWandBlobs(cam, o, px, &ordered));
+}
+
+TEST(WorldFrame, UnlabelledAlignmentFindsTheLFrame) {
+  const std::vector<Eigen::Vector3d> model = LFrameSpec().markers_mm;
+  const Rigid3d truth(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
+      Eigen::Vector3d(100, -50, 900));
+  std::vector<Eigen::Vector3d> measured;
+  for (int k : {3, 1, 0, 2}) measured.push_back(truth.Inverse() * model[k]);
+  Result<PointAlignment> a = AlignUnlabelled(measured, model);
+  ASSERT_TRUE(a.ok()) << a.status().message();
+  EXPECT_LT(a->rms_mm, 1e-9);
+  EXPECT_EQ(a->source_of_target, (std::vector<int>{2, 1, 3, 0}));
+  EXPECT_LT((a->target_from_source.translation - truth.translation).norm(), 1e-9);
+}
+
+TEST(WandCalibration, RoomWand8MatchesTheSimulatorsRigAfterTheLFrame) {
+  Result<Scenario> wand = BuiltinScenario("room-wand-8");
+  Result<Scenario> lframe = BuiltinScenario("room-lframe-8");
+  ASSERT_TRUE(wand.ok() && lframe.ok());
+  std::mt19937_64 rng(7);
+  // Every 4th frame of the 60 s: 450 wand poses.
+  const std::vector<WandObservation> obs = WandObservations(*wand, 4, &rng);
+  WandCalibrationOptions opts;
+  opts.noise_px = kNoisePx;
+  Result<WandCalibrationResult> res = CalibrateWand(wand->rig, obs, opts);
+  ASSERT_TRUE(res.ok()) << res.status().message();
+  std::printf("%s", WandCalibrationReport(*res).c_str());
+  const WandQuality& q = res->quality;
+  EXPECT_LT(q.rms_px, 1.5 * kNoisePx);
+  EXPECT_LE(q.length_error_rms_mm, 0.1);
+  EXPECT_GT(q.frames, 300);
+  for (const WandCameraQuality& c : q.cameras) {
+    EXPECT_GT(c.observations, 50);
+    EXPECT_GT(c.coverage_fraction, 0.5);
+  }
+
+  // The world: the L-frame's markers triangulated in 30 frames, labelled, averaged.
+  const std::vector<Eigen::Vector3d> model = LFrameTruth();
+  std::vector<Eigen::Vector3d> sum(model.size(), Eigen::Vector3d::Zero());
+  int n = 0;
+  for (int k = 0; k < lframe->NumFrames(); ++k) {
+    const std::vector<Eigen::Vector3d> pts = TriangulateBlobs(res->rig, Blobs(*lframe, k, &rng));
+    Result<PointAlignment> a = AlignUnlabelled(pts, model);
+    ASSERT_TRUE(a.ok()) << a.status().message();
+    for (size_t m = 0; m < model.size(); ++m) sum[m] += pts[a->source_of_target[m]];
+    ++n;
+  }
+  for (Eigen::Vector3d& p : sum) p /= n;
+  Result<PointAlignment> world = AlignPoints(sum, model);
+  ASSERT_TRUE(world.ok());
+  std::printf("L-frame: %d frames, fit rms %.4f mm\n", n, world->rms_mm);
+  const Rig rig = TransformRig(res->rig, world->target_from_source, "L-frame");
+
+  double worst_mm = 0, worst_deg = 0;
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    const Camera& got = rig.cameras[c];
+    const Camera& want = wand->rig.cameras[c];
+    const double d_mm = (got.CenterInWorld() - want.CenterInWorld()).norm();
+    const double d_deg =
+        got.cam_from_world.rotation.angularDistance(want.cam_from_world.rotation) * 180 / M_PI;
+    std::printf("camera %zu: centre off by %.4f mm, orientation by %.5f deg\n", c, d_mm, d_deg);
+    worst_mm = std::max(worst_mm, d_mm);
+    worst_deg = std::max(worst_deg, d_deg);
+  }
+  EXPECT_LT(worst_mm, 1.0);
+  EXPECT_LT(worst_deg, 0.02);
+}
+
+}  // namespace
+}  // namespace ocelli
