@@ -150,12 +150,20 @@ std::vector<Key> Keys(TrackerOptions* o) {
       {"detection.blob", "report_merged", &blob.report_merged, kAny,
        "report merged blobs (flagged) instead of dropping them"},
       {"detection.blob", "center_method",
-       Choice{[&blob] { return std::string(BlobCenterMethodName(blob.center_method)); },
-              [&blob](const std::string& v) {
-                return BlobCenterMethodFromName(v, &blob.center_method);
-              },
-              "centroid | ellipse"},
-       kAny, "sub-pixel centre: weighted centroid or an ellipse fitted to edge points"},
+       Choice{
+           [&blob] { return std::string(BlobCenterMethodName(blob.center_method)); },
+           [&blob](const std::string& v) {
+             return BlobCenterMethodFromName(v, &blob.center_method);
+           },
+           "auto (per blob: centroid for even discs, ellipse for lit balls) | centroid | ellipse"},
+       kAny,
+       "sub-pixel centre: weighted centroid, an ellipse fitted to edge points, or chosen per "
+       "blob (auto)"},
+      {"detection.blob", "auto_lean_px", &blob.auto_lean_px, kNonNegative,
+       "auto: a blob whose weighted centroid leans this far (px) from its area centroid is "
+       "fitted by its edge"},
+      {"detection.blob", "auto_lean_fraction", &blob.auto_lean_fraction, kNonNegative,
+       "auto: ... or this fraction of its radius, if larger"},
       {"detection.blob", "window_margin_px", &blob.window_margin_px, kAtLeastOne,
        "the centroid window reaches this far past the blob's radius"},
       {"detection.blob", "saturation_fraction", &blob.saturation_fraction, kFraction,

@@ -1,6 +1,6 @@
 // Wand calibration and the world frame on the simulator's room (room-wand-8,
 // room-lframe-8): the projected marker centres of the truth (Scenario::Truth2d) with
-// Gaussian noise of 0.1 px per axis (seed 7) stand in for the detector; the calibrated
+// Gaussian noise of 0.02 px per axis (seed 7) stand in for the detector; the calibrated
 // rig, moved into the world by the L-frame, is compared with the simulator's rig.
 #include "ocelli/calib/wand_calibration.h"
 
@@ -17,7 +17,9 @@
 namespace ocelli {
 namespace {
 
-constexpr double kNoisePx = 0.1;
+// Twice the detector's error on the rendered room frames (0.010 px per axis, fast detector vs
+// truth_2d.csv, docs/calibration.md).
+constexpr double kNoisePx = 0.02;
 
 // Visible markers of frame k per camera, with noise.
 std::vector<std::vector<Eigen::Vector2d>> Blobs(const Scenario& s, int k, std::mt19937_64* rng) {
@@ -42,12 +44,8 @@ std::vector<WandObservation> WandObservations(const Scenario& s, int step, std::
   return obs;
 }
 
-// The floor L-frame in the world it defines: LFrameSpec's markers, 10 mm up.
-std::vector<Eigen::Vector3d> LFrameTruth() {
-  std::vector<Eigen::Vector3d> m = LFrameSpec().markers_mm;
-  for (Eigen::Vector3d& p : m) p.z() += 10;
-  return m;
-}
+// The floor L-frame in the world it defines (room-lframe-8 lays it out so).
+std::vector<Eigen::Vector3d> LFrameTruth() { return LFrameSpec().markers_mm; }
 
 TEST(WandCalibration, OrdersTheWandsMarkers) {
   const Rig rig = RoomRig();

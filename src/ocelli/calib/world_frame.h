@@ -25,12 +25,11 @@
 
 namespace ocelli {
 
-// An L-frame: its markers' centres in the world it defines (mm). The default: the
-// corner marker at the origin, two more along +x (the long arm, 200 and 500 mm) and one
-// along +y (300 mm), centres in the plane z = 0 (add the markers' height above the floor
-// to z when the floor itself should be z = 0).
+// An L-frame: its markers' centres in the world it defines (mm). The default: 20 mm balls
+// resting on the floor (centres at z = 10), the corner one over the origin, two more along
+// +x (the long arm, 200 and 500 mm) and one along +y (300 mm).
 struct LFrameSpec {
-  std::vector<Eigen::Vector3d> markers_mm = {{0, 0, 0}, {200, 0, 0}, {500, 0, 0}, {0, 300, 0}};
+  std::vector<Eigen::Vector3d> markers_mm = {{0, 0, 10}, {200, 0, 10}, {500, 0, 10}, {0, 300, 10}};
   std::string Validate() const;
 };
 

@@ -847,7 +847,13 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
       continue;
     }
     const bool round = ref.roundness >= options_.min_roundness;
-    if (round && options_.center_method == BlobCenterMethod::kEdgeEllipseFit) {
+    bool ellipse = options_.center_method == BlobCenterMethod::kEdgeEllipseFit;
+    if (options_.center_method == BlobCenterMethod::kAuto) {
+      const Eigen::Vector2d area_centroid(comp.sx / comp.area, comp.sy / comp.area);
+      const double lean = (ref.center - area_centroid).norm();
+      ellipse = lean > std::max(options_.auto_lean_px, options_.auto_lean_fraction * ref.radius);
+    }
+    if (round && ellipse) {
       RefineEdgeEllipse(image, comp, &ref);  // keeps the centroid if the fit fails
     }
     const bool touches_border =
@@ -920,13 +926,15 @@ std::string_view BlobCenterMethodName(BlobCenterMethod m) {
       return "centroid";
     case BlobCenterMethod::kEdgeEllipseFit:
       return "ellipse";
+    case BlobCenterMethod::kAuto:
+      return "auto";
   }
   return "?";
 }
 
 bool BlobCenterMethodFromName(std::string_view name, BlobCenterMethod* m) {
-  for (BlobCenterMethod t :
-       {BlobCenterMethod::kWeightedCentroid, BlobCenterMethod::kEdgeEllipseFit}) {
+  for (BlobCenterMethod t : {BlobCenterMethod::kWeightedCentroid, BlobCenterMethod::kEdgeEllipseFit,
+                             BlobCenterMethod::kAuto}) {
     if (name == BlobCenterMethodName(t)) {
       *m = t;
       return true;

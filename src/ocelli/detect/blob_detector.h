@@ -55,6 +55,12 @@ enum class BlobCenterMethod {
   // direct least-squares ellipse fit (Fitzgibbon et al. 1999, Halir-Flusser form).
   // Less sensitive to uneven shading (lit balls), noisier on small blobs.
   kEdgeEllipseFit,
+  // Chosen per blob from its profile: the weighted centroid for an evenly bright disc
+  // (retro-reflective markers), the edge ellipse where the brightness leans to one side
+  // (a ball lit by a lamp: its weighted centroid lies more than auto_lean_px, or
+  // auto_lean_fraction of the radius, from the centroid of its thresholded area). The
+  // default: unbiased for both kinds of target.
+  kAuto,
 };
 
 struct BlobDetectorOptions {
@@ -95,7 +101,13 @@ struct BlobDetectorOptions {
   bool report_clipped = true;
   bool report_merged = true;
 
-  BlobCenterMethod center_method = BlobCenterMethod::kWeightedCentroid;
+  BlobCenterMethod center_method = BlobCenterMethod::kAuto;
+  // kAuto: the lean (px) of the weighted centroid from the thresholded area's centroid
+  // above which a blob counts as unevenly lit: max(auto_lean_px, auto_lean_fraction *
+  // radius). An evenly bright disc leans by its noise only (< 0.05 px at 1 grey level);
+  // the simulator's lit_ball leans by about a tenth of its radius.
+  double auto_lean_px = 0.2;
+  double auto_lean_fraction = 0.04;
   // The centre window is a disc of radius (blob radius + window_margin_px), the blob
   // radius from the thresholded area plus half a pixel: it must hold the anti-aliased
   // rim (one pixel) and some background. Every background pixel inside adds noise.

@@ -7,11 +7,16 @@
 //       zhang|zhang_inverse] --out FILE.yaml
 //       [--json] [--residual-plot FILE.png]
 //   ocelli calibrate rig --images DIR --board CxR --square MM --out RIG.yaml [--json]
+//   ocelli calibrate wand (--images DIR | --detections FILE.csv) --intrinsics RIG.yaml
+//       [--wand 0,A,B] [--noise PX] [--every N] --out RIG.yaml [--json]
+//   ocelli calibrate world --rig RIG.yaml (--lframe-images DIR | --lframe FILE.csv |
+//       --board-images DIR [--board-frame N] | --points FILE.csv) --out RIG.yaml [--json]
 //   ocelli calibrate convert (--zhang-model Model.txt --zhang-data a.txt,b.txt,.. |
 //       --willson FILE.dat) --out FILE.csv
 // --board counts inner corners (OpenCV's convention): 7x7 is the papers' 8x8-square board,
 // which has the orientation mark (--no-mark to ignore it); other sizes have none.
 #include <glob.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -23,6 +28,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "ocelli/app/folder_detection.h"
 #include "ocelli/calib/board_detector.h"
 #include "ocelli/calib/board_views.h"
 #include "ocelli/calib/calibration_result.h"
@@ -30,9 +36,13 @@
 #include "ocelli/calib/residual_plot.h"
 #include "ocelli/calib/rig_calibration.h"
 #include "ocelli/calib/tsai.h"
+#include "ocelli/calib/wand_calibration.h"
+#include "ocelli/calib/world_frame.h"
 #include "ocelli/calib/zhang.h"
 #include "ocelli/camera/rig.h"
 #include "ocelli/exe/command.h"
+#include "ocelli/geometry/triangulation.h"
+#include "ocelli/io/csv_tables.h"
 #include "ocelli/util/atomic_file.h"
 #include "ocelli/util/input_file.h"
 #include "ocelli/util/string_util.h"
@@ -289,6 +299,8 @@ int RunRig(const RigFlags& f) {
   // With --json, stdout carries the JSON object alone; the tables go to stderr.
   std::ostream& table = f.json ? std::cerr : std::cout;
   table << RigCalibrationTable(*res);
+  res->rig.world_frame = "rig: the board of frame " + std::to_string(res->reference_frame) +
+                         " in its own coordinates (no floor set)";
   if (Status s = WriteRig(f.out, res->rig); !s.ok()) return Fail(s);
   if (f.json) {
     nlohmann::json j = RigCalibrationJson(*res);
@@ -298,6 +310,259 @@ int RunRig(const RigFlags& f) {
   } else {
     std::cout << "rms " << res->rms_px << " px, world = board at frame " << res->reference_frame
               << "; wrote " << f.out << "\n";
+  }
+  return kExitOk;
+}
+
+// ---- wand and world ------------------------------------------------------------------
+
+// Blobs per frame and rig camera index, from a detections CSV or from images (detected
+// as `ocelli detect` does, into a temporary CSV).
+using BlobsByFrame = std::map<int64_t, std::vector<std::vector<Eigen::Vector2d>>>;
+
+Result<BlobsByFrame> LoadBlobs(const Rig& rig, const std::string& images,
+                               const std::string& detections, int every) {
+  std::string csv = detections;
+  std::string temp;
+  if (!images.empty()) {
+    temp = (fs::temp_directory_path() /
+            ("ocelli-calibrate-" + std::to_string(::getpid()) + "-detections.csv"))
+               .string();
+    FolderDetectionOptions d;
+    d.in_dir = images;
+    d.out_csv = temp;
+    Result<FolderDetectionSummary> r = DetectFolder(d);
+    if (!r.ok()) return r.status();
+    for (const std::string& e : r->errors) std::cerr << e << "\n";
+    csv = temp;
+  }
+  Result<std::vector<DetectionRow>> rows = ReadDetectionsCsv(csv);
+  if (!temp.empty()) {
+    std::error_code ec;
+    fs::remove(temp, ec);
+  }
+  if (!rows.ok()) return rows.status();
+  BlobsByFrame out;
+  for (const DetectionRow& r : *rows) {
+    if (every > 1 && r.frame % every != 0) continue;
+    const int c = rig.IndexOf(CameraId(r.camera));
+    if (c < 0) {
+      return Status::InvalidArgument("detections name camera " + std::to_string(r.camera) +
+                                     ", which the rig does not have");
+    }
+    auto& per_cam = out[r.frame];
+    per_cam.resize(rig.cameras.size());
+    per_cam[c].emplace_back(r.u_px, r.v_px);
+  }
+  if (out.empty()) return Status::NotFound("no detections");
+  return out;
+}
+
+Result<std::vector<double>> ParseNumbers(const std::string& flag, const std::string& s,
+                                         size_t count) {
+  std::vector<double> v;
+  for (const std::string& f : Split(s, ',')) {
+    try {
+      size_t p;
+      v.push_back(std::stod(Trim(f), &p));
+    } catch (...) {
+      return Status::InvalidArgument(flag + " '" + s + "': not a number list");
+    }
+  }
+  if (count && v.size() != count) {
+    return Status::InvalidArgument(flag + " '" + s + "': expected " + std::to_string(count) +
+                                   " numbers");
+  }
+  return v;
+}
+
+struct WandFlags {
+  std::string images, detections, intrinsics, out;
+  std::string wand = "0,165,500";
+  double noise_px = 0.2;
+  int every = 1;
+  bool json = false;
+};
+
+int RunWand(const WandFlags& f) {
+  if (Status s = CheckOutputs({f.out}); !s.ok()) return Fail(s);
+  if (f.images.empty() == f.detections.empty()) {
+    return Fail(Status::InvalidArgument("give either --images or --detections"));
+  }
+  Result<Rig> rig = ReadRig(f.intrinsics);
+  if (!rig.ok()) return Fail(rig.status());
+  WandCalibrationOptions opts;
+  Result<std::vector<double>> off = ParseNumbers("--wand", f.wand, 3);
+  if (!off.ok()) return Fail(off.status());
+  opts.offsets_mm = {(*off)[0], (*off)[1], (*off)[2]};
+  opts.noise_px = f.noise_px;
+  Result<BlobsByFrame> blobs = LoadBlobs(*rig, f.images, f.detections, f.every);
+  if (!blobs.ok()) return Fail(blobs.status());
+  std::vector<WandObservation> obs;
+  for (const auto& [frame, per_cam] : *blobs) {
+    for (size_t c = 0; c < per_cam.size(); ++c) {
+      if (!per_cam[c].empty())
+        obs.push_back({static_cast<int>(frame), static_cast<int>(c), per_cam[c]});
+    }
+  }
+  Result<WandCalibrationResult> res = CalibrateWand(*rig, obs, opts);
+  if (!res.ok()) return Fail(res.status());
+  (f.json ? std::cerr : std::cout) << WandCalibrationReport(*res);
+  if (Status s = WriteRig(f.out, res->rig); !s.ok()) return Fail(s);
+  if (f.json) {
+    nlohmann::json j = WandCalibrationJson(*res);
+    j["out"] = f.out;
+    std::cout << j.dump() << "\n";
+  } else {
+    std::cout << "rms " << res->quality.rms_px << " px; world = the frame of camera "
+              << res->rig.cameras[res->root_camera].camera_id.value
+              << " until `ocelli calibrate world` sets the floor; wrote " << f.out << "\n";
+  }
+  return kExitOk;
+}
+
+struct WorldFlags {
+  std::string rig, out;
+  std::string lframe_images, lframe;
+  std::string lframe_markers;  // "x,y,z;x,y,z;..."
+  std::string board_images;
+  int board_frame = 0;
+  BoardFlags board;
+  std::string points;
+  bool json = false;
+};
+
+// Known points: CSV with header x_mm,y_mm,z_mm,world_x_mm,world_y_mm,world_z_mm (measured
+// in the rig's frame, then known in the user's).
+Status ReadPointPairs(const std::string& path, std::vector<Eigen::Vector3d>* measured,
+                      std::vector<Eigen::Vector3d>* known) {
+  if (Status s = CheckInputFile(path); !s.ok()) return s;
+  std::string text;
+  if (!ReadTextFile(path, &text)) return Status::IoError(path + ": cannot be read");
+  std::istringstream in(text);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (Trim(line).empty() || line[0] == '#') continue;
+    if (n == 1 && line.find("x_mm") != std::string::npos) continue;
+    Result<std::vector<double>> v = ParseNumbers(path + ":" + std::to_string(n), line, 6);
+    if (!v.ok()) return v.status();
+    measured->emplace_back((*v)[0], (*v)[1], (*v)[2]);
+    known->emplace_back((*v)[3], (*v)[4], (*v)[5]);
+  }
+  return Status::Ok();
+}
+
+int RunWorld(const WorldFlags& f) {
+  if (Status s = CheckOutputs({f.out}); !s.ok()) return Fail(s);
+  const int sources =
+      !f.lframe_images.empty() + !f.lframe.empty() + !f.board_images.empty() + !f.points.empty();
+  if (sources != 1) {
+    return Fail(
+        Status::InvalidArgument("give one of --lframe-images, --lframe, --board-images, --points"));
+  }
+  Result<Rig> rig = ReadRig(f.rig);
+  if (!rig.ok()) return Fail(rig.status());
+  std::vector<Eigen::Vector3d> measured, known;
+  std::string note;
+  int frames_used = 0;
+  if (!f.points.empty()) {
+    if (Status s = ReadPointPairs(f.points, &measured, &known); !s.ok()) return Fail(s);
+    note = "known points: " + std::to_string(known.size()) + " from " + f.points;
+  } else if (!f.board_images.empty()) {
+    Result<ChessboardSpec> board = MakeBoard(f.board);
+    if (!board.ok()) return Fail(board.status());
+    BoardDetectorOptions dopts;
+    dopts.board = *board;
+    Result<RigBoardViews> found = DetectRigBoardViews(f.board_images, dopts);
+    if (!found.ok()) return Fail(found.status());
+    std::vector<int> cams;
+    std::vector<const BoardObservation*> views;
+    for (const BoardObservation& o : found->observations) {
+      if (o.frame != f.board_frame) continue;
+      const int c = rig->IndexOf(found->cameras[o.camera].id);
+      if (c < 0) continue;
+      cams.push_back(c);
+      views.push_back(&o);
+    }
+    if (cams.size() < 2) {
+      return Fail(Status::Degenerate("the board of frame " + std::to_string(f.board_frame) +
+                                     " was found by " + std::to_string(cams.size()) +
+                                     " camera(s), need >= 2"));
+    }
+    const std::vector<Eigen::Vector3d> model = FloorBoardCornersInWorld(*board);
+    for (int k = 0; k < board->num_corners(); ++k) {
+      std::vector<Matrix34d> P;
+      std::vector<Eigen::Vector2d> xy;
+      for (size_t i = 0; i < cams.size(); ++i) {
+        P.push_back(rig->cameras[cams[i]].cam_from_world.ToMatrix3x4());
+        xy.push_back(rig->cameras[cams[i]].CamFromImg(views[i]->corners[k]));
+      }
+      Result<Eigen::Vector3d> X = TriangulateDlt(P, xy);
+      if (!X.ok()) continue;
+      measured.push_back(*X);
+      known.push_back(model[k]);
+    }
+    frames_used = 1;
+    note = "floor board: frame " + std::to_string(f.board_frame) + " of " + f.board_images + ", " +
+           std::to_string(cams.size()) + " cameras";
+  } else {
+    LFrameSpec spec;
+    if (!f.lframe_markers.empty()) {
+      spec.markers_mm.clear();
+      for (const std::string& m : Split(f.lframe_markers, ';')) {
+        Result<std::vector<double>> v = ParseNumbers("--lframe-markers", m, 3);
+        if (!v.ok()) return Fail(v.status());
+        spec.markers_mm.emplace_back((*v)[0], (*v)[1], (*v)[2]);
+      }
+    }
+    if (std::string e = spec.Validate(); !e.empty()) {
+      return Fail(Status::InvalidArgument("--lframe-markers: " + e));
+    }
+    Result<BlobsByFrame> blobs = LoadBlobs(*rig, f.lframe_images, f.lframe, 1);
+    if (!blobs.ok()) return Fail(blobs.status());
+    // Each frame's markers triangulated and labelled; their means aligned.
+    known = spec.markers_mm;
+    std::vector<Eigen::Vector3d> sum(known.size(), Eigen::Vector3d::Zero());
+    for (auto& [frame, per_cam] : *blobs) {
+      per_cam.resize(rig->cameras.size());
+      const std::vector<Eigen::Vector3d> pts = TriangulateBlobs(*rig, per_cam);
+      Result<PointAlignment> a = AlignUnlabelled(pts, known);
+      if (!a.ok() || a->worst_mm > 5) continue;
+      for (size_t m = 0; m < known.size(); ++m) sum[m] += pts[a->source_of_target[m]];
+      ++frames_used;
+    }
+    if (frames_used == 0) {
+      return Fail(Status::Degenerate("no frame shows the L-frame's " +
+                                     std::to_string(known.size()) + " markers in >= 3 cameras"));
+    }
+    for (Eigen::Vector3d& p : sum) p /= frames_used;
+    measured = sum;
+    note = "L-frame: " + std::to_string(known.size()) + " markers, " + std::to_string(frames_used) +
+           " frames of " + (f.lframe.empty() ? f.lframe_images : f.lframe);
+  }
+  Result<PointAlignment> a = AlignPoints(measured, known);
+  if (!a.ok()) return Fail(a.status());
+  char fit[96];
+  std::snprintf(fit, sizeof(fit), "; fit rms %.4f mm, worst %.4f mm", a->rms_mm, a->worst_mm);
+  note += fit;
+  const Rig out = TransformRig(*rig, a->target_from_source, note);
+  if (Status s = WriteRig(f.out, out); !s.ok()) return Fail(s);
+  if (f.json) {
+    nlohmann::json j;
+    j["method"] = "world";
+    j["world_frame"] = note;
+    j["points"] = known.size();
+    j["frames"] = frames_used;
+    j["fit_rms_mm"] = a->rms_mm;
+    j["fit_worst_mm"] = a->worst_mm;
+    const Eigen::Matrix4d M = a->target_from_source.ToMatrix4();
+    j["world_from_rig"] = std::vector<double>(M.data(), M.data() + 16);  // column major
+    j["out"] = f.out;
+    std::cout << j.dump() << "\n";
+  } else {
+    std::cout << note << "\nwrote " << f.out << "\n";
   }
   return kExitOk;
 }
@@ -341,6 +606,8 @@ std::function<int()> SetupCalibrate(CLI::App* app) {
   auto in = std::make_shared<IntrinsicsFlags>();
   auto rig = std::make_shared<RigFlags>();
   auto conv = std::make_shared<ConvertFlags>();
+  auto wand = std::make_shared<WandFlags>();
+  auto world = std::make_shared<WorldFlags>();
 
   CLI::App* a = app->add_subcommand("intrinsics", "one camera by Zhang's or Tsai's method");
   a->add_option("--method", in->method, "zhang | tsai")->required();
@@ -375,6 +642,40 @@ std::function<int()> SetupCalibrate(CLI::App* app) {
   r->add_option("--out", rig->out, "rig file (YAML)")->required();
   r->add_flag("--json", rig->json, "print one JSON object");
 
+  CLI::App* w = app->add_subcommand(
+      "wand", "every camera's pose from a 3-marker wand waved through the volume");
+  w->add_option("--images", wand->images, "directory with cam<k>/<frame>.png");
+  w->add_option("--detections", wand->detections, "detections CSV of every camera");
+  w->add_option("--intrinsics", wand->intrinsics,
+                "rig file with every camera's intrinsics (poses ignored)")
+      ->required();
+  w->add_option("--wand", wand->wand, "the markers' positions along the wand, mm: 0,A,B")
+      ->capture_default_str();
+  w->add_option("--noise", wand->noise_px, "expected detection noise, px")->capture_default_str();
+  w->add_option("--every", wand->every, "use every N-th frame")->capture_default_str();
+  w->add_option("--out", wand->out, "rig file (YAML)")->required();
+  w->add_flag("--json", wand->json, "print one JSON object");
+
+  CLI::App* wo = app->add_subcommand(
+      "world", "set the world frame: floor L-frame, floor board or known points");
+  wo->add_option("--rig", world->rig, "calibrated rig file")->required();
+  wo->add_option("--lframe-images", world->lframe_images,
+                 "directory with cam<k>/<frame>.png of the L-frame");
+  wo->add_option("--lframe", world->lframe, "detections CSV of the L-frame");
+  wo->add_option("--lframe-markers", world->lframe_markers,
+                 "the L-frame's marker centres in the world, mm: 'x,y,z;x,y,z;...' (default "
+                 "0,0,10;200,0,10;500,0,10;0,300,10)");
+  wo->add_option("--board-images", world->board_images,
+                 "directory with cam<k>/<frame>.png of the board lying on the floor");
+  wo->add_option("--board-frame", world->board_frame, "the frame with the board on the floor")
+      ->capture_default_str();
+  AddBoardFlags(wo, &world->board);
+  wo->add_option("--points", world->points,
+                 "CSV x_mm,y_mm,z_mm,world_x_mm,world_y_mm,world_z_mm: >= 3 points measured "
+                 "with the rig and known in the world");
+  wo->add_option("--out", world->out, "rig file (YAML)")->required();
+  wo->add_flag("--json", world->json, "print one JSON object");
+
   CLI::App* c =
       app->add_subcommand("convert", "Zhang's or Willson's data files to correspondences CSV");
   c->add_option("--zhang-model", conv->zhang_model, "Zhang's Model.txt");
@@ -386,6 +687,8 @@ std::function<int()> SetupCalibrate(CLI::App* app) {
   return [=]() {
     if (a->parsed()) return RunIntrinsics(*in);
     if (r->parsed()) return RunRig(*rig);
+    if (w->parsed()) return RunWand(*wand);
+    if (wo->parsed()) return RunWorld(*world);
     return RunConvert(*conv);
   };
 }

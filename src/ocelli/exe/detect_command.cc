@@ -15,7 +15,7 @@ std::function<int()> SetupDetect(CLI::App* app) {
     FolderDetectionOptions o;
     std::string method = "fast";
     std::string threshold = "auto";
-    std::string center = "centroid";
+    std::string center = "auto";
     bool json = false;
   };
   auto a = std::make_shared<Args>();
@@ -33,7 +33,9 @@ std::function<int()> SetupDetect(CLI::App* app) {
   app->add_option("--threshold", a->threshold, "fast: auto | adaptive | fixed");
   app->add_option("--fixed-threshold", a->o.blob.fixed_threshold,
                   "fast: grey level for --threshold fixed");
-  app->add_option("--center", a->center, "fast: centroid | ellipse");
+  app->add_option(
+      "--center", a->center,
+      "fast: auto (per blob: centroid, or ellipse for unevenly lit balls) | centroid | ellipse");
   app->add_option("--threads", a->o.num_threads, "threads for the cameras of a frame (0 = auto)");
   app->add_flag("--json", a->json, "print the summary as one JSON object");
   return [a]() {
@@ -46,7 +48,7 @@ std::function<int()> SetupDetect(CLI::App* app) {
       return kExitBadInput;
     }
     if (!BlobCenterMethodFromName(a->center, &a->o.blob.center_method)) {
-      std::cerr << "ocelli detect: --center must be centroid or ellipse\n";
+      std::cerr << "ocelli detect: --center must be auto, centroid or ellipse\n";
       return kExitBadInput;
     }
     a->o.hough.min_radius_px = a->o.blob.min_radius_px;

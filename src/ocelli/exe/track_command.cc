@@ -21,6 +21,7 @@ std::function<int()> SetupTrack(CLI::App* app) {
     bool print_config = false;
     // Shortcuts for a few settings of the file; given, they override it.
     std::string detector;
+    std::string center;
     std::string association;
     std::string correspondence;
     int n_min = 0;
@@ -48,6 +49,9 @@ std::function<int()> SetupTrack(CLI::App* app) {
                   "sphere radius in mm for the centre correction (default: the scenario's, or 10)")
       ->check(FiniteIn(0, 10'000));
   CLI::Option* detector = app->add_option("--detector", a->detector, "fast | hough");
+  CLI::Option* center = app->add_option(
+      "--center", a->center,
+      "fast detector's sphere centre: auto (per blob) | centroid | ellipse (lit balls)");
   CLI::Option* association = app->add_option("--association", a->association,
                                              "2-D association: exact | papers | hungarian");
   CLI::Option* n_min = app->add_option(
@@ -73,6 +77,10 @@ std::function<int()> SetupTrack(CLI::App* app) {
       }
     }
     if (detector->count() > 0) t.camera.detector = a->detector;
+    if (center->count() > 0 && !BlobCenterMethodFromName(a->center, &t.camera.blob.center_method)) {
+      std::cerr << "ocelli track: --center must be auto, centroid or ellipse\n";
+      return kExitBadInput;
+    }
     if (n_min->count() > 0) t.main.tracker.correspondence.n_min_cameras = a->n_min;
     if (threads->count() > 0) t.camera_threads = a->threads;
     if (association->count() > 0 &&

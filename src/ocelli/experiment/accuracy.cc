@@ -152,7 +152,14 @@ Result<AccuracyReport> RunAccuracyExperiment(const AccuracyOptions& options) {
                                      std::to_string(rig.cameras.size()));
     }
     rig = *r;
-    rep.calibration = "rig file " + options.rig_path;
+    // The errors are measured in the simulator's world: the rig must have been put in it
+    // (`ocelli calibrate world`, e.g. from the board lying on the floor), which its file
+    // records; a rig without that note is compared as it is, and said so.
+    rep.calibration = "rig file " + options.rig_path + "; world frame: " +
+                      (rig.world_frame.empty() ? "not recorded (set it with `ocelli calibrate "
+                                                 "world`: errors include any offset of the "
+                                                 "rig's frame from the simulator's)"
+                                               : rig.world_frame);
   }
   const int ncam = static_cast<int>(rig.cameras.size());
   BoardDetectorOptions bopts;
