@@ -782,7 +782,7 @@ bool BlobDetector::RefineEdgeEllipse(const cv::Mat& image, const Component& comp
     const Eigen::Vector2d pin = c0 + rho_in * dir;
     const double v_in = Bilinear(image, pin.x(), pin.y(), &inside);
     if (!inside || v_in - b < 0.5 * options_.min_contrast) continue;
-    const double level = b + 0.5 * (v_in - b);
+    const double level = b + options_.edge_level * (v_in - b);
     double prev_v = -1, prev_rho = 0;
     for (double rho = r0 + 2.5; rho >= rho_in; rho -= step) {
       const Eigen::Vector2d p = c0 + rho * dir;

@@ -107,6 +107,11 @@ struct BlobDetectorOptions {
   // radius). An evenly bright disc leans by its noise only (< 0.05 px at 1 grey level);
   // the simulator's lit_ball leans by about a tenth of its radius.
   double auto_lean_px = 0.2;
+  // kEdgeEllipseFit (and kAuto's edge fits): each ray's edge point is where the grey
+  // crosses background + edge_level * (grey 1.5 px inside - background). Below one half
+  // the crossing depends less on how the shading falls off in the rim's last pixel (a lit
+  // ball darkens steeply towards its limb on the side away from the light).
+  double edge_level = 0.2;
   double auto_lean_fraction = 0.04;
   // The centre window is a disc of radius (blob radius + window_margin_px), the blob
   // radius from the thresholded area plus half a pixel: it must hold the anti-aliased

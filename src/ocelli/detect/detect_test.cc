@@ -138,7 +138,10 @@ TEST(BlobDetector, EllipseFitCentreIsSelectableAndAccurate) {
 }
 
 // The lit-ball look (Lambertian, one light, 20 % ambient): the intensity centroid leans
-// towards the light, the per-ray half-level edge points + ellipse fit do not.
+// towards the light, the per-ray edge points + ellipse fit do not. Measured over the edge
+// level (BlobDetectorOptions::edge_level): 0.5 gives 0.091 px, 0.4 0.077, 0.3 0.065, 0.2
+// 0.055 (the default), 0.15 0.049: the rim's steep last pixel on the side away from the
+// light still pulls the edge points in.
 TEST(BlobDetector, EllipseFitHandlesLitBalls) {
   SyntheticFramesOptions o;
   o.render.appearance = Appearance::kLitBall;
@@ -153,7 +156,38 @@ TEST(BlobDetector, EllipseFitHandlesLitBalls) {
               s.false_pos, s.Rmse());
   EXPECT_GE(s.Recall(), 0.999);
   EXPECT_EQ(s.false_pos, 0);
-  EXPECT_LE(s.Rmse(), 0.15);
+  EXPECT_LE(s.Rmse(), 0.07);
+}
+
+// The default (kAuto) picks the edge fit for lit balls, the centroid for even discs.
+TEST(BlobDetector, AutoCentreIsUnbiasedForLitAndRetroReflectiveBalls) {
+  SyntheticFramesOptions o;
+  o.render.appearance = Appearance::kLitBall;
+  o.seed = 11;
+  const Camera cam = SyntheticCamera(o);
+  const std::vector<SyntheticFrame> lit = RenderSyntheticFrames(cam, o, 60);
+  BlobDetectorOptions bo = StandardBlobOptions();
+  ASSERT_EQ(bo.center_method, BlobCenterMethod::kAuto);
+  BlobDetector det(bo);
+  const Score s = Evaluate(det, cam, lit, false, 10);
+  bo.center_method = BlobCenterMethod::kWeightedCentroid;
+  BlobDetector centroid(bo);
+  const Score sc = Evaluate(centroid, cam, lit, false, 10);
+  std::printf("lit ball: auto rmse %.4f px, centroid %.4f px\n", s.Rmse(), sc.Rmse());
+  EXPECT_LE(s.Rmse(), 0.07);
+  EXPECT_GT(sc.Rmse(), 0.5);
+
+  Camera rcam;
+  const auto& frames = StandardFrames(&rcam);
+  const std::vector<SyntheticFrame> sub(frames.begin(), frames.begin() + 100);
+  BlobDetectorOptions ro = StandardBlobOptions();
+  BlobDetector rauto(ro);
+  ro.center_method = BlobCenterMethod::kWeightedCentroid;
+  BlobDetector rcen(ro);
+  const Score a = Evaluate(rauto, rcam, sub, true, 10);
+  const Score c = Evaluate(rcen, rcam, sub, true, 10);
+  std::printf("retro-reflective: auto rmse %.4f px, centroid %.4f px\n", a.Rmse(), c.Rmse());
+  EXPECT_LE(a.Rmse(), c.Rmse() * 1.05 + 1e-4);
 }
 
 TEST(HoughDetector, AccuracyAndRecallOnRenderedFrames) {
