@@ -15,3 +15,8 @@ add_dependencies(tests_full_disk_test ocelli)
 ocelli_add_test(NAME tests/hostile_input_test SRCS hostile_input_test.cc DEPS ocelli_camera)
 target_compile_definitions(tests_hostile_input_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
 add_dependencies(tests_hostile_input_test ocelli)
+# Board, wand and world calibration with the command, against the simulator's truth.
+ocelli_add_test(NAME tests/room_calibration_test SRCS room_calibration_test.cc DEPS ocelli_util nlohmann_json::nlohmann_json)
+target_compile_definitions(tests_room_calibration_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
+add_dependencies(tests_room_calibration_test ocelli)
+set_tests_properties(tests/room_calibration_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK cpu_heavy)

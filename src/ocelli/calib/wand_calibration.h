@@ -62,7 +62,7 @@ struct WandCalibrationOptions {
   // ... and the wand is at least this long in the image (px).
   double min_length_px = 30;
   // A pair of cameras is used for the initial poses if it shared this many frames.
-  int min_pair_frames = 15;
+  int min_pair_frames = 8;
   // The image grid of the coverage map (cells across x down).
   int coverage_cols = 8, coverage_rows = 6;
   int max_iterations = 100;

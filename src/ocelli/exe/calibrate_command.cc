@@ -389,7 +389,23 @@ int RunWand(const WandFlags& f) {
   if (f.images.empty() == f.detections.empty()) {
     return Fail(Status::InvalidArgument("give either --images or --detections"));
   }
-  Result<Rig> rig = ReadRig(f.intrinsics);
+  // One rig file with every camera, or one camera file per camera (`calibrate
+  // intrinsics` writes them): camera k is the k-th file's camera, its id k.
+  Result<Rig> rig = Status::Internal("no intrinsics");
+  const std::vector<std::string> files = Split(f.intrinsics, ',');
+  if (files.size() == 1) {
+    rig = ReadRig(f.intrinsics);
+  } else {
+    Rig all;
+    for (size_t k = 0; k < files.size(); ++k) {
+      Result<Rig> one = ReadRig(Trim(files[k]));
+      if (!one.ok()) return Fail(one.status());
+      Camera cam = one->cameras.front();
+      cam.camera_id = CameraId(static_cast<int64_t>(k));
+      all.cameras.push_back(cam);
+    }
+    rig = all;
+  }
   if (!rig.ok()) return Fail(rig.status());
   WandCalibrationOptions opts;
   Result<std::vector<double>> off = ParseNumbers("--wand", f.wand, 3);
@@ -647,7 +663,8 @@ std::function<int()> SetupCalibrate(CLI::App* app) {
   w->add_option("--images", wand->images, "directory with cam<k>/<frame>.png");
   w->add_option("--detections", wand->detections, "detections CSV of every camera");
   w->add_option("--intrinsics", wand->intrinsics,
-                "rig file with every camera's intrinsics (poses ignored)")
+                "rig file with every camera's intrinsics (poses ignored), or camera files "
+                "cam0.yaml,cam1.yaml,... (camera k = the k-th file)")
       ->required();
   w->add_option("--wand", wand->wand, "the markers' positions along the wand, mm: 0,A,B")
       ->capture_default_str();
