@@ -168,6 +168,12 @@ std::string BlobDetectorOptions::Validate() const {
     os << "max_runs / max_detections";
     return os.str();
   }
+  if (!(edge_level > 0 && edge_level < 1) || edge_passes < 1 || !(auto_lean_px >= 0) ||
+      !(auto_lean_fraction >= 0)) {
+    os << "edge_level " << edge_level << " (0..1), edge_passes " << edge_passes
+       << " (>= 1), auto_lean_px / auto_lean_fraction (>= 0)";
+    return os.str();
+  }
   return "";
 }
 
@@ -767,40 +773,48 @@ bool BlobDetector::RefineEdgeEllipse(const cv::Mat& image, const Component& comp
   // the crossing of its own half level, halfway between the background and the grey
   // 1.5 px inside the edge on that ray, so uneven shading around the rim (a lit ball,
   // limb darkening) does not move the edge points.
-  const Eigen::Vector2d c0(comp.sx / comp.area, comp.sy / comp.area);
-  const double r0 = std::sqrt(comp.area / std::numbers::pi);
-  const double rw = r0 + options_.window_margin_px;
-  const double b = LocalBackground(image, c0, rw, rw + 2.0)(0);
-  const int n_rays = std::clamp(static_cast<int>(2 * std::numbers::pi * r0), 12, 128);
-  edge_points_.clear();
-  const double step = 0.25;
-  const double rho_in = std::max(0.5, r0 - 1.5);
-  for (int k = 0; k < n_rays; ++k) {
-    const double th = 2 * std::numbers::pi * k / n_rays;
-    const Eigen::Vector2d dir(std::cos(th), std::sin(th));
-    bool inside = true;
-    const Eigen::Vector2d pin = c0 + rho_in * dir;
-    const double v_in = Bilinear(image, pin.x(), pin.y(), &inside);
-    if (!inside || v_in - b < 0.5 * options_.min_contrast) continue;
-    const double level = b + options_.edge_level * (v_in - b);
-    double prev_v = -1, prev_rho = 0;
-    for (double rho = r0 + 2.5; rho >= rho_in; rho -= step) {
-      const Eigen::Vector2d p = c0 + rho * dir;
-      const double v = Bilinear(image, p.x(), p.y(), &inside);
-      if (!inside) break;
-      if (prev_v >= 0 && prev_v < level && v >= level) {
-        const double t = (level - prev_v) / (v - prev_v);
-        edge_points_.push_back(c0 + (prev_rho + t * (rho - prev_rho)) * dir);
-        break;
-      }
-      prev_v = v;
-      prev_rho = rho;
+  Eigen::Vector2d c0(comp.sx / comp.area, comp.sy / comp.area);
+  double r0 = std::sqrt(comp.area / std::numbers::pi);
+  const Eigen::Vector2d c_start = c0;
+  std::optional<Ellipse> e;
+  for (int pass = 0; pass < std::max(1, options_.edge_passes); ++pass) {
+    if (pass > 0) {
+      c0 = e->center;
+      r0 = std::sqrt(e->semi_major * e->semi_minor);
     }
+    const double rw = r0 + options_.window_margin_px;
+    const double b = LocalBackground(image, c0, rw, rw + 2.0)(0);
+    const int n_rays = std::clamp(static_cast<int>(2 * std::numbers::pi * r0), 12, 128);
+    edge_points_.clear();
+    const double step = 0.25;
+    const double rho_in = std::max(0.5, r0 - 1.5);
+    for (int k = 0; k < n_rays; ++k) {
+      const double th = 2 * std::numbers::pi * k / n_rays;
+      const Eigen::Vector2d dir(std::cos(th), std::sin(th));
+      bool inside = true;
+      const Eigen::Vector2d pin = c0 + rho_in * dir;
+      const double v_in = Bilinear(image, pin.x(), pin.y(), &inside);
+      if (!inside || v_in - b < 0.5 * options_.min_contrast) continue;
+      const double level = b + options_.edge_level * (v_in - b);
+      double prev_v = -1, prev_rho = 0;
+      for (double rho = r0 + 2.5; rho >= rho_in; rho -= step) {
+        const Eigen::Vector2d p = c0 + rho * dir;
+        const double v = Bilinear(image, p.x(), p.y(), &inside);
+        if (!inside) break;
+        if (prev_v >= 0 && prev_v < level && v >= level) {
+          const double t = (level - prev_v) / (v - prev_v);
+          edge_points_.push_back(c0 + (prev_rho + t * (rho - prev_rho)) * dir);
+          break;
+        }
+        prev_v = v;
+        prev_rho = rho;
+      }
+    }
+    if (static_cast<int>(edge_points_.size()) < std::max(6, n_rays * 3 / 4)) return false;
+    e = FitEllipse(edge_points_);
+    if (!e) return false;
+    if ((e->center - c_start).norm() > 1.5) return false;
   }
-  if (static_cast<int>(edge_points_.size()) < std::max(6, n_rays * 3 / 4)) return false;
-  const std::optional<Ellipse> e = FitEllipse(edge_points_);
-  if (!e) return false;
-  if ((e->center - c0).norm() > 1.5) return false;
   r->center = e->center;
   r->radius = std::sqrt(e->semi_major * e->semi_minor);
   r->roundness = e->semi_minor / e->semi_major;

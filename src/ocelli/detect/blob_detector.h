@@ -112,6 +112,10 @@ struct BlobDetectorOptions {
   // the crossing depends less on how the shading falls off in the rim's last pixel (a lit
   // ball darkens steeply towards its limb on the side away from the light).
   double edge_level = 0.2;
+  // Edge fits: passes of rays; every pass after the first casts them from the previous
+  // pass's ellipse centre and radius (the thresholded blob's centroid, where the first
+  // pass starts, leans to a lit side).
+  int edge_passes = 2;
   double auto_lean_fraction = 0.04;
   // The centre window is a disc of radius (blob radius + window_margin_px), the blob
   // radius from the thresholded area plus half a pixel: it must hold the anti-aliased

@@ -139,9 +139,10 @@ TEST(BlobDetector, EllipseFitCentreIsSelectableAndAccurate) {
 
 // The lit-ball look (Lambertian, one light, 20 % ambient): the intensity centroid leans
 // towards the light, the per-ray edge points + ellipse fit do not. Measured over the edge
-// level (BlobDetectorOptions::edge_level): 0.5 gives 0.091 px, 0.4 0.077, 0.3 0.065, 0.2
-// 0.055 (the default), 0.15 0.049: the rim's steep last pixel on the side away from the
-// light still pulls the edge points in.
+// level (BlobDetectorOptions::edge_level), one pass of rays: 0.5 gives 0.091 px, 0.4 0.077,
+// 0.3 0.065, 0.2 0.055, 0.1 0.046, 0.05 0.076 (noise); two passes (the second from the
+// first's ellipse): 0.2 0.049 (the default), 0.1 0.047. The rim's steep last pixel (a
+// Lambertian ball darkens towards its limb as cos theta) still pulls the points in.
 TEST(BlobDetector, EllipseFitHandlesLitBalls) {
   SyntheticFramesOptions o;
   o.render.appearance = Appearance::kLitBall;
@@ -149,6 +150,8 @@ TEST(BlobDetector, EllipseFitHandlesLitBalls) {
   const Camera cam = SyntheticCamera(o);
   const std::vector<SyntheticFrame> frames = RenderSyntheticFrames(cam, o, 60);
   BlobDetectorOptions bo = StandardBlobOptions();
+  bo.center_method = BlobCenterMethod::kEdgeEllipseFit;
+  bo = StandardBlobOptions();
   bo.center_method = BlobCenterMethod::kEdgeEllipseFit;
   BlobDetector det(bo);
   const Score s = Evaluate(det, cam, frames, false, 10);
