@@ -183,8 +183,26 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
     if (!source.ok()) return source.status();
     int64_t frames = shared->NumFrames();
     if (options.max_frames >= 0) frames = std::min(frames, options.max_frames);
+    // The simulator renders through its own (true) rig; --rig reconstructs with another,
+    // e.g. a calibrated one: the truth is in the simulator's world, so that rig must have
+    // been put in it (`ocelli calibrate world`).
+    Rig tracker_rig = shared->rig;
+    if (!options.rig_path.empty()) {
+      auto rig = ReadRig(options.rig_path);
+      if (!rig.ok()) return rig.status();
+      for (const Camera& cam : shared->rig.cameras) {
+        if (!rig->Find(cam.camera_id)) {
+          return Status::InvalidArgument(options.rig_path + " has no camera " +
+                                         std::to_string(cam.camera_id.value) + " of " +
+                                         options.source);
+        }
+      }
+      tracker_rig.cameras.clear();
+      for (const Camera& cam : shared->rig.cameras)
+        tracker_rig.cameras.push_back(*rig->Find(cam.camera_id));
+    }
     if (Status s = open_outputs(fps); !s.ok()) return s;
-    Tracker tracker(shared->rig, tracker_options);
+    Tracker tracker(tracker_rig, tracker_options);
     for (int64_t k = 0; k < frames; ++k) {
       const std::vector<CapturedFrame> captured = (*source)->Capture(k);
       const double t = captured.empty() ? shared->FrameTime(int(k)) : captured[0].time_s;

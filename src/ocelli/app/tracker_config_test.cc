@@ -70,6 +70,8 @@ TEST(TrackerConfig, EveryPrintedKeyIsRead) {
     std::string changed;
     if (v == "true" || v == "false") {
       changed = v == "true" ? "false" : "true";
+    } else if (m[2] == "center_method") {
+      changed = v == "auto" ? "centroid" : "auto";
     } else if (other_name.count(v)) {
       changed = other_name.at(v);
     } else {

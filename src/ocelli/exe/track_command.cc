@@ -36,7 +36,8 @@ std::function<int()> SetupTrack(CLI::App* app) {
   app->add_flag("--print-config", a->print_config,
                 "write the tracker settings (the defaults, or --config's) and exit");
   app->add_option("--rig", a->run.rig_path,
-                  "rig YAML (detections: sources; dir: and video: default DIR/rig.yaml)");
+                  "rig YAML (detections: sources; dir: and video: default DIR/rig.yaml; sim: "
+                  "reconstruct with it instead of the simulator's own)");
   app->add_option("--frames", a->run.max_frames, "process at most N frames")
       ->check(FiniteIn(0, static_cast<double>(kMaxFrames)));
   app->add_option("--out", a->run.out_dir, "output folder (tracks.csv, truth.csv, ...)");
