@@ -20,3 +20,8 @@ ocelli_add_test(NAME tests/room_calibration_test SRCS room_calibration_test.cc D
 target_compile_definitions(tests_room_calibration_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
 add_dependencies(tests_room_calibration_test ocelli)
 set_tests_properties(tests/room_calibration_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK cpu_heavy)
+# The default sphere centre on lit and retro-reflective balls, with the command.
+ocelli_add_test(NAME tests/lit_ball_test SRCS lit_ball_test.cc DEPS ocelli_util nlohmann_json::nlohmann_json)
+target_compile_definitions(tests_lit_ball_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
+add_dependencies(tests_lit_ball_test ocelli)
+set_tests_properties(tests/lit_ball_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK cpu_heavy)

@@ -2,8 +2,7 @@
 // tells it (each step's numbers, against the simulator's truth):
 //   - the papers' board: `calibrate rig`, then `calibrate world` with the board of frame 0
 //     on the floor; `experiment accuracy` with 4 cameras: mean error <= 0.1 mm;
-//   - the room: room-wand-8 rendered at 2 frames/s (121 wand poses over its 60 s; at 1
-//     frame/s the 56 usable poses give centres within 0.87 mm and tracks of 0.30 mm),
+//   - the room: room-wand-8 rendered at 2 frames/s (121 wand poses over its 60 s),
 //     `calibrate wand`, `calibrate world` on 3 frames of room-lframe-8, then `rig compare`
 //     with the simulator's rig (centres within 1 mm, orientations within 0.02 deg) and
 //     `track` of 20 frames of room-markers-8 with the calibrated rig (RMSE <= 0.2 mm).

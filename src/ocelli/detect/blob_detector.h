@@ -104,9 +104,10 @@ struct BlobDetectorOptions {
   BlobCenterMethod center_method = BlobCenterMethod::kAuto;
   // kAuto: the lean (px) of the weighted centroid from the thresholded area's centroid
   // above which a blob counts as unevenly lit: max(auto_lean_px, auto_lean_fraction *
-  // radius). An evenly bright disc leans by its noise only (< 0.05 px at 1 grey level);
-  // the simulator's lit_ball leans by about a tenth of its radius.
-  double auto_lean_px = 0.2;
+  // radius). An evenly bright disc leans by its noise and by the pixelation of its
+  // thresholded area (up to about 0.25 px at a radius of 3 px); the simulator's lit_ball
+  // leans by about 0.13 of its radius.
+  double auto_lean_px = 0.3;
   // kEdgeEllipseFit (and kAuto's edge fits): each ray's edge point is where the grey
   // crosses background + edge_level * (grey 1.5 px inside - background). Below one half
   // the crossing depends less on how the shading falls off in the rim's last pixel (a lit
@@ -116,7 +117,7 @@ struct BlobDetectorOptions {
   // pass's ellipse centre and radius (the thresholded blob's centroid, where the first
   // pass starts, leans to a lit side).
   int edge_passes = 2;
-  double auto_lean_fraction = 0.04;
+  double auto_lean_fraction = 0.05;
   // The centre window is a disc of radius (blob radius + window_margin_px), the blob
   // radius from the thresholded area plus half a pixel: it must hold the anti-aliased
   // rim (one pixel) and some background. Every background pixel inside adds noise.

@@ -321,7 +321,7 @@ int RunRig(const RigFlags& f) {
 using BlobsByFrame = std::map<int64_t, std::vector<std::vector<Eigen::Vector2d>>>;
 
 Result<BlobsByFrame> LoadBlobs(const Rig& rig, const std::string& images,
-                               const std::string& detections, int every) {
+                               const std::string& detections, int every, double min_radius_px) {
   std::string csv = detections;
   std::string temp;
   if (!images.empty()) {
@@ -331,6 +331,10 @@ Result<BlobsByFrame> LoadBlobs(const Rig& rig, const std::string& images,
     FolderDetectionOptions d;
     d.in_dir = images;
     d.out_csv = temp;
+    // A room's markers are small in the far cameras (20 mm at 4 m with f = 1100 px: a
+    // radius of 2.75 px); the wand's line test and the L-frame's views across cameras
+    // reject what else a lower size limit lets through.
+    d.blob.min_radius_px = min_radius_px;
     Result<FolderDetectionSummary> r = DetectFolder(d);
     if (!r.ok()) return r.status();
     for (const std::string& e : r->errors) std::cerr << e << "\n";
@@ -381,6 +385,7 @@ struct WandFlags {
   std::string wand = "0,165,500";
   double noise_px = 0.2;
   int every = 1;
+  double min_radius_px = 2.0;
   bool json = false;
 };
 
@@ -412,7 +417,7 @@ int RunWand(const WandFlags& f) {
   if (!off.ok()) return Fail(off.status());
   opts.offsets_mm = {(*off)[0], (*off)[1], (*off)[2]};
   opts.noise_px = f.noise_px;
-  Result<BlobsByFrame> blobs = LoadBlobs(*rig, f.images, f.detections, f.every);
+  Result<BlobsByFrame> blobs = LoadBlobs(*rig, f.images, f.detections, f.every, f.min_radius_px);
   if (!blobs.ok()) return Fail(blobs.status());
   std::vector<WandObservation> obs;
   for (const auto& [frame, per_cam] : *blobs) {
@@ -445,6 +450,7 @@ struct WorldFlags {
   int board_frame = 0;
   BoardFlags board;
   std::string points;
+  double min_radius_px = 2.0;
   bool json = false;
 };
 
@@ -536,7 +542,7 @@ int RunWorld(const WorldFlags& f) {
     if (std::string e = spec.Validate(); !e.empty()) {
       return Fail(Status::InvalidArgument("--lframe-markers: " + e));
     }
-    Result<BlobsByFrame> blobs = LoadBlobs(*rig, f.lframe_images, f.lframe, 1);
+    Result<BlobsByFrame> blobs = LoadBlobs(*rig, f.lframe_images, f.lframe, 1, f.min_radius_px);
     if (!blobs.ok()) return Fail(blobs.status());
     // Each frame's markers triangulated and labelled; their means aligned.
     known = spec.markers_mm;
@@ -670,6 +676,8 @@ std::function<int()> SetupCalibrate(CLI::App* app) {
       ->capture_default_str();
   w->add_option("--noise", wand->noise_px, "expected detection noise, px")->capture_default_str();
   w->add_option("--every", wand->every, "use every N-th frame")->capture_default_str();
+  w->add_option("--min-radius", wand->min_radius_px, "--images: smallest marker radius, px")
+      ->capture_default_str();
   w->add_option("--out", wand->out, "rig file (YAML)")->required();
   w->add_flag("--json", wand->json, "print one JSON object");
 
@@ -690,6 +698,9 @@ std::function<int()> SetupCalibrate(CLI::App* app) {
   wo->add_option("--points", world->points,
                  "CSV x_mm,y_mm,z_mm,world_x_mm,world_y_mm,world_z_mm: >= 3 points measured "
                  "with the rig and known in the world");
+  wo->add_option("--min-radius", world->min_radius_px,
+                 "--lframe-images: smallest marker radius, px")
+      ->capture_default_str();
   wo->add_option("--out", world->out, "rig file (YAML)")->required();
   wo->add_flag("--json", world->json, "print one JSON object");
 
