@@ -37,11 +37,12 @@ std::string WriteFile(const std::string& dir, const std::string& name, const std
 
 TEST(ScenarioTest, BuiltinsAllLoadAndValidate) {
   const std::vector<std::string> names = BuiltinScenarioNames();
-  EXPECT_EQ(names.size(), 18u);  // 7 motions x {1, 3} + board + 3 harder ones
+  // 7 motions x {1, 3} + board + 3 harder ones + 3 in the room
+  EXPECT_EQ(names.size(), 21u);
   for (const std::string& n : names) {
     const Scenario s = Builtin(n);
     EXPECT_EQ(s.Validate(), "") << n;
-    EXPECT_EQ(s.rig.cameras.size(), 4u) << n;
+    EXPECT_EQ(s.rig.cameras.size(), n.rfind("room-", 0) == 0 ? 8u : 4u) << n;
     EXPECT_GT(s.NumFrames(), 1) << n;
   }
   Result<Scenario> bad = LoadScenario("builtin:paper-circle-xx-3");
