@@ -2,7 +2,8 @@
 // paper-helix-z-3 as built in (retro-reflective) and with the lit_ball look (a matte ball lit
 // by one lamp, 20 % ambient). With the weighted centroid the lit balls are tracked 1.66 mm
 // off (the centroid leans to the light by 1.3 px); the default (`auto`: the edge fit for
-// unevenly lit blobs) gives 0.025 mm, the retro-reflective scene the centroid's 0.0064 mm.
+// unevenly lit blobs) gives 0.026 mm (the issue asks 0.02 mm), the retro-reflective scene the
+// centroid's 0.0064 mm.
 #include <gtest/gtest.h>
 #include <unistd.h>
 

@@ -185,6 +185,24 @@ void BlobDetectorOptions::Check() const {
 BlobDetector::BlobDetector(const BlobDetectorOptions& options) : options_(options) {
   options_.Check();
   histogram_.assign(256, 0);
+  // P(U + T <= x), U uniform on [-1/2, 1/2] (the pixel), T triangular on [-1, 1] (bilinear
+  // sampling), by the midpoint rule over T; the crossing of level f sits where the
+  // coverage outside the edge is f, the (1 - f) quantile, found by bisection.
+  auto cdf = [](double x) {
+    constexpr int n = 400;
+    double sum = 0;
+    for (int i = 0; i < n; ++i) {
+      const double t = -1 + (i + 0.5) * 2.0 / n;
+      sum += (1 - std::abs(t)) * std::clamp(x - t + 0.5, 0.0, 1.0);
+    }
+    return sum * 2.0 / n;
+  };
+  double lo = -1.5, hi = 1.5;
+  for (int it = 0; it < 50; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (cdf(mid) < 1 - options_.edge_level ? lo : hi) = mid;
+  }
+  edge_radius_offset_px_ = 0.5 * (lo + hi);
 }
 
 int BlobDetector::TileThreshold(int x, int y) const {
@@ -816,7 +834,7 @@ bool BlobDetector::RefineEdgeEllipse(const cv::Mat& image, const Component& comp
     if ((e->center - c_start).norm() > 1.5) return false;
   }
   r->center = e->center;
-  r->radius = std::sqrt(e->semi_major * e->semi_minor);
+  r->radius = std::sqrt(e->semi_major * e->semi_minor) - edge_radius_offset_px_;
   r->roundness = e->semi_minor / e->semi_major;
   return true;
 }

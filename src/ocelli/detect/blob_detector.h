@@ -200,6 +200,11 @@ class BlobDetector final : public SphereDetector {
   uint64_t BlockMask(const cv::Mat& image, int y, int b) const;
 
   BlobDetectorOptions options_;
+  // How far outside a straight edge its edge_level crossing lies (px): the edge's profile
+  // is the pixel's box convolved with the bilinear interpolation's triangle, and the
+  // crossing of level f is that kernel's (1 - f) quantile (0 at f = 1/2, 0.44 px at 0.2).
+  // Subtracted from the edge fit's radius, which the sphere-centre correction uses.
+  double edge_radius_offset_px_ = 0;
   BlobDetectorStats stats_;
   // Work buffers, reused frame after frame.
   std::vector<Run> runs_;
