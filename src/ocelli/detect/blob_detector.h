@@ -55,6 +55,12 @@ enum class BlobCenterMethod {
   // direct least-squares ellipse fit (Fitzgibbon et al. 1999, Halir-Flusser form).
   // Less sensitive to uneven shading (lit balls), noisier on small blobs.
   kEdgeEllipseFit,
+  // Chosen per blob from its profile: the weighted centroid for an evenly bright disc
+  // (retro-reflective markers), the edge ellipse where the brightness leans to one side
+  // (a ball lit by a lamp: its weighted centroid lies more than auto_lean_px, or
+  // auto_lean_fraction of the radius, from the centroid of its thresholded area). The
+  // default: unbiased for both kinds of target.
+  kAuto,
 };
 
 struct BlobDetectorOptions {
@@ -95,7 +101,23 @@ struct BlobDetectorOptions {
   bool report_clipped = true;
   bool report_merged = true;
 
-  BlobCenterMethod center_method = BlobCenterMethod::kWeightedCentroid;
+  BlobCenterMethod center_method = BlobCenterMethod::kAuto;
+  // kAuto: the lean (px) of the weighted centroid from the thresholded area's centroid
+  // above which a blob counts as unevenly lit: max(auto_lean_px, auto_lean_fraction *
+  // radius). An evenly bright disc leans by its noise and by the pixelation of its
+  // thresholded area (up to about 0.25 px at a radius of 3 px); the simulator's lit_ball
+  // leans by about 0.13 of its radius.
+  double auto_lean_px = 0.3;
+  // kEdgeEllipseFit (and kAuto's edge fits): each ray's edge point is where the grey
+  // crosses background + edge_level * (grey 1.5 px inside - background). Below one half
+  // the crossing depends less on how the shading falls off in the rim's last pixel (a lit
+  // ball darkens steeply towards its limb on the side away from the light).
+  double edge_level = 0.2;
+  // Edge fits: passes of rays; every pass after the first casts them from the previous
+  // pass's ellipse centre and radius (the thresholded blob's centroid, where the first
+  // pass starts, leans to a lit side).
+  int edge_passes = 2;
+  double auto_lean_fraction = 0.05;
   // The centre window is a disc of radius (blob radius + window_margin_px), the blob
   // radius from the thresholded area plus half a pixel: it must hold the anti-aliased
   // rim (one pixel) and some background. Every background pixel inside adds noise.
@@ -178,6 +200,11 @@ class BlobDetector final : public SphereDetector {
   uint64_t BlockMask(const cv::Mat& image, int y, int b) const;
 
   BlobDetectorOptions options_;
+  // How far outside a straight edge its edge_level crossing lies (px): the edge's profile
+  // is the pixel's box convolved with the bilinear interpolation's triangle, and the
+  // crossing of level f is that kernel's (1 - f) quantile (0 at f = 1/2, 0.44 px at 0.2).
+  // Subtracted from the edge fit's radius, which the sphere-centre correction uses.
+  double edge_radius_offset_px_ = 0;
   BlobDetectorStats stats_;
   // Work buffers, reused frame after frame.
   std::vector<Run> runs_;
