@@ -8,6 +8,7 @@
 #include <fstream>
 #include <thread>
 
+#include "ocelli/capture/sim_source.h"
 #include "ocelli/pipeline/tracker.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/stream/live_stream.h"
@@ -67,25 +68,35 @@ std::vector<nlohmann::json> Summaries(Subscribers* s) {
   return out;
 }
 
+// A plaintext stream on loopback and `subscribers` processes listening to it, connected.
+Result<Subscribers> StartStreamAndSubscribers(const StreamBenchmarkOptions& o, const fs::path& dir,
+                                              const std::string& tag,
+                                              std::unique_ptr<LiveStream>* stream) {
+  LiveStreamOptions so;
+  so.protobuf_endpoint = "tcp://127.0.0.1:*";
+  so.insecure = true;
+  Result<std::unique_ptr<LiveStream>> s = LiveStream::Start(so);
+  if (!s.ok()) return s.status();
+  *stream = std::move(*s);
+  Result<Subscribers> subs =
+      StartSubscribers(o.exe, (*stream)->endpoints()[0], o.subscribers, dir, tag);
+  if (!subs.ok()) return subs.status();
+  if (!WaitForSubscribers(**stream, o.subscribers))
+    return Status::Internal("the subscriber processes did not connect");
+  return subs;
+}
+
 }  // namespace
 
 nlohmann::json RunStreamBenchmark(const StreamBenchmarkOptions& o) {
   auto scenario = LoadScenario("builtin:paper-helix-z-3");
   if (!scenario.ok()) return {{"error", scenario.status().message()}};
   const int frames = o.quick ? 60 : 600;
+  Result<std::unique_ptr<SimSource>> source =
+      SimSource::Create(std::make_shared<Scenario>(*scenario), {}, o.seed);
+  if (!source.ok()) return {{"error", source.status().message()}};
   std::vector<std::vector<CapturedFrame>> rendered(frames);
-  for (int k = 0; k < frames; ++k) {
-    const std::vector<cv::Mat> images = scenario->RenderFrame(k, o.seed);
-    for (size_t c = 0; c < images.size(); ++c) {
-      CapturedFrame f;
-      f.camera_id = scenario->rig.cameras[c].camera_id;
-      f.sequence = k;
-      f.time_s = scenario->FrameTime(k);
-      f.timestamp_ns = static_cast<int64_t>(f.time_s * 1e9);
-      f.image = images[c];
-      rendered[k].push_back(std::move(f));
-    }
-  }
+  for (int k = 0; k < frames; ++k) rendered[k] = (*source)->Capture(k);
   TrackerOptions options;
   options.camera.sphere_radius_mm = scenario->bodies.front().radius_mm;
   const fs::path dir =
@@ -115,24 +126,17 @@ nlohmann::json RunStreamBenchmark(const StreamBenchmarkOptions& o) {
   // Throughput: runs without and with the stream alternate, so that the machine's load
   // weighs on both alike; the medians are compared.
   {
-    LiveStreamOptions so;
-    so.protobuf_endpoint = "tcp://127.0.0.1:*";
-    so.insecure = true;
-    Result<std::unique_ptr<LiveStream>> stream = LiveStream::Start(so);
-    if (!stream.ok()) return {{"error", stream.status().message()}};
-    Result<Subscribers> subs =
-        StartSubscribers(o.exe, (*stream)->endpoints()[0], o.subscribers, dir, "throughput");
+    std::unique_ptr<LiveStream> stream;
+    Result<Subscribers> subs = StartStreamAndSubscribers(o, dir, "throughput", &stream);
     if (!subs.ok()) return {{"error", subs.status().message()}};
-    if (!WaitForSubscribers(**stream, o.subscribers))
-      return {{"error", "the subscriber processes did not connect"}};
     std::vector<double> without, with;
     const int rounds = o.quick ? 2 : 5;
     track_all(nullptr);  // warm-up
     for (int r = 0; r < rounds; ++r) {
       without.push_back(track_all(nullptr));
-      with.push_back(track_all(stream->get()));
+      with.push_back(track_all(stream.get()));
     }
-    const LiveStreamStats st = (*stream)->Close();
+    const LiveStreamStats st = stream->Close();
     std::vector<nlohmann::json> summaries = Summaries(&*subs);
     std::sort(without.begin(), without.end());
     std::sort(with.begin(), with.end());
@@ -149,16 +153,9 @@ nlohmann::json RunStreamBenchmark(const StreamBenchmarkOptions& o) {
 
   // Latency at a steady 1,000 frame sets/s: the tracker's outputs replayed on schedule.
   {
-    LiveStreamOptions so;
-    so.protobuf_endpoint = "tcp://127.0.0.1:*";
-    so.insecure = true;
-    Result<std::unique_ptr<LiveStream>> stream = LiveStream::Start(so);
-    if (!stream.ok()) return {{"error", stream.status().message()}};
-    Result<Subscribers> subs =
-        StartSubscribers(o.exe, (*stream)->endpoints()[0], o.subscribers, dir, "latency");
+    std::unique_ptr<LiveStream> stream;
+    Result<Subscribers> subs = StartStreamAndSubscribers(o, dir, "latency", &stream);
     if (!subs.ok()) return {{"error", subs.status().message()}};
-    if (!WaitForSubscribers(**stream, o.subscribers))
-      return {{"error", "the subscriber processes did not connect"}};
     const int n = o.quick ? 500 : 3000;
     const int64_t period_ns = 1'000'000;
     const int64_t start = MonotonicNs();
@@ -170,9 +167,9 @@ nlohmann::json RunStreamBenchmark(const StreamBenchmarkOptions& o) {
       }
       StreamFrameData f = outputs[k % frames];
       f.frame = k;
-      (*stream)->Publish(std::move(f));
+      stream->Publish(std::move(f));
     }
-    const LiveStreamStats st = (*stream)->Close();
+    const LiveStreamStats st = stream->Close();
     std::vector<nlohmann::json> summaries = Summaries(&*subs);
     double p50 = 0, p99 = 0, worst = 0;
     int64_t missed = 0, received = 0;

@@ -5,6 +5,7 @@
 
 #include "ocelli/app/run_tracking.h"
 #include "ocelli/bench/reconstruct_benchmark.h"
+#include "ocelli/capture/sim_source.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/process.h"
 #include "ocelli/util/stats.h"
@@ -20,19 +21,11 @@ nlohmann::json RunTrackBenchmark(const TrackBenchmarkOptions& ctx) {
   if (!scenario.ok()) return {{"error", scenario.status().message()}};
   const int frames = ctx.quick ? 30 : 600;
   // Pre-render: the rendering is not what is measured.
+  Result<std::unique_ptr<SimSource>> source =
+      SimSource::Create(std::make_shared<Scenario>(*scenario), {}, ctx.seed);
+  if (!source.ok()) return {{"error", source.status().message()}};
   std::vector<std::vector<CapturedFrame>> rendered(frames);
-  for (int k = 0; k < frames; ++k) {
-    const std::vector<cv::Mat> images = scenario->RenderFrame(k, ctx.seed);
-    for (size_t c = 0; c < images.size(); ++c) {
-      CapturedFrame f;
-      f.camera_id = scenario->rig.cameras[c].camera_id;
-      f.sequence = k;
-      f.time_s = scenario->FrameTime(k);
-      f.timestamp_ns = static_cast<int64_t>(f.time_s * 1e9);
-      f.image = images[c];
-      rendered[k].push_back(std::move(f));
-    }
-  }
+  for (int k = 0; k < frames; ++k) rendered[k] = (*source)->Capture(k);
   const double rss_before = MemoryOf().rss_bytes / kMiB;
 
   TrackerOptions options;

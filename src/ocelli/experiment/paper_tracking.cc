@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 
+#include "ocelli/capture/sim_source.h"
 #include "ocelli/pipeline/tracker.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/atomic_file.h"
@@ -216,6 +217,9 @@ Result<PaperTrackingReport> RunPaperTrackingExperiment(const PaperTrackingOption
     TrackerOptions options;
     options.camera.sphere_radius_mm = scenario->bodies.front().radius_mm;
     Tracker tracker(scenario->rig, options);
+    Result<std::unique_ptr<SimSource>> source =
+        SimSource::Create(std::make_shared<Scenario>(*scenario), {}, o.seed);
+    if (!source.ok()) return source.status();
     std::vector<Sample> samples;
     std::map<int, int64_t> last_id;
     PaperRunErrors e;
@@ -224,17 +228,7 @@ Result<PaperTrackingReport> RunPaperTrackingExperiment(const PaperTrackingOption
     int64_t truth_n = 0, matched = 0;
     for (int64_t k = 0; k < frames; ++k) {
       if (k % 20 == 0) Progress(o.progress, ri, runs.size(), run, k, frames);
-      const std::vector<cv::Mat> images = scenario->RenderFrame(static_cast<int>(k), o.seed);
-      std::vector<CapturedFrame> captured;
-      for (size_t c = 0; c < images.size(); ++c) {
-        CapturedFrame f;
-        f.camera_id = scenario->rig.cameras[c].camera_id;
-        f.sequence = k;
-        f.time_s = scenario->FrameTime(static_cast<int>(k));
-        f.timestamp_ns = static_cast<int64_t>(f.time_s * 1e9);
-        f.image = images[c];
-        captured.push_back(std::move(f));
-      }
+      const std::vector<CapturedFrame> captured = (*source)->Capture(k);
       const double t = scenario->FrameTime(static_cast<int>(k));
       const std::vector<Marker3d> markers = tracker.ProcessFrames(captured, k, t);
       const SimFrame truth = scenario->Frame(static_cast<int>(k));
