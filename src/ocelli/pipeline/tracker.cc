@@ -1,6 +1,7 @@
 #include "ocelli/pipeline/tracker.h"
 
 #include <algorithm>
+#include <atomic>
 #include <condition_variable>
 #include <functional>
 #include <mutex>
@@ -18,6 +19,12 @@ std::string TrackerOptions::Validate() const {
   return "";
 }
 
+inline void CpuRelax() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+}
+
 // Threads that stay for the tracker's life and run a share of each frame set's cameras:
 // thread t (the caller being thread 0) takes items t, t + n, t + 2n, ... Starting a thread
 // per camera per frame set costs more than the camera's work.
@@ -31,6 +38,7 @@ class Tracker::CameraWorkers {
       std::lock_guard<std::mutex> lock(mutex_);
       stop_ = true;
       ++generation_;
+      generation_seen_.store(generation_, std::memory_order_release);
     }
     start_.notify_all();
     for (std::thread& t : threads_) t.join();
@@ -43,9 +51,15 @@ class Tracker::CameraWorkers {
       items_ = items;
       pending_ = threads_.size();
       ++generation_;
+      generation_seen_.store(generation_, std::memory_order_release);
+      pending_atomic_.store(threads_.size(), std::memory_order_release);
     }
     start_.notify_all();
     for (size_t k = 0; k < items; k += n) job(k);
+    for (int spin = 0; spin < 20000 && pending_atomic_.load(std::memory_order_acquire) != 0;
+         ++spin) {
+      CpuRelax();
+    }
     std::unique_lock<std::mutex> lock(mutex_);
     done_.wait(lock, [&] { return pending_ == 0; });
   }
@@ -56,6 +70,13 @@ class Tracker::CameraWorkers {
     while (true) {
       const std::function<void(size_t)>* job = nullptr;
       size_t items = 0;
+      // Frame sets come back to back while tracking: a short spin catches the next one
+      // without the sleep and wake-up (tens of microseconds each) a condition variable
+      // costs; a quiet tracker still ends up asleep.
+      for (int spin = 0; spin < 20000 && generation_seen_.load(std::memory_order_acquire) == seen;
+           ++spin) {
+        CpuRelax();
+      }
       {
         std::unique_lock<std::mutex> lock(mutex_);
         start_.wait(lock, [&] { return generation_ != seen; });
@@ -69,6 +90,7 @@ class Tracker::CameraWorkers {
       {
         std::lock_guard<std::mutex> lock(mutex_);
         --pending_;
+        pending_atomic_.fetch_sub(1, std::memory_order_release);
       }
       done_.notify_one();
     }
@@ -81,6 +103,8 @@ class Tracker::CameraWorkers {
   size_t items_ = 0, pending_ = 0;
   uint64_t generation_ = 0;
   bool stop_ = false;
+  std::atomic<uint64_t> generation_seen_{0};  // generation_, for the spinning waits
+  std::atomic<size_t> pending_atomic_{0};
 };
 
 Tracker::Tracker(const Rig& rig, const TrackerOptions& options)
