@@ -9,6 +9,7 @@
 #include <fstream>
 #include <thread>
 
+#include "ocelli/app/body_define.h"
 #include "ocelli/app/pipeline_roles.h"
 #include "ocelli/app/run_outputs.h"
 #include "ocelli/app/run_tracking.h"
@@ -302,8 +303,20 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
       if (ec) return Status::IoError(dir + "/keys/allowed: " + ec.message());
     }
   }
+  // A scenario with named rigid bodies: the main tracks them (bodies.csv, the stream,
+  // the control app) from their designs, as `ocelli body define --from-scenario` writes.
+  bool with_bodies = false;
+  for (const SphereBody& b : setup->scenario->bodies) with_bodies |= !b.name.empty();
+  if (with_bodies) {
+    BodyDefineOptions bo;
+    bo.from_scenario = o.scenario;
+    bo.out = dir + "/bodies.yaml";
+    bo.replace = true;
+    if (Result<std::vector<BodyDefinition>> b = DefineBodies(bo); !b.ok()) return b.status();
+  }
   {
     std::ofstream cfg(dir + "/main.yaml", std::ios::trunc);
+    if (with_bodies) cfg << "bodies: bodies.yaml\n";
     cfg << "# written by ocelli demo\nbind: " << endpoint << "\nscenario: " << o.scenario
         << "\nframes: " << frames << "\nout: .\nstatus_out: status.json\ndeadline_ms: 100\n"
         << "trigger:\n  mode: sequence\n  rate_hz: " << (o.rate_hz > 0 ? o.rate_hz : fps)
