@@ -79,16 +79,20 @@ TEST(Recorder, ActiveRecordingIsOnDiskBeforeStop) {
   }
   // The writer thread's next pass puts them on disk; no deadline is asserted, the wait
   // only bounds a hung writer.
+  // The CSV and the C3D are written one after the other in a pass: wait for both (a
+  // reader between the two sees the C3D one pass behind).
   Result<std::vector<TrackRow>> csv = Status::NotFound("");
+  Result<C3dContents> c = Status::NotFound("");
   for (int tries = 0; tries < 3000; ++tries) {
     csv = ReadTracksCsv(dir + "/live.csv");
-    if (csv.ok() && csv->size() == expected.size()) break;
+    c = ReadC3d(dir + "/live.c3d");
+    if (csv.ok() && csv->size() == expected.size() && c.ok() && c->rows.size() == expected.size())
+      break;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   ASSERT_TRUE(csv.ok()) << csv.status().message();
   ASSERT_EQ(csv->size(), expected.size());
   EXPECT_TRUE(rec.active());
-  Result<C3dContents> c = ReadC3d(dir + "/live.c3d");
   ASSERT_TRUE(c.ok()) << c.status().message();
   ASSERT_EQ(c->rows.size(), expected.size());
   for (size_t i = 0; i < expected.size(); ++i) {
