@@ -7,32 +7,16 @@
 #include <cstring>
 #include <filesystem>
 
+#include "ocelli/util/atomic_file.h"
+
 namespace ocelli {
-namespace {
-
-int WriteAll(int fd, const std::string& text) {
-  const char* p = text.data();
-  size_t n = text.size();
-  while (n > 0) {
-    const ssize_t w = ::write(fd, p, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w < 0) return errno;
-    if (w == 0) return ENOSPC;
-    p += w;
-    n -= static_cast<size_t>(w);
-  }
-  return 0;
-}
-
-}  // namespace
-
 Result<std::unique_ptr<BodyFileWriter>> BodyFileWriter::Open(const std::string& path) {
   std::unique_ptr<BodyFileWriter> w(new BodyFileWriter(path));
   w->fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
   if (w->fd_ < 0)
     return Status::IoError(path + ": cannot be opened for writing: " + std::strerror(errno));
   const std::string header = BodiesCsvHeader() + "\n";
-  if (int e = WriteAll(w->fd_, header); e != 0) {
+  if (int e = WriteAllToFd(w->fd_, header); e != 0) {
     w->Remove();
     return Status::IoError(path + ": write failed: " + std::strerror(e));
   }
@@ -60,7 +44,7 @@ Status BodyFileWriter::Flush() {
   if (!error_.ok() || fd_ < 0 || batch.empty()) return error_;
   std::string text;
   for (const BodyRow& r : batch) text += BodyCsvLine(r) + "\n";
-  if (int e = WriteAll(fd_, text); e != 0) {
+  if (int e = WriteAllToFd(fd_, text); e != 0) {
     const bool cut = ::ftruncate(fd_, good_bytes_) == 0;
     error_ = Status::IoError(
         path_ + ": write failed (" + std::strerror(e) + "); " +

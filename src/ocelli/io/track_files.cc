@@ -10,29 +10,11 @@
 #include <filesystem>
 
 #include "ocelli/io/trc_writer.h"
+#include "ocelli/util/atomic_file.h"
 
 namespace ocelli {
 
 namespace fs = std::filesystem;
-
-namespace {
-
-// All of `text` at the end of `fd`, or the errno of the failure.
-int WriteAllAppend(int fd, const std::string& text) {
-  const char* p = text.data();
-  size_t n = text.size();
-  while (n > 0) {
-    const ssize_t w = ::write(fd, p, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w < 0) return errno;
-    if (w == 0) return ENOSPC;
-    p += w;
-    n -= static_cast<size_t>(w);
-  }
-  return 0;
-}
-
-}  // namespace
 
 TrackFileWriter::TrackFileWriter(const TrackFilesOptions& options) : options_(options) {}
 
@@ -80,7 +62,7 @@ Result<std::unique_ptr<TrackFileWriter>> TrackFileWriter::Open(const TrackFilesO
     if (w->csv_fd_ < 0)
       return Status::IoError(path + ": cannot be opened for writing: " + std::strerror(errno));
     const std::string header = TracksCsvHeader() + "\n";
-    if (int e = WriteAllAppend(w->csv_fd_, header); e != 0) {
+    if (int e = WriteAllToFd(w->csv_fd_, header); e != 0) {
       w->Remove();
       return Status::IoError(path + ": write failed: " + std::strerror(e));
     }
@@ -122,7 +104,7 @@ Status TrackFileWriter::Flush() {
   if (csv_fd_ >= 0) {
     std::string text;
     for (const TrackRow& r : batch) text += TrackCsvLine(r) + "\n";
-    if (int e = WriteAllAppend(csv_fd_, text); e != 0) {
+    if (int e = WriteAllToFd(csv_fd_, text); e != 0) {
       // Back to the last whole line, so the file reads as the run up to the last Flush.
       const bool cut = ::ftruncate(csv_fd_, csv_good_bytes_) == 0;
       error_ = Status::IoError(

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cerrno>
 #include <filesystem>
 #include <fstream>
 
@@ -45,6 +46,20 @@ Status WriteTextFileAtomically(const std::string& path, const std::string& text)
     if (!out) return Status::IoError(path + ": write failed on close (disk full?)");
     return Status::Ok();
   });
+}
+
+int WriteAllToFd(int fd, const std::string& text) {
+  const char* p = text.data();
+  size_t n = text.size();
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w < 0) return errno;
+    if (w == 0) return ENOSPC;
+    p += w;
+    n -= static_cast<size_t>(w);
+  }
+  return 0;
 }
 
 }  // namespace ocelli

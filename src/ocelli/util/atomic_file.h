@@ -19,4 +19,8 @@ Status WriteFileAtomically(const std::string& path,
 // The same for a text in memory.
 Status WriteTextFileAtomically(const std::string& path, const std::string& text);
 
+// All of `text` written to `fd` (retrying short writes and EINTR), or the errno of the
+// failure (ENOSPC for a write that makes no progress); 0 on success.
+int WriteAllToFd(int fd, const std::string& text);
+
 }  // namespace ocelli
