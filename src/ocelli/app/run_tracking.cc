@@ -147,12 +147,14 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
     return Status::Ok();
   };
   int64_t next_flush = 0;
+  double noise_sigma_px = 0;  // the tracker's, after the last frame set
   Status write_error;
   // Keeps one frame set's markers and stage times (every source does the same).
   auto record = [&](const Tracker& tracker, int64_t frame, double t,
                     const std::vector<Marker3d>& markers) {
     camera_s.push_back(tracker.last_times().camera_s);
     main_s.push_back(tracker.last_times().main_s);
+    noise_sigma_px = tracker.noise_sigma_px();
     const size_t before = result.tracks.size();
     AppendTrackRows(frame, t, markers, &result.tracks);
     const size_t bodies_before = result.bodies.size();
@@ -208,8 +210,12 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
     }
     if (std::string e = tracker_options.Validate(); !e.empty()) return Status::InvalidArgument(e);
     auto shared = std::make_shared<const Scenario>(std::move(*scenario));
-    auto source = SimSource::Create(shared, {}, options.seed);
-    if (!source.ok()) return source.status();
+    std::unique_ptr<SimSource> source;  // scenarios of images
+    if (!shared->SimulatesDetections()) {
+      auto created = SimSource::Create(shared, {}, options.seed);
+      if (!created.ok()) return created.status();
+      source = std::move(*created);
+    }
     int64_t frames = shared->NumFrames();
     if (options.max_frames >= 0) frames = std::min(frames, options.max_frames);
     // The simulator renders through its own (true) rig; --rig reconstructs with another,
@@ -233,7 +239,18 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
     if (Status s = open_outputs(fps); !s.ok()) return s;
     Tracker tracker(tracker_rig, tracker_options);
     for (int64_t k = 0; k < frames; ++k) {
-      const std::vector<CapturedFrame> captured = (*source)->Capture(k);
+      if (!source) {
+        std::vector<std::pair<CameraId, std::vector<Detection>>> dets;
+        for (size_t c = 0; c < shared->rig.cameras.size(); ++c) {
+          dets.emplace_back(shared->rig.cameras[c].camera_id,
+                            shared->SimulateDetections(int(k), int(c), options.seed));
+        }
+        const double t = shared->FrameTime(int(k));
+        const std::vector<Marker3d> markers = tracker.ProcessDetections(dets, k, t);
+        if (!record(tracker, k, t, markers)) return fail_write();
+        continue;
+      }
+      const std::vector<CapturedFrame> captured = source->Capture(k);
       const double t = captured.empty() ? shared->FrameTime(int(k)) : captured[0].time_s;
       const std::vector<Marker3d> markers = tracker.ProcessFrames(captured, k, t);
       if (!record(tracker, k, t, markers)) return fail_write();
@@ -382,6 +399,7 @@ Result<TrackRunResult> RunTracking(const TrackRunOptions& options) {
   SmoothTrackRows(tracker_options.main.tracker.motion, &result.tracks);
   Summarise(camera_s, main_s, wall.ElapsedSeconds(), &result);
   result.summary["source"] = options.source;
+  result.summary["noise_sigma_px"] = noise_sigma_px;
   if (!tracker_options.main.bodies.empty()) {
     nlohmann::json& b = result.summary["bodies"];
     b["defined"] = tracker_options.main.bodies.size();

@@ -228,5 +228,27 @@ std::tuple<EvaluationSummary, double, double> RunBall(const Rig& rig,
   return {raw, rmse_f, rmse_s};
 }
 
+// A ball game seen from 5-25 m (ball-far-3): throws at up to 10 m/s with bounces,
+// detections scattered by 2 px, with the default settings (which assume 0.3 px: the
+// tracker must find the noise itself). Truth: the simulator's ball centre. Every
+// throw is one marker of its own, so one id per throw is "markers == 6 and no
+// switch"; the causal filter must beat the raw points, the smoother by a fifth.
+TEST(Tracker, FarFastBallWithDefaults) {
+  const TrackRunResult r = RunSource("sim:builtin:ball-far-3", -1);
+  ASSERT_FALSE(r.truth.empty());
+  const nlohmann::json& j = r.summary;
+  EXPECT_GE(j["coverage"].get<double>(), 0.995);
+  EXPECT_EQ(j["markers"].get<int64_t>(), 6);
+  EXPECT_EQ(j["id_switches"].get<int64_t>(), 0);
+  EXPECT_EQ(j["false_rows"].get<int64_t>(), 0);
+  const double raw = j["rmse_mm"].get<double>();
+  EXPECT_LT(j["rmse_filtered_mm"].get<double>(), raw);
+  EXPECT_LE(j["rmse_smoothed_mm"].get<double>(), 0.8 * raw);
+  // The points scatter as 2 px at these ranges do (tens of mm), not as a lost track.
+  EXPECT_LT(raw, 80.0);
+  // The noise the tracker settled on is the scenario's, within a fifth.
+  EXPECT_NEAR(j["noise_sigma_px"].get<double>(), 2.0, 0.4);
+}
+
 }  // namespace
 }  // namespace ocelli

@@ -117,7 +117,13 @@ std::vector<Key> Keys(TrackerOptions* o) {
       {"detection", "noise_sigma_px", &rec.triangulation.sigma_px, kPositive,
        "standard deviation of a detected centre per coordinate: the triangulation "
        "covariance (and so the 3-D filter's measurement noise), the reprojection limit "
-       "and the rays' agreement scale with it (used by the main)"},
+       "and the rays' agreement scale with it (used by the main); with estimate_noise, "
+       "the least noise assumed"},
+      {"detection", "estimate_noise", &t3.estimate_noise, kAny,
+       "estimate the detection noise online from the reprojection residuals and use it "
+       "where it exceeds noise_sigma_px (far cameras, blurred or tiny blobs)"},
+      {"detection", "noise_window_points", &t3.noise_window_points, kAtLeastOne,
+       "the online estimate forgets with a horizon of this many points"},
       {"detection", "min_radius_px", &cam.min_radius_px, kAtLeastOne,
        "smallest imaged sphere radius accepted"},
       {"detection", "max_radius_px", &cam.max_radius_px, kPositive,

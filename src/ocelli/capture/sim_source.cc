@@ -7,6 +7,12 @@ namespace ocelli {
 Result<std::unique_ptr<SimSource>> SimSource::Create(std::shared_ptr<const Scenario> scenario,
                                                      const std::vector<CameraId>& cameras,
                                                      uint64_t seed) {
+  if (scenario->SimulatesDetections()) {
+    return Status::InvalidArgument(
+        "scenario '" + scenario->name +
+        "' simulates detections, not images (detections.noise_px): run it with "
+        "`ocelli track --source sim:...`, which takes detections");
+  }
   std::unique_ptr<SimSource> src(new SimSource());
   src->scenario_ = std::move(scenario);
   src->seed_ = seed;

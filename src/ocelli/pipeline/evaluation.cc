@@ -32,7 +32,9 @@ EvaluationSummary EvaluateTracks(const std::vector<TrackRow>& tracks,
     for (size_t i = 0; i < truths.size(); ++i) {
       for (size_t j = 0; j < rows.size(); ++j) {
         const double d = (truths[i]->p_mm - rows[j]->p_mm).norm();
-        if (d <= options.gate_mm) pairs.emplace_back(d, i, j);
+        const double gate =
+            std::max(options.gate_mm, options.gate_sigmas * std::sqrt(3.0) * rows[j]->sd_mm);
+        if (d <= gate) pairs.emplace_back(d, i, j);
       }
     }
     std::sort(pairs.begin(), pairs.end());

@@ -1,5 +1,6 @@
 // Scores tracked 3-D markers against ground truth (truth.csv): per frame, truth markers
-// and tracks are matched one-to-one by distance (closest pairs first, within a gate);
+// and tracks are matched one-to-one by distance (closest pairs first, within a gate that
+// widens with a track's own standard deviation);
 // an ID switch is a truth marker whose matched track id differs from the one it last had.
 #pragma once
 
@@ -11,7 +12,12 @@
 namespace ocelli {
 
 struct EvaluationOptions {
-  double gate_mm = 20.0;  // a track farther than this from a truth marker is not a match
+  // A track farther than this from a truth marker is not a match ...
+  double gate_mm = 20.0;
+  // ... unless it is within this many of its own standard deviations of the distance
+  // (sqrt of the covariance's trace, sqrt(3) sd_mm): a far scene's points scatter by
+  // centimetres and are still the marker.
+  double gate_sigmas = 6.0;
 };
 
 struct EvaluationSummary {

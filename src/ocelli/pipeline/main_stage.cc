@@ -77,4 +77,6 @@ const std::vector<BodyPose>& MainStage::last_bodies() const {
 
 const Rig& MainStage::rig() const { return impl_->rig; }
 
+double MainStage::noise_sigma_px() const { return impl_->tracker.noise_sigma_px(); }
+
 }  // namespace ocelli

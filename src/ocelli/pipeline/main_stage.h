@@ -42,6 +42,8 @@ class MainStage {
   // The bodies of the last Process (found or predicted, in definition order).
   const std::vector<BodyPose>& last_bodies() const;
   const Rig& rig() const;
+  // The detection noise the gates use now (the configured least or the online estimate).
+  double noise_sigma_px() const;
 
  private:
   struct Impl;

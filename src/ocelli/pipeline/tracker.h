@@ -45,6 +45,8 @@ class Tracker {
   const StageTimes& last_times() const { return last_times_; }
   // The rigid bodies of the last frame set (TrackerOptions::main.bodies).
   const std::vector<BodyPose>& last_bodies() const { return main_stage_.last_bodies(); }
+  // The detection noise the main stage's gates use now, px.
+  double noise_sigma_px() const { return main_stage_.noise_sigma_px(); }
   const Rig& rig() const { return rig_; }
 
  private:

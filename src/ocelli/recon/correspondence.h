@@ -173,6 +173,9 @@ class MultiViewCorrespondence {
                CorrespondenceResult* result);
 
   const CorrespondenceOptions& options() const { return options_; }
+  // The detection noise the ray agreement widens with (the 3-D tracker's online
+  // estimate); > 0.
+  void set_sigma_px(double sigma_px) { options_.sigma_px = sigma_px; }
   // The world ray of an observation of the last Compute (for the reconstructor).
   const Ray3d& RayOf(const ObservationRef& ref) const;
   // Its normalised undistorted coordinates (x/z, y/z), from the last Compute.

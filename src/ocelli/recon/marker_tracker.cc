@@ -33,6 +33,8 @@ std::string MarkerTrackerOptions::Validate() const {
        << max_reacquire_distance_mm << ")";
   else if (id_map_ttl_frames < 1)
     os << "id_map_ttl_frames must be >= 1 (got " << id_map_ttl_frames << ")";
+  else if (noise_window_points < 1)
+    os << "noise_window_points must be >= 1 (got " << noise_window_points << ")";
   return os.str();
 }
 
@@ -45,6 +47,15 @@ const MarkerTrackerOptions& Checked(const MarkerTrackerOptions& o) {
 }  // namespace
 
 namespace {
+// Degrees of freedom of residuals before the noise estimate is grown up (no more trials).
+constexpr double kYoungNoiseDof = 30;
+
+int CamerasWithObservations(const FrameSet& frame_set) {
+  int n = 0;
+  for (const CameraObservations& co : frame_set.cameras) n += co.observations.empty() ? 0 : 1;
+  return n;
+}
+
 // The correspondence's ray agreement grows with the detection noise of the triangulation.
 CorrespondenceOptions WithNoise(const MarkerTrackerOptions& o) {
   CorrespondenceOptions c = o.correspondence;
@@ -67,7 +78,35 @@ MarkerTracker3d::MarkerTracker3d(const Rig& rig, const MarkerTrackerOptions& opt
       options_(Checked(options)),
       correspondence_(rig, WithNoise(options)),
       reconstructor_(rig, options.reconstruction),
+      sigma_px_(options.reconstruction.triangulation.sigma_px),
       id_maps_(rig.cameras.size()) {}
+
+double MarkerTracker3d::UpdateNoiseEstimate() {
+  const double least = options_.reconstruction.triangulation.sigma_px;
+  if (!options_.estimate_noise) return least;
+  const double keep = 1.0 - 1.0 / options_.noise_window_points;
+  for (const Marker3d& m : reconstruction_result_.markers) {
+    const int dof = 2 * m.n_cameras - 3;
+    if (dof < 1 || !std::isfinite(m.residual_px)) continue;
+    noise_sum_sq_px2_ = keep * noise_sum_sq_px2_ + m.n_cameras * m.residual_px * m.residual_px;
+    noise_dof_ = keep * noise_dof_ + dof;
+  }
+  const ReconstructionResult& r = reconstruction_result_;
+  if (r.failed_dof > 0) {
+    noise_sum_sq_px2_ = keep * noise_sum_sq_px2_ + r.failed_sum_sq_px2;
+    noise_dof_ = keep * noise_dof_ + r.failed_dof;
+  }
+  // Three degrees of freedom (one point in three cameras) before the estimate counts.
+  if (noise_dof_ < 3) return sigma_px_;
+  estimated_sigma_px_ = std::sqrt(noise_sum_sq_px2_ / noise_dof_);
+  return std::max(least, estimated_sigma_px_);
+}
+
+void MarkerTracker3d::UseNoise(double sigma_px) {
+  sigma_px_ = sigma_px;
+  correspondence_.set_sigma_px(sigma_px);
+  reconstructor_.set_sigma_px(sigma_px);
+}
 
 int MarkerTracker3d::TrackIndex(MarkerId id) const {
   auto it = std::lower_bound(tracks_.begin(), tracks_.end(), id,
@@ -121,6 +160,42 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
   correspondence_.Compute(*frame_set, predicted_, &correspondence_result_);
   const Clock::time_point t2 = Clock::now();
   reconstructor_.Reconstruct(*frame_set, correspondence_result_, &reconstruction_result_);
+  // Noisier detections than the gates assume: match and triangulate again with the new
+  // estimate while it grows by a third or more (the residuals the narrow gates let
+  // through understate the noise, so it takes a few passes from a far-off start).
+  // From a far-off start (detections scattering by pixels, gates set for tenths) nothing
+  // may reconstruct at all, so there are no residuals to learn from: while the estimate
+  // is young, a frame set with no marker but observations in two cameras or more is
+  // tried with 4 and 16 times the noise, for the estimate only.
+  bool trial = false;
+  if (options_.estimate_noise && reconstruction_result_.markers.empty() &&
+      noise_dof_ < kYoungNoiseDof && CamerasWithObservations(*frame_set) >= 2) {
+    for (const double factor : {4.0, 16.0}) {
+      correspondence_.set_sigma_px(sigma_px_ * factor);
+      reconstructor_.set_sigma_px(sigma_px_ * factor);
+      correspondence_.Compute(*frame_set, predicted_, &correspondence_result_);
+      reconstructor_.Reconstruct(*frame_set, correspondence_result_, &reconstruction_result_);
+      trial = true;
+      if (!reconstruction_result_.markers.empty() || reconstruction_result_.failed_dof > 0) break;
+    }
+    UseNoise(sigma_px_);
+  }
+  // Each pass counts this frame set's residuals once: from the sums before it.
+  const double sum_sq_before = noise_sum_sq_px2_, dof_before = noise_dof_;
+  for (int pass = 0; pass < 4; ++pass) {
+    noise_sum_sq_px2_ = sum_sq_before;
+    noise_dof_ = dof_before;
+    const double sigma = UpdateNoiseEstimate();
+    const bool grew = sigma > sigma_px_ * 4.0 / 3.0;
+    if (sigma != sigma_px_) UseNoise(sigma);
+    if (!grew && !trial) break;
+    // Again with the noise as estimated (always after a trial: its points are not
+    // output).
+    trial = false;
+    correspondence_.Compute(*frame_set, predicted_, &correspondence_result_);
+    reconstructor_.Reconstruct(*frame_set, correspondence_result_, &reconstruction_result_);
+    if (!grew) break;
+  }
   const Clock::time_point t3 = Clock::now();
   std::vector<Marker3d>& markers = reconstruction_result_.markers;
 

@@ -65,6 +65,14 @@ struct MarkerTrackerOptions {
   double max_reacquire_distance_mm = 1000.0;
   // A 2-D track -> marker entry not confirmed for this many frame sets is forgotten.
   int id_map_ttl_frames = 60;
+  // Estimate the detection noise online from the reconstructed points' reprojection
+  // residuals (a point seen by n cameras has E[sum of squared residuals] = sigma^2 (2n - 3))
+  // and use it where it exceeds reconstruction.triangulation.sigma_px, which is then the
+  // least noise assumed: far cameras and blurred blobs widen every gate by themselves.
+  // A frame set whose estimate grew by a third or more is matched and triangulated again.
+  bool estimate_noise = true;
+  // The estimate forgets with a horizon of this many points.
+  int noise_window_points = 500;
   std::string Validate() const;
   bool operator==(const MarkerTrackerOptions&) const = default;
 };
@@ -101,6 +109,10 @@ class MarkerTracker3d {
   // Ids handed out so far (the next new marker gets this one).
   int64_t next_marker_id() const { return next_id_; }
   const MarkerTrackerOptions& options() const { return options_; }
+  // The detection noise the gates use now, px: the configured least or the estimate.
+  double noise_sigma_px() const { return sigma_px_; }
+  // The online estimate alone (0 before enough points).
+  double estimated_noise_sigma_px() const { return estimated_sigma_px_; }
 
  private:
   struct Track {
@@ -119,6 +131,10 @@ class MarkerTracker3d {
   double PointVariance(const Marker3d& m) const;  // binary search; tracks_ are ordered by id
   void LearnIds(const FrameSet& frame_set);
   void ForgetIds();
+  // Adds the last reconstruction's residuals to the noise estimate; returns the noise the
+  // gates should use from now on.
+  double UpdateNoiseEstimate();
+  void UseNoise(double sigma_px);
 
   const Rig& rig_;
   MarkerTrackerOptions options_;
@@ -127,6 +143,10 @@ class MarkerTracker3d {
   std::vector<Track> tracks_;
   int64_t next_id_ = 0;
   int64_t frames_ = 0;
+  double sigma_px_ = 0;            // the noise the gates use
+  double estimated_sigma_px_ = 0;  // the online estimate
+  double noise_sum_sq_px2_ = 0;    // forgetting sums of squared residuals ...
+  double noise_dof_ = 0;           // ... and of their degrees of freedom
   double last_time_s_ = -std::numeric_limits<double>::infinity();
   // Per rig camera: Track2dId value -> marker.
   std::vector<std::unordered_map<int64_t, IdEntry>> id_maps_;

@@ -366,5 +366,48 @@ TEST(MarkerTracker3d, OptionsValidate) {
   EXPECT_THROW({ MarkerTracker3d t(rig, o); }, CheckError);
 }
 
+// The detection noise is found from the residuals: detections scattered by 1.5 px while
+// the options assume 0.3 px. Truth: the noise the observations were drawn with; the
+// estimate of 400 frame sets x 3 markers x 5 degrees of freedom is within 10 %. The
+// markers are kept from the first frames on (the estimate widens the gates), and a
+// scene noisier than assumed only ever widens them: quieter detections keep 0.3 px.
+TEST(MarkerTracker3d, EstimatesTheDetectionNoiseOnline) {
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  MarkerTrackerOptions options;
+  ASSERT_EQ(options.reconstruction.triangulation.sigma_px, 0.3);
+  for (const double noise : {1.5, 0.1}) {
+    std::mt19937_64 rng(11);
+    MarkerTracker3d tracker(rig, options);
+    SyntheticObservationOptions so;
+    so.noise_px = noise;
+    std::vector<Marker3d> out;
+    int found = 0, total = 0;
+    for (int f = 0; f < 400; ++f) {
+      std::vector<Eigen::Vector3d> pts;
+      std::vector<int64_t> tids;
+      for (int k = 0; k < 3; ++k) {
+        pts.push_back(CirclePoint(k, f));
+        tids.push_back(k);
+      }
+      FrameSet fs = MakeSyntheticFrameSet(rig, pts, tids, f, f / kFps, so, &rng);
+      tracker.Process(&fs, &out);
+      if (f < 10) continue;
+      total += 3;
+      found += static_cast<int>(out.size());
+    }
+    EXPECT_EQ(found, total) << "noise " << noise;
+    if (noise > 0.3) {
+      EXPECT_NEAR(tracker.estimated_noise_sigma_px(), noise, 0.1 * noise);
+      EXPECT_NEAR(tracker.noise_sigma_px(), noise, 0.1 * noise);
+    } else {
+      EXPECT_NEAR(tracker.estimated_noise_sigma_px(), noise, 0.3 * noise);
+      EXPECT_EQ(tracker.noise_sigma_px(), 0.3);
+    }
+  }
+  options.estimate_noise = false;
+  MarkerTracker3d fixed(rig, options);
+  EXPECT_EQ(fixed.noise_sigma_px(), 0.3);
+}
+
 }  // namespace
 }  // namespace ocelli

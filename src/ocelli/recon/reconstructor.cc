@@ -1,6 +1,7 @@
 #include "ocelli/recon/reconstructor.h"
 
 #include <array>
+#include <cmath>
 #include <limits>
 #include <sstream>
 
@@ -28,6 +29,8 @@ void ReconstructionResult::Clear() {
   member_inlier.clear();
   rejected_observations = 0;
   failed_groups = 0;
+  failed_sum_sq_px2 = 0;
+  failed_dof = 0;
 }
 
 Reconstructor::Reconstructor(const Rig& rig, const ReconstructorOptions& options)
@@ -56,11 +59,17 @@ void Reconstructor::Reconstruct(const FrameSet& frame_set, const CorrespondenceR
     }
     bool ok = false;
     TriangulatedPoint point;
+    double first_sum_sq = 0;
+    int first_dof = 0;
     while (n >= options_.min_cameras) {
       auto r = TriangulatePoint(std::span(views.data(), n), std::span(uv.data(), n),
                                 std::span(xy.data(), n), options_.triangulation);
       if (!r.ok()) break;
       point = *r;
+      if (first_dof == 0) {
+        first_dof = 2 * point.n_views - 3;
+        first_sum_sq = point.n_views * point.rms_px * point.rms_px;
+      }
       // The worst reprojection error; drop that observation while it is an outlier.
       int worst = -1;
       const double limit = std::max(options_.max_reprojection_error_px,
@@ -92,6 +101,10 @@ void Reconstructor::Reconstruct(const FrameSet& frame_set, const CorrespondenceR
     }
     if (!ok) {
       ++result->failed_groups;
+      if (first_dof > 0 && std::isfinite(first_sum_sq)) {
+        result->failed_sum_sq_px2 += first_sum_sq;
+        result->failed_dof += first_dof;
+      }
       continue;
     }
     Marker3d marker;

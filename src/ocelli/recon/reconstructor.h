@@ -40,6 +40,11 @@ struct ReconstructionResult {
   std::vector<char> member_inlier;
   int rejected_observations = 0;  // outliers dropped
   int failed_groups = 0;          // degenerate, or inconsistent with < min_cameras left
+  // Of the groups that failed as inconsistent: the squared reprojection residuals of
+  // their first triangulation (all members) and its degrees of freedom (2n - 3), for the
+  // noise estimate: what gates set for less noise than there is throw away.
+  double failed_sum_sq_px2 = 0;
+  int failed_dof = 0;
   void Clear();
 };
 
@@ -54,6 +59,9 @@ class Reconstructor {
                    ReconstructionResult* result) const;
 
   const ReconstructorOptions& options() const { return options_; }
+  // The detection noise of the covariances and the reprojection limit (the 3-D tracker's
+  // online estimate); > 0.
+  void set_sigma_px(double sigma_px) { options_.triangulation.sigma_px = sigma_px; }
 
  private:
   const Rig& rig_;

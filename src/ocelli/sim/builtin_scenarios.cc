@@ -340,7 +340,72 @@ Scenario RoomMarkers8() {
   s.duration_s = 10;
   return s;
 }
+// A ball game seen from far: a 40 mm ball (radius 20 mm) thrown six times across a
+// 16 x 6 m field at up to 10 m/s, bouncing on the ground (z = 0) until it lies still,
+// then picked up 0.4 s later and thrown again from elsewhere 0.8 s after that. Three
+// cameras of 1280x720 (BallFieldRig) see it from 5 to 25 m at 25 fps, with detections
+// scattered by 2 px (motion blur and a ball 1-6 px in radius): a detection-level
+// scenario. Each throw is a marker of its own (ids 0-5).
+Scenario BallFar3() {
+  Scenario s;
+  s.name = "builtin:ball-far-3";
+  s.rig = BallFieldRig();
+  s.fps = 25;
+  s.detection_noise_px = 2.0;
+  struct Throw {
+    Eigen::Vector3d start_mm, velocity_mm_per_s;
+  };
+  const Throw throws[] = {
+      {{-6000, -1500, 1500}, {4500, 1200, 7500}}, {{6000, 2000, 1800}, {-5000, -1500, 6000}},
+      {{-2000, 2800, 1200}, {2000, -1800, 8500}}, {{4000, -2500, 2000}, {-3500, 2500, 4000}},
+      {{-7000, 0, 1000}, {5000, 300, 8000}},      {{1000, 500, 2500}, {-2500, 1500, -3000}},
+  };
+  double t = 0.2;
+  int64_t id = 0;
+  for (const Throw& th : throws) {
+    SphereBody ball;
+    ball.radius_mm = 20;
+    ball.offsets_mm = {Eigen::Vector3d::Zero()};
+    ball.markers = {MarkerId(id++)};
+    Trajectory& tr = ball.trajectory;
+    tr.type = Trajectory::Type::kBallistic;
+    tr.position_mm = th.start_mm;
+    tr.velocity_mm_per_s = th.velocity_mm_per_s;
+    tr.floor_z_mm = ball.radius_mm;
+    tr.restitution = 0.55;
+    tr.bounce_friction = 0.6;
+    ball.time_offset_s = -t;
+    ball.present_from_s = t;
+    ball.present_until_s = t + tr.Duration() + 0.4;
+    t = ball.present_until_s + 0.8;
+    s.bodies.push_back(ball);
+  }
+  s.duration_s = t;
+  return s;
+}
+
 }  // namespace
+
+Rig BallFieldRig() {
+  Rig rig;
+  // Eyes and where each looks, mm; f in px.
+  const double eyes[3][3] = {{0, -13000, 3500}, {-18000, 2500, 5000}, {9500, 7000, 2500}};
+  const double looks[3][3] = {{0, 0, 1000}, {-1000, 0, 800}, {0, 0, 900}};
+  const double focal[3] = {760, 950, 700};
+  for (int k = 0; k < 3; ++k) {
+    Camera cam;
+    cam.camera_id = CameraId(k);
+    cam.model_id = CameraModelId::kOpenCV;
+    cam.width = 1280;
+    cam.height = 720;
+    cam.params = {focal[k], focal[k], 639.5 + k, 359.5 - k, -0.05, 0.02, 0, 0, 0};
+    cam.cam_from_world =
+        LookAt(Eigen::Vector3d(eyes[k][0], eyes[k][1], eyes[k][2]),
+               Eigen::Vector3d(looks[k][0], looks[k][1], looks[k][2]), Eigen::Vector3d::UnitZ());
+    rig.cameras.push_back(cam);
+  }
+  return rig;
+}
 
 Rig RoomRig() {
   Rig rig;
@@ -430,6 +495,7 @@ std::vector<std::string> BuiltinScenarioNames() {
     names.push_back(n);
   for (const std::string& n : ProbePartNames()) names.push_back(n);
   for (const char* n : {"room-wand-8", "room-lframe-8", "room-markers-8"}) names.push_back(n);
+  names.push_back("ball-far-3");
   return names;
 }
 
@@ -455,6 +521,7 @@ Result<Scenario> BuiltinScenario(const std::string& name) {
   if (name == "room-wand-8") return RoomWand8();
   if (name == "room-lframe-8") return RoomLFrame8();
   if (name == "room-markers-8") return RoomMarkers8();
+  if (name == "ball-far-3") return BallFar3();
   std::ostringstream os;
   os << "unknown built-in scenario '" << name << "' (";
   const std::vector<std::string> names = BuiltinScenarioNames();

@@ -5,9 +5,12 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 #include <set>
 #include <sstream>
 
+#include "ocelli/camera/sphere_image.h"
+#include "ocelli/io/csv_tables.h"
 #include "ocelli/io/frame_folder.h"
 #include "ocelli/util/check.h"
 #include "ocelli/util/limits.h"
@@ -77,6 +80,7 @@ SimFrame Scenario::Frame(int k) const {
   if (IsBoard()) return frame;
   const double t = frame.time_s, h = kVelocityStep_s;
   for (const SphereBody& body : bodies) {
+    if (!body.PresentAt(t)) continue;
     const int hidden = body.HiddenMarkerAt(t);
     for (size_t i = 0; i < body.offsets_mm.size(); ++i) {
       if (static_cast<int>(i) == hidden) continue;
@@ -132,6 +136,54 @@ std::vector<cv::Mat> Scenario::RenderFrame(int k, uint64_t seed) const {
   return out;
 }
 
+std::vector<Detection> Scenario::SimulateDetections(int k, int camera_index, uint64_t seed) const {
+  OCELLI_CHECK(camera_index >= 0 && camera_index < static_cast<int>(rig.cameras.size()));
+  const Camera& cam = rig.cameras[camera_index];
+  // Another stream than the image noise of the same (seed, frame, camera).
+  std::mt19937_64 rng(SplitMix64(FrameCameraSeed(seed, k, cam.camera_id) ^ 0xde7ec7));
+  std::normal_distribution<double> noise(0.0, detection_noise_px);
+  const SimFrame frame = Frame(k);
+  struct Disc {
+    Eigen::Vector2d uv;
+    double radius;
+    bool merged;
+  };
+  std::vector<Disc> discs;
+  for (size_t i = 0; i < frame.spheres.size(); ++i) {
+    const SphereInstance& s = frame.spheres[i];
+    const SphereVisibility v =
+        ComputeSphereVisibility(cam, frame.spheres, static_cast<int>(i), occluders);
+    if (!v.in_front || !v.inside_image || v.occluded_fraction > 0.5) continue;
+    const std::optional<Eigen::Vector2d> uv = cam.ImgFromWorld(s.center_in_world);
+    const std::optional<SphereSilhouette> silhouette =
+        ProjectSphereSilhouette(cam, cam.cam_from_world * s.center_in_world, s.radius_mm);
+    if (!uv || !silhouette) continue;
+    discs.push_back({*uv, silhouette->radius_px, false});
+  }
+  // Discs that overlap are one blob: its area-weighted centre, flagged.
+  for (size_t i = 0; i < discs.size(); ++i) {
+    for (size_t j = i + 1; j < discs.size(); ++j) {
+      if ((discs[i].uv - discs[j].uv).norm() >= discs[i].radius + discs[j].radius) continue;
+      const double ai = discs[i].radius * discs[i].radius, aj = discs[j].radius * discs[j].radius;
+      discs[i].uv = (ai * discs[i].uv + aj * discs[j].uv) / (ai + aj);
+      discs[i].radius = std::sqrt(ai + aj);
+      discs[i].merged = true;
+      discs.erase(discs.begin() + static_cast<std::ptrdiff_t>(j));
+      j = i;  // the grown disc may now reach another
+    }
+  }
+  std::vector<Detection> out;
+  for (const Disc& d : discs) {
+    Detection det;
+    det.uv_px = d.uv + Eigen::Vector2d(noise(rng), noise(rng));
+    det.radius_px = d.radius;
+    det.score = 1;
+    det.merged = d.merged;
+    out.push_back(det);
+  }
+  return out;
+}
+
 std::vector<SphereTruth2d> Scenario::Truth2d(int k) const {
   std::vector<SphereTruth2d> out;
   const SimFrame frame = Frame(k);
@@ -181,6 +233,9 @@ std::string Scenario::Validate() const {
     return os.str();
   }
   if (!std::isfinite(start_time_s)) return "start_time_s must be finite";
+  if (!(detection_noise_px >= 0) || !std::isfinite(detection_noise_px))
+    return "detections: noise_px must be >= 0";
+  if (SimulatesDetections() && IsBoard()) return "a board scenario cannot simulate detections";
   std::string e = render.Validate();
   if (!e.empty()) return "render: " + e;
   std::set<MarkerId> markers;
@@ -192,6 +247,9 @@ std::string Scenario::Validate() const {
       return where + "name '" + body.name + "' used twice";
     if (!(body.hide_one_marker_period_s >= 0))
       return where + "hide_one_marker_period_s must be >= 0";
+    if (std::isnan(body.present_from_s) || std::isnan(body.present_until_s) ||
+        !(body.present_from_s < body.present_until_s))
+      return where + "present_s: the start must come before the end";
     if (body.markers.size() != body.offsets_mm.size()) {
       return where + "markers and offsets_mm differ in length";
     }
@@ -228,6 +286,7 @@ Status WriteSimulation(const Scenario& scenario, const std::string& out_dir, int
   fs::create_directories(out_dir, ec);
   if (ec) return Status::IoError(out_dir + ": cannot create directory: " + ec.message());
   for (const Camera& cam : scenario.rig.cameras) {
+    if (scenario.SimulatesDetections()) break;
     const fs::path dir = fs::path(out_dir) / CameraFolderName(cam.camera_id.value);
     fs::create_directories(dir, ec);
     if (ec) return Status::IoError(dir.string() + ": cannot create directory: " + ec.message());
@@ -255,9 +314,20 @@ Status WriteSimulation(const Scenario& scenario, const std::string& out_dir, int
   int n = scenario.NumFrames();
   if (max_frames >= 0) n = std::min(n, max_frames);
   const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 1};
+  std::vector<DetectionRow> detections;
   for (int k = 0; k < n; ++k) {
     const SimFrame frame = scenario.Frame(k);
-    const std::vector<cv::Mat> images = scenario.RenderFrame(k, seed);
+    std::vector<cv::Mat> images;
+    if (scenario.SimulatesDetections()) {
+      for (size_t c = 0; c < scenario.rig.cameras.size(); ++c) {
+        for (const Detection& d : scenario.SimulateDetections(k, static_cast<int>(c), seed)) {
+          detections.push_back({k, scenario.rig.cameras[c].camera_id.value, d.uv_px.x(),
+                                d.uv_px.y(), d.radius_px, d.score});
+        }
+      }
+    } else {
+      images = scenario.RenderFrame(k, seed);
+    }
     for (size_t c = 0; c < images.size(); ++c) {
       const fs::path p = FrameImagePath(out_dir, scenario.rig.cameras[c].camera_id.value, k);
       bool ok = false;
@@ -300,6 +370,9 @@ Status WriteSimulation(const Scenario& scenario, const std::string& out_dir, int
   truth.close();
   truth2d.close();
   if (!truth || !truth2d) return Status::IoError(out_dir + ": writing the truth files failed");
+  if (scenario.SimulatesDetections()) {
+    return WriteDetectionsCsv((fs::path(out_dir) / "detections.csv").string(), detections);
+  }
   return Status::Ok();
 }
 

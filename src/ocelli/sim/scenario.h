@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
@@ -17,6 +18,7 @@
 
 #include "ocelli/camera/rig.h"
 #include "ocelli/scene/chessboard.h"
+#include "ocelli/scene/detection.h"
 #include "ocelli/sim/render.h"
 #include "ocelli/sim/trajectory.h"
 #include "ocelli/util/status.h"
@@ -43,6 +45,11 @@ struct SphereBody {
   // > 0: one sphere at a time is taken away (not rendered, not in the truth): in the n + 1
   // slots of this length that repeat from t = 0, slot i < n hides sphere i, slot n none.
   double hide_one_marker_period_s = 0;
+  // The body exists (is rendered, is in the truth) at scenario times t with
+  // present_from_s <= t < present_until_s: a ball thrown, then picked up.
+  double present_from_s = -std::numeric_limits<double>::infinity();
+  double present_until_s = std::numeric_limits<double>::infinity();
+  bool PresentAt(double t) const { return t >= present_from_s && t < present_until_s; }
   // The sphere hidden at scenario time t, or -1.
   int HiddenMarkerAt(double t) const;
   // world_from_body at scenario time t (the trajectory's position, the spun rotation).
@@ -76,6 +83,14 @@ struct Scenario {
   double start_time_s = 0;  // time of frame 0
   double duration_s = 10;   // frames span [start, start + duration]
   RenderOptions render;     // appearance, noise, supersampling, exposure
+  // > 0: the scenario simulates detections, not images. A camera's detections are the
+  // projected centres of the spheres it sees (whole, in front, at most half hidden) with
+  // Gaussian noise of this standard deviation per coordinate, and their image radii;
+  // spheres whose discs overlap give one detection flagged merged. For what the renderer
+  // does not make well: far, fast, motion-blurred balls whose detections scatter by
+  // pixels. `ocelli track` runs them; nodes (which need images) refuse them.
+  double detection_noise_px = 0;
+  bool SimulatesDetections() const { return detection_noise_px > 0; }
   // Calibration scenarios: when board_poses is non-empty frame k shows the board at
   // board_poses[k] (and no spheres), NumFrames() = board_poses.size().
   ChessboardSpec board;
@@ -90,6 +105,9 @@ struct Scenario {
   std::vector<cv::Mat> RenderFrame(int k, uint64_t seed) const;
   // The image of rig.cameras[camera_index] alone (what a node with that camera renders).
   cv::Mat RenderCamera(int k, int camera_index, uint64_t seed) const;
+  // Detection-level scenarios: the detections of rig.cameras[camera_index] at frame k,
+  // deterministic in (seed, frame, camera) like the images.
+  std::vector<Detection> SimulateDetections(int k, int camera_index, uint64_t seed) const;
   // Projected centres and visibility of every sphere in every camera at frame k.
   std::vector<SphereTruth2d> Truth2d(int k) const;
   // Board scenarios: the 49 corners of the board at frame k in world mm (index order of
@@ -121,11 +139,15 @@ Rig PaperRig();
 // f = 1100 px, mild OpenCV distortion, 2.5 m up at the corners and wall middles of a
 // 5 x 4 m room centred on the origin (floor z = 0), looking at (0, 0, 900) mm.
 Rig RoomRig();
+// ball-far-3's rig: 3 cameras of 1280x720 around a 16 x 6 m field centred on the origin
+// (ground z = 0), 13-18 m from its centre, 2.5-5 m up, f = 700-1250 px.
+Rig BallFieldRig();
 
 // Writes DIR/rig.yaml, DIR/cam<id>/<frame:06d>.png, DIR/truth.csv
 // (frame,time_s,marker,x_mm,y_mm,z_mm), DIR/truth_2d.csv
 // (frame,camera,marker,u_px,v_px,visible) and for board scenarios DIR/board_truth.csv
-// (frame,corner,x_mm,y_mm,z_mm). max_frames < 0: all frames.
+// (frame,corner,x_mm,y_mm,z_mm). Detection-level scenarios write DIR/detections.csv
+// (the `ocelli detect` format) instead of images. max_frames < 0: all frames.
 Status WriteSimulation(const Scenario& scenario, const std::string& out_dir, int max_frames,
                        uint64_t seed);
 

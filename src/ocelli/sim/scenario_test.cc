@@ -38,11 +38,13 @@ std::string WriteFile(const std::string& dir, const std::string& name, const std
 TEST(ScenarioTest, BuiltinsAllLoadAndValidate) {
   const std::vector<std::string> names = BuiltinScenarioNames();
   // 7 motions x {1, 3} + board + 3 harder ones + 3 bodies + 5 probe parts + 3 in the room
-  EXPECT_EQ(names.size(), 29u);
+  // + the far ball
+  EXPECT_EQ(names.size(), 30u);
   for (const std::string& n : names) {
     const Scenario s = Builtin(n);
     EXPECT_EQ(s.Validate(), "") << n;
-    EXPECT_EQ(s.rig.cameras.size(), n.rfind("room-", 0) == 0 ? 8u : 4u) << n;
+    const size_t cameras = n.rfind("room-", 0) == 0 ? 8u : n == "ball-far-3" ? 3u : 4u;
+    EXPECT_EQ(s.rig.cameras.size(), cameras) << n;
     EXPECT_GT(s.NumFrames(), 1) << n;
   }
   Result<Scenario> bad = LoadScenario("builtin:paper-circle-xx-3");
@@ -531,6 +533,143 @@ TEST(ScenarioTest, BodyScenariosNameTheirBodiesAndHideOneMarkerAtATime) {
       }
     }
   }
+}
+
+// A throw: the parabola z(t) = z0 + vz t - g t^2 / 2 until the centre reaches the floor,
+// then each bounce keeps `restitution` of the vertical and `bounce_friction` of the
+// horizontal speed; the ball lies still once a bounce is slower than rest_mm_per_s.
+TEST(ScenarioTest, BallisticThrowFallsBouncesAndRests) {
+  Trajectory tr;
+  tr.type = Trajectory::Type::kBallistic;
+  tr.position_mm = Eigen::Vector3d(0, 0, 1000);
+  tr.velocity_mm_per_s = Eigen::Vector3d(2000, 0, 4905);  // apex after 0.5 s
+  tr.gravity_mm_per_s2 = 9810;
+  tr.floor_z_mm = 20;
+  tr.restitution = 0.5;
+  tr.bounce_friction = 0.8;
+  tr.rest_mm_per_s = 300;
+  ASSERT_EQ(tr.Validate(), "");
+  // Apex: z0 + vz^2 / 2g at t = vz / g.
+  EXPECT_NEAR(tr.PositionAt(0.5).z(), 1000 + 4905.0 * 4905.0 / (2 * 9810), 1e-9);
+  EXPECT_NEAR(tr.PositionAt(0.5).x(), 1000, 1e-9);
+  const std::vector<double> bounces = tr.BounceTimes();
+  ASSERT_GE(bounces.size(), 3u);
+  const double g = 9810, h = 1000 - 20, vz = 4905;
+  const double t1 = (vz + std::sqrt(vz * vz + 2 * g * h)) / g;
+  EXPECT_NEAR(bounces[0], t1, 1e-12);
+  EXPECT_NEAR(tr.PositionAt(t1).z(), 20, 1e-9);
+  // After the first bounce: up at 0.5 of the impact speed, in the air 2 v / g.
+  const double v1 = 0.5 * (g * t1 - vz);
+  EXPECT_NEAR(bounces[1] - bounces[0], 2 * v1 / g, 1e-9);
+  EXPECT_NEAR(tr.PositionAt(t1 + v1 / g).z(), 20 + v1 * v1 / (2 * g), 1e-6);
+  EXPECT_NEAR(tr.PositionAt(t1 + v1 / g).x(), 2000 * t1 + 0.8 * 2000 * v1 / g, 1e-6);
+  // At rest from the last bounce on, never below the floor on the way.
+  const Eigen::Vector3d rest = tr.PositionAt(tr.Duration());
+  EXPECT_DOUBLE_EQ(tr.Duration(), bounces.back());
+  EXPECT_EQ(tr.PositionAt(tr.Duration() + 5), rest);
+  for (double t = 0; t < tr.Duration(); t += 0.001) EXPECT_GE(tr.PositionAt(t).z(), 20 - 1e-9);
+  // Nonsense is refused.
+  Trajectory bad = tr;
+  bad.restitution = 1.0;
+  EXPECT_NE(bad.Validate(), "");
+  bad = tr;
+  bad.position_mm.z() = 0;
+  EXPECT_NE(bad.Validate(), "");
+}
+
+// ball-far-3 is what it says: six throws, each a marker of its own present for its own
+// span, 3 cameras of 1280x720 5-25 m away, 25 fps; its detections scatter about the
+// projected centres with the scenario's 2 px and every throw is seen by all cameras.
+TEST(ScenarioTest, BallFarThreeSimulatesNoisyDetections) {
+  const Scenario s = Builtin("ball-far-3");
+  ASSERT_TRUE(s.SimulatesDetections());
+  EXPECT_EQ(s.detection_noise_px, 2.0);
+  EXPECT_EQ(s.fps, 25);
+  ASSERT_EQ(s.rig.cameras.size(), 3u);
+  ASSERT_EQ(s.bodies.size(), 6u);
+  double min_range = 1e18, max_range = 0, max_speed = 0;
+  std::vector<double> du, dv;
+  for (int k = 0; k < s.NumFrames(); ++k) {
+    const SimFrame frame = s.Frame(k);
+    EXPECT_LE(frame.spheres.size(), 1u);  // one ball in the air at a time
+    for (const SphereInstance& ball : frame.spheres) {
+      max_speed = std::max(max_speed, ball.velocity_mm_per_s.norm());
+      for (int c = 0; c < 3; ++c) {
+        const Camera& cam = s.rig.cameras[c];
+        EXPECT_EQ(cam.width, 1280);
+        EXPECT_EQ(cam.height, 720);
+        const double range = (ball.center_in_world - cam.CenterInWorld()).norm();
+        min_range = std::min(min_range, range);
+        max_range = std::max(max_range, range);
+        const std::vector<Detection> d = s.SimulateDetections(k, c, 1);
+        ASSERT_EQ(d.size(), 1u) << "frame " << k << " camera " << c;
+        const Eigen::Vector2d uv = *cam.ImgFromWorld(ball.center_in_world);
+        du.push_back(d[0].uv_px.x() - uv.x());
+        dv.push_back(d[0].uv_px.y() - uv.y());
+      }
+    }
+  }
+  EXPECT_GT(min_range, 4000);
+  EXPECT_LT(max_range, 26000);
+  EXPECT_GT(max_speed, 9000);
+  EXPECT_LT(max_speed, 10500);
+  // The scatter's standard deviation within 10 % (over ~1,700 draws per axis).
+  for (const std::vector<double>* e : {&du, &dv}) {
+    double mean = 0, sq = 0;
+    for (double x : *e) mean += x;
+    mean /= e->size();
+    for (double x : *e) sq += (x - mean) * (x - mean);
+    EXPECT_NEAR(std::sqrt(sq / e->size()), 2.0, 0.2);
+    EXPECT_NEAR(mean, 0.0, 0.2);
+  }
+  // Deterministic per (seed, frame, camera); another seed draws other noise.
+  EXPECT_EQ(s.SimulateDetections(40, 1, 1)[0].uv_px, s.SimulateDetections(40, 1, 1)[0].uv_px);
+  EXPECT_NE(s.SimulateDetections(40, 1, 1)[0].uv_px, s.SimulateDetections(40, 1, 2)[0].uv_px);
+  // Written as detections, not images.
+  const std::string dir = TempDir("ballfar");
+  ASSERT_TRUE(WriteSimulation(s, dir, 30, 1).ok());
+  EXPECT_TRUE(std::filesystem::exists(dir + "/detections.csv"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/cam0"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ScenarioTest, YamlThrowsAndPolylinesAndDetections) {
+  const std::string yaml = R"(
+fps: 50
+detections: {noise_px: 1.5}
+bodies:
+  - radius_mm: 20
+    present_s: [0.5, 3]
+    trajectory: {type: ballistic, start_mm: [0, 0, 1000], velocity_mm_per_s: [1000, 0, 3000],
+                 floor_z_mm: 20, restitution: 0.5}
+  - radius_mm: 10
+    trajectory: {type: polyline, waypoints_mm: [[0, 0, 0], [100, 0, 0], [100, 100, 0]],
+                 speed_mm_per_s: 50}
+)";
+  Result<Scenario> s = ParseScenarioYaml(yaml, "throw.yaml", "");
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  EXPECT_EQ(s->detection_noise_px, 1.5);
+  EXPECT_EQ(s->bodies[0].trajectory.type, Trajectory::Type::kBallistic);
+  EXPECT_FALSE(s->bodies[0].PresentAt(0.4));
+  EXPECT_TRUE(s->bodies[0].PresentAt(0.5));
+  EXPECT_FALSE(s->bodies[0].PresentAt(3.0));
+  EXPECT_EQ(s->Frame(0).spheres.size(), 1u);   // t = 0: the polyline only
+  EXPECT_EQ(s->Frame(50).spheres.size(), 2u);  // t = 1 s: both
+  EXPECT_NEAR((s->bodies[1].trajectory.PositionAt(3.0) - Eigen::Vector3d(100, 50, 0)).norm(), 0,
+              1e-9);
+  for (const char* bad : {"present_s: [3, 1]", "present_s: 2"}) {
+    const std::string y = std::string("bodies:\n  - radius_mm: 5\n    ") + bad +
+                          "\n    trajectory: {type: static, position_mm: [0, 0, 0]}\n";
+    Result<Scenario> r = ParseScenarioYaml(y, "bad.yaml", "");
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_NE(r.status().message().find("bad.yaml:"), std::string::npos) << r.status().message();
+    EXPECT_NE(r.status().message().find("present_s"), std::string::npos) << r.status().message();
+  }
+  Result<Scenario> r = ParseScenarioYaml(
+      "detections: {noise_px: -1}\nbodies:\n  - radius_mm: 5\n    trajectory: {type: static, "
+      "position_mm: [0, 0, 0]}\n",
+      "neg.yaml", "");
+  EXPECT_FALSE(r.ok());
 }
 
 }  // namespace

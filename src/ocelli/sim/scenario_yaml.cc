@@ -98,10 +98,37 @@ class Parser : public YamlReader {
       GetVec3(n, path, "amplitude_mm", &tr->amplitude_mm, true);
       GetVec3(n, path, "rad_per_s", &tr->rad_per_s3, true);
       GetVec3(n, path, "phase_rad", &tr->phase3_rad, false);
+    } else if (type == "polyline") {
+      if (!CheckKeys(n, path, {"type", "waypoints_mm", "speed_mm_per_s"})) return;
+      tr->type = T::kPolyline;
+      const YAML::Node w = n["waypoints_mm"];
+      if (!w.IsSequence() || w.size() < 2)
+        return Fail(w, Join(path, "waypoints_mm"), "expected a list of at least 2 [x, y, z]");
+      for (size_t i = 0; i < w.size() && ok(); ++i) {
+        Eigen::Vector3d v;
+        Vec3FromNode(w[i], Join(path, "waypoints_mm") + "[" + std::to_string(i) + "]", &v);
+        tr->waypoints_mm.push_back(v);
+      }
+      Get(n, path, "speed_mm_per_s", &tr->speed_mm_per_s, true);
+      tr->Prepare();
+    } else if (type == "ballistic") {
+      if (!CheckKeys(n, path,
+                     {"type", "start_mm", "velocity_mm_per_s", "gravity_mm_per_s2", "floor_z_mm",
+                      "restitution", "bounce_friction", "rest_mm_per_s"})) {
+        return;
+      }
+      tr->type = T::kBallistic;
+      GetVec3(n, path, "start_mm", &tr->position_mm, true);
+      GetVec3(n, path, "velocity_mm_per_s", &tr->velocity_mm_per_s, true);
+      Get(n, path, "gravity_mm_per_s2", &tr->gravity_mm_per_s2, false);
+      Get(n, path, "floor_z_mm", &tr->floor_z_mm, false);
+      Get(n, path, "restitution", &tr->restitution, false);
+      Get(n, path, "bounce_friction", &tr->bounce_friction, false);
+      Get(n, path, "rest_mm_per_s", &tr->rest_mm_per_s, false);
     } else {
       return Fail(n["type"], Join(path, "type"),
                   "unknown trajectory type '" + type +
-                      "' (static, linear, scurve, circle, helix, lissajous)");
+                      "' (static, linear, scurve, circle, helix, lissajous, polyline, ballistic)");
     }
     if (!ok()) return;
     const std::string e = tr->Validate();
@@ -111,8 +138,21 @@ class Parser : public YamlReader {
   void Body(const YAML::Node& n, const std::string& path, int64_t* next_marker, SphereBody* body) {
     if (!CheckKeys(n, path,
                    {"name", "radius_mm", "markers", "offsets_mm", "orientation_deg", "spin",
-                    "time_offset_s", "trajectory", "hide_one_marker_period_s"})) {
+                    "time_offset_s", "trajectory", "hide_one_marker_period_s", "present_s"})) {
       return;
+    }
+    if (Has(n, "present_s")) {
+      const YAML::Node p = n["present_s"];
+      if (!p.IsSequence() || p.size() != 2)
+        return Fail(p, Join(path, "present_s"), "expected [from_s, until_s]");
+      try {
+        body->present_from_s = p[0].as<double>();
+        body->present_until_s = p[1].as<double>();
+      } catch (const YAML::Exception&) {
+        return Fail(p, Join(path, "present_s"), "expected two numbers");
+      }
+      if (!(body->present_from_s < body->present_until_s))
+        return Fail(p, Join(path, "present_s"), "the start must come before the end");
     }
     Get(n, path, "name", &body->name, false);
     Get(n, path, "hide_one_marker_period_s", &body->hide_one_marker_period_s, false);
@@ -269,7 +309,7 @@ class Parser : public YamlReader {
   void Top(const YAML::Node& root, Scenario* s) {
     if (!CheckKeys(root, "",
                    {"base", "name", "rig", "fps", "duration_s", "start_time_s", "render", "bodies",
-                    "occluders", "replay", "board"})) {
+                    "occluders", "replay", "board", "detections"})) {
       return;
     }
     // `base: builtin:NAME` starts from a built-in: scalars and render keys given here
@@ -309,6 +349,13 @@ class Parser : public YamlReader {
     if (ok() && !(s->fps > 0)) return Fail(root["fps"], "fps", "must be > 0");
     Get(root, "", "start_time_s", &s->start_time_s, false);
     if (Has(root, "render")) Render(root["render"], "render", &s->render);
+    if (Has(root, "detections")) {
+      const YAML::Node d = root["detections"];
+      if (!CheckKeys(d, "detections", {"noise_px"})) return;
+      Get(d, "detections", "noise_px", &s->detection_noise_px, true);
+      if (ok() && !(s->detection_noise_px >= 0))
+        return Fail(d["noise_px"], "detections.noise_px", "must be >= 0");
+    }
     int64_t next_marker = 0;
     if (Has(root, "bodies")) {
       const YAML::Node b = root["bodies"];

@@ -75,7 +75,51 @@ bool HelixAxes(const std::string& axis, int* ax, int* first, int* second) {
   return false;
 }
 
+// A throw's flights between bounces: each starts at t0 from p0 with velocity v0.
+struct BallisticFlight {
+  double t0;
+  Eigen::Vector3d p0, v0;
+  bool at_rest = false;  // the ball lies at p0 from t0 on
+};
+constexpr int kMaxBounces = 64;
+
+// The flights of a throw; the last one ends with the ball at rest (v0 = 0).
+std::vector<BallisticFlight> BallisticFlights(const Trajectory& tr) {
+  std::vector<BallisticFlight> flights;
+  const double g = tr.gravity_mm_per_s2;
+  BallisticFlight f{0.0, tr.position_mm, tr.velocity_mm_per_s};
+  f.p0.z() = std::max(f.p0.z(), tr.floor_z_mm);
+  for (int bounce = 0; bounce <= kMaxBounces; ++bounce) {
+    flights.push_back(f);
+    if (f.at_rest) break;
+    // Time to the floor: z0 + vz t - g t^2 / 2 = floor.
+    const double h = f.p0.z() - tr.floor_z_mm, vz = f.v0.z();
+    const double dt = (vz + std::sqrt(vz * vz + 2 * g * h)) / g;
+    BallisticFlight next;
+    next.t0 = f.t0 + dt;
+    next.p0 = f.p0 + f.v0 * dt;
+    next.p0.z() = tr.floor_z_mm;
+    const double vz_hit = vz - g * dt;
+    next.v0 = Eigen::Vector3d(f.v0.x() * tr.bounce_friction, f.v0.y() * tr.bounce_friction,
+                              -vz_hit * tr.restitution);
+    if (next.v0.z() < tr.rest_mm_per_s || bounce == kMaxBounces) {
+      next.v0.setZero();
+      next.at_rest = true;
+    }
+    f = next;
+  }
+  return flights;
+}
+
 }  // namespace
+
+std::vector<double> Trajectory::BounceTimes() const {
+  std::vector<double> out;
+  if (type != Type::kBallistic) return out;
+  const std::vector<BallisticFlight> flights = BallisticFlights(*this);
+  for (size_t i = 1; i < flights.size(); ++i) out.push_back(flights[i].t0);
+  return out;
+}
 
 Eigen::Vector3d Trajectory::PositionAt(double t) const {
   switch (type) {
@@ -122,6 +166,18 @@ Eigen::Vector3d Trajectory::PositionAt(double t) const {
       const double f = len > 0 ? (s - arc_mm[i - 1]) / len : 0.0;
       return waypoints_mm[i - 1] + f * (waypoints_mm[i] - waypoints_mm[i - 1]);
     }
+    case Type::kBallistic: {
+      const std::vector<BallisticFlight> flights = BallisticFlights(*this);
+      const double tt = std::max(t, 0.0);
+      size_t i = 0;
+      while (i + 1 < flights.size() && flights[i + 1].t0 <= tt) ++i;
+      const BallisticFlight& f = flights[i];
+      if (f.at_rest) return f.p0;
+      const double dt = tt - f.t0;
+      Eigen::Vector3d p = f.p0 + f.v0 * dt;
+      p.z() -= 0.5 * gravity_mm_per_s2 * dt * dt;
+      return p;
+    }
   }
   return position_mm;
 }
@@ -149,6 +205,8 @@ double Trajectory::Duration() const {
       return length_mm / std::abs(axial_mm_per_s);
     case Type::kPolyline:
       return arc_mm.empty() || !(speed_mm_per_s > 0) ? 0.0 : arc_mm.back() / speed_mm_per_s;
+    case Type::kBallistic:
+      return Validate().empty() ? BallisticFlights(*this).back().t0 : 0.0;
     default:
       return 0;
   }
@@ -189,6 +247,16 @@ std::string Trajectory::Validate() const {
         if (!w.allFinite()) return "waypoints must be finite";
       if (!(speed_mm_per_s > 0) || !std::isfinite(speed_mm_per_s))
         return "speed_mm_per_s must be > 0";
+      break;
+    case Type::kBallistic:
+      if (!(gravity_mm_per_s2 > 0) || !std::isfinite(gravity_mm_per_s2))
+        return "gravity_mm_per_s2 must be > 0";
+      if (!std::isfinite(floor_z_mm)) return "floor_z_mm must be finite";
+      if (!(position_mm.z() >= floor_z_mm)) return "the throw starts below the floor";
+      if (!(restitution >= 0 && restitution < 1)) return "restitution must be in [0, 1)";
+      if (!(bounce_friction >= 0 && bounce_friction <= 1))
+        return "bounce_friction must be in [0, 1]";
+      if (!(rest_mm_per_s > 0) || !std::isfinite(rest_mm_per_s)) return "rest_mm_per_s must be > 0";
       break;
     default:
       break;

@@ -29,6 +29,7 @@ struct Trajectory {
     kHelix,      // center_mm, radius_mm, axis, rad_per_s, axial_mm_per_s, length_mm
     kLissajous,  // center_mm + amplitude_mm .* sin(rad_per_s3 .* t + phase3)
     kPolyline,   // waypoints_mm at speed_mm_per_s along the path (a probe's strokes)
+    kBallistic,  // thrown from position_mm at velocity_mm_per_s, falls, bounces, comes to rest
   };
   Type type = Type::kStatic;
   Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();  // kStatic; start for kLinear/kSCurve
@@ -54,6 +55,15 @@ struct Trajectory {
   Eigen::Vector3d phase3_rad = Eigen::Vector3d::Zero();    // kLissajous
   std::vector<Eigen::Vector3d> waypoints_mm;               // kPolyline, at least 2
   double speed_mm_per_s = 20;                              // kPolyline
+  // kBallistic: gravity along -z; the centre touches the floor at z = floor_z_mm (the
+  // floor's height plus the ball's radius). A bounce keeps `restitution` of the vertical
+  // speed and `bounce_friction` of the horizontal; a bounce slower than rest_mm_per_s
+  // leaves the ball lying where it landed. No air drag.
+  double gravity_mm_per_s2 = 9810;
+  double floor_z_mm = 0;
+  double restitution = 0.6;
+  double bounce_friction = 0.85;
+  double rest_mm_per_s = 300;
   // kPolyline: the arc length at each waypoint (filled by Prepare(); empty until then).
   std::vector<double> arc_mm;
   // Precomputes what PositionAt needs (the polyline's arc lengths). Called by the
@@ -64,9 +74,11 @@ struct Trajectory {
   // the bounded motions (s-curve, helix) hold their end points.
   Eigen::Vector3d PositionAt(double t) const;
   // The motion's natural length in seconds: s-curve and helix their whole run, a circle
-  // one turn, a polyline its length at its speed, static/linear/lissajous 0 (unbounded;
-  // the scenario says how long).
+  // one turn, a polyline its length at its speed, a throw until the ball lies still,
+  // static/linear/lissajous 0 (unbounded; the scenario says how long).
   double Duration() const;
+  // kBallistic: the times of the bounces (s from the start of the motion).
+  std::vector<double> BounceTimes() const;
   // "" if usable, else what is wrong.
   std::string Validate() const;
 };
