@@ -31,3 +31,7 @@ ocelli_add_test(NAME tests/lit_ball_test SRCS lit_ball_test.cc DEPS ocelli_util 
 target_compile_definitions(tests_lit_ball_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
 add_dependencies(tests_lit_ball_test ocelli)
 set_tests_properties(tests/lit_ball_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK cpu_heavy)
+
+# studio-8 rendered and tracked end to end (8 cameras of 1280x1024: rendering dominates).
+ocelli_add_test(NAME tests/studio_test SRCS studio_test.cc DEPS ocelli_app)
+set_tests_properties(tests/studio_test PROPERTIES TIMEOUT 400 RESOURCE_LOCK cpu_heavy)

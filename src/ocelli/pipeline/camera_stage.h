@@ -23,8 +23,10 @@ struct CameraStageOptions {
   // Radius of the spheres for the sphere-centre correction (perspective bias), mm;
   // 0 disables the correction.
   double sphere_radius_mm = 10.0;
-  // Largest and smallest imaged radius to accept, px.
-  double min_radius_px = 2.0;
+  // Largest and smallest imaged radius to accept, px. 1 px: a studio's far markers are
+  // 1.5-2 px in radius (14 mm at 4-5 m) and still centred to a few hundredths of a pixel;
+  // a larger floor throws their views away. The coarse scan then reads every row.
+  double min_radius_px = 1.0;
   double max_radius_px = 40.0;
   // The detectors' own options (their radius ranges are overwritten by the two above).
   BlobDetectorOptions blob;

@@ -384,7 +384,75 @@ Scenario BallFar3() {
   return s;
 }
 
+// A motion-capture studio: 8 cameras of 1280x1024 on a 3.5 m ring (StudioRig), four
+// walking figures of 10 markers of 14 mm each (head, shoulders, elbows, wrists, hips,
+// knees; ids 10 f + k), 1.6-3 px in radius in the images. The figures walk on circles
+// of 0.6-1.3 m about the studio's centre at 0.35-0.6 m/s, facing where they go, two of
+// them the other way round, so they pass each other and their markers' images cross and
+// touch. Each figure loses one marker at a time for 0.8 s in turn (a marker taped on
+// badly, an arm in front): gaps the tracker must bridge keeping the ids. 30 fps, 10 s.
+Scenario Studio8() {
+  Scenario s;
+  s.name = "builtin:studio-8";
+  s.rig = StudioRig();
+  s.fps = 30;
+  s.duration_s = 10;
+  s.render.appearance = Appearance::kRetroReflective;
+  s.render.noise_sigma = 1.0;
+  // Body frame: x forward, y to the left, z up; the feet at z = 0.
+  const std::vector<Eigen::Vector3d> figure = {
+      {20, 0, 1720},  {0, 190, 1450},  {0, -190, 1450}, {-30, 260, 1150}, {-30, -260, 1150},
+      {60, 240, 900}, {90, -250, 880}, {0, 120, 950},   {0, -120, 950},   {60, 90, 500}};
+  struct Walk {
+    double radius_mm, rad_per_s, phase_rad;
+  };
+  const Walk walks[] = {{1300, 0.45, 0.0}, {1300, 0.45, M_PI}, {700, -0.6, 0.8}, {1000, -0.4, 2.6}};
+  for (int f = 0; f < 4; ++f) {
+    SphereBody body;
+    body.radius_mm = 7;
+    body.offsets_mm = figure;
+    for (int k = 0; k < static_cast<int>(figure.size()); ++k)
+      body.markers.push_back(MarkerId(10 * f + k));
+    const Walk& w = walks[f];
+    body.trajectory.type = Trajectory::Type::kCircle;
+    body.trajectory.plane = "xy";
+    body.trajectory.radius_mm = w.radius_mm;
+    body.trajectory.rad_per_s = w.rad_per_s;
+    body.trajectory.phase_rad = w.phase_rad;
+    // Facing along the path: the tangent's heading at t = 0, turning with the walk.
+    const double heading = w.phase_rad + (w.rad_per_s > 0 ? M_PI / 2 : -M_PI / 2);
+    body.world_from_body0 =
+        Eigen::Quaterniond(Eigen::AngleAxisd(heading, Eigen::Vector3d::UnitZ()));
+    body.spin_axis = Eigen::Vector3d::UnitZ();
+    body.spin_rad_per_s = w.rad_per_s;
+    body.hide_one_marker_period_s = 0.8;
+    body.time_offset_s = 0.27 * f;  // the gaps not in step
+    s.bodies.push_back(body);
+  }
+  return s;
+}
+
 }  // namespace
+
+Rig StudioRig() {
+  Rig rig;
+  for (int k = 0; k < 8; ++k) {
+    Camera cam;
+    cam.camera_id = CameraId(k);
+    cam.model_id = CameraModelId::kOpenCV;
+    cam.width = 1280;
+    cam.height = 1024;
+    cam.params = {
+        1100,  1100.5, 639.5 + (k % 3) - 1, 511.5 - (k % 2), -0.05 - 0.004 * k, 0.02, 1e-4,
+        -1e-4, 0.0};
+    const double az = (22.5 + 45 * k) * kDeg;
+    const double up = k % 2 ? 2600 : 1900;  // two heights, so no two share an epipolar plane
+    const Eigen::Vector3d eye(3500 * std::cos(az), 3500 * std::sin(az), up);
+    cam.cam_from_world = LookAt(eye, Eigen::Vector3d(0, 0, 950), Eigen::Vector3d::UnitZ());
+    rig.cameras.push_back(cam);
+  }
+  return rig;
+}
 
 Rig BallFieldRig() {
   Rig rig;
@@ -496,6 +564,7 @@ std::vector<std::string> BuiltinScenarioNames() {
   for (const std::string& n : ProbePartNames()) names.push_back(n);
   for (const char* n : {"room-wand-8", "room-lframe-8", "room-markers-8"}) names.push_back(n);
   names.push_back("ball-far-3");
+  names.push_back("studio-8");
   return names;
 }
 
@@ -522,6 +591,7 @@ Result<Scenario> BuiltinScenario(const std::string& name) {
   if (name == "room-lframe-8") return RoomLFrame8();
   if (name == "room-markers-8") return RoomMarkers8();
   if (name == "ball-far-3") return BallFar3();
+  if (name == "studio-8") return Studio8();
   std::ostringstream os;
   os << "unknown built-in scenario '" << name << "' (";
   const std::vector<std::string> names = BuiltinScenarioNames();

@@ -142,6 +142,10 @@ Rig RoomRig();
 // ball-far-3's rig: 3 cameras of 1280x720 around a 16 x 6 m field centred on the origin
 // (ground z = 0), 13-18 m from its centre, 2.5-5 m up, f = 700-1250 px.
 Rig BallFieldRig();
+// studio-8's rig: 8 cameras of 1280x1024, f = 1100 px, mild distortion, on a ring of
+// 3.5 m radius about the origin (floor z = 0) at azimuths 22.5 + 45 k degrees,
+// alternately 1.9 and 2.6 m up, looking at (0, 0, 950) mm.
+Rig StudioRig();
 
 // Writes DIR/rig.yaml, DIR/cam<id>/<frame:06d>.png, DIR/truth.csv
 // (frame,time_s,marker,x_mm,y_mm,z_mm), DIR/truth_2d.csv

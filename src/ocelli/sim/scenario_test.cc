@@ -38,12 +38,14 @@ std::string WriteFile(const std::string& dir, const std::string& name, const std
 TEST(ScenarioTest, BuiltinsAllLoadAndValidate) {
   const std::vector<std::string> names = BuiltinScenarioNames();
   // 7 motions x {1, 3} + board + 3 harder ones + 3 bodies + 5 probe parts + 3 in the room
-  // + the far ball
-  EXPECT_EQ(names.size(), 30u);
+  // + the far ball + the studio
+  EXPECT_EQ(names.size(), 31u);
   for (const std::string& n : names) {
     const Scenario s = Builtin(n);
     EXPECT_EQ(s.Validate(), "") << n;
-    const size_t cameras = n.rfind("room-", 0) == 0 ? 8u : n == "ball-far-3" ? 3u : 4u;
+    const size_t cameras = (n.rfind("room-", 0) == 0 || n == "studio-8") ? 8u
+                           : n == "ball-far-3"                           ? 3u
+                                                                         : 4u;
     EXPECT_EQ(s.rig.cameras.size(), cameras) << n;
     EXPECT_GT(s.NumFrames(), 1) << n;
   }
