@@ -40,7 +40,7 @@ add_subdirectory(proto)
 #                 jobs), server (the control app's HTTP API), bench (the benchmarks),
 #                 exe (the `ocelli` command, a thin dispatcher)
 set(OCELLI_LAYERS util geometry camera scene io sim detect calib track recon bodies capture
-    pipeline cluster stream surface experiment app server bench exe)
+    pipeline cluster stream surface probe experiment app server bench exe)
 foreach(layer ${OCELLI_LAYERS})
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/ocelli/${layer}/CMakeLists.txt)
     add_subdirectory(src/ocelli/${layer})
