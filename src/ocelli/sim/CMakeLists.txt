@@ -2,7 +2,7 @@
 # observations, rendered frames) every layer's tests and benchmarks are made of.
 ocelli_add_library(NAME sim
   SRCS render.cc trajectory.cc scenario.cc scenario_yaml.cc builtin_scenarios.cc synthetic.cc
-       board_views.cc probe_parts.cc
+       board_views.cc probe_parts.cc stylus_scenarios.cc
   DEPS ocelli_scene ocelli_io ocelli_camera ocelli_geometry ocelli_util Eigen3::Eigen opencv_core
        opencv_imgproc opencv_imgcodecs yaml-cpp)
 

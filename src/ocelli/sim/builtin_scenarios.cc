@@ -6,6 +6,7 @@
 
 #include "ocelli/sim/probe_parts.h"
 #include "ocelli/sim/scenario.h"
+#include "ocelli/sim/stylus_scenarios.h"
 
 namespace ocelli {
 namespace {
@@ -429,6 +430,7 @@ std::vector<std::string> BuiltinScenarioNames() {
                         "drone-crossing-2", "body-occluded-1"})
     names.push_back(n);
   for (const std::string& n : ProbePartNames()) names.push_back(n);
+  for (const std::string& n : StylusScenarioNames()) names.push_back(n);
   for (const char* n : {"room-wand-8", "room-lframe-8", "room-markers-8"}) names.push_back(n);
   return names;
 }
@@ -451,6 +453,10 @@ Result<Scenario> BuiltinScenario(const std::string& name) {
   if (name.rfind("probe-", 0) == 0) {
     Result<ProbePart> part = ProbePartByName(name);
     if (part.ok()) return ProbeScenario(*part);
+  }
+  if (name.rfind("stylus-", 0) == 0) {
+    Result<StylusScenario> st = BuildStylusScenario(name);
+    if (st.ok()) return st->scenario;
   }
   if (name == "room-wand-8") return RoomWand8();
   if (name == "room-lframe-8") return RoomLFrame8();

@@ -23,15 +23,20 @@ uint64_t SplitMix64(uint64_t x) {
 }
 
 Eigen::Quaterniond BodyRotation(const SphereBody& body, double t) {
-  if (body.spin_rad_per_s == 0) return body.world_from_body0;
+  Eigen::Quaterniond r = body.world_from_body0;
+  if (body.wobble_amplitude_rad != 0) {
+    r = r * Eigen::Quaterniond(
+                Eigen::AngleAxisd(body.wobble_amplitude_rad * std::sin(body.wobble_rad_per_s * t),
+                                  body.wobble_axis_in_body.normalized()));
+  }
+  if (body.spin_rad_per_s == 0) return r;
   return Eigen::Quaterniond(
              Eigen::AngleAxisd(body.spin_rad_per_s * t, body.spin_axis.normalized())) *
-         body.world_from_body0;
+         r;
 }
 
 Eigen::Vector3d SphereCenter(const SphereBody& body, int i, double t) {
-  const double tb = t + body.time_offset_s;
-  return body.trajectory.PositionAt(tb) + BodyRotation(body, tb) * body.offsets_mm[i];
+  return body.WorldFromBodyAt(t) * body.offsets_mm[i];
 }
 
 // Central differences: exact enough for motion blur and independent of the motion type.
@@ -55,7 +60,8 @@ int SphereBody::HiddenMarkerAt(double t) const {
 
 Rigid3d SphereBody::WorldFromBodyAt(double t) const {
   const double tb = t + time_offset_s;
-  return Rigid3d(BodyRotation(*this, tb), trajectory.PositionAt(tb));
+  const Eigen::Quaterniond r = BodyRotation(*this, tb);
+  return Rigid3d(r, trajectory.PositionAt(tb) - r * trajectory_point_in_body_mm);
 }
 
 uint64_t FrameCameraSeed(uint64_t seed, int64_t frame, CameraId camera) {

@@ -33,10 +33,20 @@ struct SphereBody {
   std::vector<MarkerId> markers;            // one per sphere, unique in the scenario
   std::vector<Eigen::Vector3d> offsets_mm;  // sphere centres in the body frame
   double radius_mm = 10;                    // the papers' spheres: 20 mm diameter
-  Trajectory trajectory;                    // of the body origin, in world mm
+  Trajectory trajectory;                    // of trajectory_point_in_body_mm, in world mm
+  // The body point the trajectory moves and every rotation turns about: the origin by
+  // default; a stylus's tip for a pivot or a touch (the tip stays put while it turns).
+  Eigen::Vector3d trajectory_point_in_body_mm = Eigen::Vector3d::Zero();
+  // The rotation at time t: spin(t) * world_from_body0 * wobble(t), where spin turns
+  // about spin_axis (world frame) at spin_rad_per_s and wobble rocks about
+  // wobble_axis_in_body by wobble_amplitude_rad * sin(wobble_rad_per_s * t) (a stylus
+  // tilted to and fro while it turns: rotations about two axes).
   Eigen::Quaterniond world_from_body0 = Eigen::Quaterniond::Identity();  // at t = 0
   Eigen::Vector3d spin_axis = Eigen::Vector3d::UnitZ();                  // world frame
   double spin_rad_per_s = 0;
+  Eigen::Vector3d wobble_axis_in_body = Eigen::Vector3d::UnitX();
+  double wobble_amplitude_rad = 0;
+  double wobble_rad_per_s = 0;
   // Seconds added to the scenario time before evaluating the trajectory (so bodies can
   // share a motion shape but not be in step).
   double time_offset_s = 0;

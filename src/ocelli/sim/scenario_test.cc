@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "ocelli/sim/stylus_scenarios.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -37,8 +38,9 @@ std::string WriteFile(const std::string& dir, const std::string& name, const std
 
 TEST(ScenarioTest, BuiltinsAllLoadAndValidate) {
   const std::vector<std::string> names = BuiltinScenarioNames();
-  // 7 motions x {1, 3} + board + 3 harder ones + 3 bodies + 5 probe parts + 3 in the room
-  EXPECT_EQ(names.size(), 29u);
+  // 7 motions x {1, 3} + board + 3 harder ones + 3 bodies + 5 probe parts + 3 stylus + 3
+  // in the room
+  EXPECT_EQ(names.size(), 32u);
   for (const std::string& n : names) {
     const Scenario s = Builtin(n);
     EXPECT_EQ(s.Validate(), "") << n;
@@ -50,6 +52,45 @@ TEST(ScenarioTest, BuiltinsAllLoadAndValidate) {
   EXPECT_NE(bad.status().message().find("unknown built-in scenario 'paper-circle-xx-3'"),
             std::string::npos);
   EXPECT_NE(bad.status().message().find("paper-helix-z-1"), std::string::npos);  // lists the names
+}
+
+// The stylus scenarios' truth: the tip stays on the pivot while the stylus turns about
+// two axes, and rests on each touch point (on the artefact, offset by the tip ball) for
+// the whole of its dwell.
+TEST(ScenarioTest, StylusScenariosKeepTheirTipWhereTheTruthSays) {
+  Result<StylusScenario> pivot = BuildStylusScenario("stylus-pivot");
+  ASSERT_TRUE(pivot.ok());
+  const SphereBody& b = pivot->scenario.bodies.at(0);
+  double max_tilt = 0;
+  const Eigen::Quaterniond q0 = b.WorldFromBodyAt(0).rotation;
+  for (int k = 0; k < pivot->scenario.NumFrames(); ++k) {
+    const Rigid3d pose = b.WorldFromBodyAt(pivot->scenario.FrameTime(k));
+    EXPECT_LT((pose * pivot->truth.tip_in_body_mm - pivot->truth.pivot_in_world_mm).norm(), 1e-9);
+    max_tilt = std::max(max_tilt, pose.rotation.angularDistance(q0));
+  }
+  EXPECT_GT(max_tilt, 0.5);  // radians: it really turns
+  for (const char* name : {"stylus-sphere-50", "stylus-plane"}) {
+    Result<StylusScenario> s = BuildStylusScenario(name);
+    ASSERT_TRUE(s.ok()) << name;
+    const StylusTruth& t = s->truth;
+    ASSERT_EQ(t.dwells_s.size(), t.touch_tips_mm.size());
+    ASSERT_GE(t.touch_tips_mm.size(), 9u);
+    const SphereBody& body = s->scenario.bodies.at(0);
+    for (size_t k = 0; k < t.dwells_s.size(); ++k) {
+      for (double f : {0.0, 0.5, 1.0}) {
+        const double time = t.dwells_s[k].first + f * (t.dwells_s[k].second - t.dwells_s[k].first);
+        EXPECT_LT((body.WorldFromBodyAt(time) * t.tip_in_body_mm - t.touch_tips_mm[k]).norm(),
+                  1e-9);
+      }
+      const Eigen::Vector3d d = t.touch_tips_mm[k] - t.artefact_point_mm;
+      if (t.artefact == "sphere") {
+        EXPECT_NEAR(d.norm(), t.artefact_radius_mm + t.tip_radius_mm, 1e-9);
+      } else {
+        EXPECT_NEAR(d.dot(t.artefact_normal), t.tip_radius_mm, 1e-9);
+      }
+    }
+    EXPECT_GT(s->scenario.duration_s, t.dwells_s.back().second);
+  }
 }
 
 // Truth: the papers' numbers (s-curve 20 mm/s^2, 40 mm/s, 300 mm; circle r = 100 mm at

@@ -114,6 +114,17 @@ Eigen::Vector3d Trajectory::PositionAt(double t) const {
     case Type::kPolyline: {
       if (waypoints_mm.empty()) return position_mm;
       if (arc_mm.size() != waypoints_mm.size()) return waypoints_mm.front();  // not prepared
+      if (!dwell_s.empty() && arrive_s.size() == waypoints_mm.size()) {
+        if (t <= 0) return waypoints_mm.front();
+        // The last waypoint arrived at by t; resting there, or on the way to the next.
+        const size_t i =
+            std::upper_bound(arrive_s.begin(), arrive_s.end(), t) - arrive_s.begin() - 1;
+        const double left = arrive_s[i] + dwell_s[i];
+        if (i + 1 >= waypoints_mm.size() || t <= left) return waypoints_mm[i];
+        const double travel = arrive_s[i + 1] - left;
+        const double f = travel > 0 ? std::clamp((t - left) / travel, 0.0, 1.0) : 1.0;
+        return waypoints_mm[i] + f * (waypoints_mm[i + 1] - waypoints_mm[i]);
+      }
       const double s = std::clamp(t * speed_mm_per_s, 0.0, arc_mm.back());
       const size_t i = std::upper_bound(arc_mm.begin(), arc_mm.end(), s) - arc_mm.begin();
       if (i == 0) return waypoints_mm.front();
@@ -131,6 +142,11 @@ void Trajectory::Prepare() {
   arc_mm.assign(waypoints_mm.size(), 0.0);
   for (size_t i = 1; i < waypoints_mm.size(); ++i)
     arc_mm[i] = arc_mm[i - 1] + (waypoints_mm[i] - waypoints_mm[i - 1]).norm();
+  arrive_s.clear();
+  if (dwell_s.size() != waypoints_mm.size() || !(speed_mm_per_s > 0)) return;
+  arrive_s.assign(waypoints_mm.size(), 0.0);
+  for (size_t i = 1; i < waypoints_mm.size(); ++i)
+    arrive_s[i] = arrive_s[i - 1] + dwell_s[i - 1] + (arc_mm[i] - arc_mm[i - 1]) / speed_mm_per_s;
 }
 
 double Trajectory::Duration() const {
@@ -148,6 +164,7 @@ double Trajectory::Duration() const {
     case Type::kHelix:
       return length_mm / std::abs(axial_mm_per_s);
     case Type::kPolyline:
+      if (!arrive_s.empty()) return arrive_s.back() + dwell_s.back();
       return arc_mm.empty() || !(speed_mm_per_s > 0) ? 0.0 : arc_mm.back() / speed_mm_per_s;
     default:
       return 0;
@@ -189,6 +206,10 @@ std::string Trajectory::Validate() const {
         if (!w.allFinite()) return "waypoints must be finite";
       if (!(speed_mm_per_s > 0) || !std::isfinite(speed_mm_per_s))
         return "speed_mm_per_s must be > 0";
+      if (!dwell_s.empty() && dwell_s.size() != waypoints_mm.size())
+        return "dwell_s needs one value per waypoint";
+      for (double d : dwell_s)
+        if (!(d >= 0) || !std::isfinite(d)) return "dwell_s must be >= 0";
       break;
     default:
       break;

@@ -54,8 +54,13 @@ struct Trajectory {
   Eigen::Vector3d phase3_rad = Eigen::Vector3d::Zero();    // kLissajous
   std::vector<Eigen::Vector3d> waypoints_mm;               // kPolyline, at least 2
   double speed_mm_per_s = 20;                              // kPolyline
-  // kPolyline: the arc length at each waypoint (filled by Prepare(); empty until then).
+  // kPolyline: seconds resting at each waypoint (a stylus dwelling on a touch); empty:
+  // none, else one per waypoint.
+  std::vector<double> dwell_s;
+  // kPolyline: the arc length at each waypoint and, with dwells, the time of arrival at
+  // it (filled by Prepare(); empty until then).
   std::vector<double> arc_mm;
+  std::vector<double> arrive_s;
   // Precomputes what PositionAt needs (the polyline's arc lengths). Called by the
   // scenario readers and builders; harmless for the other types.
   void Prepare();
