@@ -10,12 +10,12 @@
 namespace ocelli {
 
 Result<std::vector<StylusPose>> StylusPosesFromRows(const std::vector<BodyRow>& rows,
-                                                    const std::string& body, bool keep_predicted) {
+                                                    const std::string& body, double max_rmse_mm) {
   std::vector<StylusPose> poses;
   std::set<std::string> names;
   for (const BodyRow& r : rows) {
     names.insert(r.body);
-    if (r.body != body || (r.n_markers == 0 && !keep_predicted)) continue;
+    if (r.body != body || r.n_markers == 0 || !(r.rmse_mm <= max_rmse_mm)) continue;
     const Eigen::Quaterniond q(r.q_wxyz[0], r.q_wxyz[1], r.q_wxyz[2], r.q_wxyz[3]);
     poses.push_back({r.frame, r.time_s, Rigid3d(q, r.p_mm)});
   }

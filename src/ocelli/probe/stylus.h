@@ -47,12 +47,15 @@ struct StylusTip {
   }
 };
 
-// The rows of one body of a bodies.csv (predicted rows, n_markers 0, left out: a
-// prediction is not a measurement), in file order. InvalidArgument naming the bodies
-// found when there is none of that name.
+// The rows of one body of a bodies.csv in file order, leaving out predicted rows
+// (n_markers 0: a prediction is not a measurement) and rows whose markers fit the design
+// worse than max_rmse_mm (a marker merged with another in a camera, or half hidden: its
+// pose is off by ten times the usual, where a good fit is ~0.01 mm). InvalidArgument
+// naming the bodies found when none is left.
+constexpr double kDefaultMaxPoseRmseMm = 0.1;
 Result<std::vector<StylusPose>> StylusPosesFromRows(const std::vector<BodyRow>& rows,
                                                     const std::string& body,
-                                                    bool keep_predicted = false);
+                                                    double max_rmse_mm = kDefaultMaxPoseRmseMm);
 
 // The tip file: errors "file:line: key: reason"; unknown keys refused.
 Result<StylusTip> ReadStylusTipYaml(const std::string& path);

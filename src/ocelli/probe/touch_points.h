@@ -39,7 +39,7 @@ struct TouchPoint {
 
 struct DwellOptions {
   double dwell_speed_mm_per_s = 5;  // slower than this is resting
-  double dwell_s = 0.4;             // for at least this long
+  double dwell_s = 0.3;             // for at least this long
   double speed_window_s = 0.2;      // the speed is measured over this span
   double trim_s = 0.05;             // left out at each end of a dwell
   // A gap in the poses longer than this (the stylus not seen) ends a dwell, s.
