@@ -14,3 +14,7 @@ ocelli_add_test(NAME app/tracker_config_test SRCS tracker_config_test.cc DEPS oc
 ocelli_add_test(NAME app/probe_pipeline_test SRCS probe_pipeline_test.cc
   DEPS ocelli_app ocelli_surface)
 ocelli_add_test(NAME app/body_tracking_test SRCS body_tracking_test.cc DEPS ocelli_app)
+# The stylus probe end to end (rendered images to fitted features, ~10 s of 2 cores).
+ocelli_add_test(NAME app/stylus_pipeline_test SRCS stylus_pipeline_test.cc
+  DEPS ocelli_app ocelli_probe)
+set_tests_properties(app/stylus_pipeline_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK cpu_heavy)
