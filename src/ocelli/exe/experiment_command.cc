@@ -33,6 +33,8 @@ std::function<int()> SetupExperiment(CLI::App* app) {
       ->check(CLI::Range(int64_t{1}, int64_t{10'000'000}));
   pap->add_option("--seed", paper->seed, "image noise seed");
   pap->add_flag("--json", *json, "print the error table as JSON");
+  pap->add_flag("!--no-accuracy", paper->accuracy_table,
+                "leave out the accuracy table (true rig, and rigs calibrated by Zhang and Tsai)");
   app->require_subcommand(1);
   return [=]() {
     if (acc->parsed()) {

@@ -8,6 +8,8 @@
 #include <sstream>
 
 #include "ocelli/capture/sim_source.h"
+#include "ocelli/experiment/accuracy.h"
+#include "ocelli/experiment/calibrated_rig.h"
 #include "ocelli/pipeline/tracker.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/atomic_file.h"
@@ -161,6 +163,86 @@ nlohmann::json PaperTrackingReport::ToJson() const {
                  {"id_switches", r.id_switches}});
   }
   return {{"runs", j}};
+}
+
+// Table 1 three times: with the true rig, and with the rig calibrated from the rendered
+// board images by Zhang and by Tsai, each put in the simulator's world by the floor board
+// of frame 0.
+std::vector<PaperAccuracyColumn> AccuracyColumns(const fs::path& dir, uint64_t seed) {
+  std::vector<PaperAccuracyColumn> cols;
+  Result<Scenario> board = LoadScenario("builtin:paper-board");
+  const fs::path images = dir / "board";
+  if (!board.ok()) return cols;
+  const Status written = WriteSimulation(*board, images.string(), -1, seed);
+  PaperAccuracyColumn papers;
+  papers.calibration = "the papers' Table 1 (their rig)";
+  auto fill = [&](PaperAccuracyColumn* c, const std::string& rig_path) {
+    AccuracyOptions ao;
+    ao.seed = seed;
+    ao.rig_path = rig_path;
+    Result<AccuracyReport> a = RunAccuracyExperiment(ao);
+    if (!a.ok()) {
+      c->error = a.status().message();
+      return;
+    }
+    double s3 = 0, s2 = 0, p3 = 0, p2 = 0;
+    int n3 = 0, n2 = 0, m3 = 0, m2 = 0;  // m: subsets the papers published
+    for (const AccuracyRow& r : a->rows) {
+      if (r.cameras.size() == 4) {
+        c->mean4_mm = r.lm_mean_mm;
+        c->max4_mm = r.lm_max_mm;
+        papers.mean4_mm = r.paper_mean_mm;
+        papers.max4_mm = r.paper_max_mm;
+      } else if (r.cameras.size() == 3) {
+        s3 += r.lm_mean_mm;
+        ++n3;
+        if (r.paper_mean_mm >= 0) p3 += r.paper_mean_mm, ++m3;
+      } else if (r.cameras.size() == 2) {
+        s2 += r.lm_mean_mm;
+        ++n2;
+        if (r.paper_mean_mm >= 0) p2 += r.paper_mean_mm, ++m2;
+      }
+    }
+    c->mean3_mm = n3 ? s3 / n3 : 0;
+    c->mean2_mm = n2 ? s2 / n2 : 0;
+    papers.mean3_mm = m3 ? p3 / m3 : 0;
+    papers.mean2_mm = m2 ? p2 / m2 : 0;
+  };
+  PaperAccuracyColumn truth;
+  truth.calibration = "true rig";
+  fill(&truth, "");
+  cols.push_back(papers);
+  cols.push_back(truth);
+  for (BoardRigMethod m : {BoardRigMethod::kZhang, BoardRigMethod::kTsai}) {
+    PaperAccuracyColumn c;
+    c.calibration = m == BoardRigMethod::kZhang ? "Zhang" : "Tsai";
+    if (!written.ok()) {
+      c.error = written.message();
+      cols.push_back(c);
+      continue;
+    }
+    BoardRigOptions bo;
+    bo.method = m;
+    Result<BoardRig> rig = CalibrateRigFromBoardImages(images.string(), board->board, bo);
+    if (!rig.ok()) {
+      c.error = rig.status().message();
+      cols.push_back(c);
+      continue;
+    }
+    c.rms_px = rig->rms_px;
+    const std::string path =
+        (dir / ("rig_" + std::string(m == BoardRigMethod::kZhang ? "zhang" : "tsai") + ".yaml"))
+            .string();
+    if (Status s = WriteRig(path, rig->rig); !s.ok()) {
+      c.error = s.message();
+    } else {
+      fill(&c, path);
+    }
+    cols.push_back(c);
+  }
+  std::error_code ec;
+  fs::remove_all(images, ec);  // the images are the simulator's to remake
+  return cols;
 }
 
 Result<PaperTrackingReport> RunPaperTrackingExperiment(const PaperTrackingOptions& o) {
@@ -349,9 +431,35 @@ Result<PaperTrackingReport> RunPaperTrackingExperiment(const PaperTrackingOption
              << "_error.png)\n\n";
   }
   if (o.progress) *o.progress << "\n";
-  md << "## Errors\n\n"
-     << table.str() << "\n(errors.csv has the same table.)\n\n"
-     << sections.str();
+  md << "## Errors\n\n" << table.str() << "\n(errors.csv has the same table.)\n\n";
+  if (o.accuracy_table) {
+    report.accuracy = AccuracyColumns(fs::path(o.out_dir), o.seed);
+    md << "## Accuracy (Table 1) with the calibrated rig\n\n"
+       << "The board's 49 inner corners in the 8 poses of `paper-board` (rendered images, "
+          "corners found by the board detector), triangulated (LM) with all four cameras, "
+          "every 3-camera and every 2-camera subset, against their true positions: with the "
+          "simulator's true rig, and with the rig calibrated from the same rendered images "
+          "as the papers did (Zhang: each camera by Zhang's method, then every camera and "
+          "board pose adjusted together; Tsai: each camera by Tsai's method over its 8 "
+          "views, placed by its own view of frame 0), each moved into the simulator's world "
+          "by the world step (the board of frame 0 lying on the floor, its corners aligned; "
+          "docs/calibration.md). The 3- and 2-camera columns are the means over the subsets "
+          "(report.md of `ocelli experiment accuracy` has every subset; the papers published 5 "
+          "of the 6 pairs).\n\n"
+       << "| calibration | reprojection RMS (px) | 4 cameras mean (mm) | 4 cameras max (mm) | "
+          "3 cameras mean (mm) | 2 cameras mean (mm) |\n|---|---|---|---|---|---|\n";
+    for (const PaperAccuracyColumn& c : report.accuracy) {
+      if (!c.error.empty()) {
+        md << "| " << c.calibration << " | failed: " << c.error << " | | | | |\n";
+        continue;
+      }
+      md << "| " << c.calibration << " | " << (c.rms_px > 0 ? Fmt(c.rms_px, 4) : "—") << " | "
+         << Fmt(c.mean4_mm, 4) << " | " << Fmt(c.max4_mm, 4) << " | " << Fmt(c.mean3_mm, 4) << " | "
+         << Fmt(c.mean2_mm, 4) << " |\n";
+    }
+    md << "\n(The calibrated rigs are rig_zhang.yaml and rig_tsai.yaml beside this report.)\n\n";
+  }
+  md << sections.str();
   const fs::path dir(o.out_dir);
   if (Status s = WriteTextFileAtomically((dir / "errors.csv").string(), csv.str()); !s.ok())
     return s;

@@ -30,6 +30,19 @@ struct PaperTrackingOptions {
   uint64_t seed = 1;
   std::string gnuplot = "/usr/bin/gnuplot";
   std::ostream* progress = nullptr;  // a progress bar, or nothing
+  // The accuracy table (Table 1) beside the runs: the true rig's, and the rig calibrated
+  // from the rendered paper-board images by Zhang and by Tsai (experiment/calibrated_rig.h).
+  bool accuracy_table = true;
+};
+
+// One calibration's accuracy rows: 4 cameras, then the mean over the 3- and 2-camera
+// subsets (LM triangulation, mm).
+struct PaperAccuracyColumn {
+  std::string calibration;  // "true rig", "Zhang", "Tsai"
+  double rms_px = 0;        // the calibration's reprojection RMS (0 for the true rig)
+  double mean4_mm = 0, max4_mm = 0;
+  double mean3_mm = 0, mean2_mm = 0;
+  std::string error;  // the calibration failed: why (figures 0)
 };
 
 struct PaperRunErrors {
@@ -44,6 +57,7 @@ struct PaperRunErrors {
 
 struct PaperTrackingReport {
   std::vector<PaperRunErrors> runs;
+  std::vector<PaperAccuracyColumn> accuracy;
   nlohmann::json ToJson() const;
 };
 

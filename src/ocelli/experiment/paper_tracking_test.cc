@@ -23,6 +23,7 @@ TEST(PaperTracking, ShortRunsGiveSmallErrorsAndRealPlots) {
   o.out_dir = dir.string();
   o.max_frames = 60;
   o.runs = {"paper-scurve-y-1", "paper-circle-xy-3"};
+  o.accuracy_table = false;  // its own test below
   auto rep = RunPaperTrackingExperiment(o);
   ASSERT_TRUE(rep.ok()) << rep.status().message();
   ASSERT_EQ(rep->runs.size(), 2u);
@@ -66,6 +67,47 @@ TEST(PaperTracking, UnknownRunsAndMissingFoldersAreRefused) {
   o.runs = {};
   o.out_dir = "";
   EXPECT_FALSE(RunPaperTrackingExperiment(o).ok());
+}
+
+}  // namespace
+}  // namespace ocelli
+
+namespace ocelli {
+namespace {
+
+// The accuracy table with the rig calibrated from the rendered paper-board images (Zhang,
+// Tsai) and put in the simulator's world by the floor board: the goal is 0.1 mm mean
+// with 4 cameras. With the true rig the detector's corners give ~0.007 mm; a calibration
+// from the same 32 images cannot do better, and should not be far worse.
+TEST(PaperTracking, AccuracyTableWithTheCalibratedRigs) {
+  const fs::path dir = fs::temp_directory_path() / "ocelli_paper_accuracy";
+  fs::remove_all(dir);
+  PaperTrackingOptions o;
+  o.out_dir = dir.string();
+  o.max_frames = 5;
+  o.runs = {"paper-scurve-y-1"};
+  auto rep = RunPaperTrackingExperiment(o);
+  ASSERT_TRUE(rep.ok()) << rep.status().message();
+  ASSERT_EQ(rep->accuracy.size(), 4u);                   // the papers', true rig, Zhang, Tsai
+  EXPECT_NEAR(rep->accuracy[0].mean4_mm, 0.0831, 1e-9);  // Table 1 as published
+  for (size_t i = 1; i < rep->accuracy.size(); ++i) {
+    const PaperAccuracyColumn& c = rep->accuracy[i];
+    SCOPED_TRACE(c.calibration);
+    EXPECT_EQ(c.error, "");
+    std::printf("%s: rms %.4f px, 4 cameras mean %.4f mm max %.4f mm, 3: %.4f, 2: %.4f\n",
+                c.calibration.c_str(), c.rms_px, c.mean4_mm, c.max4_mm, c.mean3_mm, c.mean2_mm);
+    EXPECT_GT(c.mean4_mm, 0);
+    EXPECT_LE(c.mean4_mm, 0.1);
+    EXPECT_LE(c.mean2_mm, 0.2);
+  }
+  std::ifstream in(dir / "report.md");
+  std::stringstream md;
+  md << in.rdbuf();
+  EXPECT_NE(md.str().find("## Accuracy (Table 1) with the calibrated rig"), std::string::npos);
+  EXPECT_NE(md.str().find("| Tsai | "), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir / "rig_zhang.yaml"));
+  EXPECT_TRUE(fs::exists(dir / "rig_tsai.yaml"));
+  EXPECT_FALSE(fs::exists(dir / "board"));  // the rendered images are not left behind
 }
 
 }  // namespace
