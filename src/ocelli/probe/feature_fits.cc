@@ -13,6 +13,7 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 // The mean radial (or normal) component of the shafts must be this large to tell a side.
 constexpr double kMinSideCosine = 0.2;
+constexpr double kMinRelativeSpread = 0.01;
 
 struct PlaneFit {
   Eigen::Vector3d centroid, normal;
@@ -207,11 +208,11 @@ Result<Feature> FitFeature(FeatureKind kind, const std::vector<Eigen::Vector3d>&
     return Status::InvalidArgument("one shaft direction per point (or none)");
 
   const PlaneFit plane = FitPlaneSvd(points);
-  const double spread = plane.singular_values[0] / std::sqrt(n);
-  // Below this a dimension counts as absent (mm, RMS): far under any probe's noise.
-  const double flat = 1e-9 * std::max(1.0, spread);
-  if (plane.singular_values[1] / std::sqrt(n) < flat)
-    return Status::Degenerate("the points are collinear");
+  // A spread below 1 % of the largest counts as absent: touches along a line (or in a
+  // plane, for a sphere) would leave the feature's tilt (or depth) to the noise.
+  const double flat = kMinRelativeSpread * plane.singular_values[0];
+  if (!(plane.singular_values[1] > flat))
+    return Status::Degenerate("the points are (nearly) collinear: touch across the feature too");
 
   Feature f;
   f.kind = kind;
@@ -238,8 +239,8 @@ Result<Feature> FitFeature(FeatureKind kind, const std::vector<Eigen::Vector3d>&
       break;
     }
     case FeatureKind::kSphere: {
-      if (plane.singular_values[2] / std::sqrt(n) < flat)
-        return Status::Degenerate("the points are coplanar: no unique sphere");
+      if (!(plane.singular_values[2] > flat))
+        return Status::Degenerate("the points are (nearly) coplanar: no unique sphere");
       // Algebraic start, centred for conditioning.
       Eigen::MatrixXd A(n, 4);
       Eigen::VectorXd b(n);

@@ -75,8 +75,9 @@ struct Feature {
 };
 
 // InvalidArgument for bad options or too few points (plane 3, sphere 4, circle 3,
-// cylinder 5); Degenerate when the points do not determine the feature (collinear for a
-// plane, coplanar for a sphere, the stylus side not inferable).
+// cylinder 5); Degenerate when the points do not determine the feature (collinear for any,
+// coplanar for a sphere: a spread across under 1 % of the spread along; the stylus side
+// not inferable).
 // `shaft_dirs`: per point (or empty), the stylus direction from the tip towards its body.
 Result<Feature> FitFeature(FeatureKind kind, const std::vector<Eigen::Vector3d>& points,
                            const std::vector<Eigen::Vector3d>& shaft_dirs,
