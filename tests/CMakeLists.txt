@@ -31,3 +31,8 @@ ocelli_add_test(NAME tests/lit_ball_test SRCS lit_ball_test.cc DEPS ocelli_util 
 target_compile_definitions(tests_lit_ball_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
 add_dependencies(tests_lit_ball_test ocelli)
 set_tests_properties(tests/lit_ball_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK cpu_heavy)
+# The stylus probe with the command (docs/probe.md): pivot, touch, fit; refused inputs.
+ocelli_add_test(NAME tests/probe_cli_test SRCS probe_cli_test.cc DEPS ocelli_util nlohmann_json::nlohmann_json)
+target_compile_definitions(tests_probe_cli_test PRIVATE OCELLI_EXE="$<TARGET_FILE:ocelli>")
+add_dependencies(tests_probe_cli_test ocelli)
+set_tests_properties(tests/probe_cli_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK cpu_heavy)
