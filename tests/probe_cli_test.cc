@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -82,6 +83,26 @@ TEST_F(ProbeCli, PivotTouchFitOnTheSimulatedStylus) {
   EXPECT_NE(text.find("[0]-[1] point-point: distance"), std::string::npos) << text;
 }
 
+// From a running cluster: `ocelli demo` (a main and nodes on loopback) tracks the pivot
+// scenario in real time and streams it; the probe listens to the stream.
+TEST_F(ProbeCli, PivotFromALiveStream) {
+  const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(20000 + ::getpid() % 20000);
+  Result<ChildProcess> demo =
+      ChildProcess::Spawn({OCELLI_EXE, "demo", "--headless", "--scenario", "builtin:stylus-pivot",
+                           "--stream", endpoint, "--duration", "9"},
+                          P("demo.txt").string());
+  ASSERT_TRUE(demo.ok()) << demo.status().message();
+  ASSERT_EQ(Run({"probe", "pivot", "--from", endpoint, "--listen-s", "7", "--out",
+                 P("tip.yaml").string(), "--json"}),
+            0)
+      << Err() << ReadAll(P("demo.txt"));
+  const nlohmann::json j = Json();
+  EXPECT_GE(j["poses"].get<int>(), 100);  // ~6 s at 30 frame sets/s, badly fitted ones out
+  const std::vector<double> tip = j["tip_in_body_mm"].get<std::vector<double>>();
+  EXPECT_LE(std::hypot(tip[0], tip[1], tip[2] + 120), 0.1);  // the design's tip (0, 0, -120)
+  EXPECT_EQ(demo->Wait(30), 0) << ReadAll(P("demo.txt"));
+}
+
 TEST_F(ProbeCli, BadInputIsRefusedWithItsPlace) {
   std::ofstream(P("bad.csv")) << "x_mm,y_mm,z_mm\n1,2,3\n4,five,6\n";
   EXPECT_EQ(Run({"probe", "fit", "--points", P("bad.csv").string(), "--feature", "plane"}), 2);
@@ -105,7 +126,9 @@ TEST_F(ProbeCli, BadInputIsRefusedWithItsPlace) {
             2);
   EXPECT_NE(Err().find("bodies.csv:3:"), std::string::npos) << Err();
   EXPECT_EQ(Run({"probe", "pivot", "--out", P("tip2.yaml").string()}), 2);
-  EXPECT_NE(Err().find("give one of --bodies-csv FILE or --source SRC"), std::string::npos);
+  EXPECT_NE(Err().find("give one of --bodies-csv FILE, --source SRC or --from tcp://..."),
+            std::string::npos)
+      << Err();
   EXPECT_FALSE(fs::exists(P("tip2.yaml")));
 }
 

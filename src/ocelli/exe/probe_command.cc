@@ -6,6 +6,7 @@
 //   ocelli probe pivot (--bodies-csv FILE | --source SRC) [--body NAME] --out tip.yaml
 //   ocelli probe touch (--bodies-csv FILE | --source SRC) --tip tip.yaml --out touches.csv
 //   ocelli probe fit --points touches.csv --feature sphere [--feature plane:0-4 ...]
+#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -18,6 +19,7 @@
 #include "ocelli/probe/pivot_calibration.h"
 #include "ocelli/probe/touch_points.h"
 #include "ocelli/sim/stylus_scenarios.h"
+#include "ocelli/stream/stream_client.h"
 
 namespace ocelli {
 namespace {
@@ -25,6 +27,8 @@ namespace {
 struct PoseFlags {
   std::string bodies_csv, source, bodies = "scenario", body;
   double max_rmse_mm = kDefaultMaxPoseRmseMm;
+  std::string from;  // a running main's live stream (protobuf, plaintext)
+  double from_s = 10;
   int64_t frames = -1;
   uint64_t seed = 1;
 };
@@ -52,6 +56,12 @@ void AddPoseFlags(CLI::App* c, PoseFlags* f) {
       ->capture_default_str();
   c->add_option("--frames", f->frames, "with --source: at most this many frames");
   c->add_option("--seed", f->seed, "with a sim source: the noise seed")->capture_default_str();
+  c->add_option("--from", f->from,
+                "or a running main's live stream: tcp://HOST:PORT (protobuf, plaintext; "
+                "docs/stream.md), listened to for --listen-s");
+  c->add_option("--listen-s", f->from_s, "with --from: seconds to listen")
+      ->check(FiniteIn(0, 86400, true))
+      ->capture_default_str();
   c->add_option("--body", f->body, "the stylus body's name (default: the only body)");
   c->add_option("--max-rmse-mm", f->max_rmse_mm,
                 "leave out poses whose markers fit the design worse than this, mm")
@@ -67,11 +77,42 @@ struct Poses {
 
 // Exit code on failure (message printed), else the poses.
 Result<Poses> LoadPoses(const PoseFlags& f) {
-  if (f.bodies_csv.empty() == f.source.empty())
-    return Status::InvalidArgument("give one of --bodies-csv FILE or --source SRC");
+  if (!f.bodies_csv.empty() + !f.source.empty() + !f.from.empty() != 1)
+    return Status::InvalidArgument(
+        "give one of --bodies-csv FILE, --source SRC or --from tcp://...");
   std::vector<BodyRow> rows;
   Poses out;
-  if (!f.bodies_csv.empty()) {
+  if (!f.from.empty()) {
+    StreamClientOptions so;
+    so.endpoint = f.from;
+    Result<std::unique_ptr<StreamClient>> client = StreamClient::Connect(so);
+    if (!client.ok()) return client.status();
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(f.from_s);
+    int frames = 0;
+    while (std::chrono::steady_clock::now() < end) {
+      Result<std::optional<StreamFrameData>> r = (*client)->Receive(100);
+      if (!r.ok()) return r.status();
+      if (!r->has_value()) continue;
+      ++frames;
+      std::vector<BodyRow> part;
+      for (const BodyPose& b : (*r)->tracked.bodies) {
+        BodyRow row;
+        row.frame = (*r)->frame;
+        row.time_s = (*r)->time_s;
+        row.body = b.name;
+        row.p_mm = b.world_from_body_translation;
+        const Eigen::Quaterniond q = b.world_from_body_rotation.normalized();
+        row.q_wxyz = Eigen::Vector4d(q.w(), q.x(), q.y(), q.z());
+        row.rmse_mm = b.rmse_mm;
+        row.n_markers = b.predicted ? 0 : b.n_markers;
+        rows.push_back(row);
+      }
+    }
+    if (frames == 0) {
+      return Status::Unavailable("no frame set from " + f.from + " in " + std::to_string(f.from_s) +
+                                 " s (is the main streaming there?)");
+    }
+  } else if (!f.bodies_csv.empty()) {
     Result<std::vector<BodyRow>> r = ReadBodiesCsv(f.bodies_csv);
     if (!r.ok()) return r.status();
     rows = std::move(*r);
