@@ -93,6 +93,53 @@ TEST(ScenarioTest, StylusScenariosKeepTheirTipWhereTheTruthSays) {
   }
 }
 
+// The same motions from YAML: a stylus turning about its tip (spin, wobble, the trajectory
+// point) and a polyline that dwells.
+TEST(ScenarioTest, YamlTrajectoryPointWobbleAndDwells) {
+  const std::string text = R"(rig: builtin:paper
+bodies:
+  - name: stylus
+    radius_mm: 8
+    offsets_mm: [[0, 0, 0], [-60, 25, 35], [35, 5, 20], [45, 30, 65]]
+    trajectory_point_mm: [0, 0, -120]
+    orientation_deg: [30, 0, 0]
+    spin: {axis: [0, 0, 1], rad_per_s: 0.6}
+    wobble: {axis: [0.3, 1, 0], amplitude_deg: 25, rad_per_s: 2}
+    trajectory: {type: static, position_mm: [20, -10, -70]}
+  - radius_mm: 5
+    trajectory:
+      type: polyline
+      waypoints_mm: [[0, 0, 0], [40, 0, 0], [40, 30, 0]]
+      speed_mm_per_s: 20
+      dwell_s: [0, 1.5, 0]
+duration_s: 6
+)";
+  Result<Scenario> s = ParseScenarioYaml(text, "stylus.yaml", ".");
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  const SphereBody& stylus = s->bodies[0];
+  for (double t : {0.0, 1.3, 2.9, 5.5}) {
+    const Rigid3d pose = stylus.WorldFromBodyAt(t);
+    EXPECT_LT((pose * Eigen::Vector3d(0, 0, -120) - Eigen::Vector3d(20, -10, -70)).norm(), 1e-9);
+  }
+  EXPECT_GT(
+      stylus.WorldFromBodyAt(0.8).rotation.angularDistance(stylus.WorldFromBodyAt(0).rotation),
+      0.3);
+  const Trajectory& tr = s->bodies[1].trajectory;
+  EXPECT_NEAR(tr.Duration(), 2 + 1.5 + 1.5, 1e-12);
+  for (double t : {2.0, 2.7, 3.5})
+    EXPECT_LT((tr.PositionAt(t) - Eigen::Vector3d(40, 0, 0)).norm(), 1e-9);
+  EXPECT_LT((tr.PositionAt(4.25) - Eigen::Vector3d(40, 15, 0)).norm(), 1e-9);
+  const std::string bad = R"(rig: builtin:paper
+bodies:
+  - radius_mm: 5
+    trajectory: {type: polyline, waypoints_mm: [[0, 0, 0], [1, 0, 0]], speed_mm_per_s: 2, dwell_s: [1]}
+)";
+  Result<Scenario> b = ParseScenarioYaml(bad, "bad.yaml", ".");
+  ASSERT_FALSE(b.ok());
+  EXPECT_NE(b.status().message().find("dwell_s needs one value per waypoint"), std::string::npos)
+      << b.status().message();
+}
+
 // Truth: the papers' numbers (s-curve 20 mm/s^2, 40 mm/s, 300 mm; circle r = 100 mm at
 // 0.05 rad/s; helix r = 100 mm, 200 mm at 2.5 mm/s), checked on the generated frames.
 TEST(ScenarioTest, PaperMotionsHaveThePapersParameters) {

@@ -98,10 +98,25 @@ class Parser : public YamlReader {
       GetVec3(n, path, "amplitude_mm", &tr->amplitude_mm, true);
       GetVec3(n, path, "rad_per_s", &tr->rad_per_s3, true);
       GetVec3(n, path, "phase_rad", &tr->phase3_rad, false);
+    } else if (type == "polyline") {
+      if (!CheckKeys(n, path, {"type", "waypoints_mm", "speed_mm_per_s", "dwell_s"})) return;
+      tr->type = T::kPolyline;
+      const YAML::Node w = n["waypoints_mm"];
+      if (!w.IsDefined() || !w.IsSequence())
+        return Fail(n, Join(path, "waypoints_mm"), "expected a list of [x, y, z]");
+      for (size_t i = 0; i < w.size() && ok(); ++i) {
+        Eigen::Vector3d v;
+        Vec3FromNode(w[i], Join(path, "waypoints_mm") + "[" + std::to_string(i) + "]", &v);
+        tr->waypoints_mm.push_back(v);
+      }
+      Get(n, path, "speed_mm_per_s", &tr->speed_mm_per_s, true);
+      Get(n, path, "dwell_s", &tr->dwell_s, false);
+      if (!ok()) return;
+      tr->Prepare();
     } else {
       return Fail(n["type"], Join(path, "type"),
                   "unknown trajectory type '" + type +
-                      "' (static, linear, scurve, circle, helix, lissajous)");
+                      "' (static, linear, scurve, circle, helix, lissajous, polyline)");
     }
     if (!ok()) return;
     const std::string e = tr->Validate();
@@ -109,9 +124,10 @@ class Parser : public YamlReader {
   }
 
   void Body(const YAML::Node& n, const std::string& path, int64_t* next_marker, SphereBody* body) {
-    if (!CheckKeys(n, path,
-                   {"name", "radius_mm", "markers", "offsets_mm", "orientation_deg", "spin",
-                    "time_offset_s", "trajectory", "hide_one_marker_period_s"})) {
+    if (!CheckKeys(
+            n, path,
+            {"name", "radius_mm", "markers", "offsets_mm", "orientation_deg", "spin", "wobble",
+             "trajectory_point_mm", "time_offset_s", "trajectory", "hide_one_marker_period_s"})) {
       return;
     }
     Get(n, path, "name", &body->name, false);
@@ -165,6 +181,19 @@ class Parser : public YamlReader {
       Get(s, sp, "rad_per_s", &body->spin_rad_per_s, true);
       if (ok() && body->spin_axis.norm() < 1e-12) Fail(s, Join(sp, "axis"), "must be non-zero");
     }
+    if (Has(n, "wobble")) {
+      const YAML::Node w = n["wobble"];
+      const std::string wp = Join(path, "wobble");
+      if (!CheckKeys(w, wp, {"axis", "amplitude_deg", "rad_per_s"})) return;
+      GetVec3(w, wp, "axis", &body->wobble_axis_in_body, true);
+      double deg = 0;
+      Get(w, wp, "amplitude_deg", &deg, true);
+      Get(w, wp, "rad_per_s", &body->wobble_rad_per_s, true);
+      body->wobble_amplitude_rad = deg * M_PI / 180;
+      if (ok() && body->wobble_axis_in_body.norm() < 1e-12)
+        Fail(w, Join(wp, "axis"), "must be non-zero");
+    }
+    GetVec3(n, path, "trajectory_point_mm", &body->trajectory_point_in_body_mm, false);
     if (!ok()) return;
     if (!Has(n, "trajectory")) return Fail(n, Join(path, "trajectory"), "missing key");
     Trajectory(n["trajectory"], Join(path, "trajectory"), &body->trajectory);
