@@ -154,6 +154,64 @@ TEST(FeatureFits, CircleIn3d) {
   EXPECT_TRUE(FitFeature(FeatureKind::kCircle, p, shaft, opt).ok());
 }
 
+// Noise sigma per axis (so sigma along any normal): a plane's offset has the standard
+// error sigma / sqrt(n) and its tilt sigma / (sqrt(n) * spread); a cylinder or circle
+// radius from a part of the round about sigma / sqrt(n) times a conditioning factor of a
+// few (120 degrees of arc: ~2; a full circle: ~1). Each bound is 4 standard errors.
+TEST(FeatureFits, NoisyPlaneCylinderCircleWithinTheNoise) {
+  std::mt19937 rng(7);
+  const double sigma = 0.02;
+  std::normal_distribution<double> g(0, sigma);
+  auto noise = [&] { return Eigen::Vector3d(g(rng), g(rng), g(rng)); };
+
+  const Eigen::Vector3d n = Eigen::Vector3d(0.1, 0.2, 1).normalized();
+  const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
+  std::vector<Eigen::Vector3d> p;
+  for (int i = 0; i < 7; ++i)
+    for (int j = 0; j < 7; ++j) p.push_back((10.0 * i - 30) * u + (10.0 * j - 30) * v + noise());
+  FeatureFitOptions opt;
+  opt.plane_stylus_side = n;
+  Result<Feature> f = FitFeature(FeatureKind::kPlane, p, {}, opt);
+  ASSERT_TRUE(f.ok());
+  const double spread = 20;  // RMS of 7 values 10 mm apart
+  EXPECT_LT(std::abs(n.dot(f->point)), 4 * sigma / std::sqrt(49.0));
+  EXPECT_LT(std::acos(std::min(1.0, f->direction.dot(n))), 4 * sigma / (7 * spread));
+  EXPECT_NEAR(f->rms_mm, sigma, 0.3 * sigma);
+
+  const Eigen::Vector3d a = Eigen::Vector3d(0.2, 1, 0.1).normalized();
+  const Eigen::Vector3d au = a.unitOrthogonal(), av = a.cross(au);
+  const double R = 30;
+  p.clear();
+  std::vector<Eigen::Vector3d> shaft;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j) {
+      const double ang = (-60 + 120.0 * j / 7) * M_PI / 180;
+      const Eigen::Vector3d radial = std::cos(ang) * au + std::sin(ang) * av;
+      p.push_back((10.0 * i - 35) * a + (R + kTipR) * radial + noise());
+      shaft.push_back(radial);
+    }
+  opt = FeatureFitOptions();
+  opt.tip_radius_mm = kTipR;
+  f = FitFeature(FeatureKind::kCylinder, p, shaft, opt);
+  ASSERT_TRUE(f.ok()) << f.status().message();
+  EXPECT_NEAR(f->radius_mm, R, 4 * 2 * sigma / std::sqrt(64.0));
+  EXPECT_NEAR(std::abs(f->direction.dot(a)), 1, 1e-5);
+
+  p.clear();
+  shaft.clear();
+  for (int k = 0; k < 16; ++k) {
+    const double ang = 2 * M_PI * k / 16;
+    const Eigen::Vector3d radial = std::cos(ang) * au + std::sin(ang) * av;
+    p.push_back(Eigen::Vector3d(5, 5, 5) + (R + kTipR) * radial + noise());
+    shaft.push_back((a + radial).normalized());
+  }
+  f = FitFeature(FeatureKind::kCircle, p, shaft, opt);
+  ASSERT_TRUE(f.ok()) << f.status().message();
+  EXPECT_NEAR(f->radius_mm, R, 4 * sigma / std::sqrt(16.0));
+  EXPECT_LT((f->point - Eigen::Vector3d(5, 5, 5)).norm(), 4 * sigma * std::sqrt(2.0 / 16));
+  EXPECT_TRUE(f->stylus_outside);
+}
+
 TEST(FeatureFits, RefusesTooFewAndDegeneratePoints) {
   std::vector<Eigen::Vector3d> p = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   EXPECT_EQ(FitFeature(FeatureKind::kSphere, p, {}).status().code(), StatusCode::kInvalidArgument);
