@@ -3,7 +3,7 @@
 // the probe layer: pivot calibration of the tip, touch points from the dwells, fits.
 // Held to the goals: the tip within 0.1 mm of the true one, the touched points within
 // 0.15 mm RMS of the true tip positions, the 50 mm (diameter) sphere's radius within
-// 0.05 mm, and the plane through its true position.
+// 0.05 mm; and the plane, a cylinder and a circle through their true positions.
 #include <gtest/gtest.h>
 
 #include "ocelli/app/run_tracking.h"
@@ -90,6 +90,19 @@ TEST(StylusPipeline, PivotTouchesAndFitsMeetTheGoals) {
   EXPECT_TRUE(ball->stylus_outside);  // inferred from the shafts
   EXPECT_LE(std::abs(radius_error), 0.05);
   EXPECT_LE((ball->point - sphere->truth.artefact_point_mm).norm(), 0.1);
+  // The ring of touches 6-11 (55 deg from the top) as a circle of tip centres: radius
+  // (R + r) sin 55 deg, centre (R + r) cos 55 deg above the sphere's.
+  const std::vector<Eigen::Vector3d> ring(p.begin() + 6, p.end());
+  Result<Feature> circle = FitFeature(FeatureKind::kCircle, ring, {}, FeatureFitOptions());
+  ASSERT_TRUE(circle.ok()) << circle.status().message();
+  const double rr = sphere->truth.artefact_radius_mm + tip.tip_radius_mm;
+  const Eigen::Vector3d ring_centre =
+      sphere->truth.artefact_point_mm + rr * std::cos(55 * M_PI / 180) * Eigen::Vector3d::UnitZ();
+  std::printf("circle: radius error %+.4f mm, centre off by %.4f mm\n",
+              circle->radius_mm - rr * std::sin(55 * M_PI / 180),
+              (circle->point - ring_centre).norm());
+  EXPECT_NEAR(circle->radius_mm, rr * std::sin(55 * M_PI / 180), 0.05);
+  EXPECT_LE((circle->point - ring_centre).norm(), 0.05);
 
   Result<StylusScenario> plane = BuildStylusScenario("stylus-plane");
   ASSERT_TRUE(plane.ok());
@@ -115,6 +128,35 @@ TEST(StylusPipeline, PivotTouchesAndFitsMeetTheGoals) {
   EXPECT_LE(plane_touch_rms, 0.15);
   EXPECT_LE(std::abs(offset), 0.05);
   EXPECT_LE(angle_deg, 0.1);
+
+  Result<StylusScenario> cyl = BuildStylusScenario("stylus-cylinder-40");
+  ASSERT_TRUE(cyl.ok());
+  touches = TouchPointsFromDwells(TrackStylus("stylus-cylinder-40"), tip);
+  ASSERT_TRUE(touches.ok()) << touches.status().message();
+  const double cyl_touch_rms = TouchErrorRms(*touches, cyl->truth);
+  p.clear();
+  shafts.clear();
+  for (const TouchPoint& t : *touches) {
+    p.push_back(t.tip_mm);
+    shafts.push_back(t.shaft_dir);
+  }
+  Result<Feature> shaft = FitFeature(FeatureKind::kCylinder, p, shafts, fo);
+  ASSERT_TRUE(shaft.ok()) << shaft.status().message();
+  const Eigen::Vector3d axis = cyl->truth.artefact_normal;
+  const Eigen::Vector3d d = shaft->point - cyl->truth.artefact_point_mm;
+  const double axis_off = (d - d.dot(axis) * axis).norm();
+  const double axis_deg =
+      std::acos(std::min(1.0, std::abs(shaft->direction.dot(axis)))) * 180 / M_PI;
+  std::printf(
+      "cylinder: %zu touches, error RMS %.4f mm; radius %.4f mm (error %+.4f), axis "
+      "%.4f mm and %.4f deg off\n",
+      touches->size(), cyl_touch_rms, shaft->radius_mm,
+      shaft->radius_mm - cyl->truth.artefact_radius_mm, axis_off, axis_deg);
+  EXPECT_LE(cyl_touch_rms, 0.15);
+  EXPECT_TRUE(shaft->stylus_outside);
+  EXPECT_NEAR(shaft->radius_mm, cyl->truth.artefact_radius_mm, 0.05);
+  EXPECT_LE(axis_off, 0.05);
+  EXPECT_LE(axis_deg, 0.1);
 }
 
 }  // namespace

@@ -38,9 +38,9 @@ std::string WriteFile(const std::string& dir, const std::string& name, const std
 
 TEST(ScenarioTest, BuiltinsAllLoadAndValidate) {
   const std::vector<std::string> names = BuiltinScenarioNames();
-  // 7 motions x {1, 3} + board + 3 harder ones + 3 bodies + 5 probe parts + 3 stylus + 3
+  // 7 motions x {1, 3} + board + 3 harder ones + 3 bodies + 5 probe parts + 4 stylus + 3
   // in the room
-  EXPECT_EQ(names.size(), 32u);
+  EXPECT_EQ(names.size(), 33u);
   for (const std::string& n : names) {
     const Scenario s = Builtin(n);
     EXPECT_EQ(s.Validate(), "") << n;
@@ -69,7 +69,7 @@ TEST(ScenarioTest, StylusScenariosKeepTheirTipWhereTheTruthSays) {
     max_tilt = std::max(max_tilt, pose.rotation.angularDistance(q0));
   }
   EXPECT_GT(max_tilt, 0.5);  // radians: it really turns
-  for (const char* name : {"stylus-sphere-50", "stylus-plane"}) {
+  for (const char* name : {"stylus-sphere-50", "stylus-plane", "stylus-cylinder-40"}) {
     Result<StylusScenario> s = BuildStylusScenario(name);
     ASSERT_TRUE(s.ok()) << name;
     const StylusTruth& t = s->truth;
@@ -85,6 +85,9 @@ TEST(ScenarioTest, StylusScenariosKeepTheirTipWhereTheTruthSays) {
       const Eigen::Vector3d d = t.touch_tips_mm[k] - t.artefact_point_mm;
       if (t.artefact == "sphere") {
         EXPECT_NEAR(d.norm(), t.artefact_radius_mm + t.tip_radius_mm, 1e-9);
+      } else if (t.artefact == "cylinder") {
+        const Eigen::Vector3d e = d - d.dot(t.artefact_normal) * t.artefact_normal;
+        EXPECT_NEAR(e.norm(), t.artefact_radius_mm + t.tip_radius_mm, 1e-9);
       } else {
         EXPECT_NEAR(d.dot(t.artefact_normal), t.tip_radius_mm, 1e-9);
       }

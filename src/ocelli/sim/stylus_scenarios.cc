@@ -140,16 +140,46 @@ StylusScenario Plane() {
   return out;
 }
 
+StylusScenario Cylinder40() {
+  StylusScenario out;
+  StylusTruth& t = out.truth;
+  t = StylusDesign();
+  t.artefact = "cylinder";
+  t.artefact_point_mm = Eigen::Vector3d(0, 10, -90);
+  t.artefact_normal = Eigen::Vector3d::UnitX();  // the axis
+  t.artefact_radius_mm = 20;                     // 40 mm diameter
+  SphereBody body;
+  out.scenario = StylusBase("stylus-cylinder-40", t, &body);
+  std::vector<Eigen::Vector3d> tips, normals;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 5; ++j) {
+      const double ang = (i % 2 ? 60 - 30.0 * j : -60 + 30.0 * j) * kDeg;  // from the top
+      const Eigen::Vector3d n(0, std::sin(ang), std::cos(ang));
+      normals.push_back(n);
+      tips.push_back(t.artefact_point_mm + Eigen::Vector3d(-40 + 40.0 * i, 0, 0) +
+                     (t.artefact_radius_mm + t.tip_radius_mm) * n);
+    }
+  TouchPath(tips, normals, &body, &t);
+  body.world_from_body0 =
+      Eigen::Quaterniond(Eigen::AngleAxisd(15 * kDeg, Eigen::Vector3d::UnitX()));
+  body.spin_axis = Eigen::Vector3d::UnitZ();
+  body.spin_rad_per_s = 0.3;
+  out.scenario.duration_s = body.trajectory.Duration();
+  out.scenario.bodies.push_back(body);
+  return out;
+}
+
 }  // namespace
 
 std::vector<std::string> StylusScenarioNames() {
-  return {"stylus-pivot", "stylus-sphere-50", "stylus-plane"};
+  return {"stylus-pivot", "stylus-sphere-50", "stylus-plane", "stylus-cylinder-40"};
 }
 
 Result<StylusScenario> BuildStylusScenario(const std::string& name) {
   if (name == "stylus-pivot") return Pivot();
   if (name == "stylus-sphere-50") return Sphere50();
   if (name == "stylus-plane") return Plane();
+  if (name == "stylus-cylinder-40") return Cylinder40();
   return Status::NotFound("no stylus scenario '" + name + "'");
 }
 

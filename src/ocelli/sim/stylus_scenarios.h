@@ -13,6 +13,8 @@
 //                     orientation).
 //   stylus-plane      a plane tilted 10 deg about x: 9 touches on a 3 x 3 grid 40 mm
 //                     apart, approached the same way.
+//   stylus-cylinder-40  a cylinder of 40 mm diameter along x: 15 touches, 5 across its
+//                     top (-60 to 60 deg) at each of 3 places 40 mm apart along it.
 //
 // The body frame: origin at marker 0, the shaft along -z, the tip ball's centre at
 // (0, 0, -120) mm, its radius 3 mm. The papers' rig (four cameras at 1.2 m) looks at the
