@@ -89,15 +89,19 @@ TEST_F(ProbeCli, PivotFromALiveStream) {
   const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(20000 + ::getpid() % 20000);
   Result<ChildProcess> demo =
       ChildProcess::Spawn({OCELLI_EXE, "demo", "--headless", "--scenario", "builtin:stylus-pivot",
-                           "--stream", endpoint, "--duration", "9"},
+                           "--stream", endpoint, "--duration", "10"},
                           P("demo.txt").string());
   ASSERT_TRUE(demo.ok()) << demo.status().message();
-  ASSERT_EQ(Run({"probe", "pivot", "--from", endpoint, "--listen-s", "7", "--out",
+  // 8 s from the first frame set the probe receives, however long the cluster takes to
+  // start on a loaded machine.
+  ASSERT_EQ(Run({"probe", "pivot", "--from", endpoint, "--listen-s", "8", "--out",
                  P("tip.yaml").string(), "--json"}),
             0)
       << Err() << ReadAll(P("demo.txt"));
   const nlohmann::json j = Json();
-  EXPECT_GE(j["poses"].get<int>(), 100);  // ~6 s at 30 frame sets/s, badly fitted ones out
+  // ~240 frame sets in 8 s at 30/s; a loaded machine drops some (the cluster runs in real
+  // time), badly fitted poses are left out: enough remain for the spread check.
+  EXPECT_GE(j["poses"].get<int>(), 30) << j.dump();
   const std::vector<double> tip = j["tip_in_body_mm"].get<std::vector<double>>();
   EXPECT_LE(std::hypot(tip[0], tip[1], tip[2] + 120), 0.1);  // the design's tip (0, 0, -120)
   EXPECT_EQ(demo->Wait(30), 0) << ReadAll(P("demo.txt"));

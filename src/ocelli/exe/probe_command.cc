@@ -59,7 +59,8 @@ void AddPoseFlags(CLI::App* c, PoseFlags* f) {
   c->add_option("--from", f->from,
                 "or a running main's live stream: tcp://HOST:PORT (protobuf, plaintext; "
                 "docs/stream.md), listened to for --listen-s");
-  c->add_option("--listen-s", f->from_s, "with --from: seconds to listen")
+  c->add_option("--listen-s", f->from_s,
+                "with --from: seconds to listen, from the first frame set (waited for up to 30 s)")
       ->check(FiniteIn(0, 86400, true))
       ->capture_default_str();
   c->add_option("--body", f->body, "the stylus body's name (default: the only body)");
@@ -87,13 +88,20 @@ Result<Poses> LoadPoses(const PoseFlags& f) {
     so.endpoint = f.from;
     Result<std::unique_ptr<StreamClient>> client = StreamClient::Connect(so);
     if (!client.ok()) return client.status();
-    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(f.from_s);
+    // --listen-s counts from the first frame set (a main still starting is waited for, up
+    // to kFirstFrameWaitS).
+    constexpr double kFirstFrameWaitS = 30;
+    using Clock = std::chrono::steady_clock;
+    auto end = Clock::now() + std::chrono::duration<double>(kFirstFrameWaitS);
     int frames = 0;
-    while (std::chrono::steady_clock::now() < end) {
+    while (Clock::now() < end) {
       Result<std::optional<StreamFrameData>> r = (*client)->Receive(100);
       if (!r.ok()) return r.status();
       if (!r->has_value()) continue;
-      ++frames;
+      if (frames++ == 0) {
+        end = Clock::now() +
+              std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(f.from_s));
+      }
       std::vector<BodyRow> part;
       for (const BodyPose& b : (*r)->tracked.bodies) {
         BodyRow row;
