@@ -507,6 +507,16 @@ TEST(Cluster, MalformedMessagesAreCountedAndTheMainKeepsRunning) {
     }
   }
   EXPECT_NE(st.last_reject.find("node 7"), std::string::npos) << st.last_reject;
+  EXPECT_EQ(st.refused_registrations, 0u);
+
+  // Registrations the main refuses are counted apart (node id 0; node 1's camera).
+  send(Encode(Message{NodeId(0), 6, 0, RegisterMsg{{{CameraId(6), 640, 480}}, "evil", ""}}));
+  send(Encode(Message{NodeId(8), 7, 0, RegisterMsg{{{CameraId(0), 640, 480}}, "evil", ""}}));
+  ASSERT_TRUE(WaitFor([&] { return main.status().refused_registrations >= 2; }, 5))
+      << ToJson(main.status()).dump(2);
+  EXPECT_EQ(main.status().refused_registrations, 2u);
+  EXPECT_EQ(ToJson(main.status())["refused_registrations"], 2);
+  EXPECT_EQ(main.status().nodes.size(), 2u);
 }
 
 TEST(Cluster, StoppedNodeGoesOfflineOthersContinueAndItComesBack) {

@@ -230,6 +230,7 @@ void Main::HandleRegister(const std::string& routing_id, const Message& m, const
   const NodeRegistry::Registration r =
       registry_.Register(routing_id, m.node_id, reg, user, MonotonicNs(), WallNs());
   if (!r.accepted) {
+    stats_.CountRefusedRegistration();
     // A misconfigured node retries every second: said once, then counted.
     if (std::optional<uint64_t> n = refusal_log_.Admit(who + ": " + r.reason, MonotonicNs())) {
       out->logs.emplace_back(
@@ -552,6 +553,7 @@ nlohmann::json ToJson(const MainStatus& s) {
   j["process_drops"] = s.process_drops;
   j["rejected_messages"] = s.rejected;
   j["rejected_unknown_peer"] = s.rejected_unknown_peer;
+  j["refused_registrations"] = s.refused_registrations;
   j["refused_keys"] = s.refused_keys;
   j["recent_refusals"] = s.recent_refusals;
   j["last_reject"] = s.last_reject;

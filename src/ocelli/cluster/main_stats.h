@@ -26,7 +26,8 @@ struct MainStatus {
   uint64_t process_drops = 0;  // frame sets dropped by the processing queue
   uint64_t rejected = 0;       // all malformed messages
   uint64_t rejected_unknown_peer = 0;
-  uint64_t refused_keys = 0;  // CURVE handshakes refused by the ZAP handler
+  uint64_t refused_registrations = 0;  // REGISTERs refused (wrong version, camera clash, key)
+  uint64_t refused_keys = 0;           // CURVE handshakes refused by the ZAP handler
   std::vector<std::string> recent_refusals;
   std::string last_reject;  // the last rejection's message
   AssemblerStats assembler;
@@ -57,6 +58,7 @@ class MainStats {
   // A rejected message; returns the count of all rejections so far.
   uint64_t CountReject(const std::string& what);
   void CountUnknownPeer() { ++status_.rejected_unknown_peer; }
+  void CountRefusedRegistration() { ++status_.refused_registrations; }
   void CountProcessDrop() { ++status_.process_drops; }
   void SetAssembler(const AssemblerStats& stats) { status_.assembler = stats; }
   void SetRefusedKeys(uint64_t refused) { status_.refused_keys = refused; }

@@ -61,6 +61,8 @@ TEST(MainStats, Counters) {
   EXPECT_EQ(stats.CountReject("bad"), 1u);
   EXPECT_EQ(stats.CountReject("worse"), 2u);
   stats.CountUnknownPeer();
+  stats.CountRefusedRegistration();
+  stats.CountRefusedRegistration();
   stats.CountProcessDrop();
   stats.SetRefusedKeys(3);
   stats.SetEndpoints({"tcp://127.0.0.1:1"});
@@ -72,6 +74,7 @@ TEST(MainStats, Counters) {
   EXPECT_EQ(s.rejected, 2u);
   EXPECT_EQ(s.last_reject, "worse");
   EXPECT_EQ(s.rejected_unknown_peer, 1u);
+  EXPECT_EQ(s.refused_registrations, 2u);
   EXPECT_EQ(s.process_drops, 1u);
   EXPECT_EQ(s.refused_keys, 3u);
   EXPECT_TRUE(s.running);
