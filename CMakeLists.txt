@@ -14,12 +14,21 @@ endif()
 
 option(OCELLI_WERROR "Treat warnings as errors" ON)
 option(OCELLI_BUILD_TESTS "Build unit tests" ON)
+# Sanitized builds (scripts/sanitize, docs/robustness.md), each in a build folder of its
+# own: "address" is ASan + UBSan (any report aborts the process, so a test with UB fails),
+# "thread" is TSan. The normal build has none.
+set(OCELLI_SANITIZE "" CACHE STRING "'' | address (ASan + UBSan) | thread (TSan)")
+# The libFuzzer targets of fuzz/ (clang only; with OCELLI_SANITIZE=address). The whole
+# engine is then compiled with fuzzer coverage too, so one sanitized build serves both
+# the fuzzers and the ASan tests.
+option(OCELLI_FUZZ "Build the libFuzzer targets (fuzz/)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 include(cmake/FindDependencies.cmake)
+include(cmake/Sanitizers.cmake)
 include(cmake/OcelliHelpers.cmake)
 
 if(OCELLI_BUILD_TESTS)
@@ -54,4 +63,8 @@ add_subdirectory(web)
 
 if(OCELLI_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+
+if(OCELLI_FUZZ)
+  add_subdirectory(fuzz)
 endif()

@@ -3,7 +3,9 @@ BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: deps configure build test demo bench clean format
+FUZZ_SECONDS ?= 60
+
+.PHONY: deps configure build test demo bench clean format fuzz asan tsan
 
 deps:
 	bash scripts/install-deps
@@ -23,6 +25,18 @@ demo: build
 
 bench: build
 	$(BUILD_DIR)/bin/ocelli bench all --json
+
+# Robustness (docs/robustness.md): each libFuzzer target for FUZZ_SECONDS (build-asan,
+# clang); the tests under ASan + UBSan (build-asan) and the threaded parts' tests under
+# TSan (build-tsan).
+fuzz: deps
+	FUZZ_SECONDS=$(FUZZ_SECONDS) JOBS=$(JOBS) bash scripts/fuzz
+
+asan: deps
+	JOBS=$(JOBS) bash scripts/sanitize address
+
+tsan: deps
+	JOBS=$(JOBS) bash scripts/sanitize thread
 
 format:
 	git ls-files '*.h' '*.cc' | xargs clang-format -i

@@ -6,8 +6,12 @@
 # ocelli_add_test(NAME <layer>/foo_test SRCS foo_test.cc DEPS ocelli_<layer> ...)
 #   Defines a GoogleTest executable registered in ctest as <layer>/foo_test.
 
-# -Wno-restrict: GCC 12 reports false positives inside std::string at -O3 (GCC bug 105329).
-set(OCELLI_WARNINGS -Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers -Wno-restrict)
+# -Wno-restrict: GCC 12 reports false positives inside std::string at -O3 (GCC bug 105329);
+# clang (the sanitized and fuzz builds) has no such warning.
+set(OCELLI_WARNINGS -Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  list(APPEND OCELLI_WARNINGS -Wno-restrict)
+endif()
 if(OCELLI_WERROR)
   list(APPEND OCELLI_WARNINGS -Werror)
 endif()

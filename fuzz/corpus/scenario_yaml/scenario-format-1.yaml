@@ -1,0 +1,2 @@
+fps: 100
+replay: {csv: walk_truth.csv, radius_mm: 7}

@@ -1,0 +1,5 @@
+detection:
+  noise_sigma_px: 2
+tracking_2d:
+  motion:
+    measurement_std_px: 2
