@@ -2,6 +2,7 @@
 
 #include <google/protobuf/io/coded_stream.h>
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <google/protobuf/stubs/logging.h>
 
 #include <cmath>
 #include <sstream>
@@ -393,6 +394,10 @@ Result<Message> Decode(std::string_view bytes, std::string_view peer) {
   }
   if (bytes.empty()) return fail("empty message");
   wire::Envelope e;
+  // libprotobuf prints an ERROR line to stderr for every string field with invalid UTF-8
+  // before the parse fails: unsilenced, a hostile peer floods the log past the main's
+  // rate-limited rejections. The Status says what was wrong, once.
+  google::protobuf::LogSilencer silence;
   if (!e.ParseFromArray(bytes.data(), static_cast<int>(bytes.size()))) {
     return fail(Cat("not a protocol message (", bytes.size(), " bytes of garbage or truncated)"));
   }

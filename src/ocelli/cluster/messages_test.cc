@@ -10,6 +10,7 @@
 
 #include "ocelli/proto/ocelli.pb.h"
 #include "ocelli/util/check.h"
+#include "ocelli/util/string_util.h"
 
 namespace ocelli {
 namespace {
@@ -205,6 +206,23 @@ TEST(Messages, NonFiniteAndNegativeValuesAreRejected) {
   bad.observations.observations[0].uv_px.x() = nan;
   EXPECT_NE(Validate(Wrap(bad)), "");
   EXPECT_THROW(Encode(Wrap(bad)), CheckError);
+}
+
+// Found by fuzz/cluster_message_fuzzer: a CONTROL whose parameter value is not UTF-8 was
+// rejected, but libprotobuf printed an ERROR line to stderr for it first, one per
+// message: a peer could flood the main's log past its rate-limited rejections.
+TEST(Messages, InvalidUtf8IsRejectedWithoutALogLine) {
+  std::string bytes;
+  ASSERT_TRUE(ReadTextFile(
+      std::string(OCELLI_TEST_DATA_DIR) + "/fuzz-regressions/cluster_message/control-invalid-utf8",
+      &bytes));
+  testing::internal::CaptureStderr();
+  Result<Message> r = Decode(bytes, "node 9");
+  const std::string printed = testing::internal::GetCapturedStderr();
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("node 9: not a protocol message"), std::string::npos)
+      << r.status().message();
+  EXPECT_EQ(printed, "");
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "ocelli/stream/live_stream.h"
 
+#include <google/protobuf/stubs/logging.h>
 #include <gtest/gtest.h>
 #include <lo/lo.h>
 
@@ -9,6 +10,7 @@
 #include <zmq.hpp>
 
 #include "ocelli/proto/stream.pb.h"
+#include "ocelli/stream/stream_encoding.h"
 #include "ocelli/util/time.h"
 
 namespace ocelli {
@@ -298,6 +300,24 @@ TEST(LiveStream, OscBundlesCarryEveryMarkerAndBody) {
   EXPECT_GT(frames, 1u);  // split
   EXPECT_EQ(bodies, 1u);
   lo_server_free(server);
+}
+
+// Found by fuzz/stream_frame_fuzzer: a frame with a body name that is not UTF-8 was
+// refused, after libprotobuf had printed an ERROR line for it to stderr (one per frame).
+TEST(StreamEncoding, InvalidUtf8IsRefusedQuietly) {
+  stream::StreamFrame frame;
+  frame.set_version(1);
+  frame.add_bodies()->set_name(std::string("wand\xff\xfe"));
+  std::string bytes;
+  {
+    google::protobuf::LogSilencer silence;  // serialising complains too
+    bytes = frame.SerializeAsString();
+  }
+  testing::internal::CaptureStderr();
+  Result<StreamFrameData> r = DecodeStreamProtobuf(bytes.data(), bytes.size());
+  const std::string printed = testing::internal::GetCapturedStderr();
+  EXPECT_FALSE(r.ok());
+  EXPECT_EQ(printed, "");
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 #include "ocelli/stream/stream_encoding.h"
 
+#include <google/protobuf/stubs/logging.h>
+
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -47,6 +49,9 @@ Eigen::Vector3d FromJson(const nlohmann::json& v) {
 
 Result<StreamFrameData> DecodeStreamProtobuf(const void* data, size_t size) {
   stream::StreamFrame in;
+  // Quiet: libprotobuf would print an ERROR per string with invalid UTF-8 (the Status
+  // says it once).
+  google::protobuf::LogSilencer silence;
   if (size > static_cast<size_t>(std::numeric_limits<int>::max()) ||
       !in.ParseFromArray(data, static_cast<int>(size)))
     return Status::InvalidArgument("not a stream frame (protobuf StreamFrame)");
