@@ -99,6 +99,7 @@ Result<NodeConfig> ReadNodeConfig(const std::string& path) {
   }
   c.node.exit_when_main_ends = on_main_end == "exit";
   r.Get(y, "", "replay_frames", &c.replay_frames);
+  r.Get(y, "", "replay_loop", &c.replay_loop);
   int64_t trigger_queue = static_cast<int64_t>(c.node.trigger_queue);
   int64_t send_queue = static_cast<int64_t>(c.node.send_queue);
   r.Get(y, "", "trigger_queue", &trigger_queue);
@@ -378,7 +379,7 @@ Result<std::unique_ptr<NodeCameras>> MakeNodeCameras(const NodeConfig& config,
                                                        setup->camera);
   if (config.replay_frames > 0) {
     return std::unique_ptr<NodeCameras>(
-        std::make_unique<ReplayNodeCameras>(*cameras, config.replay_frames));
+        std::make_unique<ReplayNodeCameras>(*cameras, config.replay_frames, config.replay_loop));
   }
   return std::unique_ptr<NodeCameras>(std::move(cameras));
 }

@@ -36,6 +36,8 @@ struct NodeConfig {
   // Benchmarks: precompute this many frames' observations at start and replay them, so
   // the node sends at full rate (0: off).
   int64_t replay_frames = 0;
+  // With replay_frames: replay them over and over, without end (scripts/soak).
+  bool replay_loop = false;
 };
 
 struct MainConfig {

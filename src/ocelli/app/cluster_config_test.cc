@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -67,6 +68,52 @@ TEST(NodeConfig, DirNodeSendsWhatTheSimulatorNodeSends) {
       for (size_t i = 0; i < oa.size(); ++i) EXPECT_EQ(oa[i].uv_px, ob[i].uv_px);
     }
   }
+}
+
+// Ground truth: the simulator node itself. A looping replay gives trigger k the
+// observations of frame k mod n, stamped with k's sequence and time, without end.
+TEST(NodeConfig, LoopingReplayRepeatsTheRenderedFramesWithoutEnd) {
+  const fs::path dir = fs::temp_directory_path() / "ocelli_node_config_replay";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string source = "source: sim:builtin:paper-circle-xy-3\ncameras: [1]\n";
+  auto sim_cfg = ReadNodeConfig(WriteConfig(dir, "sim.yaml", source).string());
+  auto loop_cfg = ReadNodeConfig(
+      WriteConfig(dir, "loop.yaml", source + "replay_frames: 4\nreplay_loop: true\n").string());
+  ASSERT_TRUE(sim_cfg.ok()) << sim_cfg.status().message();
+  ASSERT_TRUE(loop_cfg.ok()) << loop_cfg.status().message();
+  EXPECT_TRUE(loop_cfg->replay_loop);
+  auto sim = MakeNodeCameras(*sim_cfg, nullptr);
+  auto loop = MakeNodeCameras(*loop_cfg, nullptr);
+  ASSERT_TRUE(sim.ok() && loop.ok());
+  EXPECT_EQ((*loop)->num_frames(), -1);
+  // The first 4 frames as the simulator node sends them (in order: its 2-D tracker
+  // needs time to go forward), which is how the replay rendered them.
+  std::vector<NodeCameras::Output> rendered;
+  for (int64_t k = 0; k < 4; ++k) rendered.push_back((*sim)->Process(k, 0, false));
+  for (int64_t k : {0, 3, 4, 9, 1001}) {
+    const double t = k / 120.0;
+    const NodeCameras::Output& a = rendered[k % 4];
+    const NodeCameras::Output b = (*loop)->Process(k, t, false);
+    ASSERT_EQ(a.observations.size(), 1u);
+    ASSERT_EQ(b.observations.size(), 1u);
+    const CameraObservations& oa = a.observations[0].observations;
+    const CameraObservations& ob = b.observations[0].observations;
+    EXPECT_EQ(ob.sequence, k);
+    EXPECT_EQ(b.observations[0].time_s, t);
+    EXPECT_EQ(ob.timestamp_ns, static_cast<int64_t>(std::llround(t * 1e9)));
+    ASSERT_EQ(oa.observations.size(), ob.observations.size());
+    for (size_t i = 0; i < oa.observations.size(); ++i)
+      EXPECT_EQ(oa.observations[i].uv_px, ob.observations[i].uv_px) << "trigger " << k;
+  }
+  // Without replay_loop the replay ends with its frames.
+  auto once_cfg =
+      ReadNodeConfig(WriteConfig(dir, "once.yaml", source + "replay_frames: 4\n").string());
+  ASSERT_TRUE(once_cfg.ok());
+  auto once = MakeNodeCameras(*once_cfg, nullptr);
+  ASSERT_TRUE(once.ok());
+  EXPECT_EQ((*once)->num_frames(), 4);
+  EXPECT_TRUE((*once)->Process(4, 4 / 120.0, false).observations.empty());
 }
 
 // A frame of another size than the rig's (an image replaced in the folder) once ended in

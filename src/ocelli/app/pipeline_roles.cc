@@ -133,15 +133,27 @@ NodeCameras::Output PipelineNodeCameras::Process(int64_t sequence, double, bool 
   return out;
 }
 
-ReplayNodeCameras::ReplayNodeCameras(NodeCameras& inner, int64_t frames) : info_(inner.cameras()) {
+ReplayNodeCameras::ReplayNodeCameras(NodeCameras& inner, int64_t frames, bool loop)
+    : info_(inner.cameras()), loop_(loop) {
   if (inner.num_frames() >= 0) frames = std::min(frames, inner.num_frames());
   for (int64_t k = 0; k < frames; ++k) frames_.push_back(inner.Process(k, 0, false).observations);
+  loop_ = loop_ && !frames_.empty();
 }
 
-NodeCameras::Output ReplayNodeCameras::Process(int64_t sequence, double, bool) {
+NodeCameras::Output ReplayNodeCameras::Process(int64_t sequence, double time_s, bool) {
   Output out;
-  if (sequence >= 0 && sequence < static_cast<int64_t>(frames_.size()))
-    out.observations = frames_[sequence];
+  if (sequence < 0) return out;
+  const int64_t n = static_cast<int64_t>(frames_.size());
+  if (!loop_) {
+    if (sequence < n) out.observations = frames_[sequence];
+    return out;
+  }
+  out.observations = frames_[sequence % n];
+  for (ObservationsMsg& m : out.observations) {
+    m.observations.sequence = sequence;
+    m.observations.timestamp_ns = static_cast<int64_t>(std::llround(time_s * 1e9));
+    m.time_s = time_s;
+  }
   return out;
 }
 

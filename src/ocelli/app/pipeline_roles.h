@@ -43,16 +43,20 @@ class PipelineNodeCameras : public NodeCameras {
 
 // Precomputes every frame of another NodeCameras once and replays the observations:
 // lets a benchmark drive the main at full rate without the nodes' rendering cost.
+// `loop`: trigger k gets frame k mod `frames`, stamped with k's sequence and time, with
+// no end (a soak runs for hours on a few seconds of rendering; the markers jump back at
+// every lap, as a tracker must also survive).
 class ReplayNodeCameras : public NodeCameras {
  public:
-  ReplayNodeCameras(NodeCameras& inner, int64_t frames);
+  ReplayNodeCameras(NodeCameras& inner, int64_t frames, bool loop = false);
   std::vector<CameraInfo> cameras() const override { return info_; }
-  int64_t num_frames() const override { return static_cast<int64_t>(frames_.size()); }
+  int64_t num_frames() const override { return loop_ ? -1 : static_cast<int64_t>(frames_.size()); }
   Output Process(int64_t sequence, double time_s, bool want_images) override;
 
  private:
   std::vector<CameraInfo> info_;
   std::vector<std::vector<ObservationsMsg>> frames_;
+  bool loop_ = false;
 };
 
 // The main-side stage as the main's processor. Frame sets are put in rig order first,
