@@ -4,8 +4,9 @@ JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
 FUZZ_SECONDS ?= 60
+SOAK_SECONDS ?= 600
 
-.PHONY: deps configure build test demo bench clean format fuzz asan tsan
+.PHONY: deps configure build test demo bench clean format fuzz asan tsan soak
 
 deps:
 	bash scripts/install-deps
@@ -28,7 +29,7 @@ bench: build
 
 # Robustness (docs/robustness.md): each libFuzzer target for FUZZ_SECONDS (build-asan,
 # clang); the tests under ASan + UBSan (build-asan) and the threaded parts' tests under
-# TSan (build-tsan).
+# TSan (build-tsan); a main and 4 nodes at 120 frame sets/s for SOAK_SECONDS.
 fuzz: deps
 	FUZZ_SECONDS=$(FUZZ_SECONDS) JOBS=$(JOBS) bash scripts/fuzz
 
@@ -37,6 +38,9 @@ asan: deps
 
 tsan: deps
 	JOBS=$(JOBS) bash scripts/sanitize thread
+
+soak: build
+	python3 scripts/soak --seconds $(SOAK_SECONDS) --exe $(BUILD_DIR)/bin/ocelli
 
 format:
 	git ls-files '*.h' '*.cc' | xargs clang-format -i
