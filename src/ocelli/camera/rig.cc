@@ -25,6 +25,10 @@ int Rig::IndexOf(CameraId id) const {
 
 namespace {
 
+// The largest matrix a rig file holds is 4x4 (cam_from_world); distortion vectors have
+// at most 14 coefficients (OpenCV's rational + thin prism + tilted model).
+constexpr int kMaxMatrixSide = 16;
+
 std::string Where(const std::string& path, int index, const cv::FileNode& cam) {
   std::ostringstream os;
   os << path << ": camera ";
@@ -41,9 +45,26 @@ Status ReadMatrix(const cv::FileNode& node, const std::string& where, const char
   if (node[key].empty()) {
     return Status::InvalidArgument(where + ": missing key '" + key + "'");
   }
+  // OpenCV allocates rows x cols as the file says before it looks at the data: a
+  // mistyped "cols" made it ask for 64 GiB. The header is checked against the data first.
+  const cv::FileNode mat = node[key];
+  if (!mat.isMap() || !mat["rows"].isInt() || !mat["cols"].isInt() || !mat["data"].isSeq()) {
+    return Status::InvalidArgument(where + ": key '" + key +
+                                   "' is not a matrix (!!opencv-matrix with rows, cols, dt, data)");
+  }
+  const int file_rows = static_cast<int>(mat["rows"]);
+  const int file_cols = static_cast<int>(mat["cols"]);
+  if (file_rows < 1 || file_rows > kMaxMatrixSide || file_cols < 1 || file_cols > kMaxMatrixSide ||
+      mat["data"].size() != static_cast<size_t>(file_rows) * static_cast<size_t>(file_cols)) {
+    std::ostringstream os;
+    os << where << ": key '" << key << "': rows " << file_rows << " x cols " << file_cols
+       << " does not match its " << mat["data"].size() << " values (at most " << kMaxMatrixSide
+       << " rows and cols)";
+    return Status::InvalidArgument(os.str());
+  }
   cv::Mat m;
   try {
-    node[key] >> m;
+    mat >> m;
   } catch (const cv::Exception& e) {
     return Status::InvalidArgument(where + ": key '" + key + "' is not a matrix");
   }

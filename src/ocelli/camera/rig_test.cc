@@ -200,6 +200,34 @@ TEST(RigFile, ErrorsAreOneLineNamingFileAndKey) {
   EXPECT_NE(missing.status().message().find("does_not_exist.yaml"), std::string::npos);
 }
 
+// Found by fuzz/rig_yaml_fuzzer: "cols:(4" (a typo) left OpenCV with a garbage column
+// count, and it tried to allocate 64 GiB for the matrix before reading its data. The
+// header is now checked against the data: an error naming the file and the key.
+TEST(RigFile, AMatrixHeaderThatDisagreesWithItsDataIsAnError) {
+  const std::string found =
+      std::string(OCELLI_TEST_DATA_DIR) + "/fuzz-regressions/rig_yaml/cols-not-a-number.yaml";
+  Result<Rig> rig = ReadRig(found);
+  ASSERT_FALSE(rig.ok());
+  EXPECT_NE(
+      rig.status().message().find(found + ": camera 0: key 'cam_from_world' is not a "
+                                          "matrix (!!opencv-matrix with rows, cols, dt, data)"),
+      std::string::npos)
+      << rig.status().message();
+  const std::string four = "rows: 4\n      cols: 4\n";
+  for (const std::string& header : {std::string("rows: 4\n      cols: 400000\n"),
+                                    std::string("rows: 2000000000\n      cols: 2000000000\n"),
+                                    std::string("rows: 4\n      cols: -4\n")}) {
+    const std::string path = WriteText("header.yaml", Replace(kGood, four, header));
+    Result<Rig> bad = ReadRig(path);
+    ASSERT_FALSE(bad.ok()) << header;
+    EXPECT_NE(bad.status().message().find(path + ": camera 3: key 'cam_from_world': rows "),
+              std::string::npos)
+        << bad.status().message();
+    EXPECT_NE(bad.status().message().find("does not match its 16 values"), std::string::npos)
+        << bad.status().message();
+  }
+}
+
 TEST(RigFile, WriteRefusesAnInvalidCamera) {
   Rig rig = MakeRig();
   rig.cameras[1].params[0] = std::nan("");
