@@ -33,7 +33,11 @@ std::vector<std::string> PipelineNodeCameras::ApplyControl(
   if (!parameters.empty() && !stages_.empty()) {
     CameraStageOptions next = stages_.front().options();
     const std::string* tracker_yaml = nullptr;  // the whole settings file (the control app's)
-    for (const auto& [key, value] : parameters) {
+    for (const auto& entry : parameters) {
+      // Named references, not a structured binding: the lambda below captures them, which
+      // clang before 16 (the sanitizer and fuzz builds) does not allow for bindings.
+      const std::string& key = entry.first;
+      const std::string& value = entry.second;
       if (key == "tracker") {
         tracker_yaml = &value;
         continue;

@@ -299,6 +299,9 @@ TEST(LiveStream, OscBundlesCarryEveryMarkerAndBody) {
   }
   EXPECT_GT(frames, 1u);  // split
   EXPECT_EQ(bodies, 1u);
+  // The stream first: its thread may still be sending, and TSan saw the receiver's
+  // socket closed while it did (liblo's sendto on that descriptor, no order between).
+  stream->reset();
   lo_server_free(server);
 }
 
