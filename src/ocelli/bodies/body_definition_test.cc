@@ -103,5 +103,19 @@ TEST(BodyDefinitionTest, YamlRoundTripAndErrorsNameTheLine) {
   std::filesystem::remove_all(dir);
 }
 
+// Found by fuzz/bodies_yaml_fuzzer: a list written as a key ("? [80, ...]", YAML's
+// complex key) made the key check throw YAML::TypedBadConversion out of the reader,
+// which promises never to throw (the command ended on std::terminate). Now an error with
+// file and line.
+TEST(BodyDefinitionTest, AListAsAKeyIsAnErrorNotAnException) {
+  const std::string path =
+      std::string(OCELLI_TEST_DATA_DIR) + "/fuzz-regressions/bodies_yaml/list-as-key.yaml";
+  Result<std::vector<BodyDefinition>> r = ReadBodiesYaml(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find(path + ":"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("a key must be a name, not a list"), std::string::npos)
+      << r.status().message();
+}
+
 }  // namespace
 }  // namespace ocelli

@@ -8,6 +8,7 @@
 #include "ocelli/io/csv_tables.h"
 #include "ocelli/io/frame_folder.h"
 #include "ocelli/io/trc_writer.h"
+#include "ocelli/io/yaml_reader.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -335,6 +336,25 @@ TEST(TrackFiles, FlushedRowsAreOnDiskBeforeClose) {
   EXPECT_FALSE(fs::exists(dir / "tracks.c3d"));
   EXPECT_FALSE(fs::exists(dir / "tracks.trc"));
   fs::remove_all(dir);
+}
+
+// YAML's complex keys (a list or a mapping as a key) are errors naming file and line in
+// every reader built on YamlReader, never an exception (found by the fuzzers).
+TEST(YamlReader, AListOrAMappingAsAKeyIsAnError) {
+  for (const std::string& text :
+       {std::string("a: 1\n? [x, y]\n: 2\n"), std::string("a: 1\n? {x: 1}\n: 2\n")}) {
+    const YAML::Node y = YAML::Load(text);
+    YamlReader known("k.yaml");
+    EXPECT_FALSE(known.CheckKeys(y, "", {"a"}));
+    EXPECT_NE(known.error().find("k.yaml:2: a key must be a name, not a "), std::string::npos)
+        << known.error();
+    YamlReader used("u.yaml");
+    int a = 0;
+    used.Get(y, "", "a", &a);
+    used.CheckUnknown(y, "");
+    EXPECT_NE(used.error().find("u.yaml:2: a key must be a name, not a "), std::string::npos)
+        << used.error();
+  }
 }
 
 }  // namespace

@@ -97,7 +97,15 @@ bool YamlReader::CheckKeys(const YAML::Node& map, const std::string& path,
     return false;
   }
   for (const auto& kv : map) {
-    const std::string key = kv.first.as<std::string>();
+    // YAML allows a list or a mapping as a key ("? [a, b]: ..."); none of ours is one,
+    // and as<std::string> would throw on it.
+    if (!kv.first.IsScalar()) {
+      Fail(kv.first, path,
+           std::string("a key must be a name, not ") +
+               (kv.first.IsSequence() ? "a list" : "a mapping"));
+      return false;
+    }
+    const std::string key = kv.first.Scalar();
     if (!allowed.count(key)) {
       std::string list;
       for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
@@ -111,7 +119,12 @@ bool YamlReader::CheckKeys(const YAML::Node& map, const std::string& path,
 void YamlReader::CheckUnknown(const YAML::Node& map, const std::string& path) {
   if (!ok() || !map.IsMap()) return;
   for (const auto& kv : map) {
-    const std::string key = Join(path, kv.first.as<std::string>());
+    if (!kv.first.IsScalar()) {
+      return Fail(kv.first, path,
+                  std::string("a key must be a name, not ") +
+                      (kv.first.IsSequence() ? "a list" : "a mapping"));
+    }
+    const std::string key = Join(path, kv.first.Scalar());
     if (used_.count(key) == 0) return Fail(kv.first, key, "unknown key");
   }
 }
