@@ -254,6 +254,15 @@ namespace {
 
 // The stream section: CURVE by default as the cluster (the main's key, an allow-list of
 // its own), plaintext only when asked and only on loopback; every mistake names the key.
+// The input the fuzzer found, as it was: an error, not an exception.
+TEST(MainConfig, FuzzerFoundStreamScalarIsAnError) {
+  const std::string path = std::string(OCELLI_TEST_DATA_DIR) +
+                           "/fuzz-regressions/cluster_config/stream-not-a-mapping.yaml";
+  auto r = ReadMainConfig(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find(path + ":"), std::string::npos) << r.status().message();
+}
+
 TEST(MainConfig, StreamSectionIsReadAndItsMistakesNamed) {
   const fs::path dir = fs::temp_directory_path() / "ocelli_main_config_stream";
   fs::remove_all(dir);
@@ -298,6 +307,10 @@ TEST(MainConfig, StreamSectionIsReadAndItsMistakesNamed) {
   expect_error("stream:\n  protobuf: tcp://0.0.0.0:7201\n  insecure: true\n", "loopback");
   expect_error("stream:\n  osc: nowhere\n", "HOST:PORT");
   expect_error("stream:\n  protbuf: tcp://127.0.0.1:7201\n", "protbuf");
+  // Found by fuzz/cluster_config_fuzzer: a section given as a scalar or a list made
+  // yaml-cpp throw BadSubscript out of the reader (the command ended on std::terminate).
+  expect_error("stream: on\n", "main.yaml:5: stream: expected a mapping");
+  expect_error("stream: [tcp://127.0.0.1:7201]\n", "main.yaml:5: stream: expected a mapping");
   expect_error("stream:\n  json: tcp://127.0.0.1:7202\n  insecure: true\n  queue_frames: 0\n",
                "stream.queue_frames");
   auto loopback = read("stream:\n  json: tcp://127.0.0.1:7202\n  insecure: true\n");

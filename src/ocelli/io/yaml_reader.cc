@@ -39,6 +39,16 @@ std::string YamlReader::Join(const std::string& path, const std::string& key) {
 YAML::Node YamlReader::Child(const YAML::Node& map, const std::string& path,
                              const std::string& key) {
   used_.insert(Join(path, key));
+  // yaml-cpp throws BadSubscript for a key looked up in a scalar or a list ("stream: on"
+  // where a mapping belongs).
+  if (!map.IsMap()) {
+    if (map.IsDefined() && !map.IsNull()) {
+      const std::string at =
+          !path.empty() && path.back() == '.' ? path.substr(0, path.size() - 1) : path;
+      Fail(map, at, "expected a mapping");
+    }
+    return YAML::Node();
+  }
   return map[key];
 }
 
