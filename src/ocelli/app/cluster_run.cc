@@ -129,12 +129,11 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
                                &body_rows);
                 body_out->Append(body_rows);
               }
-              if (out) {
-                out->Append(rows);
-              } else {
+              {
                 std::lock_guard<std::mutex> lock(mutex);
-                result.tracks.insert(result.tracks.end(), rows.begin(), rows.end());
+                result.track_rows += static_cast<int64_t>(rows.size());
               }
+              if (out) out->Append(rows);
               if (stream) stream->Publish(StreamFrameOf(set, tracked));
               if (hooks.on_frame) hooks.on_frame(set, tracked);
             });
@@ -211,8 +210,6 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
                    ? FinishRunOutputs(out.get(), config.out_dir, result.truth, true, &result.tracks)
                    : write_error;
     if (!s.ok()) return s;
-  } else {
-    SmoothTrackRows(config.main_stage.tracker.motion, &result.tracks);
   }
   if (!config.status_out.empty()) {
     nlohmann::json j = StatusJson(result.status);
@@ -436,7 +433,7 @@ Result<nlohmann::json> RunDemo(const DemoOptions& o, const std::atomic<bool>& st
   j["main_peak_rss_mb"] = run->peak_rss_bytes / 1e6;
   j["node_peak_rss_mb"] = nlohmann::json::array();
   for (int64_t r : node_rss) j["node_peak_rss_mb"].push_back(r / 1e6);
-  j["track_rows"] = run->tracks.size();
+  j["track_rows"] = run->track_rows;
   if (!run->stream.endpoints.empty()) j["stream"] = ToJson(run->stream);
   if (!run->truth.empty()) {
     const EvaluationSummary e = EvaluateTracks(run->tracks, run->truth);

@@ -14,7 +14,11 @@
 namespace ocelli {
 
 struct MainRunResult {
+  // The run's rows, when out_dir was set (the files hold them too). Without out_dir they
+  // are counted, not kept: a main that runs for days without recording must not grow
+  // with every frame set (the soak saw 15 MiB in 10 minutes at 120 frame sets/s).
   std::vector<TrackRow> tracks;
+  int64_t track_rows = 0;
   std::vector<TruthRow> truth;  // scenarios only, for the frames processed
   MainStatus status;
   double wall_s = 0;

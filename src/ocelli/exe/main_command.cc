@@ -63,13 +63,13 @@ std::function<int()> SetupMain(CLI::App* app) {
     nlohmann::json j = ToJson(r->status);
     j["wall_s"] = r->wall_s;
     j["peak_rss_bytes"] = r->peak_rss_bytes;
-    j["track_rows"] = r->tracks.size();
+    j["track_rows"] = r->track_rows;
     if (*json) {
       std::cout << j.dump() << "\n";
     } else {
       std::cout << "frame sets: " << r->status.frame_sets_processed << " ("
                 << r->status.assembler.complete << " complete, " << r->status.assembler.incomplete
-                << " with cameras missing), " << r->tracks.size() << " track rows, latency p50 "
+                << " with cameras missing), " << r->track_rows << " track rows, latency p50 "
                 << r->status.latency_p50_ms << " ms p99 " << r->status.latency_p99_ms << " ms\n";
     }
     if (control && g_main_run_stop && !g_main_stop) {
