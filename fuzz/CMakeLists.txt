@@ -24,6 +24,7 @@ ocelli_add_fuzzer(csv_tables DEPS ocelli_io)
 ocelli_add_fuzzer(c3d DEPS ocelli_io)
 ocelli_add_fuzzer(tracker_config DEPS ocelli_app)
 ocelli_add_fuzzer(cluster_config DEPS ocelli_app)
+ocelli_add_fuzzer(http_api DEPS ocelli_server)
 
 get_property(fuzzers GLOBAL PROPERTY OCELLI_FUZZERS)
 add_custom_target(fuzzers DEPENDS ${fuzzers})
