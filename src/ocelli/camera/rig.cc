@@ -201,6 +201,10 @@ Result<Rig> ReadRig(const std::string& path) {
   } catch (const cv::Exception& e) {
     // OpenCV's parser says where (line) in its message.
     return Status::InvalidArgument(path + ": " + e.err);
+  } catch (const std::exception& e) {
+    // Its parser also lets standard exceptions through: std::length_error for an empty
+    // key (": t d d", found by the rig fuzzer).
+    return Status::InvalidArgument(path + ": cannot be read as YAML (" + e.what() + ")");
   }
   if (rig.cameras.empty()) return Status::InvalidArgument(path + ": 'cameras' is empty");
   if (rig.cameras.size() > static_cast<size_t>(kMaxCameras)) {

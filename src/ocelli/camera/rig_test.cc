@@ -228,6 +228,16 @@ TEST(RigFile, AMatrixHeaderThatDisagreesWithItsDataIsAnError) {
   }
 }
 
+// Found by fuzz/rig_yaml_fuzzer: an empty key (": t d d") made OpenCV's YAML parser throw
+// std::length_error, which ReadRig (catching only cv::Exception) let out.
+TEST(RigFile, WhatOpenCVsParserThrowsIsAnError) {
+  const std::string found =
+      std::string(OCELLI_TEST_DATA_DIR) + "/fuzz-regressions/rig_yaml/empty-key.yaml";
+  Result<Rig> rig = ReadRig(found);
+  ASSERT_FALSE(rig.ok());
+  EXPECT_NE(rig.status().message().find(found + ": "), std::string::npos) << rig.status().message();
+}
+
 TEST(RigFile, WriteRefusesAnInvalidCamera) {
   Rig rig = MakeRig();
   rig.cameras[1].params[0] = std::nan("");
