@@ -5,6 +5,7 @@
 #include <lo/lo.h>
 
 #include <chrono>
+#include <cstring>
 #include <nlohmann/json.hpp>
 #include <thread>
 #include <zmq.hpp>
@@ -246,10 +247,21 @@ struct OscReceived {
 int OnOsc(const char* path, const char* types, lo_arg** argv, int argc, lo_message, void* user) {
   auto* r = static_cast<OscReceived*>(user);
   std::vector<double> values;
+  // liblo's arguments sit in the packet at 4-byte alignment, but lo_arg is a union with
+  // 8-byte members: reading argv[i]->i is a misaligned access (UBSan). Copy the bytes.
   for (int i = 0; i < argc; ++i) {
-    if (types[i] == 'i') values.push_back(argv[i]->i);
-    if (types[i] == 'f') values.push_back(argv[i]->f);
-    if (types[i] == 's') values.push_back(static_cast<double>(std::string(&argv[i]->s).size()));
+    const char* at = reinterpret_cast<const char*>(argv[i]);
+    if (types[i] == 'i') {
+      int32_t v;
+      std::memcpy(&v, at, sizeof v);
+      values.push_back(v);
+    }
+    if (types[i] == 'f') {
+      float v;
+      std::memcpy(&v, at, sizeof v);
+      values.push_back(v);
+    }
+    if (types[i] == 's') values.push_back(static_cast<double>(std::string(at).size()));
   }
   r->messages.emplace_back(path, values);
   return 0;
