@@ -39,6 +39,16 @@ std::string YamlReader::Join(const std::string& path, const std::string& key) {
 YAML::Node YamlReader::Child(const YAML::Node& map, const std::string& path,
                              const std::string& key) {
   used_.insert(Join(path, key));
+  // yaml-cpp throws BadSubscript for a key looked up in a scalar or a list ("stream: on"
+  // where a mapping belongs).
+  if (!map.IsMap()) {
+    if (map.IsDefined() && !map.IsNull()) {
+      const std::string at =
+          !path.empty() && path.back() == '.' ? path.substr(0, path.size() - 1) : path;
+      Fail(map, at, "expected a mapping");
+    }
+    return YAML::Node();
+  }
   return map[key];
 }
 
@@ -97,7 +107,15 @@ bool YamlReader::CheckKeys(const YAML::Node& map, const std::string& path,
     return false;
   }
   for (const auto& kv : map) {
-    const std::string key = kv.first.as<std::string>();
+    // YAML allows a list or a mapping as a key ("? [a, b]: ..."); none of ours is one,
+    // and as<std::string> would throw on it.
+    if (!kv.first.IsScalar()) {
+      Fail(kv.first, path,
+           std::string("a key must be a name, not ") +
+               (kv.first.IsSequence() ? "a list" : "a mapping"));
+      return false;
+    }
+    const std::string key = kv.first.Scalar();
     if (!allowed.count(key)) {
       std::string list;
       for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
@@ -111,7 +129,12 @@ bool YamlReader::CheckKeys(const YAML::Node& map, const std::string& path,
 void YamlReader::CheckUnknown(const YAML::Node& map, const std::string& path) {
   if (!ok() || !map.IsMap()) return;
   for (const auto& kv : map) {
-    const std::string key = Join(path, kv.first.as<std::string>());
+    if (!kv.first.IsScalar()) {
+      return Fail(kv.first, path,
+                  std::string("a key must be a name, not ") +
+                      (kv.first.IsSequence() ? "a list" : "a mapping"));
+    }
+    const std::string key = Join(path, kv.first.Scalar());
     if (used_.count(key) == 0) return Fail(kv.first, key, "unknown key");
   }
 }

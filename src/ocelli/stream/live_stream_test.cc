@@ -1,14 +1,17 @@
 #include "ocelli/stream/live_stream.h"
 
+#include <google/protobuf/stubs/logging.h>
 #include <gtest/gtest.h>
 #include <lo/lo.h>
 
 #include <chrono>
+#include <cstring>
 #include <nlohmann/json.hpp>
 #include <thread>
 #include <zmq.hpp>
 
 #include "ocelli/proto/stream.pb.h"
+#include "ocelli/stream/stream_encoding.h"
 #include "ocelli/util/time.h"
 
 namespace ocelli {
@@ -244,10 +247,21 @@ struct OscReceived {
 int OnOsc(const char* path, const char* types, lo_arg** argv, int argc, lo_message, void* user) {
   auto* r = static_cast<OscReceived*>(user);
   std::vector<double> values;
+  // liblo's arguments sit in the packet at 4-byte alignment, but lo_arg is a union with
+  // 8-byte members: reading argv[i]->i is a misaligned access (UBSan). Copy the bytes.
   for (int i = 0; i < argc; ++i) {
-    if (types[i] == 'i') values.push_back(argv[i]->i);
-    if (types[i] == 'f') values.push_back(argv[i]->f);
-    if (types[i] == 's') values.push_back(static_cast<double>(std::string(&argv[i]->s).size()));
+    const char* at = reinterpret_cast<const char*>(argv[i]);
+    if (types[i] == 'i') {
+      int32_t v;
+      std::memcpy(&v, at, sizeof v);
+      values.push_back(v);
+    }
+    if (types[i] == 'f') {
+      float v;
+      std::memcpy(&v, at, sizeof v);
+      values.push_back(v);
+    }
+    if (types[i] == 's') values.push_back(static_cast<double>(std::string(at).size()));
   }
   r->messages.emplace_back(path, values);
   return 0;
@@ -297,7 +311,28 @@ TEST(LiveStream, OscBundlesCarryEveryMarkerAndBody) {
   }
   EXPECT_GT(frames, 1u);  // split
   EXPECT_EQ(bodies, 1u);
+  // The stream first: its thread may still be sending, and TSan saw the receiver's
+  // socket closed while it did (liblo's sendto on that descriptor, no order between).
+  stream->reset();
   lo_server_free(server);
+}
+
+// Found by fuzz/stream_frame_fuzzer: a frame with a body name that is not UTF-8 was
+// refused, after libprotobuf had printed an ERROR line for it to stderr (one per frame).
+TEST(StreamEncoding, InvalidUtf8IsRefusedQuietly) {
+  stream::StreamFrame frame;
+  frame.set_version(1);
+  frame.add_bodies()->set_name(std::string("wand\xff\xfe"));
+  std::string bytes;
+  {
+    google::protobuf::LogSilencer silence;  // serialising complains too
+    bytes = frame.SerializeAsString();
+  }
+  testing::internal::CaptureStderr();
+  Result<StreamFrameData> r = DecodeStreamProtobuf(bytes.data(), bytes.size());
+  const std::string printed = testing::internal::GetCapturedStderr();
+  EXPECT_FALSE(r.ok());
+  EXPECT_EQ(printed, "");
 }
 
 }  // namespace
