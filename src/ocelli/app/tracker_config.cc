@@ -128,6 +128,9 @@ std::vector<Key> Keys(TrackerOptions* o) {
        "smallest imaged sphere radius accepted"},
       {"detection", "max_radius_px", &cam.max_radius_px, kPositive,
        "largest imaged sphere radius accepted"},
+      {"detection", "drop_crowded", &cam.drop_crowded, kAny,
+       "a blob whose centre window (radius + blob.window_margin_px) reaches another blob "
+       "is kept out of 3-D (its centre is biased by the other's light)"},
 
       {"detection.blob", "threshold_mode",
        Choice{

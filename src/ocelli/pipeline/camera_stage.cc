@@ -1,5 +1,6 @@
 #include "ocelli/pipeline/camera_stage.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -37,6 +38,8 @@ struct CameraStage::Impl {
   Tracker2d tracker;
   std::vector<Detection> detections;  // reused
   std::vector<Detection> kept;        // reused
+  std::vector<char> crowded;          // reused, per detection
+  std::vector<int> order;             // reused
 
   Impl(const Camera& cam, const CameraStageOptions& opts)
       : camera(cam), options(opts), tracker(opts.tracker) {
@@ -55,13 +58,40 @@ struct CameraStage::Impl {
     detector = MakeSphereDetector(method, blob, hough);
   }
 
+  // crowded[i]: detection i's centre window reaches another detection's disc (a sweep
+  // over the detections sorted by u).
+  void MarkCrowded(const std::vector<Detection>& dets) {
+    crowded.assign(dets.size(), 0);
+    if (!options.drop_crowded || dets.size() < 2) return;
+    order.resize(dets.size());
+    double max_radius = 0;
+    for (size_t i = 0; i < dets.size(); ++i) {
+      order[i] = static_cast<int>(i);
+      max_radius = std::max(max_radius, dets[i].radius_px);
+    }
+    std::sort(order.begin(), order.end(),
+              [&](int a, int b) { return dets[a].uv_px.x() < dets[b].uv_px.x(); });
+    const double margin = options.blob.window_margin_px;
+    for (size_t a = 0; a < order.size(); ++a) {
+      const Detection& p = dets[order[a]];
+      for (size_t b = a + 1; b < order.size(); ++b) {
+        const Detection& q = dets[order[b]];
+        if (q.uv_px.x() - p.uv_px.x() > 2 * max_radius + margin) break;
+        const double d = (q.uv_px - p.uv_px).norm();
+        if (d < p.radius_px + margin + q.radius_px) crowded[order[a]] = crowded[order[b]] = 1;
+      }
+    }
+  }
+
   CameraObservations Track(const std::vector<Detection>& dets, int64_t sequence, double time_s,
                            int64_t timestamp_ns) {
     // Clipped blobs have biased centres and merged blobs are several spheres: neither
     // is a measurement of one sphere centre, so neither reaches the 3-D stage.
+    MarkCrowded(dets);
     kept.clear();
-    for (const Detection& d : dets) {
-      if (!d.clipped && !d.merged) kept.push_back(d);
+    for (size_t i = 0; i < dets.size(); ++i) {
+      const Detection& d = dets[i];
+      if (!d.clipped && !d.merged && !crowded[i]) kept.push_back(d);
     }
     if (options.sphere_radius_mm > 0) {
       CorrectSphereCenters(camera, options.sphere_radius_mm, &kept);

@@ -28,6 +28,11 @@ struct CameraStageOptions {
   // a larger floor throws their views away. The coarse scan then reads every row.
   double min_radius_px = 1.0;
   double max_radius_px = 40.0;
+  // A blob whose centre window (its radius + blob.window_margin_px) reaches another blob's
+  // disc has part of that blob's light in its centroid: a centre biased by tenths of a
+  // pixel that passes every gate (two markers side by side in a view). Such blobs are
+  // kept out of the 3-D stage like merged ones; the other cameras carry the marker.
+  bool drop_crowded = true;
   // The detectors' own options (their radius ranges are overwritten by the two above).
   BlobDetectorOptions blob;
   HoughDetectorOptions hough;
