@@ -25,7 +25,7 @@
 namespace ocelli {
 namespace {
 
-constexpr int kFrames = 150;  // 5 s: six 0.8 s gaps per figure
+constexpr int kFrames = 301;  // the whole 10 s: twelve 0.8 s gaps per figure
 constexpr uint64_t kSeed = 3;
 
 TEST(Studio, EightCamerasFortySmallMarkersWithGaps) {
