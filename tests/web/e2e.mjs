@@ -32,12 +32,14 @@ function check(ok, what) {
   if (!ok) failures.push(what);
 }
 
-// 60 s of the scenario at its real rate: the live checks happen while it runs, truth.csv
-// is written when it ends.
-// Long enough that the run is still going when the calibration is applied on a loaded
-// machine; the test ends it from the page's Stop button.
+// The demo's scenario (the papers' circle) at its real rate: the live checks happen while
+// it runs, truth.csv is written when it ends. One turn of the circle is 126 s, which a
+// loaded machine can spend before the calibration is applied; 300 s of it (the circle
+// goes on turning) keep the run going, and the test ends it from the page's Stop button.
 const DURATION_S = 300;
-const demo = await startDemo({ exe, outDir: path.join(out, "run"), duration: DURATION_S });
+const scenario = path.join(out, "long-circle.yaml");
+fs.writeFileSync(scenario, `base: builtin:paper-circle-xy-3\nduration_s: ${DURATION_S}\n`);
+const demo = await startDemo({ exe, outDir: path.join(out, "run"), duration: DURATION_S, scenario });
 console.log(`demo at ${demo.url}`);
 const browser = await launchBrowser();
 const consoleErrors = [];
