@@ -81,24 +81,26 @@ MarkerTracker3d::MarkerTracker3d(const Rig& rig, const MarkerTrackerOptions& opt
       sigma_px_(options.reconstruction.triangulation.sigma_px),
       id_maps_(rig.cameras.size()) {}
 
-double MarkerTracker3d::UpdateNoiseEstimate() {
+double MarkerTracker3d::UpdateNoiseEstimate(const NoiseSums& before) {
   const double least = options_.reconstruction.triangulation.sigma_px;
   if (!options_.estimate_noise) return least;
   const double keep = 1.0 - 1.0 / options_.noise_window_points;
+  NoiseSums n = before;
+  auto add = [&](double sum_sq_px2, double dof) {
+    n.sum_sq_px2 = keep * n.sum_sq_px2 + sum_sq_px2;
+    n.dof = keep * n.dof + dof;
+  };
   for (const Marker3d& m : reconstruction_result_.markers) {
     const int dof = 2 * m.n_cameras - 3;
     if (dof < 1 || !std::isfinite(m.residual_px)) continue;
-    noise_sum_sq_px2_ = keep * noise_sum_sq_px2_ + m.n_cameras * m.residual_px * m.residual_px;
-    noise_dof_ = keep * noise_dof_ + dof;
+    add(m.n_cameras * m.residual_px * m.residual_px, dof);
   }
   const ReconstructionResult& r = reconstruction_result_;
-  if (r.failed_dof > 0) {
-    noise_sum_sq_px2_ = keep * noise_sum_sq_px2_ + r.failed_sum_sq_px2;
-    noise_dof_ = keep * noise_dof_ + r.failed_dof;
-  }
+  if (r.failed_dof > 0) add(r.failed_sum_sq_px2, r.failed_dof);
+  noise_ = n;
   // Three degrees of freedom (one point in three cameras) before the estimate counts.
-  if (noise_dof_ < 3) return sigma_px_;
-  estimated_sigma_px_ = std::sqrt(noise_sum_sq_px2_ / noise_dof_);
+  if (n.dof < 3) return sigma_px_;
+  estimated_sigma_px_ = std::sqrt(n.sum_sq_px2 / n.dof);
   return std::max(least, estimated_sigma_px_);
 }
 
@@ -169,7 +171,7 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
   // tried with 4 and 16 times the noise, for the estimate only.
   bool trial = false;
   if (options_.estimate_noise && reconstruction_result_.markers.empty() &&
-      noise_dof_ < kYoungNoiseDof && CamerasWithObservations(*frame_set) >= 2) {
+      noise_.dof < kYoungNoiseDof && CamerasWithObservations(*frame_set) >= 2) {
     for (const double factor : {4.0, 16.0}) {
       correspondence_.set_sigma_px(sigma_px_ * factor);
       reconstructor_.set_sigma_px(sigma_px_ * factor);
@@ -181,11 +183,9 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
     UseNoise(sigma_px_);
   }
   // Each pass counts this frame set's residuals once: from the sums before it.
-  const double sum_sq_before = noise_sum_sq_px2_, dof_before = noise_dof_;
+  const NoiseSums before = noise_;
   for (int pass = 0; pass < 4; ++pass) {
-    noise_sum_sq_px2_ = sum_sq_before;
-    noise_dof_ = dof_before;
-    const double sigma = UpdateNoiseEstimate();
+    const double sigma = UpdateNoiseEstimate(before);
     const bool grew = sigma > sigma_px_ * 4.0 / 3.0;
     if (sigma != sigma_px_) UseNoise(sigma);
     if (!grew && !trial) break;

@@ -131,9 +131,14 @@ class MarkerTracker3d {
   double PointVariance(const Marker3d& m) const;  // binary search; tracks_ are ordered by id
   void LearnIds(const FrameSet& frame_set);
   void ForgetIds();
-  // Adds the last reconstruction's residuals to the noise estimate; returns the noise the
-  // gates should use from now on.
-  double UpdateNoiseEstimate();
+  // Forgetting sums of squared residuals (px^2) and of their degrees of freedom.
+  struct NoiseSums {
+    double sum_sq_px2 = 0;
+    double dof = 0;
+  };
+  // The noise estimate becomes `before` with the last reconstruction's residuals added
+  // (so a frame set matched again counts once); returns the noise the gates should use.
+  double UpdateNoiseEstimate(const NoiseSums& before);
   void UseNoise(double sigma_px);
 
   const Rig& rig_;
@@ -145,8 +150,7 @@ class MarkerTracker3d {
   int64_t frames_ = 0;
   double sigma_px_ = 0;            // the noise the gates use
   double estimated_sigma_px_ = 0;  // the online estimate
-  double noise_sum_sq_px2_ = 0;    // forgetting sums of squared residuals ...
-  double noise_dof_ = 0;           // ... and of their degrees of freedom
+  NoiseSums noise_;                // behind estimated_sigma_px_
   double last_time_s_ = -std::numeric_limits<double>::infinity();
   // Per rig camera: Track2dId value -> marker.
   std::vector<std::unordered_map<int64_t, IdEntry>> id_maps_;
