@@ -1,30 +1,44 @@
-// Wand calibration: every camera's pose from a wand of 3 markers at known distances
+// Wand calibration: every camera's pose from a wand of 2 or 3 markers at known distances
 // waved through the volume, as Motive, Vicon and Low-Cost-Mocap calibrate a room. The
 // cameras' intrinsics are known (each camera's board calibration or rig entry) and held
 // fixed; nothing about their poses is.
 //
 // Steps:
-//   1. per camera and frame, the 3 blobs are taken for the wand if they lie on one line
-//      in the undistorted image, and ordered by the collinear distance ratio: the middle
-//      marker lies between the other two, the end nearer to it is marker 0 (the wand's
-//      markers are at 0 < offsets[1] < offsets[2] along its axis, offsets[1] away from
-//      offsets[2] / 2 so the two ends differ);
+//   1. per camera and frame, the blobs are taken for the wand if there are as many as
+//      the wand has markers and they lie far enough apart (3 markers: on one line in the
+//      undistorted image, ordered by the collinear distance ratio: the middle marker lies
+//      between the other two, the end nearer to it is marker 0; the wand's markers are at
+//      0 < offsets[1] < offsets[2] along its axis, offsets[1] away from offsets[2] / 2 so
+//      the two ends differ). A 2-marker wand's ends look alike: which blob is which end
+//      is left open here and decided across cameras (steps 2 and 3);
 //   2. for every pair of cameras that saw the wand in the same frames, the essential
 //      matrix of the normalised correspondences (OpenCV, RANSAC) gives their relative
-//      pose up to scale, the scale from the triangulated wand's length (median);
+//      pose up to scale, the scale from the triangulated wand's length (median). With 2
+//      markers each frame pairs the ends one way or the other: a RANSAC of its own draws
+//      4 frames, tries the 16 pairings of their ends (8-point essential matrix each) and
+//      scores every frame by the pairing of smaller Sampson error; the pairing of the
+//      best hypothesis is kept for the frames it explains and the rest left out;
 //   3. the poses are chained over the maximum spanning tree of the pairs (weight: inlier
 //      frames), rooted at the camera with the most shared frames: the root's camera
-//      frame is the world until `ocelli calibrate world` sets the floor;
+//      frame is the world until `ocelli calibrate world` sets the floor. With 2 markers
+//      the ends are then labelled in every frame for all its cameras at once: from each
+//      camera in turn as the reference, every other camera takes the pairing of smaller
+//      Sampson error against the cameras labelled so far (the reference that labels the
+//      most cameras wins); a camera whose pairing is not clearly the better one, or
+//      explains nothing, is left out of the frame;
 //   4. one bundle adjustment (Ceres, Levenberg-Marquardt) over every camera's pose (the
 //      root's held, the gauge) and every frame's wand (marker 0's position and the unit
 //      axis: the wand's length and straightness hold exactly, which fixes the scale),
 //      minimising the reprojection error in pixels with a Huber loss; then the
 //      observations whose residual exceeds gate_sigmas times the noise (estimated from
-//      the residuals, robustly) are dropped and the adjustment is run again.
+//      the residuals, robustly) are dropped and the adjustment is run again. With 2
+//      markers each observation first takes the pairing of its ends that fits the
+//      adjusted wand better, so a labelling from the rough poses of step 3 is corrected.
 // The quality report (WandQuality): reprojection RMS per camera, the wand's length
 // measured by free triangulation (each marker on its own, no wand constraint) against
 // its known length over every frame (mean, sd, worst), and per camera a coarse grid of
-// where in the image the wand was seen.
+// where in the image the wand was seen; DrawWandCoverage (wand_coverage_plot.h) draws
+// where in the volume.
 #pragma once
 
 #include <Eigen/Core>
@@ -47,9 +61,10 @@ struct WandObservation {
 };
 
 struct WandCalibrationOptions {
-  // The markers' positions along the wand's axis, mm, from marker 0: {0, a, b} with
-  // 0 < a < b and a not within 10% of b / 2 (the ends must be told apart).
-  std::array<double, 3> offsets_mm = {0, 165, 500};
+  // The markers' positions along the wand's axis, mm, from marker 0: {0, L} (2 markers,
+  // L the wand's length) or {0, a, b} with 0 < a < b and a not within 10% of b / 2 (the
+  // ends must be told apart).
+  std::vector<double> offsets_mm = {0, 165, 500};
   // Detection noise (px, per coordinate) expected; sets the Huber scale (2 sigma) and
   // the RANSAC threshold of the pairs.
   double noise_px = 0.2;
@@ -82,8 +97,9 @@ struct WandCameraQuality {
 struct WandQuality {
   std::vector<WandCameraQuality> cameras;  // rig order
   double rms_px = 0;
-  int frames = 0;  // frames with the wand seen by >= 2 cameras after the gate
-  // Wand length (marker 0 to marker 2) by free triangulation minus its known length.
+  int frames = 0;   // frames with the wand seen by >= 2 cameras after the gate
+  int markers = 0;  // the wand's
+  // Wand length (marker 0 to the last) by free triangulation minus its known length.
   double length_error_mean_mm = 0, length_error_sd_mm = 0, length_error_rms_mm = 0;
   double length_error_worst_mm = 0;
   // The volume the wand's centre swept (in the result's world frame), mm.
@@ -96,8 +112,10 @@ struct WandCalibrationResult {
   Rig rig;  // input intrinsics, cam_from_world in the root camera's frame (mm)
   int root_camera = 0;
   std::vector<std::pair<int, int>> tree;  // (parent, child) edges of the spanning tree
-  // Per frame used: the wand's markers in the world, mm.
-  std::map<int, std::array<Eigen::Vector3d, 3>> markers_in_world;
+  // Per frame used: the wand's markers in the world (offsets_mm's order), mm, and how
+  // many cameras' observations of it were kept.
+  std::map<int, std::vector<Eigen::Vector3d>> markers_in_world;
+  std::map<int, int> cameras_in_frame;
   WandQuality quality;
 };
 
@@ -109,12 +127,13 @@ Result<WandCalibrationResult> CalibrateWand(const Rig& rig,
                                             const WandCalibrationOptions& options = {});
 
 // Orders 3 blobs as the wand's markers 0, 1, 2 (step 1), in the undistorted normalised
-// image of `camera`; false if they do not look like the wand.
+// image of `camera`; false if they do not look like the wand (or it has 2 markers).
 bool OrderWandBlobs(const Camera& camera, const WandCalibrationOptions& options,
                     const std::vector<Eigen::Vector2d>& blobs_px,
                     std::array<Eigen::Vector2d, 3>* ordered_px);
 
-// {"method": "wand", "root_camera", "rms_px", "frames", "wand_length_error_mean_mm",
+// {"method": "wand", "wand_markers", "root_camera", "rms_px", "frames",
+// "wand_length_error_mean_mm",
 //  "..._sd_mm", "..._rms_mm", "..._worst_mm", "volume_min_mm", "volume_max_mm",
 //  "cameras": [{"id", "observations", "rejected", "rms_px", "coverage_fraction",
 //  "center_mm", "coverage": [[row of counts], ...]}]}

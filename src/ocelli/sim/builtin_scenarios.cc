@@ -284,16 +284,17 @@ Scenario RoomBase(const std::string& name) {
   return s;
 }
 
-// A wand of 3 markers (20 mm, at 0, 165 and 500 mm along it) waved through the room for
-// 60 s: its centre on a Lissajous figure over most of the room, the wand turning about a
-// tilted axis so it is seen at every orientation.
-Scenario RoomWand8() {
-  Scenario s = RoomBase("room-wand-8");
+// A 500 mm wand of 20 mm markers at `along_mm` (from its first end, 0 ... 500) waved
+// through the room for 60 s: its centre on a Lissajous figure over most of the room, the
+// wand turning about a tilted axis so it is seen at every orientation.
+Scenario RoomWand(const std::string& name, const std::vector<double>& along_mm) {
+  Scenario s = RoomBase(name);
   SphereBody wand;
   wand.radius_mm = 10;
-  wand.offsets_mm = {Eigen::Vector3d(-250, 0, 0), Eigen::Vector3d(-85, 0, 0),
-                     Eigen::Vector3d(250, 0, 0)};
-  wand.markers = {MarkerId(0), MarkerId(1), MarkerId(2)};
+  for (size_t k = 0; k < along_mm.size(); ++k) {
+    wand.offsets_mm.push_back(Eigen::Vector3d(along_mm[k] - 250, 0, 0));
+    wand.markers.push_back(MarkerId(static_cast<int64_t>(k)));
+  }
   wand.trajectory.type = Trajectory::Type::kLissajous;
   wand.trajectory.center_mm = Eigen::Vector3d(0, 0, 1100);
   wand.trajectory.amplitude_mm = Eigen::Vector3d(1600, 1200, 600);
@@ -306,6 +307,12 @@ Scenario RoomWand8() {
   s.duration_s = 60;
   return s;
 }
+
+// The 3-marker wand: 0, 165 and 500 mm.
+Scenario RoomWand8() { return RoomWand("room-wand-8", {0, 165, 500}); }
+
+// The 2-marker wand (two ends 500 mm apart, alike), on the same path.
+Scenario RoomWand2Markers8() { return RoomWand("room-wand2-8", {0, 500}); }
 
 // The L-frame lying on the floor at the origin (LFrameSpec's default: markers at the
 // corner, 200 and 500 mm along +x, 300 mm along +y, centres 10 mm above the floor), for
@@ -564,7 +571,8 @@ std::vector<std::string> BuiltinScenarioNames() {
     names.push_back(n);
   for (const std::string& n : ProbePartNames()) names.push_back(n);
   for (const std::string& n : StylusScenarioNames()) names.push_back(n);
-  for (const char* n : {"room-wand-8", "room-lframe-8", "room-markers-8"}) names.push_back(n);
+  for (const char* n : {"room-wand-8", "room-wand2-8", "room-lframe-8", "room-markers-8"})
+    names.push_back(n);
   names.push_back("ball-far-3");
   names.push_back("studio-8");
   return names;
@@ -594,6 +602,7 @@ Result<Scenario> BuiltinScenario(const std::string& name) {
     if (st.ok()) return st->scenario;
   }
   if (name == "room-wand-8") return RoomWand8();
+  if (name == "room-wand2-8") return RoomWand2Markers8();
   if (name == "room-lframe-8") return RoomLFrame8();
   if (name == "room-markers-8") return RoomMarkers8();
   if (name == "ball-far-3") return BallFar3();

@@ -38,9 +38,9 @@ std::string WriteFile(const std::string& dir, const std::string& name, const std
 
 TEST(ScenarioTest, BuiltinsAllLoadAndValidate) {
   const std::vector<std::string> names = BuiltinScenarioNames();
-  // 7 motions x {1, 3} + board + 3 harder ones + 3 bodies + 5 probe parts + 4 stylus + 3
+  // 7 motions x {1, 3} + board + 3 harder ones + 3 bodies + 5 probe parts + 4 stylus + 4
   // in the room + the far ball + the studio
-  EXPECT_EQ(names.size(), 35u);
+  EXPECT_EQ(names.size(), 36u);
   for (const std::string& n : names) {
     const Scenario s = Builtin(n);
     EXPECT_EQ(s.Validate(), "") << n;
