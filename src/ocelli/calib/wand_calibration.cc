@@ -18,21 +18,30 @@
 
 namespace ocelli {
 
-std::string WandCalibrationOptions::Validate() const {
+std::string ValidateWandOffsets(const std::vector<double>& offsets_mm) {
   if (offsets_mm.size() != 2 && offsets_mm.size() != 3) {
     return "the wand has " + std::to_string(offsets_mm.size()) +
            " markers: give 2 (0,L) or 3 (0,A,B) positions along it";
   }
-  if (offsets_mm[0] != 0) return "offsets_mm[0] must be 0 (marker 0 is the wand's origin)";
+  for (double v : offsets_mm) {
+    if (!std::isfinite(v)) return "the wand's marker positions must be finite numbers";
+  }
+  if (offsets_mm[0] != 0) return "the first marker must be at 0 (it is the wand's origin)";
   if (offsets_mm.size() == 2) {
-    if (!(offsets_mm[1] > 0)) return "the 2-marker wand's length must be > 0";
+    if (!(offsets_mm[1] > 0)) return "a 2-marker wand's length (0,L) must be > 0";
   } else {
     const double a = offsets_mm[1], b = offsets_mm[2];
-    if (!(a > 0 && b > a)) return "offsets_mm must be 0 < a < b";
+    if (!(a > 0 && b > a)) return "a 3-marker wand's positions must be 0 < A < B";
     if (std::abs(a / b - 0.5) < 0.1)
-      return "offsets_mm[1] is too near the middle: the ends look alike";
+      return "the middle marker is too near the middle (within 10% of B / 2): the ends look "
+             "alike";
   }
-  if (!(noise_px > 0)) return "noise_px must be > 0";
+  return "";
+}
+
+std::string WandCalibrationOptions::Validate() const {
+  if (std::string e = ValidateWandOffsets(offsets_mm); !e.empty()) return e;
+  if (!(noise_px > 0 && std::isfinite(noise_px))) return "noise_px must be > 0";
   if (!(gate_sigmas > 1)) return "gate_sigmas must be > 1";
   if (!(collinear_tol_px > 0)) return "collinear_tol_px must be > 0";
   if (min_pair_frames < 5) return "min_pair_frames must be >= 5";

@@ -85,6 +85,9 @@ struct WandCalibrationOptions {
   std::string Validate() const;
 };
 
+// "" or what is wrong with a wand's marker positions (WandCalibrationOptions::offsets_mm).
+std::string ValidateWandOffsets(const std::vector<double>& offsets_mm);
+
 struct WandCameraQuality {
   int observations = 0;  // frames whose wand this camera contributes
   int rejected = 0;      // dropped by the collinearity test or the residual gate

@@ -10,8 +10,10 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 
+#include "ocelli/calib/wand_coverage_plot.h"
 #include "ocelli/calib/world_frame.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/check.h"
@@ -195,6 +197,25 @@ TEST(WandCalibration, RoomWand2MatchesTheSimulatorsRigAfterTheLFrame) {
   const RigError e = CompareInTheWorld(res->rig, wand->rig, &rng);
   EXPECT_LT(e.worst_mm, 1.0);
   EXPECT_LT(e.worst_deg, 0.02);
+
+  // The coverage picture: its levelled frame on the true rig is the room's (z up, the
+  // cameras 2.5 m up looking down at 0.9 m), and it encodes as a PNG.
+  WandCalibrationResult truth = *res;
+  truth.rig = wand->rig;
+  const Rigid3d level = LevelledViewFrame(truth);
+  const double tilt_deg =
+      std::acos(
+          std::clamp(level.RotationMatrix().row(2).dot(Eigen::Vector3d::UnitZ()), -1.0, 1.0)) *
+      180 / M_PI;
+  EXPECT_LT(tilt_deg, 1.0);
+  const cv::Mat img = DrawWandCoverage(*res);
+  ASSERT_FALSE(img.empty());
+  std::vector<uchar> png;
+  ASSERT_TRUE(cv::imencode(".png", img, png));
+  const std::string path = ::testing::TempDir() + "room-wand2-8-coverage.png";
+  cv::imwrite(path, img);
+  std::printf("levelled frame tilted %.3f deg from the room's z; coverage picture %dx%d: %s\n",
+              tilt_deg, img.cols, img.rows, path.c_str());
 }
 
 TEST(WandCalibration, RefusesAWandOfOtherThanTwoOrThreeMarkers) {
