@@ -178,6 +178,27 @@ TEST_F(HostileInput, FlagsAreBoundedAndNamed) {
   ExpectRefused({"demo", "--headless", "--duration", "nan"}, "--duration");
 }
 
+// A wand of 2 (0,L) or 3 (0,A,B) markers; anything else is named before any frame is read.
+TEST_F(HostileInput, WandDefinitionsAreNamed) {
+  const std::string csv = Detections("wand.csv", "0,0,10,10,3,1\n");
+  const std::string dets = csv.substr(csv.find(':') + 1);
+  const std::string out = Path("wand-rig.yaml").string();
+  auto wand = [&](const std::string& w) {
+    return std::vector<std::string>{"calibrate",    "wand", "--detections", dets,
+                                    "--intrinsics", Rig(),  "--wand",       w,
+                                    "--out",        out};
+  };
+  ExpectRefused(wand("0,100,200,500"),
+                "--wand '0,100,200,500': 4 marker positions given: a wand has 2", out);
+  ExpectRefused(wand("500"), "--wand '500': 1 marker positions given", out);
+  ExpectRefused(wand("0,-500"), "--wand '0,-500': a 2-marker wand's length .* must be > 0", out);
+  ExpectRefused(wand("0,500,165"), "--wand '0,500,165': .*0 < A < B", out);
+  ExpectRefused(wand("0,250,500"), "--wand '0,250,500': the middle marker is too near", out);
+  ExpectRefused(wand("10,500"), "--wand '10,500': the first marker must be at 0", out);
+  ExpectRefused(wand("0,inf"), "--wand '0,inf': .*finite", out);
+  ExpectRefused(wand("0,500mm"), "--wand '0,500mm': not a number list", out);
+}
+
 // A FIFO would block the open until someone writes; a folder is no file.
 TEST_F(HostileInput, InputsMustBeRegularFiles) {
   ASSERT_EQ(::mkfifo(Path("fifo.csv").c_str(), 0600), 0);

@@ -20,8 +20,8 @@ namespace ocelli {
 
 std::string ValidateWandOffsets(const std::vector<double>& offsets_mm) {
   if (offsets_mm.size() != 2 && offsets_mm.size() != 3) {
-    return "the wand has " + std::to_string(offsets_mm.size()) +
-           " markers: give 2 (0,L) or 3 (0,A,B) positions along it";
+    return std::to_string(offsets_mm.size()) +
+           " marker positions given: a wand has 2 (0,L) or 3 (0,A,B) markers";
   }
   for (double v : offsets_mm) {
     if (!std::isfinite(v)) return "the wand's marker positions must be finite numbers";
@@ -213,7 +213,10 @@ std::vector<int> PairWandEnds(const std::vector<std::array<Eigen::Vector2d, 4>>&
     const double w = static_cast<double>(best_inliers) / n;
     const double p4 = w * w * w * w;
     if (p4 > 1 - 1e-9) break;
-    needed = std::max(20, static_cast<int>(std::ceil(std::log(1e-3) / std::log(1 - p4))));
+    if (p4 > 0) {
+      needed =
+          static_cast<int>(std::clamp(std::ceil(std::log(1e-3) / std::log1p(-p4)), 20.0, 500.0));
+    }
   }
   for (int g = 0; g < n; ++g) {
     const double c0 = cost(best_E, g, 0), c1 = cost(best_E, g, 1);

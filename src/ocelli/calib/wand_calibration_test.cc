@@ -212,10 +212,9 @@ TEST(WandCalibration, RoomWand2MatchesTheSimulatorsRigAfterTheLFrame) {
   ASSERT_FALSE(img.empty());
   std::vector<uchar> png;
   ASSERT_TRUE(cv::imencode(".png", img, png));
-  const std::string path = ::testing::TempDir() + "room-wand2-8-coverage.png";
-  cv::imwrite(path, img);
-  std::printf("levelled frame tilted %.3f deg from the room's z; coverage picture %dx%d: %s\n",
-              tilt_deg, img.cols, img.rows, path.c_str());
+  EXPECT_EQ(cv::imdecode(png, cv::IMREAD_COLOR).size(), img.size());
+  std::printf("levelled frame tilted %.3f deg from the room's z; coverage picture %dx%d\n",
+              tilt_deg, img.cols, img.rows);
 }
 
 TEST(WandCalibration, RefusesAWandOfOtherThanTwoOrThreeMarkers) {

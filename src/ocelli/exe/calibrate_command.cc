@@ -8,7 +8,8 @@
 //       [--json] [--residual-plot FILE.png]
 //   ocelli calibrate rig --images DIR --board CxR --square MM --out RIG.yaml [--json]
 //   ocelli calibrate wand (--images DIR | --detections FILE.csv) --intrinsics RIG.yaml
-//       [--wand 0,A,B] [--noise PX] [--every N] --out RIG.yaml [--json]
+//       [--wand 0,A,B | --wand 0,L] [--noise PX] [--every N] [--coverage-png FILE.png]
+//       --out RIG.yaml [--json]
 //   ocelli calibrate world --rig RIG.yaml (--lframe-images DIR | --lframe FILE.csv |
 //       --board-images DIR [--board-frame N] | --points FILE.csv) --out RIG.yaml [--json]
 //   ocelli calibrate convert (--zhang-model Model.txt --zhang-data a.txt,b.txt,.. |
@@ -37,6 +38,7 @@
 #include "ocelli/calib/rig_calibration.h"
 #include "ocelli/calib/tsai.h"
 #include "ocelli/calib/wand_calibration.h"
+#include "ocelli/calib/wand_coverage_plot.h"
 #include "ocelli/calib/world_frame.h"
 #include "ocelli/calib/zhang.h"
 #include "ocelli/camera/rig.h"
@@ -140,6 +142,21 @@ Status CheckOutputs(const std::vector<std::string>& files) {
   return Status::Ok();
 }
 
+// Writes the picture of a calibration just written to `out`. The calibration and its
+// picture go together: without the picture, no calibration either.
+Status WritePlotWith(const std::string& path, const cv::Mat& plot, const std::string& out) {
+  std::vector<uchar> png;
+  const std::string ext = fs::path(path).extension().string();
+  Status s = cv::imencode(ext.empty() ? ".png" : ext, plot, png)
+                 ? WriteTextFileAtomically(path, std::string(png.begin(), png.end()))
+                 : Status::InvalidArgument(path + ": not an image file name (.png)");
+  if (!s.ok()) {
+    std::error_code ec;
+    fs::remove(out, ec);
+  }
+  return s;
+}
+
 int RunIntrinsics(const IntrinsicsFlags& f) {
   if (Status s = CheckOutputs({f.out, f.residual_plot}); !s.ok()) return Fail(s);
   std::vector<ViewCorrespondences> views;
@@ -230,20 +247,7 @@ int RunIntrinsics(const IntrinsicsFlags& f) {
   if (Status s = WriteRig(f.out, rig); !s.ok()) return Fail(s);
   if (!f.residual_plot.empty()) {
     const cv::Mat plot = DrawResidualPlot(width, height, views, result->views);
-    std::vector<uchar> png;
-    const std::string ext = fs::path(f.residual_plot).extension().string();
-    if (!cv::imencode(ext.empty() ? ".png" : ext, plot, png)) {
-      std::error_code ec;
-      fs::remove(f.out, ec);
-      return Fail(Status::InvalidArgument(f.residual_plot + ": not an image file name (.png)"));
-    }
-    // The calibration and its plot go together: without the plot, no calibration either.
-    if (Status s = WriteTextFileAtomically(f.residual_plot, std::string(png.begin(), png.end()));
-        !s.ok()) {
-      std::error_code ec;
-      fs::remove(f.out, ec);
-      return Fail(s);
-    }
+    if (Status s = WritePlotWith(f.residual_plot, plot, f.out); !s.ok()) return Fail(s);
   }
   if (f.json) {
     nlohmann::json j = CalibrationJson(*result);
@@ -367,8 +371,10 @@ Result<std::vector<double>> ParseNumbers(const std::string& flag, const std::str
   std::vector<double> v;
   for (const std::string& f : Split(s, ',')) {
     try {
+      const std::string t = Trim(f);
       size_t p;
-      v.push_back(std::stod(Trim(f), &p));
+      v.push_back(std::stod(t, &p));
+      if (p != t.size()) throw std::invalid_argument(t);
     } catch (...) {
       return Status::InvalidArgument(flag + " '" + s + "': not a number list");
     }
@@ -381,7 +387,7 @@ Result<std::vector<double>> ParseNumbers(const std::string& flag, const std::str
 }
 
 struct WandFlags {
-  std::string images, detections, intrinsics, out;
+  std::string images, detections, intrinsics, out, coverage_png;
   std::string wand = "0,165,500";
   double noise_px = 0.2;
   int every = 1;
@@ -390,7 +396,7 @@ struct WandFlags {
 };
 
 int RunWand(const WandFlags& f) {
-  if (Status s = CheckOutputs({f.out}); !s.ok()) return Fail(s);
+  if (Status s = CheckOutputs({f.out, f.coverage_png}); !s.ok()) return Fail(s);
   if (f.images.empty() == f.detections.empty()) {
     return Fail(Status::InvalidArgument("give either --images or --detections"));
   }
@@ -413,10 +419,17 @@ int RunWand(const WandFlags& f) {
   }
   if (!rig.ok()) return Fail(rig.status());
   WandCalibrationOptions opts;
-  Result<std::vector<double>> off = ParseNumbers("--wand", f.wand, 3);
+  // The wand's marker count is the number of positions given: 0,L or 0,A,B.
+  Result<std::vector<double>> off = ParseNumbers("--wand", f.wand, 0);
   if (!off.ok()) return Fail(off.status());
-  opts.offsets_mm = {(*off)[0], (*off)[1], (*off)[2]};
+  if (std::string e = ValidateWandOffsets(*off); !e.empty()) {
+    return Fail(Status::InvalidArgument("--wand '" + f.wand + "': " + e));
+  }
+  opts.offsets_mm = *off;
   opts.noise_px = f.noise_px;
+  if (std::string e = opts.Validate(); !e.empty()) {
+    return Fail(Status::InvalidArgument("--noise " + std::to_string(f.noise_px) + ": " + e));
+  }
   Result<BlobsByFrame> blobs = LoadBlobs(*rig, f.images, f.detections, f.every, f.min_radius_px);
   if (!blobs.ok()) return Fail(blobs.status());
   std::vector<WandObservation> obs;
@@ -430,9 +443,14 @@ int RunWand(const WandFlags& f) {
   if (!res.ok()) return Fail(res.status());
   (f.json ? std::cerr : std::cout) << WandCalibrationReport(*res);
   if (Status s = WriteRig(f.out, res->rig); !s.ok()) return Fail(s);
+  if (!f.coverage_png.empty()) {
+    if (Status s = WritePlotWith(f.coverage_png, DrawWandCoverage(*res), f.out); !s.ok())
+      return Fail(s);
+  }
   if (f.json) {
     nlohmann::json j = WandCalibrationJson(*res);
     j["out"] = f.out;
+    if (!f.coverage_png.empty()) j["coverage_png"] = f.coverage_png;
     std::cout << j.dump() << "\n";
   } else {
     std::cout << "rms " << res->quality.rms_px << " px; world = the frame of camera "
@@ -665,20 +683,24 @@ std::function<int()> SetupCalibrate(CLI::App* app) {
   r->add_flag("--json", rig->json, "print one JSON object");
 
   CLI::App* w = app->add_subcommand(
-      "wand", "every camera's pose from a 3-marker wand waved through the volume");
+      "wand", "every camera's pose from a 2- or 3-marker wand waved through the volume");
   w->add_option("--images", wand->images, "directory with cam<k>/<frame>.png");
   w->add_option("--detections", wand->detections, "detections CSV of every camera");
   w->add_option("--intrinsics", wand->intrinsics,
                 "rig file with every camera's intrinsics (poses ignored), or camera files "
                 "cam0.yaml,cam1.yaml,... (camera k = the k-th file)")
       ->required();
-  w->add_option("--wand", wand->wand, "the markers' positions along the wand, mm: 0,A,B")
+  w->add_option("--wand", wand->wand,
+                "the markers' positions along the wand, mm: 0,A,B (3 markers) or 0,L (2 "
+                "markers, L apart)")
       ->capture_default_str();
   w->add_option("--noise", wand->noise_px, "expected detection noise, px")->capture_default_str();
   w->add_option("--every", wand->every, "use every N-th frame")->capture_default_str();
   w->add_option("--min-radius", wand->min_radius_px, "--images: smallest marker radius, px")
       ->capture_default_str();
   w->add_option("--out", wand->out, "rig file (YAML)")->required();
+  w->add_option("--coverage-png", wand->coverage_png,
+                "PNG of where in the volume the wand was seen (top and side views)");
   w->add_flag("--json", wand->json, "print one JSON object");
 
   CLI::App* wo = app->add_subcommand(
