@@ -3,9 +3,9 @@
 //   - the papers' board: `calibrate rig`, then `calibrate world` with the board of frame 0
 //     on the floor; `experiment accuracy` with 4 cameras: mean error <= 0.1 mm;
 //   - the room: room-wand-8 rendered at 2 frames/s (121 wand poses over its 60 s),
-//     `calibrate wand`, `calibrate world` on 3 frames of room-lframe-8, then `rig compare`
-//     with the simulator's rig (centres within 1 mm, orientations within 0.02 deg) and
-//     `track` of 20 frames of room-markers-8 with the calibrated rig (RMSE <= 0.2 mm).
+//     `calibrate wand` (with its coverage picture), `calibrate world` on 3 frames of room-lframe-8,
+//     then `rig compare` with the simulator's rig (centres within 1 mm, orientations within 0.02
+//     deg) and `track` of 20 frames of room-markers-8 with the calibrated rig (RMSE <= 0.2 mm).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -96,11 +96,14 @@ TEST_F(RoomCalibration, RoomWand8ThenTheLFrameGivesTheSimulatorsRigAndTracksToAF
       Run({"sim", "--scenario", "builtin:room-wand-8", "--fps", "2", "--out", P("wand")}, 300), 0)
       << log_;
   ASSERT_EQ(Run({"calibrate", "wand", "--images", P("wand"), "--intrinsics", P("wand/rig.yaml"),
-                 "--noise", "0.05", "--out", P("wand-rig.yaml"), "--json"}),
+                 "--noise", "0.05", "--out", P("wand-rig.yaml"), "--coverage-png",
+                 P("coverage.png"), "--json"}),
             0)
       << log_;
   const nlohmann::json wj = Json();
   ASSERT_TRUE(wj.is_object()) << log_;
+  EXPECT_EQ(wj.value("coverage_png", ""), P("coverage.png"));
+  EXPECT_EQ(ReadAll(P("coverage.png")).substr(0, 4), "\x89PNG");
   std::printf("wand: rms %.4f px, length error rms %.4f mm over %d frames\n",
               wj["rms_px"].get<double>(), wj["wand_length_error_rms_mm"].get<double>(),
               wj["frames"].get<int>());
