@@ -6,6 +6,7 @@
 #include "ocelli/app/run_tracking.h"
 #include "ocelli/bench/reconstruct_benchmark.h"
 #include "ocelli/capture/sim_source.h"
+#include "ocelli/detect/blob_detector.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/process.h"
 #include "ocelli/util/stats.h"
@@ -30,20 +31,50 @@ nlohmann::json RunTrackBenchmark(const TrackBenchmarkOptions& ctx) {
 
   TrackerOptions options;
   options.camera.sphere_radius_mm = scenario->bodies.front().radius_mm;
-  Tracker tracker(scenario->rig, options);
+  // The detector alone on the same frames, with the options the camera stage gives it:
+  // the baseline the camera stage (detection, centre correction, 2-D tracks) is held to.
+  BlobDetectorOptions blob = options.camera.blob;
+  blob.min_radius_px = options.camera.min_radius_px;
+  blob.max_radius_px = options.camera.max_radius_px;
+  BlobDetector detector(blob);
+  std::vector<Detection> dets;
+
+  // Rounds interleave the detector pass and a whole tracker run (a fresh tracker each,
+  // the same frames); each figure is its best round, so a shared machine's load falls
+  // on both alike. The latencies and stage times are those of the best tracker round.
+  const int rounds = ctx.quick ? 1 : 3;
+  double detector_best_s = 1e30, tracker_best_s = 1e30;
   std::vector<double> latency_ms, camera_ms, main_ms;
   double rss_mid = 0;
-  Stopwatch total;
-  for (int k = 0; k < frames; ++k) {
-    Stopwatch one;
-    const std::vector<Marker3d> markers =
-        tracker.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
-    latency_ms.push_back(one.ElapsedSeconds() * 1e3);
-    camera_ms.push_back(tracker.last_times().camera_s * 1e3);
-    main_ms.push_back(tracker.last_times().main_s * 1e3);
-    if (k == frames / 2) rss_mid = MemoryOf().rss_bytes / kMiB;
+  for (int round = 0; round < rounds; ++round) {
+    Stopwatch pass;
+    for (int k = 0; k < frames; ++k) {
+      for (const CapturedFrame& f : rendered[k]) detector.Detect(f.image, &dets);
+    }
+    detector_best_s = std::min(detector_best_s, pass.ElapsedSeconds());
+
+    Tracker tracker(scenario->rig, options);
+    std::vector<double> lat, cam, mainv;
+    lat.reserve(frames);
+    cam.reserve(frames);
+    mainv.reserve(frames);
+    Stopwatch total;
+    for (int k = 0; k < frames; ++k) {
+      Stopwatch one;
+      tracker.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
+      lat.push_back(one.ElapsedSeconds() * 1e3);
+      cam.push_back(tracker.last_times().camera_s * 1e3);
+      mainv.push_back(tracker.last_times().main_s * 1e3);
+      if (k == frames / 2 && round == 0) rss_mid = MemoryOf().rss_bytes / kMiB;
+    }
+    const double total_s = total.ElapsedSeconds();
+    if (total_s < tracker_best_s) {
+      tracker_best_s = total_s;
+      latency_ms = std::move(lat);
+      camera_ms = std::move(cam);
+      main_ms = std::move(mainv);
+    }
   }
-  const double total_s = total.ElapsedSeconds();
   double rss_after = 0, peak_after = 0;
   {
     const MemoryUsage m = MemoryOf();
@@ -55,13 +86,20 @@ nlohmann::json RunTrackBenchmark(const TrackBenchmarkOptions& ctx) {
     for (double x : v) s += x;
     return v.empty() ? 0.0 : s / v.size();
   };
+  const int cameras = static_cast<int>(rendered.front().size());
+  const double detector_us = detector_best_s / (static_cast<double>(frames) * cameras) * 1e6;
+  const double camera_stage_us = mean(camera_ms) * 1e3 / cameras;
   std::vector<double> sorted = latency_ms;
   std::sort(sorted.begin(), sorted.end());
   nlohmann::json out;
   out["scenario"] = "paper-helix-z-3 (4 cameras 640x480, 3 spheres), pre-rendered";
   out["frames"] = frames;
-  out["framesets_per_s"] = frames / total_s;
+  out["rounds"] = rounds;
+  out["framesets_per_s"] = frames / tracker_best_s;
   out["camera_stage_ms_mean"] = mean(camera_ms);
+  out["camera_stage_us_per_frame"] = camera_stage_us;
+  out["detector_us_per_frame"] = detector_us;
+  out["camera_stage_to_detector"] = camera_stage_us / detector_us;
   out["main_stage_ms_mean"] = mean(main_ms);
   out["latency_p50_ms"] = Percentile(sorted, 0.5);
   out["latency_p99_ms"] = Percentile(sorted, 0.99);
@@ -75,18 +113,27 @@ nlohmann::json RunTrackBenchmark(const TrackBenchmarkOptions& ctx) {
   {
     TrackerOptions two = options;
     two.camera_threads = 2;
-    Tracker t2(scenario->rig, two);
-    std::vector<double> lat;
-    Stopwatch all;
-    for (int k = 0; k < frames; ++k) {
-      Stopwatch one;
-      t2.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
-      lat.push_back(one.ElapsedSeconds() * 1e3);
+    double best_s = 1e30;
+    std::vector<double> best_lat;
+    for (int round = 0; round < rounds; ++round) {
+      Tracker t2(scenario->rig, two);
+      std::vector<double> lat;
+      lat.reserve(frames);
+      Stopwatch all;
+      for (int k = 0; k < frames; ++k) {
+        Stopwatch one;
+        t2.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
+        lat.push_back(one.ElapsedSeconds() * 1e3);
+      }
+      if (all.ElapsedSeconds() < best_s) {
+        best_s = all.ElapsedSeconds();
+        best_lat = std::move(lat);
+      }
     }
-    const double fps2 = frames / all.ElapsedSeconds();
-    std::sort(lat.begin(), lat.end());
+    const double fps2 = frames / best_s;
+    std::sort(best_lat.begin(), best_lat.end());
     out["framesets_per_s_2_threads"] = fps2;
-    out["latency_p99_ms_2_threads"] = Percentile(lat, 0.99);
+    out["latency_p99_ms_2_threads"] = Percentile(best_lat, 0.99);
     out["two_thread_speedup"] = fps2 / out["framesets_per_s"].get<double>();
   }
   out["reconstruction_100x16"] = BenchmarkReconstruction(ctx.quick ? 10 : 100, ctx.quick ? 4 : 16,

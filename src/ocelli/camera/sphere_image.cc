@@ -189,4 +189,60 @@ Result<SphereCenterResult> CorrectSphereCenter(const Camera& camera, double sphe
   return out;
 }
 
+SphereCenterTable::SphereCenterTable(const Camera& camera, const SphereCenterOptions& options)
+    : camera_(camera), options_(options) {
+  options_.Check();
+  nx_ = static_cast<int>(std::ceil(std::max(camera.width - 1, 1) / kCellPx)) + 1;
+  ny_ = static_cast<int>(std::ceil(std::max(camera.height - 1, 1) / kCellPx)) + 1;
+  nodes_.resize(static_cast<size_t>(nx_) * ny_);
+}
+
+const SphereCenterTable::Node& SphereCenterTable::NodeAt(int i, int j) {
+  Node& n = nodes_[static_cast<size_t>(j) * nx_ + i];
+  if (n.state != 0) return n;
+  ++nodes_solved_;
+  // Two radii spanning the range blobs come in; the r^4 term carries what the r^2 one
+  // misses for large blobs.
+  constexpr double r1 = 8, r2 = 24;
+  const Eigen::Vector2d at(i * kCellPx, j * kCellPx);
+  const Result<SphereCenterResult> s1 = CorrectSphereCenter(camera_, 1.0, at, r1, options_);
+  const Result<SphereCenterResult> s2 = CorrectSphereCenter(camera_, 1.0, at, r2, options_);
+  if (!s1.ok() || !s2.ok()) {
+    n.state = -1;
+    return n;
+  }
+  const Eigen::Vector2d q1 = (s1->uv_px - at) / (r1 * r1), q2 = (s2->uv_px - at) / (r2 * r2);
+  n.b = (q2 - q1) / (r2 * r2 - r1 * r1);
+  n.a = q1 - n.b * (r1 * r1);
+  n.state = 1;
+  return n;
+}
+
+Result<Eigen::Vector2d> SphereCenterTable::Correct(const Eigen::Vector2d& centroid_px,
+                                                   double radius_px) {
+  if (!(radius_px > 0) || !centroid_px.allFinite()) {
+    return Status::InvalidArgument("sphere centre: radius must be > 0 and the centre finite");
+  }
+  const double gu = centroid_px.x() / kCellPx, gv = centroid_px.y() / kCellPx;
+  const int i = static_cast<int>(std::floor(gu)), j = static_cast<int>(std::floor(gv));
+  auto exact = [&]() -> Result<Eigen::Vector2d> {
+    Result<SphereCenterResult> r =
+        CorrectSphereCenter(camera_, 1.0, centroid_px, radius_px, options_);
+    if (!r.ok()) return r.status();
+    return r->uv_px;
+  };
+  if (radius_px > kMaxRadiusPx || i < 0 || j < 0 || i + 1 >= nx_ || j + 1 >= ny_) return exact();
+  const Node& n00 = NodeAt(i, j);
+  const Node& n10 = NodeAt(i + 1, j);
+  const Node& n01 = NodeAt(i, j + 1);
+  const Node& n11 = NodeAt(i + 1, j + 1);
+  if (n00.state < 0 || n10.state < 0 || n01.state < 0 || n11.state < 0) return exact();
+  const double fu = gu - i, fv = gv - j;
+  const double w00 = (1 - fu) * (1 - fv), w10 = fu * (1 - fv), w01 = (1 - fu) * fv, w11 = fu * fv;
+  const Eigen::Vector2d a = w00 * n00.a + w10 * n10.a + w01 * n01.a + w11 * n11.a;
+  const Eigen::Vector2d b = w00 * n00.b + w10 * n10.b + w01 * n01.b + w11 * n11.b;
+  const double r2 = radius_px * radius_px;
+  return Eigen::Vector2d(centroid_px + r2 * (a + r2 * b));
+}
+
 }  // namespace ocelli

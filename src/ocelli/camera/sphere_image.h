@@ -30,6 +30,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <optional>
 #include <vector>
 
@@ -82,5 +83,43 @@ struct SphereCenterResult {
 Result<SphereCenterResult> CorrectSphereCenter(const Camera& camera, double sphere_radius_mm,
                                                const Eigen::Vector2d& centroid_px, double radius_px,
                                                const SphereCenterOptions& options = {});
+
+// The same correction, tabulated over one camera's image for the live path. The offset
+// (projected centre - silhouette centroid) is a smooth function of where the blob is
+// and even in its size: offset = a(u, v) r^2 + b(u, v) r^4 (r the blob's radius; the
+// r^6 term is ~alpha^2 = 1e-4 of the rest). a and b are solved exactly (CorrectSphereCenter
+// at two radii) at the nodes of a grid of cell_px cells, each node when a blob first
+// needs it, and interpolated bilinearly between them: a lookup and a few multiplies
+// where the exact solve takes several microseconds. It agrees with the exact solve to
+// ~1e-5 px (camera_test), far below any detector's noise. Blobs larger than
+// max_radius_px, and cells with a node where the exact solve fails (a lens folding
+// over at the image corner), are solved exactly instead.
+class SphereCenterTable {
+ public:
+  static constexpr double kCellPx = 16;
+  static constexpr double kMaxRadiusPx = 40;
+
+  explicit SphereCenterTable(const Camera& camera, const SphereCenterOptions& options = {});
+
+  // The projection of the centre of a sphere whose silhouette has this centroid and
+  // radius. kDegenerate as CorrectSphereCenter.
+  Result<Eigen::Vector2d> Correct(const Eigen::Vector2d& centroid_px, double radius_px);
+
+  // Nodes solved so far (each costs two exact solves).
+  int nodes_solved() const { return nodes_solved_; }
+
+ private:
+  struct Node {
+    int8_t state = 0;  // 0 not solved yet, 1 solved, -1 the exact solve failed there
+    Eigen::Vector2d a = Eigen::Vector2d::Zero(), b = Eigen::Vector2d::Zero();
+  };
+  const Node& NodeAt(int i, int j);
+
+  Camera camera_;
+  SphereCenterOptions options_;
+  int nx_ = 0, ny_ = 0;  // nodes per row and per column
+  std::vector<Node> nodes_;
+  int nodes_solved_ = 0;
+};
 
 }  // namespace ocelli

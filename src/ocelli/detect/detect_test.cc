@@ -590,5 +590,44 @@ TEST(SphereCenter, SixteenBoundarySamplesAreExactOnAStronglyDistortedLens) {
   }
 }
 
+// The tabulated correction against the exact solve, blob by blob: true silhouettes of
+// spheres at random places and distances (radii 1.5-40 px) on the papers' lens and on a
+// strongly distorted one. The table must agree far below any detector's noise (0.009 px
+// on these frames): within 1e-4 px everywhere, and the correction it applies must be
+// the real one (it moves centres by up to 0.28 px on the papers' lens, 0.04 px on the other).
+TEST(SphereCenterTable, AgreesWithTheExactSolveOverTheImage) {
+  SyntheticFramesOptions o;
+  Camera papers = SyntheticCamera(o);
+  Camera strong = papers;
+  strong.params[4] = -0.35;
+  strong.params[5] = 0.15;
+  for (const Camera* cam : {&papers, &strong}) {
+    SphereCenterTable table(*cam);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> uu(3, cam->width - 4), vv(3, cam->height - 4);
+    std::uniform_real_distribution<double> log_r(std::log(1.5), std::log(40.0));
+    double worst = 0, largest_correction = 0;
+    int n = 0;
+    for (int k = 0; k < 3000; ++k) {
+      const Eigen::Vector2d at(uu(rng), vv(rng));
+      const double r_px = std::exp(log_r(rng));
+      const Result<SphereCenterResult> exact = CorrectSphereCenter(*cam, 10, at, r_px);
+      if (!exact.ok()) continue;
+      const Result<Eigen::Vector2d> fast = table.Correct(at, r_px);
+      ASSERT_TRUE(fast.ok()) << fast.status().message();
+      worst = std::max(worst, (*fast - exact->uv_px).norm());
+      largest_correction = std::max(largest_correction, (exact->uv_px - at).norm());
+      ++n;
+    }
+    std::printf(
+        "%s lens: %d blobs, table vs exact worst %.2e px (corrections up to %.3f px), "
+        "%d nodes solved\n",
+        cam == &papers ? "papers'" : "strong", n, worst, largest_correction, table.nodes_solved());
+    EXPECT_GE(n, 2900);
+    EXPECT_GT(largest_correction, 0.03);
+    EXPECT_LT(worst, 1e-4);
+  }
+}
+
 }  // namespace
 }  // namespace ocelli

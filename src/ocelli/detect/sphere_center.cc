@@ -16,4 +16,16 @@ int CorrectSphereCenters(const Camera& camera, double sphere_radius_mm,
   return corrected;
 }
 
+int CorrectSphereCenters(SphereCenterTable* table, std::vector<Detection>* detections) {
+  int corrected = 0;
+  for (Detection& d : *detections) {
+    if (d.clipped || d.merged) continue;
+    Result<Eigen::Vector2d> r = table->Correct(d.uv_px, d.radius_px);
+    if (!r.ok()) continue;
+    d.uv_px = *r;
+    ++corrected;
+  }
+  return corrected;
+}
+
 }  // namespace ocelli

@@ -18,4 +18,8 @@ int CorrectSphereCenters(const Camera& camera, double sphere_radius_mm,
                          std::vector<Detection>* detections,
                          const SphereCenterOptions& options = {});
 
+// The same through a camera's tabulated correction (SphereCenterTable): the live path,
+// where one camera's detections are corrected frame after frame.
+int CorrectSphereCenters(SphereCenterTable* table, std::vector<Detection>* detections);
+
 }  // namespace ocelli

@@ -36,13 +36,16 @@ struct CameraStage::Impl {
   CameraStageOptions options;
   std::unique_ptr<SphereDetector> detector;
   Tracker2d tracker;
+  // The sphere-centre correction tabulated for this camera (it does not depend on the
+  // sphere's size in mm, only on the blob's in pixels).
+  SphereCenterTable sphere_centers;
   std::vector<Detection> detections;  // reused
   std::vector<Detection> kept;        // reused
   std::vector<char> crowded;          // reused, per detection
   std::vector<int> order;             // reused
 
   Impl(const Camera& cam, const CameraStageOptions& opts)
-      : camera(cam), options(opts), tracker(opts.tracker) {
+      : camera(cam), options(opts), tracker(opts.tracker), sphere_centers(cam) {
     MakeDetector(opts);
   }
 
@@ -94,7 +97,7 @@ struct CameraStage::Impl {
       if (!d.clipped && !d.merged && !crowded[i]) kept.push_back(d);
     }
     if (options.sphere_radius_mm > 0) {
-      CorrectSphereCenters(camera, options.sphere_radius_mm, &kept);
+      CorrectSphereCenters(&sphere_centers, &kept);
     }
     CameraObservations out;
     out.camera_id = camera.camera_id;

@@ -25,13 +25,15 @@ inline void CpuRelax() {
 #endif
 }
 
-// Threads that stay for the tracker's life and run a share of each frame set's cameras:
-// thread t (the caller being thread 0) takes items t, t + n, t + 2n, ... Starting a thread
+// Threads that stay for the tracker's life and share each frame set's cameras. Cameras
+// are claimed one at a time from a shared counter, the calling thread included: a worker
+// that is slow to wake (a loaded machine) leaves its share to the caller instead of
+// holding the frame set up, so two threads are never slower than one. Starting a thread
 // per camera per frame set costs more than the camera's work.
 class Tracker::CameraWorkers {
  public:
   explicit CameraWorkers(int threads) {
-    for (int t = 1; t < threads; ++t) threads_.emplace_back([this, t] { Loop(t); });
+    for (int t = 1; t < threads; ++t) threads_.emplace_back([this] { Loop(); });
   }
   ~CameraWorkers() {
     {
@@ -44,28 +46,48 @@ class Tracker::CameraWorkers {
     for (std::thread& t : threads_) t.join();
   }
   void Run(size_t items, const std::function<void(size_t)>& job) {
-    const size_t n = threads_.size() + 1;
+    uint64_t generation = 0;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       job_ = &job;
       items_ = items;
-      pending_ = threads_.size();
-      ++generation_;
+      generation = ++generation_;
+      done_.store(0, std::memory_order_relaxed);
+      // The claim counter carries the generation, so a worker that read an older frame
+      // set's job can never claim an item of this one.
+      claim_.store(generation << 32, std::memory_order_release);
       generation_seen_.store(generation_, std::memory_order_release);
-      pending_atomic_.store(threads_.size(), std::memory_order_release);
     }
     start_.notify_all();
-    for (size_t k = 0; k < items; k += n) job(k);
-    for (int spin = 0; spin < 20000 && pending_atomic_.load(std::memory_order_acquire) != 0;
-         ++spin) {
+    Work(generation, items, job);
+    // What is left is being processed by a worker that claimed it.
+    for (int spin = 0; spin < 20000 && done_.load(std::memory_order_acquire) != items; ++spin) {
       CpuRelax();
     }
     std::unique_lock<std::mutex> lock(mutex_);
-    done_.wait(lock, [&] { return pending_ == 0; });
+    finished_.wait(lock, [&] { return done_.load(std::memory_order_acquire) == items; });
   }
 
  private:
-  void Loop(size_t t) {
+  // Claims and runs items of `generation` until none is left.
+  void Work(uint64_t generation, size_t items, const std::function<void(size_t)>& job) {
+    while (true) {
+      uint64_t c = claim_.load(std::memory_order_acquire);
+      size_t k = 0;
+      do {
+        if ((c >> 32) != generation) return;
+        k = static_cast<size_t>(c & 0xffffffffu);
+        if (k >= items) return;
+      } while (!claim_.compare_exchange_weak(c, c + 1, std::memory_order_acq_rel));
+      job(k);
+      if (done_.fetch_add(1, std::memory_order_acq_rel) + 1 == items) {
+        std::lock_guard<std::mutex> lock(mutex_);  // the caller may be about to wait
+        finished_.notify_one();
+      }
+    }
+  }
+
+  void Loop() {
     uint64_t seen = 0;
     while (true) {
       const std::function<void(size_t)>* job = nullptr;
@@ -85,26 +107,20 @@ class Tracker::CameraWorkers {
         job = job_;
         items = items_;
       }
-      const size_t n = threads_.size() + 1;
-      for (size_t k = t; k < items; k += n) (*job)(k);
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        --pending_;
-        pending_atomic_.fetch_sub(1, std::memory_order_release);
-      }
-      done_.notify_one();
+      Work(seen, items, *job);
     }
   }
 
   std::vector<std::thread> threads_;
   std::mutex mutex_;
-  std::condition_variable start_, done_;
+  std::condition_variable start_, finished_;
   const std::function<void(size_t)>* job_ = nullptr;
-  size_t items_ = 0, pending_ = 0;
+  size_t items_ = 0;
   uint64_t generation_ = 0;
   bool stop_ = false;
   std::atomic<uint64_t> generation_seen_{0};  // generation_, for the spinning waits
-  std::atomic<size_t> pending_atomic_{0};
+  std::atomic<uint64_t> claim_{0};            // generation << 32 | next item
+  std::atomic<size_t> done_{0};               // items of this generation finished
 };
 
 Tracker::Tracker(const Rig& rig, const TrackerOptions& options)
@@ -138,8 +154,8 @@ std::vector<Marker3d> Tracker::ProcessFrames(const std::vector<CapturedFrame>& f
   std::sort(work.begin(), work.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
   if (workers_ && work.size() > 1) {
-    // Each thread takes every n-th camera (the calling thread the first share): no
-    // hand-off per camera, one wake-up per frame set.
+    // The threads claim the cameras one by one (the calling thread too): one wake-up
+    // per frame set, and no camera waits for a thread that is not running.
     std::vector<CameraObservations> out(work.size());
     workers_->Run(work.size(), [&](size_t k) {
       const auto& [i, f] = work[k];
