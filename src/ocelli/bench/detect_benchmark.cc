@@ -166,6 +166,13 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
   SphereCenterOptions chord, newton;
   newton.chord_first = false;
   std::vector<Detection> scratch;
+  // The table the camera stage uses, warmed up first: what it costs once every cell
+  // the frames touch is solved (the solving is the exact path's cost, once per node).
+  SphereCenterTable table(cam);
+  for (int i = 0; i < n; ++i) {
+    scratch = detected[i];
+    CorrectSphereCenters(&table, &scratch);
+  }
   const std::vector<double> cps = InterleavedFramesPerSecond(
       n, 2 * secs, 3,
       {[&](int i) {
@@ -175,8 +182,67 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
        [&](int i) {
          scratch = detected[i];
          CorrectSphereCenters(cam, so.sphere_radius_mm, &scratch, newton);
+       },
+       [&](int i) {
+         scratch = detected[i];
+         CorrectSphereCenters(&table, &scratch);
        }});
   const double per_frame = static_cast<double>(total_detections) / n;
+
+  // Real camera sizes: 2048x1536 frames (f scaled with the width), 20 spheres of 4-25 px,
+  // the detector against the read pass of the same frames; with the radius floor these
+  // frames need (3 px: a coarse scan of every 4th row) and with the tracker's default
+  // floor of 1 px (every row read).
+  nlohmann::json large;
+  {
+    SyntheticFramesOptions lo = so;
+    lo.width = 2048;
+    lo.height = 1536;
+    lo.focal_px = so.focal_px * 2048.0 / so.width;
+    lo.spheres_per_frame = 20;
+    const Camera lcam = SyntheticCamera(lo);
+    const std::vector<SyntheticFrame> lframes =
+        RenderSyntheticFrames(lcam, lo, std::max(4, options.frames / 5));
+    const int ln = static_cast<int>(lframes.size());
+    BlobDetector coarse(bo);
+    BlobDetectorOptions every_row = bo;
+    every_row.min_radius_px = 1;
+    BlobDetector fine(every_row);
+    Accuracy acc;
+    for (const SyntheticFrame& f : lframes) {
+      std::vector<Eigen::Vector2d> sil, found;
+      for (const auto& sp : f.spheres) sil.push_back(sp.silhouette.centroid_px);
+      coarse.Detect(f.image, &dets);
+      for (const auto& d : dets) found.push_back(d.uv_px);
+      acc.Add(found, sil);
+    }
+    auto read_large = [&](int i) {
+      const cv::Mat& img = lframes[i].image;
+      uint64_t total = 0;
+      for (int y = 0; y < img.rows; ++y) {
+        const uint8_t* p = img.ptr<uint8_t>(y);
+        uint32_t row = 0;
+        for (int x = 0; x < img.cols; ++x) row += p[x];
+        total += row;
+      }
+      sink = sink + total;
+    };
+    const std::vector<double> lfps = InterleavedFramesPerSecond(
+        ln, 2 * secs, 3,
+        {read_large, [&](int i) { coarse.Detect(lframes[i].image, &dets); },
+         [&](int i) { fine.Detect(lframes[i].image, &dets); }});
+    large["frames"] = ln;
+    large["image_px"] = {lo.width, lo.height};
+    large["spheres_per_frame"] = lo.spheres_per_frame;
+    large["read_pass_frames_per_s"] = lfps[0];
+    large["detect_frames_per_s"] = lfps[1];
+    large["detect_to_read_pass"] = lfps[0] / lfps[1];
+    large["detect_min_radius_1_frames_per_s"] = lfps[2];
+    large["detect_min_radius_1_to_read_pass"] = lfps[0] / lfps[2];
+    large["recall"] = acc.Recall();
+    large["blob_center_rmse_px"] = acc.Rmse();
+    large["false_per_frame"] = static_cast<double>(acc.false_pos) / ln;
+  }
 
   nlohmann::json j;
   j["frames"] = n;
@@ -194,11 +260,17 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
   j["speedup_vs_opencv_hough"] = fast_fps / cv_fps;
   j["speedup_vs_hough"] = fast_fps / hough_fps;
   j["read_pass_ratio"] = read_fps / fast_fps;
+  j["large_frames"] = large;
   j["sphere_centre_us_per_detection"] = 1e6 / (cps[0] * per_frame);
   j["sphere_centre_newton_us_per_detection"] = 1e6 / (cps[1] * per_frame);
   j["sphere_centre_speedup_vs_newton"] = cps[0] / cps[1];
-  // Detection with the correction, per frame, against the read pass.
-  j["read_pass_ratio_with_centre"] = read_fps * (1.0 / fast_fps + 1.0 / cps[0]);
+  j["sphere_centre_table_us_per_detection"] = 1e6 / (cps[2] * per_frame);
+  j["sphere_centre_table_speedup_vs_chord"] = cps[2] / cps[0];
+  j["sphere_centre_table_nodes_solved"] = table.nodes_solved();
+  // Detection with the correction, per frame, against the read pass: the live path (the
+  // table), and with the exact solve per detection.
+  j["read_pass_ratio_with_centre"] = read_fps * (1.0 / fast_fps + 1.0 / cps[2]);
+  j["read_pass_ratio_with_exact_centre"] = read_fps * (1.0 / fast_fps + 1.0 / cps[0]);
   j["center_rmse_px"] = acc_fast.Rmse();
   j["blob_center_rmse_px"] = acc_blob.Rmse();
   j["hough_center_rmse_px"] = acc_hough.Rmse();
