@@ -175,6 +175,18 @@ void MultiViewCorrespondence::Prepare(const FrameSet& frame_set,
 
 void MultiViewCorrespondence::AddRay(Path* path, int det) const {
   const Ray3d& r = dets_[det].ray;
+  if (options_.method == CorrespondenceOptions::Method::kSeeded) {
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - r.direction * r.direction.transpose();
+    path->normal += P;
+    path->rhs += P * r.origin;
+    for (int i = 0; i < path->n_rays && path->n_pairs == 0; ++i) {
+      if (ClosestPointsOfRays(dets_[path->dets[i]].ray, r, options_.min_ray_sin_angle)) {
+        path->n_pairs = 1;
+      }
+    }
+    path->dets[path->n_rays++] = det;
+    return;
+  }
   for (int i = 0; i < path->n_rays; ++i) {
     const auto c = ClosestPointsOfRays(dets_[path->dets[i]].ray, r, options_.min_ray_sin_angle);
     if (c) {
@@ -187,6 +199,11 @@ void MultiViewCorrespondence::AddRay(Path* path, int det) const {
 
 bool MultiViewCorrespondence::Intersection(const Path& path, int origin, Eigen::Vector3d* p) const {
   if (path.n_pairs > 0) {
+    if (options_.method == CorrespondenceOptions::Method::kSeeded) {
+      // Two rays at least min_ray_sin_angle apart make the normal matrix positive definite.
+      *p = path.normal.ldlt().solve(path.rhs);
+      return p->allFinite();
+    }
     *p = path.sum_midpoints / path.n_pairs;
     return true;
   }
@@ -252,6 +269,8 @@ void MultiViewCorrespondence::PathOfNode(int node, Path* path) const {
   path->n_rays = 0;
   path->n_pairs = 0;
   path->sum_midpoints.setZero();
+  path->normal.setZero();
+  path->rhs.setZero();
   path->total = tree_.node(node).reward;
   for (int i = n - 1; i >= 0; --i) AddRay(path, chain[i]);
 }

@@ -203,6 +203,10 @@ class MultiViewCorrespondence {
     int dets[kMaxTriangulationViews];
     int n_pairs = 0;
     Eigen::Vector3d sum_midpoints = Eigen::Vector3d::Zero();
+    // kSeeded: the rays' least-squares point, sum (I - d d^T) p = sum (I - d d^T) o,
+    // accumulated as rays join (O(1) a ray where the midpoints are O(rays)).
+    Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
     double total = 0;
   };
   struct Goal {
@@ -223,9 +227,14 @@ class MultiViewCorrespondence {
   double Distance(int det, const Eigen::Vector3d& p) const;
   // Two rays' closest distance, divided by their mean widening at the midpoint.
   double PairDistance(int a, int b, const RayPairClosest& pair) const;
-  // Adds det to the path: its midpoints with the rays already there.
+  // Adds det to the path: its midpoints with the rays already there (kPapers), or its
+  // share of the least-squares point (kSeeded; the pairs are then only checked until
+  // one is valid).
   void AddRay(Path* path, int det) const;
   // p(M) of a path; false if it has none (fewer than one valid pair, no prediction).
+  // kPapers: the mean of the valid pairs' midpoints, as the papers define it, O(rays^2)
+  // a path; kSeeded: the point closest to all its rays in least squares, which is the
+  // midpoint for two rays and grows linearly with the cameras.
   bool Intersection(const Path& path, int origin, Eigen::Vector3d* p) const;
   // Distance of det's ray to the path's current intersection (see the header comment),
   // +inf if there is no usable reference (parallel or behind).
