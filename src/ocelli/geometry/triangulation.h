@@ -49,8 +49,12 @@ struct PointLmOptions {
   int max_iterations = 30;
   // Initial damping relative to the mean diagonal of J^T J.
   double initial_lambda = 1e-4;
-  // Stop when the step is below this, relative to |X| + 1 (mm for world points).
-  double step_tolerance = 1e-10;
+  // Stop when the step is below this, relative to |X| + 1 (mm for world points): 1e-5 mm
+  // at 1 m, hundreds of times below the finest point's uncertainty (~0.005 mm in the
+  // papers' rig). Gauss-Newton converges quadratically here, so the step that meets it
+  // leaves an error of the order of its square; a tighter tolerance only buys one more
+  // pass over every view.
+  double step_tolerance = 1e-8;
   // Stop when the relative decrease of the cost is below this.
   double cost_tolerance = 1e-14;
   std::string Validate() const;
