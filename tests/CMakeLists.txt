@@ -40,3 +40,18 @@ set_tests_properties(tests/probe_cli_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK c
 # studio-8 rendered and tracked end to end (8 cameras of 1280x1024: rendering dominates).
 ocelli_add_test(NAME tests/studio_test SRCS studio_test.cc DEPS ocelli_app)
 set_tests_properties(tests/studio_test PROPERTIES TIMEOUT 400 RESOURCE_LOCK cpu_heavy)
+
+# The docs say what the commands do: every ```sh block of README.md and docs/*.md runs as
+# written, on the simulator, in a temporary folder per doc (scripts/doc-test says how
+# blocks are marked). One test per doc, so a failure names its doc and the docs' blocks
+# can be read apart; they render and track, so they do not run beside the other heavy tests.
+find_program(OCELLI_PYTHON3 python3 REQUIRED)
+file(GLOB OCELLI_DOCS CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/docs/*.md)
+foreach(doc README.md ${OCELLI_DOCS})
+  get_filename_component(doc_name ${doc} NAME_WE)
+  add_test(NAME docs/${doc_name}
+           COMMAND ${OCELLI_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/doc-test
+                   --ocelli $<TARGET_FILE:ocelli> ${doc}
+           WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(docs/${doc_name} PROPERTIES TIMEOUT 600 RESOURCE_LOCK cpu_heavy)
+endforeach()
