@@ -44,7 +44,8 @@ set_tests_properties(tests/studio_test PROPERTIES TIMEOUT 400 RESOURCE_LOCK cpu_
 # The docs say what the commands do: every ```sh block of README.md and docs/*.md runs as
 # written, on the simulator, in a temporary folder per doc (scripts/doc-test says how
 # blocks are marked). One test per doc, so a failure names its doc and the docs' blocks
-# can be read apart; they render and track, so they do not run beside the other heavy tests.
+# can be read apart. Docs with commands render and track, so they do not run beside the
+# other heavy tests; the others only have their fences checked.
 find_program(OCELLI_PYTHON3 python3 REQUIRED)
 file(GLOB OCELLI_DOCS CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/docs/*.md)
 foreach(doc README.md ${OCELLI_DOCS})
@@ -53,5 +54,9 @@ foreach(doc README.md ${OCELLI_DOCS})
            COMMAND ${OCELLI_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/doc-test
                    --ocelli $<TARGET_FILE:ocelli> ${doc}
            WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
-  set_tests_properties(docs/${doc_name} PROPERTIES TIMEOUT 600 RESOURCE_LOCK cpu_heavy)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${doc})
+  file(STRINGS ${CMAKE_SOURCE_DIR}/${doc} doc_commands REGEX "^[ ]*```(sh|bash|shell)")
+  if(doc_commands)
+    set_tests_properties(docs/${doc_name} PROPERTIES TIMEOUT 600 RESOURCE_LOCK cpu_heavy)
+  endif()
 endforeach()
