@@ -60,3 +60,7 @@ foreach(doc README.md ${OCELLI_DOCS})
     set_tests_properties(docs/${doc_name} PROPERTIES TIMEOUT 600 RESOURCE_LOCK cpu_heavy)
   endif()
 endforeach()
+# The runner itself: a failing block, a missing output, a failing background command are
+# caught; unmarked fences and unknown directives refused.
+add_test(NAME docs/doc_test_self_test
+         COMMAND ${OCELLI_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/doc-test --self-test)
