@@ -45,22 +45,27 @@ set_tests_properties(tests/studio_test PROPERTIES TIMEOUT 400 RESOURCE_LOCK cpu_
 # written, on the simulator, in a temporary folder per doc (scripts/doc-test says how
 # blocks are marked). One test per doc, so a failure names its doc and the docs' blocks
 # can be read apart. Docs with commands render and track, so they do not run beside the
-# other heavy tests; the others only have their fences checked.
+# other heavy tests; the others only have their fences checked. What the docs promise is
+# the Release build's behaviour: sanitized builds (scripts/sanitize) leave them out, where
+# a page's minutes of rendering would take an hour.
 find_program(OCELLI_PYTHON3 python3 REQUIRED)
-file(GLOB OCELLI_DOCS CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/docs/*.md)
-foreach(doc README.md ${OCELLI_DOCS})
-  get_filename_component(doc_name ${doc} NAME_WE)
-  add_test(NAME docs/${doc_name}
-           COMMAND ${OCELLI_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/doc-test
-                   --ocelli $<TARGET_FILE:ocelli> ${doc}
-           WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
-  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${doc})
-  file(STRINGS ${CMAKE_SOURCE_DIR}/${doc} doc_commands REGEX "^[ ]*```(sh|bash|shell)")
-  if(doc_commands)
-    set_tests_properties(docs/${doc_name} PROPERTIES TIMEOUT 600 RESOURCE_LOCK cpu_heavy)
-  endif()
-endforeach()
+if(OCELLI_SANITIZE STREQUAL "")
+  file(GLOB OCELLI_DOCS CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/docs/*.md)
+  foreach(doc README.md ${OCELLI_DOCS})
+    get_filename_component(doc_name ${doc} NAME_WE)
+    add_test(NAME docs/${doc_name}
+             COMMAND ${OCELLI_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/doc-test
+                     --ocelli $<TARGET_FILE:ocelli> ${CMAKE_SOURCE_DIR}/${doc}
+             WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/test-cwd)
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${doc})
+    file(STRINGS ${CMAKE_SOURCE_DIR}/${doc} doc_commands REGEX "^[ ]*```(sh|bash|shell)")
+    if(doc_commands)
+      set_tests_properties(docs/${doc_name} PROPERTIES TIMEOUT 600 RESOURCE_LOCK cpu_heavy)
+    endif()
+  endforeach()
+endif()
 # The runner itself: a failing block, a missing output, a failing background command are
 # caught; unmarked fences and unknown directives refused.
 add_test(NAME docs/doc_test_self_test
-         COMMAND ${OCELLI_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/doc-test --self-test)
+         COMMAND ${OCELLI_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/doc-test --self-test
+         WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/test-cwd)
