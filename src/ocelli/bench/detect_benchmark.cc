@@ -44,6 +44,18 @@ std::vector<double> InterleavedFramesPerSecond(int n_frames, double seconds, int
   return best;
 }
 
+// The read pass: every pixel read once (the memory limit a detector is measured against).
+uint64_t SumOfPixels(const cv::Mat& img) {
+  uint64_t total = 0;
+  for (int y = 0; y < img.rows; ++y) {
+    const uint8_t* p = img.ptr<uint8_t>(y);
+    uint32_t row = 0;
+    for (int x = 0; x < img.cols; ++x) row += p[x];
+    total += row;
+  }
+  return total;
+}
+
 struct Accuracy {
   double se = 0;
   int64_t n = 0, truths = 0, matched = 0, false_pos = 0;
@@ -136,17 +148,7 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
   // Speed on the same frames, the methods interleaved (best of 5 rounds each).
   const double secs = options.seconds;
   volatile uint64_t sink = 0;
-  auto read_pass = [&](int i) {
-    const cv::Mat& img = frames[i].image;
-    uint64_t total = 0;
-    for (int y = 0; y < img.rows; ++y) {
-      const uint8_t* p = img.ptr<uint8_t>(y);
-      uint32_t row = 0;
-      for (int x = 0; x < img.cols; ++x) row += p[x];
-      total += row;
-    }
-    sink = sink + total;
-  };
+  auto read_pass = [&](int i) { sink = sink + SumOfPixels(frames[i].image); };
   const std::vector<double> fps =
       InterleavedFramesPerSecond(n, 4 * secs, 5,
                                  {read_pass, [&](int i) { blob.Detect(frames[i].image, &dets); },
@@ -216,17 +218,7 @@ nlohmann::json RunDetectBenchmark(const DetectBenchmarkOptions& options) {
       for (const auto& d : dets) found.push_back(d.uv_px);
       acc.Add(found, sil);
     }
-    auto read_large = [&](int i) {
-      const cv::Mat& img = lframes[i].image;
-      uint64_t total = 0;
-      for (int y = 0; y < img.rows; ++y) {
-        const uint8_t* p = img.ptr<uint8_t>(y);
-        uint32_t row = 0;
-        for (int x = 0; x < img.cols; ++x) row += p[x];
-        total += row;
-      }
-      sink = sink + total;
-    };
+    auto read_large = [&](int i) { sink = sink + SumOfPixels(lframes[i].image); };
     const std::vector<double> lfps = InterleavedFramesPerSecond(
         ln, 2 * secs, 3,
         {read_large, [&](int i) { coarse.Detect(lframes[i].image, &dets); },
