@@ -180,6 +180,8 @@ std::vector<Key> Keys(TrackerOptions* o) {
        "edge fits: the edge is where the grey crosses this fraction of the rim's contrast"},
       {"detection.blob", "edge_passes", &blob.edge_passes, Range{1, 5},
        "edge fits: passes of rays, each from the previous pass's ellipse"},
+      {"detection.blob", "shading_fit_iterations", &blob.shading_fit_iterations, Range{0, 20},
+       "auto: Gauss-Newton passes of the shaded-sphere fit after the edge fit (0: edge fit only)"},
       {"detection.blob", "window_margin_px", &blob.window_margin_px, kAtLeastOne,
        "the centroid window reaches this far past the blob's radius"},
       {"detection.blob", "saturation_fraction", &blob.saturation_fraction, kFraction,

@@ -839,6 +839,198 @@ bool BlobDetector::RefineEdgeEllipse(const cv::Mat& image, const Component& comp
   return true;
 }
 
+bool BlobDetector::RefineShadedSphere(const cv::Mat& image, Refined* r) const {
+  // A least-squares fit of the image of a matte sphere under one distant light to the
+  // pixels around the blob (Gauss-Newton with Levenberg damping). The silhouette is the
+  // ellipse |w| = 1, w = M (x - c), M symmetric (5 parameters: the centre and the shape);
+  // inside it the surface normal is (w, sqrt(1 - |w|^2)) in the ellipse's frame and the
+  // grey is Lambert's a + max(0, p wx + q wy + s wz) (4 parameters: the ambient level and
+  // the light times the albedo); outside it the background plane plus a fitted offset. A
+  // pixel is the mean of k x k sub-pixels, each covering the ellipse by the share of its
+  // own width that lies inside (a box across the edge), so the model is continuous in the
+  // centre and the steep rise of the shading just inside the limb on the lit side is
+  // integrated over the rim pixel instead of being read off at one level.
+  const int W = image.cols, H = image.rows;
+  Eigen::Vector2d c = r->center;
+  const double r_start = r->radius;
+  if (!(r_start > 1)) return false;
+  const double rw = r_start + 2.5;
+  const Eigen::Vector3d plane = LocalBackground(image, c, rw, rw + 2.0);
+  const Eigen::Vector2d c_bg = c;
+  const int x_lo = static_cast<int>(std::ceil(c.x() - rw)),
+            x_hi = static_cast<int>(std::floor(c.x() + rw));
+  const int y_lo = static_cast<int>(std::ceil(c.y() - rw)),
+            y_hi = static_cast<int>(std::floor(c.y() + rw));
+  if (x_lo < 0 || y_lo < 0 || x_hi >= W || y_hi >= H) return false;
+  constexpr int kSub = 4;
+  constexpr double kH = 1.0 / kSub;  // the sub-pixels' width
+  constexpr int kN = 10;             // cx, cy, m11, m12, m22, background offset, a, p, q, s
+  using Vec = Eigen::Matrix<double, kN, 1>;
+  using Mat = Eigen::Matrix<double, kN, kN>;
+  Vec th;
+  th << c.x(), c.y(), 1 / r_start, 0, 1 / r_start, 0, 0, 0, 0, 0;
+  // The first passes fit only the linear part (background offset and shading) with the
+  // geometry held.
+  {
+    double sum = 0;
+    int n = 0;
+    const double rc = 0.7 * r_start;
+    for (int y = y_lo; y <= y_hi; ++y) {
+      const uint8_t* p = image.ptr<uint8_t>(y);
+      for (int x = x_lo; x <= x_hi; ++x) {
+        if ((x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y()) < rc * rc) {
+          sum += p[x];
+          ++n;
+        }
+      }
+    }
+    if (n == 0) return false;
+    // a at the background, s so that the mean of s wz (2/3 s over a disc) is the mean
+    // contrast: lit everywhere, so the first pass fits all four shading terms.
+    th(6) = plane(0);
+    th(9) = 1.5 * std::max(sum / n - plane(0), 1.0);
+  }
+  const double rw2 = rw * rw;
+  double lambda = 1e-3;
+  double prev_cost = -1;
+  const int iterations = options_.shading_fit_iterations;
+  const int linear_only = 1;
+  for (int it = 0; it < iterations + linear_only; ++it) {
+    const bool geo = it >= linear_only;
+    const double m11 = th(2), m12 = th(3), m22 = th(4);
+    const double det = m11 * m22 - m12 * m12;
+    if (!(det > 0) || !(m11 > 0)) return false;
+    const double rm = 1 / std::sqrt(det);  // mean radius, px: sub-pixel coverage scale
+    const double a = th(6), pl = th(7), ql = th(8), sl = th(9);
+    Mat jtj = Mat::Zero();
+    Vec jtr = Vec::Zero();
+    double cost = 0;
+    for (int y = y_lo; y <= y_hi; ++y) {
+      const uint8_t* row = image.ptr<uint8_t>(y);
+      for (int x = x_lo; x <= x_hi; ++x) {
+        const double ex0 = x - th(0), ey0 = y - th(1);
+        if ((x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y()) > rw2) continue;
+        const double bg = plane(0) + plane(1) * (x - c_bg.x()) + plane(2) * (y - c_bg.y()) + th(5);
+        const double wx0 = m11 * ex0 + m12 * ey0, wy0 = m12 * ex0 + m22 * ey0;
+        const double depth = rm * (1 - std::sqrt(wx0 * wx0 + wy0 * wy0));  // px inside
+        Vec j = Vec::Zero();
+        double model;
+        if (depth < -1.0) {  // a pixel's corner lies 0.71 px from its centre
+          model = bg;
+          j(5) = 1;
+        } else {
+          // Sub-pixels: k x k across the edge, 2 x 2 where the shading still curves
+          // steeply (the first pixels inside the limb), one deeper in.
+          const int ns = depth < 1.0 ? kSub : depth < 3.0 ? 2 : 1;
+          const double inv = 1.0 / (ns * ns);
+          double sum_cov = 0, sum_val = 0;
+          double dwx = 0, dwy = 0;  // d(pixel)/dw, summed over sub-pixels (w per sub-pixel)
+          double dm11 = 0, dm12 = 0, dm22 = 0;
+          double ja = 0, jp = 0, jq = 0, js = 0;
+          for (int sy = 0; sy < ns; ++sy) {
+            const double ey = ns == 1 ? ey0 : ey0 + (sy + 0.5) / ns - 0.5;
+            for (int sx = 0; sx < ns; ++sx) {
+              const double ex = ns == 1 ? ex0 : ex0 + (sx + 0.5) / ns - 0.5;
+              const double wx = m11 * ex + m12 * ey, wy = m12 * ex + m22 * ey;
+              const double rho2 = wx * wx + wy * wy;
+              const double rho = std::sqrt(rho2);
+              double cov = 1, dcov = 0;  // dcov: d cov / d rho
+              if (ns == kSub) {
+                const double t = ns * rm * (1 - rho) + 0.5;
+                if (t <= 0) continue;
+                if (t < 1) {
+                  cov = t;
+                  dcov = -ns * rm;
+                }
+              }
+              double z;
+              const double tc = rm * (1 - rho);  // the sub-pixel's centre, px inside the limb
+              if (ns == kSub && tc < 2 * kH) {
+                // Near the limb wz rises like sqrt(2 t / r) with the depth t: the mean over
+                // the sub-pixel's covered part [t0, t1], not the value at its centre (which
+                // on a straddling sub-pixel lies outside, wz = 0: the model's rim would be
+                // too dark on the lit side and its edge pulled outwards, the centre towards
+                // the light). The last factor is the next term of the exact form.
+                const double t1 = tc + 0.5 * kH, t0 = std::max(0.0, tc - 0.5 * kH);
+                z = (2.0 / 3.0) * (t1 * std::sqrt(t1) - t0 * std::sqrt(t0)) / (t1 - t0) *
+                    std::sqrt(2 / rm * std::max(0.0, 1 - 0.5 * std::max(tc, 0.0) / rm));
+              } else {
+                const double z2 = 1 - rho2;
+                z = z2 > 0 ? std::sqrt(z2) : 0;
+              }
+              const double l = pl * wx + ql * wy + sl * z;
+              const bool lit = l > 0;
+              const double val = a + (lit ? l : 0) - bg;
+              sum_cov += cov;
+              sum_val += cov * val;
+              ja += cov;
+              if (lit) {
+                jp += cov * wx;
+                jq += cov * wy;
+                js += cov * z;
+              }
+              // d(cov * val)/dw: the coverage's change at the edge, the shading's slope
+              // (dz/dw = -w / z, bounded where z -> 0 at the limb).
+              double gx = 0, gy = 0;
+              if (dcov != 0 && rho > 0) {
+                gx += dcov * val * wx / rho;
+                gy += dcov * val * wy / rho;
+              }
+              if (lit) {
+                const double zc = std::max(z, 0.1);
+                gx += cov * (pl - sl * wx / zc);
+                gy += cov * (ql - sl * wy / zc);
+              }
+              dwx += gx;
+              dwy += gy;
+              dm11 += gx * ex;
+              dm12 += gx * ey + gy * ex;
+              dm22 += gy * ey;
+            }
+          }
+          model = bg + inv * sum_val;
+          // w = M (x - c): dw/dcx = -(m11, m12), dw/dcy = -(m12, m22).
+          j(0) = -inv * (dwx * m11 + dwy * m12);
+          j(1) = -inv * (dwx * m12 + dwy * m22);
+          j(2) = inv * dm11;
+          j(3) = inv * dm12;
+          j(4) = inv * dm22;
+          j(5) = 1 - inv * sum_cov;
+          j(6) = inv * ja;
+          j(7) = inv * jp;
+          j(8) = inv * jq;
+          j(9) = inv * js;
+        }
+        if (!geo) j.head<5>().setZero();
+        const double res = row[x] - model;
+        cost += res * res;
+        jtj.selfadjointView<Eigen::Lower>().rankUpdate(j);
+        jtr += j * res;
+      }
+    }
+    if (geo && prev_cost >= 0 && cost > prev_cost) lambda *= 10;
+    prev_cost = geo ? cost : -1;
+    Mat full = jtj.selfadjointView<Eigen::Lower>();
+    for (int i = 0; i < kN; ++i)
+      full(i, i) = full(i, i) * (1 + lambda) + (i < 5 && !geo ? 1 : 1e-9);
+    const Vec step = full.ldlt().solve(jtr);
+    if (!step.allFinite()) return false;
+    th += step;
+    if (geo && step.head<2>().norm() < 1e-3) break;
+  }
+  const Eigen::Vector2d center(th(0), th(1));
+  const double m11 = th(2), m12 = th(3), m22 = th(4);
+  const double det = m11 * m22 - m12 * m12;
+  if (!center.allFinite() || !(det > 0) || !(m11 > 0)) return false;
+  const double radius = 1 / std::sqrt(det);
+  if ((center - c).norm() > 1.0 || std::abs(radius - r_start) > 0.25 * r_start + 1) return false;
+  const double tr = m11 + m22, disc = std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
+  r->center = center;
+  r->radius = radius;
+  r->roundness = (0.5 * tr - disc) / (0.5 * tr + disc);
+  return true;
+}
+
 void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detections) {
   OCELLI_CHECK_MSG(image.type() == CV_8UC1,
                    "BlobDetector wants CV_8UC1, got type " << image.type());
@@ -886,7 +1078,10 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
       ellipse = lean > std::max(options_.auto_lean_px, options_.auto_lean_fraction * ref.radius);
     }
     if (round && ellipse) {
-      RefineEdgeEllipse(image, comp, &ref);  // keeps the centroid if the fit fails
+      // Each keeps the previous centre if its fit fails.
+      if (RefineEdgeEllipse(image, comp, &ref) &&
+          options_.center_method == BlobCenterMethod::kAuto && options_.shading_fit_iterations > 0)
+        RefineShadedSphere(image, &ref);
     }
     const bool touches_border =
         comp.x_min == 0 || comp.y_min == 0 || comp.x_max == W - 1 || comp.y_max == H - 1;

@@ -117,6 +117,7 @@ struct BlobDetectorOptions {
   // pass's ellipse centre and radius (the thresholded blob's centroid, where the first
   // pass starts, leans to a lit side).
   int edge_passes = 2;
+  int shading_fit_iterations = 6;
   double auto_lean_fraction = 0.05;
   // The centre window is a disc of radius (blob radius + window_margin_px), the blob
   // radius from the thresholded area plus half a pixel: it must hold the anti-aliased
@@ -192,6 +193,7 @@ class BlobDetector final : public SphereDetector {
   void LabelRuns();
   Refined RefineCentroid(const cv::Mat& image, const Component& c) const;
   bool RefineEdgeEllipse(const cv::Mat& image, const Component& comp, Refined* r) const;
+  bool RefineShadedSphere(const cv::Mat& image, Refined* r) const;
   // (b0, gx, gy): the background plane around c, b = b0 + gx (x - cx) + gy (y - cy).
   Eigen::Vector3d LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c, double r0,
                                   double r1) const;

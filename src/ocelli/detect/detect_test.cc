@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -191,6 +192,70 @@ TEST(BlobDetector, AutoCentreIsUnbiasedForLitAndRetroReflectiveBalls) {
   const Score c = Evaluate(rcen, rcam, sub, true, 10);
   std::printf("retro-reflective: auto rmse %.4f px, centroid %.4f px\n", a.Rmse(), c.Rmse());
   EXPECT_LE(a.Rmse(), c.Rmse() * 1.05 + 1e-4);
+}
+
+// The shaded-sphere fit (kAuto's refinement of the edge fit for unevenly lit blobs)
+// against rendered lit balls with known silhouettes: single balls of image radius 8-14 px
+// anywhere in the frame, noise sigma 2, under two lamps (the simulator's default, and one
+// from the other side with more ambient light). Ground truth: each silhouette's area
+// centroid (sphere_center.h), which the ellipse's centre estimates. The mean error over
+// 120 balls is the bias (its standard error is about 0.001 px); the edge fit alone leans
+// to the lit side.
+TEST(BlobDetector, ShadedSphereFitRemovesTheLitSidesBias) {
+  struct Lamp {
+    Eigen::Vector3d light;
+    double ambient;
+  };
+  for (const Lamp& lamp :
+       {Lamp{Eigen::Vector3d(-0.4, -0.5, -1), 0.2}, Lamp{Eigen::Vector3d(0.6, -0.2, -1), 0.35}}) {
+    SyntheticFramesOptions o;
+    const Camera cam = SyntheticCamera(o);
+    RenderOptions ro;
+    ro.appearance = Appearance::kLitBall;
+    ro.light_in_cam = lamp.light;
+    ro.ambient = lamp.ambient;
+    ro.noise_sigma = 2;
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> uu(40, o.width - 41), uv(40, o.height - 41), ur(8, 14);
+    BlobDetectorOptions bo = StandardBlobOptions();
+    BlobDetector shaded(bo);
+    bo.shading_fit_iterations = 0;
+    BlobDetector edge(bo);
+    Eigen::Vector2d sum_s = Eigen::Vector2d::Zero(), sum_e = Eigen::Vector2d::Zero();
+    double se_s = 0, se_e = 0, t_s = 0, t_e = 0;
+    const double R = 10;
+    const int n = 120;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector2d xy = cam.CamFromImg(Eigen::Vector2d(uu(rng), uv(rng)));
+      const double D = o.focal_px * R / ur(rng);
+      const Eigen::Vector3d c = D * Eigen::Vector3d(xy.x(), xy.y(), 1).normalized();
+      const SyntheticFrame f = RenderSyntheticFrame(cam, {c}, R, ro, &rng);
+      const Eigen::Vector2d truth = f.spheres[0].silhouette.centroid_px;
+      std::vector<Detection> ds, de;
+      const auto t0 = std::chrono::steady_clock::now();
+      shaded.Detect(f.image, &ds);
+      const auto t1 = std::chrono::steady_clock::now();
+      edge.Detect(f.image, &de);
+      const auto t2 = std::chrono::steady_clock::now();
+      t_s += std::chrono::duration<double, std::micro>(t1 - t0).count();
+      t_e += std::chrono::duration<double, std::micro>(t2 - t1).count();
+      ASSERT_EQ(ds.size(), 1u);
+      ASSERT_EQ(de.size(), 1u);
+      sum_s += ds[0].uv_px - truth;
+      sum_e += de[0].uv_px - truth;
+      se_s += (ds[0].uv_px - truth).squaredNorm();
+      se_e += (de[0].uv_px - truth).squaredNorm();
+    }
+    const Eigen::Vector2d bias_s = sum_s / n, bias_e = sum_e / n;
+    std::printf(
+        "lamp (%.1f, %.1f, %.1f) ambient %.2f: shaded fit bias (%.4f, %.4f) rmse %.4f px, "
+        "edge fit bias (%.4f, %.4f) rmse %.4f px; %.0f vs %.0f us a frame\n",
+        lamp.light.x(), lamp.light.y(), lamp.light.z(), lamp.ambient, bias_s.x(), bias_s.y(),
+        std::sqrt(se_s / n), bias_e.x(), bias_e.y(), std::sqrt(se_e / n), t_s / n, t_e / n);
+    EXPECT_LE(bias_s.norm(), 0.006);
+    EXPECT_LE(std::sqrt(se_s / n), 0.015);
+    EXPECT_LT(std::sqrt(se_s / n), std::sqrt(se_e / n));
+  }
 }
 
 TEST(HoughDetector, AccuracyAndRecallOnRenderedFrames) {
