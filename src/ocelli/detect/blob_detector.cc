@@ -846,10 +846,12 @@ bool BlobDetector::RefineShadedSphere(const cv::Mat& image, Refined* r) const {
   // inside it the surface normal is (w, sqrt(1 - |w|^2)) in the ellipse's frame and the
   // grey is Lambert's a + max(0, p wx + q wy + s wz) (4 parameters: the ambient level and
   // the light times the albedo); outside it the background plane plus a fitted offset. A
-  // pixel is the mean of k x k sub-pixels, each covering the ellipse by the share of its
-  // own width that lies inside (a box across the edge), so the model is continuous in the
-  // centre and the steep rise of the shading just inside the limb on the lit side is
-  // integrated over the rim pixel instead of being read off at one level.
+  // pixel near the edge is the mean of k x k sub-pixels, each covering the ellipse by the
+  // share of its own width that lies inside (a box across the edge), so the model is
+  // continuous in the centre, and the steep rise of the shading just inside the limb on the
+  // lit side (wz ~ sqrt(depth)) is integrated over the rim instead of being read off at
+  // one level as the edge fit does. Seeded by the edge fit's ellipse; the shading starts
+  // as a lit dome (every term active) and settles in the first pass.
   const int W = image.cols, H = image.rows;
   Eigen::Vector2d c = r->center;
   const double r_start = r->radius;
@@ -862,15 +864,13 @@ bool BlobDetector::RefineShadedSphere(const cv::Mat& image, Refined* r) const {
   const int y_lo = static_cast<int>(std::ceil(c.y() - rw)),
             y_hi = static_cast<int>(std::floor(c.y() + rw));
   if (x_lo < 0 || y_lo < 0 || x_hi >= W || y_hi >= H) return false;
-  constexpr int kSub = 4;
+  constexpr int kSub = 2;
   constexpr double kH = 1.0 / kSub;  // the sub-pixels' width
   constexpr int kN = 10;             // cx, cy, m11, m12, m22, background offset, a, p, q, s
   using Vec = Eigen::Matrix<double, kN, 1>;
   using Mat = Eigen::Matrix<double, kN, kN>;
   Vec th;
   th << c.x(), c.y(), 1 / r_start, 0, 1 / r_start, 0, 0, 0, 0, 0;
-  // The first passes fit only the linear part (background offset and shading) with the
-  // geometry held.
   {
     double sum = 0;
     int n = 0;
@@ -894,9 +894,7 @@ bool BlobDetector::RefineShadedSphere(const cv::Mat& image, Refined* r) const {
   double lambda = 1e-3;
   double prev_cost = -1;
   const int iterations = options_.shading_fit_iterations;
-  const int linear_only = 1;
-  for (int it = 0; it < iterations + linear_only; ++it) {
-    const bool geo = it >= linear_only;
+  for (int it = 0; it < iterations; ++it) {
     const double m11 = th(2), m12 = th(3), m22 = th(4);
     const double det = m11 * m22 - m12 * m12;
     if (!(det > 0) || !(m11 > 0)) return false;
@@ -913,15 +911,20 @@ bool BlobDetector::RefineShadedSphere(const cv::Mat& image, Refined* r) const {
         const double bg = plane(0) + plane(1) * (x - c_bg.x()) + plane(2) * (y - c_bg.y()) + th(5);
         const double wx0 = m11 * ex0 + m12 * ey0, wy0 = m12 * ex0 + m22 * ey0;
         const double depth = rm * (1 - std::sqrt(wx0 * wx0 + wy0 * wy0));  // px inside
-        Vec j = Vec::Zero();
-        double model;
         if (depth < -1.0) {  // a pixel's corner lies 0.71 px from its centre
-          model = bg;
-          j(5) = 1;
-        } else {
-          // Sub-pixels: k x k across the edge, 2 x 2 where the shading still curves
-          // steeply (the first pixels inside the limb), one deeper in.
-          const int ns = depth < 1.0 ? kSub : depth < 3.0 ? 2 : 1;
+          // Background only: its one non-zero derivative is the offset's.
+          const double res = row[x] - bg;
+          cost += res * res;
+          jtj(5, 5) += 1;
+          jtr(5) += res;
+          continue;
+        }
+        Vec j;
+        double model;
+        {
+          // Sub-pixels: k x k within a pixel of the edge, one deeper in (measured: 2 x 2
+          // there, or 3 x 3 or 4 x 4 at the edge, change the bias by under 0.001 px).
+          const int ns = depth < 1.0 ? kSub : 1;
           const double inv = 1.0 / (ns * ns);
           double sum_cov = 0, sum_val = 0;
           double dwx = 0, dwy = 0;  // d(pixel)/dw, summed over sub-pixels (w per sub-pixel)
@@ -1001,22 +1004,22 @@ bool BlobDetector::RefineShadedSphere(const cv::Mat& image, Refined* r) const {
           j(8) = inv * jq;
           j(9) = inv * js;
         }
-        if (!geo) j.head<5>().setZero();
         const double res = row[x] - model;
         cost += res * res;
-        jtj.selfadjointView<Eigen::Lower>().rankUpdate(j);
+        for (int k = 0; k < kN; ++k) {
+          for (int l = 0; l <= k; ++l) jtj(k, l) += j(k) * j(l);
+        }
         jtr += j * res;
       }
     }
-    if (geo && prev_cost >= 0 && cost > prev_cost) lambda *= 10;
-    prev_cost = geo ? cost : -1;
+    if (prev_cost >= 0 && cost > prev_cost) lambda *= 10;
+    prev_cost = cost;
     Mat full = jtj.selfadjointView<Eigen::Lower>();
-    for (int i = 0; i < kN; ++i)
-      full(i, i) = full(i, i) * (1 + lambda) + (i < 5 && !geo ? 1 : 1e-9);
+    for (int i = 0; i < kN; ++i) full(i, i) = full(i, i) * (1 + lambda) + 1e-9;
     const Vec step = full.ldlt().solve(jtr);
     if (!step.allFinite()) return false;
     th += step;
-    if (geo && step.head<2>().norm() < 1e-3) break;
+    if (step.head<2>().norm() < 1e-3) break;
   }
   const Eigen::Vector2d center(th(0), th(1));
   const double m11 = th(2), m12 = th(3), m22 = th(4);

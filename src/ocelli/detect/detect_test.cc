@@ -6,10 +6,10 @@
 #include <unistd.h>
 
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <new>
@@ -97,6 +97,14 @@ const std::vector<SyntheticFrame>& StandardFrames(Camera* cam) {
   static const std::vector<SyntheticFrame> frames = RenderSyntheticFrames(c, o, 300);
   *cam = c;
   return frames;
+}
+
+// CPU time of the calling thread, s (the machine may be shared: wall time would count
+// the others' work too).
+double ThreadSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
 BlobDetectorOptions StandardBlobOptions() {
@@ -232,13 +240,15 @@ TEST(BlobDetector, ShadedSphereFitRemovesTheLitSidesBias) {
       const SyntheticFrame f = RenderSyntheticFrame(cam, {c}, R, ro, &rng);
       const Eigen::Vector2d truth = f.spheres[0].silhouette.centroid_px;
       std::vector<Detection> ds, de;
-      const auto t0 = std::chrono::steady_clock::now();
-      shaded.Detect(f.image, &ds);
-      const auto t1 = std::chrono::steady_clock::now();
+      // CPU time over 5 runs each, the image in cache.
       edge.Detect(f.image, &de);
-      const auto t2 = std::chrono::steady_clock::now();
-      t_s += std::chrono::duration<double, std::micro>(t1 - t0).count();
-      t_e += std::chrono::duration<double, std::micro>(t2 - t1).count();
+      const double t0 = ThreadSeconds();
+      for (int k = 0; k < 5; ++k) edge.Detect(f.image, &de);
+      const double t1 = ThreadSeconds();
+      for (int k = 0; k < 5; ++k) shaded.Detect(f.image, &ds);
+      const double t2 = ThreadSeconds();
+      t_e += 1e6 / 5 * (t1 - t0);
+      t_s += 1e6 / 5 * (t2 - t1);
       ASSERT_EQ(ds.size(), 1u);
       ASSERT_EQ(de.size(), 1u);
       sum_s += ds[0].uv_px - truth;
