@@ -117,7 +117,7 @@ struct BlobDetectorOptions {
   // pass's ellipse centre and radius (the thresholded blob's centroid, where the first
   // pass starts, leans to a lit side).
   int edge_passes = 2;
-  int shading_fit_iterations = 3;
+  int shading_fit_iterations = 4;
   double auto_lean_fraction = 0.05;
   // The centre window is a disc of radius (blob radius + window_margin_px), the blob
   // radius from the thresholded area plus half a pixel: it must hold the anti-aliased

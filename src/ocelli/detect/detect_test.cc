@@ -171,7 +171,8 @@ TEST(BlobDetector, EllipseFitHandlesLitBalls) {
   EXPECT_LE(s.Rmse(), 0.07);
 }
 
-// The default (kAuto) picks the edge fit for lit balls, the centroid for even discs.
+// The default (kAuto) picks the edge fit and the shaded-sphere fit for lit balls, the centroid
+// for even discs.
 TEST(BlobDetector, AutoCentreIsUnbiasedForLitAndRetroReflectiveBalls) {
   SyntheticFramesOptions o;
   o.render.appearance = Appearance::kLitBall;
@@ -186,7 +187,8 @@ TEST(BlobDetector, AutoCentreIsUnbiasedForLitAndRetroReflectiveBalls) {
   BlobDetector centroid(bo);
   const Score sc = Evaluate(centroid, cam, lit, false, 10);
   std::printf("lit ball: auto rmse %.4f px, centroid %.4f px\n", s.Rmse(), sc.Rmse());
-  EXPECT_LE(s.Rmse(), 0.07);
+  // Measured 0.013 px (the edge fit alone: 0.049).
+  EXPECT_LE(s.Rmse(), 0.025);
   EXPECT_GT(sc.Rmse(), 0.5);
 
   Camera rcam;
@@ -262,9 +264,11 @@ TEST(BlobDetector, ShadedSphereFitRemovesTheLitSidesBias) {
         "edge fit bias (%.4f, %.4f) rmse %.4f px; %.0f vs %.0f us a frame\n",
         lamp.light.x(), lamp.light.y(), lamp.light.z(), lamp.ambient, bias_s.x(), bias_s.y(),
         std::sqrt(se_s / n), bias_e.x(), bias_e.y(), std::sqrt(se_e / n), t_s / n, t_e / n);
-    EXPECT_LE(bias_s.norm(), 0.006);
+    // Measured: 0.0034 and 0.0032 px (the fit's remaining lean to the light), rmse 0.012
+    // and 0.010 px against the edge fit's 0.039 and 0.029.
+    EXPECT_LE(bias_s.norm(), 0.005);
     EXPECT_LE(std::sqrt(se_s / n), 0.015);
-    EXPECT_LT(std::sqrt(se_s / n), std::sqrt(se_e / n));
+    EXPECT_LT(std::sqrt(se_s / n), 0.6 * std::sqrt(se_e / n));
   }
 }
 
