@@ -168,6 +168,10 @@ std::string BlobDetectorOptions::Validate() const {
     os << "max_runs / max_detections";
     return os.str();
   }
+  if (!(shading_fit_iterations >= 0 && shading_fit_iterations <= 20)) {
+    os << "shading_fit_iterations " << shading_fit_iterations << " (0..20)";
+    return os.str();
+  }
   if (!(edge_level > 0 && edge_level < 1) || edge_passes < 1 || !(auto_lean_px >= 0) ||
       !(auto_lean_fraction >= 0)) {
     os << "edge_level " << edge_level << " (0..1), edge_passes " << edge_passes

@@ -58,8 +58,9 @@ enum class BlobCenterMethod {
   // Chosen per blob from its profile: the weighted centroid for an evenly bright disc
   // (retro-reflective markers), the edge ellipse where the brightness leans to one side
   // (a ball lit by a lamp: its weighted centroid lies more than auto_lean_px, or
-  // auto_lean_fraction of the radius, from the centroid of its thresholded area). The
-  // default: unbiased for both kinds of target.
+  // auto_lean_fraction of the radius, from the centroid of its thresholded area), refined
+  // by the shaded-sphere fit (shading_fit_iterations). The default: unbiased for both kinds
+  // of target.
   kAuto,
 };
 
@@ -117,6 +118,17 @@ struct BlobDetectorOptions {
   // pass's ellipse centre and radius (the thresholded blob's centroid, where the first
   // pass starts, leans to a lit side).
   int edge_passes = 2;
+  // kAuto, unevenly lit blobs: Gauss-Newton passes of the shaded-sphere fit started from
+  // the edge fit's ellipse (0: the edge fit alone). It fits the pixels around the blob with
+  // the image of a matte sphere under one distant light: an elliptic silhouette, inside it
+  // Lambert's a + max(0, p wx + q wy + s wz) with the normal w of the ellipse's hemisphere
+  // (the light and ambient level free), outside the local background; rim pixels are
+  // integrated over 2 x 2 sub-pixels. The edge fit leans to the lit side, where the
+  // shading climbs steeply inwards from the limb and moves its level crossings out: on the
+  // lit paper-helix-z-3 its 2-D bias of up to 0.037 px per axis becomes 0.005 px, the
+  // tracked RMSE 0.026 mm becomes 0.009 mm (another lamp: 0.020 -> 0.007 mm). About
+  // 100 us of CPU per lit blob of radius 8-14 px; 3 passes leave some large blobs
+  // unconverged (docs/detection.md).
   int shading_fit_iterations = 4;
   double auto_lean_fraction = 0.05;
   // The centre window is a disc of radius (blob radius + window_margin_px), the blob
@@ -193,6 +205,7 @@ class BlobDetector final : public SphereDetector {
   void LabelRuns();
   Refined RefineCentroid(const cv::Mat& image, const Component& c) const;
   bool RefineEdgeEllipse(const cv::Mat& image, const Component& comp, Refined* r) const;
+  // From the edge fit's result in *r; false (r untouched) if the fit fails.
   bool RefineShadedSphere(const cv::Mat& image, Refined* r) const;
   // (b0, gx, gy): the background plane around c, b = b0 + gx (x - cx) + gy (y - cy).
   Eigen::Vector3d LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c, double r0,
