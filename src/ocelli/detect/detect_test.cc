@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <new>
@@ -98,6 +99,14 @@ const std::vector<SyntheticFrame>& StandardFrames(Camera* cam) {
   return frames;
 }
 
+// CPU time of the calling thread, s (the machine may be shared: wall time would count
+// the others' work too).
+double ThreadSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
 BlobDetectorOptions StandardBlobOptions() {
   BlobDetectorOptions o;
   o.min_radius_px = 3;
@@ -162,7 +171,8 @@ TEST(BlobDetector, EllipseFitHandlesLitBalls) {
   EXPECT_LE(s.Rmse(), 0.07);
 }
 
-// The default (kAuto) picks the edge fit for lit balls, the centroid for even discs.
+// The default (kAuto) picks the edge fit and the shaded-sphere fit for lit balls, the centroid
+// for even discs.
 TEST(BlobDetector, AutoCentreIsUnbiasedForLitAndRetroReflectiveBalls) {
   SyntheticFramesOptions o;
   o.render.appearance = Appearance::kLitBall;
@@ -177,7 +187,8 @@ TEST(BlobDetector, AutoCentreIsUnbiasedForLitAndRetroReflectiveBalls) {
   BlobDetector centroid(bo);
   const Score sc = Evaluate(centroid, cam, lit, false, 10);
   std::printf("lit ball: auto rmse %.4f px, centroid %.4f px\n", s.Rmse(), sc.Rmse());
-  EXPECT_LE(s.Rmse(), 0.07);
+  // Measured 0.013 px (the edge fit alone: 0.049).
+  EXPECT_LE(s.Rmse(), 0.025);
   EXPECT_GT(sc.Rmse(), 0.5);
 
   Camera rcam;
@@ -191,6 +202,74 @@ TEST(BlobDetector, AutoCentreIsUnbiasedForLitAndRetroReflectiveBalls) {
   const Score c = Evaluate(rcen, rcam, sub, true, 10);
   std::printf("retro-reflective: auto rmse %.4f px, centroid %.4f px\n", a.Rmse(), c.Rmse());
   EXPECT_LE(a.Rmse(), c.Rmse() * 1.05 + 1e-4);
+}
+
+// The shaded-sphere fit (kAuto's refinement of the edge fit for unevenly lit blobs)
+// against rendered lit balls with known silhouettes: single balls of image radius 8-14 px
+// anywhere in the frame, noise sigma 2, under two lamps (the simulator's default, and one
+// from the other side with more ambient light). Ground truth: each silhouette's area
+// centroid (sphere_center.h), which the ellipse's centre estimates. The mean error over
+// 120 balls is the bias (its standard error is about 0.001 px); the edge fit alone leans
+// to the lit side.
+TEST(BlobDetector, ShadedSphereFitRemovesTheLitSidesBias) {
+  struct Lamp {
+    Eigen::Vector3d light;
+    double ambient;
+  };
+  for (const Lamp& lamp :
+       {Lamp{Eigen::Vector3d(-0.4, -0.5, -1), 0.2}, Lamp{Eigen::Vector3d(0.6, -0.2, -1), 0.35}}) {
+    SyntheticFramesOptions o;
+    const Camera cam = SyntheticCamera(o);
+    RenderOptions ro;
+    ro.appearance = Appearance::kLitBall;
+    ro.light_in_cam = lamp.light;
+    ro.ambient = lamp.ambient;
+    ro.noise_sigma = 2;
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> uu(40, o.width - 41), uv(40, o.height - 41), ur(8, 14);
+    BlobDetectorOptions bo = StandardBlobOptions();
+    BlobDetector shaded(bo);
+    bo.shading_fit_iterations = 0;
+    BlobDetector edge(bo);
+    Eigen::Vector2d sum_s = Eigen::Vector2d::Zero(), sum_e = Eigen::Vector2d::Zero();
+    double se_s = 0, se_e = 0, t_s = 0, t_e = 0;
+    const double R = 10;
+    const int n = 120;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector2d xy = cam.CamFromImg(Eigen::Vector2d(uu(rng), uv(rng)));
+      const double D = o.focal_px * R / ur(rng);
+      const Eigen::Vector3d c = D * Eigen::Vector3d(xy.x(), xy.y(), 1).normalized();
+      const SyntheticFrame f = RenderSyntheticFrame(cam, {c}, R, ro, &rng);
+      const Eigen::Vector2d truth = f.spheres[0].silhouette.centroid_px;
+      std::vector<Detection> ds, de;
+      // CPU time over 5 runs each, the image in cache.
+      edge.Detect(f.image, &de);
+      const double t0 = ThreadSeconds();
+      for (int k = 0; k < 5; ++k) edge.Detect(f.image, &de);
+      const double t1 = ThreadSeconds();
+      for (int k = 0; k < 5; ++k) shaded.Detect(f.image, &ds);
+      const double t2 = ThreadSeconds();
+      t_e += 1e6 / 5 * (t1 - t0);
+      t_s += 1e6 / 5 * (t2 - t1);
+      ASSERT_EQ(ds.size(), 1u);
+      ASSERT_EQ(de.size(), 1u);
+      sum_s += ds[0].uv_px - truth;
+      sum_e += de[0].uv_px - truth;
+      se_s += (ds[0].uv_px - truth).squaredNorm();
+      se_e += (de[0].uv_px - truth).squaredNorm();
+    }
+    const Eigen::Vector2d bias_s = sum_s / n, bias_e = sum_e / n;
+    std::printf(
+        "lamp (%.1f, %.1f, %.1f) ambient %.2f: shaded fit bias (%.4f, %.4f) rmse %.4f px, "
+        "edge fit bias (%.4f, %.4f) rmse %.4f px; %.0f vs %.0f us a frame\n",
+        lamp.light.x(), lamp.light.y(), lamp.light.z(), lamp.ambient, bias_s.x(), bias_s.y(),
+        std::sqrt(se_s / n), bias_e.x(), bias_e.y(), std::sqrt(se_e / n), t_s / n, t_e / n);
+    // Measured: 0.0034 and 0.0032 px (the fit's remaining lean to the light), rmse 0.012
+    // and 0.010 px against the edge fit's 0.039 and 0.029.
+    EXPECT_LE(bias_s.norm(), 0.005);
+    EXPECT_LE(std::sqrt(se_s / n), 0.015);
+    EXPECT_LT(std::sqrt(se_s / n), 0.6 * std::sqrt(se_e / n));
+  }
 }
 
 TEST(HoughDetector, AccuracyAndRecallOnRenderedFrames) {
