@@ -76,9 +76,8 @@ void Reconstructor::Reconstruct(const FrameSet& frame_set, const CorrespondenceR
                                     options_.reprojection_sigmas * options_.triangulation.sigma_px);
       double worst_e2 = limit * limit;
       Eigen::Vector2d p;
-      Matrix23d J;
       for (int i = 0; i < n; ++i) {
-        const double e2 = views[i]->ProjectWithJacobian(point.p_in_world, &p, &J)
+        const double e2 = views[i]->Project(point.p_in_world, &p)
                               ? (p - uv[i]).squaredNorm()
                               : std::numeric_limits<double>::infinity();
         if (e2 > worst_e2) {

@@ -44,6 +44,16 @@ bool CameraProjector::ProjectWithJacobian(const Eigen::Vector3d& p_in_world, Eig
   return true;
 }
 
+bool CameraProjector::Project(const Eigen::Vector3d& p_in_world, Eigen::Vector2d* uv) const {
+  const Eigen::Vector3d p = rotation_ * p_in_world + translation_;
+  if (!(p.z() > 0)) return false;
+  double u = 0, v = 0;
+  CameraModelImgFromCam(camera_->model_id, camera_->params.data(), p.x(), p.y(), p.z(), &u, &v);
+  uv->x() = u;
+  uv->y() = v;
+  return true;
+}
+
 Ray3d CameraProjector::WorldRay(const Eigen::Vector2d& uv) const {
   const Eigen::Vector2d xy = camera_->CamFromImg(uv);
   Ray3d ray;

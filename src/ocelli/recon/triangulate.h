@@ -39,6 +39,8 @@ class CameraProjector {
   // false if the point is not in front of the camera (z <= 0).
   bool ProjectWithJacobian(const Eigen::Vector3d& p_in_world, Eigen::Vector2d* uv,
                            Matrix23d* J) const;
+  // The projection alone (no Jets): for checks of a point already solved.
+  bool Project(const Eigen::Vector3d& p_in_world, Eigen::Vector2d* uv) const;
   // Pixel -> world ray (unit direction from the centre); as Camera::WorldRayFromImg.
   Ray3d WorldRay(const Eigen::Vector2d& uv) const;
 
