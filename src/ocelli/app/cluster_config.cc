@@ -179,6 +179,8 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   GetCameras(r, y, "", "wait_for_cameras", &c.main.wait_for_cameras);
   double deadline_ms = c.main.assembler.deadline_ns * 1e-6;
   r.Get(y, "", "deadline_ms", &deadline_ms);
+  double max_deadline_ms = c.main.assembler.max_deadline_ns * 1e-6;
+  r.Get(y, "", "max_deadline_ms", &max_deadline_ms);
   r.Get(y, "", "heartbeat_ms", &c.main.heartbeat_ms);
   r.Get(y, "", "offline_after_ms", &c.main.offline_after_ms);
   r.GetPath(y, "", "out", &c.out_dir);
@@ -253,6 +255,8 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
   if (!r.ok()) return Status::InvalidArgument(r.error());
   if (!(deadline_ms > 0) || !(deadline_ms <= 3'600'000))
     return Status::InvalidArgument(path + ": deadline_ms: must be > 0 and at most an hour");
+  if (!(max_deadline_ms >= 0) || !(max_deadline_ms <= 3'600'000))
+    return Status::InvalidArgument(path + ": max_deadline_ms: must be 0 .. an hour");
   if (c.main.num_frames < 0 || c.main.num_frames > kMaxFrames) {
     return Status::InvalidArgument(path + ": frames: must be 0.." + std::to_string(kMaxFrames) +
                                    " (0: the scenario's, or until stopped)");
@@ -263,6 +267,7 @@ Result<MainConfig> ReadMainConfig(const std::string& path) {
     return Status::InvalidArgument(path + ": formats: " + s.message());
   }
   c.main.assembler.deadline_ns = static_cast<int64_t>(deadline_ms * 1e6);
+  c.main.assembler.max_deadline_ns = static_cast<int64_t>(max_deadline_ms * 1e6);
   if (c.scenario.empty() == c.rig_path.empty()) {
     return Status::InvalidArgument(path + ": give exactly one of 'scenario' and 'rig'");
   }

@@ -1,6 +1,7 @@
 #include "ocelli/cluster/assembler.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "ocelli/util/check.h"
 
@@ -9,12 +10,37 @@ namespace ocelli {
 std::string AssemblerOptions::Validate() const {
   if (deadline_ns <= 0) return "deadline must be > 0";
   if (max_open == 0) return "max_open must be > 0";
+  if (max_deadline_ns < 0) return "max_deadline must be >= 0";
+  if (!(deadline_margin >= 1) || !std::isfinite(deadline_margin))
+    return "deadline_margin must be >= 1";
+  if (arrival_half_life_ns <= 0) return "arrival_half_life must be > 0";
   return "";
 }
+
+namespace {
+// Released sets remembered for measuring late observations: a few seconds of frames.
+constexpr size_t kRememberedReleases = 1024;
+}  // namespace
 
 FrameSetAssembler::FrameSetAssembler(const AssemblerOptions& options) : options_(options) {
   const std::string error = options_.Validate();
   OCELLI_CHECK_MSG(error.empty(), error);
+  stats_.deadline_ns = options_.deadline_ns;
+}
+
+void FrameSetAssembler::NoteArrival(int64_t arrival_ns, int64_t now_ns) {
+  const double decayed = latest_arrival_ns_ * std::exp2(-double(now_ns - latest_arrival_at_ns_) /
+                                                        double(options_.arrival_half_life_ns));
+  latest_arrival_ns_ = std::max(decayed, double(std::max<int64_t>(arrival_ns, 0)));
+  latest_arrival_at_ns_ = now_ns;
+  stats_.latest_arrival_ns = static_cast<int64_t>(latest_arrival_ns_);
+  stats_.deadline_ns = DeadlineNs();
+}
+
+int64_t FrameSetAssembler::DeadlineNs() const {
+  const double followed = options_.deadline_margin * latest_arrival_ns_;
+  const int64_t cap = std::max(options_.deadline_ns, options_.max_deadline_ns);
+  return std::clamp(static_cast<int64_t>(std::min(followed, 1e18)), options_.deadline_ns, cap);
 }
 
 void FrameSetAssembler::Open(int64_t sequence, double time_s, std::vector<CameraId> cameras,
@@ -43,6 +69,9 @@ bool FrameSetAssembler::Add(CameraObservations observations, double time_s, int6
   const int64_t sequence = observations.sequence;
   if (sequence <= last_released_) {
     ++stats_.late;
+    // How late it is tells how long the cluster's frames can take: the next wait follows.
+    auto r = released_opened_.find(sequence);
+    if (r != released_opened_.end()) NoteArrival(now_ns - r->second, now_ns);
     return false;
   }
   auto it = open_.find(sequence);
@@ -77,6 +106,7 @@ bool FrameSetAssembler::Add(CameraObservations observations, double time_s, int6
   // The scene time the cameras report is authoritative (the trigger only estimates it).
   if (slot.received.empty()) slot.set.frame_set.time_s = time_s;
   slot.received.emplace(camera, std::move(observations));
+  NoteArrival(now_ns - slot.set.opened_ns, now_ns);
   return true;
 }
 
@@ -107,6 +137,10 @@ AssembledSet FrameSetAssembler::Release(Slot slot, bool forced) {
     ++stats_.incomplete;
   }
   last_released_ = std::max(last_released_, out.frame_set.sequence);
+  released_opened_[out.frame_set.sequence] = out.opened_ns;
+  while (released_opened_.size() > kRememberedReleases) {
+    released_opened_.erase(released_opened_.begin());
+  }
   return out;
 }
 
@@ -117,7 +151,7 @@ std::vector<AssembledSet> FrameSetAssembler::Poll(int64_t now_ns) {
     auto it = open_.begin();
     Slot& slot = it->second;
     const bool complete = slot.received.size() == slot.expected.size();
-    const bool expired = now_ns - slot.set.opened_ns >= options_.deadline_ns;
+    const bool expired = now_ns - slot.set.opened_ns >= DeadlineNs();
     if (!complete && !expired) break;  // in order: later sets wait at most one deadline
     Slot s = std::move(slot);
     open_.erase(it);
@@ -128,7 +162,7 @@ std::vector<AssembledSet> FrameSetAssembler::Poll(int64_t now_ns) {
 
 std::optional<int64_t> FrameSetAssembler::NextDeadlineNs() const {
   if (open_.empty()) return std::nullopt;
-  return open_.begin()->second.set.opened_ns + options_.deadline_ns;
+  return open_.begin()->second.set.opened_ns + DeadlineNs();
 }
 
 }  // namespace ocelli

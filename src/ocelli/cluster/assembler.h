@@ -6,6 +6,17 @@
 // camera therefore delays a frame set by at most one deadline and never stalls the
 // pipeline. At most `max_open` sets are open; opening one more releases the oldest
 // early (counted). Observations for a set already released are dropped and counted.
+//
+// The deadline follows how late the cluster's observations actually come, as a jitter
+// buffer does: it is `deadline_margin` times the latest arrival seen recently (measured
+// from the set's opening, late observations included), never less than `deadline_ns`
+// and never more than `max_deadline_ns`. A camera that is merely slow (its node
+// starved of CPU for a moment) is then waited for, once it has shown how slow it gets,
+// instead of being given up on in every later stall; a healthy cluster, whose
+// observations come within milliseconds, keeps `deadline_ns`. The wait only matters for
+// a set that lacks a camera: a complete set goes out at once whatever the deadline.
+// What is remembered fades (half-life `arrival_half_life_ns`), so one bad minute does
+// not keep the wait long for good.
 #pragma once
 
 #include <cstdint>
@@ -20,10 +31,19 @@ namespace ocelli {
 
 struct AssemblerOptions {
   // How long after a set opens (trigger sent, or first observation when free-running)
-  // a missing camera is given up on, ns. Default 100 ms.
+  // a missing camera is given up on, ns, at least. Default 100 ms.
   int64_t deadline_ns = 100'000'000;
   // Open sets kept at most (older ones are released early). Default 64.
   size_t max_open = 64;
+  // The most the deadline grows to when observations come late, ns (at most
+  // deadline_ns: the deadline stays fixed). Default 400 ms: under the main's default
+  // offline_after_ms (500), so a node that has stopped costs no more than before it is
+  // declared offline.
+  int64_t max_deadline_ns = 400'000'000;
+  // The deadline is this many times the latest recent arrival.
+  double deadline_margin = 2.0;
+  // How fast the latest arrival is forgotten (halved every this many ns).
+  int64_t arrival_half_life_ns = 60'000'000'000;
   std::string Validate() const;
 };
 
@@ -39,11 +59,13 @@ struct AssembledSet {
 struct AssemblerStats {
   uint64_t opened = 0;
   uint64_t complete = 0;
-  uint64_t incomplete = 0;  // released at the deadline with cameras missing
-  uint64_t forced = 0;      // released early because max_open sets were open
-  uint64_t late = 0;        // observations for a set already released
-  uint64_t duplicates = 0;  // a camera reporting twice for one set
-  uint64_t unexpected = 0;  // a camera not expected in that set, or no such set
+  uint64_t incomplete = 0;        // released at the deadline with cameras missing
+  uint64_t forced = 0;            // released early because max_open sets were open
+  uint64_t late = 0;              // observations for a set already released
+  uint64_t duplicates = 0;        // a camera reporting twice for one set
+  uint64_t unexpected = 0;        // a camera not expected in that set, or no such set
+  int64_t deadline_ns = 0;        // the deadline now (AssemblerOptions: it follows arrivals)
+  int64_t latest_arrival_ns = 0;  // the recent latest arrival it follows (decayed)
 };
 
 class FrameSetAssembler {
@@ -63,6 +85,8 @@ class FrameSetAssembler {
   std::vector<AssembledSet> Poll(int64_t now_ns);
   // Earliest deadline among open sets.
   std::optional<int64_t> NextDeadlineNs() const;
+  // The deadline as it is now (deadline_ns .. max_deadline_ns).
+  int64_t DeadlineNs() const;
 
   size_t open_count() const { return open_.size(); }
   int64_t last_released() const { return last_released_; }
@@ -75,11 +99,19 @@ class FrameSetAssembler {
     std::map<CameraId, CameraObservations> received;
   };
   AssembledSet Release(Slot slot, bool forced);
+  // An observation came `arrival_ns` after its set opened.
+  void NoteArrival(int64_t arrival_ns, int64_t now_ns);
 
   AssemblerOptions options_;
   std::map<int64_t, Slot> open_;
   std::vector<AssembledSet> ready_;  // released early (forced), handed out by Poll
   int64_t last_released_ = -1;
+  // When recently released sets opened (sequence -> ns), to measure late observations.
+  std::map<int64_t, int64_t> released_opened_;
+  // The latest recent arrival, decayed up to latest_arrival_at_ns_ (decay is applied as
+  // observations come; with none coming, what was seen last is kept).
+  double latest_arrival_ns_ = 0;
+  int64_t latest_arrival_at_ns_ = 0;
   AssemblerStats stats_;
 };
 

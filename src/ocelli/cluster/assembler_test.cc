@@ -1,5 +1,6 @@
 // Frame-set assembly: complete sets go out at once, missing cameras cost one deadline,
-// order is kept, memory is bounded, and late data is counted, not used.
+// order is kept, memory is bounded, late data is counted, not used, and the deadline
+// follows how late data comes.
 #include "ocelli/cluster/assembler.h"
 
 #include <gtest/gtest.h>
@@ -99,6 +100,71 @@ TEST(Assembler, DuplicatesUnexpectedAndFreeRunningOpen) {
   std::vector<AssembledSet> out = a.Poll(1);
   ASSERT_EQ(out.size(), 1u);
   EXPECT_EQ(out[0].frame_set.cameras[0].observations[0].uv_px.x(), 5);  // the first copy
+}
+
+// The deadline follows the arrivals: a camera that was late once (its data came after its
+// set had gone out) is waited for that long, twice over, in the sets after; never beyond
+// max_deadline_ns, and what is seen fades.
+TEST(Assembler, DeadlineFollowsTheLatestArrival) {
+  AssemblerOptions o;
+  o.deadline_ns = 100 * kMs;
+  o.max_deadline_ns = 400 * kMs;
+  o.arrival_half_life_ns = 60'000 * kMs;
+  FrameSetAssembler a(o);
+  EXPECT_EQ(a.DeadlineNs(), 100 * kMs);
+  // Arrivals within milliseconds: the deadline stays deadline_ns.
+  a.Open(0, 0, Cams({0, 1}), 0);
+  a.Add(Obs(0, 0), 0, 0, 1 * kMs);
+  a.Add(Obs(0, 1), 0, 0, 3 * kMs);
+  EXPECT_EQ(a.Poll(3 * kMs).size(), 1u);
+  EXPECT_EQ(a.DeadlineNs(), 100 * kMs);
+  // Camera 1 comes 150 ms after set 1 opened: the set went out without it at 100 ms.
+  a.Open(1, 0, Cams({0, 1}), 1000 * kMs);
+  a.Add(Obs(1, 0), 0, 0, 1001 * kMs);
+  ASSERT_EQ(a.Poll(1100 * kMs).size(), 1u);
+  EXPECT_FALSE(a.Add(Obs(1, 1), 0, 0, 1150 * kMs));
+  EXPECT_EQ(a.stats().late, 1u);
+  EXPECT_NEAR(a.DeadlineNs(), 300 * kMs, 1 * kMs);
+  EXPECT_NEAR(a.stats().deadline_ns, 300 * kMs, 1 * kMs);
+  // The next time it is as late, its set waits for it and is complete.
+  a.Open(2, 0, Cams({0, 1}), 2000 * kMs);
+  a.Add(Obs(2, 0), 0, 0, 2001 * kMs);
+  EXPECT_TRUE(a.Poll(2100 * kMs).empty());
+  EXPECT_EQ(*a.NextDeadlineNs(), 2000 * kMs + a.DeadlineNs());
+  EXPECT_TRUE(a.Add(Obs(2, 1), 0, 0, 2150 * kMs));
+  std::vector<AssembledSet> out = a.Poll(2150 * kMs);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_TRUE(out[0].complete);
+  // A camera that stops altogether costs at most max_deadline_ns, however late the last
+  // arrival was.
+  a.Open(3, 0, Cams({0, 1}), 3000 * kMs);
+  a.Add(Obs(3, 0), 0, 0, 3300 * kMs);
+  EXPECT_EQ(a.DeadlineNs(), 400 * kMs);
+  EXPECT_TRUE(a.Poll(3399 * kMs).empty());
+  out = a.Poll(3400 * kMs);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_FALSE(out[0].complete);
+  // Fast arrivals for four half-lives: back to deadline_ns.
+  for (int s = 4; s < 10; ++s) {
+    const int64_t at = (s - 3) * 60'000 * kMs;
+    a.Open(s, 0, Cams({0, 1}), at);
+    a.Add(Obs(s, 0), 0, 0, at + 1 * kMs);
+    a.Add(Obs(s, 1), 0, 0, at + 1 * kMs);
+    EXPECT_EQ(a.Poll(at + 1 * kMs).size(), 1u);
+  }
+  EXPECT_EQ(a.DeadlineNs(), 100 * kMs);
+}
+
+TEST(Assembler, AMaxDeadlineUpToTheDeadlineKeepsItFixed) {
+  AssemblerOptions o;
+  o.deadline_ns = 100 * kMs;
+  o.max_deadline_ns = 0;
+  FrameSetAssembler a(o);
+  a.Open(0, 0, Cams({0, 1}), 0);
+  a.Add(Obs(0, 0), 0, 0, 1 * kMs);
+  ASSERT_EQ(a.Poll(100 * kMs).size(), 1u);
+  EXPECT_FALSE(a.Add(Obs(0, 1), 0, 0, 300 * kMs));
+  EXPECT_EQ(a.DeadlineNs(), 100 * kMs);
 }
 
 }  // namespace

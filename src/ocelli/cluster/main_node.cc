@@ -305,6 +305,24 @@ void Main::HandleFrame(const std::string& routing_id, std::string_view bytes,
       std::vector<CameraId> online;
       const bool free = options_.trigger_mode == TriggerMode::kFreeRunning;
       if (free) online = registry_.OnlineCameras();
+      const int64_t sequence = obs.observations.sequence;
+      if (sequence <= assembler_.last_released()) {
+        // Counted by the assembler; said here with how late, to tell a slow node (sent
+        // late) from a slow main or network (sent in time, received late).
+        auto t = trigger_wall_.find(sequence);
+        const std::string cam = std::to_string(camera.value);
+        if (t != trigger_wall_.end()) {
+          if (std::optional<uint64_t> n = late_log_.Admit("camera " + cam, now)) {
+            out->logs.emplace_back(
+                spdlog::level::warn,
+                fmt::format("late observation: camera {} (node {}), frame set {}: sent {:.1f} ms "
+                            "after its trigger, received {:.1f} ms after ({} late since the "
+                            "last message)",
+                            cam, known.value, sequence, (m->sent_wall_ns - t->second) * 1e-6,
+                            (WallNs() - t->second) * 1e-6, *n));
+          }
+        }
+      }
       assembler_.Add(std::move(obs.observations), obs.time_s, m->sent_wall_ns, now,
                      free ? &online : nullptr);
       break;
@@ -340,6 +358,12 @@ void Main::MarkSilentOffline(int64_t now, Outbox* out) {
 void Main::Trigger(const ScheduledTrigger& t, int64_t now, Outbox* out) {
   assembler_.Open(t.sequence, t.time_s, t.cameras, now);
   const int64_t wall = WallNs();
+  trigger_wall_[t.sequence] = wall;
+  // Kept for a while after release: late observations come after it.
+  constexpr int64_t kKeptTriggers = 1024;
+  while (!trigger_wall_.empty() && trigger_wall_.begin()->first < t.sequence - kKeptTriggers) {
+    trigger_wall_.erase(trigger_wall_.begin());
+  }
   for (const NodeRegistry::Route& r : registry_.OnlineRoutes()) {
     const bool fire = registry_.HasCamera(r.node_id, t.primary);
     Queue(r.routing_id, TriggerMsg{t.sequence, t.time_s, wall, fire}, out);
@@ -563,7 +587,9 @@ nlohmann::json ToJson(const MainStatus& s) {
                     {"forced", s.assembler.forced},
                     {"late", s.assembler.late},
                     {"duplicates", s.assembler.duplicates},
-                    {"unexpected", s.assembler.unexpected}};
+                    {"unexpected", s.assembler.unexpected},
+                    {"deadline_ms", s.assembler.deadline_ns * 1e-6},
+                    {"latest_arrival_ms", s.assembler.latest_arrival_ns * 1e-6}};
   j["nodes"] = nlohmann::json::array();
   for (const NodeState& n : s.nodes) {
     nlohmann::json nj;

@@ -177,11 +177,15 @@ class Main {
   TrackedSetSink sink_;
   zmq::context_t context_;
   std::unique_ptr<ZapHandler> zap_;
-  LogLimiter refusal_log_;  // refused registrations: once, then counted
+  LogLimiter refusal_log_;              // refused registrations: once, then counted
+  LogLimiter late_log_{1'000'000'000};  // late observations: per camera, once a second
   std::unique_ptr<zmq::socket_t> router_;
   Wakeup wakeup_;
   // I/O thread only.
   FrameSetAssembler assembler_;
+  // Wall time each recent trigger was sent (sequence -> ns), to say how late a late
+  // observation was; pruned as sets are released.
+  std::map<int64_t, int64_t> trigger_wall_;
   TriggerScheduler scheduler_;
   BoundedQueue<AssembledSet> process_queue_;
   std::atomic<bool> running_{false};
