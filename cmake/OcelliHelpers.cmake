@@ -45,6 +45,11 @@ function(ocelli_add_test)
   target_compile_definitions(${target} PRIVATE
     OCELLI_TEST_DATA_DIR="${OCELLI_TEST_DATA_DIR}"
     OCELLI_SOURCE_DIR="${OCELLI_SOURCE_DIR}")
+  # Under a sanitizer (5-20x slower) a test may give itself a smaller problem; tests
+  # only, so the engine's objects are the same with or without it.
+  if(NOT OCELLI_SANITIZE STREQUAL "")
+    target_compile_definitions(${target} PRIVATE OCELLI_SANITIZED=1)
+  endif()
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   # Tests run in an empty folder of their own, not in the build or source tree: a test
   # that found its data through the working directory would pass only by luck.

@@ -1,7 +1,8 @@
 # OCELLI_SANITIZE and OCELLI_FUZZ (top-level CMakeLists.txt): flags for every target of
 # the build, set before any is defined. System libraries (OpenCV, yaml-cpp, protobuf,
 # ZeroMQ) stay uninstrumented: ASan still sees their heap through its malloc, TSan does
-# not see their own synchronisation (docs/robustness.md lists what that means).
+# not see their own synchronisation (docs/robustness.md lists what that means). Tests are
+# also built with OCELLI_SANITIZED (cmake/OcelliHelpers.cmake) to size their problems.
 if(OCELLI_SANITIZE STREQUAL "address")
   # -fno-sanitize-recover: UBSan aborts on its first report instead of printing and
   # going on, so ctest sees the failure.

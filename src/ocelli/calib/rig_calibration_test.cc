@@ -130,25 +130,46 @@ void CheckAgainstTruth(const Rig& truth, const Rigid3d& world_from_ref,
 // worst, seed 4, at 0.099 mm: the centre bound has little margin; f and c have 10x). A
 // wrong corner order or a broken chain of poses would be off by centimetres,
 // cornerSubPix alone (0.04-0.05 px) by 0.2-0.3 mm.
+//
+// Built with a sanitizer (OCELLI_SANITIZED: cmake/Sanitizers.cmake) it runs a smaller
+// problem: rendering and detection run 10-20x slower there, and the full one took longer
+// than ctest's 20 minutes under ASan. The smaller one still goes through every step the
+// sanitizers are for (render, detect, calibrate, compare) with bounds of its own,
+// measured on it; the tight bounds are the normal build's.
+#ifdef OCELLI_SANITIZED
+constexpr bool kSmallProblem = true;
+#else
+constexpr bool kSmallProblem = false;
+#endif
+
 TEST(RigCalibration, FourCameraPaperRigFromRenderedBoards) {
   const Rig truth = PaperRig();
-  const std::vector<PlannedFrame> plan = PlanViews(truth, ViewDesign{}, 2);
+  ViewDesign design;
+  if (kSmallProblem) {
+    design.n_close = 8;
+    design.n_shared = 40;
+  }
+  const std::vector<PlannedFrame> plan = PlanViews(truth, design, 2);
   const auto t0 = std::chrono::steady_clock::now();
-  const Rendered r = RenderAndDetect(truth, plan, 4);
+  const Rendered r = RenderAndDetect(truth, plan, kSmallProblem ? 2 : 4);
   const auto t1 = std::chrono::steady_clock::now();
   std::printf(
       "%zu board views detected, %d not found; corner error %.4f px per axis (worst "
       "view %.4f); render + detect %.1f s\n",
       r.obs.size(), r.not_found, r.corner_rms_px, r.worst_view_px,
       std::chrono::duration<double>(t1 - t0).count());
-  ASSERT_GE(r.obs.size(), 300u);
-  EXPECT_LT(r.corner_rms_px, 0.02);
+  ASSERT_GE(r.obs.size(), kSmallProblem ? 130u : 300u);
+  EXPECT_LT(r.corner_rms_px, kSmallProblem ? 0.05 : 0.02);
   RigCalibrationOptions opts;
   opts.reference_frame = 0;
   Result<RigCalibrationResult> res = CalibrateRig(Inputs(truth), r.obs, opts);
   ASSERT_TRUE(res.ok()) << res.status().message();
-  CheckAgainstTruth(truth, plan[0].world_from_board, *res, {1e-3, 0.5, 0.1}, "rendered");
-  for (double rms : res->camera_rms_px) EXPECT_LT(rms, 0.03);
+  // The small problem (143 views at 2x2 samples, corners 0.03 px), measured with GCC: f
+  // within 0.013 %, principal point within 1.1 px, centres within 0.18 mm; still far
+  // from the centimetres of a wrong corner order or a broken chain of poses.
+  const Bounds bounds = kSmallProblem ? Bounds{1e-3, 2.0, 0.5} : Bounds{1e-3, 0.5, 0.1};
+  CheckAgainstTruth(truth, plan[0].world_from_board, *res, bounds, "rendered");
+  for (double rms : res->camera_rms_px) EXPECT_LT(rms, kSmallProblem ? 0.08 : 0.03);
 }
 
 // The algorithm alone: the same rig and views, the corners projected through the true
