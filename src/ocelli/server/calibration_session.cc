@@ -66,9 +66,11 @@ struct CalibrationSession::Impl {
   bool simulated = false;
   std::string out_dir;
   ChessboardSpec board;
-  std::vector<PlannedBoardView> plan;
 
   std::mutex mutex;  // guards everything below
+  // The simulator's views, planned by the first capture (on the worker) and shown in
+  // the status (on the server's thread).
+  std::vector<PlannedBoardView> plan;
   size_t next_view = 0;
   std::vector<BoardObservation> observations;
   std::vector<std::vector<int>> coverage;  // per camera, kCoverageRows x kCoverageCols
@@ -163,9 +165,12 @@ void CalibrationSession::Impl::AddView(size_t c, int frame, const cv::Mat& img) 
 }
 
 void CalibrationSession::Impl::Capture(int count) {
-  if (plan.empty()) {
-    plan =
-        InterleaveBoardViews(PlanBoardViews(rig, board, BoardViewDesign(), 2), rig.cameras.size());
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (plan.empty()) {
+      plan = InterleaveBoardViews(PlanBoardViews(rig, board, BoardViewDesign(), 2),
+                                  rig.cameras.size());
+    }
   }
   RenderOptions ro;
   ro.background = 40;

@@ -218,8 +218,25 @@ struct ControlServer::Impl {
   std::string token;
   std::string web_root;  // canonical
 
-  // Publish -> I/O thread.
-  std::atomic<std::shared_ptr<const LiveFrame>> latest;
+  // Publish -> I/O thread. A mutex rather than std::atomic<std::shared_ptr>: libstdc++
+  // 12 implements that with a lock bit inside the control block's pointer, and TSan
+  // reported each publish as a race with the I/O thread's load; frames come at most a
+  // few hundred times a second, so a plain lock costs nothing and every checker sees it.
+  class LatestFrame {
+   public:
+    std::shared_ptr<const LiveFrame> load() const {
+      std::lock_guard<std::mutex> lock(mutex_);
+      return frame_;
+    }
+    void store(std::shared_ptr<const LiveFrame> frame) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      frame_.swap(frame);  // the old frame is freed after the lock is released
+    }
+
+   private:
+    mutable std::mutex mutex_;
+    std::shared_ptr<const LiveFrame> frame_;
+  } latest;
   std::atomic<bool> wake_pending{false};
   int64_t fanned_sequence = -2;  // I/O thread
 
