@@ -29,8 +29,9 @@ FrameSetAssembler::FrameSetAssembler(const AssemblerOptions& options) : options_
 }
 
 void FrameSetAssembler::NoteArrival(int64_t arrival_ns, int64_t now_ns) {
-  const double decayed = latest_arrival_ns_ * std::exp2(-double(now_ns - latest_arrival_at_ns_) /
-                                                        double(options_.arrival_half_life_ns));
+  const int64_t elapsed = std::max<int64_t>(now_ns - latest_arrival_at_ns_, 0);
+  const double decayed =
+      latest_arrival_ns_ * std::exp2(-double(elapsed) / double(options_.arrival_half_life_ns));
   latest_arrival_ns_ = std::max(decayed, double(std::max<int64_t>(arrival_ns, 0)));
   latest_arrival_at_ns_ = now_ns;
   stats_.latest_arrival_ns = static_cast<int64_t>(latest_arrival_ns_);
