@@ -5,3 +5,4 @@ ocelli_add_library(NAME pipeline
   DEPS ocelli_capture ocelli_bodies ocelli_recon ocelli_track ocelli_detect ocelli_sim ocelli_io
        ocelli_scene ocelli_camera ocelli_util nlohmann_json::nlohmann_json)
 ocelli_add_test(NAME pipeline/evaluation_test SRCS evaluation_test.cc DEPS ocelli_pipeline)
+ocelli_add_test(NAME pipeline/tracker_test SRCS tracker_test.cc DEPS ocelli_pipeline)
