@@ -9,12 +9,18 @@ detection:
   detector: fast
   # radius of the spheres for the perspective correction of their centres (0: none); simulated scenes use the scenario's [>= 0]
   sphere_radius_mm: 10
-  # standard deviation of a detected centre per coordinate: the triangulation covariance (and so the 3-D filter's measurement noise), the reprojection limit and the rays' agreement scale with it (used by the main) [> 0]
+  # standard deviation of a detected centre per coordinate: the triangulation covariance (and so the 3-D filter's measurement noise), the reprojection limit and the rays' agreement scale with it (used by the main); with estimate_noise, the least noise assumed [> 0]
   noise_sigma_px: 0.3
+  # estimate the detection noise online from the reprojection residuals and use it where it exceeds noise_sigma_px (far cameras, blurred or tiny blobs)
+  estimate_noise: true
+  # the online estimate forgets with a horizon of this many points [>= 1]
+  noise_window_points: 500
   # smallest imaged sphere radius accepted [>= 1]
-  min_radius_px: 2
+  min_radius_px: 1
   # largest imaged sphere radius accepted [> 0]
   max_radius_px: 40
+  # a blob whose centre window (radius + blob.window_margin_px) reaches another blob is kept out of 3-D (its centre is biased by the other's light)
+  drop_crowded: true
 
   # The fast detector: threshold, components, sub-pixel centre.
   blob:
@@ -50,6 +56,8 @@ detection:
     edge_level: 0.2
     # edge fits: passes of rays, each from the previous pass's ellipse [1 to 5]
     edge_passes: 2
+    # auto: Gauss-Newton passes of the shaded-sphere fit after the edge fit (0: edge fit only) [0 to 20]
+    shading_fit_iterations: 4
     # the centroid window reaches this far past the blob's radius [>= 1]
     window_margin_px: 1.5
     # > 0: centroid weights clamped at this fraction of the blob's core contrast [0 to 1]
@@ -160,7 +168,7 @@ reconstruction:
   # LM initial damping relative to the mean diagonal of J^T J [> 0]
   lm_initial_lambda: 1e-04
   # LM stops when the step is below this, relative to |X| + 1 [> 0]
-  lm_step_tolerance: 1e-10
+  lm_step_tolerance: 1e-08
   # LM stops when the cost falls by less than this fraction [> 0]
   lm_cost_tolerance: 1e-14
 
