@@ -37,6 +37,10 @@ std::string At(const std::string& path, int line) { return path + ":" + std::to_
 
 }  // namespace
 
+namespace {
+constexpr int kMaxViewNumber = 1'000'000;
+}  // namespace
+
 Result<std::vector<ViewCorrespondences>> ReadCorrespondencesCsv(const std::string& path) {
   if (Status s = CheckInputFile(path); !s.ok()) return s;
   std::ifstream in(path);
@@ -68,8 +72,12 @@ Result<std::vector<ViewCorrespondences>> ReadCorrespondencesCsv(const std::strin
                                        Trim(f[k]) + "' is not a finite number");
       }
     }
-    if (v[0] != std::floor(v[0])) {
-      return Status::InvalidArgument(At(path, n) + ": view '" + Trim(f[0]) + "' is not an integer");
+    // A view is an index (a frame, an image): a bounded integer, so that it converts to
+    // int exactly.
+    if (v[0] != std::floor(v[0]) || v[0] < 0 || v[0] > kMaxViewNumber) {
+      return Status::InvalidArgument(At(path, n) + ": view '" + Trim(f[0]) +
+                                     "' is not an integer from 0 to " +
+                                     std::to_string(kMaxViewNumber));
     }
     ViewCorrespondences& view = views[static_cast<int>(v[0])];
     view.points.emplace_back(v[1], v[2], v[3]);

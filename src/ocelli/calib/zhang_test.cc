@@ -242,5 +242,23 @@ TEST(Correspondences, CsvRoundTripAndErrors) {
   EXPECT_NE(e.status().message().find("bad.csv:3"), std::string::npos) << e.status().message();
 }
 
+// Found by fuzz/correspondences_fuzzer: a view number beyond int's range (2e65) was
+// converted to int (undefined behaviour, UBSan's report); now it is a named error.
+TEST(Correspondences, AViewNumberBeyondAnIndexIsAnError) {
+  const std::string path =
+      std::string(OCELLI_TEST_DATA_DIR) + "/fuzz-regressions/correspondences/view-2e65.csv";
+  Result<std::vector<ViewCorrespondences>> r = ReadCorrespondencesCsv(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("view-2e65.csv:3: view '2e65'"), std::string::npos)
+      << r.status().message();
+  const std::string negative = ::testing::TempDir() + "/negative-view.csv";
+  {
+    std::FILE* f = std::fopen(negative.c_str(), "w");
+    std::fputs("view,x,y,z,u,v\n-1,1,2,0,3,4\n", f);
+    std::fclose(f);
+  }
+  EXPECT_FALSE(ReadCorrespondencesCsv(negative).ok());
+}
+
 }  // namespace
 }  // namespace ocelli
