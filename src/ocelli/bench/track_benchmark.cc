@@ -1,6 +1,7 @@
 #include "ocelli/bench/track_benchmark.h"
 
 #include <algorithm>
+#include <functional>
 #include <string>
 
 #include "ocelli/app/run_tracking.h"
@@ -15,6 +16,34 @@
 namespace ocelli {
 namespace {
 constexpr double kMiB = 1024.0 * 1024.0;
+
+// One fresh tracker over every frame set: the wall time and, per frame set, the latency
+// and the two stages' times (ms). `at_half` runs once, halfway.
+struct TrackerRun {
+  double seconds = 0;
+  std::vector<double> latency_ms, camera_ms, main_ms;
+};
+TrackerRun RunTracker(const Rig& rig, const TrackerOptions& options,
+                      const std::vector<std::vector<CapturedFrame>>& rendered,
+                      const std::function<void()>& at_half = {}) {
+  const int frames = static_cast<int>(rendered.size());
+  Tracker tracker(rig, options);
+  TrackerRun run;
+  run.latency_ms.reserve(frames);
+  run.camera_ms.reserve(frames);
+  run.main_ms.reserve(frames);
+  Stopwatch total;
+  for (int k = 0; k < frames; ++k) {
+    Stopwatch one;
+    tracker.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
+    run.latency_ms.push_back(one.ElapsedSeconds() * 1e3);
+    run.camera_ms.push_back(tracker.last_times().camera_s * 1e3);
+    run.main_ms.push_back(tracker.last_times().main_s * 1e3);
+    if (k == frames / 2 && at_half) at_half();
+  }
+  run.seconds = total.ElapsedSeconds();
+  return run;
+}
 }  // namespace
 
 nlohmann::json RunTrackBenchmark(const TrackBenchmarkOptions& ctx) {
@@ -43,8 +72,8 @@ nlohmann::json RunTrackBenchmark(const TrackBenchmarkOptions& ctx) {
   // the same frames); each figure is its best round, so a shared machine's load falls
   // on both alike. The latencies and stage times are those of the best tracker round.
   const int rounds = ctx.quick ? 1 : 3;
-  double detector_best_s = 1e30, tracker_best_s = 1e30;
-  std::vector<double> latency_ms, camera_ms, main_ms;
+  double detector_best_s = 1e30;
+  TrackerRun best{1e30};
   double rss_mid = 0;
   for (int round = 0; round < rounds; ++round) {
     Stopwatch pass;
@@ -52,29 +81,15 @@ nlohmann::json RunTrackBenchmark(const TrackBenchmarkOptions& ctx) {
       for (const CapturedFrame& f : rendered[k]) detector.Detect(f.image, &dets);
     }
     detector_best_s = std::min(detector_best_s, pass.ElapsedSeconds());
-
-    Tracker tracker(scenario->rig, options);
-    std::vector<double> lat, cam, mainv;
-    lat.reserve(frames);
-    cam.reserve(frames);
-    mainv.reserve(frames);
-    Stopwatch total;
-    for (int k = 0; k < frames; ++k) {
-      Stopwatch one;
-      tracker.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
-      lat.push_back(one.ElapsedSeconds() * 1e3);
-      cam.push_back(tracker.last_times().camera_s * 1e3);
-      mainv.push_back(tracker.last_times().main_s * 1e3);
-      if (k == frames / 2 && round == 0) rss_mid = MemoryOf().rss_bytes / kMiB;
-    }
-    const double total_s = total.ElapsedSeconds();
-    if (total_s < tracker_best_s) {
-      tracker_best_s = total_s;
-      latency_ms = std::move(lat);
-      camera_ms = std::move(cam);
-      main_ms = std::move(mainv);
-    }
+    TrackerRun run = RunTracker(scenario->rig, options, rendered, [&] {
+      if (round == 0) rss_mid = MemoryOf().rss_bytes / kMiB;
+    });
+    if (run.seconds < best.seconds) best = std::move(run);
   }
+  const double tracker_best_s = best.seconds;
+  const std::vector<double>& latency_ms = best.latency_ms;
+  const std::vector<double>& camera_ms = best.camera_ms;
+  const std::vector<double>& main_ms = best.main_ms;
   double rss_after = 0, peak_after = 0;
   {
     const MemoryUsage m = MemoryOf();
@@ -113,23 +128,13 @@ nlohmann::json RunTrackBenchmark(const TrackBenchmarkOptions& ctx) {
   {
     TrackerOptions two = options;
     two.camera_threads = 2;
-    double best_s = 1e30;
-    std::vector<double> best_lat;
+    TrackerRun best2{1e30};
     for (int round = 0; round < rounds; ++round) {
-      Tracker t2(scenario->rig, two);
-      std::vector<double> lat;
-      lat.reserve(frames);
-      Stopwatch all;
-      for (int k = 0; k < frames; ++k) {
-        Stopwatch one;
-        t2.ProcessFrames(rendered[k], k, rendered[k][0].time_s);
-        lat.push_back(one.ElapsedSeconds() * 1e3);
-      }
-      if (all.ElapsedSeconds() < best_s) {
-        best_s = all.ElapsedSeconds();
-        best_lat = std::move(lat);
-      }
+      TrackerRun run = RunTracker(scenario->rig, two, rendered);
+      if (run.seconds < best2.seconds) best2 = std::move(run);
     }
+    const double best_s = best2.seconds;
+    std::vector<double> best_lat = std::move(best2.latency_ms);
     const double fps2 = frames / best_s;
     std::sort(best_lat.begin(), best_lat.end());
     out["framesets_per_s_2_threads"] = fps2;
