@@ -1,9 +1,12 @@
 #include "ocelli/camera/rig.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <cmath>
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <sstream>
+#include <system_error>
 
 #include "ocelli/util/atomic_file.h"
 #include "ocelli/util/input_file.h"
@@ -28,32 +31,68 @@ namespace {
 // The largest matrix a rig file holds is 4x4 (cam_from_world); distortion vectors have
 // at most 14 coefficients (OpenCV's rational + thin prism + tilted model).
 constexpr int kMaxMatrixSide = 16;
+// A rig of kMaxCameras cameras is ~100 KB; anything far larger is not a rig.
+constexpr std::uintmax_t kMaxRigFileBytes = 16u << 20;
 
-std::string Where(const std::string& path, int index, const cv::FileNode& cam) {
+// The file is parsed with yaml-cpp, not cv::FileStorage: OpenCV 4.6's YAML parser does
+// not return on some malformed files (a 52-byte one found by fuzz/rig_yaml_fuzzer),
+// and a reader of user files must end. OpenCV's dialect is plain YAML to yaml-cpp: the
+// "%YAML:1.0" line is an unknown directive it skips, "!!opencv-matrix" a tag.
+
+bool AsInt(const YAML::Node& n, int* out) {
+  if (!n.IsDefined() || !n.IsScalar()) return false;
+  try {
+    *out = n.as<int>();
+    return true;
+  } catch (const YAML::Exception&) {
+    return false;
+  }
+}
+
+bool AsDouble(const YAML::Node& n, double* out) {
+  if (!n.IsDefined() || !n.IsScalar()) return false;
+  try {
+    *out = n.as<double>();
+    return true;
+  } catch (const YAML::Exception&) {
+    return false;
+  }
+}
+
+bool AsString(const YAML::Node& n, std::string* out) {
+  if (!n.IsDefined() || !n.IsScalar()) return false;
+  *out = n.Scalar();
+  return true;
+}
+
+bool Has(const YAML::Node& map, const char* key) {
+  return map.IsMap() && map[key].IsDefined() && !map[key].IsNull();
+}
+
+std::string Where(const std::string& path, int index, const YAML::Node& cam) {
   std::ostringstream os;
   os << path << ": camera ";
-  if (!cam["id"].empty() && cam["id"].isInt()) {
-    os << static_cast<int>(cam["id"]);
+  int id = 0;
+  if (cam.IsMap() && AsInt(cam["id"], &id)) {
+    os << id;
   } else {
     os << "#" << index;
   }
   return os.str();
 }
 
-Status ReadMatrix(const cv::FileNode& node, const std::string& where, const char* key, int rows,
-                  int cols, cv::Mat* out) {
-  if (node[key].empty()) {
-    return Status::InvalidArgument(where + ": missing key '" + key + "'");
-  }
-  // OpenCV allocates rows x cols as the file says before it looks at the data: a
-  // mistyped "cols" made it ask for 64 GiB. The header is checked against the data first.
-  const cv::FileNode mat = node[key];
-  if (!mat.isMap() || !mat["rows"].isInt() || !mat["cols"].isInt() || !mat["data"].isSeq()) {
+// An OpenCV matrix node ({rows, cols, dt, data}, row-major), `rows` x `cols` when they
+// are positive.
+Status ReadMatrix(const YAML::Node& node, const std::string& where, const char* key, int rows,
+                  int cols, Eigen::MatrixXd* out) {
+  if (!Has(node, key)) return Status::InvalidArgument(where + ": missing key '" + key + "'");
+  const YAML::Node mat = node[key];
+  int file_rows = 0, file_cols = 0;
+  if (!mat.IsMap() || !AsInt(mat["rows"], &file_rows) || !AsInt(mat["cols"], &file_cols) ||
+      !mat["data"].IsSequence()) {
     return Status::InvalidArgument(where + ": key '" + key +
                                    "' is not a matrix (!!opencv-matrix with rows, cols, dt, data)");
   }
-  const int file_rows = static_cast<int>(mat["rows"]);
-  const int file_cols = static_cast<int>(mat["cols"]);
   if (file_rows < 1 || file_rows > kMaxMatrixSide || file_cols < 1 || file_cols > kMaxMatrixSide ||
       mat["data"].size() != static_cast<size_t>(file_rows) * static_cast<size_t>(file_cols)) {
     std::ostringstream os;
@@ -62,60 +101,60 @@ Status ReadMatrix(const cv::FileNode& node, const std::string& where, const char
        << " rows and cols)";
     return Status::InvalidArgument(os.str());
   }
-  cv::Mat m;
-  try {
-    mat >> m;
-  } catch (const cv::Exception& e) {
-    return Status::InvalidArgument(where + ": key '" + key + "' is not a matrix");
-  }
-  if (m.empty()) return Status::InvalidArgument(where + ": key '" + key + "' is not a matrix");
-  if ((rows > 0 && m.rows != rows) || (cols > 0 && m.cols != cols)) {
+  if ((rows > 0 && file_rows != rows) || (cols > 0 && file_cols != cols)) {
     std::ostringstream os;
     os << where << ": key '" << key << "' must be " << (rows > 0 ? std::to_string(rows) : "N")
-       << "x" << (cols > 0 ? std::to_string(cols) : "N") << ", got " << m.rows << "x" << m.cols;
+       << "x" << (cols > 0 ? std::to_string(cols) : "N") << ", got " << file_rows << "x"
+       << file_cols;
     return Status::InvalidArgument(os.str());
   }
-  m.convertTo(*out, CV_64F);
-  for (int r = 0; r < out->rows; ++r) {
-    for (int c = 0; c < out->cols; ++c) {
-      if (!std::isfinite(out->at<double>(r, c))) {
-        return Status::InvalidArgument(where + ": key '" + key +
-                                       "' has a value that is not finite");
-      }
+  out->resize(file_rows, file_cols);
+  const YAML::Node data = mat["data"];
+  for (int i = 0; i < file_rows * file_cols; ++i) {
+    double v = 0;
+    if (!AsDouble(data[i], &v)) {
+      return Status::InvalidArgument(where + ": key '" + key + "' is not a matrix (value " +
+                                     std::to_string(i + 1) + " is not a number)");
     }
+    if (!std::isfinite(v)) {
+      return Status::InvalidArgument(where + ": key '" + key + "' has a value that is not finite");
+    }
+    (*out)(i / file_cols, i % file_cols) = v;
   }
   return Status::Ok();
 }
 
-Status ReadCamera(const cv::FileNode& node, const std::string& path, int index, Camera* cam) {
+Status ReadCamera(const YAML::Node& node, const std::string& path, int index, Camera* cam) {
   const std::string where = Where(path, index, node);
-  if (!node.isMap()) return Status::InvalidArgument(where + ": entry is not a mapping");
-  if (node["id"].empty() || !node["id"].isInt()) {
+  if (!node.IsMap()) return Status::InvalidArgument(where + ": entry is not a mapping");
+  int id = 0;
+  if (!AsInt(node["id"], &id)) {
     return Status::InvalidArgument(where + ": missing or non-integer key 'id'");
   }
-  cam->camera_id = CameraId(static_cast<int>(node["id"]));
-  if (node["model"].empty() || !node["model"].isString()) {
+  cam->camera_id = CameraId(id);
+  std::string model;
+  if (!Has(node, "model") || !AsString(node["model"], &model)) {
     return Status::InvalidArgument(where + ": missing key 'model'");
   }
-  const std::string model = static_cast<std::string>(node["model"]);
   if (!CameraModelFromName(model, &cam->model_id)) {
     return Status::InvalidArgument(where + ": unknown model '" + model +
                                    "' (pinhole, zhang, zhang_inverse, opencv, tsai)");
   }
-  for (const char* key : {"image_width", "image_height"}) {
-    if (node[key].empty() || !node[key].isInt() || static_cast<int>(node[key]) <= 0) {
-      return Status::InvalidArgument(where + ": missing or non-positive key '" + key + "'");
+  int size[2] = {0, 0};
+  const char* size_keys[2] = {"image_width", "image_height"};
+  for (int k = 0; k < 2; ++k) {
+    if (!AsInt(node[size_keys[k]], &size[k]) || size[k] <= 0) {
+      return Status::InvalidArgument(where + ": missing or non-positive key '" + size_keys[k] +
+                                     "'");
     }
   }
-  cam->width = static_cast<int>(node["image_width"]);
-  cam->height = static_cast<int>(node["image_height"]);
+  cam->width = size[0];
+  cam->height = size[1];
 
-  cv::Mat K, T;
+  Eigen::MatrixXd K, T;
   if (Status s = ReadMatrix(node, where, "camera_matrix", 3, 3, &K); !s.ok()) return s;
   if (Status s = ReadMatrix(node, where, "cam_from_world", 4, 4, &T); !s.ok()) return s;
-  Eigen::Matrix4d Te;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) Te(r, c) = T.at<double>(r, c);
+  const Eigen::Matrix4d Te = T;
   const Eigen::Matrix3d R = Te.topLeftCorner<3, 3>();
   if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
     return Status::InvalidArgument(where + ": cam_from_world's rotation is not a rotation");
@@ -124,31 +163,30 @@ Status ReadCamera(const cv::FileNode& node, const std::string& path, int index, 
 
   const auto& names = CameraModelParamNames(cam->model_id);
   cam->params.assign(names.size(), 0.0);
-  const cv::FileNode pnode = node["parameters"];
-  if (!pnode.empty()) {
-    if (!pnode.isMap()) return Status::InvalidArgument(where + ": 'parameters' is not a mapping");
+  if (Has(node, "parameters")) {
+    const YAML::Node pnode = node["parameters"];
+    if (!pnode.IsMap()) return Status::InvalidArgument(where + ": 'parameters' is not a mapping");
     for (size_t i = 0; i < names.size(); ++i) {
       const std::string name(names[i]);
-      if (pnode[name].empty() || (!pnode[name].isReal() && !pnode[name].isInt())) {
+      if (!AsDouble(pnode[name], &cam->params[i])) {
         return Status::InvalidArgument(where + ": missing key 'parameters." + name + "'");
       }
-      cam->params[i] = static_cast<double>(pnode[name]);
       if (!std::isfinite(cam->params[i])) {
         return Status::InvalidArgument(where + ": 'parameters." + name + "' is not finite");
       }
     }
   } else {
     // From the OpenCV keys.
-    cv::Mat d;
-    if (!node["distortion_coefficients"].empty()) {
+    Eigen::MatrixXd d;
+    if (Has(node, "distortion_coefficients")) {
       if (Status s = ReadMatrix(node, where, "distortion_coefficients", 0, 0, &d); !s.ok()) {
         return s;
       }
-      d = d.reshape(1, 1);
     }
-    auto dist = [&](int i) { return i < d.cols ? d.at<double>(0, i) : 0.0; };
-    const double fx = K.at<double>(0, 0), fy = K.at<double>(1, 1), s = K.at<double>(0, 1);
-    const double cx = K.at<double>(0, 2), cy = K.at<double>(1, 2);
+    // Row-major order, whatever the shape (OpenCV writes 1xN or Nx1).
+    auto dist = [&](int i) { return i < d.size() ? d(i / d.cols(), i % d.cols()) : 0.0; };
+    const double fx = K(0, 0), fy = K(1, 1), s = K(0, 1);
+    const double cx = K(0, 2), cy = K(1, 2);
     switch (cam->model_id) {
       case CameraModelId::kPinhole:
         cam->params = {fx, fy, cx, cy};
@@ -179,38 +217,45 @@ cv::Mat ToCv(const Eigen::MatrixXd& m) {
 
 Result<Rig> ReadRig(const std::string& path) {
   if (Status s = CheckInputFile(path); !s.ok()) return s;
+  std::error_code ec;
+  const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
+  if (!ec && bytes > kMaxRigFileBytes) {
+    return Status::InvalidArgument(path + ": " + std::to_string(bytes) +
+                                   " bytes, too large for a rig file (at most " +
+                                   std::to_string(kMaxRigFileBytes >> 20) + " MiB)");
+  }
   Rig rig;
   try {
-    cv::FileStorage fs(path, cv::FileStorage::READ);
-    if (!fs.isOpened()) return Status::InvalidArgument(path + ": cannot be read as YAML");
-    const cv::FileNode cams = fs["cameras"];
-    if (cams.empty() || !cams.isSeq()) {
+    const YAML::Node root = YAML::LoadFile(path);
+    if (!Has(root, "cameras") || !root["cameras"].IsSequence()) {
       return Status::InvalidArgument(path + ": missing key 'cameras' (a sequence)");
     }
-    int index = 0;
-    for (auto it = cams.begin(); it != cams.end(); ++it, ++index) {
+    const YAML::Node cams = root["cameras"];
+    if (cams.size() > static_cast<size_t>(kMaxCameras)) {
+      return Status::InvalidArgument(path + ": " + std::to_string(cams.size()) +
+                                     " cameras, at most " + std::to_string(kMaxCameras));
+    }
+    for (size_t index = 0; index < cams.size(); ++index) {
       Camera cam;
-      if (Status s = ReadCamera(*it, path, index, &cam); !s.ok()) return s;
+      if (Status s = ReadCamera(cams[index], path, static_cast<int>(index), &cam); !s.ok()) {
+        return s;
+      }
       if (rig.IndexOf(cam.camera_id) >= 0) {
         return Status::InvalidArgument(path + ": camera " + std::to_string(cam.camera_id.value) +
                                        ": duplicate id");
       }
       rig.cameras.push_back(std::move(cam));
     }
-    if (const cv::FileNode wf = fs["world_frame"]; wf.isString()) rig.world_frame = wf.string();
-  } catch (const cv::Exception& e) {
-    // OpenCV's parser says where (line) in its message.
-    return Status::InvalidArgument(path + ": " + e.err);
-  } catch (const std::exception& e) {
-    // Its parser also lets standard exceptions through: std::length_error for an empty
-    // key (": t d d", found by the rig fuzzer).
-    return Status::InvalidArgument(path + ": cannot be read as YAML (" + e.what() + ")");
+    if (Has(root, "world_frame") && !AsString(root["world_frame"], &rig.world_frame)) {
+      return Status::InvalidArgument(path + ": 'world_frame' is not a string");
+    }
+  } catch (const YAML::ParserException& e) {
+    return Status::InvalidArgument(path + ":" + std::to_string(e.mark.line + 1) +
+                                   ": not YAML: " + e.msg);
+  } catch (const YAML::Exception& e) {
+    return Status::InvalidArgument(path + ": cannot be read as YAML (" + e.msg + ")");
   }
   if (rig.cameras.empty()) return Status::InvalidArgument(path + ": 'cameras' is empty");
-  if (rig.cameras.size() > static_cast<size_t>(kMaxCameras)) {
-    return Status::InvalidArgument(path + ": " + std::to_string(rig.cameras.size()) +
-                                   " cameras, at most " + std::to_string(kMaxCameras));
-  }
   return rig;
 }
 

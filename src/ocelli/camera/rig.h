@@ -1,5 +1,6 @@
-// A rig: all cameras in one world frame, and its YAML file (readable by OpenCV's
-// cv::FileStorage). Format, documented in docs/file-formats.md:
+// A rig: all cameras in one world frame, and its YAML file (written with OpenCV's
+// cv::FileStorage, which reads it back; ocelli reads it with yaml-cpp, whose parser ends
+// on every input). Format, documented in docs/file-formats.md:
 //
 //   %YAML:1.0
 //   ---

@@ -201,17 +201,15 @@ TEST(RigFile, ErrorsAreOneLineNamingFileAndKey) {
 }
 
 // Found by fuzz/rig_yaml_fuzzer: "cols:(4" (a typo) left OpenCV with a garbage column
-// count, and it tried to allocate 64 GiB for the matrix before reading its data. The
-// header is now checked against the data: an error naming the file and the key.
+// count, and it tried to allocate 64 GiB for the matrix before reading its data. To
+// yaml-cpp, which reads rig files now, the typo is a syntax error on its line; and a
+// header that parses but disagrees with its data is an error naming the file and the key.
 TEST(RigFile, AMatrixHeaderThatDisagreesWithItsDataIsAnError) {
   const std::string found =
       std::string(OCELLI_TEST_DATA_DIR) + "/fuzz-regressions/rig_yaml/cols-not-a-number.yaml";
   Result<Rig> rig = ReadRig(found);
   ASSERT_FALSE(rig.ok());
-  EXPECT_NE(
-      rig.status().message().find(found + ": camera 0: key 'cam_from_world' is not a "
-                                          "matrix (!!opencv-matrix with rows, cols, dt, data)"),
-      std::string::npos)
+  EXPECT_NE(rig.status().message().find(found + ":19: not YAML"), std::string::npos)
       << rig.status().message();
   const std::string four = "rows: 4\n      cols: 4\n";
   for (const std::string& header : {std::string("rows: 4\n      cols: 400000\n"),
@@ -229,13 +227,52 @@ TEST(RigFile, AMatrixHeaderThatDisagreesWithItsDataIsAnError) {
 }
 
 // Found by fuzz/rig_yaml_fuzzer: an empty key (": t d d") made OpenCV's YAML parser throw
-// std::length_error, which ReadRig (catching only cv::Exception) let out.
+// std::length_error, which ReadRig (catching only cv::Exception) let out. Now a syntax
+// error naming the file and the line.
 TEST(RigFile, WhatOpenCVsParserThrowsIsAnError) {
   const std::string found =
       std::string(OCELLI_TEST_DATA_DIR) + "/fuzz-regressions/rig_yaml/empty-key.yaml";
   Result<Rig> rig = ReadRig(found);
   ASSERT_FALSE(rig.ok());
-  EXPECT_NE(rig.status().message().find(found + ": "), std::string::npos) << rig.status().message();
+  EXPECT_NE(rig.status().message().find(found + ":13: not YAML"), std::string::npos)
+      << rig.status().message();
+}
+
+// Found by fuzz/rig_yaml_fuzzer: on this 52-byte file (a plain scalar continued on an
+// indented line) OpenCV 4.6's cv::FileStorage constructor never returns. Rig files are
+// now parsed with yaml-cpp; the file is a scalar, not a rig: a named error at once.
+TEST(RigFile, AFileOpenCVsParserHangsOnIsAnError) {
+  const std::string found =
+      std::string(OCELLI_TEST_DATA_DIR) + "/fuzz-regressions/rig_yaml/opencv-parser-hang.yaml";
+  Result<Rig> rig = ReadRig(found);
+  ASSERT_FALSE(rig.ok());
+  EXPECT_NE(rig.status().message().find(found + ": missing key 'cameras'"), std::string::npos)
+      << rig.status().message();
+}
+
+TEST(RigFile, ASyntaxErrorNamesTheLine) {
+  const std::string path =
+      WriteText("syntax.yaml", "%YAML:1.0\n---\ncameras:\n  - id: 0\n    model: [opencv\n");
+  Result<Rig> rig = ReadRig(path);
+  ASSERT_FALSE(rig.ok());
+  EXPECT_NE(rig.status().message().find(path + ":"), std::string::npos) << rig.status().message();
+  EXPECT_NE(rig.status().message().find("not YAML"), std::string::npos) << rig.status().message();
+}
+
+// A one-camera file as OpenCV's own calibration samples write it: distortion as a 5x1
+// column, no `parameters`.
+TEST(RigFile, ReadsAColumnOfDistortionCoefficients) {
+  std::string s = kGood;
+  const size_t at = s.find("rows: 1\n");
+  ASSERT_NE(at, std::string::npos);
+  s.replace(at, 8, "rows: 5\n");
+  const size_t cols = s.find("cols: 5\n", at);
+  ASSERT_NE(cols, std::string::npos);
+  s.replace(cols, 8, "cols: 1\n");
+  Result<Rig> rig = ReadRig(WriteText("column.yaml", s));
+  ASSERT_TRUE(rig.ok()) << rig.status().message();
+  EXPECT_EQ(rig->cameras.at(0).params,
+            (std::vector<double>{500, 510, 320, 240, -0.1, 0.01, 0.001, 0.002, 0.0}));
 }
 
 TEST(RigFile, WriteRefusesAnInvalidCamera) {

@@ -11,6 +11,7 @@
 #include "ocelli/calib/calibration_result.h"
 #include "ocelli/calib/correspondences.h"
 #include "ocelli/calib/tsai.h"
+#include "ocelli/io/json_number.h"
 #include "ocelli/sim/board_views.h"
 #include "ocelli/sim/render.h"
 #include "ocelli/sim/scenario.h"
@@ -44,9 +45,8 @@ Result<ChessboardSpec> BoardFromJson(const json& j) {
   if (!j.is_object()) return Status::InvalidArgument("capture: board must be an object");
   for (const auto& [k, v] : j.items()) {
     if (k == "squares_x" || k == "squares_y") {
-      if (!v.is_number_integer() || v.get<int>() < 3 || v.get<int>() > 64)
+      if (!JsonToInteger(v, k == "squares_x" ? &b.squares_x : &b.squares_y, 3, 64))
         return Status::InvalidArgument("capture: board." + k + " must be an integer in 3..64");
-      (k == "squares_x" ? b.squares_x : b.squares_y) = v.get<int>();
     } else if (k == "square_mm") {
       if (!v.is_number() || !(v.get<double>() > 0) || v.get<double>() > 1000)
         return Status::InvalidArgument("capture: board.square_mm must be in (0, 1000]");
@@ -406,19 +406,15 @@ Result<json> CalibrationSession::Action(const std::string& action, const json& b
     }
     int count = 1;
     if (body.contains("count")) {
-      if (!body["count"].is_number_integer() || body["count"].get<int>() < 1 ||
-          body["count"].get<int>() > 1000) {
+      if (!JsonToInteger(body["count"], &count, 1, 1000)) {
         return Status::InvalidArgument("capture: count must be an integer in 1..1000");
       }
-      count = body["count"].get<int>();
     }
     int interval_ms = 500;  // time to move the board to the next pose
     if (body.contains("interval_ms")) {
-      if (!body["interval_ms"].is_number_integer() || body["interval_ms"].get<int>() < 0 ||
-          body["interval_ms"].get<int>() > 60000) {
+      if (!JsonToInteger(body["interval_ms"], &interval_ms, 0, 60000)) {
         return Status::InvalidArgument("capture: interval_ms must be an integer in 0..60000");
       }
-      interval_ms = body["interval_ms"].get<int>();
     }
     if (body.contains("board")) {
       if (!s.observations.empty() || s.simulated) {

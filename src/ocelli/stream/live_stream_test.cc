@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <thread>
 #include <zmq.hpp>
@@ -333,6 +334,50 @@ TEST(StreamEncoding, InvalidUtf8IsRefusedQuietly) {
   const std::string printed = testing::internal::GetCapturedStderr();
   EXPECT_FALSE(r.ok());
   EXPECT_EQ(printed, "");
+}
+
+// Found by fuzz/stream_frame_fuzzer: a JSON frame whose integer field held 1e42 reached
+// nlohmann's unchecked get<int>() (undefined behaviour, UBSan: outside the range of int).
+// Every integer field must be a JSON integer in its range: a named error otherwise, and
+// the frame our encoder writes still reads back.
+TEST(StreamEncoding, JsonIntegersOutOfRangeAreRefused) {
+  StreamFrameData in;
+  in.frame = 42;
+  in.cameras = 4;
+  Marker3d m;
+  m.id = MarkerId(7);
+  m.n_cameras = 3;
+  in.tracked.markers.push_back(m);
+  const nlohmann::json good = nlohmann::json::parse(EncodeStreamJson(in));
+  Result<StreamFrameData> back = DecodeStreamJson(good.dump());
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->frame, 42);
+  EXPECT_EQ(back->cameras, 4);
+  EXPECT_EQ(back->tracked.markers.at(0).n_cameras, 3);
+
+  struct Bad {
+    const char* what;
+    std::function<void(nlohmann::json*)> edit;
+  };
+  const std::vector<Bad> cases = {
+      {"cameras", [](nlohmann::json* j) { (*j)["cameras"] = 1e42; }},
+      {"cameras", [](nlohmann::json* j) { (*j)["cameras"] = int64_t{1} << 40; }},
+      {"cameras", [](nlohmann::json* j) { (*j)["cameras"] = -1; }},
+      {"cameras_missing", [](nlohmann::json* j) { (*j)["cameras_missing"] = 2.5; }},
+      {"frame", [](nlohmann::json* j) { (*j)["frame"] = 1e42; }},
+      {"frame", [](nlohmann::json* j) { (*j)["frame"] = "42"; }},
+      {"version", [](nlohmann::json* j) { (*j)["version"] = 1e42; }},
+      {"dropped_before", [](nlohmann::json* j) { (*j)["dropped_before"] = -3; }},
+      {"n_cameras", [](nlohmann::json* j) { (*j)["markers"][0]["n_cameras"] = 1e300; }},
+      {"id", [](nlohmann::json* j) { (*j)["markers"][0]["id"] = 18446744073709551615u; }},
+  };
+  for (const Bad& c : cases) {
+    nlohmann::json j = good;
+    c.edit(&j);
+    Result<StreamFrameData> r = DecodeStreamJson(j.dump());
+    ASSERT_FALSE(r.ok()) << j.dump();
+    EXPECT_NE(r.status().message().find(c.what), std::string::npos) << r.status().message();
+  }
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "ocelli/io/json_number.h"
 #include "ocelli/proto/stream.pb.h"
 
 namespace ocelli {
@@ -100,26 +101,28 @@ Result<StreamFrameData> DecodeStreamProtobuf(const void* data, size_t size) {
 Result<StreamFrameData> DecodeStreamJson(const std::string& text) {
   try {
     const nlohmann::json j = nlohmann::json::parse(text);
-    if (j.value("version", 0) != 1)
+    if (!j.is_object() || JsonIntegerAt<int64_t>(j, "version", 0) != 1)
       return Status::InvalidArgument("not a version 1 stream frame (JSON)");
     StreamFrameData f;
-    f.frame = j.at("frame").get<int64_t>();
+    if (!j.contains("frame")) throw std::invalid_argument("frame: missing");
+    f.frame = JsonIntegerAt<int64_t>(j, "frame", 0);
     f.time_s = j.at("time_s").get<double>();
-    f.exposure_ns = j.value("exposure_ns", int64_t{0});
-    f.sent_unix_ns = j.value("sent_unix_ns", int64_t{0});
-    f.sent_monotonic_ns = j.value("sent_monotonic_ns", int64_t{0});
-    f.cameras = j.value("cameras", 0);
-    f.cameras_missing = j.value("cameras_missing", 0);
-    f.dropped_before = j.value("dropped_before", uint64_t{0});
+    f.exposure_ns = JsonIntegerAt<int64_t>(j, "exposure_ns", 0);
+    f.sent_unix_ns = JsonIntegerAt<int64_t>(j, "sent_unix_ns", 0);
+    f.sent_monotonic_ns = JsonIntegerAt<int64_t>(j, "sent_monotonic_ns", 0);
+    f.cameras = JsonIntegerAt<int>(j, "cameras", 0, 0);
+    f.cameras_missing = JsonIntegerAt<int>(j, "cameras_missing", 0, 0);
+    f.dropped_before = JsonIntegerAt<uint64_t>(j, "dropped_before", 0);
     for (const nlohmann::json& m : j.at("markers")) {
       Marker3d o;
-      o.id = MarkerId(m.at("id").get<int64_t>());
+      if (!m.is_object() || !m.contains("id")) throw std::invalid_argument("marker id: missing");
+      o.id = MarkerId(JsonIntegerAt<int64_t>(m, "id", 0));
       o.p_in_world = FromJson(m.at("position_mm"));
       o.filtered_p_in_world = FromJson(m.at("filtered_position_mm"));
       o.velocity_mm_per_s = FromJson(m.at("velocity_mm_per_s"));
       const double sd = m.value("position_sd_mm", 0.0);
       o.covariance = Eigen::Matrix3d::Identity() * sd * sd;
-      o.n_cameras = m.value("n_cameras", 0);
+      o.n_cameras = JsonIntegerAt<int>(m, "n_cameras", 0, 0);
       o.residual_px = m.value("residual_px", 0.0);
       o.predicted = m.value("predicted", false);
       f.tracked.markers.push_back(o);
@@ -133,10 +136,13 @@ Result<StreamFrameData> DecodeStreamJson(const std::string& text) {
       o.world_from_body_rotation = Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(),
                                                       q[2].get<double>(), q[3].get<double>());
       o.rmse_mm = b.value("rmse_mm", 0.0);
-      o.n_markers = b.value("n_markers", 0);
+      o.n_markers = JsonIntegerAt<int>(b, "n_markers", 0, 0);
       o.predicted = b.value("predicted", false);
-      for (const nlohmann::json& id : b.at("marker_ids"))
-        o.marker_ids.push_back(MarkerId(id.get<int64_t>()));
+      for (const nlohmann::json& id : b.at("marker_ids")) {
+        int64_t v = 0;
+        if (!JsonToInteger(id, &v)) throw std::invalid_argument("marker_ids: expected integers");
+        o.marker_ids.push_back(MarkerId(v));
+      }
       f.tracked.bodies.push_back(o);
     }
     return f;
