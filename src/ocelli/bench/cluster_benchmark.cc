@@ -41,6 +41,78 @@ Rig ManyCameraRig(int n) {
 
 }  // namespace
 
+namespace {
+
+struct ClusterRun {
+  nlohmann::json status;  // the main's status.json at its end
+  std::vector<int64_t> main_rss;
+  std::vector<int64_t> node_peak_rss;
+  std::string error;
+};
+
+// One run of a main and its nodes from the configs in `dir` (nodes replay their
+// precomputed frames in a loop); `rate_hz` 0 triggers as fast as the frame sets come back.
+ClusterRun RunCluster(const fs::path& dir, const std::string& exe, int nodes, double rate_hz,
+                      int64_t frames, const std::string& scenario, int n_cameras,
+                      const std::string& endpoint) {
+  ClusterRun run;
+  {
+    std::ofstream cfg(dir / "main.yaml");
+    cfg << "bind: " << endpoint << "\nscenario: " << scenario << "\nframes: " << frames
+        << "\nstatus_out: status.json\ndeadline_ms: 1000\nkey: keys/main.key\nallowed_keys: "
+           "keys/allowed\nnode_keys: {";
+    for (int n = 0; n < nodes; ++n) cfg << (n ? ", " : "") << n + 1 << ": node" << n + 1;
+    cfg << "}\n"
+        << "trigger: {rate_hz: " << rate_hz << ", max_in_flight: 16}\nwait_for_cameras: [";
+    for (int c = 0; c < n_cameras; ++c) cfg << (c ? ", " : "") << c;
+    cfg << "]\n";
+  }
+  fs::remove(dir / "status.json");
+  std::vector<ChildProcess> children;
+  for (int n = 0; n < nodes; ++n) {
+    const std::string name = "node" + std::to_string(n + 1);
+    Result<ChildProcess> child =
+        ChildProcess::Spawn({exe, "node", "--config", (dir / (name + ".yaml")).string()},
+                            (dir / (name + ".log")).string());
+    if (!child.ok()) {
+      run.error = child.status().message();
+      return run;
+    }
+    children.push_back(std::move(child.value()));
+  }
+  Result<ChildProcess> main = ChildProcess::Spawn(
+      {exe, "main", "--config", (dir / "main.yaml").string()}, (dir / "main.log").string());
+  if (!main.ok()) {
+    run.error = main.status().message();
+    return run;
+  }
+  // Sample the main's RSS while it runs (is memory flat?), and the nodes' peaks (they
+  // exit by themselves when the main ends, before they could be asked afterwards).
+  run.node_peak_rss.assign(nodes, -1);
+  const int64_t until = MonotonicNs() + 600'000'000'000;
+  while (main->running() && MonotonicNs() < until) {
+    const int64_t r = MemoryOf(main->pid()).rss_bytes;
+    if (r > 0) run.main_rss.push_back(r);
+    for (int n = 0; n < nodes; ++n) {
+      run.node_peak_rss[n] = std::max(run.node_peak_rss[n], children[n].PeakRssBytes());
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  for (ChildProcess& n : children) n.Signal(SIGTERM);
+  for (ChildProcess& n : children) n.Wait(5);
+  const int rc = main->Wait(5);
+  std::ifstream st(dir / "status.json");
+  try {
+    run.status = nlohmann::json::parse(st);
+  } catch (const std::exception& e) {
+    run.error =
+        std::string("main status unreadable (exit ") + std::to_string(rc) + "): " + e.what();
+  }
+  return run;
+}
+
+}  // namespace
+
 nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   ClusterBenchOptions o = in;
   if (o.quick) {
@@ -70,6 +142,8 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   };
   keys("main");
   const std::string ep = "tcp://127.0.0.1:" + std::to_string(7400 + ::getpid() % 500);
+  // Each node precomputes `o.frames` frames and replays them in a loop, so the runs can be
+  // longer than what was rendered.
   for (int n = 0; n < o.nodes; ++n) {
     const std::string name = "node" + std::to_string(n + 1);
     keys(name);
@@ -79,75 +153,55 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
         << "\ncameras: [";
     for (int c = 0; c < o.cameras_per_node; ++c)
       cfg << (c ? ", " : "") << n * o.cameras_per_node + c;
-    cfg << "]\nreplay_frames: " << o.frames << "\nkey: keys/" << name
+    cfg << "]\nreplay_frames: " << o.frames << "\nreplay_loop: true\nkey: keys/" << name
         << ".key\nmain_public_key: keys/main.pub\n"
         << "trigger_queue: 64\nsend_queue: 1024\n";
   }
-  {
-    std::ofstream cfg(dir / "main.yaml");
-    cfg << "bind: " << ep << "\nscenario: " << scenario << "\nframes: " << o.frames
-        << "\nstatus_out: status.json\ndeadline_ms: 1000\nkey: keys/main.key\nallowed_keys: "
-           "keys/allowed\nnode_keys: {";
-    for (int n = 0; n < o.nodes; ++n) cfg << (n ? ", " : "") << n + 1 << ": node" << n + 1;
-    cfg << "}\n"
-        << "trigger: {rate_hz: 0, max_in_flight: 16}\nwait_for_cameras: [";
-    for (int c = 0; c < n_cameras; ++c) cfg << (c ? ", " : "") << c;
-    cfg << "]\n";
-  }
-  std::vector<ChildProcess> nodes;
-  for (int n = 0; n < o.nodes; ++n) {
-    const std::string name = "node" + std::to_string(n + 1);
-    Result<ChildProcess> child =
-        ChildProcess::Spawn({o.exe, "node", "--config", (dir / (name + ".yaml")).string()},
-                            (dir / (name + ".log")).string());
-    if (!child.ok()) return {{"error", child.status().message()}};
-    nodes.push_back(std::move(child.value()));
-  }
-  Result<ChildProcess> main = ChildProcess::Spawn(
-      {o.exe, "main", "--config", (dir / "main.yaml").string()}, (dir / "main.log").string());
-  if (!main.ok()) return {{"error", main.status().message()}};
-  // Sample the main's RSS while it runs (is memory flat?).
-  std::vector<int64_t> main_rss;
-  const int64_t until = MonotonicNs() + 600'000'000'000;
-  while (main->running() && MonotonicNs() < until) {
-    const int64_t r = MemoryOf(main->pid()).rss_bytes;
-    if (r > 0) main_rss.push_back(r);
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  std::vector<int64_t> node_peak;
-  for (ChildProcess& n : nodes) node_peak.push_back(n.PeakRssBytes());
-  for (ChildProcess& n : nodes) n.Signal(SIGTERM);
-  for (ChildProcess& n : nodes) n.Wait(5);
-  const int rc = main->Wait(5);
-  std::ifstream st(dir / "status.json");
-  nlohmann::json status;
-  try {
-    status = nlohmann::json::parse(st);
-  } catch (const std::exception& e) {
-    return {{"error",
-             std::string("main status unreadable (exit ") + std::to_string(rc) + "): " + e.what()},
-            {"dir", dir.string()}};
-  }
+  j["nodes"] = o.nodes;
+  j["cameras"] = n_cameras;
+  j["security"] = "CURVE";
+
+  // Throughput: triggered as fast as the frame sets come back (16 in flight).
+  // (The main triggers at most the scenario's frames: paper-circle-xy-3 has 3,770.)
+  const int64_t throughput_frames = o.quick ? o.frames : 5 * o.frames;
+  ClusterRun full = RunCluster(dir, o.exe, o.nodes, 0, throughput_frames, scenario, n_cameras, ep);
+  if (!full.error.empty()) return {{"error", full.error}, {"dir", dir.string()}};
+  const nlohmann::json& status = full.status;
   const double span_s = (status["last_output_wall_ns"].get<int64_t>() -
                          status["first_trigger_wall_ns"].get<int64_t>()) *
                         1e-9;
   const int64_t processed = status["frame_sets_processed"].get<int64_t>();
-  j["nodes"] = o.nodes;
-  j["cameras"] = n_cameras;
-  j["frames"] = o.frames;
-  j["security"] = "CURVE";
+  j["frames"] = throughput_frames;
   j["cluster_framesets_per_s"] = span_s > 0 ? processed / span_s : 0.0;
   j["cluster_frame_sets_processed"] = processed;
   j["cluster_frame_sets_complete"] = status["assembler"]["complete"];
+  // At full rate a frame set waits behind the others in flight: this is queueing, not the
+  // path's own latency (that is the 1 kHz run's).
   j["cluster_latency_p50_ms"] = status["latency_p50_ms"];
   j["cluster_latency_p99_ms"] = status["latency_p99_ms"];
   j["main_peak_rss_mb"] = status["peak_rss_bytes"].get<int64_t>() / 1e6;
-  if (!main_rss.empty()) {
-    j["main_rss_mb_at_10pct"] = main_rss[main_rss.size() / 10] / 1e6;
-    j["main_rss_mb_at_end"] = main_rss.back() / 1e6;
+  if (!full.main_rss.empty()) {
+    j["main_rss_mb_at_10pct"] = full.main_rss[full.main_rss.size() / 10] / 1e6;
+    j["main_rss_mb_at_end"] = full.main_rss.back() / 1e6;
   }
   j["node_peak_rss_mb"] = nlohmann::json::array();
-  for (int64_t r : node_peak) j["node_peak_rss_mb"].push_back(r / 1e6);
+  for (int64_t r : full.node_peak_rss) j["node_peak_rss_mb"].push_back(r / 1e6);
+
+  // Latency at a steady 1,000 frame sets/s (node send of the set's last camera -> 3-D out).
+  if (!o.quick) {
+    const double rate = 1000;
+    ClusterRun steady =
+        RunCluster(dir, o.exe, o.nodes, rate, 3 * o.frames, scenario, n_cameras, ep);
+    if (steady.error.empty()) {
+      j["steady_rate_hz"] = rate;
+      j["steady_frame_sets_processed"] = steady.status["frame_sets_processed"];
+      j["steady_frame_sets_complete"] = steady.status["assembler"]["complete"];
+      j["steady_latency_p50_ms"] = steady.status["latency_p50_ms"];
+      j["steady_latency_p99_ms"] = steady.status["latency_p99_ms"];
+    } else {
+      j["steady_error"] = steady.error;
+    }
+  }
 
   // Same run, single process: the same stages over the same scenario and frames.
   TrackRunOptions t;
@@ -163,9 +217,11 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   } else {
     j["single_process_error"] = single.status().message();
   }
+  j["goal_cluster_framesets_per_s"] = 8000;
+  j["goal_steady_latency_p99_ms"] = 2;
   j["goal_node_rss_mb"] = 100;
   j["goal_main_rss_mb"] = 200;
-  fs::remove_all(dir);
+  if (!std::getenv("OCELLI_BENCH_KEEP")) fs::remove_all(dir);
   return j;
 }
 

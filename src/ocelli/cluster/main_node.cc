@@ -431,17 +431,27 @@ void Main::IoLoop() {
       finished_ = true;
     }
 
-    int64_t wake = next_heartbeat;
-    if (std::optional<int64_t> due = scheduler_.NextDueNs()) wake = std::min(wake, *due);
+    int64_t wake = std::min(next_heartbeat, MonotonicNs() + kMaxPollWaitNs);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (std::optional<int64_t> due =
+              scheduler_.NextDueNs(registry_.OnlineCameras(), in_flight_.load())) {
+        wake = std::min(wake, *due);
+      }
+    }
     if (std::optional<int64_t> d = assembler_.NextDeadlineNs()) wake = std::min(wake, *d);
-    const int64_t wait_ns = std::clamp<int64_t>(wake - MonotonicNs(), 0, kMaxPollWaitNs);
-    zmq::pollitem_t items[3] = {{router_->handle(), 0, ZMQ_POLLIN, 0},
+    // The wake-up time goes to a timerfd (ns resolution); zmq_poll's own timeout, ms, is
+    // only the backstop. Events (a message, a frame set processed, a control from the
+    // app) wake the poll before it.
+    deadline_.Set(wake);
+    zmq::pollitem_t items[4] = {{router_->handle(), 0, ZMQ_POLLIN, 0},
                                 {nullptr, wakeup_.fd(), ZMQ_POLLIN, 0},
+                                {nullptr, deadline_.fd(), ZMQ_POLLIN, 0},
                                 {zap_ ? zap_->socket().handle() : nullptr, 0, ZMQ_POLLIN, 0}};
-    // zmq_poll has ms resolution; sub-ms waits poll without blocking.
-    zmq::poll(items, zap_ ? 3 : 2, std::chrono::milliseconds(wait_ns / kNsPerMs));
+    zmq::poll(items, zap_ ? 4 : 3, std::chrono::milliseconds(kMaxPollWaitNs / kNsPerMs + 1));
     if (items[1].revents & ZMQ_POLLIN) wakeup_.Drain();
-    if (zap_ && (items[2].revents & ZMQ_POLLIN)) zap_->HandleRequest();
+    if (items[2].revents & ZMQ_POLLIN) deadline_.Drain();
+    if (zap_ && (items[3].revents & ZMQ_POLLIN)) zap_->HandleRequest();
     if (items[0].revents & ZMQ_POLLIN) {
       for (int i = 0; i < kMaxReceivesPerPoll; ++i) {
         zmq::message_t id;

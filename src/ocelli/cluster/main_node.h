@@ -181,6 +181,7 @@ class Main {
   LogLimiter late_log_{1'000'000'000};  // late observations: per camera, once a second
   std::unique_ptr<zmq::socket_t> router_;
   Wakeup wakeup_;
+  Deadline deadline_;
   // I/O thread only.
   FrameSetAssembler assembler_;
   // Wall time each recent trigger was sent (sequence -> ns), to say how late a late

@@ -1,8 +1,10 @@
 #include "ocelli/cluster/transport.h"
 
 #include <sys/eventfd.h>
+#include <sys/timerfd.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
 #include <string>
 
@@ -31,6 +33,23 @@ void Wakeup::Signal() {
 void Wakeup::Drain() {
   uint64_t value;
   [[maybe_unused]] ssize_t n = ::read(fd_, &value, sizeof(value));
+}
+
+Deadline::Deadline() : fd_(::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC)) {
+  OCELLI_CHECK(fd_ >= 0);
+}
+Deadline::~Deadline() { ::close(fd_); }
+void Deadline::Set(int64_t monotonic_ns) {
+  // it_value 0 would disarm the timer: a time in the past is given as 1 ns, which is.
+  const int64_t at = std::max<int64_t>(monotonic_ns, 1);
+  itimerspec spec{};
+  spec.it_value.tv_sec = at / 1'000'000'000;
+  spec.it_value.tv_nsec = at % 1'000'000'000;
+  [[maybe_unused]] int rc = ::timerfd_settime(fd_, TFD_TIMER_ABSTIME, &spec, nullptr);
+}
+void Deadline::Drain() {
+  uint64_t expirations;
+  [[maybe_unused]] ssize_t n = ::read(fd_, &expirations, sizeof(expirations));
 }
 
 bool SendNoWait(zmq::socket_t& socket, const std::string& bytes) {

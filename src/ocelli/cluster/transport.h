@@ -45,6 +45,24 @@ class Wakeup {
   int fd_ = -1;
 };
 
+// A timerfd on the monotonic clock (steady_clock's, MonotonicNs): the I/O thread polls
+// it with its sockets to wake at a time with ns resolution, where zmq_poll's own timeout
+// has ms (a sub-ms wait would otherwise be a busy poll: at 1,000 triggers/s, every wait).
+class Deadline {
+ public:
+  Deadline();
+  ~Deadline();
+  Deadline(const Deadline&) = delete;
+  Deadline& operator=(const Deadline&) = delete;
+  // Fires (fd readable) at `monotonic_ns`; at once when that is past. Replaces the last.
+  void Set(int64_t monotonic_ns);
+  void Drain();
+  int fd() const { return fd_; }
+
+ private:
+  int fd_ = -1;
+};
+
 // Sends one frame without blocking. False (and no exception) when the peer's queue is
 // full (EAGAIN) or the peer is gone (EHOSTUNREACH, ROUTER_MANDATORY).
 bool SendNoWait(zmq::socket_t& socket, const std::string& bytes);

@@ -80,8 +80,16 @@ std::optional<ControlMsg> TriggerScheduler::SetPaused(bool paused, int64_t now) 
   return stop;
 }
 
-std::optional<int64_t> TriggerScheduler::NextDueNs() const {
+std::optional<int64_t> TriggerScheduler::NextDueNs(const std::vector<CameraId>& online,
+                                                   int in_flight) const {
   if (options_.mode != TriggerMode::kSequence || paused_) return std::nullopt;
+  if (options_.num_frames > 0 && next_sequence_ >= options_.num_frames) return std::nullopt;
+  if (in_flight >= options_.max_in_flight || online.empty()) return std::nullopt;
+  if (!triggering_started_) {
+    for (CameraId c : options_.wait_for_cameras) {
+      if (!std::binary_search(online.begin(), online.end(), c)) return std::nullopt;
+    }
+  }
   return next_trigger_ns_;
 }
 

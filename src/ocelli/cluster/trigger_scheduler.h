@@ -80,8 +80,13 @@ class TriggerScheduler {
   std::optional<ControlMsg> SetPaused(bool paused, int64_t now_mono_ns);
   bool paused() const { return paused_; }
 
-  // When the next sequence trigger may be due (monotonic ns); none in free-running mode.
-  std::optional<int64_t> NextDueNs() const;
+  // When the next sequence trigger will be due (monotonic ns) if nothing else changes;
+  // none when only an event can make one due (the cameras registering, a frame set
+  // leaving the flight, a resume) or none will come (free-running mode, num_frames
+  // reached). The main's I/O thread sleeps until then: a time in the past while the
+  // in-flight bound holds triggers back would be a busy loop.
+  std::optional<int64_t> NextDueNs(const std::vector<CameraId>& online_cameras,
+                                   int in_flight) const;
   int64_t next_sequence() const { return next_sequence_; }
   bool started() const { return triggering_started_; }
   // The trigger period, ns (0 for rate 0).

@@ -66,7 +66,7 @@ TEST(TriggerScheduler, KeepsTheRateAndDoesNotBurstAfterAStall) {
   EXPECT_GE(first, 1);
   EXPECT_LE(first, 2);
   EXPECT_FALSE(s.NextTrigger(kT0 + period - 1, kCams01, 0));
-  EXPECT_EQ(s.NextDueNs(), kT0 + period);
+  EXPECT_EQ(s.NextDueNs(kCams01, 0), kT0 + period);
   const auto t1 = s.NextTrigger(kT0 + period, kCams01, 0);
   ASSERT_TRUE(t1);
   EXPECT_EQ(t1->sequence, first);
@@ -100,7 +100,7 @@ TEST(TriggerScheduler, FreeRunningSendsOneStartOnceTheCamerasAreThere) {
   o.wait_for_cameras = {CameraId(0), CameraId(1)};
   TriggerScheduler s(o);
   const int64_t wall = 1'700'000'000'000'000'000;
-  EXPECT_FALSE(s.NextDueNs());
+  EXPECT_FALSE(s.NextDueNs(kCams01, 0));
   EXPECT_FALSE(s.FreeRunningStart(wall, {CameraId(0)}));
   EXPECT_FALSE(s.StartForLateNode());
   const auto start = s.FreeRunningStart(wall, kCams01);
@@ -125,7 +125,7 @@ TEST(TriggerScheduler, PauseStopsTriggersAndResumeGoesOnWithTheNextSequence) {
   ASSERT_TRUE(s.NextTrigger(kT0 + 10 * ms, kCams01, 0));
   EXPECT_FALSE(s.SetPaused(true, kT0 + 12 * ms));  // sequence mode: no message to send
   EXPECT_TRUE(s.paused());
-  EXPECT_FALSE(s.NextDueNs());
+  EXPECT_FALSE(s.NextDueNs(kCams01, 0));
   for (int64_t t = 12; t < 500; t += 5) EXPECT_FALSE(s.NextTrigger(kT0 + t * ms, kCams01, 0));
   EXPECT_FALSE(s.SetPaused(true, kT0 + 500 * ms));  // no change
   s.SetPaused(false, kT0 + 500 * ms);
@@ -159,6 +159,32 @@ TEST(TriggerScheduler, FreeRunningPauseSendsStopAndResumeTheSameStart) {
   // The same time base: frame indices keep counting the wall clock, none repeats.
   EXPECT_EQ(resume->start_wall_ns, start->start_wall_ns);
   EXPECT_EQ(resume->period_ns, start->period_ns);
+}
+
+// The main's I/O thread sleeps until NextDueNs: while only an event can make a trigger
+// due it must be none, not a time in the past (that was a busy loop at full rate).
+TEST(TriggerScheduler, NextDueIsNoneWhileOnlyAnEventCanMakeATriggerDue) {
+  TriggerSchedulerOptions o;
+  o.rate_hz = 0;
+  o.max_in_flight = 2;
+  o.num_frames = 3;
+  o.wait_for_cameras = {CameraId(0), CameraId(1)};
+  TriggerScheduler s(o);
+  EXPECT_FALSE(s.NextDueNs({CameraId(0)}, 0));  // camera 1 not there yet
+  EXPECT_FALSE(s.NextDueNs({}, 0));
+  ASSERT_TRUE(s.NextDueNs(kCams01, 0));
+  EXPECT_LE(*s.NextDueNs(kCams01, 0), kT0);  // due now
+  ASSERT_TRUE(s.NextTrigger(kT0, kCams01, 0));
+  ASSERT_TRUE(s.NextTrigger(kT0, kCams01, 1));
+  EXPECT_FALSE(s.NextTrigger(kT0, kCams01, 2));
+  EXPECT_FALSE(s.NextDueNs(kCams01, 2));  // the bound: a frame set leaving wakes the main
+  ASSERT_TRUE(s.NextDueNs(kCams01, 1));
+  ASSERT_TRUE(s.NextTrigger(kT0 + 1, kCams01, 1));
+  EXPECT_FALSE(s.NextDueNs(kCams01, 0));  // all 3 triggered
+  // Started once: a camera of wait_for_cameras dropping out does not hold it back.
+  TriggerScheduler t(o);
+  ASSERT_TRUE(t.NextTrigger(kT0, kCams01, 0));
+  EXPECT_TRUE(t.NextDueNs({CameraId(1)}, 0));
 }
 
 }  // namespace
