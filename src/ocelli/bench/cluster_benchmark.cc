@@ -52,19 +52,39 @@ struct ClusterRun {
 
 // One run of a main and its nodes from the configs in `dir` (nodes replay their
 // precomputed frames in a loop); `rate_hz` 0 triggers as fast as the frame sets come back.
-ClusterRun RunCluster(const fs::path& dir, const std::string& exe, int nodes, double rate_hz,
-                      int64_t frames, const std::string& scenario, int n_cameras,
+ClusterRun RunCluster(const fs::path& dir, const ClusterBenchOptions& o, double rate_hz,
+                      int64_t frames, bool curve, const std::string& scenario,
                       const std::string& endpoint) {
   ClusterRun run;
+  const int nodes = o.nodes;
+  const std::string& exe = o.exe;
+  // Each node precomputes `o.frames` frames and replays them in a loop, so a run can be
+  // longer than what was rendered.
+  for (int n = 0; n < nodes; ++n) {
+    const std::string name = "node" + std::to_string(n + 1);
+    std::ofstream cfg(dir / (name + ".yaml"));
+    cfg << "node_id: " << n + 1 << "\nmain: " << endpoint << "\nsource: sim:" << scenario
+        << "\ncameras: [";
+    for (int c = 0; c < o.cameras_per_node; ++c)
+      cfg << (c ? ", " : "") << n * o.cameras_per_node + c;
+    cfg << "]\nreplay_frames: " << o.frames << "\nreplay_loop: true\n"
+        << "trigger_queue: 64\nsend_queue: 1024\n";
+    cfg << (curve ? "key: keys/" + name + ".key\nmain_public_key: keys/main.pub\n"
+                  : std::string("insecure: true\n"));
+  }
   {
     std::ofstream cfg(dir / "main.yaml");
     cfg << "bind: " << endpoint << "\nscenario: " << scenario << "\nframes: " << frames
-        << "\nstatus_out: status.json\ndeadline_ms: 1000\nkey: keys/main.key\nallowed_keys: "
-           "keys/allowed\nnode_keys: {";
-    for (int n = 0; n < nodes; ++n) cfg << (n ? ", " : "") << n + 1 << ": node" << n + 1;
-    cfg << "}\n"
-        << "trigger: {rate_hz: " << rate_hz << ", max_in_flight: 16}\nwait_for_cameras: [";
-    for (int c = 0; c < n_cameras; ++c) cfg << (c ? ", " : "") << c;
+        << "\nstatus_out: status.json\ndeadline_ms: 1000\n";
+    if (curve) {
+      cfg << "key: keys/main.key\nallowed_keys: keys/allowed\nnode_keys: {";
+      for (int n = 0; n < nodes; ++n) cfg << (n ? ", " : "") << n + 1 << ": node" << n + 1;
+      cfg << "}\n";
+    } else {
+      cfg << "insecure: true\n";
+    }
+    cfg << "trigger: {rate_hz: " << rate_hz << ", max_in_flight: 16}\nwait_for_cameras: [";
+    for (int c = 0; c < o.nodes * o.cameras_per_node; ++c) cfg << (c ? ", " : "") << c;
     cfg << "]\n";
   }
   fs::remove(dir / "status.json");
@@ -142,20 +162,10 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   };
   keys("main");
   const std::string ep = "tcp://127.0.0.1:" + std::to_string(7400 + ::getpid() % 500);
-  // Each node precomputes `o.frames` frames and replays them in a loop, so the runs can be
-  // longer than what was rendered.
   for (int n = 0; n < o.nodes; ++n) {
     const std::string name = "node" + std::to_string(n + 1);
     keys(name);
     fs::copy_file(dir / "keys" / (name + ".pub"), dir / "keys/allowed" / (name + ".pub"));
-    std::ofstream cfg(dir / (name + ".yaml"));
-    cfg << "node_id: " << n + 1 << "\nmain: " << ep << "\nsource: sim:" << scenario
-        << "\ncameras: [";
-    for (int c = 0; c < o.cameras_per_node; ++c)
-      cfg << (c ? ", " : "") << n * o.cameras_per_node + c;
-    cfg << "]\nreplay_frames: " << o.frames << "\nreplay_loop: true\nkey: keys/" << name
-        << ".key\nmain_public_key: keys/main.pub\n"
-        << "trigger_queue: 64\nsend_queue: 1024\n";
   }
   j["nodes"] = o.nodes;
   j["cameras"] = n_cameras;
@@ -164,7 +174,7 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   // Throughput: triggered as fast as the frame sets come back (16 in flight).
   // (The main triggers at most the scenario's frames: paper-circle-xy-3 has 3,770.)
   const int64_t throughput_frames = o.quick ? o.frames : 5 * o.frames;
-  ClusterRun full = RunCluster(dir, o.exe, o.nodes, 0, throughput_frames, scenario, n_cameras, ep);
+  ClusterRun full = RunCluster(dir, o, 0, throughput_frames, true, scenario, ep);
   if (!full.error.empty()) return {{"error", full.error}, {"dir", dir.string()}};
   const nlohmann::json& status = full.status;
   const double span_s = (status["last_output_wall_ns"].get<int64_t>() -
@@ -190,16 +200,25 @@ nlohmann::json RunClusterBenchmark(const ClusterBenchOptions& in) {
   // Latency at a steady 1,000 frame sets/s (node send of the set's last camera -> 3-D out).
   if (!o.quick) {
     const double rate = 1000;
-    ClusterRun steady =
-        RunCluster(dir, o.exe, o.nodes, rate, 3 * o.frames, scenario, n_cameras, ep);
-    if (steady.error.empty()) {
-      j["steady_rate_hz"] = rate;
-      j["steady_frame_sets_processed"] = steady.status["frame_sets_processed"];
-      j["steady_frame_sets_complete"] = steady.status["assembler"]["complete"];
-      j["steady_latency_p50_ms"] = steady.status["latency_p50_ms"];
-      j["steady_latency_p99_ms"] = steady.status["latency_p99_ms"];
-    } else {
-      j["steady_error"] = steady.error;
+    j["steady_rate_hz"] = rate;
+    // The same without CURVE, the baseline of what encryption adds.
+    for (const bool curve : {true, false}) {
+      const std::string key = curve ? "steady_" : "steady_plain_";
+      ClusterRun steady = RunCluster(dir, o, rate, 3 * o.frames, curve, scenario, ep);
+      if (!steady.error.empty()) {
+        j[key + "error"] = steady.error;
+        continue;
+      }
+      j[key + "frame_sets_processed"] = steady.status["frame_sets_processed"];
+      j[key + "frame_sets_complete"] = steady.status["assembler"]["complete"];
+      j[key + "latency_p50_ms"] = steady.status["latency_p50_ms"];
+      j[key + "latency_p99_ms"] = steady.status["latency_p99_ms"];
+    }
+    if (j.contains("steady_latency_p50_ms") && j.contains("steady_plain_latency_p50_ms")) {
+      j["curve_adds_p50_ms"] =
+          j["steady_latency_p50_ms"].get<double>() - j["steady_plain_latency_p50_ms"].get<double>();
+      j["curve_adds_p99_ms"] =
+          j["steady_latency_p99_ms"].get<double>() - j["steady_plain_latency_p99_ms"].get<double>();
     }
   }
 
