@@ -200,6 +200,7 @@ Result<AccuracyReport> RunAccuracyExperiment(const AccuracyOptions& options) {
   }
   const std::vector<CameraProjector> projectors = MakeProjectors(rig);
   TriangulationOptions lm_opts, dlt_opts;
+  lm_opts.lm_start = TriangulationOptions::LmStart::kDlt;  // the papers' LS + LM
   dlt_opts.refine_lm = false;
   for (const auto& subset : subsets) {
     AccuracyRow row;

@@ -107,6 +107,25 @@ inline double RayPointDistance(const Ray3d& ray, const Eigen::Vector3d& p) {
   return (d - s * ray.direction).norm();
 }
 
+// x with A x = b for a symmetric positive definite 3x3 A, by an unrolled LDL^T without
+// pivoting (backward stable for such A): a few dozen flops where Eigen's pivoting LDLT
+// costs several times that, and these solves run per LM step and per correspondence
+// candidate. Not finite when A is singular (a zero pivot); a caller checks.
+inline Eigen::Vector3d SolveSymmetric3(const Eigen::Matrix3d& A, const Eigen::Vector3d& b) {
+  const double d0 = A(0, 0);
+  const double l10 = A(1, 0) / d0, l20 = A(2, 0) / d0;
+  const double d1 = A(1, 1) - l10 * l10 * d0;
+  const double l21 = (A(2, 1) - l20 * l10 * d0) / d1;
+  const double d2 = A(2, 2) - l20 * l20 * d0 - l21 * l21 * d1;
+  const double y0 = b(0);
+  const double y1 = b(1) - l10 * y0;
+  const double y2 = b(2) - l20 * y0 - l21 * y1;
+  const double x2 = y2 / d2;
+  const double x1 = y1 / d1 - l21 * x2;
+  const double x0 = y0 / d0 - l10 * x1 - l20 * x2;
+  return Eigen::Vector3d(x0, x1, x2);
+}
+
 // ---------------------------------------------------------------------------------
 // Implementation of the template.
 
@@ -144,7 +163,7 @@ bool RefinePointLm(int num_views, ResidualFn&& residual, const PointLmOptions& o
   for (; it < options.max_iterations; ++it) {
     Eigen::Matrix3d a = jtj;
     a.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-12 * jtj.trace());
-    const Eigen::Vector3d step = a.ldlt().solve(-jtr);
+    const Eigen::Vector3d step = SolveSymmetric3(a, -jtr);
     if (!step.allFinite()) break;
     const Eigen::Vector3d x_new = x + step;
     double cost_new = 0;

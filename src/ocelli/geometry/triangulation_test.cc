@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -92,6 +95,29 @@ TEST(RefinePointLm, ConvergesToTruthAndGivesInformation) {
   EXPECT_TRUE(cov->isApprox(cov->transpose()));
   EXPECT_GT(cov->eigenvalues().real().minCoeff(), 0.0);
   EXPECT_FALSE(PointCovarianceFromInformation(Eigen::Matrix3d::Zero(), 1.0).has_value());
+}
+
+// Against Eigen's LDLT on random symmetric positive definite matrices of condition up to
+// 1e6 (damped normal matrices are far better); a singular one gives a non-finite x.
+TEST(SolveSymmetric3, AgreesWithLdlt) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 1000; ++k) {
+    const Eigen::Matrix3d Q =
+        Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+    const Eigen::Vector3d ev(1.0, std::pow(10.0, 3 * (u(rng) + 1)),
+                             std::pow(10.0, 3 * (u(rng) + 1)));
+    const Eigen::Matrix3d A = Q * ev.asDiagonal() * Q.transpose();
+    const Eigen::Vector3d b(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d x = SolveSymmetric3(A, b);
+    const Eigen::Vector3d ref = A.ldlt().solve(b);
+    // Backward stable: the error is of the order of cond(A) * eps * |A^-1| |b|, where
+    // |A^-1| = 1 (the smallest eigenvalue is 1).
+    EXPECT_LT((x - ref).norm(), 1e-9 * b.norm()) << k;
+  }
+  Eigen::Matrix3d singular = Eigen::Matrix3d::Identity();
+  singular(2, 2) = 0;
+  EXPECT_FALSE(SolveSymmetric3(singular, Eigen::Vector3d(1, 2, 3)).allFinite());
 }
 
 TEST(Rays, ClosestPointsAndDistance) {

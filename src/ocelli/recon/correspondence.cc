@@ -201,7 +201,7 @@ bool MultiViewCorrespondence::Intersection(const Path& path, int origin, Eigen::
   if (path.n_pairs > 0) {
     if (options_.method == CorrespondenceOptions::Method::kSeeded) {
       // Two rays at least min_ray_sin_angle apart make the normal matrix positive definite.
-      *p = path.normal.ldlt().solve(path.rhs);
+      *p = SolveSymmetric3(path.normal, path.rhs);
       return p->allFinite();
     }
     *p = path.sum_midpoints / path.n_pairs;

@@ -25,6 +25,40 @@ bool CameraProjector::ProjectWithJacobian(const Eigen::Vector3d& p_in_world, Eig
   using Jet = ceres::Jet<double, 3>;
   const Eigen::Vector3d p = rotation_ * p_in_world + translation_;
   if (!(p.z() > 0)) return false;
+  const CameraModelId model = camera_->model_id;
+  if (model == CameraModelId::kOpenCV || model == CameraModelId::kPinhole) {
+    // By hand for the models most rigs use: LM and the covariance call this per view and
+    // per iteration, and the Jets cost about twice the arithmetic (tested against them).
+    const double* q = camera_->params.data();
+    const double iz = 1.0 / p.z();
+    const double a = p.x() * iz, b = p.y() * iz;
+    // d(a, b) / d p_in_world: the perspective division after the rotation.
+    Matrix23d dab;
+    dab.row(0) = (rotation_.row(0) - a * rotation_.row(2)) * iz;
+    dab.row(1) = (rotation_.row(1) - b * rotation_.row(2)) * iz;
+    double xd = a, yd = b;
+    Eigen::Matrix2d D = Eigen::Matrix2d::Identity();  // d(xd, yd) / d(a, b)
+    if (model == CameraModelId::kOpenCV) {
+      const double k1 = q[4], k2 = q[5], p1 = q[6], p2 = q[7], k3 = q[8];
+      const double r2 = a * a + b * b;
+      const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+      const double dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2);  // d radial / d r2
+      xd = a * radial + 2 * p1 * a * b + p2 * (r2 + 2 * a * a);
+      yd = b * radial + p1 * (r2 + 2 * b * b) + 2 * p2 * a * b;
+      const double cross = 2 * a * b * dradial + 2 * p1 * a + 2 * p2 * b;
+      D(0, 0) = radial + 2 * a * a * dradial + 2 * p1 * b + 6 * p2 * a;
+      D(0, 1) = cross;
+      D(1, 0) = cross;
+      D(1, 1) = radial + 2 * b * b * dradial + 6 * p1 * b + 2 * p2 * a;
+    }
+    // Both models: u = fx xd + cx, v = fy yd + cy (params fx fy cx cy first).
+    uv->x() = q[0] * xd + q[2];
+    uv->y() = q[1] * yd + q[3];
+    const Matrix23d dxy = D * dab;
+    J->row(0) = q[0] * dxy.row(0);
+    J->row(1) = q[1] * dxy.row(1);
+    return true;
+  }
   const int n = static_cast<int>(camera_->params.size());
   std::array<Jet, kMaxParams> params;
   for (int i = 0; i < n; ++i) params[i] = Jet(camera_->params[i]);
@@ -76,6 +110,31 @@ std::string TriangulationOptions::Validate() const {
   return "";
 }
 
+Result<Eigen::Vector3d> NearestPointToRays(std::span<const CameraProjector* const> views,
+                                           std::span<const Eigen::Vector2d> xy_normalized) {
+  // sum_i (I - d_i d_i^T) X = sum_i (I - d_i d_i^T) c_i: X minimises the sum of squared
+  // distances to the lines through the centres c_i along the unit directions d_i.
+  Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < views.size(); ++i) {
+    const Eigen::Vector3d d = (views[i]->world_from_cam_rotation() *
+                               Eigen::Vector3d(xy_normalized[i].x(), xy_normalized[i].y(), 1.0))
+                                  .normalized();
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - d * d.transpose();
+    normal += P;
+    rhs.noalias() += P * views[i]->center_in_world();
+  }
+  // Two rays at angle t give det / (trace / 3)^3 of about sin(t)^2 (det = 2 sin(t)^2,
+  // trace 4): below 1e-12 the rays are parallel to 1e-6 rad, as TriangulateDlt's check.
+  const double scale = normal.trace() / 3.0;
+  if (!(normal.determinant() > 1e-12 * scale * scale * scale)) {
+    return Status::Degenerate("triangulation: the rays are parallel");
+  }
+  const Eigen::Vector3d X = normal.inverse() * rhs;
+  if (!X.allFinite()) return Status::Degenerate("triangulation: the rays are parallel");
+  return X;
+}
+
 Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* const> views,
                                            std::span<const Eigen::Vector2d> uv_px,
                                            const TriangulationOptions& options) {
@@ -96,15 +155,22 @@ Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* cons
   OCELLI_CHECK_EQ(n, static_cast<int>(xy_normalized.size()));
   OCELLI_CHECK_LE(n, kMaxTriangulationViews);
   if (n < 2) return Status::Degenerate("triangulation needs at least 2 views");
-  std::array<Matrix34d, kMaxTriangulationViews> poses;
-  for (int i = 0; i < n; ++i) poses[i] = views[i]->cam_from_world();
-  Result<Eigen::Vector3d> dlt = TriangulateDlt(std::span(poses.data(), n), xy_normalized);
-  if (!dlt.ok()) return dlt.status();
+  Eigen::Vector3d X;
+  if (options.refine_lm && options.lm_start == TriangulationOptions::LmStart::kRays) {
+    Result<Eigen::Vector3d> start = NearestPointToRays(views, xy_normalized);
+    if (!start.ok()) return start.status();
+    X = *start;
+  } else {
+    std::array<Matrix34d, kMaxTriangulationViews> poses;
+    for (int i = 0; i < n; ++i) poses[i] = views[i]->cam_from_world();
+    Result<Eigen::Vector3d> dlt = TriangulateDlt(std::span(poses.data(), n), xy_normalized);
+    if (!dlt.ok()) return dlt.status();
+    X = *dlt;
+  }
 
   TriangulatedPoint out;
-  out.p_dlt = *dlt;
+  out.p_linear = X;
   out.n_views = n;
-  Eigen::Vector3d X = *dlt;
   auto residual = [&](int i, const Eigen::Vector3d& x, Eigen::Vector2d* r, Matrix23d* J) {
     Eigen::Vector2d uv;
     if (!views[i]->ProjectWithJacobian(x, &uv, J)) return false;

@@ -27,6 +27,33 @@ TEST(CameraProjector, MatchesCameraProjectionAndJacobian) {
     EXPECT_LT((a.direction - b.direction).norm(), 1e-12);
     EXPECT_LT(RayPointDistance(a, X), 1e-6);
   }
+  // The hand-written Jacobians of the pinhole and OpenCV models against the Jets of
+  // Camera::ImgFromWorldJacobian, with every OpenCV coefficient non-zero and points off
+  // the axis (where the tangential and higher radial terms matter).
+  for (const CameraModelId model : {CameraModelId::kPinhole, CameraModelId::kOpenCV}) {
+    Rig r = rig;
+    for (Camera& c : r.cameras) {
+      const double fx = c.params[0], fy = c.params[1];
+      c.model_id = model;
+      c.params = model == CameraModelId::kPinhole
+                     ? std::vector<double>{fx, fy * 1.01, 321.5, 238.25}
+                     : std::vector<double>{fx,   fy * 1.01, 321.5,   238.25, -0.28,
+                                           0.11, 0.0012,    -0.0007, -0.021};
+    }
+    const auto proj = MakeProjectors(r);
+    for (const Eigen::Vector3d& P :
+         {Eigen::Vector3d(40, -25, 60), Eigen::Vector3d(-300, 250, 120)}) {
+      for (size_t i = 0; i < r.cameras.size(); ++i) {
+        Eigen::Vector2d uv;
+        Matrix23d J;
+        if (!r.cameras[i].ImgFromWorld(P)) continue;
+        ASSERT_TRUE(proj[i].ProjectWithJacobian(P, &uv, &J));
+        EXPECT_LT((uv - *r.cameras[i].ImgFromWorld(P)).norm(), 1e-9);
+        const Matrix23d jets = r.cameras[i].ImgFromWorldJacobian(P);
+        EXPECT_LT((J - jets).norm(), 1e-12 * (1 + jets.norm())) << CameraModelName(model);
+      }
+    }
+  }
 }
 
 TEST(TriangulatePoint, ExactWithDistortionAndDegenerate) {
@@ -39,7 +66,7 @@ TEST(TriangulatePoint, ExactWithDistortionAndDegenerate) {
   for (int i : idx) uv.push_back(*rig.cameras[i].ImgFromWorld(X));
   const auto r = TriangulatePoint(rig, idx, uv, TriangulationOptions{});
   ASSERT_TRUE(r.ok()) << r.status().message();
-  EXPECT_LT((r->p_dlt - X).norm(), 1e-7);
+  EXPECT_LT((r->p_linear - X).norm(), 1e-7);
   EXPECT_LT((r->p_in_world - X).norm(), 1e-7);
   EXPECT_LT(r->rms_px, 1e-8);
   EXPECT_EQ(r->n_views, 4);
@@ -52,6 +79,48 @@ TEST(TriangulatePoint, ExactWithDistortionAndDegenerate) {
   std::vector<Eigen::Vector2d> uv2 = {uv[1], uv[1]};
   EXPECT_EQ(TriangulatePoint(rig, twice, uv2, TriangulationOptions{}).status().code(),
             StatusCode::kDegenerate);
+}
+
+// LM's start does not change its result: from the DLT (the papers' LS + LM) and from
+// the point nearest to the rays it reaches the same minimum of the reprojection error,
+// 2,000 noisy points on random subsets of 2-8 cameras of a distorted ring. Ground truth:
+// the DLT-started LM; the tolerance is 100x LM's step tolerance at these distances.
+TEST(TriangulatePoint, LmFromTheRaysEqualsLmFromTheDlt) {
+  SyntheticRigOptions o;
+  o.num_cameras = 8;
+  o.k1 = -0.2;
+  const Rig rig = MakeRingRig(o);
+  const std::vector<CameraProjector> projectors = MakeProjectors(rig);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-150.0, 150.0);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  TriangulationOptions from_dlt, from_rays;
+  from_dlt.lm_start = TriangulationOptions::LmStart::kDlt;
+  from_rays.lm_start = TriangulationOptions::LmStart::kRays;
+  double worst = 0;
+  int compared = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const Eigen::Vector3d X(u(rng), u(rng), u(rng));
+    std::vector<const CameraProjector*> views;
+    std::vector<Eigen::Vector2d> uv;
+    const int n = 2 + static_cast<int>(rng() % 7);
+    for (int i = 0; i < n; ++i) {
+      const auto p = rig.cameras[i].ImgFromWorld(X);
+      ASSERT_TRUE(p.has_value());
+      views.push_back(&projectors[i]);
+      uv.push_back(*p + Eigen::Vector2d(noise(rng), noise(rng)));
+    }
+    const auto a = TriangulatePoint(views, uv, from_dlt);
+    const auto b = TriangulatePoint(views, uv, from_rays);
+    ASSERT_EQ(a.ok(), b.ok()) << k;
+    if (!a.ok()) continue;
+    worst = std::max(worst, (a->p_in_world - b->p_in_world).norm());
+    EXPECT_NEAR(a->rms_px, b->rms_px, 1e-9);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 2000);
+  EXPECT_LT(worst, 1e-4) << "mm";
+  RecordProperty("worst_difference_mm", std::to_string(worst));
 }
 
 // The bound: with injected Gaussian noise sigma, 10,000 random points and 2-8
