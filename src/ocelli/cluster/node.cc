@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -42,6 +43,22 @@ Node::Node(const NodeOptions& options, std::unique_ptr<NodeCameras> cameras)
 
 Node::~Node() { Stop(); }
 
+void Node::WarmUpImageCodecs() {
+  // OpenCV builds its table of image codecs on first use, a function-local static. Done
+  // here, on the thread that starts the node and before its threads exist, the first
+  // thumbnail or grab does not pay for it, and the table's construction happens before
+  // every worker's use (the node's threads, and those of other nodes in one process,
+  // which is how ThreadSanitizer, blind to the static's guard inside uninstrumented
+  // OpenCV, also sees it).
+  static std::once_flag once;
+  std::call_once(once, [] {
+    const cv::Mat pixel(1, 1, CV_8UC1, cv::Scalar(0));
+    std::vector<uchar> bytes;
+    (void)cv::imencode(".png", pixel, bytes);
+    (void)cv::imencode(".jpg", pixel, bytes);
+  });
+}
+
 Status Node::Start() {
   const std::string error = options_.Validate();
   if (!error.empty())
@@ -64,6 +81,7 @@ Status Node::Start() {
   // Before registering: a main triggers a node as soon as it is registered, and frames
   // that wait for one-time set-up miss the assembler's deadline.
   cameras_->Prepare();
+  WarmUpImageCodecs();
   running_ = true;
   io_thread_ = std::thread([this] { IoLoop(); });
   worker_thread_ = std::thread([this] { WorkerLoop(); });

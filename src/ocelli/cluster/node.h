@@ -123,6 +123,7 @@ class Node {
   bool main_ended() const { return main_ended_.load(); }
 
  private:
+  static void WarmUpImageCodecs();
   void IoLoop();
   void WorkerLoop();
   // A grab's full-resolution images, one per camera; a camera without one is reported
