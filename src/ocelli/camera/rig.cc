@@ -39,30 +39,17 @@ constexpr std::uintmax_t kMaxRigFileBytes = 16u << 20;
 // and a reader of user files must end. OpenCV's dialect is plain YAML to yaml-cpp: the
 // "%YAML:1.0" line is an unknown directive it skips, "!!opencv-matrix" a tag.
 
-bool AsInt(const YAML::Node& n, int* out) {
+// A scalar as T (int, double, std::string); false, *out untouched, for anything else
+// (absent, a list, "ten" for a number, 2^40 for an int).
+template <typename T>
+bool As(const YAML::Node& n, T* out) {
   if (!n.IsDefined() || !n.IsScalar()) return false;
   try {
-    *out = n.as<int>();
+    *out = n.as<T>();
     return true;
   } catch (const YAML::Exception&) {
     return false;
   }
-}
-
-bool AsDouble(const YAML::Node& n, double* out) {
-  if (!n.IsDefined() || !n.IsScalar()) return false;
-  try {
-    *out = n.as<double>();
-    return true;
-  } catch (const YAML::Exception&) {
-    return false;
-  }
-}
-
-bool AsString(const YAML::Node& n, std::string* out) {
-  if (!n.IsDefined() || !n.IsScalar()) return false;
-  *out = n.Scalar();
-  return true;
 }
 
 bool Has(const YAML::Node& map, const char* key) {
@@ -73,7 +60,7 @@ std::string Where(const std::string& path, int index, const YAML::Node& cam) {
   std::ostringstream os;
   os << path << ": camera ";
   int id = 0;
-  if (cam.IsMap() && AsInt(cam["id"], &id)) {
+  if (cam.IsMap() && As<int>(cam["id"], &id)) {
     os << id;
   } else {
     os << "#" << index;
@@ -88,7 +75,7 @@ Status ReadMatrix(const YAML::Node& node, const std::string& where, const char* 
   if (!Has(node, key)) return Status::InvalidArgument(where + ": missing key '" + key + "'");
   const YAML::Node mat = node[key];
   int file_rows = 0, file_cols = 0;
-  if (!mat.IsMap() || !AsInt(mat["rows"], &file_rows) || !AsInt(mat["cols"], &file_cols) ||
+  if (!mat.IsMap() || !As<int>(mat["rows"], &file_rows) || !As<int>(mat["cols"], &file_cols) ||
       !mat["data"].IsSequence()) {
     return Status::InvalidArgument(where + ": key '" + key +
                                    "' is not a matrix (!!opencv-matrix with rows, cols, dt, data)");
@@ -112,7 +99,7 @@ Status ReadMatrix(const YAML::Node& node, const std::string& where, const char* 
   const YAML::Node data = mat["data"];
   for (int i = 0; i < file_rows * file_cols; ++i) {
     double v = 0;
-    if (!AsDouble(data[i], &v)) {
+    if (!As<double>(data[i], &v)) {
       return Status::InvalidArgument(where + ": key '" + key + "' is not a matrix (value " +
                                      std::to_string(i + 1) + " is not a number)");
     }
@@ -128,12 +115,12 @@ Status ReadCamera(const YAML::Node& node, const std::string& path, int index, Ca
   const std::string where = Where(path, index, node);
   if (!node.IsMap()) return Status::InvalidArgument(where + ": entry is not a mapping");
   int id = 0;
-  if (!AsInt(node["id"], &id)) {
+  if (!As<int>(node["id"], &id)) {
     return Status::InvalidArgument(where + ": missing or non-integer key 'id'");
   }
   cam->camera_id = CameraId(id);
   std::string model;
-  if (!Has(node, "model") || !AsString(node["model"], &model)) {
+  if (!Has(node, "model") || !As<std::string>(node["model"], &model)) {
     return Status::InvalidArgument(where + ": missing key 'model'");
   }
   if (!CameraModelFromName(model, &cam->model_id)) {
@@ -143,7 +130,7 @@ Status ReadCamera(const YAML::Node& node, const std::string& path, int index, Ca
   int size[2] = {0, 0};
   const char* size_keys[2] = {"image_width", "image_height"};
   for (int k = 0; k < 2; ++k) {
-    if (!AsInt(node[size_keys[k]], &size[k]) || size[k] <= 0) {
+    if (!As<int>(node[size_keys[k]], &size[k]) || size[k] <= 0) {
       return Status::InvalidArgument(where + ": missing or non-positive key '" + size_keys[k] +
                                      "'");
     }
@@ -168,7 +155,7 @@ Status ReadCamera(const YAML::Node& node, const std::string& path, int index, Ca
     if (!pnode.IsMap()) return Status::InvalidArgument(where + ": 'parameters' is not a mapping");
     for (size_t i = 0; i < names.size(); ++i) {
       const std::string name(names[i]);
-      if (!AsDouble(pnode[name], &cam->params[i])) {
+      if (!As<double>(pnode[name], &cam->params[i])) {
         return Status::InvalidArgument(where + ": missing key 'parameters." + name + "'");
       }
       if (!std::isfinite(cam->params[i])) {
@@ -246,7 +233,7 @@ Result<Rig> ReadRig(const std::string& path) {
       }
       rig.cameras.push_back(std::move(cam));
     }
-    if (Has(root, "world_frame") && !AsString(root["world_frame"], &rig.world_frame)) {
+    if (Has(root, "world_frame") && !As<std::string>(root["world_frame"], &rig.world_frame)) {
       return Status::InvalidArgument(path + ": 'world_frame' is not a string");
     }
   } catch (const YAML::ParserException& e) {

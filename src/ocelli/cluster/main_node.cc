@@ -378,6 +378,7 @@ void Main::IoLoop() {
   while (running_) {
     const int64_t now = MonotonicNs();
     std::vector<AssembledSet> released;
+    std::optional<int64_t> trigger_due;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       const std::vector<NodeRegistry::Route> routes = registry_.OnlineRoutes();
@@ -413,6 +414,7 @@ void Main::IoLoop() {
           Queue(r.routing_id, *start, &out);
         }
       }
+      trigger_due = scheduler_.NextDueNs(online, in_flight_.load());
       released = assembler_.Poll(now);
       for (const AssembledSet& s : released) registry_.CountMissed(s);
       stats_.SetAssembler(assembler_.stats());
@@ -421,7 +423,8 @@ void Main::IoLoop() {
     Flush(&out);
     for (AssembledSet& s : released) {
       if (!process_queue_.Push(std::move(s))) {
-        --in_flight_;  // the oldest waiting set was dropped
+        --in_flight_;     // the oldest waiting set was dropped:
+        trigger_due = 0;  // look again at once, the bound may have let a trigger through
         std::lock_guard<std::mutex> lock(mutex_);
         stats_.CountProcessDrop();
       }
@@ -432,13 +435,7 @@ void Main::IoLoop() {
     }
 
     int64_t wake = std::min(next_heartbeat, MonotonicNs() + kMaxPollWaitNs);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (std::optional<int64_t> due =
-              scheduler_.NextDueNs(registry_.OnlineCameras(), in_flight_.load())) {
-        wake = std::min(wake, *due);
-      }
-    }
+    if (trigger_due) wake = std::min(wake, *trigger_due);
     if (std::optional<int64_t> d = assembler_.NextDeadlineNs()) wake = std::min(wake, *d);
     // The wake-up time goes to a timerfd (ns resolution); zmq_poll's own timeout, ms, is
     // only the backstop. Events (a message, a frame set processed, a control from the

@@ -10,26 +10,32 @@ TriggerScheduler::TriggerScheduler(const TriggerSchedulerOptions& options)
       period_ns_(options.rate_hz > 0 ? static_cast<int64_t>(std::llround(1e9 / options.rate_hz))
                                      : 0) {}
 
-bool TriggerScheduler::CamerasReady(const std::vector<CameraId>& online) {
-  bool ready = !online.empty();
-  if (!triggering_started_) {
-    for (CameraId c : options_.wait_for_cameras) {
-      if (!std::binary_search(online.begin(), online.end(), c)) ready = false;
-    }
-    triggering_started_ = ready;
+bool TriggerScheduler::CamerasAllowTriggering(const std::vector<CameraId>& online) const {
+  if (online.empty()) return false;
+  if (triggering_started_) return true;
+  for (CameraId c : options_.wait_for_cameras) {
+    if (!std::binary_search(online.begin(), online.end(), c)) return false;
   }
+  return true;
+}
+
+bool TriggerScheduler::CamerasReady(const std::vector<CameraId>& online) {
+  const bool ready = CamerasAllowTriggering(online);
+  if (ready) triggering_started_ = true;
   return ready;
+}
+
+bool TriggerScheduler::SequenceHeldBack(int in_flight) const {
+  const bool more = options_.num_frames == 0 || next_sequence_ < options_.num_frames;
+  return options_.mode != TriggerMode::kSequence || paused_ || !more ||
+         in_flight >= options_.max_in_flight;
 }
 
 std::optional<ScheduledTrigger> TriggerScheduler::NextTrigger(int64_t now,
                                                               const std::vector<CameraId>& online,
                                                               int in_flight) {
   const bool ready = CamerasReady(online);
-  if (options_.mode != TriggerMode::kSequence) return std::nullopt;
-  const bool more = options_.num_frames == 0 || next_sequence_ < options_.num_frames;
-  if (!ready || !more || paused_ || in_flight >= options_.max_in_flight || now < next_trigger_ns_) {
-    return std::nullopt;
-  }
+  if (!ready || SequenceHeldBack(in_flight) || now < next_trigger_ns_) return std::nullopt;
   ScheduledTrigger t;
   t.sequence = next_sequence_++;
   t.time_s = options_.start_time_s + t.sequence * options_.frame_period_s;
@@ -82,14 +88,7 @@ std::optional<ControlMsg> TriggerScheduler::SetPaused(bool paused, int64_t now) 
 
 std::optional<int64_t> TriggerScheduler::NextDueNs(const std::vector<CameraId>& online,
                                                    int in_flight) const {
-  if (options_.mode != TriggerMode::kSequence || paused_) return std::nullopt;
-  if (options_.num_frames > 0 && next_sequence_ >= options_.num_frames) return std::nullopt;
-  if (in_flight >= options_.max_in_flight || online.empty()) return std::nullopt;
-  if (!triggering_started_) {
-    for (CameraId c : options_.wait_for_cameras) {
-      if (!std::binary_search(online.begin(), online.end(), c)) return std::nullopt;
-    }
-  }
+  if (SequenceHeldBack(in_flight) || !CamerasAllowTriggering(online)) return std::nullopt;
   return next_trigger_ns_;
 }
 

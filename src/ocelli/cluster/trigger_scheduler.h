@@ -93,8 +93,14 @@ class TriggerScheduler {
   int64_t period_ns() const { return period_ns_; }
 
  private:
-  // Whether the cameras allow triggering now; latches once true.
+  // Whether the cameras allow triggering now (at least one online; before the first
+  // trigger, every camera of wait_for_cameras).
+  bool CamerasAllowTriggering(const std::vector<CameraId>& online_cameras) const;
+  // The same, latching triggering_started_ once true.
   bool CamerasReady(const std::vector<CameraId>& online_cameras);
+  // Sequence mode only: no trigger whatever the time (paused, num_frames reached, the
+  // in-flight bound); true in free-running mode.
+  bool SequenceHeldBack(int in_flight) const;
   ControlMsg Start() const;
 
   TriggerSchedulerOptions options_;

@@ -126,6 +126,25 @@ inline Eigen::Vector3d SolveSymmetric3(const Eigen::Matrix3d& A, const Eigen::Ve
   return Eigen::Vector3d(x0, x1, x2);
 }
 
+// The point nearest to a set of rays (as lines) in least squares, accumulated one ray at
+// a time: sum_i (I - d_i d_i^T) X = sum_i (I - d_i d_i^T) o_i (unit directions d_i).
+// Positive definite once two rays are apart; Solve is then the point.
+struct RayLeastSquares {
+  Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+  void Add(const Ray3d& ray) {
+    const Eigen::Matrix3d P =
+        Eigen::Matrix3d::Identity() - ray.direction * ray.direction.transpose();
+    normal += P;
+    rhs.noalias() += P * ray.origin;
+  }
+  void Clear() {
+    normal.setZero();
+    rhs.setZero();
+  }
+  Eigen::Vector3d Solve() const { return SolveSymmetric3(normal, rhs); }
+};
+
 // ---------------------------------------------------------------------------------
 // Implementation of the template.
 

@@ -176,9 +176,7 @@ void MultiViewCorrespondence::Prepare(const FrameSet& frame_set,
 void MultiViewCorrespondence::AddRay(Path* path, int det) const {
   const Ray3d& r = dets_[det].ray;
   if (options_.method == CorrespondenceOptions::Method::kSeeded) {
-    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - r.direction * r.direction.transpose();
-    path->normal += P;
-    path->rhs += P * r.origin;
+    path->nearest.Add(r);
     for (int i = 0; i < path->n_rays && path->n_pairs == 0; ++i) {
       if (ClosestPointsOfRays(dets_[path->dets[i]].ray, r, options_.min_ray_sin_angle)) {
         path->n_pairs = 1;
@@ -201,7 +199,7 @@ bool MultiViewCorrespondence::Intersection(const Path& path, int origin, Eigen::
   if (path.n_pairs > 0) {
     if (options_.method == CorrespondenceOptions::Method::kSeeded) {
       // Two rays at least min_ray_sin_angle apart make the normal matrix positive definite.
-      *p = SolveSymmetric3(path.normal, path.rhs);
+      *p = path.nearest.Solve();
       return p->allFinite();
     }
     *p = path.sum_midpoints / path.n_pairs;
@@ -269,8 +267,7 @@ void MultiViewCorrespondence::PathOfNode(int node, Path* path) const {
   path->n_rays = 0;
   path->n_pairs = 0;
   path->sum_midpoints.setZero();
-  path->normal.setZero();
-  path->rhs.setZero();
+  path->nearest.Clear();
   path->total = tree_.node(node).reward;
   for (int i = n - 1; i >= 0; --i) AddRay(path, chain[i]);
 }

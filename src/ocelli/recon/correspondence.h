@@ -203,10 +203,9 @@ class MultiViewCorrespondence {
     int dets[kMaxTriangulationViews];
     int n_pairs = 0;
     Eigen::Vector3d sum_midpoints = Eigen::Vector3d::Zero();
-    // kSeeded: the rays' least-squares point, sum (I - d d^T) p = sum (I - d d^T) o,
-    // accumulated as rays join (O(1) a ray where the midpoints are O(rays)).
-    Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    // kSeeded: the rays' least-squares point, accumulated as rays join (O(1) a ray where
+    // the midpoints are O(rays)).
+    RayLeastSquares nearest;
     double total = 0;
   };
   struct Goal {

@@ -112,25 +112,22 @@ std::string TriangulationOptions::Validate() const {
 
 Result<Eigen::Vector3d> NearestPointToRays(std::span<const CameraProjector* const> views,
                                            std::span<const Eigen::Vector2d> xy_normalized) {
-  // sum_i (I - d_i d_i^T) X = sum_i (I - d_i d_i^T) c_i: X minimises the sum of squared
-  // distances to the lines through the centres c_i along the unit directions d_i.
-  Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+  RayLeastSquares nearest;
   for (size_t i = 0; i < views.size(); ++i) {
-    const Eigen::Vector3d d = (views[i]->world_from_cam_rotation() *
-                               Eigen::Vector3d(xy_normalized[i].x(), xy_normalized[i].y(), 1.0))
-                                  .normalized();
-    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - d * d.transpose();
-    normal += P;
-    rhs.noalias() += P * views[i]->center_in_world();
+    Ray3d ray;
+    ray.origin = views[i]->center_in_world();
+    ray.direction = (views[i]->world_from_cam_rotation() *
+                     Eigen::Vector3d(xy_normalized[i].x(), xy_normalized[i].y(), 1.0))
+                        .normalized();
+    nearest.Add(ray);
   }
   // Two rays at angle t give det / (trace / 3)^3 of about sin(t)^2 (det = 2 sin(t)^2,
   // trace 4): below 1e-12 the rays are parallel to 1e-6 rad, as TriangulateDlt's check.
-  const double scale = normal.trace() / 3.0;
-  if (!(normal.determinant() > 1e-12 * scale * scale * scale)) {
+  const double scale = nearest.normal.trace() / 3.0;
+  if (!(nearest.normal.determinant() > 1e-12 * scale * scale * scale)) {
     return Status::Degenerate("triangulation: the rays are parallel");
   }
-  const Eigen::Vector3d X = normal.inverse() * rhs;
+  const Eigen::Vector3d X = nearest.Solve();
   if (!X.allFinite()) return Status::Degenerate("triangulation: the rays are parallel");
   return X;
 }
