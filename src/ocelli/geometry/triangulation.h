@@ -49,11 +49,11 @@ struct PointLmOptions {
   int max_iterations = 30;
   // Initial damping relative to the mean diagonal of J^T J.
   double initial_lambda = 1e-4;
-  // Stop when the step is below this, relative to |X| + 1 (mm for world points): 1e-5 mm
-  // at 1 m, hundreds of times below the finest point's uncertainty (~0.005 mm in the
-  // papers' rig). Gauss-Newton converges quadratically here, so the step that meets it
-  // leaves an error of the order of its square; a tighter tolerance only buys one more
-  // pass over every view.
+  // Stop when the next step is below this, relative to |X| + 1 (mm for world points):
+  // 1e-5 mm at 1 m, hundreds of times below the finest point's uncertainty (~0.005 mm
+  // in the papers' rig). Gauss-Newton converges quadratically here, so that step, taken
+  // without evaluating the views again, leaves an error of the order of its square; a
+  // tighter tolerance only buys one more pass over every view.
   double step_tolerance = 1e-8;
   // Stop when the relative decrease of the cost is below this.
   double cost_tolerance = 1e-14;
@@ -64,10 +64,14 @@ struct PointLmOptions {
 struct PointLmSummary {
   double initial_cost = 0;  // 0.5 * sum |r|^2 at the start
   double final_cost = 0;
-  int iterations = 0;
+  int iterations = 0;      // steps computed (each but a final one below the tolerance costs a pass)
   bool converged = false;  // a tolerance was met (else max_iterations or no descent)
   // sum_i J_i^T J_i at the solution: the Fisher information times sigma^2.
   Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+  // The view with the largest |r|^2 at the solution, and that |r|^2 (px^2 for pixels):
+  // a caller rejecting outliers needs no second pass over the views.
+  int worst_view = -1;
+  double worst_sq_residual = 0;
 };
 
 template <typename ResidualFn>
@@ -151,68 +155,82 @@ struct RayLeastSquares {
 template <typename ResidualFn>
 bool RefinePointLm(int num_views, ResidualFn&& residual, const PointLmOptions& options,
                    Eigen::Vector3d* X, PointLmSummary* summary) {
-  // Accumulates J^T J, J^T r and the cost at x; false if x is behind a camera.
-  auto linearize = [&](const Eigen::Vector3d& x, Eigen::Matrix3d* jtj, Eigen::Vector3d* jtr,
-                       double* cost) {
-    jtj->setZero();
-    jtr->setZero();
-    *cost = 0;
+  // The normal equations at one point: J^T J, J^T r, the cost and the worst view.
+  struct Linearization {
+    Eigen::Matrix3d jtj;
+    Eigen::Vector3d jtr;
+    double cost;
+    int worst_view;
+    double worst_sq;
+  };
+  // false if x is behind a camera.
+  auto linearize = [&](const Eigen::Vector3d& x, Linearization* l) {
+    l->jtj.setZero();
+    l->jtr.setZero();
+    l->cost = 0;
+    l->worst_view = -1;
+    l->worst_sq = -1;
     Eigen::Vector2d r;
     Matrix23d J;
     for (int i = 0; i < num_views; ++i) {
       if (!residual(i, x, &r, &J)) return false;
-      jtj->noalias() += J.transpose() * J;
-      jtr->noalias() += J.transpose() * r;
-      *cost += 0.5 * r.squaredNorm();
+      l->jtj.noalias() += J.transpose() * J;
+      l->jtr.noalias() += J.transpose() * r;
+      const double e2 = r.squaredNorm();
+      l->cost += 0.5 * e2;
+      if (e2 > l->worst_sq) {
+        l->worst_sq = e2;
+        l->worst_view = i;
+      }
     }
     return true;
   };
 
   Eigen::Vector3d x = *X;
-  Eigen::Matrix3d jtj;
-  Eigen::Vector3d jtr;
-  double cost = 0;
+  Linearization at, trial;
   *summary = PointLmSummary{};
-  if (!linearize(x, &jtj, &jtr, &cost)) return false;
-  summary->initial_cost = cost;
-  double lambda = options.initial_lambda * jtj.trace() / 3.0;
-  Eigen::Matrix3d jtj_new;
-  Eigen::Vector3d jtr_new;
+  if (!linearize(x, &at)) return false;
+  summary->initial_cost = at.cost;
+  double cost = at.cost;
+  double lambda = options.initial_lambda * at.jtj.trace() / 3.0;
   int it = 0;
   for (; it < options.max_iterations; ++it) {
-    Eigen::Matrix3d a = jtj;
-    a.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-12 * jtj.trace());
-    const Eigen::Vector3d step = SolveSymmetric3(a, -jtr);
+    Eigen::Matrix3d a = at.jtj;
+    a.diagonal() += lambda * at.jtj.diagonal().cwiseMax(1e-12 * at.jtj.trace());
+    const Eigen::Vector3d step = SolveSymmetric3(a, -at.jtr);
     if (!step.allFinite()) break;
+    if (step.norm() < options.step_tolerance * (x.norm() + 1.0)) {
+      // Below the tolerance: taken without another pass over the views. The cost is the
+      // local model's, exact to second order in a step this small; the information and
+      // the worst view stay those of the last pass, within the tolerance of x.
+      x += step;
+      cost = std::max(0.0, at.cost + at.jtr.dot(step) + 0.5 * step.dot(at.jtj * step));
+      summary->converged = true;
+      ++it;
+      break;
+    }
     const Eigen::Vector3d x_new = x + step;
-    double cost_new = 0;
-    const bool in_front = linearize(x_new, &jtj_new, &jtr_new, &cost_new);
-    if (in_front && cost_new <= cost) {
-      const double decrease = cost - cost_new;
+    if (linearize(x_new, &trial) && trial.cost <= at.cost) {
+      const double decrease = at.cost - trial.cost;
       x = x_new;
-      jtj = jtj_new;
-      jtr = jtr_new;
-      cost = cost_new;
+      at = trial;
+      cost = at.cost;
       lambda = std::max(lambda * (1.0 / 3.0), 1e-20);
-      if (step.norm() < options.step_tolerance * (x.norm() + 1.0) ||
-          decrease <= options.cost_tolerance * cost_new) {
+      if (decrease <= options.cost_tolerance * at.cost) {
         summary->converged = true;
         ++it;
         break;
       }
     } else {
       lambda *= 4.0;
-      if (step.norm() < options.step_tolerance * (x.norm() + 1.0)) {
-        summary->converged = true;
-        ++it;
-        break;
-      }
     }
   }
   *X = x;
   summary->final_cost = cost;
   summary->iterations = it;
-  summary->information = jtj;
+  summary->information = at.jtj;
+  summary->worst_view = at.worst_view;
+  summary->worst_sq_residual = std::max(0.0, at.worst_sq);
   return true;
 }
 

@@ -61,9 +61,20 @@ void Reconstructor::Reconstruct(const FrameSet& frame_set, const CorrespondenceR
     TriangulatedPoint point;
     double first_sum_sq = 0;
     int first_dof = 0;
+    const double limit = std::max(options_.max_reprojection_error_px,
+                                  options_.reprojection_sigmas * options_.triangulation.sigma_px);
+    // LM starts at the correspondence's p(M): for the seeded form the least-squares point
+    // of these very rays, which the triangulation would otherwise solve for again. After
+    // an outlier is dropped it starts from the remaining rays.
+    const Eigen::Vector3d* start = &group.intersection;
     while (n >= options_.min_cameras) {
       auto r = TriangulatePoint(std::span(views.data(), n), std::span(uv.data(), n),
-                                std::span(xy.data(), n), options_.triangulation);
+                                std::span(xy.data(), n), options_.triangulation, start);
+      if (!r.ok() && start) {  // p(M) behind a camera (it is not LM's minimum): the rays'
+        r = TriangulatePoint(std::span(views.data(), n), std::span(uv.data(), n),
+                             std::span(xy.data(), n), options_.triangulation);
+      }
+      start = nullptr;
       if (!r.ok()) break;
       point = *r;
       if (first_dof == 0) {
@@ -71,24 +82,11 @@ void Reconstructor::Reconstruct(const FrameSet& frame_set, const CorrespondenceR
         first_sum_sq = point.n_views * point.rms_px * point.rms_px;
       }
       // The worst reprojection error; drop that observation while it is an outlier.
-      int worst = -1;
-      const double limit = std::max(options_.max_reprojection_error_px,
-                                    options_.reprojection_sigmas * options_.triangulation.sigma_px);
-      double worst_e2 = limit * limit;
-      Eigen::Vector2d p;
-      for (int i = 0; i < n; ++i) {
-        const double e2 = views[i]->Project(point.p_in_world, &p)
-                              ? (p - uv[i]).squaredNorm()
-                              : std::numeric_limits<double>::infinity();
-        if (e2 > worst_e2) {
-          worst_e2 = e2;
-          worst = i;
-        }
-      }
-      if (worst < 0) {
+      if (!(point.worst_sq_error_px2 > limit * limit)) {
         ok = true;
         break;
       }
+      const int worst = point.worst_view;
       ++result->rejected_observations;
       for (int i = worst; i + 1 < n; ++i) {
         views[i] = views[i + 1];

@@ -146,14 +146,17 @@ Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* cons
 Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* const> views,
                                            std::span<const Eigen::Vector2d> uv_px,
                                            std::span<const Eigen::Vector2d> xy_normalized,
-                                           const TriangulationOptions& options) {
+                                           const TriangulationOptions& options,
+                                           const Eigen::Vector3d* lm_start) {
   const int n = static_cast<int>(views.size());
   OCELLI_CHECK_EQ(n, static_cast<int>(uv_px.size()));
   OCELLI_CHECK_EQ(n, static_cast<int>(xy_normalized.size()));
   OCELLI_CHECK_LE(n, kMaxTriangulationViews);
   if (n < 2) return Status::Degenerate("triangulation needs at least 2 views");
   Eigen::Vector3d X;
-  if (options.refine_lm && options.lm_start == TriangulationOptions::LmStart::kRays) {
+  if (options.refine_lm && lm_start && lm_start->allFinite()) {
+    X = *lm_start;
+  } else if (options.refine_lm && options.lm_start == TriangulationOptions::LmStart::kRays) {
     Result<Eigen::Vector3d> start = NearestPointToRays(views, xy_normalized);
     if (!start.ok()) return start.status();
     X = *start;
@@ -177,7 +180,7 @@ Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* cons
   PointLmSummary summary;
   if (options.refine_lm) {
     if (!RefinePointLm(n, residual, options.lm, &X, &summary)) {
-      return Status::Degenerate("triangulation: DLT point behind a camera");
+      return Status::Degenerate("triangulation: the start point is behind a camera");
     }
     out.lm_iterations = summary.iterations;
   } else {
@@ -188,9 +191,16 @@ Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* cons
       if (!residual(i, X, &r, &J))
         return Status::Degenerate("triangulation: point behind a camera");
       summary.information.noalias() += J.transpose() * J;
-      summary.final_cost += 0.5 * r.squaredNorm();
+      const double e2 = r.squaredNorm();
+      summary.final_cost += 0.5 * e2;
+      if (summary.worst_view < 0 || e2 > summary.worst_sq_residual) {
+        summary.worst_view = i;
+        summary.worst_sq_residual = e2;
+      }
     }
   }
+  out.worst_view = summary.worst_view;
+  out.worst_sq_error_px2 = summary.worst_sq_residual;
   out.p_in_world = X;
   out.rms_px = std::sqrt(2.0 * summary.final_cost / n);
   const auto cov = PointCovarianceFromInformation(summary.information, options.sigma_px);

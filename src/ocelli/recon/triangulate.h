@@ -82,6 +82,10 @@ struct TriangulatedPoint {
   double rms_px = 0;  // RMS reprojection error over the views, sqrt(sum |r|^2 / n)
   int n_views = 0;
   int lm_iterations = 0;
+  // The view with the largest reprojection error at p_in_world, and that error squared
+  // (px^2): for rejecting outliers without projecting every view again.
+  int worst_view = -1;
+  double worst_sq_error_px2 = 0;
 };
 
 // The largest number of views one triangulation takes (stack buffers).
@@ -96,11 +100,15 @@ Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* cons
 
 // The same with the normalised undistorted coordinates of the observations already
 // known (Camera::CamFromImg of uv_px), which saves the iterated undistortion of some
-// models.
+// models. With refine_lm, a non-null `lm_start` is where LM starts instead of
+// options.lm_start's point: a point the caller already has near the minimum (the
+// correspondence's least-squares point of the same rays, say), which saves computing it
+// again. LM reaches the same minimum; p_linear is then that point.
 Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* const> views,
                                            std::span<const Eigen::Vector2d> uv_px,
                                            std::span<const Eigen::Vector2d> xy_normalized,
-                                           const TriangulationOptions& options);
+                                           const TriangulationOptions& options,
+                                           const Eigen::Vector3d* lm_start = nullptr);
 
 // The point nearest to the views' rays through xy_normalized (Camera::CamFromImg), in
 // the least-squares sense; Degenerate when the rays are (nearly) parallel.

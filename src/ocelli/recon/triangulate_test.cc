@@ -123,6 +123,70 @@ TEST(TriangulatePoint, LmFromTheRaysEqualsLmFromTheDlt) {
   RecordProperty("worst_difference_mm", std::to_string(worst));
 }
 
+// A start given by the caller (here the true point moved by up to 20 mm, farther than
+// any p(M) the correspondence accepts) reaches the same minimum as the rays' start, and
+// the worst view reported is the view whose reprojection error is largest, with that
+// error: the reconstructor rejects outliers from these two without projecting again.
+// Ground truth: the rays' LM, and every view projected independently at the solution.
+TEST(TriangulatePoint, AGivenStartReachesTheSameMinimumAndNamesTheWorstView) {
+  SyntheticRigOptions o;
+  o.num_cameras = 8;
+  o.k1 = -0.2;
+  const Rig rig = MakeRingRig(o);
+  const std::vector<CameraProjector> projectors = MakeProjectors(rig);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-150.0, 150.0), off(-20.0, 20.0);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  const TriangulationOptions options;
+  double worst_point = 0, worst_e2 = 0;  // mm, px
+  int compared = 0, named = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const Eigen::Vector3d X(u(rng), u(rng), u(rng));
+    std::vector<const CameraProjector*> views;
+    std::vector<Eigen::Vector2d> uv, xy;
+    const int n = 2 + static_cast<int>(rng() % 7);
+    for (int i = 0; i < n; ++i) {
+      const auto p = rig.cameras[i].ImgFromWorld(X);
+      ASSERT_TRUE(p.has_value());
+      views.push_back(&projectors[i]);
+      uv.push_back(*p + Eigen::Vector2d(noise(rng), noise(rng)));
+      xy.push_back(rig.cameras[i].CamFromImg(uv.back()));
+    }
+    if (k % 2 == 0) uv[rng() % n] += Eigen::Vector2d(6.0, -4.0);  // an outlier now and then
+    for (int i = 0; i < n; ++i) xy[i] = rig.cameras[i].CamFromImg(uv[i]);
+    const Eigen::Vector3d start = X + Eigen::Vector3d(off(rng), off(rng), off(rng));
+    const auto a = TriangulatePoint(views, uv, xy, options);
+    const auto b = TriangulatePoint(views, uv, xy, options, &start);
+    ASSERT_EQ(a.ok(), b.ok()) << k;
+    if (!a.ok()) continue;
+    worst_point = std::max(worst_point, (a->p_in_world - b->p_in_world).norm());
+    EXPECT_NEAR(a->rms_px, b->rms_px, 1e-9);
+    EXPECT_EQ(b->p_linear, start);
+    ++compared;
+    // The worst view, checked against every view projected at the solution.
+    int worst_view = -1;
+    double e2_max = -1;
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector2d p;
+      ASSERT_TRUE(views[i]->Project(b->p_in_world, &p));
+      const double e2 = (p - uv[i]).squaredNorm();
+      if (e2 > e2_max) {
+        e2_max = e2;
+        worst_view = i;
+      }
+    }
+    worst_e2 = std::max(worst_e2, std::abs(std::sqrt(b->worst_sq_error_px2) - std::sqrt(e2_max)));
+    named += b->worst_view == worst_view ? 1 : 0;
+  }
+  EXPECT_EQ(compared, 2000);
+  EXPECT_LT(worst_point, 1e-4) << "mm";
+  // Equal but for the last step, below the tolerance and taken without projecting
+  // again (under 1e-5 mm, so about 1e-5 px at ~1 px/mm).
+  EXPECT_LT(worst_e2, 1e-4) << "px";
+  EXPECT_EQ(named, compared);
+  RecordProperty("worst_difference_mm", std::to_string(worst_point));
+}
+
 // The bound: with injected Gaussian noise sigma, 10,000 random points and 2-8
 // cameras on random rigs, the LM estimate's mean squared error matches the mean trace
 // of the Cramer-Rao bound (sum J^T J / sigma^2)^-1 at the true points within 5 % in
