@@ -126,8 +126,7 @@ void MarkerTracker3d::AnnotateMarkerIds(FrameSet* frame_set) const {
     for (Observation2d& o : co.observations) {
       if (!o.track_id.valid()) continue;
       auto it = map.find(o.track_id.value);
-      if (it == map.end() || TrackIndex(it->second.marker) < 0) continue;
-      o.marker_id = it->second.marker;
+      if (it != map.end()) o.marker_id = it->second.marker;  // a live track's (id_maps_)
     }
   }
 }
@@ -254,10 +253,14 @@ void MarkerTracker3d::Process(FrameSet* frame_set, std::vector<Marker3d>* out) {
                                                          PointVariance(markers[k])),
                             0, t, 1, k});
   }
+  ended_.clear();
   std::erase_if(tracks_, [this, t](const Track& tr) {
-    return t - tr.last_seen_s > options_.max_coast_s ||
-           (tr.missed > 0 && tr.seen < options_.confirm_frames);
+    const bool ended = t - tr.last_seen_s > options_.max_coast_s ||
+                       (tr.missed > 0 && tr.seen < options_.confirm_frames);
+    if (ended) ended_.push_back(tr.id);  // in id order, as tracks_
+    return ended;
   });
+  if (!ended_.empty()) ForgetEndedMarkers(ended_);
 
   LearnIds(*frame_set);
   if (frames_ % 16 == 0) ForgetIds();
@@ -321,11 +324,19 @@ void MarkerTracker3d::LearnIds(const FrameSet& frame_set) {
   }
 }
 
+void MarkerTracker3d::ForgetEndedMarkers(const std::vector<MarkerId>& ended) {
+  for (auto& map : id_maps_) {
+    std::erase_if(map, [&ended](const auto& kv) {
+      return std::binary_search(ended.begin(), ended.end(), kv.second.marker);
+    });
+  }
+}
+
 void MarkerTracker3d::ForgetIds() {
   for (auto& map : id_maps_) {
+    // Ended markers' entries are gone already (ForgetEndedMarkers): only age counts.
     std::erase_if(map, [this](const auto& kv) {
-      return frames_ - kv.second.last_frame > options_.id_map_ttl_frames ||
-             TrackIndex(kv.second.marker) < 0;
+      return frames_ - kv.second.last_frame > options_.id_map_ttl_frames;
     });
   }
 }

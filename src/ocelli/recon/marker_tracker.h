@@ -131,6 +131,8 @@ class MarkerTracker3d {
   double PointVariance(const Marker3d& m) const;  // binary search; tracks_ are ordered by id
   void LearnIds(const FrameSet& frame_set);
   void ForgetIds();
+  // Drops the id-map entries of the markers in `ended` (sorted).
+  void ForgetEndedMarkers(const std::vector<MarkerId>& ended);
   // Forgetting sums of squared residuals (px^2) and of their degrees of freedom.
   struct NoiseSums {
     double sum_sq_px2 = 0;
@@ -152,7 +154,9 @@ class MarkerTracker3d {
   double estimated_sigma_px_ = 0;  // the online estimate
   NoiseSums noise_;                // behind estimated_sigma_px_
   double last_time_s_ = -std::numeric_limits<double>::infinity();
-  // Per rig camera: Track2dId value -> marker.
+  // Per rig camera: Track2dId value -> marker. Every entry names a live track (ended
+  // tracks' entries go when they end), so annotating a frame set is one look-up per
+  // observation.
   std::vector<std::unordered_map<int64_t, IdEntry>> id_maps_;
 
   // Per frame-set buffers.
@@ -160,6 +164,7 @@ class MarkerTracker3d {
   CorrespondenceResult correspondence_result_;
   ReconstructionResult reconstruction_result_;
   std::vector<int> new_markers_;
+  std::vector<MarkerId> ended_;
   std::vector<std::pair<double, std::pair<int, int>>> reacquire_pairs_;
   MarkerTrackerTiming timing_;
 };

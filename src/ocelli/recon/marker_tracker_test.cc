@@ -357,6 +357,50 @@ TEST(MarkerTracker3d, AnnotatesMarkerIdsFromLearnedTracks) {
   EXPECT_NE(id_of_track[40], id_of_track[41]);
 }
 
+// A marker unseen past max_coast_s ends; its 2-D tracks must not carry its id any more
+// (an ended id on an observation would name a marker that no longer exists), while the
+// marker still seen keeps annotating its own.
+TEST(MarkerTracker3d, AnEndedMarkersTwoDTracksAreNotAnnotated) {
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  std::mt19937_64 rng(9);
+  MarkerTrackerOptions options;
+  options.max_coast_s = 0.25;
+  MarkerTracker3d tracker(rig, options);
+  const std::vector<int64_t> both = {40, 41}, first = {40};
+  std::vector<Marker3d> out;
+  using Points = std::vector<Eigen::Vector3d>;
+  FrameSet fs = MakeSyntheticFrameSet(rig, Points{CirclePoint(0, 0), CirclePoint(1, 0)}, both, 0,
+                                      0.0, SyntheticObservationOptions{}, &rng);
+  tracker.Process(&fs, &out);
+  ASSERT_EQ(out.size(), 2u);
+  // Marker 1 leaves for 30 frames (0.5 s, twice max_coast_s); marker 0 stays.
+  int f = 1;
+  for (; f <= 30; ++f) {
+    fs = MakeSyntheticFrameSet(rig, Points{CirclePoint(0, f)}, first, f, f / kFps,
+                               SyntheticObservationOptions{}, &rng);
+    tracker.Process(&fs, &out);
+  }
+  ASSERT_EQ(out.size(), 1u) << "marker 1 should have ended";
+  const int64_t kept = out[0].id.value;
+  FrameSet next = MakeSyntheticFrameSet(rig, Points{CirclePoint(0, f), CirclePoint(1, f)}, both, f,
+                                        f / kFps, SyntheticObservationOptions{}, &rng);
+  tracker.AnnotateMarkerIds(&next);
+  int annotated_kept = 0, annotated_ended = 0;
+  for (const auto& co : next.cameras) {
+    for (const auto& o : co.observations) {
+      if (o.track_id.value == 40) {
+        EXPECT_EQ(o.marker_id.value, kept);
+        ++annotated_kept;
+      } else {
+        EXPECT_FALSE(o.marker_id.valid()) << "track 41 carries ended marker " << o.marker_id;
+        annotated_ended += o.marker_id.valid() ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_EQ(annotated_kept, static_cast<int>(rig.cameras.size()));
+  EXPECT_EQ(annotated_ended, 0);
+}
+
 TEST(MarkerTracker3d, OptionsValidate) {
   MarkerTrackerOptions o;
   EXPECT_EQ(o.Validate(), "");
