@@ -116,17 +116,19 @@ inline double RayPointDistance(const Ray3d& ray, const Eigen::Vector3d& p) {
 // costs several times that, and these solves run per LM step and per correspondence
 // candidate. Not finite when A is singular (a zero pivot); a caller checks.
 inline Eigen::Vector3d SolveSymmetric3(const Eigen::Matrix3d& A, const Eigen::Vector3d& b) {
-  const double d0 = A(0, 0);
-  const double l10 = A(1, 0) / d0, l20 = A(2, 0) / d0;
-  const double d1 = A(1, 1) - l10 * l10 * d0;
-  const double l21 = (A(2, 1) - l20 * l10 * d0) / d1;
+  // One division per pivot (a zero pivot makes its reciprocal infinite, so the result
+  // is not finite, as with dividing).
+  const double d0 = A(0, 0), i0 = 1.0 / d0;
+  const double l10 = A(1, 0) * i0, l20 = A(2, 0) * i0;
+  const double d1 = A(1, 1) - l10 * l10 * d0, i1 = 1.0 / d1;
+  const double l21 = (A(2, 1) - l20 * l10 * d0) * i1;
   const double d2 = A(2, 2) - l20 * l20 * d0 - l21 * l21 * d1;
   const double y0 = b(0);
   const double y1 = b(1) - l10 * y0;
   const double y2 = b(2) - l20 * y0 - l21 * y1;
   const double x2 = y2 / d2;
-  const double x1 = y1 / d1 - l21 * x2;
-  const double x0 = y0 / d0 - l10 * x1 - l20 * x2;
+  const double x1 = y1 * i1 - l21 * x2;
+  const double x0 = y0 * i0 - l10 * x1 - l20 * x2;
   return Eigen::Vector3d(x0, x1, x2);
 }
 

@@ -77,17 +77,39 @@ MultiViewCorrespondence::MultiViewCorrespondence(const Rig& rig,
     const double a = (cam.CamFromImg(c + Eigen::Vector2d(1, 0)) - cam.CamFromImg(c)).norm();
     rad_per_px_.push_back(std::isfinite(a) && a > 0 ? a : 0.0);
   }
+  UpdateWidening();
+}
+
+void MultiViewCorrespondence::set_sigma_px(double sigma_px) {
+  options_.sigma_px = sigma_px;
+  UpdateWidening();
+}
+
+void MultiViewCorrespondence::UpdateWidening() {
+  widening_per_mm_.assign(num_cameras_, 0.0);
+  if (!(options_.sigma_px > 0) || !(options_.gate_sigmas > 0)) return;
+  for (int c = 0; c < num_cameras_; ++c) {
+    widening_per_mm_[c] = options_.gate_sigmas * options_.sigma_px * rad_per_px_[c] /
+                          options_.goal_distance_threshold_mm;
+  }
 }
 
 double MultiViewCorrespondence::Widening(int c, const Eigen::Vector3d& p) const {
-  if (!(options_.sigma_px > 0) || !(options_.gate_sigmas > 0)) return 1.0;
-  const double sd =
-      options_.sigma_px * rad_per_px_[c] * (p - projectors_[c].center_in_world()).norm();
-  return std::max(1.0, options_.gate_sigmas * sd / options_.goal_distance_threshold_mm);
+  return std::max(1.0, widening_per_mm_[c] * (p - projectors_[c].center_in_world()).norm());
 }
 
 double MultiViewCorrespondence::Distance(int det, const Eigen::Vector3d& p) const {
-  return RayPointDistance(dets_[det].ray, p) / Widening(dets_[det].ref.rig_camera, p);
+  // RayPointDistance / Widening with one square root: the ray starts at the camera's
+  // centre, so the range the widening needs is |p - origin| of the distance itself. This
+  // runs for every candidate ray of every path.
+  const Ray3d& ray = dets_[det].ray;
+  const Eigen::Vector3d v = p - ray.origin;
+  const double s = v.dot(ray.direction);
+  const double range2 = v.squaredNorm();
+  const double perp2 = s <= 0 ? range2 : (v - s * ray.direction).squaredNorm();
+  const double k = widening_per_mm_[dets_[det].ref.rig_camera];
+  const double w2 = k * k * range2;
+  return std::sqrt(w2 > 1.0 ? perp2 / w2 : perp2);
 }
 
 double MultiViewCorrespondence::PairDistance(int a, int b, const RayPairClosest& pair) const {
@@ -142,7 +164,9 @@ void MultiViewCorrespondence::Prepare(const FrameSet& frame_set,
       Det d;
       d.xy = proj.camera().CamFromImg(obs[o].uv_px);
       d.ray.origin = proj.center_in_world();
-      d.ray.direction = (world_from_cam * Eigen::Vector3d(d.xy.x(), d.xy.y(), 1.0)).normalized();
+      // Normalised before the rotation, which keeps the length: one division.
+      const double inv = 1.0 / std::sqrt(d.xy.squaredNorm() + 1.0);
+      d.ray.direction = world_from_cam * Eigen::Vector3d(d.xy.x() * inv, d.xy.y() * inv, inv);
       d.ref = ObservationRef{c, f, o};
       if (obs[o].marker_id.valid()) {
         auto it = std::lower_bound(id_index_.begin(), id_index_.end(),

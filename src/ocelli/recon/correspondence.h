@@ -175,7 +175,7 @@ class MultiViewCorrespondence {
   const CorrespondenceOptions& options() const { return options_; }
   // The detection noise the ray agreement widens with (the 3-D tracker's online
   // estimate); > 0.
-  void set_sigma_px(double sigma_px) { options_.sigma_px = sigma_px; }
+  void set_sigma_px(double sigma_px);
   // The world ray of an observation of the last Compute (for the reconstructor).
   const Ray3d& RayOf(const ObservationRef& ref) const;
   // Its normalised undistorted coordinates (x/z, y/z), from the last Compute.
@@ -254,6 +254,10 @@ class MultiViewCorrespondence {
   CorrespondenceOptions options_;
   std::vector<CameraProjector> projectors_;
   std::vector<double> rad_per_px_;  // per rig camera, at the image centre
+  // Per rig camera: the widening per mm of range, gate_sigmas * sigma_px * rad_per_px /
+  // goal_distance_threshold_mm (0: no widening); Widening is max(1, this * range).
+  std::vector<double> widening_per_mm_;
+  void UpdateWidening();
   int num_cameras_ = 0;
 
   // Per Compute.
