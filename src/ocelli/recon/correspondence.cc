@@ -141,6 +141,18 @@ void MultiViewCorrespondence::Prepare(const FrameSet& frame_set,
     OCELLI_CHECK_MSG(id_index_[i].first != id_index_[i - 1].first,
                      "predicted marker id " << id_index_[i].first << " appears twice");
   }
+  dense_index_.clear();
+  if (!id_index_.empty()) {
+    // In unsigned arithmetic, which cannot overflow for any two ids; a table at most a
+    // few times the number of markers.
+    const uint64_t first = static_cast<uint64_t>(id_index_.front().first);
+    const uint64_t width = static_cast<uint64_t>(id_index_.back().first) - first;
+    if (width < 4 * id_index_.size() + 64) {
+      dense_first_id_ = id_index_.front().first;
+      dense_index_.assign(width + 1, -1);
+      for (const auto& [id, i] : id_index_) dense_index_[static_cast<uint64_t>(id) - first] = i;
+    }
+  }
 
   // Frame-set cameras by rig index; cameras the rig does not know are ignored.
   for (const CameraObservations& co : frame_set.cameras) {
@@ -168,11 +180,7 @@ void MultiViewCorrespondence::Prepare(const FrameSet& frame_set,
       const double inv = 1.0 / std::sqrt(d.xy.squaredNorm() + 1.0);
       d.ray.direction = world_from_cam * Eigen::Vector3d(d.xy.x() * inv, d.xy.y() * inv, inv);
       d.ref = ObservationRef{c, f, o};
-      if (obs[o].marker_id.valid()) {
-        auto it = std::lower_bound(id_index_.begin(), id_index_.end(),
-                                   std::pair<int64_t, int>(obs[o].marker_id.value, -1));
-        if (it != id_index_.end() && it->first == obs[o].marker_id.value) d.estimate = it->second;
-      }
+      if (obs[o].marker_id.valid()) d.estimate = EstimateOf(obs[o].marker_id);
       dets_.push_back(d);
     }
   }
@@ -195,6 +203,17 @@ void MultiViewCorrespondence::Prepare(const FrameSet& frame_set,
   estimate_used_.assign(predicted.size(), 0);
   goals_.clear();
   goal_dets_.clear();
+}
+
+int MultiViewCorrespondence::EstimateOf(MarkerId id) const {
+  if (!dense_index_.empty()) {
+    // Unsigned: an id below the table's first wraps to a large offset.
+    const uint64_t k = static_cast<uint64_t>(id.value) - static_cast<uint64_t>(dense_first_id_);
+    return k < dense_index_.size() ? dense_index_[k] : -1;
+  }
+  auto it =
+      std::lower_bound(id_index_.begin(), id_index_.end(), std::pair<int64_t, int>(id.value, -1));
+  return it != id_index_.end() && it->first == id.value ? it->second : -1;
 }
 
 void MultiViewCorrespondence::AddRay(Path* path, int det) const {

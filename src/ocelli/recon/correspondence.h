@@ -266,6 +266,14 @@ class MultiViewCorrespondence {
   std::vector<int> cam_begin_;     // dets_ of rig camera c: [cam_begin_[c], cam_begin_[c+1])
   std::vector<int> estimate_det_;  // [estimate * num_cameras + c] -> det or -1
   std::vector<std::pair<int64_t, int>> id_index_;  // sorted (marker id, predicted index)
+  // The same as a table over ids [dense_first_id_, + size) when the ids are compact (the
+  // usual case: ids are handed out in order and most of them live), -1 where none;
+  // empty otherwise. A look-up per detection, where the binary search's unpredictable
+  // branches cost more than the rest of preparing the detection.
+  std::vector<int> dense_index_;
+  int64_t dense_first_id_ = 0;
+  // Index into predicted_ of a marker id, -1 if none.
+  int EstimateOf(MarkerId id) const;
   Tree tree_;
   std::vector<Goal> goals_;
   std::vector<int> goal_dets_;

@@ -142,6 +142,58 @@ TEST_P(CorrespondenceMethods, EstimatedObjectsTakeTheirIds) {
   }
 }
 
+// The marker id of a detection finds its estimated object whether the tracker's ids are
+// compact (a table over them) or spread far apart (a search), and ids no estimated
+// object has (below, inside and beyond the others) find none: those detections make new
+// markers. Ground truth: the synthetic 2-D track ids.
+TEST(Correspondence, MarkerIdsFindTheirEstimatesCompactOrSpread) {
+  std::mt19937_64 rng(13);
+  const Rig rig = MakeRingRig(SyntheticRigOptions{});
+  const auto pts = RandomPoints(13, 150, 30, &rng);
+  const FrameSet base =
+      MakeSyntheticFrameSet(rig, pts, Iota(13), 0, 0.0, SyntheticObservationOptions{}, &rng);
+  struct Ids {
+    const char* name;
+    int64_t known[10];
+    int64_t unknown[3];  // on markers 10, 11, 12
+  };
+  const Ids cases[] = {
+      {"compact", {100, 101, 102, 103, 104, 105, 106, 107, 108, 109}, {99, 110, 5000}},
+      {"compact, a gap", {100, 101, 102, 104, 105, 106, 107, 108, 109, 111}, {103, 110, 0}},
+      {"spread",
+       {1, 1000000007, 2000000014, 3000000021, 4000000028, 5000000035, 6000000042, 7000000049,
+        8000000056, 4611686018427387904},
+       {0, 2, 9000000000000000000}},
+  };
+  for (const Ids& c : cases) {
+    SCOPED_TRACE(c.name);
+    FrameSet fs = base;
+    std::vector<PredictedMarker> predicted;
+    for (int k = 0; k < 10; ++k) {
+      predicted.push_back({MarkerId(c.known[k]), pts[k] + Eigen::Vector3d(3, 0, 0)});
+    }
+    for (auto& co : fs.cameras) {
+      for (auto& ob : co.observations) {
+        const int64_t k = ob.track_id.value;
+        ob.marker_id = MarkerId(k < 10 ? c.known[k] : c.unknown[k - 10]);
+      }
+    }
+    MultiViewCorrespondence corr(rig, CorrespondenceOptions{});
+    CorrespondenceResult r;
+    corr.Compute(fs, predicted, &r);
+    ExpectPerfectGrouping(fs, r, 13);
+    for (const auto& g : r.groups) {
+      const int64_t truth = GroupTruth(fs, r, g);
+      ASSERT_GE(truth, 0);
+      if (truth < 10) {
+        EXPECT_EQ(g.marker_id, MarkerId(c.known[truth]));
+      } else {
+        EXPECT_FALSE(g.marker_id.valid()) << "marker " << truth;
+      }
+    }
+  }
+}
+
 TEST_P(CorrespondenceMethods, HiddenCamerasAndMinimumCameras) {
   std::mt19937_64 rng(13);
   const Rig rig = MakeRingRig(SyntheticRigOptions{});
