@@ -18,47 +18,14 @@ CameraProjector::CameraProjector(const Camera& camera) : camera_(&camera) {
   cam_from_world_.col(3) = translation_;
   world_from_cam_rotation_ = rotation_.transpose();
   center_ = -world_from_cam_rotation_ * translation_;
+  hand_written_ =
+      camera.model_id == CameraModelId::kOpenCV || camera.model_id == CameraModelId::kPinhole;
+  distorted_ = camera.model_id == CameraModelId::kOpenCV;
 }
 
-bool CameraProjector::ProjectWithJacobian(const Eigen::Vector3d& p_in_world, Eigen::Vector2d* uv,
-                                          Matrix23d* J) const {
+bool CameraProjector::ProjectWithJacobianByJets(const Eigen::Vector3d& p, Eigen::Vector2d* uv,
+                                                Matrix23d* J) const {
   using Jet = ceres::Jet<double, 3>;
-  const Eigen::Vector3d p = rotation_ * p_in_world + translation_;
-  if (!(p.z() > 0)) return false;
-  const CameraModelId model = camera_->model_id;
-  if (model == CameraModelId::kOpenCV || model == CameraModelId::kPinhole) {
-    // By hand for the models most rigs use: LM and the covariance call this per view and
-    // per iteration, and the Jets cost about twice the arithmetic (tested against them).
-    const double* q = camera_->params.data();
-    const double iz = 1.0 / p.z();
-    const double a = p.x() * iz, b = p.y() * iz;
-    // d(a, b) / d p_in_world: the perspective division after the rotation.
-    Matrix23d dab;
-    dab.row(0) = (rotation_.row(0) - a * rotation_.row(2)) * iz;
-    dab.row(1) = (rotation_.row(1) - b * rotation_.row(2)) * iz;
-    double xd = a, yd = b;
-    Eigen::Matrix2d D = Eigen::Matrix2d::Identity();  // d(xd, yd) / d(a, b)
-    if (model == CameraModelId::kOpenCV) {
-      const double k1 = q[4], k2 = q[5], p1 = q[6], p2 = q[7], k3 = q[8];
-      const double r2 = a * a + b * b;
-      const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
-      const double dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2);  // d radial / d r2
-      xd = a * radial + 2 * p1 * a * b + p2 * (r2 + 2 * a * a);
-      yd = b * radial + p1 * (r2 + 2 * b * b) + 2 * p2 * a * b;
-      const double cross = 2 * a * b * dradial + 2 * p1 * a + 2 * p2 * b;
-      D(0, 0) = radial + 2 * a * a * dradial + 2 * p1 * b + 6 * p2 * a;
-      D(0, 1) = cross;
-      D(1, 0) = cross;
-      D(1, 1) = radial + 2 * b * b * dradial + 6 * p1 * b + 2 * p2 * a;
-    }
-    // Both models: u = fx xd + cx, v = fy yd + cy (params fx fy cx cy first).
-    uv->x() = q[0] * xd + q[2];
-    uv->y() = q[1] * yd + q[3];
-    const Matrix23d dxy = D * dab;
-    J->row(0) = q[0] * dxy.row(0);
-    J->row(1) = q[1] * dxy.row(1);
-    return true;
-  }
   const int n = static_cast<int>(camera_->params.size());
   std::array<Jet, kMaxParams> params;
   for (int i = 0; i < n; ++i) params[i] = Jet(camera_->params[i]);

@@ -38,15 +38,29 @@ class CameraProjector {
   // autodiff through the model with the Jets on the stack. The same numbers as
   // Camera::ImgFromWorld / ImgFromWorldJacobian, which allocate a Jet vector per call.
   // false if the point is not in front of the camera (z <= 0).
+  // Inline for the models most rigs use (pinhole, OpenCV), written out by hand: LM and
+  // the covariance call this per view and per pass, and inlined the views' divisions
+  // overlap. The other models go through the Jets.
   bool ProjectWithJacobian(const Eigen::Vector3d& p_in_world, Eigen::Vector2d* uv,
-                           Matrix23d* J) const;
+                           Matrix23d* J) const {
+    const Eigen::Vector3d p = rotation_ * p_in_world + translation_;
+    if (!(p.z() > 0)) return false;
+    if (hand_written_) return ProjectWithJacobianByHand(p, uv, J);
+    return ProjectWithJacobianByJets(p, uv, J);
+  }
   // The projection alone (no Jets): for checks of a point already solved.
   bool Project(const Eigen::Vector3d& p_in_world, Eigen::Vector2d* uv) const;
   // Pixel -> world ray (unit direction from the centre); as Camera::WorldRayFromImg.
   Ray3d WorldRay(const Eigen::Vector2d& uv) const;
 
  private:
+  // p_in_cam with z > 0.
+  bool ProjectWithJacobianByHand(const Eigen::Vector3d& p, Eigen::Vector2d* uv, Matrix23d* J) const;
+  bool ProjectWithJacobianByJets(const Eigen::Vector3d& p, Eigen::Vector2d* uv, Matrix23d* J) const;
+
   const Camera* camera_;
+  bool hand_written_ = false;  // pinhole or OpenCV
+  bool distorted_ = false;     // OpenCV
   Matrix34d cam_from_world_;
   Eigen::Matrix3d rotation_;
   Eigen::Vector3d translation_;
@@ -127,5 +141,39 @@ Result<TriangulatedPoint> TriangulatePoint(const Rig& rig, std::span<const int> 
 std::optional<Eigen::Matrix3d> PointCramerRaoBound(std::span<const CameraProjector* const> views,
                                                    const Eigen::Vector3d& p_in_world,
                                                    double sigma_px);
+
+inline bool CameraProjector::ProjectWithJacobianByHand(const Eigen::Vector3d& p,
+                                                       Eigen::Vector2d* uv, Matrix23d* J) const {
+  const double* q = camera_->params.data();
+  const double iz = 1.0 / p.z();
+  const double a = p.x() * iz, b = p.y() * iz;
+  // d(a, b) / d p_in_world: the perspective division after the rotation.
+  Matrix23d dab;
+  dab.row(0) = (rotation_.row(0) - a * rotation_.row(2)) * iz;
+  dab.row(1) = (rotation_.row(1) - b * rotation_.row(2)) * iz;
+  if (!distorted_) {  // pinhole: u = fx a + cx, v = fy b + cy
+    uv->x() = q[0] * a + q[2];
+    uv->y() = q[1] * b + q[3];
+    J->row(0) = q[0] * dab.row(0);
+    J->row(1) = q[1] * dab.row(1);
+    return true;
+  }
+  const double k1 = q[4], k2 = q[5], p1 = q[6], p2 = q[7], k3 = q[8];
+  const double r2 = a * a + b * b;
+  const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  const double dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2);  // d radial / d r2
+  const double xd = a * radial + 2 * p1 * a * b + p2 * (r2 + 2 * a * a);
+  const double yd = b * radial + p1 * (r2 + 2 * b * b) + 2 * p2 * a * b;
+  // d(xd, yd) / d(a, b).
+  const double cross = 2 * a * b * dradial + 2 * p1 * a + 2 * p2 * b;
+  const double d00 = radial + 2 * a * a * dradial + 2 * p1 * b + 6 * p2 * a;
+  const double d11 = radial + 2 * b * b * dradial + 6 * p1 * b + 2 * p2 * a;
+  // Both models: u = fx xd + cx, v = fy yd + cy (params fx fy cx cy first).
+  uv->x() = q[0] * xd + q[2];
+  uv->y() = q[1] * yd + q[3];
+  J->row(0) = q[0] * (d00 * dab.row(0) + cross * dab.row(1));
+  J->row(1) = q[1] * (cross * dab.row(0) + d11 * dab.row(1));
+  return true;
+}
 
 }  // namespace ocelli
