@@ -269,14 +269,22 @@ double MultiViewCorrespondence::DistanceToPath(const Path& path, int origin, int
   return best;
 }
 
-bool MultiViewCorrespondence::EvaluateGoal(const Path& path, int origin, Goal* goal) {
+bool MultiViewCorrespondence::EvaluateGoal(const Path& path, int origin, Goal* goal,
+                                           bool rewards_at_goal) {
   goal->origin = origin;
   goal->total = path.total;
   goal->n_rays = path.n_rays;
   goal->mean_distance = kInf;
   if (path.n_rays == 0 || !Intersection(path, origin, &goal->p)) return false;
-  double sum = 0;
-  for (int i = 0; i < path.n_rays; ++i) sum += Distance(path.dets[i], goal->p);
+  double sum = 0, reward = 0;
+  for (int i = 0; i < path.n_rays; ++i) {
+    const double d = Distance(path.dets[i], goal->p);
+    sum += d;
+    if (rewards_at_goal) reward += Reward(d);
+  }
+  if (rewards_at_goal) {
+    goal->total = reward + (num_cameras_ - path.n_rays) * Reward(options_.d_max_mm);
+  }
   goal->mean_distance = sum / path.n_rays;
   const int n_min = origin >= 0 ? options_.n_min_cameras : options_.n_min_cameras_new;
   return path.n_rays > n_min && goal->mean_distance < options_.goal_distance_threshold_mm;
@@ -468,7 +476,10 @@ void MultiViewCorrespondence::ComputeSeeded(CorrespondenceResult* result) {
   // (1) Estimated objects: the unique path of each, its goal taken when valid. A goal
   // that misses the distance threshold loses its farthest ray while it has more than
   // n_min + 1 (a 2-D track that took another marker's detection), the dropped
-  // detections left for the new markers.
+  // detections left for the new markers. The path has one child per camera, so its
+  // rewards decide nothing: they are measured at the goal's p(M), in the pass that tests
+  // the goal, instead of at a p(M) solved again after each ray (which was two fifths of
+  // the correspondence's time at 100 markers x 16 cameras).
   int dropped[kMaxTriangulationViews];
   for (int e = 0; e < static_cast<int>(predicted_.size()); ++e) {
     int n_dropped = 0;
@@ -478,16 +489,13 @@ void MultiViewCorrespondence::ComputeSeeded(CorrespondenceResult* result) {
       for (int c = 0; c < num_cameras_; ++c) {
         const int det = estimate_det_[e * num_cameras_ + c];
         if (det >= 0 && std::find(dropped, dropped + n_dropped, det) == dropped + n_dropped) {
-          path.total += Reward(DistanceToPath(path, e, det));
           AddRay(&path, det);
-        } else {
-          path.total += rho_phi;
         }
       }
       ++grown;
       ++reached;
       goal.first_det = static_cast<int>(goal_dets_.size());
-      valid = EvaluateGoal(path, e, &goal);
+      valid = EvaluateGoal(path, e, &goal, /*rewards_at_goal=*/true);
       if (valid || !options_.drop_estimated_outliers || path.n_rays <= options_.n_min_cameras + 1 ||
           !std::isfinite(goal.mean_distance)) {
         break;

@@ -33,7 +33,8 @@
 //            (detections per camera)^depth until max_goals; at most max_goals markers.
 //   kSeeded  the same rules, computed without the search where it has no choice, and
 //            seeded where it has: (1) an estimated object's path is unique (one child
-//            per camera), so it is built directly; its goal is taken when valid (ids are
+//            per camera), so it is built directly (its rewards, which then decide
+//            nothing, measured at its goal's p(M)); its goal is taken when valid (ids are
 //            trusted first), after dropping its farthest rays while it misses the
 //            distance threshold (drop_estimated_outliers); one without a valid goal
 //            takes the best path of rays near its prediction (anchor_distance_mm).
@@ -238,8 +239,10 @@ class MultiViewCorrespondence {
   // Distance of det's ray to the path's current intersection (see the header comment),
   // +inf if there is no usable reference (parallel or behind).
   double DistanceToPath(const Path& path, int origin, int det) const;
-  // Fills goal from a finished path; returns whether it counts.
-  bool EvaluateGoal(const Path& path, int origin, Goal* goal);
+  // Fills goal from a finished path; returns whether it counts. rewards_at_goal: the
+  // total reward is that of the rays' distances to the goal's p(M) (and phi for the
+  // other cameras) instead of the path's.
+  bool EvaluateGoal(const Path& path, int origin, Goal* goal, bool rewards_at_goal = false);
   void Emit(const Goal& goal, CorrespondenceResult* result);
   void ComputePapers(CorrespondenceResult* result);
   void ComputeSeeded(CorrespondenceResult* result);
