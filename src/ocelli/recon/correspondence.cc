@@ -174,7 +174,7 @@ void MultiViewCorrespondence::Prepare(const FrameSet& frame_set,
     const auto& obs = frame_set.cameras[f].observations;
     for (int o = 0; o < static_cast<int>(obs.size()); ++o) {
       Det d;
-      d.xy = proj.camera().CamFromImg(obs[o].uv_px);
+      d.xy = proj.CamFromImg(obs[o].uv_px);
       d.ray.origin = proj.center_in_world();
       // Normalised before the rotation, which keeps the length: one division.
       const double inv = 1.0 / std::sqrt(d.xy.squaredNorm() + 1.0);

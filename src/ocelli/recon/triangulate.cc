@@ -106,7 +106,7 @@ Result<TriangulatedPoint> TriangulatePoint(std::span<const CameraProjector* cons
   OCELLI_CHECK_EQ(n, static_cast<int>(uv_px.size()));
   OCELLI_CHECK_LE(n, kMaxTriangulationViews);
   std::array<Eigen::Vector2d, kMaxTriangulationViews> xy;
-  for (int i = 0; i < n; ++i) xy[i] = views[i]->camera().CamFromImg(uv_px[i]);
+  for (int i = 0; i < n; ++i) xy[i] = views[i]->CamFromImg(uv_px[i]);
   return TriangulatePoint(views, uv_px, std::span(xy.data(), n), options);
 }
 

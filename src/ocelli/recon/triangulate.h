@@ -50,6 +50,15 @@ class CameraProjector {
   }
   // The projection alone (no Jets): for checks of a point already solved.
   bool Project(const Eigen::Vector3d& p_in_world, Eigen::Vector2d* uv) const;
+  // Normalised undistorted coordinates of a pixel, as Camera::CamFromImg; inline for
+  // the pinhole model (the correspondence calls it for every detection).
+  Eigen::Vector2d CamFromImg(const Eigen::Vector2d& uv) const {
+    if (camera_->model_id == CameraModelId::kPinhole) {
+      const double* q = camera_->params.data();
+      return Eigen::Vector2d((uv.x() - q[2]) / q[0], (uv.y() - q[3]) / q[1]);
+    }
+    return camera_->CamFromImg(uv);
+  }
   // Pixel -> world ray (unit direction from the centre); as Camera::WorldRayFromImg.
   Ray3d WorldRay(const Eigen::Vector2d& uv) const;
 
