@@ -167,7 +167,10 @@ bool RefinePointLm(int num_views, ResidualFn&& residual, const PointLmOptions& o
   };
   // false if x is behind a camera.
   auto linearize = [&](const Eigen::Vector3d& x, Linearization* l) {
-    l->jtj.setZero();
+    // The six distinct entries of the symmetric J^T J, written out: a pass over the
+    // views is most of a triangulation's time, and the full product does half again
+    // the work.
+    double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, a22 = 0;
     l->jtr.setZero();
     l->cost = 0;
     l->worst_view = -1;
@@ -176,7 +179,12 @@ bool RefinePointLm(int num_views, ResidualFn&& residual, const PointLmOptions& o
     Matrix23d J;
     for (int i = 0; i < num_views; ++i) {
       if (!residual(i, x, &r, &J)) return false;
-      l->jtj.noalias() += J.transpose() * J;
+      a00 += J(0, 0) * J(0, 0) + J(1, 0) * J(1, 0);
+      a01 += J(0, 0) * J(0, 1) + J(1, 0) * J(1, 1);
+      a02 += J(0, 0) * J(0, 2) + J(1, 0) * J(1, 2);
+      a11 += J(0, 1) * J(0, 1) + J(1, 1) * J(1, 1);
+      a12 += J(0, 1) * J(0, 2) + J(1, 1) * J(1, 2);
+      a22 += J(0, 2) * J(0, 2) + J(1, 2) * J(1, 2);
       l->jtr.noalias() += J.transpose() * r;
       const double e2 = r.squaredNorm();
       l->cost += 0.5 * e2;
@@ -185,6 +193,7 @@ bool RefinePointLm(int num_views, ResidualFn&& residual, const PointLmOptions& o
         l->worst_view = i;
       }
     }
+    l->jtj << a00, a01, a02, a01, a11, a12, a02, a12, a22;
     return true;
   };
 
