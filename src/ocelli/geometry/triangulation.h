@@ -139,10 +139,10 @@ struct RayLeastSquares {
   Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
   Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
   void Add(const Ray3d& ray) {
-    const Eigen::Matrix3d P =
-        Eigen::Matrix3d::Identity() - ray.direction * ray.direction.transpose();
-    normal += P;
-    rhs.noalias() += P * ray.origin;
+    const Eigen::Vector3d& d = ray.direction;
+    normal.noalias() -= d * d.transpose();
+    normal.diagonal().array() += 1.0;
+    rhs += ray.origin - d * d.dot(ray.origin);  // (I - d d^T) o without forming the matrix
   }
   void Clear() {
     normal.setZero();
