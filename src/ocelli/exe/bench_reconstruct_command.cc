@@ -31,6 +31,9 @@ nlohmann::json RunReconstructBench(const BenchContext& ctx) {
     nlohmann::json row = {{"markers", s.markers},
                           {"cameras", s.cameras},
                           {"framesets_per_s", fps},
+                          // The median frame set's rate: what a moment of another
+                          // process on the core does not move.
+                          {"framesets_per_s_at_p50", r["fast"]["framesets_per_s_at_p50"]},
                           {"latency_p99_us", r["fast"]["latency_p99_us"]},
                           {"correspondence_mean_us", r["fast"]["correspondence_mean_us"]},
                           {"reconstruction_mean_us", r["fast"]["reconstruction_mean_us"]},
