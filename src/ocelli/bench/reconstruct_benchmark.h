@@ -16,7 +16,8 @@ namespace ocelli {
 // first_frameset_us (cold start: every marker new), annotate / correspondence / reconstruction /
 // track_update _mean_us (the steps, MarkerTracker3d::last_timing), markers_found_mean, id_switches
 // and rmse_mm against the truth, allocations are not counted here (see marker_tracker_test). Fields
-// named with units.
+// named with units. The fast form's figures are the best of 3 runs with fresh trackers
+// (the same tracking each run, the times the least disturbed).
 nlohmann::json BenchmarkReconstruction(int markers, int cameras, int frames, uint64_t seed);
 
 }  // namespace ocelli
