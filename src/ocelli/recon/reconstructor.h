@@ -53,8 +53,9 @@ class Reconstructor {
   // Keeps a reference to the rig. Throws CheckError on invalid options.
   Reconstructor(const Rig& rig, const ReconstructorOptions& options);
 
-  // Marker ids come from the groups (invalid for new markers). `result` is overwritten,
-  // its buffers reused.
+  // Marker ids come from the groups (invalid for new markers). LM starts at each group's
+  // `intersection` (the correspondence's p(M); from the group's rays when that point is
+  // not finite or lies behind a camera). `result` is overwritten, its buffers reused.
   void Reconstruct(const FrameSet& frame_set, const CorrespondenceResult& groups,
                    ReconstructionResult* result) const;
 
