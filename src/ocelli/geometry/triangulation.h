@@ -104,11 +104,14 @@ inline std::optional<Eigen::Vector3d> RayPairMidpoint(const Ray3d& a, const Ray3
 
 // Distance of p to the ray (a half-line: points behind the origin are measured to the
 // origin). The direction must be of unit length.
-inline double RayPointDistance(const Ray3d& ray, const Eigen::Vector3d& p) {
+inline double RayPointSquaredDistance(const Ray3d& ray, const Eigen::Vector3d& p) {
   const Eigen::Vector3d d = p - ray.origin;
   const double s = d.dot(ray.direction);
-  if (s <= 0) return d.norm();
-  return (d - s * ray.direction).norm();
+  if (s <= 0) return d.squaredNorm();
+  return (d - s * ray.direction).squaredNorm();
+}
+inline double RayPointDistance(const Ray3d& ray, const Eigen::Vector3d& p) {
+  return std::sqrt(RayPointSquaredDistance(ray, p));
 }
 
 // x with A x = b for a symmetric positive definite 3x3 A, by an unrolled LDL^T without

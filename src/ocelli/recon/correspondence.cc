@@ -103,10 +103,8 @@ double MultiViewCorrespondence::Distance(int det, const Eigen::Vector3d& p) cons
   // centre, so the range the widening needs is |p - origin| of the distance itself. This
   // runs for every candidate ray of every path.
   const Ray3d& ray = dets_[det].ray;
-  const Eigen::Vector3d v = p - ray.origin;
-  const double s = v.dot(ray.direction);
-  const double range2 = v.squaredNorm();
-  const double perp2 = s <= 0 ? range2 : (v - s * ray.direction).squaredNorm();
+  const double range2 = (p - ray.origin).squaredNorm();
+  const double perp2 = RayPointSquaredDistance(ray, p);
   const double k = widening_per_mm_[dets_[det].ref.rig_camera];
   const double w2 = k * k * range2;
   return std::sqrt(w2 > 1.0 ? perp2 / w2 : perp2);
@@ -170,15 +168,11 @@ void MultiViewCorrespondence::Prepare(const FrameSet& frame_set,
     }
     if (f < 0) continue;
     const CameraProjector& proj = projectors_[c];
-    const Eigen::Matrix3d world_from_cam = proj.rotation().transpose();
     const auto& obs = frame_set.cameras[f].observations;
     for (int o = 0; o < static_cast<int>(obs.size()); ++o) {
       Det d;
       d.xy = proj.CamFromImg(obs[o].uv_px);
-      d.ray.origin = proj.center_in_world();
-      // Normalised before the rotation, which keeps the length: one division.
-      const double inv = 1.0 / std::sqrt(d.xy.squaredNorm() + 1.0);
-      d.ray.direction = world_from_cam * Eigen::Vector3d(d.xy.x() * inv, d.xy.y() * inv, inv);
+      d.ray = proj.WorldRayOfNormalized(d.xy);
       d.ref = ObservationRef{c, f, o};
       if (obs[o].marker_id.valid()) d.estimate = EstimateOf(obs[o].marker_id);
       dets_.push_back(d);

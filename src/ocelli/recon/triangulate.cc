@@ -18,9 +18,6 @@ CameraProjector::CameraProjector(const Camera& camera) : camera_(&camera) {
   cam_from_world_.col(3) = translation_;
   world_from_cam_rotation_ = rotation_.transpose();
   center_ = -world_from_cam_rotation_ * translation_;
-  hand_written_ =
-      camera.model_id == CameraModelId::kOpenCV || camera.model_id == CameraModelId::kPinhole;
-  distorted_ = camera.model_id == CameraModelId::kOpenCV;
 }
 
 bool CameraProjector::ProjectWithJacobianByJets(const Eigen::Vector3d& p, Eigen::Vector2d* uv,
@@ -55,14 +52,6 @@ bool CameraProjector::Project(const Eigen::Vector3d& p_in_world, Eigen::Vector2d
   return true;
 }
 
-Ray3d CameraProjector::WorldRay(const Eigen::Vector2d& uv) const {
-  const Eigen::Vector2d xy = camera_->CamFromImg(uv);
-  Ray3d ray;
-  ray.origin = center_;
-  ray.direction = (world_from_cam_rotation_ * Eigen::Vector3d(xy.x(), xy.y(), 1.0)).normalized();
-  return ray;
-}
-
 std::vector<CameraProjector> MakeProjectors(const Rig& rig) {
   std::vector<CameraProjector> out;
   out.reserve(rig.cameras.size());
@@ -80,14 +69,8 @@ std::string TriangulationOptions::Validate() const {
 Result<Eigen::Vector3d> NearestPointToRays(std::span<const CameraProjector* const> views,
                                            std::span<const Eigen::Vector2d> xy_normalized) {
   RayLeastSquares nearest;
-  for (size_t i = 0; i < views.size(); ++i) {
-    Ray3d ray;
-    ray.origin = views[i]->center_in_world();
-    ray.direction = (views[i]->world_from_cam_rotation() *
-                     Eigen::Vector3d(xy_normalized[i].x(), xy_normalized[i].y(), 1.0))
-                        .normalized();
-    nearest.Add(ray);
-  }
+  for (size_t i = 0; i < views.size(); ++i)
+    nearest.Add(views[i]->WorldRayOfNormalized(xy_normalized[i]));
   // Two rays at angle t give det / (trace / 3)^3 of about sin(t)^2 (det = 2 sin(t)^2,
   // trace 4): below 1e-12 the rays are parallel to 1e-6 rad, as TriangulateDlt's check.
   const double scale = nearest.normal.trace() / 3.0;

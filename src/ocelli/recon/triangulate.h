@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <span>
 #include <string>
 #include <vector>
@@ -34,18 +35,19 @@ class CameraProjector {
   const Eigen::Matrix3d& world_from_cam_rotation() const { return world_from_cam_rotation_; }
   const Eigen::Vector3d& center_in_world() const { return center_; }
 
-  // Distorted pixel of a world point and d(u,v)/d(p_in_world) (2x3, px/mm), by forward
-  // autodiff through the model with the Jets on the stack. The same numbers as
-  // Camera::ImgFromWorld / ImgFromWorldJacobian, which allocate a Jet vector per call.
-  // false if the point is not in front of the camera (z <= 0).
-  // Inline for the models most rigs use (pinhole, OpenCV), written out by hand: LM and
-  // the covariance call this per view and per pass, and inlined the views' divisions
-  // overlap. The other models go through the Jets.
+  // Distorted pixel of a world point and d(u,v)/d(p_in_world) (2x3, px/mm): the same
+  // numbers as Camera::ImgFromWorld / ImgFromWorldJacobian, which allocate a Jet vector
+  // per call. Written out by hand and inline for the models most rigs use (pinhole,
+  // OpenCV): LM and the covariance call this per view and per pass, and inlined the
+  // views' divisions overlap. The other models go through Jets on the stack. false if
+  // the point is not in front of the camera (z <= 0).
   bool ProjectWithJacobian(const Eigen::Vector3d& p_in_world, Eigen::Vector2d* uv,
                            Matrix23d* J) const {
     const Eigen::Vector3d p = rotation_ * p_in_world + translation_;
     if (!(p.z() > 0)) return false;
-    if (hand_written_) return ProjectWithJacobianByHand(p, uv, J);
+    const CameraModelId model = camera_->model_id;
+    if (model == CameraModelId::kPinhole || model == CameraModelId::kOpenCV)
+      return ProjectWithJacobianByHand(p, uv, J);
     return ProjectWithJacobianByJets(p, uv, J);
   }
   // The projection alone (no Jets): for checks of a point already solved.
@@ -60,7 +62,16 @@ class CameraProjector {
     return camera_->CamFromImg(uv);
   }
   // Pixel -> world ray (unit direction from the centre); as Camera::WorldRayFromImg.
-  Ray3d WorldRay(const Eigen::Vector2d& uv) const;
+  Ray3d WorldRay(const Eigen::Vector2d& uv) const { return WorldRayOfNormalized(CamFromImg(uv)); }
+  // The world ray through normalised undistorted coordinates (CamFromImg's). The
+  // direction is normalised before the rotation, which keeps the length: one division.
+  Ray3d WorldRayOfNormalized(const Eigen::Vector2d& xy) const {
+    const double inv = 1.0 / std::sqrt(xy.squaredNorm() + 1.0);
+    Ray3d ray;
+    ray.origin = center_;
+    ray.direction = world_from_cam_rotation_ * Eigen::Vector3d(xy.x() * inv, xy.y() * inv, inv);
+    return ray;
+  }
 
  private:
   // p_in_cam with z > 0.
@@ -68,8 +79,6 @@ class CameraProjector {
   bool ProjectWithJacobianByJets(const Eigen::Vector3d& p, Eigen::Vector2d* uv, Matrix23d* J) const;
 
   const Camera* camera_;
-  bool hand_written_ = false;  // pinhole or OpenCV
-  bool distorted_ = false;     // OpenCV
   Matrix34d cam_from_world_;
   Eigen::Matrix3d rotation_;
   Eigen::Vector3d translation_;
@@ -160,7 +169,7 @@ inline bool CameraProjector::ProjectWithJacobianByHand(const Eigen::Vector3d& p,
   Matrix23d dab;
   dab.row(0) = (rotation_.row(0) - a * rotation_.row(2)) * iz;
   dab.row(1) = (rotation_.row(1) - b * rotation_.row(2)) * iz;
-  if (!distorted_) {  // pinhole: u = fx a + cx, v = fy b + cy
+  if (camera_->model_id == CameraModelId::kPinhole) {  // u = fx a + cx, v = fy b + cy
     uv->x() = q[0] * a + q[2];
     uv->y() = q[1] * b + q[3];
     J->row(0) = q[0] * dab.row(0);

@@ -81,35 +81,52 @@ TEST(TriangulatePoint, ExactWithDistortionAndDegenerate) {
             StatusCode::kDegenerate);
 }
 
+// The distorted 8-camera ring of the LM-start tests.
+Rig DistortedRing() {
+  SyntheticRigOptions o;
+  o.num_cameras = 8;
+  o.k1 = -0.2;
+  return MakeRingRig(o);
+}
+
+// A point seen by the first 2-8 cameras (their number drawn) with Gaussian pixel noise;
+// false if a camera does not see it.
+bool ObserveWithNoise(const Rig& rig, const std::vector<CameraProjector>& projectors,
+                      const Eigen::Vector3d& X, double noise_px, std::mt19937_64* rng,
+                      std::vector<const CameraProjector*>* views,
+                      std::vector<Eigen::Vector2d>* uv) {
+  std::normal_distribution<double> noise(0.0, noise_px);
+  views->clear();
+  uv->clear();
+  const int n = 2 + static_cast<int>((*rng)() % 7);
+  for (int i = 0; i < n; ++i) {
+    const auto p = rig.cameras[i].ImgFromWorld(X);
+    if (!p) return false;
+    views->push_back(&projectors[i]);
+    uv->push_back(*p + Eigen::Vector2d(noise(*rng), noise(*rng)));
+  }
+  return true;
+}
+
 // LM's start does not change its result: from the DLT (the papers' LS + LM) and from
 // the point nearest to the rays it reaches the same minimum of the reprojection error,
 // 2,000 noisy points on random subsets of 2-8 cameras of a distorted ring. Ground truth:
 // the DLT-started LM; the tolerance is 100x LM's step tolerance at these distances.
 TEST(TriangulatePoint, LmFromTheRaysEqualsLmFromTheDlt) {
-  SyntheticRigOptions o;
-  o.num_cameras = 8;
-  o.k1 = -0.2;
-  const Rig rig = MakeRingRig(o);
+  const Rig rig = DistortedRing();
   const std::vector<CameraProjector> projectors = MakeProjectors(rig);
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-150.0, 150.0);
-  std::normal_distribution<double> noise(0.0, 0.5);
   TriangulationOptions from_dlt, from_rays;
   from_dlt.lm_start = TriangulationOptions::LmStart::kDlt;
   from_rays.lm_start = TriangulationOptions::LmStart::kRays;
   double worst = 0;
   int compared = 0;
+  std::vector<const CameraProjector*> views;
+  std::vector<Eigen::Vector2d> uv;
   for (int k = 0; k < 2000; ++k) {
     const Eigen::Vector3d X(u(rng), u(rng), u(rng));
-    std::vector<const CameraProjector*> views;
-    std::vector<Eigen::Vector2d> uv;
-    const int n = 2 + static_cast<int>(rng() % 7);
-    for (int i = 0; i < n; ++i) {
-      const auto p = rig.cameras[i].ImgFromWorld(X);
-      ASSERT_TRUE(p.has_value());
-      views.push_back(&projectors[i]);
-      uv.push_back(*p + Eigen::Vector2d(noise(rng), noise(rng)));
-    }
+    ASSERT_TRUE(ObserveWithNoise(rig, projectors, X, 0.5, &rng, &views, &uv));
     const auto a = TriangulatePoint(views, uv, from_dlt);
     const auto b = TriangulatePoint(views, uv, from_rays);
     ASSERT_EQ(a.ok(), b.ok()) << k;
@@ -129,31 +146,22 @@ TEST(TriangulatePoint, LmFromTheRaysEqualsLmFromTheDlt) {
 // error: the reconstructor rejects outliers from these two without projecting again.
 // Ground truth: the rays' LM, and every view projected independently at the solution.
 TEST(TriangulatePoint, AGivenStartReachesTheSameMinimumAndNamesTheWorstView) {
-  SyntheticRigOptions o;
-  o.num_cameras = 8;
-  o.k1 = -0.2;
-  const Rig rig = MakeRingRig(o);
+  const Rig rig = DistortedRing();
   const std::vector<CameraProjector> projectors = MakeProjectors(rig);
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-150.0, 150.0), off(-20.0, 20.0);
-  std::normal_distribution<double> noise(0.0, 0.5);
   const TriangulationOptions options;
   double worst_point = 0, worst_e2 = 0;  // mm, px
   int compared = 0, named = 0;
+  std::vector<const CameraProjector*> views;
+  std::vector<Eigen::Vector2d> uv, xy;
   for (int k = 0; k < 2000; ++k) {
     const Eigen::Vector3d X(u(rng), u(rng), u(rng));
-    std::vector<const CameraProjector*> views;
-    std::vector<Eigen::Vector2d> uv, xy;
-    const int n = 2 + static_cast<int>(rng() % 7);
-    for (int i = 0; i < n; ++i) {
-      const auto p = rig.cameras[i].ImgFromWorld(X);
-      ASSERT_TRUE(p.has_value());
-      views.push_back(&projectors[i]);
-      uv.push_back(*p + Eigen::Vector2d(noise(rng), noise(rng)));
-      xy.push_back(rig.cameras[i].CamFromImg(uv.back()));
-    }
+    ASSERT_TRUE(ObserveWithNoise(rig, projectors, X, 0.5, &rng, &views, &uv));
+    const int n = static_cast<int>(uv.size());
     if (k % 2 == 0) uv[rng() % n] += Eigen::Vector2d(6.0, -4.0);  // an outlier now and then
-    for (int i = 0; i < n; ++i) xy[i] = rig.cameras[i].CamFromImg(uv[i]);
+    xy.clear();
+    for (int i = 0; i < n; ++i) xy.push_back(rig.cameras[i].CamFromImg(uv[i]));
     const Eigen::Vector3d start = X + Eigen::Vector3d(off(rng), off(rng), off(rng));
     const auto a = TriangulatePoint(views, uv, xy, options);
     const auto b = TriangulatePoint(views, uv, xy, options, &start);
