@@ -186,6 +186,8 @@ async function pollStatus(): Promise<void> {
     const run = s.run ?? {};
     const pill = $("run-state");
     pill.textContent = run.state ?? "–";
+    // A run whose files could not be written says why where the state is shown.
+    pill.title = run.error ?? "";
     if (typeof run.paused === "boolean" && run.paused !== paused) {
       paused = run.paused;
       showPaused();

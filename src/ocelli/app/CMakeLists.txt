@@ -9,6 +9,7 @@ ocelli_add_library(NAME app
 ocelli_add_test(NAME app/run_tracking_test SRCS run_tracking_test.cc
   DEPS ocelli_app opencv_imgcodecs opencv_videoio)
 ocelli_add_test(NAME app/folder_detection_test SRCS folder_detection_test.cc DEPS ocelli_app)
+ocelli_add_test(NAME app/cluster_run_test SRCS cluster_run_test.cc DEPS ocelli_app)
 ocelli_add_test(NAME app/cluster_config_test SRCS cluster_config_test.cc DEPS ocelli_app)
 ocelli_add_test(NAME app/tracker_config_test SRCS tracker_config_test.cc DEPS ocelli_app)
 ocelli_add_test(NAME app/probe_pipeline_test SRCS probe_pipeline_test.cc

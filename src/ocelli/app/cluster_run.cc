@@ -62,8 +62,10 @@ std::string StatusLine(const MainStatus& s, const LatestMarkers& latest, double 
   return line;
 }
 
-Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>& stop,
-                              const MainHooks& hooks) {
+namespace {
+
+Result<MainRunResult> RunMainAndWrite(const MainConfig& config, const std::atomic<bool>& stop,
+                                      const MainHooks& hooks) {
   MainOptions options = config.main;
   Rig rig;
   std::shared_ptr<const Scenario> scenario;
@@ -223,6 +225,15 @@ Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>&
     if (Status s = WriteJsonFile(config.status_out, j); !s.ok()) return s;
   }
   return result;
+}
+
+}  // namespace
+
+Result<MainRunResult> RunMain(const MainConfig& config, const std::atomic<bool>& stop,
+                              const MainHooks& hooks) {
+  Result<MainRunResult> r = RunMainAndWrite(config, stop, hooks);
+  if (hooks.on_finished) hooks.on_finished(r.ok() ? Status::Ok() : r.status());
+  return r;
 }
 
 Status RunNode(const NodeConfig& config, const std::atomic<bool>& stop) {

@@ -28,9 +28,12 @@ struct MainRunResult {
 
 // Hooks into a running main, e.g. for the control app's server; all optional.
 struct MainHooks {
-  std::function<void(Main&)> on_started;          // once the main listens
-  TrackedSetSink on_frame;                        // every processed frame set (processing thread)
-  std::function<void()> on_stopping;              // before the main stops: drop references to it
+  std::function<void(Main&)> on_started;  // once the main listens
+  TrackedSetSink on_frame;                // every processed frame set (processing thread)
+  std::function<void()> on_stopping;      // before the main stops: drop references to it
+  // Once the run's files are written (or their writing failed: the status says why), as
+  // the last thing RunMain does; a reader of the out folder waits for this.
+  std::function<void(const Status&)> on_finished;
   std::function<void(const Main&)> every_second;  // while it runs (on the calling thread)
   std::function<bool()> should_stop;              // polled with `stop`: true ends the run
 };

@@ -37,6 +37,7 @@ MainHooks ControlApp::hooks() {
     b->OnFrame(set, tracked);
   };
   h.on_stopping = [b] { b->Detach(); };
+  h.on_finished = [b](const Status& written) { b->Finished(written); };
   return h;
 }
 

@@ -126,6 +126,8 @@ void MainBackend::Attach(Main* main) {
   std::lock_guard<std::mutex> lock(main_mutex_);
   main_ = main;
   stopped_ = false;
+  finished_ = false;
+  finish_error_.clear();
 }
 
 void MainBackend::Detach() {
@@ -134,6 +136,12 @@ void MainBackend::Detach() {
   detached_wall_ns_ = WallNs();
   main_ = nullptr;
   stopped_ = true;
+}
+
+void MainBackend::Finished(const Status& written) {
+  std::lock_guard<std::mutex> lock(main_mutex_);
+  finished_ = true;
+  finish_error_ = written.ok() ? "" : written.message();
 }
 
 void MainBackend::OnFrame(const AssembledSet& set, const TrackedSet& tracked) {
@@ -171,20 +179,27 @@ void MainBackend::OnFrame(const AssembledSet& set, const TrackedSet& tracked) {
 
 json MainBackend::StatusJson() {
   MainStatus s;
-  bool attached = false, stopped = false;
+  bool attached = false, stopped = false, finished = false;
+  std::string finish_error;
   {
     std::lock_guard<std::mutex> lock(main_mutex_);
     attached = main_ != nullptr;
     stopped = stopped_;
+    finished = finished_;
+    finish_error = finish_error_;
     s = attached ? main_->status() : last_status_;
   }
   // After the run, the nodes' figures are those of its end.
   const int64_t now = attached || !stopped ? WallNs() : detached_wall_ns_;
-  const char* state = attached ? (!s.running ? "stopping"
-                                  : s.paused ? "paused"
-                                             : "running")
-                               : (stopped ? "finished" : "starting");
+  const char* state = attached               ? (!s.running ? "stopping"
+                                                : s.paused ? "paused"
+                                                           : "running")
+                      : !stopped             ? (finished ? "failed" : "starting")
+                      : !finished            ? "stopping"
+                      : finish_error.empty() ? "finished"
+                                             : "failed";
   json run = {{"state", state},
+              {"error", finish_error.empty() ? json(nullptr) : json(finish_error)},
               {"paused", s.paused},
               {"triggers_sent", s.triggers_sent},
               {"frame_sets_processed", s.frame_sets_processed},

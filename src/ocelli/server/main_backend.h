@@ -5,8 +5,10 @@
 //
 // Life cycle: made before the main starts, Attach(main) once it listens, OnFrame() as
 // the main's sink hook for every processed frame set (the processing thread), Detach()
-// before the main stops. Between Detach and destruction it still answers with the last
-// status, so the page can download recordings after a run.
+// before the main stops, Finished() once the run's files are written. Between Detach and
+// destruction it still answers with the last status, so the page can download
+// recordings after a run; the run reads `stopping` until Finished, so whoever waits
+// for `finished` finds the files on disk.
 #pragma once
 
 #include <array>
@@ -55,6 +57,9 @@ class MainBackend : public ControlBackend {
 
   void Attach(Main* main);
   void Detach();
+  // `written`: how writing the run's files went (tracks, truth, status); an error is
+  // shown as the run's state `failed` with its message.
+  void Finished(const Status& written);
   // The main's sink hook: never blocks on the server or the disk.
   void OnFrame(const AssembledSet& set, const TrackedSet& tracked);
 
@@ -106,6 +111,8 @@ class MainBackend : public ControlBackend {
   std::mutex main_mutex_;  // guards main_ and the fields below it
   Main* main_ = nullptr;
   bool stopped_ = false;
+  bool finished_ = false;  // the run's files written (or failed: finish_error_)
+  std::string finish_error_;
   MainStatus last_status_;  // at Detach
   int64_t detached_wall_ns_ = 0;
   TrackerOptions tracker_;  // the settings in force (the shortcuts: QuickParameters)

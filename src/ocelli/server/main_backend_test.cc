@@ -53,6 +53,31 @@ TEST(MainBackend, RefusesBadParametersWithAReasonAndSendsNothing) {
   EXPECT_EQ(b.RigJson()["cameras"].size(), 4u);
 }
 
+// `finished` promises the run's files on disk: between the main's stop and the end of
+// writing them the run is `stopping`, and a failed write is `failed` with its reason.
+TEST(MainBackend, TheRunIsFinishedOnlyOnceItsFilesAreWritten) {
+  auto state = [](MainBackend& b) { return b.StatusJson()["run"]["state"].get<std::string>(); };
+  MainBackend b(PaperOptions());
+  EXPECT_EQ(state(b), "starting");
+  b.Detach();
+  EXPECT_EQ(state(b), "stopping");
+  EXPECT_TRUE(b.StatusJson()["run"]["error"].is_null());
+  b.Finished(Status::Ok());
+  EXPECT_EQ(state(b), "finished");
+  EXPECT_TRUE(b.StatusJson()["run"]["error"].is_null());
+
+  MainBackend failed(PaperOptions());
+  failed.Detach();
+  failed.Finished(Status::IoError("/data/run/tracks.csv: No space left on device"));
+  EXPECT_EQ(state(failed), "failed");
+  EXPECT_EQ(failed.StatusJson()["run"]["error"], "/data/run/tracks.csv: No space left on device");
+
+  // A main that never started (its port taken, say) is not left `starting`.
+  MainBackend never(PaperOptions());
+  never.Finished(Status::Unavailable("tcp://127.0.0.1:7100: Address already in use"));
+  EXPECT_EQ(state(never), "failed");
+}
+
 TEST(CalibrationSession, TsaiFromThePagesCapturesRecoversThePaperRig) {
   const Rig truth = PaperRig();
   const std::string dir = ::testing::TempDir() + "/calib_session_" + std::to_string(::getpid());
