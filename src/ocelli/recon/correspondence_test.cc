@@ -14,14 +14,31 @@ namespace {
 
 using Method = CorrespondenceOptions::Method;
 
+// n points in a cube, at least min_spacing_mm apart. With a rig, also at least
+// min_image_px apart in the image of every camera that sees both: closer than a few
+// noise sigmas, two markers' detections in that camera are interchangeable within the
+// noise, and which marker gets which is not a truth a test can check.
 std::vector<Eigen::Vector3d> RandomPoints(int n, double half_extent_mm, double min_spacing_mm,
-                                          std::mt19937_64* rng) {
+                                          std::mt19937_64* rng, const Rig* rig = nullptr,
+                                          double min_image_px = 0) {
   std::uniform_real_distribution<double> u(-half_extent_mm, half_extent_mm);
   std::vector<Eigen::Vector3d> pts;
   while (static_cast<int>(pts.size()) < n) {
-    const Eigen::Vector3d p(u(*rng), u(*rng), u(*rng));
+    // One draw a statement: the order of a call's arguments is unspecified (GCC draws
+    // z first, clang x), and the scene must not depend on the compiler.
+    const double x = u(*rng);
+    const double y = u(*rng);
+    const double z = u(*rng);
+    const Eigen::Vector3d p(x, y, z);
     bool ok = true;
     for (const auto& q : pts) ok = ok && (p - q).norm() >= min_spacing_mm;
+    for (size_t c = 0; rig != nullptr && ok && c < rig->cameras.size(); ++c) {
+      const auto a = rig->cameras[c].ImgFromWorld(p);
+      for (size_t k = 0; a && ok && k < pts.size(); ++k) {
+        const auto b = rig->cameras[c].ImgFromWorld(pts[k]);
+        ok = !b || (*a - *b).norm() >= min_image_px;
+      }
+    }
     if (ok) pts.push_back(p);
   }
   return pts;
@@ -266,6 +283,12 @@ INSTANTIATE_TEST_SUITE_P(Forms, CorrespondenceMethods,
                            return info.param == Method::kPaper ? "Paper" : "Fast";
                          });
 
+// 100 new markers, 16 cameras, 0.2 px noise: every marker grouped whole and pure. The
+// markers are at least 2 px (10 noise sigmas) apart in every image: 100 markers in a
+// ~400 px cloud put some pair within 1 px in some camera, where a detection can be
+// nearer the other marker's image than its own and the seeded form's first seed takes
+// it. Measured over seeds 1-200 (with GCC's and with clang's noise draws): 31-34 seeds
+// with a swapped detection without the bound, 0-3 at 1 px, none at 2 or 3 px.
 TEST(Correspondence, ManyMarkersManyCamerasFast) {
   std::mt19937_64 rng(14);
   SyntheticRigOptions ro;
@@ -273,7 +296,7 @@ TEST(Correspondence, ManyMarkersManyCamerasFast) {
   ro.distance_mm = 2500;
   ro.focal_px = 1000;
   const Rig rig = MakeRingRig(ro);
-  const auto pts = RandomPoints(100, 400, 30, &rng);
+  const auto pts = RandomPoints(100, 400, 30, &rng, &rig, 2.0);
   const auto ids = Iota(100);
   const FrameSet fs =
       MakeSyntheticFrameSet(rig, pts, ids, 0, 0.0, SyntheticObservationOptions{}, &rng);
@@ -288,7 +311,13 @@ TEST(Correspondence, ManyMarkersManyCamerasFast) {
 // pixel is 15 mm there), detections with N(0, 2 px) noise: a ray misses the marker by
 // ~40 mm, ten times the fixed 4 mm agreement. With the detection noise given, the
 // thresholds widen with it and the range, and every marker of 50 frame sets is grouped
-// whole and pure; with the fixed thresholds (gate_sigmas 0) almost none is.
+// whole and pure; with the fixed thresholds (gate_sigmas 0) almost none is. The markers
+// are also 20 px (10 noise sigmas) apart in every image: 1 m apart in space can be 7 px
+// in an image, where swapping the two detections of that camera fits as well as the
+// truth (chi-square 7.2 against 7.1 in one such frame set). Measured over seeds
+// 1-1000 (GCC's and clang's noise draws): 994-995 group all 150 (the others 147-149: a
+// ray beyond the 3-sigma gate, or three markers' rays meeting within it); without the
+// 20 px bound 717 do.
 TEST(Correspondence, FarNoisyCamerasGroupWithTheNoiseGiven) {
   SyntheticRigOptions ro;
   ro.num_cameras = 3;
@@ -308,7 +337,7 @@ TEST(Correspondence, FarNoisyCamerasGroupWithTheNoiseGiven) {
     std::mt19937_64 rng(4);
     int whole = 0;
     for (int f = 0; f < 50; ++f) {
-      const auto pts = RandomPoints(3, 1500, 1000, &rng);
+      const auto pts = RandomPoints(3, 1500, 1000, &rng, &rig, 20.0);
       const FrameSet fs = MakeSyntheticFrameSet(rig, pts, Iota(3), f, f / 25.0, so, &rng);
       CorrespondenceResult r;
       corr.Compute(fs, {}, &r);
