@@ -39,6 +39,37 @@ inline uint32_t BrightMask16(const uint8_t* p, uint8_t t) {
 #endif
 }
 
+// Bit i set when p[i] > t, for 64 pixels of one threshold.
+inline uint64_t BrightMask64(const uint8_t* p, uint8_t t) {
+#if defined(__SSE2__)
+  const __m128i t1 = _mm_set1_epi8(static_cast<char>(t + 1));
+  auto bits = [&](int k) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * k));
+    return static_cast<uint64_t>(
+        static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t1), v))));
+  };
+  return bits(0) | bits(1) << 16 | bits(2) << 32 | bits(3) << 48;
+#else
+  uint64_t m = 0;
+  for (int i = 0; i < 64; ++i) m |= static_cast<uint64_t>(p[i] > t) << i;
+  return m;
+#endif
+}
+
+// Whether any of 64 pixels is > t: their maximum against t, one compare for the block.
+inline bool AnyAbove64(const uint8_t* p, uint8_t t) {
+#if defined(__SSE2__)
+  auto load = [&](int k) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * k)); };
+  const __m128i v = _mm_max_epu8(_mm_max_epu8(load(0), load(1)), _mm_max_epu8(load(2), load(3)));
+  const __m128i t1 = _mm_set1_epi8(static_cast<char>(t + 1));
+  return _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t1), v)) != 0;
+#else
+  for (int i = 0; i < 64; ++i)
+    if (p[i] > t) return true;
+  return false;
+#endif
+}
+
 inline uint32_t BrightMaskTail(const uint8_t* p, int n, uint8_t t) {
   uint32_t m = 0;
   for (int i = 0; i < n; ++i) m |= static_cast<uint32_t>(p[i] > t) << i;
@@ -218,10 +249,10 @@ int BlobDetector::ScanRowStep() const {
   return std::max(1, static_cast<int>(std::floor(2 * options_.min_radius_px - 2)));
 }
 
-void BlobDetector::ScanRows(const cv::Mat& image) {
-  // One read of the scanned rows: the maximum of each (a vectorised reduction) and, on rows about 4
-  // sample_step apart, the background and noise samples. Everything else of the frame is read only
-  // where the flood of ExtractRuns reaches: around the bright blocks found here.
+void BlobDetector::SampleRows(const cv::Mat& image) {
+  // The background and noise samples, on scanned rows about 4 sample_step apart. They
+  // are read before the scan, so that the scan knows the threshold while each row is
+  // in cache (ScanRows).
   const int W = image.cols, H = image.rows, step = options_.sample_step;
   const int row_step = ScanRowStep();
   const int nb = (W + kBlock - 1) / kBlock;
@@ -230,7 +261,6 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
     flood_height_ = H;
     blocks_per_row_ = nb;
     block_words_ = (nb + 63) / 64;
-    row_max_.assign(H, 0);
     block_mask_.assign(static_cast<size_t>(H) * nb, 0);
     row_blocks_.assign(static_cast<size_t>(H) * block_words_, 0);
     rows_visited_.assign((H + 63) / 64, 0);
@@ -246,38 +276,39 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
     for (int y = top_end + row_step - 1; y < bottom_begin; y += row_step)
       scanned_rows_.push_back(y);
     for (int y = bottom_begin; y < H; ++y) scanned_rows_.push_back(y);
+    seed_blocks_.reserve(scanned_rows_.size() * nb);
   }
   // Samples on every sample_every-th scanned row: rows about 4 sample_step apart,
   // every sample_step-th pixel (640x480, step 8: 1,200 samples; the median's standard
   // error is then a fourteenth of the noise, and the histogram updates, not the row
-  // reads, were the larger cost at 4 times as many).
-  const int sample_every = std::max(1, (4 * step + row_step / 2) / row_step);
+  // reads, were the larger cost at 4 times as many). Larger frames space the rows
+  // further, for at most kMaxSamples (2048x1536: rows 96 apart; 12,288 samples took a
+  // tenth of the detector's time there and a global median needs no more).
+  constexpr int64_t kMaxSamples = 4096;
+  const int64_t per_row = std::max(1, (W - 1 - step / 2 + step - 1) / step);
+  const int64_t n_rows = static_cast<int64_t>(scanned_rows_.size());
+  const int sample_every =
+      static_cast<int>(std::max<int64_t>({1, (4 * step + row_step / 2) / row_step,
+                                          (n_rows * per_row + kMaxSamples - 1) / kMaxSamples}));
   // Four interleaved histograms each: a run of equal background values would otherwise
   // chain every increment on the previous one's store.
   sample_histograms_.assign(8 * 256, 0);
   uint32_t* hv = sample_histograms_.data();
   uint32_t* hd = hv + 4 * 256;
   const int n_scanned = static_cast<int>(scanned_rows_.size());
-  const int prefetch_rows =
-      std::clamp(16384 / std::max<int>(1, row_step * static_cast<int>(image.step[0])), 2, 16);
-  for (int i = 0; i < n_scanned; ++i) {
-    const int y = scanned_rows_[i];
-    const uint8_t* p = image.ptr<uint8_t>(y);
-    // The scanned rows are row_step apart, a pattern the hardware's stream prefetcher
-    // does not follow: fetch the scanned row about 16 KB ahead while this one is reduced
-    // (640x480, step 4: 6 rows ahead; measured against 0, 1, 2, 3, 4, 8, 12, 16 rows:
-    // the scan takes 10.2k cycles instead of 24.7k without and 14.4k at 2 rows).
-    if (row_step > 1 && i + prefetch_rows < n_scanned) {
-      const uint8_t* next = image.ptr<uint8_t>(scanned_rows_[i + prefetch_rows]);
+  // Rows this far apart are not followed by the hardware's prefetcher: each is fetched
+  // two samples ahead.
+  auto sample_row = [&](int i) { return image.ptr<uint8_t>(scanned_rows_[i]); };
+  for (int i = 0; i < n_scanned; i += sample_every) {
+    if (i + 2 * sample_every < n_scanned) {
+      const uint8_t* next = sample_row(i + 2 * sample_every);
       for (int x = 0; x < W; x += 64) __builtin_prefetch(next + x);
     }
-    row_max_[y] = SpanMax(p, W);
-    if (i % sample_every == 0) {
-      int k = 0;
-      for (int x = step / 2; x + 1 < W; x += step, k = (k + 1) & 3) {
-        ++hv[k * 256 + p[x]];
-        ++hd[k * 256 + std::abs(int(p[x + 1]) - int(p[x]))];
-      }
+    const uint8_t* p = sample_row(i);
+    int k = 0;
+    for (int x = step / 2; x + 1 < W; x += step, k = (k + 1) & 3) {
+      ++hv[k * 256 + p[x]];
+      ++hd[k * 256 + std::abs(int(p[x + 1]) - int(p[x]))];
     }
   }
   diff_histogram_.resize(256);  // every bin is set below
@@ -302,7 +333,7 @@ void BlobDetector::ComputeThresholds(const cv::Mat& image) {
     tile_of_group_[g] = (16 * g) / tile_px_;
   tile_background_.assign(n_tiles, 0);
 
-  // The sample histograms were filled by ScanRows (same pass as the row maxima).
+  // The sample histograms were filled by SampleRows.
   double median = 0, mad = 0, diff_median = 0;
   MedianMad(histogram_.data(), &median, &mad);
   MedianMad(diff_histogram_.data(), &diff_median, &mad);
@@ -370,10 +401,68 @@ void BlobDetector::ComputeThresholds(const cv::Mat& image) {
   stats_.threshold = low[n_tiles / 2] + offset;
 }
 
+void BlobDetector::ScanRows(const cv::Mat& image) {
+  // The one read of the scanned rows: each 64-pixel block's maximum against its lowest
+  // threshold (a vectorised reduction), and where that is above, the block's bright
+  // pixels, while the row is in cache. These seed the flood of ExtractRuns; everything
+  // else of the frame is read only where the flood reaches.
+  const int W = image.cols, nb = blocks_per_row_, row_step = ScanRowStep();
+  const int full_blocks = W / kBlock;
+  // The lowest threshold over each block's 16-pixel groups, per tile row.
+  block_scan_threshold_.resize(static_cast<size_t>(tiles_y_) * nb);
+  for (int ty = 0; ty < tiles_y_; ++ty) {
+    const uint8_t* tthr = &tile_threshold_[ty * tiles_x_];
+    for (int b = 0; b < nb; ++b) {
+      uint8_t t = 255;
+      for (int g = 4 * b; g < std::min<int>(4 * b + 4, tile_of_group_.size()); ++g)
+        t = std::min(t, tthr[tile_of_group_[g]]);
+      block_scan_threshold_[static_cast<size_t>(ty) * nb + b] = t;
+    }
+  }
+  seed_blocks_.clear();
+  const int n_scanned = static_cast<int>(scanned_rows_.size());
+  const int prefetch_rows =
+      std::clamp(16384 / std::max<int>(1, row_step * static_cast<int>(image.step[0])), 2, 16);
+  for (int i = 0; i < n_scanned; ++i) {
+    const int y = scanned_rows_[i];
+    // The scanned rows are row_step apart, a pattern the hardware's stream prefetcher
+    // does not follow: fetch the scanned row about 16 KB ahead while this one is reduced
+    // (640x480, step 4: 6 rows ahead; measured against 0, 1, 2, 3, 4, 8, 12, 16 rows:
+    // the scan took 10.2k cycles instead of 24.7k without and 14.4k at 2 rows).
+    if (row_step > 1 && i + prefetch_rows < n_scanned) {
+      const uint8_t* next = image.ptr<uint8_t>(scanned_rows_[i + prefetch_rows]);
+      for (int x = 0; x < W; x += 64) __builtin_prefetch(next + x);
+    }
+    const uint8_t* p = image.ptr<uint8_t>(y);
+    const uint8_t* bthr = &block_scan_threshold_[static_cast<size_t>(y / tile_px_) * nb];
+    if (tiles_x_ == 1) {
+      // One threshold for the row: its compare operand made once.
+      const uint8_t t = bthr[0];
+      for (int b = 0; b < full_blocks; ++b) {
+        if (!AnyAbove64(p + b * kBlock, t)) continue;
+        const uint64_t m = BrightMask64(p + b * kBlock, t);
+        if (m != 0) seed_blocks_.push_back({y, b, m});
+      }
+    } else {
+      for (int b = 0; b < full_blocks; ++b) {
+        if (!AnyAbove64(p + b * kBlock, bthr[b])) continue;
+        const uint64_t m = BlockMask(image, y, b);
+        if (m != 0) seed_blocks_.push_back({y, b, m});
+      }
+    }
+    if (full_blocks < nb) {
+      const uint64_t m = BlockMask(image, y, nb - 1);
+      if (m != 0) seed_blocks_.push_back({y, nb - 1, m});
+    }
+  }
+}
+
 inline uint64_t BlobDetector::BlockMask(const cv::Mat& image, int y, int b) const {
   const int W = image.cols, x0 = b * kBlock;
   const int n = std::min(kBlock, W - x0);
   const uint8_t* p = image.ptr<uint8_t>(y) + x0;
+  // One threshold for the frame (every mode but kAdaptive): no look-up per 16 pixels.
+  if (n == kBlock && tiles_x_ == 1 && tiles_y_ == 1) return BrightMask64(p, tile_threshold_[0]);
   const uint8_t* tthr = &tile_threshold_[(y / tile_px_) * tiles_x_];
   const int32_t* group_tile = &tile_of_group_[x0 / 16];
   if (n == kBlock) {
@@ -436,22 +525,17 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
       visit(y + 1, b + 1);
     }
   };
-  // Seeds: the bright blocks of the scanned rows (just read: in cache).
-  for (int y : scanned_rows_) {
-    const uint8_t* tthr = &tile_threshold_[(y / tile_px_) * tiles_x_];
-    if (row_max_[y] <= *std::min_element(tthr, tthr + tiles_x_)) continue;
-    uint64_t* row_words = &row_blocks_[static_cast<size_t>(y) * words];
-    for (int b = 0; b < nb; ++b) {
-      const uint64_t bit = uint64_t{1} << (b & 63);
-      if (row_words[b >> 6] & bit) continue;
-      const uint64_t m = BlockMask(image, y, b);
-      if (m == 0) continue;
-      row_words[b >> 6] |= bit;
-      rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
-      block_mask_[static_cast<size_t>(y) * nb + b] = m;
-      flood_visited_.push_back(y * nb + b);
-      spread(y, b, m);
-    }
+  // Seeds: the bright blocks of the scanned rows (ScanRows), in row order.
+  for (const SeedBlock& seed : seed_blocks_) {
+    const int y = seed.y, b = seed.b;
+    uint64_t& word = row_blocks_[static_cast<size_t>(y) * words + (b >> 6)];
+    const uint64_t bit = uint64_t{1} << (b & 63);
+    if (word & bit) continue;  // reached already from a seed to its left
+    word |= bit;
+    rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
+    block_mask_[static_cast<size_t>(y) * nb + b] = seed.mask;
+    flood_visited_.push_back(y * nb + b);
+    spread(y, b, seed.mask);
   }
   for (size_t head = 0; head < flood_queue_.size(); ++head) {
     const auto [y, b] = flood_queue_[head];
@@ -1055,8 +1139,9 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
     comps_.reserve(1024);
     edge_points_.reserve(256);
   }
-  ScanRows(image);
+  SampleRows(image);
   ComputeThresholds(image);
+  ScanRows(image);
   ExtractRuns(image);
   stats_.num_runs = static_cast<int>(runs_.size());
   if (stats_.gave_up) return;

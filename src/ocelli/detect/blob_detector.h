@@ -199,6 +199,7 @@ class BlobDetector final : public SphereDetector {
     bool ok = false;
   };
 
+  void SampleRows(const cv::Mat& image);
   void ScanRows(const cv::Mat& image);
   void ComputeThresholds(const cv::Mat& image);
   void ExtractRuns(const cv::Mat& image);
@@ -226,7 +227,12 @@ class BlobDetector final : public SphereDetector {
   // The coarse scan and the flood (see ScanRows, ExtractRuns); sized for the frame.
   int flood_width_ = 0, flood_height_ = 0, blocks_per_row_ = 0, block_words_ = 0;
   std::vector<int32_t> scanned_rows_;
-  std::vector<uint8_t> row_max_;        // of the scanned rows
+  std::vector<uint8_t> block_scan_threshold_;  // lowest threshold of each block, per tile row
+  struct SeedBlock {
+    int32_t y, b;
+    uint64_t mask;
+  };
+  std::vector<SeedBlock> seed_blocks_;  // the bright blocks of the scanned rows
   std::vector<uint64_t> block_mask_;    // bright pixels of each visited block (else 0)
   std::vector<uint64_t> row_blocks_;    // visited blocks, a bit each (else 0)
   std::vector<uint64_t> rows_visited_;  // rows holding a visited block, a bit each
