@@ -220,6 +220,7 @@ void BlobDetectorOptions::Check() const {
 BlobDetector::BlobDetector(const BlobDetectorOptions& options) : options_(options) {
   options_.Check();
   histogram_.assign(256, 0);
+  window_rows_.reserve(static_cast<size_t>(2 * options_.max_radius_px) + 64);
   // P(U + T <= x), U uniform on [-1/2, 1/2] (the pixel), T triangular on [-1, 1] (bilinear
   // sampling), by the midpoint rule over T; the crossing of level f sits where the
   // coverage outside the edge is f, the (1 - f) quantile, found by bisection.
@@ -671,32 +672,29 @@ void BlobDetector::LabelRuns() {
   }
 }
 
-Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c,
-                                              double r0, double r1) const {
-  // Least-squares plane b0 + gx (x - cx) + gy (y - cy) through the square ring
-  // r0 <= max(|x - cx|, |y - cy|) < r1 (outside the centroid's disc window of radius
-  // r0), leaving out pixels above the threshold (other markers): a background gradient
-  // under the blob would otherwise pull the centroid towards its bright side. A constant
-  // if the ring is too one-sided for a plane (the border), the tile background if it is
-  // empty. Square rather than round: fixed segments per row, no square roots, integer
-  // sums (about 30 % of the detector's time went here with the round ring).
-  const int W = image.cols, H = image.rows;
-  const int icx = static_cast<int>(std::lround(c.x())), icy = static_cast<int>(std::lround(c.y()));
-  // Pixels with |x - cx| < r1, and those with |x - cx| >= r0 (left / right of the hole).
-  const int x_out_lo = std::max(0, static_cast<int>(std::floor(c.x() - r1)) + 1);
-  const int x_out_hi = std::min(W - 1, static_cast<int>(std::ceil(c.x() + r1)) - 1);
-  const int x_in_lo = static_cast<int>(std::floor(c.x() - r0));  // last pixel left of the hole
-  const int x_in_hi = static_cast<int>(std::ceil(c.x() + r0));   // first pixel right of it
-  const int y_out_lo = std::max(0, static_cast<int>(std::floor(c.y() - r1)) + 1);
-  const int y_out_hi = std::min(H - 1, static_cast<int>(std::ceil(c.y() + r1)) - 1);
-  const int y_in_lo = static_cast<int>(std::floor(c.y() - r0));
-  const int y_in_hi = static_cast<int>(std::ceil(c.y() + r0));
-  const int t = TileThreshold(std::clamp(icx, 0, W - 1), std::clamp(icy, 0, H - 1));
-  // Integer sums about the integer centre (icx, icy): exact, and a reduction the
-  // compiler vectorises.
-  int64_t n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, si = 0, six = 0, siy = 0;
-  for (int y = y_out_lo; y <= y_out_hi; ++y) {
-    const uint8_t* p = image.ptr<uint8_t>(y);
+// The local background's sums over its square ring (LocalBackground), a row at a time,
+// so that RefineCentroid can take them in its own pass over the rows.
+struct BlobDetector::BackgroundRing {
+  BackgroundRing(const BlobDetector& det, const cv::Mat& image, const Eigen::Vector2d& c, double r0,
+                 double r1)
+      : c(c), r0(r0) {
+    const int W = image.cols, H = image.rows;
+    icx = static_cast<int>(std::lround(c.x()));
+    icy = static_cast<int>(std::lround(c.y()));
+    // Pixels with |x - cx| < r1, and those with |x - cx| >= r0 (left / right of the hole).
+    x_out_lo = std::max(0, static_cast<int>(std::floor(c.x() - r1)) + 1);
+    x_out_hi = std::min(W - 1, static_cast<int>(std::ceil(c.x() + r1)) - 1);
+    x_in_lo = static_cast<int>(std::floor(c.x() - r0));  // last pixel left of the hole
+    x_in_hi = static_cast<int>(std::ceil(c.x() + r0));   // first pixel right of it
+    y_out_lo = std::max(0, static_cast<int>(std::floor(c.y() - r1)) + 1);
+    y_out_hi = std::min(H - 1, static_cast<int>(std::ceil(c.y() + r1)) - 1);
+    y_in_lo = static_cast<int>(std::floor(c.y() - r0));
+    y_in_hi = static_cast<int>(std::ceil(c.y() + r0));
+    t = det.TileThreshold(std::clamp(icx, 0, W - 1), std::clamp(icy, 0, H - 1));
+  }
+  // Row y (p: its pixels) of the ring, if y is one of its rows.
+  void AddRow(const uint8_t* p, int y) {
+    if (y < y_out_lo || y > y_out_hi) return;
     const int dy = y - icy;
     int32_t rn = 0, rx = 0, rxx = 0, ri = 0, rix = 0;
     auto segment = [&](int lo, int hi) {
@@ -725,31 +723,56 @@ Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen:
     six += rix;
     siy += int64_t{ri} * dy;
   }
-  const double r0s = r0 * r0;
-  Eigen::Matrix3d ata;
-  ata << double(n), double(sx), double(sy), double(sx), double(sxx), double(sxy), double(sy),
-      double(sxy), double(syy);
-  const Eigen::Vector3d atb{static_cast<double>(si), static_cast<double>(six),
-                            static_cast<double>(siy)};
-  if (n < 1) {
-    const int tx = std::clamp(static_cast<int>(c.x()), 0, W - 1) / tile_px_;
-    const int ty = std::clamp(static_cast<int>(c.y()), 0, H - 1) / tile_px_;
-    return Eigen::Vector3d(tile_background_[ty * tiles_x_ + tx], 0, 0);
+  // The plane through the rows added (LocalBackground says which).
+  Eigen::Vector3d Plane(const BlobDetector& det, const cv::Mat& image) const {
+    const int W = image.cols, H = image.rows;
+    const double r0s = r0 * r0;
+    Eigen::Matrix3d ata;
+    ata << double(n), double(sx), double(sy), double(sx), double(sxx), double(sxy), double(sy),
+        double(sxy), double(syy);
+    const Eigen::Vector3d atb{static_cast<double>(si), static_cast<double>(six),
+                              static_cast<double>(siy)};
+    if (n < 1) {
+      const int tx = std::clamp(static_cast<int>(c.x()), 0, W - 1) / det.tile_px_;
+      const int ty = std::clamp(static_cast<int>(c.y()), 0, H - 1) / det.tile_px_;
+      return Eigen::Vector3d(det.tile_background_[ty * det.tiles_x_ + tx], 0, 0);
+    }
+    // A full ring has mean dx, dy = 0 and spread r^2 / 2 per axis; ask for a good part of it.
+    const double spread = 0.25 * r0s * n;
+    const Eigen::Vector3d mean_only(atb(0) / n, 0, 0);
+    if (ata(1, 1) < spread || ata(2, 2) < spread) return mean_only;
+    Eigen::Vector3d plane = ata.ldlt().solve(atb);
+    if (!plane.allFinite()) return mean_only;
+    // From the integer centre to c: b0 + gx (x - icx) + gy (y - icy).
+    plane(0) += plane(1) * (c.x() - icx) + plane(2) * (c.y() - icy);
+    // Keep the gradient only where it is significant against the pixel noise (chi^2 of
+    // the two slopes > 16): on a flat background a fitted plane only adds noise
+    // (measured: centre RMSE 0.011 instead of 0.009 px).
+    const double s2 = std::max(det.noise_sigma_ * det.noise_sigma_, 0.25);
+    const double chi2 = (plane(1) * plane(1) * ata(1, 1) + plane(2) * plane(2) * ata(2, 2)) / s2;
+    return chi2 > 16.0 ? plane : mean_only;
   }
-  // A full ring has mean dx, dy = 0 and spread r^2 / 2 per axis; ask for a good part of it.
-  const double spread = 0.25 * r0s * n;
-  const Eigen::Vector3d mean_only(atb(0) / n, 0, 0);
-  if (ata(1, 1) < spread || ata(2, 2) < spread) return mean_only;
-  Eigen::Vector3d plane = ata.ldlt().solve(atb);
-  if (!plane.allFinite()) return mean_only;
-  // From the integer centre to c: b0 + gx (x - icx) + gy (y - icy).
-  plane(0) += plane(1) * (c.x() - icx) + plane(2) * (c.y() - icy);
-  // Keep the gradient only where it is significant against the pixel noise (chi^2 of
-  // the two slopes > 16): on a flat background a fitted plane only adds noise
-  // (measured: centre RMSE 0.011 instead of 0.009 px).
-  const double s2 = std::max(noise_sigma_ * noise_sigma_, 0.25);
-  const double chi2 = (plane(1) * plane(1) * ata(1, 1) + plane(2) * plane(2) * ata(2, 2)) / s2;
-  return chi2 > 16.0 ? plane : mean_only;
+
+  Eigen::Vector2d c;
+  double r0;
+  int icx, icy, x_out_lo, x_out_hi, x_in_lo, x_in_hi, y_out_lo, y_out_hi, y_in_lo, y_in_hi, t;
+  // Integer sums about the integer centre (icx, icy): exact, and a reduction the
+  // compiler vectorises.
+  int64_t n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, si = 0, six = 0, siy = 0;
+};
+
+Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c,
+                                              double r0, double r1) const {
+  // Least-squares plane b0 + gx (x - cx) + gy (y - cy) through the square ring
+  // r0 <= max(|x - cx|, |y - cy|) < r1 (outside the centroid's disc window of radius
+  // r0), leaving out pixels above the threshold (other markers): a background gradient
+  // under the blob would otherwise pull the centroid towards its bright side. A constant
+  // if the ring is too one-sided for a plane (the border), the tile background if it is
+  // empty. Square rather than round: fixed segments per row, no square roots, integer
+  // sums (about 30 % of the detector's time went here with the round ring).
+  BackgroundRing ring(*this, image, c, r0, r1);
+  for (int y = ring.y_out_lo; y <= ring.y_out_hi; ++y) ring.AddRow(image.ptr<uint8_t>(y), y);
+  return ring.Plane(*this, image);
 }
 
 BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
@@ -762,56 +785,104 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   // Background plane and core level once, around the threshold centroid: the
   // refinement moves the centre by a fraction of a pixel, which changes neither.
   const double rw0 = r + options_.window_margin_px;
-  const Eigen::Vector3d plane = LocalBackground(image, c, rw0, rw0 + 2.0);
+  BackgroundRing ring(*this, image, c, rw0, rw0 + 2.0);
   const Eigen::Vector2d c_bg = c;
-  const double b = plane(0);
+  const bool clamp = options_.saturation_fraction > 0;
   // Core level: mean of the inner half of the blob.
   double core_sum = 0;
   int core_n = 0;
-  {
-    const double rc = std::max(1.0, 0.5 * r);
-    const int y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rc)));
-    const int y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rc)));
-    for (int y = y_lo; y <= y_hi; ++y) {
-      const double dy = y - c.y();
-      const double half = std::sqrt(std::max(0.0, rc * rc - dy * dy));
-      const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
-      const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
-      if (x_hi < x_lo) continue;
-      core_sum +=
-          static_cast<double>(RowSum(image.ptr<uint8_t>(y) + x_lo, x_hi - x_lo + 1, W - x_lo));
-      core_n += x_hi - x_lo + 1;
-    }
-  }
-  const double core = core_n > 0 ? core_sum / core_n : b + options_.min_contrast;
-  const double contrast = std::max(core - b, 1.0);
-  const float sat = options_.saturation_fraction > 0
-                        ? static_cast<float>(options_.saturation_fraction * contrast)
-                        : 1e30f;
-  const double unit = options_.saturation_fraction > 0 ? sat : contrast;
-  const bool clamp = options_.saturation_fraction > 0;
-  for (int it = 0; it < options_.centroid_iterations; ++it) {
-    const double rw = r + options_.window_margin_px;
-    // Weighted sums over the disc window, coordinates relative to the integer centre
-    // so float accumulation per row stays exact enough.
-    const int cx = static_cast<int>(std::lround(c.x())), cy = static_cast<int>(std::lround(c.y()));
+  const double rc = std::max(1.0, 0.5 * r);
+  const int core_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rc)));
+  const int core_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rc)));
+  auto add_core_row = [&](const uint8_t* p, int y) {
+    const double dy = y - c.y();
+    const double half = std::sqrt(std::max(0.0, rc * rc - dy * dy));
+    const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
+    const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
+    if (x_hi < x_lo) return;
+    core_sum += static_cast<double>(RowSum(p + x_lo, x_hi - x_lo + 1, W - x_lo));
+    core_n += x_hi - x_lo + 1;
+  };
+  // The disc window of radius r + window_margin_px about c: each row's integer moments
+  // of the grey levels (row_moments.h), with coordinates relative to the integer centre
+  // (cx, cy) so that the sums per row stay exact.
+  std::vector<WindowRow>& rows = window_rows_;
+  int cx = 0, cy = 0;
+  auto window_bounds = [&](int y, double rw, int* x_lo, int* x_hi) {
+    const double dy = y - c.y();
+    const double half = std::sqrt(std::max(0.0, rw * rw - dy * dy));
+    *x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
+    *x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
+  };
+  auto add_window_row = [&](const uint8_t* p, int y, double rw) {
+    int x_lo, x_hi;
+    window_bounds(y, rw, &x_lo, &x_hi);
+    if (x_hi < x_lo) return;
+    const RowMomentSums ms = RowMoments(p + x_lo, x_hi - x_lo + 1, x_lo - cx, W - x_lo);
+    rows.push_back({y, x_lo, x_hi, static_cast<double>(ms.s0), static_cast<double>(ms.s1),
+                    static_cast<double>(ms.s2)});
+  };
+  auto window_rows_of = [&](double rw, int* y_lo, int* y_hi) {
+    cx = static_cast<int>(std::lround(c.x()));
+    cy = static_cast<int>(std::lround(c.y()));
     out.window_clipped =
         c.x() - rw < -0.5 || c.y() - rw < -0.5 || c.x() + rw > W - 0.5 || c.y() + rw > H - 0.5;
-    const int y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rw)));
-    const int y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rw)));
+    *y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rw)));
+    *y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rw)));
+  };
+  // Without clamping (the default), the first window's rows need neither the plane nor
+  // the core level until they are summed: the ring, the core and the window are read in
+  // one pass over the rows (the ring's square holds the other two).
+  rows.clear();
+  int first_lo = 0, first_hi = -1;
+  if (!clamp) {
+    window_rows_of(r + options_.window_margin_px, &first_lo, &first_hi);
+    const int lo = std::min({ring.y_out_lo, core_lo, first_lo});
+    const int hi = std::max({ring.y_out_hi, core_hi, first_hi});
+    for (int y = lo; y <= hi; ++y) {
+      const uint8_t* p = image.ptr<uint8_t>(y);
+      ring.AddRow(p, y);
+      if (y >= core_lo && y <= core_hi) add_core_row(p, y);
+      if (y >= first_lo && y <= first_hi) add_window_row(p, y, r + options_.window_margin_px);
+    }
+  } else {
+    for (int y = ring.y_out_lo; y <= ring.y_out_hi; ++y) ring.AddRow(image.ptr<uint8_t>(y), y);
+    for (int y = core_lo; y <= core_hi; ++y) add_core_row(image.ptr<uint8_t>(y), y);
+  }
+  const Eigen::Vector3d plane = ring.Plane(*this, image);
+  const double b = plane(0);
+  const double core = core_n > 0 ? core_sum / core_n : b + options_.min_contrast;
+  const double contrast = std::max(core - b, 1.0);
+  const float sat = clamp ? static_cast<float>(options_.saturation_fraction * contrast) : 1e30f;
+  const double unit = clamp ? sat : contrast;
+  for (int it = 0; it < options_.centroid_iterations; ++it) {
+    const double rw = r + options_.window_margin_px;
+    int y_lo, y_hi;
+    if (it > 0 || clamp) {
+      window_rows_of(rw, &y_lo, &y_hi);
+      rows.clear();
+    }
     double s0 = 0, s1x = 0, s1y = 0, s2xx = 0, s2yy = 0, s2xy = 0;
     // Background plane in the integer-centred frame: b(x, y) = b_row + gx * (x - cx).
     const float gx = static_cast<float>(plane(1));
-    for (int y = y_lo; y <= y_hi; ++y) {
-      const double dy = y - c.y();
-      const double half = std::sqrt(std::max(0.0, rw * rw - dy * dy));
-      const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
-      const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
-      const uint8_t* p = image.ptr<uint8_t>(y);
-      const float bf =
-          static_cast<float>(plane(0) + plane(1) * (cx - c_bg.x()) + plane(2) * (y - c_bg.y()));
-      double w0 = 0, w1 = 0, w2 = 0;
-      if (clamp) {
+    auto accumulate = [&](int y, double w0, double w1, double w2) {
+      const double ry = y - cy;
+      s0 += w0;
+      s1x += w1;
+      s1y += w0 * ry;
+      s2xx += w2;
+      s2yy += w0 * ry * ry;
+      s2xy += w1 * ry;
+    };
+    auto background_at = [&](int y) {
+      return static_cast<float>(plane(0) + plane(1) * (cx - c_bg.x()) + plane(2) * (y - c_bg.y()));
+    };
+    if (clamp) {
+      for (int y = y_lo; y <= y_hi; ++y) {
+        int x_lo, x_hi;
+        window_bounds(y, rw, &x_lo, &x_hi);
+        const uint8_t* p = image.ptr<uint8_t>(y);
+        const float bf = background_at(y);
         float f0 = 0, f1 = 0, f2 = 0;
         for (int x = x_lo; x <= x_hi; ++x) {
           const float fx = static_cast<float>(x - cx);
@@ -820,34 +891,25 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
           f1 += w * fx;
           f2 += w * fx * fx;
         }
-        w0 = f0;
-        w1 = f1;
-        w2 = f2;
-      } else if (x_hi >= x_lo) {
-        // Integer moments of the grey levels (row_moments.h), then the background
-        // plane's share in closed form: sums of fx^k over the integers [a, b1] from
-        // Faulhaber's polynomials F_k(m) = sum_{j<=m} j^k, whose differences
-        // F_k(m) - F_k(m - 1) = m^k hold for negative m too.
-        const int a = x_lo - cx, n_px = x_hi - x_lo + 1;
-        const RowMomentSums ms = RowMoments(p + x_lo, n_px, a, W - x_lo);
-        const double i0 = static_cast<double>(ms.s0), i1 = static_cast<double>(ms.s1),
-                     i2 = static_cast<double>(ms.s2);
-        auto f1 = [](double m) { return 0.5 * m * (m + 1); };
-        auto f2 = [](double m) { return m * (m + 1) * (2 * m + 1) / 6; };
-        auto f3 = [&](double m) { return f1(m) * f1(m); };
-        const double lo = a - 1.0, hi = x_hi - cx;
-        const double s1 = f1(hi) - f1(lo), s2 = f2(hi) - f2(lo), s3 = f3(hi) - f3(lo);
-        w0 = i0 - n_px * static_cast<double>(bf) - gx * s1;
-        w1 = i1 - bf * s1 - gx * s2;
-        w2 = i2 - bf * s2 - gx * s3;
+        accumulate(y, f0, f1, f2);
       }
-      const double ry = y - cy;
-      s0 += w0;
-      s1x += w1;
-      s1y += w0 * ry;
-      s2xx += w2;
-      s2yy += w0 * ry * ry;
-      s2xy += w1 * ry;
+    } else {
+      if (it > 0)
+        for (int y = y_lo; y <= y_hi; ++y) add_window_row(image.ptr<uint8_t>(y), y, rw);
+      // The integer moments less the background plane's share, in closed form: sums of
+      // fx^k over the integers [a, b1] from Faulhaber's polynomials F_k(m) = sum_{j<=m}
+      // j^k, whose differences F_k(m) - F_k(m - 1) = m^k hold for negative m too.
+      auto f1 = [](double m) { return 0.5 * m * (m + 1); };
+      auto f2 = [](double m) { return m * (m + 1) * (2 * m + 1) / 6; };
+      auto f3 = [&](double m) { return f1(m) * f1(m); };
+      for (const WindowRow& row : rows) {
+        const float bf = background_at(row.y);
+        const int a = row.x_lo - cx, n_px = row.x_hi - row.x_lo + 1;
+        const double lo = a - 1.0, hi = row.x_hi - cx;
+        const double s1 = f1(hi) - f1(lo), s2 = f2(hi) - f2(lo), s3 = f3(hi) - f3(lo);
+        accumulate(row.y, row.i0 - n_px * static_cast<double>(bf) - gx * s1,
+                   row.i1 - bf * s1 - gx * s2, row.i2 - bf * s2 - gx * s3);
+      }
     }
     if (s0 <= 0) return out;
     const double mx = s1x / s0, my = s1y / s0;

@@ -211,6 +211,7 @@ class BlobDetector final : public SphereDetector {
   // (b0, gx, gy): the background plane around c, b = b0 + gx (x - cx) + gy (y - cy).
   Eigen::Vector3d LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c, double r0,
                                   double r1) const;
+  struct BackgroundRing;
   int TileThreshold(int x, int y) const;
   int ScanRowStep() const;
   uint64_t BlockMask(const cv::Mat& image, int y, int b) const;
@@ -255,6 +256,11 @@ class BlobDetector final : public SphereDetector {
   std::vector<double> tile_low_;
   int tiles_x_ = 0, tiles_y_ = 0, tile_px_ = 0;
   mutable std::vector<Eigen::Vector2d> edge_points_;
+  struct WindowRow {
+    int y, x_lo, x_hi;
+    double i0, i1, i2;  // sum v, sum v x, sum v x^2 (x from the integer centre)
+  };
+  mutable std::vector<WindowRow> window_rows_;  // RefineCentroid's rows of its window
   double noise_sigma_ = 0;
 };
 
