@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "ocelli/sim/random_draws.h"
 #include "ocelli/util/check.h"
 
 namespace ocelli {
@@ -16,13 +17,15 @@ Eigen::MatrixXd RandomScene(int n, const AssociateBenchOptions& o, std::mt19937_
   std::normal_distribution<double> noise(0.0, o.prediction_noise_px);
   std::vector<Eigen::Vector2d> objects, detections;
   for (int m = 0; m < n; ++m) {
-    const Eigen::Vector2d p(o.image_width_px * unit(rng), o.image_height_px * unit(rng));
-    objects.push_back(p + Eigen::Vector2d(noise(rng), noise(rng)));
+    const Eigen::Vector2d p =
+        DrawVector2(unit, rng).cwiseProduct(Eigen::Vector2d(o.image_width_px, o.image_height_px));
+    objects.push_back(p + DrawVector2(noise, rng));
     if (unit(rng) >= o.miss_rate) detections.push_back(p);
   }
   const int clutter = static_cast<int>(std::lround(o.clutter_rate * n));
   for (int k = 0; k < clutter; ++k) {
-    detections.emplace_back(o.image_width_px * unit(rng), o.image_height_px * unit(rng));
+    detections.push_back(
+        DrawVector2(unit, rng).cwiseProduct(Eigen::Vector2d(o.image_width_px, o.image_height_px)));
   }
   std::shuffle(detections.begin(), detections.end(), rng);
   Eigen::MatrixXd d(detections.size(), objects.size());

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "ocelli/bodies/body_tracker.h"
+#include "ocelli/sim/random_draws.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/check.h"
 
@@ -32,7 +33,8 @@ std::vector<BodyDefinition> MakeDesigns(int n, int m, std::mt19937_64* rng) {
   while (static_cast<int>(defs.size()) < n) {
     BodyDefinition d;
     d.name = "body" + std::to_string(defs.size());
-    for (int k = 0; k < m; ++k) d.markers_mm.emplace_back(u(*rng), u(*rng), 0.4 * u(*rng));
+    for (int k = 0; k < m; ++k)
+      d.markers_mm.push_back(DrawVector3(u, *rng).cwiseProduct(Eigen::Vector3d(1, 1, 0.4)));
     std::vector<BodyDefinition> trial = defs;
     trial.push_back(d);
     if (CheckBodySet(trial).empty()) defs.push_back(d);
@@ -49,7 +51,7 @@ Scene MakeScene(const BodiesBenchOptions& o, const Rig& rig) {
   // Bodies on a ring of 250 mm radius, loose markers anywhere in a 600 mm box.
   std::vector<Eigen::Vector3d> loose;
   for (int i = 0; i < o.loose_markers; ++i)
-    loose.emplace_back(300 * u(rng), 300 * u(rng), 150 * u(rng));
+    loose.push_back(DrawVector3(u, rng).cwiseProduct(Eigen::Vector3d(300, 300, 150)));
   for (int f = 0; f < o.frame_sets; ++f) {
     Scene::Set set;
     int64_t id = 0;
@@ -68,7 +70,7 @@ Scene MakeScene(const BodiesBenchOptions& o, const Rig& rig) {
     for (const Eigen::Vector3d& p : truth_points) {
       Marker3d m;
       m.id = MarkerId(id++);
-      m.p_in_world = p + 0.05 * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+      m.p_in_world = p + 0.05 * DrawVector3(n01, rng);
       m.covariance = 0.0025 * Eigen::Matrix3d::Identity();
       m.n_cameras = 4;
       set.markers.push_back(m);
@@ -80,7 +82,7 @@ Scene MakeScene(const BodiesBenchOptions& o, const Rig& rig) {
         const auto uv = cam.ImgFromWorld(truth_points[i]);
         if (!uv) continue;
         Observation2d obs;
-        obs.uv_px = *uv + 0.1 * Eigen::Vector2d(n01(rng), n01(rng));
+        obs.uv_px = *uv + 0.1 * DrawVector2(n01, rng);
         obs.marker_id = set.markers[i].id;
         co.observations.push_back(obs);
       }

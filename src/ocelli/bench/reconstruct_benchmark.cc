@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "ocelli/recon/marker_tracker.h"
+#include "ocelli/sim/random_draws.h"
 #include "ocelli/sim/synthetic.h"
 #include "ocelli/util/check.h"
 #include "ocelli/util/stats.h"
@@ -120,11 +121,11 @@ nlohmann::json BenchmarkReconstruction(int markers, int cameras, int frames, uin
     OCELLI_CHECK_MSG(draw < 1000000, markers << " markers do not fit the volume");
     Trajectory t;
     t.radius = 10 + 40 * u01(rng);
-    t.centre = (half_extent - t.radius) * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    t.centre = (half_extent - t.radius) * DrawVector3(u, rng);
     bool ok = true;
     for (const auto& o : traj) ok = ok && (o.centre - t.centre).norm() > o.radius + t.radius + 20;
     if (!ok) continue;
-    const Eigen::Vector3d n = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    const Eigen::Vector3d n = DrawVector3(u, rng).normalized();
     t.u = n.unitOrthogonal();
     t.v = n.cross(t.u);
     t.omega = 2 * M_PI * (0.2 + 0.8 * u01(rng));

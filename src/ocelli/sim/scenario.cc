@@ -12,6 +12,7 @@
 #include "ocelli/camera/sphere_image.h"
 #include "ocelli/io/csv_tables.h"
 #include "ocelli/io/frame_folder.h"
+#include "ocelli/sim/random_draws.h"
 #include "ocelli/util/check.h"
 #include "ocelli/util/limits.h"
 
@@ -181,7 +182,7 @@ std::vector<Detection> Scenario::SimulateDetections(int k, int camera_index, uin
   std::vector<Detection> out;
   for (const Disc& d : discs) {
     Detection det;
-    det.uv_px = d.uv + Eigen::Vector2d(noise(rng), noise(rng));
+    det.uv_px = d.uv + DrawVector2(noise, rng);
     det.radius_px = d.radius;
     det.score = 1;
     det.merged = d.merged;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ocelli/sim/random_draws.h"
 #include "ocelli/util/check.h"
 
 namespace ocelli {
@@ -61,8 +62,8 @@ Rig MakeRandomRig(int num_cameras, const SyntheticRigOptions& o, std::mt19937_64
     const Eigen::Vector3d eye =
         dist * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
                                std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
-    const Eigen::Vector3d target(100 * (2 * u01(*rng) - 1), 100 * (2 * u01(*rng) - 1),
-                                 100 * (2 * u01(*rng) - 1));
+    std::uniform_real_distribution<double> u100(-100.0, 100.0);
+    const Eigen::Vector3d target = DrawVector3(u100, *rng);
     const double roll = 2 * M_PI * u01(*rng);
     const Eigen::Vector3d up(std::cos(roll), std::sin(roll), 1.0);
     const Rigid3d pose = LookAt(eye, target, up);
@@ -101,7 +102,7 @@ FrameSet MakeSyntheticFrameSet(const Rig& rig, std::span<const Eigen::Vector3d> 
       const auto uv = cam.ImgFromWorld(points[k]);
       if (!uv) continue;
       Observation2d o;
-      o.uv_px = *uv + Eigen::Vector2d(noise(*rng), noise(*rng));
+      o.uv_px = *uv + DrawVector2(noise, *rng);
       if (options.clip_to_image && !cam.InImage(o.uv_px)) continue;
       o.radius_px = 5.0;
       o.score = 1.0;
@@ -111,7 +112,10 @@ FrameSet MakeSyntheticFrameSet(const Rig& rig, std::span<const Eigen::Vector3d> 
     std::uniform_real_distribution<double> uu(0.0, cam.width - 1.0), uv(0.0, cam.height - 1.0);
     for (int k = 0; k < options.clutter_per_camera; ++k) {
       Observation2d o;
-      o.uv_px = Eigen::Vector2d(uu(*rng), uv(*rng));
+      // One draw a statement: see random_draws.h.
+      const double cu = uu(*rng);
+      const double cv = uv(*rng);
+      o.uv_px = Eigen::Vector2d(cu, cv);
       o.radius_px = 5.0;
       o.score = 0.5;
       o.track_id = Track2dId(1000000000 +
