@@ -1214,7 +1214,20 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
   const double area_min = 0.5 * pi * options_.min_radius_px * options_.min_radius_px;
   const double area_max = 4.0 * pi * options_.max_radius_px * options_.max_radius_px;
   const double noise = std::max(noise_sigma_, 0.5);
-  for (const Component& comp : comps_) {
+  // The square a blob's refinement reads (its background ring reaches about 4.5 px past
+  // the blob's edge, into cache lines the flood never touched): fetched one blob ahead,
+  // its lines arrive while the blob before is refined.
+  auto prefetch_surroundings = [&](const Component& c) {
+    const int x0 = std::max(0, c.x_min - 6) & ~(kBlock - 1), x1 = std::min(W - 1, c.x_max + 6);
+    for (int y = std::max(0, c.y_min - 6); y <= std::min(H - 1, c.y_max + 6); ++y) {
+      const uint8_t* row = image.ptr<uint8_t>(y);
+      for (int x = x0; x <= x1; x += kBlock) __builtin_prefetch(row + x);
+    }
+  };
+  if (!comps_.empty()) prefetch_surroundings(comps_[0]);
+  for (size_t k = 0; k < comps_.size(); ++k) {
+    const Component& comp = comps_[k];
+    if (k + 1 < comps_.size()) prefetch_surroundings(comps_[k + 1]);
     if (comp.area < area_min || comp.area > area_max) {
       ++stats_.num_rejected;
       continue;
