@@ -41,19 +41,10 @@ inline uint32_t BrightMask16(const uint8_t* p, uint8_t t) {
 
 // Bit i set when p[i] > t, for 64 pixels of one threshold.
 inline uint64_t BrightMask64(const uint8_t* p, uint8_t t) {
-#if defined(__SSE2__)
-  const __m128i t1 = _mm_set1_epi8(static_cast<char>(t + 1));
-  auto bits = [&](int k) {
-    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * k));
-    return static_cast<uint64_t>(
-        static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t1), v))));
-  };
-  return bits(0) | bits(1) << 16 | bits(2) << 32 | bits(3) << 48;
-#else
-  uint64_t m = 0;
-  for (int i = 0; i < 64; ++i) m |= static_cast<uint64_t>(p[i] > t) << i;
-  return m;
-#endif
+  return static_cast<uint64_t>(BrightMask16(p, t)) |
+         static_cast<uint64_t>(BrightMask16(p + 16, t)) << 16 |
+         static_cast<uint64_t>(BrightMask16(p + 32, t)) << 32 |
+         static_cast<uint64_t>(BrightMask16(p + 48, t)) << 48;
 }
 
 // Whether any of 64 pixels is > t: their maximum against t, one compare for the block.
