@@ -67,12 +67,6 @@ inline uint32_t BrightMaskTail(const uint8_t* p, int n, uint8_t t) {
   return m;
 }
 
-inline uint8_t SpanMax(const uint8_t* p, int n) {
-  uint8_t m = 0;
-  for (int i = 0; i < n; ++i) m = std::max(m, p[i]);
-  return m;
-}
-
 // Sum of x and x^2 over the integers in [x0, x1).
 inline double SumX(int x0, int x1) { return 0.5 * (x1 - x0) * (double(x0) + x1 - 1); }
 inline double SumX2(int x0, int x1) {
@@ -241,35 +235,39 @@ int BlobDetector::ScanRowStep() const {
   return std::max(1, static_cast<int>(std::floor(2 * options_.min_radius_px - 2)));
 }
 
+void BlobDetector::SizeForFrame(int W, int H) {
+  // The scan's rows and the flood's buffers, made when the frame size changes: sized for
+  // the whole frame, they never grow.
+  if (W == flood_width_ && H == flood_height_) return;
+  const int row_step = ScanRowStep();
+  const int nb = (W + kBlock - 1) / kBlock;
+  flood_width_ = W;
+  flood_height_ = H;
+  blocks_per_row_ = nb;
+  block_words_ = (nb + 63) / 64;
+  block_mask_.assign(static_cast<size_t>(H) * nb, 0);
+  row_blocks_.assign(static_cast<size_t>(H) * block_words_, 0);
+  rows_visited_.assign((H + 63) / 64, 0);
+  // A block is visited at most once a frame.
+  flood_queue_.reserve(static_cast<size_t>(H) * nb);
+  flood_visited_.reserve(static_cast<size_t>(H) * nb);
+  scanned_rows_.clear();
+  const int top_end = std::min(H, row_step);
+  const int bottom_begin = std::max(top_end, H - row_step);
+  // The first and last row_step rows whole: a sphere cut by the top or bottom border
+  // may show fewer rows than row_step.
+  for (int y = 0; y < top_end; ++y) scanned_rows_.push_back(y);
+  for (int y = top_end + row_step - 1; y < bottom_begin; y += row_step) scanned_rows_.push_back(y);
+  for (int y = bottom_begin; y < H; ++y) scanned_rows_.push_back(y);
+  seed_blocks_.reserve(scanned_rows_.size() * nb);
+}
+
 void BlobDetector::SampleRows(const cv::Mat& image) {
   // The background and noise samples, on scanned rows about 4 sample_step apart. They
   // are read before the scan, so that the scan knows the threshold while each row is
   // in cache (ScanRows).
-  const int W = image.cols, H = image.rows, step = options_.sample_step;
+  const int W = image.cols, step = options_.sample_step;
   const int row_step = ScanRowStep();
-  const int nb = (W + kBlock - 1) / kBlock;
-  if (W != flood_width_ || H != flood_height_) {
-    flood_width_ = W;
-    flood_height_ = H;
-    blocks_per_row_ = nb;
-    block_words_ = (nb + 63) / 64;
-    block_mask_.assign(static_cast<size_t>(H) * nb, 0);
-    row_blocks_.assign(static_cast<size_t>(H) * block_words_, 0);
-    rows_visited_.assign((H + 63) / 64, 0);
-    // A block is visited at most once a frame: sized for all, they never grow.
-    flood_queue_.reserve(static_cast<size_t>(H) * nb);
-    flood_visited_.reserve(static_cast<size_t>(H) * nb);
-    scanned_rows_.clear();
-    const int top_end = std::min(H, row_step);
-    const int bottom_begin = std::max(top_end, H - row_step);
-    // The first and last row_step rows whole: a sphere cut by the top or bottom border
-    // may show fewer rows than row_step.
-    for (int y = 0; y < top_end; ++y) scanned_rows_.push_back(y);
-    for (int y = top_end + row_step - 1; y < bottom_begin; y += row_step)
-      scanned_rows_.push_back(y);
-    for (int y = bottom_begin; y < H; ++y) scanned_rows_.push_back(y);
-    seed_blocks_.reserve(scanned_rows_.size() * nb);
-  }
   // Samples on every sample_every-th scanned row: rows about 4 sample_step apart,
   // every sample_step-th pixel (640x480, step 8: 1,200 samples; the median's standard
   // error is then a fourteenth of the noise, and the histogram updates, not the row
@@ -427,20 +425,13 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
     }
     const uint8_t* p = image.ptr<uint8_t>(y);
     const uint8_t* bthr = &block_scan_threshold_[static_cast<size_t>(y / tile_px_) * nb];
-    if (tiles_x_ == 1) {
-      // One threshold for the row: its compare operand made once.
-      const uint8_t t = bthr[0];
-      for (int b = 0; b < full_blocks; ++b) {
-        if (!AnyAbove64(p + b * kBlock, t)) continue;
-        const uint64_t m = BrightMask64(p + b * kBlock, t);
-        if (m != 0) seed_blocks_.push_back({y, b, m});
-      }
-    } else {
-      for (int b = 0; b < full_blocks; ++b) {
-        if (!AnyAbove64(p + b * kBlock, bthr[b])) continue;
-        const uint64_t m = BlockMask(image, y, b);
-        if (m != 0) seed_blocks_.push_back({y, b, m});
-      }
+    // One threshold for the row unless tiles split it: the compare operand made once.
+    const bool one_threshold = tiles_x_ == 1;
+    const uint8_t row_threshold = bthr[0];
+    for (int b = 0; b < full_blocks; ++b) {
+      if (!AnyAbove64(p + b * kBlock, one_threshold ? row_threshold : bthr[b])) continue;
+      const uint64_t m = BlockMask(image, y, b);
+      if (m != 0) seed_blocks_.push_back({y, b, m});
     }
     if (full_blocks < nb) {
       const uint64_t m = BlockMask(image, y, nb - 1);
@@ -453,9 +444,9 @@ inline uint64_t BlobDetector::BlockMask(const cv::Mat& image, int y, int b) cons
   const int W = image.cols, x0 = b * kBlock;
   const int n = std::min(kBlock, W - x0);
   const uint8_t* p = image.ptr<uint8_t>(y) + x0;
-  // One threshold for the frame (every mode but kAdaptive): no look-up per 16 pixels.
-  if (n == kBlock && tiles_x_ == 1 && tiles_y_ == 1) return BrightMask64(p, tile_threshold_[0]);
   const uint8_t* tthr = &tile_threshold_[(y / tile_px_) * tiles_x_];
+  // One threshold for the row (every mode but kAdaptive): no look-up per 16 pixels.
+  if (n == kBlock && tiles_x_ == 1) return BrightMask64(p, tthr[0]);
   const int32_t* group_tile = &tile_of_group_[x0 / 16];
   if (n == kBlock) {
     return static_cast<uint64_t>(BrightMask16(p, tthr[group_tile[0]])) |
@@ -821,24 +812,22 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
     *y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rw)));
     *y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rw)));
   };
-  // Without clamping (the default), the first window's rows need neither the plane nor
-  // the core level until they are summed: the ring, the core and the window are read in
-  // one pass over the rows (the ring's square holds the other two).
+  // The ring and the core in one pass over the rows (the ring's square holds the core);
+  // without clamping (the default) the first window's rows too, which need neither the
+  // plane nor the core level until they are summed.
   rows.clear();
-  int first_lo = 0, first_hi = -1;
+  int lo = std::min(ring.y_out_lo, core_lo), hi = std::max(ring.y_out_hi, core_hi);
+  int first_lo = 0, first_hi = -1;  // the first window's rows, when read in this pass
   if (!clamp) {
     window_rows_of(r + options_.window_margin_px, &first_lo, &first_hi);
-    const int lo = std::min({ring.y_out_lo, core_lo, first_lo});
-    const int hi = std::max({ring.y_out_hi, core_hi, first_hi});
-    for (int y = lo; y <= hi; ++y) {
-      const uint8_t* p = image.ptr<uint8_t>(y);
-      ring.AddRow(p, y);
-      if (y >= core_lo && y <= core_hi) add_core_row(p, y);
-      if (y >= first_lo && y <= first_hi) add_window_row(p, y, r + options_.window_margin_px);
-    }
-  } else {
-    for (int y = ring.y_out_lo; y <= ring.y_out_hi; ++y) ring.AddRow(image.ptr<uint8_t>(y), y);
-    for (int y = core_lo; y <= core_hi; ++y) add_core_row(image.ptr<uint8_t>(y), y);
+    lo = std::min(lo, first_lo);
+    hi = std::max(hi, first_hi);
+  }
+  for (int y = lo; y <= hi; ++y) {
+    const uint8_t* p = image.ptr<uint8_t>(y);
+    ring.AddRow(p, y);
+    if (y >= core_lo && y <= core_hi) add_core_row(p, y);
+    if (y >= first_lo && y <= first_hi) add_window_row(p, y, r + options_.window_margin_px);
   }
   const Eigen::Vector3d plane = ring.Plane(*this, image);
   const double b = plane(0);
@@ -1192,6 +1181,7 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
     comps_.reserve(1024);
     edge_points_.reserve(256);
   }
+  SizeForFrame(W, H);
   SampleRows(image);
   ComputeThresholds(image);
   ScanRows(image);

@@ -199,9 +199,10 @@ class BlobDetector final : public SphereDetector {
     bool ok = false;
   };
 
+  void SizeForFrame(int width, int height);
   void SampleRows(const cv::Mat& image);
-  void ScanRows(const cv::Mat& image);
   void ComputeThresholds(const cv::Mat& image);
+  void ScanRows(const cv::Mat& image);
   void ExtractRuns(const cv::Mat& image);
   void LabelRuns();
   Refined RefineCentroid(const cv::Mat& image, const Component& c) const;

@@ -191,13 +191,13 @@ json MainBackend::StatusJson() {
   }
   // After the run, the nodes' figures are those of its end.
   const int64_t now = attached || !stopped ? WallNs() : detached_wall_ns_;
-  const char* state = attached               ? (!s.running ? "stopping"
-                                                : s.paused ? "paused"
-                                                           : "running")
-                      : !stopped             ? (finished ? "failed" : "starting")
-                      : !finished            ? "stopping"
-                      : finish_error.empty() ? "finished"
-                                             : "failed";
+  // Once RunMain has finished, its outcome; a main that never started ends with an error.
+  const char* state = attached   ? (!s.running ? "stopping"
+                                    : s.paused ? "paused"
+                                               : "running")
+                      : finished ? (finish_error.empty() ? "finished" : "failed")
+                      : stopped  ? "stopping"
+                                 : "starting";
   json run = {{"state", state},
               {"error", finish_error.empty() ? json(nullptr) : json(finish_error)},
               {"paused", s.paused},
