@@ -250,7 +250,6 @@ void BlobDetector::SizeForFrame(int W, int H) {
   rows_visited_.assign((H + 63) / 64, 0);
   // A block is visited at most once a frame.
   flood_queue_.reserve(static_cast<size_t>(H) * nb);
-  flood_visited_.reserve(static_cast<size_t>(H) * nb);
   scanned_rows_.clear();
   const int top_end = std::min(H, row_step);
   const int bottom_begin = std::max(top_end, H - row_step);
@@ -477,7 +476,7 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
   row_begin_.resize(H + 1);
   stats_.gave_up = false;
   flood_queue_.clear();
-  flood_visited_.clear();
+  int64_t visited = 0;  // blocks visited, seeds included
   // A visited block is queued and its cache line prefetched: by the time the queue (first
   // in, first out) comes to it the line has arrived, so the loads of a blob's rim
   // overlap instead of waiting one after the other.
@@ -490,7 +489,7 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
     rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
     __builtin_prefetch(image.ptr<uint8_t>(y) + b * kBlock);
     flood_queue_.push_back({y, b});
-    flood_visited_.push_back(y * nb + b);
+    ++visited;
   };
   const int last_bit_of_last_block = (W - 1) % kBlock;
   auto spread = [&](int y, int b, uint64_t m) {
@@ -517,7 +516,7 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
     word |= bit;
     rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
     block_mask_[static_cast<size_t>(y) * nb + b] = seed.mask;
-    flood_visited_.push_back(y * nb + b);
+    ++visited;
     spread(y, b, seed.mask);
   }
   for (size_t head = 0; head < flood_queue_.size(); ++head) {
@@ -525,19 +524,23 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
     const uint64_t m = BlockMask(image, y, b);
     block_mask_[static_cast<size_t>(y) * nb + b] = m;
     if (m != 0) spread(y, b, m);
-    if (static_cast<int>(flood_visited_.size()) > options_.max_runs) {
+    if (visited > options_.max_runs) {
       stats_.gave_up = true;
       break;
     }
   }
   // Runs row by row, left to right (LabelRuns relies on that order), from the masks'
   // 0->1 and 1->0 transitions: one count-trailing-zeros per run end.
-  // Only the rows the flood reached (a bit each); the others get empty run ranges.
+  // Only the rows the flood reached (a bit each); the others get empty run ranges. The
+  // visited bits are cleared for the next frame as they are read (block_mask_ needs no
+  // clearing: a block's mask is written when it is visited, before it is read).
   auto extract_row = [&](int y) {
     int open = -1;  // start of the run crossing into the next block, -1 if none
     int prev = -2;  // the previous visited block of this row
     for (int w = 0; w < words; ++w) {
-      uint64_t blocks = row_blocks_[static_cast<size_t>(y) * words + w];
+      uint64_t& row_word = row_blocks_[static_cast<size_t>(y) * words + w];
+      uint64_t blocks = row_word;
+      row_word = 0;
       while (blocks != 0) {
         const int b = 64 * w + std::countr_zero(blocks);
         blocks &= blocks - 1;
@@ -579,18 +582,21 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
       if (static_cast<int>(runs_.size()) > options_.max_runs) stats_.gave_up = true;
     }
   }
-  std::fill(row_begin_.begin() + next_row, row_begin_.end(), static_cast<int32_t>(runs_.size()));
-  // Leave the flood's buffers clean for the next frame.
-  for (const int32_t id : flood_visited_) {
-    block_mask_[id] = 0;
-    row_blocks_[static_cast<size_t>(id / nb) * words + (id % nb) / 64] = 0;
-  }
-  std::fill(rows_visited_.begin(), rows_visited_.end(), 0);
   if (stats_.gave_up) {
+    // The rows not extracted: their visited bits cleared here.
+    for (int w = 0; w < static_cast<int>(rows_visited_.size()); ++w) {
+      for (uint64_t rows = rows_visited_[w]; rows != 0; rows &= rows - 1) {
+        const size_t y = 64 * w + std::countr_zero(rows);
+        std::fill_n(row_blocks_.begin() + y * words, words, 0);
+      }
+    }
+    std::fill(rows_visited_.begin(), rows_visited_.end(), 0);
     runs_.clear();
     std::fill(row_begin_.begin(), row_begin_.end(), 0);
     return;
   }
+  std::fill(rows_visited_.begin(), rows_visited_.end(), 0);
+  std::fill(row_begin_.begin() + next_row, row_begin_.end(), static_cast<int32_t>(runs_.size()));
   row_begin_[H] = static_cast<int32_t>(runs_.size());
 }
 

@@ -235,14 +235,13 @@ class BlobDetector final : public SphereDetector {
     uint64_t mask;
   };
   std::vector<SeedBlock> seed_blocks_;  // the bright blocks of the scanned rows
-  std::vector<uint64_t> block_mask_;    // bright pixels of each visited block (else 0)
+  std::vector<uint64_t> block_mask_;    // bright pixels of each visited block (else stale)
   std::vector<uint64_t> row_blocks_;    // visited blocks, a bit each (else 0)
   std::vector<uint64_t> rows_visited_;  // rows holding a visited block, a bit each
   struct BlockRef {
     int32_t y, b;
   };
   std::vector<BlockRef> flood_queue_;
-  std::vector<int32_t> flood_visited_;
   std::vector<int32_t> row_begin_;  // index of the first run of each row (+1 sentinel)
   std::vector<int32_t> parent_;     // union-find over runs
   std::vector<int32_t> comp_of_root_;

@@ -580,6 +580,45 @@ TEST(BlobDetector, CoarseRowScanFindsExactlyWhatTheFullScanFinds) {
   }
 }
 
+TEST(BlobDetector, GivesUpOnAFrameOfTooManyRunsAndIsCleanForTheNext) {
+  // A frame with more runs than max_runs (a light into the lens, a striped glare) yields
+  // no detections and `gave_up`; the flood's buffers must then be as clean as after any
+  // frame: the next ordinary frame gives what a new detector gives, bit for bit.
+  Camera cam;
+  const auto& frames = StandardFrames(&cam);
+  // Vertical stripes 2 px wide over the left half, every row: 5 blocks of 64 px and 80
+  // runs a row, 480 rows. max_runs 2000 stops the flood (2,400 blocks); 3000 lets it
+  // finish and stops the run extraction instead (38,400 runs).
+  cv::Mat glare(frames[0].image.size(), CV_8UC1, cv::Scalar(30));
+  for (int x = 0; x < glare.cols / 2; x += 4) glare.colRange(x, x + 2).setTo(230);
+  for (int max_runs : {2000, 3000}) {
+    BlobDetectorOptions o = StandardBlobOptions();
+    o.threshold_mode = ThresholdMode::kFixed;
+    o.max_runs = max_runs;
+    BlobDetector used(o);
+    std::vector<Detection> d;
+    used.Detect(glare, &d);
+    EXPECT_TRUE(used.last_stats().gave_up) << max_runs;
+    EXPECT_TRUE(d.empty());
+    for (int i = 0; i < 5; ++i) {
+      BlobDetector fresh(o);
+      std::vector<Detection> expected;
+      fresh.Detect(frames[i].image, &expected);
+      used.Detect(frames[i].image, &d);
+      EXPECT_FALSE(used.last_stats().gave_up);
+      ASSERT_EQ(d.size(), expected.size()) << "max_runs " << max_runs << " frame " << i;
+      ASSERT_FALSE(d.empty());
+      for (size_t k = 0; k < d.size(); ++k) {
+        EXPECT_EQ(d[k].uv_px, expected[k].uv_px) << "frame " << i;
+        EXPECT_EQ(d[k].radius_px, expected[k].radius_px);
+      }
+      EXPECT_EQ(used.last_stats().num_runs, fresh.last_stats().num_runs);
+      used.Detect(glare, &d);  // and again between the frames
+      EXPECT_TRUE(used.last_stats().gave_up);
+    }
+  }
+}
+
 TEST(FrameSetDetector, ParallelCamerasGiveTheSequentialResult) {
   Camera cam;
   const auto& frames = StandardFrames(&cam);
