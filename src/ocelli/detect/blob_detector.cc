@@ -227,7 +227,7 @@ BlobDetector::BlobDetector(const BlobDetectorOptions& options) : options_(option
 }
 
 int BlobDetector::TileThreshold(int x, int y) const {
-  return tile_threshold_[(y / tile_px_) * tiles_x_ + (x / tile_px_)];
+  return tile_threshold_[tile_row_of_y_[y] * tiles_x_ + x / tile_px_];
 }
 
 int BlobDetector::ScanRowStep() const {
@@ -239,6 +239,18 @@ void BlobDetector::SizeForFrame(int W, int H) {
   // The scan's rows and the flood's buffers, made when the frame size changes: sized for
   // the whole frame, they never grow.
   if (W == flood_width_ && H == flood_height_) return;
+  // The threshold tiles (one tile over the whole frame unless kAdaptive); the tile of
+  // each 16-pixel group of a row and the tile row of each row, so that no block on the
+  // hot paths divides to find its threshold.
+  tile_px_ = options_.threshold_mode == ThresholdMode::kAdaptive ? options_.adaptive_tile_px
+                                                                 : std::max(W, H) + kChunk;
+  tiles_x_ = (W + tile_px_ - 1) / tile_px_;
+  tiles_y_ = (H + tile_px_ - 1) / tile_px_;
+  tile_of_group_.resize((W + 15) / 16);
+  for (int g = 0; g < static_cast<int>(tile_of_group_.size()); ++g)
+    tile_of_group_[g] = (16 * g) / tile_px_;
+  tile_row_of_y_.resize(H);
+  for (int y = 0; y < H; ++y) tile_row_of_y_[y] = y / tile_px_;
   const int row_step = ScanRowStep();
   const int nb = (W + kBlock - 1) / kBlock;
   flood_width_ = W;
@@ -310,16 +322,9 @@ void BlobDetector::SampleRows(const cv::Mat& image) {
 void BlobDetector::ComputeThresholds(const cv::Mat& image) {
   const int W = image.cols, H = image.rows, step = options_.sample_step;
   const bool adaptive = options_.threshold_mode == ThresholdMode::kAdaptive;
-  tile_px_ = adaptive ? options_.adaptive_tile_px : std::max(W, H) + kChunk;
-  tiles_x_ = (W + tile_px_ - 1) / tile_px_;
-  tiles_y_ = (H + tile_px_ - 1) / tile_px_;
+  // The tiles were laid out by SizeForFrame.
   const int n_tiles = tiles_x_ * tiles_y_;
   tile_threshold_.assign(n_tiles, 255);
-  // The tile of each 16-pixel group of a row (a division per group, once a frame rather
-  // than once a block).
-  tile_of_group_.resize((W + 15) / 16);
-  for (int g = 0; g < static_cast<int>(tile_of_group_.size()); ++g)
-    tile_of_group_[g] = (16 * g) / tile_px_;
   tile_background_.assign(n_tiles, 0);
 
   // The sample histograms were filled by SampleRows.
@@ -423,14 +428,20 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
       for (int x = 0; x < W; x += 64) __builtin_prefetch(next + x);
     }
     const uint8_t* p = image.ptr<uint8_t>(y);
-    const uint8_t* bthr = &block_scan_threshold_[static_cast<size_t>(y / tile_px_) * nb];
-    // One threshold for the row unless tiles split it: the compare operand made once.
-    const bool one_threshold = tiles_x_ == 1;
-    const uint8_t row_threshold = bthr[0];
-    for (int b = 0; b < full_blocks; ++b) {
-      if (!AnyAbove64(p + b * kBlock, one_threshold ? row_threshold : bthr[b])) continue;
-      const uint64_t m = BlockMask(image, y, b);
-      if (m != 0) seed_blocks_.push_back({y, b, m});
+    const uint8_t* bthr = &block_scan_threshold_[static_cast<size_t>(tile_row_of_y_[y]) * nb];
+    auto scan_blocks = [&](auto threshold_of_block) {
+      for (int b = 0; b < full_blocks; ++b) {
+        if (!AnyAbove64(p + b * kBlock, threshold_of_block(b))) continue;
+        const uint64_t m = BlockMask(image, y, b);
+        if (m != 0) seed_blocks_.push_back({y, b, m});
+      }
+    };
+    // One threshold for the row unless tiles split it: then the compare operand is made
+    // once, outside the loop (in the loop it cost 5 of the block's 20 instructions).
+    if (tiles_x_ == 1) {
+      scan_blocks([t = bthr[0]](int) { return t; });
+    } else {
+      scan_blocks([bthr](int b) { return bthr[b]; });
     }
     if (full_blocks < nb) {
       const uint64_t m = BlockMask(image, y, nb - 1);
@@ -443,7 +454,7 @@ inline uint64_t BlobDetector::BlockMask(const cv::Mat& image, int y, int b) cons
   const int W = image.cols, x0 = b * kBlock;
   const int n = std::min(kBlock, W - x0);
   const uint8_t* p = image.ptr<uint8_t>(y) + x0;
-  const uint8_t* tthr = &tile_threshold_[(y / tile_px_) * tiles_x_];
+  const uint8_t* tthr = &tile_threshold_[tile_row_of_y_[y] * tiles_x_];
   // One threshold for the row (every mode but kAdaptive): no look-up per 16 pixels.
   if (n == kBlock && tiles_x_ == 1) return BrightMask64(p, tthr[0]);
   const int32_t* group_tile = &tile_of_group_[x0 / 16];

@@ -250,6 +250,7 @@ class BlobDetector final : public SphereDetector {
   std::vector<uint32_t> diff_histogram_;
   std::vector<uint32_t> sample_histograms_;  // 4 value + 4 difference histograms
   std::vector<int32_t> tile_of_group_;       // tile column of each 16-pixel group
+  std::vector<int32_t> tile_row_of_y_;       // tile row of each image row
   std::vector<uint8_t> tile_threshold_;      // per tile (all tiles equal unless kAdaptive)
   std::vector<double> tile_background_;
   std::vector<uint32_t> tile_histogram_;
