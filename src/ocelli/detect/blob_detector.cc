@@ -67,6 +67,18 @@ inline uint32_t BrightMaskTail(const uint8_t* p, int n, uint8_t t) {
   return m;
 }
 
+// floor(v) and ceil(v) for |v| < 2^31 (image coordinates give far less), exactly
+// std::floor / std::ceil. Those handle every double and take about 12 instructions on
+// SSE2 (no roundsd); the refinement's disc takes four a row.
+inline int FloorToInt(double v) {
+  const int i = static_cast<int>(v);  // towards zero
+  return i - (v < i);
+}
+inline int CeilToInt(double v) {
+  const int i = static_cast<int>(v);
+  return i + (v > i);
+}
+
 // Sum of x and x^2 over the integers in [x0, x1).
 inline double SumX(int x0, int x1) { return 0.5 * (x1 - x0) * (double(x0) + x1 - 1); }
 inline double SumX2(int x0, int x1) {
@@ -681,14 +693,14 @@ struct BlobDetector::BackgroundRing {
     icx = static_cast<int>(std::lround(c.x()));
     icy = static_cast<int>(std::lround(c.y()));
     // Pixels with |x - cx| < r1, and those with |x - cx| >= r0 (left / right of the hole).
-    x_out_lo = std::max(0, static_cast<int>(std::floor(c.x() - r1)) + 1);
-    x_out_hi = std::min(W - 1, static_cast<int>(std::ceil(c.x() + r1)) - 1);
-    x_in_lo = static_cast<int>(std::floor(c.x() - r0));  // last pixel left of the hole
-    x_in_hi = static_cast<int>(std::ceil(c.x() + r0));   // first pixel right of it
-    y_out_lo = std::max(0, static_cast<int>(std::floor(c.y() - r1)) + 1);
-    y_out_hi = std::min(H - 1, static_cast<int>(std::ceil(c.y() + r1)) - 1);
-    y_in_lo = static_cast<int>(std::floor(c.y() - r0));
-    y_in_hi = static_cast<int>(std::ceil(c.y() + r0));
+    x_out_lo = std::max(0, FloorToInt(c.x() - r1) + 1);
+    x_out_hi = std::min(W - 1, CeilToInt(c.x() + r1) - 1);
+    x_in_lo = FloorToInt(c.x() - r0);  // last pixel left of the hole
+    x_in_hi = CeilToInt(c.x() + r0);   // first pixel right of it
+    y_out_lo = std::max(0, FloorToInt(c.y() - r1) + 1);
+    y_out_hi = std::min(H - 1, CeilToInt(c.y() + r1) - 1);
+    y_in_lo = FloorToInt(c.y() - r0);
+    y_in_hi = CeilToInt(c.y() + r0);
     t = det.TileThreshold(std::clamp(icx, 0, W - 1), std::clamp(icy, 0, H - 1));
   }
   // Row y (p: its pixels) of the ring, if y is one of its rows.
@@ -791,13 +803,13 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   double core_sum = 0;
   int core_n = 0;
   const double rc = std::max(1.0, 0.5 * r);
-  const int core_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rc)));
-  const int core_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rc)));
+  const int core_lo = std::max(0, CeilToInt(c.y() - rc));
+  const int core_hi = std::min(H - 1, FloorToInt(c.y() + rc));
   auto add_core_row = [&](const uint8_t* p, int y) {
     const double dy = y - c.y();
     const double half = std::sqrt(std::max(0.0, rc * rc - dy * dy));
-    const int x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
-    const int x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
+    const int x_lo = std::max(0, CeilToInt(c.x() - half));
+    const int x_hi = std::min(W - 1, FloorToInt(c.x() + half));
     if (x_hi < x_lo) return;
     core_sum += static_cast<double>(RowSum(p + x_lo, x_hi - x_lo + 1, W - x_lo));
     core_n += x_hi - x_lo + 1;
@@ -810,8 +822,8 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   auto window_bounds = [&](int y, double rw, int* x_lo, int* x_hi) {
     const double dy = y - c.y();
     const double half = std::sqrt(std::max(0.0, rw * rw - dy * dy));
-    *x_lo = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
-    *x_hi = std::min(W - 1, static_cast<int>(std::floor(c.x() + half)));
+    *x_lo = std::max(0, CeilToInt(c.x() - half));
+    *x_hi = std::min(W - 1, FloorToInt(c.x() + half));
   };
   auto add_window_row = [&](const uint8_t* p, int y, double rw) {
     int x_lo, x_hi;
@@ -826,8 +838,8 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
     cy = static_cast<int>(std::lround(c.y()));
     out.window_clipped =
         c.x() - rw < -0.5 || c.y() - rw < -0.5 || c.x() + rw > W - 0.5 || c.y() + rw > H - 0.5;
-    *y_lo = std::max(0, static_cast<int>(std::ceil(c.y() - rw)));
-    *y_hi = std::min(H - 1, static_cast<int>(std::floor(c.y() + rw)));
+    *y_lo = std::max(0, CeilToInt(c.y() - rw));
+    *y_hi = std::min(H - 1, FloorToInt(c.y() + rw));
   };
   // The ring and the core in one pass over the rows (the ring's square holds the core);
   // without clamping (the default) the first window's rows too, which need neither the
@@ -1006,10 +1018,8 @@ bool BlobDetector::RefineShadedSphere(const cv::Mat& image, Refined* r) const {
   const double rw = r_start + 2.5;
   const Eigen::Vector3d plane = LocalBackground(image, c, rw, rw + 2.0);
   const Eigen::Vector2d c_bg = c;
-  const int x_lo = static_cast<int>(std::ceil(c.x() - rw)),
-            x_hi = static_cast<int>(std::floor(c.x() + rw));
-  const int y_lo = static_cast<int>(std::ceil(c.y() - rw)),
-            y_hi = static_cast<int>(std::floor(c.y() + rw));
+  const int x_lo = CeilToInt(c.x() - rw), x_hi = FloorToInt(c.x() + rw);
+  const int y_lo = CeilToInt(c.y() - rw), y_hi = FloorToInt(c.y() + rw);
   if (x_lo < 0 || y_lo < 0 || x_hi >= W || y_hi >= H) return false;
   constexpr int kSub = 2;
   constexpr double kH = 1.0 / kSub;  // the sub-pixels' width
