@@ -61,6 +61,21 @@ inline bool AnyAbove64(const uint8_t* p, uint8_t t) {
 #endif
 }
 
+// Whether any of p[0, n) is > t, n >= 16 (the last load overlaps the one before).
+inline bool AnyAboveSpan(const uint8_t* p, int n, uint8_t t) {
+#if defined(__SSE2__)
+  auto load = [&](int k) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + k)); };
+  __m128i v = load(n - 16);
+  for (int k = 0; k + 16 < n; k += 16) v = _mm_max_epu8(v, load(k));
+  const __m128i t1 = _mm_set1_epi8(static_cast<char>(t + 1));
+  return _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t1), v)) != 0;
+#else
+  for (int i = 0; i < n; ++i)
+    if (p[i] > t) return true;
+  return false;
+#endif
+}
+
 inline uint32_t BrightMaskTail(const uint8_t* p, int n, uint8_t t) {
   uint32_t m = 0;
   for (int i = 0; i < n; ++i) m |= static_cast<uint32_t>(p[i] > t) << i;
@@ -715,6 +730,7 @@ struct BlobDetector::BackgroundRing {
     y_in_lo = FloorToInt(c.y() - r0);
     y_in_hi = CeilToInt(c.y() + r0);
     t = det.TileThreshold(std::clamp(icx, 0, W - 1), std::clamp(icy, 0, H - 1));
+    width = W;
   }
   // Row y (p: its pixels) of the ring, if y is one of its rows.
   void AddRow(const uint8_t* p, int y) {
@@ -731,8 +747,26 @@ struct BlobDetector::BackgroundRing {
         rix += v * dx;
       }
     };
+    // A row above or below the hole is taken whole. It is mostly background: where no
+    // pixel is above t (no other marker), its sums are the grey moments (RowMoments,
+    // vectorised) and the closed forms of the pixel counts.
+    auto whole = [&](int lo, int hi) {
+      const int len = hi - lo + 1;
+      if (len < 16 || AnyAboveSpan(p + lo, len, static_cast<uint8_t>(t))) {
+        segment(lo, hi);
+        return;
+      }
+      const RowMomentSums ms = RowMoments(p + lo, len, lo - icx, width - lo);
+      const int64_t a = lo - icx, b = hi - icx;
+      auto f2 = [](int64_t m) { return m * (m + 1) * (2 * m + 1) / 6; };  // sum of j^2, j <= m
+      rn = len;
+      rx = static_cast<int32_t>((a + b) * len / 2);
+      rxx = static_cast<int32_t>(f2(b) - f2(a - 1));
+      ri = static_cast<int32_t>(ms.s0);
+      rix = static_cast<int32_t>(ms.s1);
+    };
     if (y <= y_in_lo || y >= y_in_hi) {
-      segment(x_out_lo, x_out_hi);
+      whole(x_out_lo, x_out_hi);
     } else {
       segment(x_out_lo, std::min(x_in_lo, x_out_hi));
       segment(std::max(x_in_hi, x_out_lo), x_out_hi);
@@ -780,6 +814,7 @@ struct BlobDetector::BackgroundRing {
   Eigen::Vector2d c;
   double r0;
   int icx, icy, x_out_lo, x_out_hi, x_in_lo, x_in_hi, y_out_lo, y_out_hi, y_in_lo, y_in_hi, t;
+  int width;
   // Integer sums about the integer centre (icx, icy): exact, and a reduction the
   // compiler vectorises.
   int64_t n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, si = 0, six = 0, siy = 0;
