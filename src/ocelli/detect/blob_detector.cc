@@ -94,19 +94,6 @@ inline int CeilToInt(double v) {
   return i + (v > i);
 }
 
-// Asks for the cache lines of row[0, n), n > 0; four a step, since the loop's own
-// instructions were most of its cost.
-inline void PrefetchRow(const uint8_t* row, int n) {
-  int x = 0;
-  for (; x + 4 * kBlock <= n; x += 4 * kBlock) {
-    __builtin_prefetch(row + x);
-    __builtin_prefetch(row + x + kBlock);
-    __builtin_prefetch(row + x + 2 * kBlock);
-    __builtin_prefetch(row + x + 3 * kBlock);
-  }
-  for (; x < n; x += kBlock) __builtin_prefetch(row + x);
-}
-
 // Sum of x and x^2 over the integers in [x0, x1).
 inline double SumX(int x0, int x1) { return 0.5 * (x1 - x0) * (double(x0) + x1 - 1); }
 inline double SumX2(int x0, int x1) {
@@ -343,7 +330,7 @@ void BlobDetector::SampleRows(const cv::Mat& image) {
   for (int i = 0; i < n_scanned; i += sample_every) {
     if (i + 2 * sample_every < n_scanned) {
       const uint8_t* next = sample_row(i + 2 * sample_every);
-      PrefetchRow(next, W);
+      for (int x = 0; x < W; x += 64) __builtin_prefetch(next + x);
     }
     const uint8_t* p = sample_row(i);
     int k = 0;
@@ -465,7 +452,7 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
     // the scan took 10.2k cycles instead of 24.7k without and 14.4k at 2 rows).
     if (row_step > 1 && i + prefetch_rows < n_scanned) {
       const uint8_t* next = image.ptr<uint8_t>(scanned_rows_[i + prefetch_rows]);
-      PrefetchRow(next, W);
+      for (int x = 0; x < W; x += 64) __builtin_prefetch(next + x);
     }
     const uint8_t* p = image.ptr<uint8_t>(y);
     const uint8_t* bthr = &block_scan_threshold_[static_cast<size_t>(tile_row_of_y_[y]) * nb];
