@@ -450,14 +450,18 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
     // does not follow: fetch the scanned row about 16 KB ahead while this one is reduced
     // (640x480, step 4: 6 rows ahead; measured against 0, 1, 2, 3, 4, 8, 12, 16 rows:
     // the scan took 10.2k cycles instead of 24.7k without and 14.4k at 2 rows).
-    if (row_step > 1 && i + prefetch_rows < n_scanned) {
-      const uint8_t* next = image.ptr<uint8_t>(scanned_rows_[i + prefetch_rows]);
-      for (int x = 0; x < W; x += 64) __builtin_prefetch(next + x);
-    }
+    // One line asked for per block reduced, rather than the row's lines (32 at 2048 px)
+    // back to back: a burst fills the core's miss buffers and stalls the scan's own
+    // loads. Measured at 2048x1536 on a busy machine: 0.96 of the time of the loop of
+    // requests before the row, and that loop unrolled to issue them faster took 1.45.
     const uint8_t* p = image.ptr<uint8_t>(y);
+    const uint8_t* next = row_step > 1 && i + prefetch_rows < n_scanned
+                              ? image.ptr<uint8_t>(scanned_rows_[i + prefetch_rows])
+                              : p;
     const uint8_t* bthr = &block_scan_threshold_[static_cast<size_t>(tile_row_of_y_[y]) * nb];
     auto scan_blocks = [&](auto threshold_of_block) {
       for (int b = 0; b < full_blocks; ++b) {
+        __builtin_prefetch(next + b * kBlock);
         if (!AnyAbove64(p + b * kBlock, threshold_of_block(b))) continue;
         const uint64_t m = BlockMask(image, y, b);
         if (m != 0) seed_blocks_.push_back({y, b, m});
@@ -471,6 +475,7 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
       scan_blocks([bthr](int b) { return bthr[b]; });
     }
     if (full_blocks < nb) {
+      __builtin_prefetch(next + full_blocks * kBlock);
       const uint64_t m = BlockMask(image, y, nb - 1);
       if (m != 0) seed_blocks_.push_back({y, nb - 1, m});
     }
