@@ -449,11 +449,11 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
     // The scanned rows are row_step apart, a pattern the hardware's stream prefetcher
     // does not follow: fetch the scanned row about 16 KB ahead while this one is reduced
     // (640x480, step 4: 6 rows ahead; measured against 0, 1, 2, 3, 4, 8, 12, 16 rows:
-    // the scan took 10.2k cycles instead of 24.7k without and 14.4k at 2 rows).
-    // One line asked for per block reduced, rather than the row's lines (32 at 2048 px)
-    // back to back: a burst fills the core's miss buffers and stalls the scan's own
-    // loads. Measured at 2048x1536 on a busy machine: 0.96 of the time of the loop of
-    // requests before the row, and that loop unrolled to issue them faster took 1.45.
+    // the scan took 10.2k cycles instead of 24.7k without and 14.4k at 2 rows). Its line
+    // of each block is asked for as that block is reduced, not the row's lines (32 at
+    // 2048 px) back to back: a burst fills the core's miss buffers and stalls the scan's
+    // own loads (2048x1536, a busy machine: 0.96 of the time of the burst before the row;
+    // the burst issued faster, unrolled, took 1.45).
     const uint8_t* p = image.ptr<uint8_t>(y);
     const uint8_t* next = row_step > 1 && i + prefetch_rows < n_scanned
                               ? image.ptr<uint8_t>(scanned_rows_[i + prefetch_rows])
@@ -749,11 +749,10 @@ struct BlobDetector::BackgroundRing {
         return;
       }
       const RowMomentSums ms = RowMoments(p + lo, len, lo - icx, width - lo);
-      const int64_t a = lo - icx, b = hi - icx;
-      auto f2 = [](int64_t m) { return m * (m + 1) * (2 * m + 1) / 6; };  // sum of j^2, j <= m
+      // Exact: integers far below 2^53.
       rn = len;
-      rx = static_cast<int32_t>((a + b) * len / 2);
-      rxx = static_cast<int32_t>(f2(b) - f2(a - 1));
+      rx = static_cast<int32_t>(SumX(lo - icx, hi - icx + 1));
+      rxx = static_cast<int32_t>(SumX2(lo - icx, hi - icx + 1));
       ri = static_cast<int32_t>(ms.s0);
       rix = static_cast<int32_t>(ms.s1);
     };
