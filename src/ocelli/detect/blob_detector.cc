@@ -442,26 +442,36 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
   }
   seed_blocks_.clear();
   const int n_scanned = static_cast<int>(scanned_rows_.size());
+  // The scanned rows are row_step apart, a pattern the hardware's stream prefetcher does
+  // not follow: the scan asks for them itself, the scanned row about 64 KB ahead of the
+  // one it reduces. Less does not cover the memory's latency on a loaded machine
+  // (2048x1536, step 4, 20 frames from DRAM, interleaved A/B against a fixed 16 KB: 0.85
+  // of the detector's time at 64 KB, 0.87 at 32 KB, 0.86 at 128 KB; 640x480 from DRAM
+  // 0.92). The first rows have nothing that far behind them to ask in time, so the
+  // distance is built up by asking for two rows per row until it is reached. Each row's line of a
+  // block is asked for as that block is reduced, not the row's lines (32 at 2048 px) back to back:
+  // a burst fills the core's miss buffers and stalls the scan's own loads (2048x1536, a busy
+  // machine: the burst before the row took 1.04 times as long; issued faster, unrolled, 1.5 times).
+  constexpr int kPrefetchBytes = 64 * 1024;
   const int prefetch_rows =
-      std::clamp(16384 / std::max<int>(1, row_step * static_cast<int>(image.step[0])), 2, 16);
+      std::max(1, kPrefetchBytes / std::max<int>(1, row_step * static_cast<int>(image.step[0])));
+  int prefetched = 1;  // the scanned rows [0, prefetched) have been asked for
   for (int i = 0; i < n_scanned; ++i) {
     const int y = scanned_rows_[i];
-    // The scanned rows are row_step apart, a pattern the hardware's stream prefetcher
-    // does not follow: fetch the scanned row about 16 KB ahead while this one is reduced
-    // (640x480, step 4: 6 rows ahead; measured against 0, 1, 2, 3, 4, 8, 12, 16 rows:
-    // the scan took 10.2k cycles instead of 24.7k without and 14.4k at 2 rows). Its line
-    // of each block is asked for as that block is reduced, not the row's lines (32 at
-    // 2048 px) back to back: a burst fills the core's miss buffers and stalls the scan's
-    // own loads (2048x1536, a busy machine: 0.96 of the time of the burst before the row;
-    // the burst issued faster, unrolled, took 1.45).
     const uint8_t* p = image.ptr<uint8_t>(y);
-    const uint8_t* next = row_step > 1 && i + prefetch_rows < n_scanned
-                              ? image.ptr<uint8_t>(scanned_rows_[i + prefetch_rows])
-                              : p;
+    // Where there is nothing to ask for, the row itself, in cache by then.
+    const uint8_t* next = p;
+    const uint8_t* next2 = p;
+    if (row_step > 1) {
+      const int want = std::min(n_scanned, i + 1 + prefetch_rows);
+      if (prefetched < want) next = image.ptr<uint8_t>(scanned_rows_[prefetched++]);
+      if (prefetched < want) next2 = image.ptr<uint8_t>(scanned_rows_[prefetched++]);
+    }
     const uint8_t* bthr = &block_scan_threshold_[static_cast<size_t>(tile_row_of_y_[y]) * nb];
     auto scan_blocks = [&](auto threshold_of_block) {
       for (int b = 0; b < full_blocks; ++b) {
         __builtin_prefetch(next + b * kBlock);
+        __builtin_prefetch(next2 + b * kBlock);
         if (!AnyAbove64(p + b * kBlock, threshold_of_block(b))) continue;
         const uint64_t m = BlockMask(image, y, b);
         if (m != 0) seed_blocks_.push_back({y, b, m});
@@ -476,6 +486,7 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
     }
     if (full_blocks < nb) {
       __builtin_prefetch(next + full_blocks * kBlock);
+      __builtin_prefetch(next2 + full_blocks * kBlock);
       const uint64_t m = BlockMask(image, y, nb - 1);
       if (m != 0) seed_blocks_.push_back({y, nb - 1, m});
     }
