@@ -7,6 +7,7 @@
 #include <numbers>
 #include <sstream>
 #include <string>
+#include <type_traits>
 
 #include "ocelli/detect/ellipse_fit.h"
 #include "ocelli/detect/row_moments.h"
@@ -468,21 +469,29 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
       if (prefetched < want) next2 = image.ptr<uint8_t>(scanned_rows_[prefetched++]);
     }
     const uint8_t* bthr = &block_scan_threshold_[static_cast<size_t>(tile_row_of_y_[y]) * nb];
-    auto scan_blocks = [&](auto threshold_of_block) {
+    auto scan_blocks = [&](auto threshold_of_block, auto second_row) {
       for (int b = 0; b < full_blocks; ++b) {
         __builtin_prefetch(next + b * kBlock);
-        __builtin_prefetch(next2 + b * kBlock);
+        if constexpr (second_row) __builtin_prefetch(next2 + b * kBlock);
         if (!AnyAbove64(p + b * kBlock, threshold_of_block(b))) continue;
         const uint64_t m = BlockMask(image, y, b);
         if (m != 0) seed_blocks_.push_back({y, b, m});
       }
     };
     // One threshold for the row unless tiles split it: then the compare operand is made
-    // once, outside the loop (in the loop it cost 5 of the block's 20 instructions).
+    // once, outside the loop (in the loop it cost 5 of the block's 20 instructions). The
+    // second row's prefetches only while the distance is built up.
+    auto scan_row = [&](auto threshold_of_block) {
+      if (next2 != p) {
+        scan_blocks(threshold_of_block, std::true_type{});
+      } else {
+        scan_blocks(threshold_of_block, std::false_type{});
+      }
+    };
     if (tiles_x_ == 1) {
-      scan_blocks([t = bthr[0]](int) { return t; });
+      scan_row([t = bthr[0]](int) { return t; });
     } else {
-      scan_blocks([bthr](int b) { return bthr[b]; });
+      scan_row([bthr](int b) { return bthr[b]; });
     }
     if (full_blocks < nb) {
       __builtin_prefetch(next + full_blocks * kBlock);
