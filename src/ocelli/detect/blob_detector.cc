@@ -743,6 +743,16 @@ struct BlobDetector::BackgroundRing {
     y_in_hi = CeilToInt(c.y() + r0);
     t = det.TileThreshold(std::clamp(icx, 0, W - 1), std::clamp(icy, 0, H - 1));
     width = W;
+    // The two sides of the hole are the same columns on every row beside it: their
+    // pixel count and its x moments, for the rows with no pixel above t.
+    auto add_side = [&](int lo, int hi) {
+      if (hi < lo) return;
+      side_n += hi - lo + 1;
+      side_x += static_cast<int32_t>(SumX(lo - icx, hi - icx + 1));
+      side_xx += static_cast<int32_t>(SumX2(lo - icx, hi - icx + 1));
+    };
+    add_side(x_out_lo, std::min(x_in_lo, x_out_hi));
+    add_side(std::max(x_in_hi, x_out_lo), x_out_hi);
   }
   // Row y (p: its pixels) of the ring, if y is one of its rows.
   void AddRow(const uint8_t* p, int y) {
@@ -779,8 +789,31 @@ struct BlobDetector::BackgroundRing {
     if (y <= y_in_lo || y >= y_in_hi) {
       whole(x_out_lo, x_out_hi);
     } else {
-      segment(x_out_lo, std::min(x_in_lo, x_out_hi));
-      segment(std::max(x_in_hi, x_out_lo), x_out_hi);
+      // Beside the hole: a few pixels each side, almost always all background. Their grey
+      // sums and maximum first; the pixel counts are the sides' own (the constructor's)
+      // unless a pixel is above t, when the row is summed pixel by pixel.
+      const int l0 = x_out_lo, l1 = std::min(x_in_lo, x_out_hi);
+      const int h0 = std::max(x_in_hi, x_out_lo), h1 = x_out_hi;
+      int32_t v_max = 0;
+      auto greys = [&](int lo, int hi) {
+        for (int x = lo; x <= hi; ++x) {
+          const int32_t v = p[x];
+          v_max = std::max(v_max, v);
+          ri += v;
+          rix += v * (x - icx);
+        }
+      };
+      greys(l0, l1);
+      greys(h0, h1);
+      if (v_max <= t) {
+        rn = side_n;
+        rx = side_x;
+        rxx = side_xx;
+      } else {
+        ri = rix = 0;
+        segment(l0, l1);
+        segment(h0, h1);
+      }
     }
     n += rn;
     sx += rx;
@@ -829,6 +862,7 @@ struct BlobDetector::BackgroundRing {
   // Integer sums about the integer centre (icx, icy): exact, and a reduction the
   // compiler vectorises.
   int64_t n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, si = 0, six = 0, siy = 0;
+  int32_t side_n = 0, side_x = 0, side_xx = 0;  // the hole's sides on one row
 };
 
 Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c,
