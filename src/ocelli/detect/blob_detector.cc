@@ -8,6 +8,7 @@
 #include <sstream>
 #include <string>
 #include <type_traits>
+#include <utility>
 
 #include "ocelli/detect/ellipse_fit.h"
 #include "ocelli/detect/row_moments.h"
@@ -288,8 +289,10 @@ void BlobDetector::SizeForFrame(int W, int H) {
   block_mask_.assign(static_cast<size_t>(H) * nb, 0);
   row_blocks_.assign(static_cast<size_t>(H) * block_words_, 0);
   rows_visited_.assign((H + 63) / 64, 0);
-  // A block is visited at most once a frame.
-  flood_queue_.reserve(static_cast<size_t>(H) * nb);
+  pending_.assign(static_cast<size_t>(H) * block_words_, 0);
+  // A row is queued once each time it gets pending blocks, so at most once per block.
+  row_queue_.reserve(static_cast<size_t>(H) * nb);
+  spread_words_.assign(5 * static_cast<size_t>(block_words_), 0);
   scanned_rows_.clear();
   const int top_end = std::min(H, row_step);
   const int bottom_begin = std::max(top_end, H - row_step);
@@ -538,59 +541,114 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
   runs_.clear();
   row_begin_.resize(H + 1);
   stats_.gave_up = false;
-  flood_queue_.clear();
+  row_queue_.clear();
   int64_t visited = 0;  // blocks visited, seeds included
-  // A visited block is queued and its cache line prefetched: by the time the queue (first
-  // in, first out) comes to it the line has arrived, so the loads of a blob's rim
-  // overlap instead of waiting one after the other.
-  auto visit = [&](int y, int b) {
-    if (y < 0 || y >= H || b < 0 || b >= nb) return;
-    uint64_t& word = row_blocks_[static_cast<size_t>(y) * words + (b >> 6)];
-    const uint64_t bit = uint64_t{1} << (b & 63);
-    if (word & bit) return;
-    word |= bit;
-    rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
-    __builtin_prefetch(image.ptr<uint8_t>(y) + b * kBlock);
-    flood_queue_.push_back({y, b});
-    ++visited;
+  // The flood goes a row at a time: a row's newly visited blocks are read together, and
+  // their neighbours in the rows above and below and beside them are found with a few
+  // word operations on the rows' bit sets (a block per bit) instead of one look-up each.
+  // Up to 4096 pixels wide a row's blocks are one word: the flood compiled for that.
+  auto flood = [&](auto words) {
+    uint64_t* bright = spread_words_.data();   // blocks with a bright pixel
+    uint64_t* left_edge = bright + words;      // ... on their first column
+    uint64_t* right_edge = left_edge + words;  // ... on their last column
+    uint64_t* beside = right_edge + words;     // the blocks these reach in their own row
+    uint64_t* reach = beside + words;          // ... and in the rows above and below
+    const uint64_t last_word_valid = nb % 64 == 0 ? ~uint64_t{0} : (uint64_t{1} << (nb % 64)) - 1;
+    const int last_bit_of_last_block = (W - 1) % kBlock;
+    auto clear_spread = [&] { std::fill_n(bright, 3 * words, 0); };
+    auto note_mask = [&](int b, uint64_t m) {
+      if (m == 0) return;
+      const int w = b >> 6;
+      const uint64_t bit = uint64_t{1} << (b & 63);
+      bright[w] |= bit;
+      if (m & 1) left_edge[w] |= bit;
+      const int last = b == nb - 1 ? last_bit_of_last_block : kBlock - 1;
+      if ((m >> last) & 1) right_edge[w] |= bit;
+    };
+    // The blocks of `blocks` not visited yet in row y: visited, pending, their lines
+    // prefetched (by the time the queue comes to the row they have arrived, so the loads
+    // of a blob's rim overlap instead of waiting one after the other).
+    auto visit = [&](int y, const uint64_t* blocks) {
+      if (y < 0 || y >= H) return;
+      uint64_t* vis = &row_blocks_[static_cast<size_t>(y) * words];
+      uint64_t* pend = &pending_[static_cast<size_t>(y) * words];
+      const uint8_t* row = image.ptr<uint8_t>(y);
+      bool queued = false, added = false;
+      for (int w = 0; w < words; ++w) {
+        queued |= pend[w] != 0;
+        uint64_t fresh = blocks[w] & ~vis[w];
+        if (fresh == 0) continue;
+        added = true;
+        vis[w] |= fresh;
+        pend[w] |= fresh;
+        visited += std::popcount(fresh);
+        for (; fresh != 0; fresh &= fresh - 1)
+          __builtin_prefetch(row + (64 * w + std::countr_zero(fresh)) * kBlock);
+      }
+      if (!added) return;
+      rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
+      if (!queued) row_queue_.push_back(y);
+    };
+    // Every bright block reaches the blocks above and below it; one with a bright pixel on
+    // its first (last) column also the block to its left (right), and those above and
+    // below that.
+    auto spread = [&](int y) {
+      for (int w = 0; w < words; ++w) {
+        uint64_t s = left_edge[w] >> 1 | right_edge[w] << 1;
+        if (w + 1 < words) s |= left_edge[w + 1] << 63;
+        if (w > 0) s |= right_edge[w - 1] >> 63;
+        if (w == words - 1) s &= last_word_valid;
+        beside[w] = s;
+        reach[w] = bright[w] | s;
+      }
+      visit(y, beside);
+      visit(y - 1, reach);
+      visit(y + 1, reach);
+    };
+    // Seeds: the bright blocks of the scanned rows (ScanRows), in row order; a row's seeds
+    // spread together.
+    for (size_t i = 0; i < seed_blocks_.size();) {
+      const int y = seed_blocks_[i].y;
+      uint64_t* vis = &row_blocks_[static_cast<size_t>(y) * words];
+      clear_spread();
+      bool any = false;
+      for (; i < seed_blocks_.size() && seed_blocks_[i].y == y; ++i) {
+        const int b = seed_blocks_[i].b;
+        const uint64_t bit = uint64_t{1} << (b & 63);
+        if (vis[b >> 6] & bit) continue;  // reached already from a neighbouring row's seeds
+        vis[b >> 6] |= bit;
+        block_mask_[static_cast<size_t>(y) * nb + b] = seed_blocks_[i].mask;
+        note_mask(b, seed_blocks_[i].mask);
+        ++visited;
+        any = true;
+      }
+      if (!any) continue;
+      rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
+      spread(y);
+    }
+    for (size_t head = 0; head < row_queue_.size(); ++head) {
+      const int y = row_queue_[head];
+      uint64_t* pend = &pending_[static_cast<size_t>(y) * words];
+      clear_spread();
+      for (int w = 0; w < words; ++w) {
+        for (uint64_t blocks = std::exchange(pend[w], 0); blocks != 0; blocks &= blocks - 1) {
+          const int b = 64 * w + std::countr_zero(blocks);
+          const uint64_t m = BlockMask(image, y, b);
+          block_mask_[static_cast<size_t>(y) * nb + b] = m;
+          note_mask(b, m);
+        }
+      }
+      spread(y);
+      if (visited > options_.max_runs) {
+        stats_.gave_up = true;
+        break;
+      }
+    }
   };
-  const int last_bit_of_last_block = (W - 1) % kBlock;
-  auto spread = [&](int y, int b, uint64_t m) {
-    visit(y - 1, b);
-    visit(y + 1, b);
-    if (m & 1) {
-      visit(y, b - 1);
-      visit(y - 1, b - 1);
-      visit(y + 1, b - 1);
-    }
-    const int last = b == nb - 1 ? last_bit_of_last_block : kBlock - 1;
-    if ((m >> last) & 1) {
-      visit(y, b + 1);
-      visit(y - 1, b + 1);
-      visit(y + 1, b + 1);
-    }
-  };
-  // Seeds: the bright blocks of the scanned rows (ScanRows), in row order.
-  for (const SeedBlock& seed : seed_blocks_) {
-    const int y = seed.y, b = seed.b;
-    uint64_t& word = row_blocks_[static_cast<size_t>(y) * words + (b >> 6)];
-    const uint64_t bit = uint64_t{1} << (b & 63);
-    if (word & bit) continue;  // reached already from a seed to its left
-    word |= bit;
-    rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
-    block_mask_[static_cast<size_t>(y) * nb + b] = seed.mask;
-    ++visited;
-    spread(y, b, seed.mask);
-  }
-  for (size_t head = 0; head < flood_queue_.size(); ++head) {
-    const auto [y, b] = flood_queue_[head];
-    const uint64_t m = BlockMask(image, y, b);
-    block_mask_[static_cast<size_t>(y) * nb + b] = m;
-    if (m != 0) spread(y, b, m);
-    if (visited > options_.max_runs) {
-      stats_.gave_up = true;
-      break;
-    }
+  if (words == 1) {
+    flood(std::integral_constant<int, 1>{});
+  } else {
+    flood(words);
   }
   // Runs row by row, left to right (LabelRuns relies on that order), from the masks'
   // 0->1 and 1->0 transitions: one count-trailing-zeros per run end.
@@ -651,6 +709,7 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
       for (uint64_t rows = rows_visited_[w]; rows != 0; rows &= rows - 1) {
         const size_t y = 64 * w + std::countr_zero(rows);
         std::fill_n(row_blocks_.begin() + y * words, words, 0);
+        std::fill_n(pending_.begin() + y * words, words, 0);
       }
     }
     std::fill(rows_visited_.begin(), rows_visited_.end(), 0);

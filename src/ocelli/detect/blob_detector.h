@@ -238,12 +238,11 @@ class BlobDetector final : public SphereDetector {
   std::vector<uint64_t> block_mask_;    // bright pixels of each visited block (else stale)
   std::vector<uint64_t> row_blocks_;    // visited blocks, a bit each (else 0)
   std::vector<uint64_t> rows_visited_;  // rows holding a visited block, a bit each
-  struct BlockRef {
-    int32_t y, b;
-  };
-  std::vector<BlockRef> flood_queue_;
-  std::vector<int32_t> row_begin_;  // index of the first run of each row (+1 sentinel)
-  std::vector<int32_t> parent_;     // union-find over runs
+  std::vector<uint64_t> pending_;       // visited blocks whose mask is not read yet (else 0)
+  std::vector<int32_t> row_queue_;      // rows with pending blocks, in the order they got them
+  std::vector<uint64_t> spread_words_;  // one row's bright / edge / target words (scratch)
+  std::vector<int32_t> row_begin_;      // index of the first run of each row (+1 sentinel)
+  std::vector<int32_t> parent_;         // union-find over runs
   std::vector<int32_t> comp_of_root_;
   std::vector<Component> comps_;
   std::vector<uint32_t> histogram_;
