@@ -551,6 +551,18 @@ TEST(BlobDetector, CoarseRowScanFindsExactlyWhatTheFullScanFinds) {
     cv::circle(img, cv::Point(60, 238), 5, cv::Scalar(220), cv::FILLED, cv::LINE_AA);  // bottom
     cv::circle(img, cv::Point(63, 60), 3, cv::Scalar(220), cv::FILLED,
                cv::LINE_AA);  // across a block edge
+    // Across the edge of the first 64 blocks, where a row's block bits go on in a second
+    // word: a disc, and two hooks, a line of ten pixels touching a stub of two only
+    // diagonally across that edge; the stubs' rows are scanned neither at step 4 nor at
+    // step 6, so only the flood across the edge finds them.
+    if (width > 64 * 64 + 20) {
+      const int edge = 64 * 64;
+      cv::circle(img, cv::Point(edge, 150), 9, cv::Scalar(220), cv::FILLED, cv::LINE_AA);
+      img(cv::Rect(edge - 1, 190, 1, 10)).setTo(220);  // the line left of the edge ...
+      img(cv::Rect(edge, 200, 1, 2)).setTo(220);       // ... and its stub right of it
+      img(cv::Rect(edge, 214, 1, 10)).setTo(220);
+      img(cv::Rect(edge - 1, 224, 1, 2)).setTo(220);
+    }
     for (double min_radius : {3.0, 4.0}) {
       BlobDetectorOptions full;
       // A fixed threshold: the automatic one samples the scanned rows, so it would
@@ -573,6 +585,12 @@ TEST(BlobDetector, CoarseRowScanFindsExactlyWhatTheFullScanFinds) {
         EXPECT_EQ(a[i].clipped, b[i].clipped);
         EXPECT_EQ(a[i].merged, b[i].merged);
       }
+      // Every row read: the components are the 8-connected ones of all pixels above the
+      // threshold, as OpenCV labels them.
+      cv::Mat labels;
+      EXPECT_EQ(df.last_stats().num_components,
+                cv::connectedComponents(img > full.fixed_threshold, labels, 8) - 1)
+          << width;
       EXPECT_EQ(df.last_stats().num_runs, dc.last_stats().num_runs);
       EXPECT_EQ(df.last_stats().num_components, dc.last_stats().num_components);
       EXPECT_EQ(df.last_stats().num_rejected, dc.last_stats().num_rejected);
