@@ -234,7 +234,6 @@ void BlobDetectorOptions::Check() const {
 BlobDetector::BlobDetector(const BlobDetectorOptions& options) : options_(options) {
   options_.Check();
   histogram_.assign(256, 0);
-  window_rows_.reserve(static_cast<size_t>(2 * options_.max_radius_px) + 64);
   // P(U + T <= x), U uniform on [-1/2, 1/2] (the pixel), T triangular on [-1, 1] (bilinear
   // sampling), by the midpoint rule over T; the crossing of level f sits where the
   // coverage outside the edge is f, the (1 - f) quantile, found by bisection.
@@ -938,6 +937,43 @@ Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen:
   return ring.Plane(*this, image);
 }
 
+namespace {
+
+// The window's sums over its rows, relative to the integer centre: the grey moments
+// (i0 = sum v, i1 = sum v x, i2 = sum v x^2, and i0 and i1 times y, i0 times y^2) and the
+// pixels' own (n = count, x = sum x, xy = sum x y, ...), all exact integers. Each row's
+// sums of x^k over its pixels come from Faulhaber's polynomials F_k(m) = sum_{j<=m} j^k,
+// whose differences F_k(m) - F_k(m - 1) = m^k hold for negative m too.
+struct WindowSums {
+  int64_t i0 = 0, i1 = 0, i2 = 0, i0y = 0, i0yy = 0, i1y = 0;
+  int64_t n = 0, x = 0, y = 0, xx = 0, xy = 0, yy = 0, xxx = 0, xxy = 0, xyy = 0, yyy = 0;
+  // Pixels a..b (x from the centre) on the row y from the centre.
+  void AddRow(const RowMomentSums& ms, int a, int b, int ry) {
+    auto f1 = [](int64_t m) { return m * (m + 1) / 2; };
+    auto f2 = [](int64_t m) { return m * (m + 1) * (2 * m + 1) / 6; };
+    const int64_t rn = b - a + 1, r1 = f1(b) - f1(a - 1), r2 = f2(b) - f2(a - 1);
+    const int64_t r3 = f1(b) * f1(b) - f1(a - 1) * f1(a - 1), y1 = ry, y2 = y1 * y1;
+    i0 += ms.s0;
+    i1 += ms.s1;
+    i2 += ms.s2;
+    i0y += ms.s0 * y1;
+    i0yy += ms.s0 * y2;
+    i1y += ms.s1 * y1;
+    n += rn;
+    x += r1;
+    y += rn * y1;
+    xx += r2;
+    xy += r1 * y1;
+    yy += rn * y2;
+    xxx += r3;
+    xxy += r2 * y1;
+    xyy += r1 * y2;
+    yyy += rn * y2 * y1;
+  }
+};
+
+}  // namespace
+
 BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
                                                    const Component& comp) const {
   const int W = image.cols, H = image.rows;
@@ -967,9 +1003,11 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
     core_n += x_hi - x_lo + 1;
   };
   // The disc window of radius r + window_margin_px about c: each row's integer moments
-  // of the grey levels (row_moments.h), with coordinates relative to the integer centre
-  // (cx, cy) so that the sums per row stay exact.
-  std::vector<WindowRow>& rows = window_rows_;
+  // of the grey levels (row_moments.h) and of its pixels' positions, with coordinates
+  // relative to the integer centre (cx, cy), summed over the rows exactly in integers.
+  // The background plane is taken off afterwards from these sums (it is linear in them),
+  // so the rows are read once, before the plane is known.
+  WindowSums sums;
   int cx = 0, cy = 0;
   auto window_bounds = [&](int y, double rw, int* x_lo, int* x_hi) {
     const double dy = y - c.y();
@@ -981,9 +1019,8 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
     int x_lo, x_hi;
     window_bounds(y, rw, &x_lo, &x_hi);
     if (x_hi < x_lo) return;
-    const RowMomentSums ms = RowMoments(p + x_lo, x_hi - x_lo + 1, x_lo - cx, W - x_lo);
-    rows.push_back({y, x_lo, x_hi, static_cast<double>(ms.s0), static_cast<double>(ms.s1),
-                    static_cast<double>(ms.s2)});
+    sums.AddRow(RowMoments(p + x_lo, x_hi - x_lo + 1, x_lo - cx, W - x_lo), x_lo - cx, x_hi - cx,
+                y - cy);
   };
   auto window_rows_of = [&](double rw, int* y_lo, int* y_hi) {
     cx = static_cast<int>(std::lround(c.x()));
@@ -996,7 +1033,6 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   // The ring and the core in one pass over the rows (the ring's square holds the core);
   // without clamping (the default) the first window's rows too, which need neither the
   // plane nor the core level until they are summed.
-  rows.clear();
   int lo = std::min(ring.y_out_lo, core_lo), hi = std::max(ring.y_out_hi, core_hi);
   int first_lo = 0, first_hi = -1;  // the first window's rows, when read in this pass
   if (!clamp) {
@@ -1018,10 +1054,10 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   const double unit = clamp ? sat : contrast;
   for (int it = 0; it < options_.centroid_iterations; ++it) {
     const double rw = r + options_.window_margin_px;
-    int y_lo, y_hi;
+    int y_lo = 0, y_hi = -1;
     if (it > 0 || clamp) {
       window_rows_of(rw, &y_lo, &y_hi);
-      rows.clear();
+      sums = WindowSums();
     }
     double s0 = 0, s1x = 0, s1y = 0, s2xx = 0, s2yy = 0, s2xy = 0;
     // Background plane in the integer-centred frame: b(x, y) = b_row + gx * (x - cx).
@@ -1057,20 +1093,17 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
     } else {
       if (it > 0)
         for (int y = y_lo; y <= y_hi; ++y) add_window_row(image.ptr<uint8_t>(y), y, rw);
-      // The integer moments less the background plane's share, in closed form: sums of
-      // fx^k over the integers [a, b1] from Faulhaber's polynomials F_k(m) = sum_{j<=m}
-      // j^k, whose differences F_k(m) - F_k(m - 1) = m^k hold for negative m too.
-      auto f1 = [](double m) { return 0.5 * m * (m + 1); };
-      auto f2 = [](double m) { return m * (m + 1) * (2 * m + 1) / 6; };
-      auto f3 = [&](double m) { return f1(m) * f1(m); };
-      for (const WindowRow& row : rows) {
-        const float bf = background_at(row.y);
-        const int a = row.x_lo - cx, n_px = row.x_hi - row.x_lo + 1;
-        const double lo = a - 1.0, hi = row.x_hi - cx;
-        const double s1 = f1(hi) - f1(lo), s2 = f2(hi) - f2(lo), s3 = f3(hi) - f3(lo);
-        accumulate(row.y, row.i0 - n_px * static_cast<double>(bf) - gx * s1,
-                   row.i1 - bf * s1 - gx * s2, row.i2 - bf * s2 - gx * s3);
-      }
+      // b(x, y) = b_c + gx (x - cx) + gy (y - cy) with b_c the plane at the integer centre.
+      const double b_c = plane(0) + plane(1) * (cx - c_bg.x()) + plane(2) * (cy - c_bg.y());
+      const double gy = plane(2), gxd = plane(1);
+      const WindowSums& w = sums;
+      auto d = [](int64_t v) { return static_cast<double>(v); };
+      s0 = d(w.i0) - b_c * d(w.n) - gxd * d(w.x) - gy * d(w.y);
+      s1x = d(w.i1) - b_c * d(w.x) - gxd * d(w.xx) - gy * d(w.xy);
+      s1y = d(w.i0y) - b_c * d(w.y) - gxd * d(w.xy) - gy * d(w.yy);
+      s2xx = d(w.i2) - b_c * d(w.xx) - gxd * d(w.xxx) - gy * d(w.xxy);
+      s2yy = d(w.i0yy) - b_c * d(w.yy) - gxd * d(w.xyy) - gy * d(w.yyy);
+      s2xy = d(w.i1y) - b_c * d(w.xy) - gxd * d(w.xxy) - gy * d(w.xyy);
     }
     if (s0 <= 0) return out;
     const double mx = s1x / s0, my = s1y / s0;

@@ -256,11 +256,6 @@ class BlobDetector final : public SphereDetector {
   std::vector<double> tile_low_;
   int tiles_x_ = 0, tiles_y_ = 0, tile_px_ = 0;
   mutable std::vector<Eigen::Vector2d> edge_points_;
-  struct WindowRow {
-    int y, x_lo, x_hi;
-    double i0, i1, i2;  // sum v, sum v x, sum v x^2 (x from the integer centre)
-  };
-  mutable std::vector<WindowRow> window_rows_;  // RefineCentroid's rows of its window
   double noise_sigma_ = 0;
 };
 
