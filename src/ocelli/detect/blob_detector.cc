@@ -448,10 +448,11 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
   // The scanned rows are row_step apart, a pattern the hardware's stream prefetcher does
   // not follow: the scan asks for them itself, the scanned row about 64 KB ahead of the
   // one it reduces. Less does not cover the memory's latency on a loaded machine
-  // (2048x1536, step 4, 20 frames from DRAM, interleaved A/B against a fixed 16 KB: 0.85
-  // of the detector's time at 64 KB, 0.87 at 32 KB, 0.86 at 128 KB; 640x480 from DRAM
-  // 0.92). The first rows have nothing that far behind them to ask in time, so the
-  // distance is built up by asking for two rows per row until it is reached. Each row's line of a
+  // (2048x1536, step 4, 20 frames, paired rounds against a fixed 16 KB: 0.94-0.99 of the
+  // detector's time with every frame from DRAM, 0.95 cycling over the frames as the
+  // benchmark does; 32 KB and 128 KB about the same as 64 KB). The first rows have nothing
+  // that far behind them to ask in time, so the distance is built up by asking for two
+  // rows per row until it is reached. Each row's line of a
   // block is asked for as that block is reduced, not the row's lines (32 at 2048 px) back to back:
   // a burst fills the core's miss buffers and stalls the scan's own loads (2048x1536, a busy
   // machine: the burst before the row took 1.04 times as long; issued faster, unrolled, 1.5 times).
