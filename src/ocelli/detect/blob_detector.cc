@@ -995,22 +995,23 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
     *y_lo = std::max(0, CeilToInt(c.y() - rw));
     *y_hi = std::min(H - 1, FloorToInt(c.y() + rw));
   };
-  // The bands and the core in one pass over the rows (the bands' rows hold the core's);
-  // without clamping (the default) the first window's rows too, which need neither the
-  // plane nor the core level until they are summed.
-  int lo = std::min(bands.y_out_lo, core_lo), hi = std::max(bands.y_out_hi, core_hi);
+  // The bands, the core and, without clamping (the default), the first window in one pass
+  // down the image: the top band's rows, the window's (which hold the core's), the bottom
+  // band's. The window's sums need neither the plane nor the core level until they are
+  // combined.
   int first_lo = 0, first_hi = -1;  // the first window's rows, when read in this pass
-  if (!clamp) {
-    window_rows_of(r + options_.window_margin_px, &first_lo, &first_hi);
-    lo = std::min(lo, first_lo);
-    hi = std::max(hi, first_hi);
-  }
-  for (int y = lo; y <= hi; ++y) {
+  if (!clamp) window_rows_of(r + options_.window_margin_px, &first_lo, &first_hi);
+  const int mid_lo = clamp ? core_lo : std::min(core_lo, first_lo);
+  const int mid_hi = clamp ? core_hi : std::max(core_hi, first_hi);
+  for (int y = bands.y_out_lo; y <= std::min(bands.y_in_lo, bands.y_out_hi); ++y)
+    bands.AddRow(image.ptr<uint8_t>(y), y);
+  for (int y = mid_lo; y <= mid_hi; ++y) {
     const uint8_t* p = image.ptr<uint8_t>(y);
-    bands.AddRow(p, y);
     if (y >= core_lo && y <= core_hi) add_core_row(p, y);
     if (y >= first_lo && y <= first_hi) add_window_row(p, y, r + options_.window_margin_px);
   }
+  for (int y = std::max(bands.y_in_hi, bands.y_out_lo); y <= bands.y_out_hi; ++y)
+    bands.AddRow(image.ptr<uint8_t>(y), y);
   const Eigen::Vector3d plane = bands.Plane(*this, image);
   const double b = plane(0);
   const double core = core_n > 0 ? core_sum / core_n : b + options_.min_contrast;
