@@ -801,12 +801,14 @@ struct BlobDetector::BackgroundBands {
     t = det.TileThreshold(std::clamp(icx, 0, W - 1), std::clamp(icy, 0, H - 1));
     width = W;
   }
-  bool HasRow(int y) const {
-    return y >= y_out_lo && y <= y_out_hi && (y <= y_in_lo || y >= y_in_hi);
+  void AddTopBand(const cv::Mat& image) {
+    for (int y = y_out_lo; y <= std::min(y_in_lo, y_out_hi); ++y) AddRow(image.ptr<uint8_t>(y), y);
   }
-  // Row y (p: its pixels) of the bands, if y is one of their rows.
+  void AddBottomBand(const cv::Mat& image) {
+    for (int y = std::max(y_in_hi, y_out_lo); y <= y_out_hi; ++y) AddRow(image.ptr<uint8_t>(y), y);
+  }
+  // Row y (p: its pixels) of a band.
   void AddRow(const uint8_t* p, int y) {
-    if (!HasRow(y)) return;
     const int dy = y - icy;
     int32_t rn = 0, rx = 0, rxx = 0, ri = 0, rix = 0;
     const int len = x_hi - x_lo + 1;
@@ -896,9 +898,8 @@ Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen:
   // refinement's instructions), and dropping them left the centre RMSE as it was (0.00934
   // and 0.00935 px at noise 2 on 300 640x480 frames; 0.0183 and 0.0185 px at noise 6).
   BackgroundBands bands(*this, image, c, r0, r1);
-  for (int y = bands.y_out_lo; y <= bands.y_in_lo; ++y) bands.AddRow(image.ptr<uint8_t>(y), y);
-  for (int y = std::max(bands.y_in_hi, bands.y_out_lo); y <= bands.y_out_hi; ++y)
-    bands.AddRow(image.ptr<uint8_t>(y), y);
+  bands.AddTopBand(image);
+  bands.AddBottomBand(image);
   return bands.Plane(*this, image);
 }
 
@@ -1003,15 +1004,13 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   if (!clamp) window_rows_of(r + options_.window_margin_px, &first_lo, &first_hi);
   const int mid_lo = clamp ? core_lo : std::min(core_lo, first_lo);
   const int mid_hi = clamp ? core_hi : std::max(core_hi, first_hi);
-  for (int y = bands.y_out_lo; y <= std::min(bands.y_in_lo, bands.y_out_hi); ++y)
-    bands.AddRow(image.ptr<uint8_t>(y), y);
+  bands.AddTopBand(image);
   for (int y = mid_lo; y <= mid_hi; ++y) {
     const uint8_t* p = image.ptr<uint8_t>(y);
     if (y >= core_lo && y <= core_hi) add_core_row(p, y);
     if (y >= first_lo && y <= first_hi) add_window_row(p, y, r + options_.window_margin_px);
   }
-  for (int y = std::max(bands.y_in_hi, bands.y_out_lo); y <= bands.y_out_hi; ++y)
-    bands.AddRow(image.ptr<uint8_t>(y), y);
+  bands.AddBottomBand(image);
   const Eigen::Vector3d plane = bands.Plane(*this, image);
   const double b = plane(0);
   const double core = core_n > 0 ? core_sum / core_n : b + options_.min_contrast;
