@@ -726,12 +726,15 @@ void BlobDetector::LabelRuns() {
   const int n = static_cast<int>(runs_.size());
   parent_.resize(n);
   for (int i = 0; i < n; ++i) parent_[i] = i;
-  const int H = static_cast<int>(row_begin_.size()) - 1;
-  for (int y = 1; y < H; ++y) {
+  // Only the rows with runs (most of a frame's have none), each against the row above.
+  for (int j_next = 0; j_next < n;) {
+    const int y = runs_[j_next].y;
+    int j = j_next;
+    const int j_end = row_begin_[y + 1];
+    j_next = j_end;
+    if (y == 0) continue;
     int i = row_begin_[y - 1];
     const int i_end = row_begin_[y];
-    int j = row_begin_[y];
-    const int j_end = row_begin_[y + 1];
     // 8-connectivity: [a.x0, a.x1) and [b.x0, b.x1) touch when a.x0 <= b.x1 and
     // b.x0 <= a.x1 (x1 exclusive, so diagonal neighbours count).
     while (i < i_end && j < j_end) {
