@@ -452,10 +452,10 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
   // detector's time with every frame from DRAM, 0.95 cycling over the frames as the
   // benchmark does; 32 KB and 128 KB about the same as 64 KB). The first rows have nothing
   // that far behind them to ask in time, so the distance is built up by asking for two
-  // rows per row until it is reached. Each row's line of a
-  // block is asked for as that block is reduced, not the row's lines (32 at 2048 px) back to back:
-  // a burst fills the core's miss buffers and stalls the scan's own loads (2048x1536, a busy
-  // machine: the burst before the row took 1.04 times as long; issued faster, unrolled, 1.5 times).
+  // rows per row until it is reached. A row's line of each block is asked for as that
+  // block is reduced, not the row's 32 lines (at 2048 px) back to back: a burst fills the
+  // core's miss buffers and stalls the scan's own loads (an unrolled burst measured about
+  // 1.5 times slower).
   constexpr int kPrefetchBytes = 64 * 1024;
   const int prefetch_rows =
       std::max(1, kPrefetchBytes / std::max<int>(1, row_step * static_cast<int>(image.step[0])));
