@@ -785,39 +785,44 @@ void BlobDetector::LabelRuns() {
   }
 }
 
-// The local background's sums over its two bands (LocalBackground), a row at a time,
+// The local background's sums over its square ring (LocalBackground), a row at a time,
 // so that RefineCentroid can take them in its own pass over the rows.
-struct BlobDetector::BackgroundBands {
-  BackgroundBands(const BlobDetector& det, const cv::Mat& image, const Eigen::Vector2d& c,
-                  double r0, double r1)
+struct BlobDetector::BackgroundRing {
+  BackgroundRing(const BlobDetector& det, const cv::Mat& image, const Eigen::Vector2d& c, double r0,
+                 double r1)
       : c(c), r0(r0) {
     const int W = image.cols, H = image.rows;
     icx = static_cast<int>(std::lround(c.x()));
     icy = static_cast<int>(std::lround(c.y()));
-    // Rows with r0 <= |y - cy| < r1, and on them the pixels with |x - cx| < r1.
-    x_lo = std::max(0, FloorToInt(c.x() - r1) + 1);
-    x_hi = std::min(W - 1, CeilToInt(c.x() + r1) - 1);
+    // Pixels with |x - cx| < r1, and those with |x - cx| >= r0 (left / right of the hole).
+    x_out_lo = std::max(0, FloorToInt(c.x() - r1) + 1);
+    x_out_hi = std::min(W - 1, CeilToInt(c.x() + r1) - 1);
+    x_in_lo = FloorToInt(c.x() - r0);  // last pixel left of the hole
+    x_in_hi = CeilToInt(c.x() + r0);   // first pixel right of it
     y_out_lo = std::max(0, FloorToInt(c.y() - r1) + 1);
     y_out_hi = std::min(H - 1, CeilToInt(c.y() + r1) - 1);
-    y_in_lo = FloorToInt(c.y() - r0);  // the last band row above the window
-    y_in_hi = CeilToInt(c.y() + r0);   // the first below it
+    y_in_lo = FloorToInt(c.y() - r0);
+    y_in_hi = CeilToInt(c.y() + r0);
     t = det.TileThreshold(std::clamp(icx, 0, W - 1), std::clamp(icy, 0, H - 1));
     width = W;
+    // The two sides of the hole are the same columns on every row beside it: their
+    // pixel count and its x moments, for the rows with no pixel above t.
+    auto add_side = [&](int lo, int hi) {
+      if (hi < lo) return;
+      side_n += hi - lo + 1;
+      side_x += static_cast<int32_t>(SumX(lo - icx, hi - icx + 1));
+      side_xx += static_cast<int32_t>(SumX2(lo - icx, hi - icx + 1));
+    };
+    add_side(x_out_lo, std::min(x_in_lo, x_out_hi));
+    add_side(std::max(x_in_hi, x_out_lo), x_out_hi);
   }
-  void AddTopBand(const cv::Mat& image) {
-    for (int y = y_out_lo; y <= std::min(y_in_lo, y_out_hi); ++y) AddRow(image.ptr<uint8_t>(y), y);
-  }
-  void AddBottomBand(const cv::Mat& image) {
-    for (int y = std::max(y_in_hi, y_out_lo); y <= y_out_hi; ++y) AddRow(image.ptr<uint8_t>(y), y);
-  }
-  // Row y (p: its pixels) of a band.
+  // Row y (p: its pixels) of the ring, if y is one of its rows.
   void AddRow(const uint8_t* p, int y) {
+    if (y < y_out_lo || y > y_out_hi) return;
     const int dy = y - icy;
     int32_t rn = 0, rx = 0, rxx = 0, ri = 0, rix = 0;
-    const int len = x_hi - x_lo + 1;
-    if (len < 16 || AnyAboveSpan(p + x_lo, len, static_cast<uint8_t>(t))) {
-      // A pixel above t (another marker) or a short row: pixel by pixel.
-      for (int x = x_lo; x <= x_hi; ++x) {
+    auto segment = [&](int lo, int hi) {
+      for (int x = lo; x <= hi; ++x) {
         const int32_t m = p[x] <= t ? 1 : 0, dx = x - icx, v = m * p[x];
         rn += m;
         rx += m * dx;
@@ -825,15 +830,52 @@ struct BlobDetector::BackgroundBands {
         ri += v;
         rix += v * dx;
       }
-    } else {
-      // All background: the grey moments (RowMoments, vectorised) and the closed forms of
-      // the pixel counts, exact integers far below 2^53.
-      const RowMomentSums ms = RowMoments(p + x_lo, len, x_lo - icx, width - x_lo);
+    };
+    // A row above or below the hole is taken whole. It is mostly background: where no
+    // pixel is above t (no other marker), its sums are the grey moments (RowMoments,
+    // vectorised) and the closed forms of the pixel counts.
+    auto whole = [&](int lo, int hi) {
+      const int len = hi - lo + 1;
+      if (len < 16 || AnyAboveSpan(p + lo, len, static_cast<uint8_t>(t))) {
+        segment(lo, hi);
+        return;
+      }
+      const RowMomentSums ms = RowMoments(p + lo, len, lo - icx, width - lo);
+      // Exact: integers far below 2^53.
       rn = len;
-      rx = static_cast<int32_t>(SumX(x_lo - icx, x_hi - icx + 1));
-      rxx = static_cast<int32_t>(SumX2(x_lo - icx, x_hi - icx + 1));
+      rx = static_cast<int32_t>(SumX(lo - icx, hi - icx + 1));
+      rxx = static_cast<int32_t>(SumX2(lo - icx, hi - icx + 1));
       ri = static_cast<int32_t>(ms.s0);
       rix = static_cast<int32_t>(ms.s1);
+    };
+    if (y <= y_in_lo || y >= y_in_hi) {
+      whole(x_out_lo, x_out_hi);
+    } else {
+      // Beside the hole: a few pixels each side, almost always all background. Their grey
+      // sums and maximum first; the pixel counts are the sides' own (the constructor's)
+      // unless a pixel is above t, when the row is summed pixel by pixel.
+      const int l0 = x_out_lo, l1 = std::min(x_in_lo, x_out_hi);
+      const int h0 = std::max(x_in_hi, x_out_lo), h1 = x_out_hi;
+      int32_t v_max = 0;
+      auto greys = [&](int lo, int hi) {
+        for (int x = lo; x <= hi; ++x) {
+          const int32_t v = p[x];
+          v_max = std::max(v_max, v);
+          ri += v;
+          rix += v * (x - icx);
+        }
+      };
+      greys(l0, l1);
+      greys(h0, h1);
+      if (v_max <= t) {
+        rn = side_n;
+        rx = side_x;
+        rxx = side_xx;
+      } else {
+        ri = rix = 0;
+        segment(l0, l1);
+        segment(h0, h1);
+      }
     }
     n += rn;
     sx += rx;
@@ -845,9 +887,10 @@ struct BlobDetector::BackgroundBands {
     six += rix;
     siy += int64_t{ri} * dy;
   }
-  // The plane through the rows added.
+  // The plane through the rows added (LocalBackground says which).
   Eigen::Vector3d Plane(const BlobDetector& det, const cv::Mat& image) const {
     const int W = image.cols, H = image.rows;
+    const double r0s = r0 * r0;
     Eigen::Matrix3d ata;
     ata << double(n), double(sx), double(sy), double(sx), double(sxx), double(sxy), double(sy),
         double(sxy), double(syy);
@@ -858,15 +901,10 @@ struct BlobDetector::BackgroundBands {
       const int ty = std::clamp(static_cast<int>(c.y()), 0, H - 1) / det.tile_px_;
       return Eigen::Vector3d(det.tile_background_[ty * det.tiles_x_ + tx], 0, 0);
     }
-    // The pixels' spread about their own mean per axis (what determines a slope): both
-    // bands give about r0^2 in y and r1^2 / 3 in x; ask for a good part of r0^2 / 4, so
-    // that one band alone (the other beyond the border) or a row cut short by the side
-    // border gives the mean only.
-    const double var_x = ata(1, 1) - ata(0, 1) * ata(0, 1) / n;
-    const double var_y = ata(2, 2) - ata(0, 2) * ata(0, 2) / n;
-    const double spread = 0.25 * r0 * r0 * n;
+    // A full ring has mean dx, dy = 0 and spread r^2 / 2 per axis; ask for a good part of it.
+    const double spread = 0.25 * r0s * n;
     const Eigen::Vector3d mean_only(atb(0) / n, 0, 0);
-    if (var_x < spread || var_y < spread) return mean_only;
+    if (ata(1, 1) < spread || ata(2, 2) < spread) return mean_only;
     Eigen::Vector3d plane = ata.ldlt().solve(atb);
     if (!plane.allFinite()) return mean_only;
     // From the integer centre to c: b0 + gx (x - icx) + gy (y - icy).
@@ -875,35 +913,32 @@ struct BlobDetector::BackgroundBands {
     // the two slopes > 16): on a flat background a fitted plane only adds noise
     // (measured: centre RMSE 0.011 instead of 0.009 px).
     const double s2 = std::max(det.noise_sigma_ * det.noise_sigma_, 0.25);
-    const double chi2 = (plane(1) * plane(1) * var_x + plane(2) * plane(2) * var_y) / s2;
+    const double chi2 = (plane(1) * plane(1) * ata(1, 1) + plane(2) * plane(2) * ata(2, 2)) / s2;
     return chi2 > 16.0 ? plane : mean_only;
   }
 
   Eigen::Vector2d c;
   double r0;
-  int icx, icy, x_lo, x_hi, y_out_lo, y_out_hi, y_in_lo, y_in_hi, t;
+  int icx, icy, x_out_lo, x_out_hi, x_in_lo, x_in_hi, y_out_lo, y_out_hi, y_in_lo, y_in_hi, t;
   int width;
-  // Integer sums about the integer centre (icx, icy): exact.
+  // Integer sums about the integer centre (icx, icy): exact, and a reduction the
+  // compiler vectorises.
   int64_t n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, si = 0, six = 0, siy = 0;
+  int32_t side_n = 0, side_x = 0, side_xx = 0;  // the hole's sides on one row
 };
 
 Eigen::Vector3d BlobDetector::LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c,
                                               double r0, double r1) const {
-  // Least-squares plane b0 + gx (x - cx) + gy (y - cy) through the bands above and below
-  // the centroid's disc window of radius r0: the rows with r0 <= |y - cy| < r1, each
-  // over |x - cx| < r1, leaving out pixels above the threshold (other markers). A
-  // background gradient under the blob would otherwise pull the centroid towards its
-  // bright side. A constant if the bands are too one-sided for a plane (the border), the
-  // tile background if they are empty. Bands rather than a square ring around the window:
-  // each row is one vectorised reduction with closed forms for its pixel counts, where the
-  // ring's sides
-  // beside the window were a few pixels on every row, summed one by one (a third of the
-  // refinement's instructions), and dropping them left the centre RMSE as it was (0.00934
-  // and 0.00935 px at noise 2 on 300 640x480 frames; 0.0183 and 0.0185 px at noise 6).
-  BackgroundBands bands(*this, image, c, r0, r1);
-  bands.AddTopBand(image);
-  bands.AddBottomBand(image);
-  return bands.Plane(*this, image);
+  // Least-squares plane b0 + gx (x - cx) + gy (y - cy) through the square ring
+  // r0 <= max(|x - cx|, |y - cy|) < r1 (outside the centroid's disc window of radius
+  // r0), leaving out pixels above the threshold (other markers): a background gradient
+  // under the blob would otherwise pull the centroid towards its bright side. A constant
+  // if the ring is too one-sided for a plane (the border), the tile background if it is
+  // empty. Square rather than round: fixed segments per row, no square roots, integer
+  // sums (about 30 % of the detector's time went here with the round ring).
+  BackgroundRing ring(*this, image, c, r0, r1);
+  for (int y = ring.y_out_lo; y <= ring.y_out_hi; ++y) ring.AddRow(image.ptr<uint8_t>(y), y);
+  return ring.Plane(*this, image);
 }
 
 namespace {
@@ -953,7 +988,7 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   // Background plane and core level once, around the threshold centroid: the
   // refinement moves the centre by a fraction of a pixel, which changes neither.
   const double rw0 = r + options_.window_margin_px;
-  BackgroundBands bands(*this, image, c, rw0, rw0 + 2.0);
+  BackgroundRing ring(*this, image, c, rw0, rw0 + 2.0);
   const Eigen::Vector2d c_bg = c;
   const bool clamp = options_.saturation_fraction > 0;
   // Core level: mean of the inner half of the blob.
@@ -999,22 +1034,23 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
     *y_lo = std::max(0, CeilToInt(c.y() - rw));
     *y_hi = std::min(H - 1, FloorToInt(c.y() + rw));
   };
-  // The bands, the core and, without clamping (the default), the first window in one pass
-  // down the image: the top band's rows, the window's (which hold the core's), the bottom
-  // band's. The window's sums need neither the plane nor the core level until they are
-  // combined.
+  // The ring and the core in one pass over the rows (the ring's square holds the core);
+  // without clamping (the default) the first window's rows too, which need neither the
+  // plane nor the core level until they are summed.
+  int lo = std::min(ring.y_out_lo, core_lo), hi = std::max(ring.y_out_hi, core_hi);
   int first_lo = 0, first_hi = -1;  // the first window's rows, when read in this pass
-  if (!clamp) window_rows_of(r + options_.window_margin_px, &first_lo, &first_hi);
-  const int mid_lo = clamp ? core_lo : std::min(core_lo, first_lo);
-  const int mid_hi = clamp ? core_hi : std::max(core_hi, first_hi);
-  bands.AddTopBand(image);
-  for (int y = mid_lo; y <= mid_hi; ++y) {
+  if (!clamp) {
+    window_rows_of(r + options_.window_margin_px, &first_lo, &first_hi);
+    lo = std::min(lo, first_lo);
+    hi = std::max(hi, first_hi);
+  }
+  for (int y = lo; y <= hi; ++y) {
     const uint8_t* p = image.ptr<uint8_t>(y);
+    ring.AddRow(p, y);
     if (y >= core_lo && y <= core_hi) add_core_row(p, y);
     if (y >= first_lo && y <= first_hi) add_window_row(p, y, r + options_.window_margin_px);
   }
-  bands.AddBottomBand(image);
-  const Eigen::Vector3d plane = bands.Plane(*this, image);
+  const Eigen::Vector3d plane = ring.Plane(*this, image);
   const double b = plane(0);
   const double core = core_n > 0 ? core_sum / core_n : b + options_.min_contrast;
   const double contrast = std::max(core - b, 1.0);
@@ -1375,7 +1411,7 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
   const double area_min = 0.5 * pi * options_.min_radius_px * options_.min_radius_px;
   const double area_max = 4.0 * pi * options_.max_radius_px * options_.max_radius_px;
   const double noise = std::max(noise_sigma_, 0.5);
-  // The square a blob's refinement reads (its background bands reach about 4.5 px past
+  // The square a blob's refinement reads (its background ring reaches about 4.5 px past
   // the blob's edge, into cache lines the flood never touched): fetched one blob ahead,
   // its lines arrive while the blob before is refined.
   auto prefetch_surroundings = [&](const Component& c) {

@@ -46,7 +46,7 @@ enum class ThresholdMode {
 
 enum class BlobCenterMethod {
   // Intensity-weighted centroid over a disc window around the blob, the local
-  // background (bands above and below the window) subtracted and no clipping of the weights,
+  // background (a ring outside the window) subtracted and no clipping of the weights,
   // so noise stays unbiased. For an anti-aliased disc this is its area centroid, the
   // quantity sphere_center.h corrects exactly. Measured best on rendered frames (see
   // docs/detection.md), the default.
@@ -212,7 +212,7 @@ class BlobDetector final : public SphereDetector {
   // (b0, gx, gy): the background plane around c, b = b0 + gx (x - cx) + gy (y - cy).
   Eigen::Vector3d LocalBackground(const cv::Mat& image, const Eigen::Vector2d& c, double r0,
                                   double r1) const;
-  struct BackgroundBands;
+  struct BackgroundRing;
   int TileThreshold(int x, int y) const;
   int ScanRowStep() const;
   uint64_t BlockMask(const cv::Mat& image, int y, int b) const;
