@@ -470,6 +470,12 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
       const int want = std::min(n_scanned, i + 1 + prefetch_rows);
       if (prefetched < want) next = image.ptr<uint8_t>(scanned_rows_[prefetched++]);
       if (prefetched < want) next2 = image.ptr<uint8_t>(scanned_rows_[prefetched++]);
+      // Each scanned row is on a 4 KB page of its own, and a page not yet in the TLB
+      // slows the row's prefetches: one line of the row twice as far ahead gets its page
+      // walked first (paired rounds: 0.93-0.95 of the detector's time, from DRAM and
+      // cycling alike; four times as far ahead was no better).
+      if (i + 2 * prefetch_rows < n_scanned)
+        __builtin_prefetch(image.ptr<uint8_t>(scanned_rows_[i + 2 * prefetch_rows]));
     }
     const uint8_t* bthr = &block_scan_threshold_[static_cast<size_t>(tile_row_of_y_[y]) * nb];
     auto scan_blocks = [&](auto threshold_of_block, auto second_row) {
