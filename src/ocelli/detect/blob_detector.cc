@@ -1003,11 +1003,18 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   const double rc = std::max(1.0, 0.5 * r);
   const int core_lo = std::max(0, CeilToInt(c.y() - rc));
   const int core_hi = std::min(H - 1, FloorToInt(c.y() + rc));
-  auto add_core_row = [&](const uint8_t* p, int y) {
+  // A disc's half-width on row y, and the pixels of the row within it.
+  auto half_of = [&](int y, double rad) {
     const double dy = y - c.y();
-    const double half = std::sqrt(std::max(0.0, rc * rc - dy * dy));
-    const int x_lo = std::max(0, CeilToInt(c.x() - half));
-    const int x_hi = std::min(W - 1, FloorToInt(c.x() + half));
+    return std::sqrt(std::max(0.0, rad * rad - dy * dy));
+  };
+  auto columns_within = [&](double half, int* x_lo, int* x_hi) {
+    *x_lo = std::max(0, CeilToInt(c.x() - half));
+    *x_hi = std::min(W - 1, FloorToInt(c.x() + half));
+  };
+  auto add_core_row = [&](const uint8_t* p, double half) {
+    int x_lo, x_hi;
+    columns_within(half, &x_lo, &x_hi);
     if (x_hi < x_lo) return;
     core_sum += static_cast<double>(RowSum(p + x_lo, x_hi - x_lo + 1, W - x_lo));
     core_n += x_hi - x_lo + 1;
@@ -1020,14 +1027,12 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   WindowSums sums;
   int cx = 0, cy = 0;
   auto window_bounds = [&](int y, double rw, int* x_lo, int* x_hi) {
-    const double dy = y - c.y();
-    const double half = std::sqrt(std::max(0.0, rw * rw - dy * dy));
-    *x_lo = std::max(0, CeilToInt(c.x() - half));
-    *x_hi = std::min(W - 1, FloorToInt(c.x() + half));
+    columns_within(half_of(y, rw), x_lo, x_hi);
   };
-  auto add_window_row = [&](const uint8_t* p, int y, double rw) {
+  // Row y of the window, given its half-width on that row.
+  auto add_window_row = [&](const uint8_t* p, int y, double half) {
     int x_lo, x_hi;
-    window_bounds(y, rw, &x_lo, &x_hi);
+    columns_within(half, &x_lo, &x_hi);
     if (x_hi < x_lo) return;
     sums.AddRow(RowMoments(p + x_lo, x_hi - x_lo + 1, x_lo - cx, W - x_lo), x_lo - cx, x_hi - cx,
                 y - cy);
@@ -1050,11 +1055,25 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
     lo = std::min(lo, first_lo);
     hi = std::max(hi, first_hi);
   }
+  // The core's and the first window's half-widths on their rows first, in loops of their
+  // own: in the row loop each square root's latency held up its row's loads (paired
+  // rounds: 0.94-0.95 of the detector's time). Up to kTableRows rows; taller blobs take
+  // them in the row loop.
+  constexpr int kTableRows = 128;
+  double core_half[kTableRows], window_half[kTableRows];
+  const bool table = core_hi - core_lo < kTableRows && first_hi - first_lo < kTableRows;
+  const double rw_first = r + options_.window_margin_px;
+  if (table) {
+    for (int y = core_lo; y <= core_hi; ++y) core_half[y - core_lo] = half_of(y, rc);
+    for (int y = first_lo; y <= first_hi; ++y) window_half[y - first_lo] = half_of(y, rw_first);
+  }
   for (int y = lo; y <= hi; ++y) {
     const uint8_t* p = image.ptr<uint8_t>(y);
     ring.AddRow(p, y);
-    if (y >= core_lo && y <= core_hi) add_core_row(p, y);
-    if (y >= first_lo && y <= first_hi) add_window_row(p, y, r + options_.window_margin_px);
+    if (y >= core_lo && y <= core_hi)
+      add_core_row(p, table ? core_half[y - core_lo] : half_of(y, rc));
+    if (y >= first_lo && y <= first_hi)
+      add_window_row(p, y, table ? window_half[y - first_lo] : half_of(y, rw_first));
   }
   const Eigen::Vector3d plane = ring.Plane(*this, image);
   const double b = plane(0);
@@ -1102,7 +1121,7 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
       }
     } else {
       if (it > 0)
-        for (int y = y_lo; y <= y_hi; ++y) add_window_row(image.ptr<uint8_t>(y), y, rw);
+        for (int y = y_lo; y <= y_hi; ++y) add_window_row(image.ptr<uint8_t>(y), y, half_of(y, rw));
       // b(x, y) = b_c + gx (x - cx) + gy (y - cy) with b_c the plane at the integer centre.
       const double b_c = plane(0) + plane(1) * (cx - c_bg.x()) + plane(2) * (cy - c_bg.y());
       const double gy = plane(2), gxd = plane(1);
