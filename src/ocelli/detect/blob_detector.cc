@@ -587,9 +587,12 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
         added = true;
         vis[w] |= fresh;
         pend[w] |= fresh;
-        visited += std::popcount(fresh);
-        for (; fresh != 0; fresh &= fresh - 1)
+        // Counted in the loop over its bits: std::popcount is a library call on the
+        // x86-64 baseline (no POPCNT instruction).
+        for (; fresh != 0; fresh &= fresh - 1) {
           __builtin_prefetch(row + (64 * w + std::countr_zero(fresh)) * kBlock);
+          ++visited;
+        }
       }
       if (!added) return;
       rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
