@@ -97,10 +97,20 @@ inline int CeilToInt(double v) {
 }
 
 // Sum of x and x^2 over the integers in [x0, x1).
-inline double SumX(int x0, int x1) { return 0.5 * (x1 - x0) * (double(x0) + x1 - 1); }
-inline double SumX2(int x0, int x1) {
-  auto f = [](double m) { return m * (m + 1) * (2 * m + 1) / 6.0; };
-  return f(x1 - 1) - f(x0 - 1);
+// Sums over the integers x0 <= x < x1 of x, x^2 and x^3, exact, from Faulhaber's
+// polynomials F_k(m) = sum_{j<=m} j^k, whose differences F_k(m) - F_k(m - 1) = m^k hold for
+// negative m too. Integer arithmetic: one multiply-high where a double needs a division.
+inline int64_t SumX(int x0, int x1) {
+  return (int64_t{x1} - x0) * (int64_t{x0} + x1 - 1) / 2;  // the product is even
+}
+inline int64_t SumX2(int x0, int x1) {
+  auto six_f2 = [](int64_t m) { return m * (m + 1) * (2 * m + 1); };
+  return (six_f2(x1 - 1) - six_f2(x0 - 1)) / 6;
+}
+// |x| < 2^16 (F_3 = F_1^2 must fit int64).
+inline int64_t SumX3(int x0, int x1) {
+  auto f1 = [](int64_t m) { return m * (m + 1) / 2; };
+  return f1(x1 - 1) * f1(x1 - 1) - f1(x0 - 1) * f1(x0 - 1);
 }
 
 inline int32_t Find(std::vector<int32_t>& parent, int32_t i) {
@@ -780,11 +790,11 @@ void BlobDetector::LabelRuns() {
       comps_.push_back(c);
     }
     Component& c = comps_[ci];
-    const double len = r.x1 - r.x0, sx = SumX(r.x0, r.x1), y = r.y;
+    const double len = r.x1 - r.x0, sx = static_cast<double>(SumX(r.x0, r.x1)), y = r.y;
     c.area += len;
     c.sx += sx;
     c.sy += len * y;
-    c.sxx += SumX2(r.x0, r.x1);
+    c.sxx += static_cast<double>(SumX2(r.x0, r.x1));
     c.syy += len * y * y;
     c.sxy += sx * y;
     c.x_min = std::min(c.x_min, r.x0);
@@ -954,18 +964,14 @@ namespace {
 
 // The window's sums over its rows, relative to the integer centre: the grey moments
 // (i0 = sum v, i1 = sum v x, i2 = sum v x^2, and i0 and i1 times y, i0 times y^2) and the
-// pixels' own (n = count, x = sum x, xy = sum x y, ...), all exact integers. Each row's
-// sums of x^k over its pixels come from Faulhaber's polynomials F_k(m) = sum_{j<=m} j^k,
-// whose differences F_k(m) - F_k(m - 1) = m^k hold for negative m too.
+// pixels' own (n = count, x = sum x, xy = sum x y, ...), all exact integers (SumX ...).
 struct WindowSums {
   int64_t i0 = 0, i1 = 0, i2 = 0, i0y = 0, i0yy = 0, i1y = 0;
   int64_t n = 0, x = 0, y = 0, xx = 0, xy = 0, yy = 0, xxx = 0, xxy = 0, xyy = 0, yyy = 0;
   // Pixels a..b (x from the centre) on the row y from the centre.
   void AddRow(const RowMomentSums& ms, int a, int b, int ry) {
-    auto f1 = [](int64_t m) { return m * (m + 1) / 2; };
-    auto f2 = [](int64_t m) { return m * (m + 1) * (2 * m + 1) / 6; };
-    const int64_t rn = b - a + 1, r1 = f1(b) - f1(a - 1), r2 = f2(b) - f2(a - 1);
-    const int64_t r3 = f1(b) * f1(b) - f1(a - 1) * f1(a - 1), y1 = ry, y2 = y1 * y1;
+    const int64_t rn = b - a + 1, r1 = SumX(a, b + 1), r2 = SumX2(a, b + 1);
+    const int64_t r3 = SumX3(a, b + 1), y1 = ry, y2 = y1 * y1;
     i0 += ms.s0;
     i1 += ms.s1;
     i2 += ms.s2;
