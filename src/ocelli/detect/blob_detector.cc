@@ -96,10 +96,9 @@ inline int CeilToInt(double v) {
   return i + (v > i);
 }
 
-// Sum of x and x^2 over the integers in [x0, x1).
 // Sums over the integers x0 <= x < x1 of x, x^2 and x^3, exact, from Faulhaber's
 // polynomials F_k(m) = sum_{j<=m} j^k, whose differences F_k(m) - F_k(m - 1) = m^k hold for
-// negative m too. Integer arithmetic: one multiply-high where a double needs a division.
+// negative m too.
 inline int64_t SumX(int x0, int x1) {
   return (int64_t{x1} - x0) * (int64_t{x0} + x1 - 1) / 2;  // the product is even
 }
