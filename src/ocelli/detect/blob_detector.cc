@@ -1001,7 +1001,7 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   double cov_xx = 0, cov_yy = 0, cov_xy = 0;
   // Background plane and core level once, around the threshold centroid: the
   // refinement moves the centre by a fraction of a pixel, which changes neither.
-  const double rw0 = r + options_.window_margin_px;
+  const double rw0 = r + options_.window_margin_px;  // the first window's radius
   BackgroundRing ring(*this, image, c, rw0, rw0 + 2.0);
   const Eigen::Vector2d c_bg = c;
   const bool clamp = options_.saturation_fraction > 0;
@@ -1034,9 +1034,6 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   // so the rows are read once, before the plane is known.
   WindowSums sums;
   int cx = 0, cy = 0;
-  auto window_bounds = [&](int y, double rw, int* x_lo, int* x_hi) {
-    columns_within(half_of(y, rw), x_lo, x_hi);
-  };
   // Row y of the window, given its half-width on that row.
   auto add_window_row = [&](const uint8_t* p, int y, double half) {
     int x_lo, x_hi;
@@ -1059,7 +1056,7 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   int lo = std::min(ring.y_out_lo, core_lo), hi = std::max(ring.y_out_hi, core_hi);
   int first_lo = 0, first_hi = -1;  // the first window's rows, when read in this pass
   if (!clamp) {
-    window_rows_of(r + options_.window_margin_px, &first_lo, &first_hi);
+    window_rows_of(rw0, &first_lo, &first_hi);
     lo = std::min(lo, first_lo);
     hi = std::max(hi, first_hi);
   }
@@ -1070,10 +1067,9 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
   constexpr int kTableRows = 128;
   double core_half[kTableRows], window_half[kTableRows];
   const bool table = core_hi - core_lo < kTableRows && first_hi - first_lo < kTableRows;
-  const double rw_first = r + options_.window_margin_px;
   if (table) {
     for (int y = core_lo; y <= core_hi; ++y) core_half[y - core_lo] = half_of(y, rc);
-    for (int y = first_lo; y <= first_hi; ++y) window_half[y - first_lo] = half_of(y, rw_first);
+    for (int y = first_lo; y <= first_hi; ++y) window_half[y - first_lo] = half_of(y, rw0);
   }
   for (int y = lo; y <= hi; ++y) {
     const uint8_t* p = image.ptr<uint8_t>(y);
@@ -1081,7 +1077,7 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
     if (y >= core_lo && y <= core_hi)
       add_core_row(p, table ? core_half[y - core_lo] : half_of(y, rc));
     if (y >= first_lo && y <= first_hi)
-      add_window_row(p, y, table ? window_half[y - first_lo] : half_of(y, rw_first));
+      add_window_row(p, y, table ? window_half[y - first_lo] : half_of(y, rw0));
   }
   const Eigen::Vector3d plane = ring.Plane(*this, image);
   const double b = plane(0);
@@ -1114,7 +1110,7 @@ BlobDetector::Refined BlobDetector::RefineCentroid(const cv::Mat& image,
     if (clamp) {
       for (int y = y_lo; y <= y_hi; ++y) {
         int x_lo, x_hi;
-        window_bounds(y, rw, &x_lo, &x_hi);
+        columns_within(half_of(y, rw), &x_lo, &x_hi);
         const uint8_t* p = image.ptr<uint8_t>(y);
         const float bf = background_at(y);
         float f0 = 0, f1 = 0, f2 = 0;
