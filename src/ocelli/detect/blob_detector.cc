@@ -64,6 +64,18 @@ inline bool AnyAbove64(const uint8_t* p, uint8_t t) {
 }
 
 // Whether any of p[0, n) is > t, n >= 16 (the last load overlaps the one before).
+#if defined(__SSE2__)
+// Whether any of 128 pixels (two blocks, p 16-byte aligned) is > t, t_vec holding t in
+// every lane: aligned loads fold into the maxima (SSE2 has no unaligned memory operands),
+// and v > t somewhere <=> the saturating v - t is not all zero.
+inline bool AnyAbove128Aligned(const uint8_t* p, __m128i t_vec) {
+  auto load = [&](int k) { return _mm_load_si128(reinterpret_cast<const __m128i*>(p + 16 * k)); };
+  __m128i v = load(0);
+  for (int k = 1; k < 8; ++k) v = _mm_max_epu8(v, load(k));
+  return _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_subs_epu8(v, t_vec), _mm_setzero_si128())) != 0xFFFF;
+}
+#endif
+
 inline bool AnyAboveSpan(const uint8_t* p, int n, uint8_t t) {
 #if defined(__SSE2__)
   auto load = [&](int k) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + k)); };
@@ -468,6 +480,8 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
   constexpr int kPrefetchBytes = 64 * 1024;
   const int prefetch_rows =
       std::max(1, kPrefetchBytes / std::max<int>(1, row_step * static_cast<int>(image.step[0])));
+  const bool rows_aligned =
+      reinterpret_cast<uintptr_t>(image.data) % 16 == 0 && image.step[0] % 16 == 0;
   int prefetched = 1;  // the scanned rows [0, prefetched) have been asked for
   for (int i = 0; i < n_scanned; ++i) {
     const int y = scanned_rows_[i];
@@ -488,7 +502,28 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
     }
     const uint8_t* bthr = &block_scan_threshold_[static_cast<size_t>(tile_row_of_y_[y]) * nb];
     auto scan_blocks = [&](auto threshold_of_block, auto second_row) {
-      for (int b = 0; b < full_blocks; ++b) {
+      int b = 0;
+#if defined(__SSE2__)
+      // One threshold for the row and aligned rows (cv::Mat's allocations and strides of a
+      // multiple of 16): two blocks a compare, with half the instructions a block.
+      if (tiles_x_ == 1 && rows_aligned) {
+        const __m128i t_vec = _mm_set1_epi8(static_cast<char>(threshold_of_block(0)));
+        for (; b + 2 <= full_blocks; b += 2) {
+          __builtin_prefetch(next + b * kBlock);
+          __builtin_prefetch(next + b * kBlock + kBlock);
+          if constexpr (second_row) {
+            __builtin_prefetch(next2 + b * kBlock);
+            __builtin_prefetch(next2 + b * kBlock + kBlock);
+          }
+          if (!AnyAbove128Aligned(p + b * kBlock, t_vec)) continue;
+          for (int k = b; k < b + 2; ++k) {
+            const uint64_t m = BlockMask(image, y, k);
+            if (m != 0) seed_blocks_.push_back({y, k, m});
+          }
+        }
+      }
+#endif
+      for (; b < full_blocks; ++b) {
         __builtin_prefetch(next + b * kBlock);
         if constexpr (second_row) __builtin_prefetch(next2 + b * kBlock);
         if (!AnyAbove64(p + b * kBlock, threshold_of_block(b))) continue;

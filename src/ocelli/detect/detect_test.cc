@@ -594,6 +594,28 @@ TEST(BlobDetector, CoarseRowScanFindsExactlyWhatTheFullScanFinds) {
       EXPECT_EQ(df.last_stats().num_runs, dc.last_stats().num_runs);
       EXPECT_EQ(df.last_stats().num_components, dc.last_stats().num_components);
       EXPECT_EQ(df.last_stats().num_rejected, dc.last_stats().num_rejected);
+      // The scan takes two blocks a compare where the rows are 16-byte aligned and one
+      // elsewhere: the frame with rows padded to a multiple of 64 bytes and the frame one
+      // byte off that alignment give the same detections, to the bit.
+      const int padded = (width + 63) / 64 * 64;
+      cv::Mat store_aligned(img.rows, padded, CV_8UC1), store_odd(img.rows, padded + 16, CV_8UC1);
+      cv::Mat aligned = store_aligned(cv::Rect(0, 0, width, img.rows));
+      cv::Mat odd = store_odd(cv::Rect(1, 0, width, img.rows));
+      img.copyTo(aligned);
+      img.copyTo(odd);
+      ASSERT_EQ(reinterpret_cast<uintptr_t>(aligned.data) % 16, 0u);
+      ASSERT_NE(reinterpret_cast<uintptr_t>(odd.data) % 16, 0u);
+      std::vector<Detection> c, d;
+      dc.Detect(aligned, &c);
+      dc.Detect(odd, &d);
+      ASSERT_EQ(c.size(), b.size()) << width;
+      ASSERT_EQ(d.size(), b.size()) << width;
+      for (size_t i = 0; i < b.size(); ++i) {
+        EXPECT_EQ(c[i].uv_px, b[i].uv_px) << width << " " << i;
+        EXPECT_EQ(d[i].uv_px, b[i].uv_px) << width << " " << i;
+        EXPECT_EQ(c[i].radius_px, b[i].radius_px);
+        EXPECT_EQ(d[i].radius_px, b[i].radius_px);
+      }
     }
   }
 }
