@@ -504,11 +504,13 @@ void BlobDetector::ScanRows(const cv::Mat& image) {
     auto scan_blocks = [&](auto threshold_of_block, auto second_row) {
       int b = 0;
 #if defined(__SSE2__)
-      // One threshold for the row and aligned rows (cv::Mat's allocations and strides of a
-      // multiple of 16): two blocks a compare, with half the instructions a block.
-      if (tiles_x_ == 1 && rows_aligned) {
-        const __m128i t_vec = _mm_set1_epi8(static_cast<char>(threshold_of_block(0)));
+      // Aligned rows (cv::Mat's allocations and strides of a multiple of 16): two blocks a
+      // compare, against the lower of their thresholds, with half the instructions a block
+      // (a constant threshold's vector is made once, outside the loop).
+      if (rows_aligned) {
         for (; b + 2 <= full_blocks; b += 2) {
+          const __m128i t_vec = _mm_set1_epi8(
+              static_cast<char>(std::min(threshold_of_block(b), threshold_of_block(b + 1))));
           __builtin_prefetch(next + b * kBlock);
           __builtin_prefetch(next + b * kBlock + kBlock);
           if constexpr (second_row) {
