@@ -830,9 +830,6 @@ void BlobDetector::LabelRuns() {
     c.area += len;
     c.sx += sx;
     c.sy += len * y;
-    c.sxx += static_cast<double>(SumX2(r.x0, r.x1));
-    c.syy += len * y * y;
-    c.sxy += sx * y;
     c.x_min = std::min(c.x_min, r.x0);
     c.x_max = std::max(c.x_max, r.x1 - 1);
     c.y_min = std::min(c.y_min, r.y);

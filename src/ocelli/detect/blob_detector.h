@@ -186,7 +186,7 @@ class BlobDetector final : public SphereDetector {
     int32_t x0, x1, y;  // [x0, x1) on row y
   };
   struct Component {
-    double area = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    double area = 0, sx = 0, sy = 0;  // pixel count and the sums of x and y
     int x_min = 0, x_max = 0, y_min = 0, y_max = 0;
   };
   struct Refined {
