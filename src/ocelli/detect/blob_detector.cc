@@ -917,8 +917,17 @@ struct BlobDetector::BackgroundRing {
           rix += v * (x - icx);
         }
       };
-      greys(l0, l1);
-      greys(h0, h1);
+      if (l1 - l0 == 1 && h1 - h0 == 1) {
+        // Two pixels a side, which a ring two pixels wide has away from the border:
+        // unrolled (the loops ran about 60 instructions a row for these four pixels).
+        const int32_t a0 = p[l0], a1 = p[l1], b0 = p[h0], b1 = p[h1];
+        v_max = std::max(std::max(a0, a1), std::max(b0, b1));
+        ri = a0 + a1 + b0 + b1;
+        rix = (a0 + a1) * (l0 - icx) + a1 + (b0 + b1) * (h0 - icx) + b1;
+      } else {
+        greys(l0, l1);
+        greys(h0, h1);
+      }
       if (v_max <= t) {
         rn = side_n;
         rx = side_x;
