@@ -358,7 +358,29 @@ void BlobDetector::SampleRows(const cv::Mat& image) {
     }
     const uint8_t* p = sample_row(i);
     int k = 0;
-    for (int x = step / 2; x + 1 < W; x += step, k = (k + 1) & 3) {
+    int x = step / 2;
+#if defined(__SSE2__)
+    if (step == 8) {
+      // The default step: two samples in each 16 pixels (at 4 and 12), their values and
+      // their differences to the next pixel taken from one load, for 8 samples a step
+      // (scalar, each sample took about 20 instructions; the sums of the four histograms
+      // do not depend on which of them a sample goes to).
+      for (int x0 = 0; x0 + 64 <= W; x0 += 64, x += 64) {
+        for (int q = 0; q < 4; ++q) {
+          const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + x0 + 16 * q));
+          const __m128i next = _mm_srli_si128(v, 1);
+          const __m128i d = _mm_or_si128(_mm_subs_epu8(v, next), _mm_subs_epu8(next, v));
+          uint32_t* h_v = hv + (q & 1) * 512;
+          uint32_t* h_d = hd + (q & 1) * 512;
+          ++h_v[_mm_extract_epi16(v, 2) & 0xFF];
+          ++h_v[256 + (_mm_extract_epi16(v, 6) & 0xFF)];
+          ++h_d[_mm_extract_epi16(d, 2) & 0xFF];
+          ++h_d[256 + (_mm_extract_epi16(d, 6) & 0xFF)];
+        }
+      }
+    }
+#endif
+    for (; x + 1 < W; x += step, k = (k + 1) & 3) {
       ++hv[k * 256 + p[x]];
       ++hd[k * 256 + std::abs(int(p[x + 1]) - int(p[x]))];
     }
