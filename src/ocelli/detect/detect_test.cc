@@ -526,6 +526,16 @@ TEST(RowMoments, VectorPathEqualsTheScalarLoop) {
       }
     }
   }
+  // The largest sums the vector path takes: every pixel 255 over the whole range
+  // -180 <= x <= 180, and over its positive half (the int32 lanes' bound).
+  const std::vector<uint8_t> white(400, 255);
+  for (auto [n, a] : {std::pair{361, -180}, std::pair{181, 0}, std::pair{181, -180}}) {
+    const RowMomentSums ref = RowMomentsScalar(white.data(), n, a);
+    const RowMomentSums got = RowMoments(white.data(), n, a, 400);
+    EXPECT_EQ(got.s0, ref.s0) << n << " " << a;
+    EXPECT_EQ(got.s1, ref.s1) << n << " " << a;
+    EXPECT_EQ(got.s2, ref.s2) << n << " " << a;
+  }
 }
 
 TEST(BlobDetector, CoarseRowScanFindsExactlyWhatTheFullScanFinds) {
