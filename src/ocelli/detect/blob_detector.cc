@@ -847,15 +847,21 @@ void BlobDetector::LabelRuns() {
       c.y_min = c.y_max = r.y;
       comps_.push_back(c);
     }
+    // Exact integer sums, made doubles once per component below. The runs come row by
+    // row, so a component's first run is on its top row and each run on its lowest yet.
     Component& c = comps_[ci];
-    const double len = r.x1 - r.x0, sx = static_cast<double>(SumX(r.x0, r.x1)), y = r.y;
-    c.area += len;
-    c.sx += sx;
-    c.sy += len * y;
+    const int64_t len = r.x1 - r.x0;
+    c.n_px += len;
+    c.sum_x += SumX(r.x0, r.x1);
+    c.sum_y += len * r.y;
     c.x_min = std::min(c.x_min, r.x0);
     c.x_max = std::max(c.x_max, r.x1 - 1);
-    c.y_min = std::min(c.y_min, r.y);
-    c.y_max = std::max(c.y_max, r.y);
+    c.y_max = r.y;
+  }
+  for (Component& c : comps_) {
+    c.area = static_cast<double>(c.n_px);
+    c.sx = static_cast<double>(c.sum_x);
+    c.sy = static_cast<double>(c.sum_y);
   }
 }
 

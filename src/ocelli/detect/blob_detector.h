@@ -186,7 +186,8 @@ class BlobDetector final : public SphereDetector {
     int32_t x0, x1, y;  // [x0, x1) on row y
   };
   struct Component {
-    double area = 0, sx = 0, sy = 0;  // pixel count and the sums of x and y
+    double area = 0, sx = 0, sy = 0;         // pixel count and the sums of x and y
+    int64_t n_px = 0, sum_x = 0, sum_y = 0;  // the same, summed exactly over the runs
     int x_min = 0, x_max = 0, y_min = 0, y_max = 0;
   };
   struct Refined {
