@@ -63,7 +63,6 @@ inline bool AnyAbove64(const uint8_t* p, uint8_t t) {
 #endif
 }
 
-// Whether any of p[0, n) is > t, n >= 16 (the last load overlaps the one before).
 #if defined(__SSE2__)
 // Whether any of 128 pixels (two blocks, p 16-byte aligned) is > t, t_vec holding t in
 // every lane: aligned loads fold into the maxima (SSE2 has no unaligned memory operands),
@@ -76,6 +75,7 @@ inline bool AnyAbove128Aligned(const uint8_t* p, __m128i t_vec) {
 }
 #endif
 
+// Whether any of p[0, n) is > t, n >= 16 (the last load overlaps the one before).
 inline bool AnyAboveSpan(const uint8_t* p, int n, uint8_t t) {
 #if defined(__SSE2__)
   auto load = [&](int k) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + k)); };

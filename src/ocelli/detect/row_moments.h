@@ -67,15 +67,17 @@ inline RowMomentSums RowMoments(const uint8_t* q, int n, int a, int readable) {
       tail = RowMomentsScalar(q + k, left, a + k);
     }
   }
-  // The lanes added in the registers: with |x| <= 180, |sum v x| <= 255 * 32,580 and
-  // sum v x^2 <= 255 * 3,920,460 are far inside int32, so are the lanes' partial sums (a
-  // row's segment is summed here, 10 instructions instead of a store and 10 loads).
+  // The lanes added in the registers, not stored and loaded back one by one: with
+  // |x| <= 180, |sum v x| <= 255 * 32,580 and sum v x^2 <= 255 * 3,920,460 (under half of
+  // int32's range) hold in int32, and so do the lanes' partial sums.
   const __m128i s12 = _mm_add_epi32(_mm_unpacklo_epi32(acc1, acc2), _mm_unpackhi_epi32(acc1, acc2));
   const __m128i s12_sum = _mm_add_epi32(s12, _mm_shuffle_epi32(s12, _MM_SHUFFLE(1, 0, 3, 2)));
-  const uint64_t s12_lanes = static_cast<uint64_t>(_mm_cvtsi128_si64(s12_sum));
-  tail.s0 += _mm_cvtsi128_si64(_mm_add_epi64(acc0, _mm_unpackhi_epi64(acc0, acc0)));
-  tail.s1 += static_cast<int32_t>(static_cast<uint32_t>(s12_lanes));
-  tail.s2 += static_cast<int32_t>(static_cast<uint32_t>(s12_lanes >> 32));
+  int64_t s0;
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(&s0),
+                   _mm_add_epi64(acc0, _mm_unpackhi_epi64(acc0, acc0)));
+  tail.s0 += s0;
+  tail.s1 += _mm_cvtsi128_si32(s12_sum);
+  tail.s2 += _mm_cvtsi128_si32(_mm_shuffle_epi32(s12_sum, _MM_SHUFFLE(1, 1, 1, 1)));
   return tail;
 #else
   (void)readable;
