@@ -703,14 +703,23 @@ void BlobDetector::ExtractRuns(const cv::Mat& image) {
       rows_visited_[y >> 6] |= uint64_t{1} << (y & 63);
       spread(y);
     }
+    // One threshold for the row (one tile across: every mode but kAdaptive, and kAdaptive
+    // on frames one tile wide): a full block's mask from the row's pointer and that
+    // threshold, without BlockMask's look-ups.
+    const bool one_threshold = tiles_x_ == 1;
+    const int full_blocks = W / kBlock;
     for (size_t head = 0; head < row_queue_.size(); ++head) {
       const int y = row_queue_[head];
       uint64_t* pend = &pending_[static_cast<size_t>(y) * words];
+      const uint8_t* row = image.ptr<uint8_t>(y);
+      const uint8_t t_row = tile_threshold_[tile_row_of_y_[y] * tiles_x_];
       clear_spread();
       for (int w = 0; w < words; ++w) {
         for (uint64_t blocks = std::exchange(pend[w], 0); blocks != 0; blocks &= blocks - 1) {
           const int b = 64 * w + std::countr_zero(blocks);
-          const uint64_t m = BlockMask(image, y, b);
+          const uint64_t m = one_threshold && b < full_blocks
+                                 ? BrightMask64(row + b * kBlock, t_row)
+                                 : BlockMask(image, y, b);
           block_mask_[static_cast<size_t>(y) * nb + b] = m;
           note_mask(b, m);
         }

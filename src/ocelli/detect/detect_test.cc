@@ -494,6 +494,33 @@ TEST(BlobDetector, ThresholdModes) {
   BlobDetector dauto(StandardBlobOptions());
   const Score sg = Evaluate(dauto, cam, ramp, false, 10);
   EXPECT_GT(sg.false_pos + (sg.truths - sg.matched), sa.false_pos + (sa.truths - sa.matched));
+
+  // Adaptive on a frame one tile wide (64 px) and a vertical ramp (20 .. 60 grey): each
+  // tile row has a threshold of its own, which the scan and the flood must take row by
+  // row (with the top row's everywhere, the lower rows' background would be bright). Six
+  // discs of radius 6 at known centres.
+  cv::Mat narrow(480, 64, CV_8UC1);
+  for (int y = 0; y < narrow.rows; ++y)
+    narrow.row(y).setTo(cv::Scalar(20.0 + 40.0 * y / narrow.rows));
+  cv::Mat noise(narrow.size(), CV_8UC1);
+  cv::randn(noise, 0, 2);  // |noise| below 0 clips, so the noise only brightens
+  cv::add(narrow, noise, narrow);
+  std::vector<Eigen::Vector2d> centres;
+  for (int k = 0; k < 6; ++k) {
+    centres.emplace_back(20.25 + 4.125 * k, 40.5 + 75.25 * k);
+    cv::circle(narrow,
+               cv::Point(static_cast<int>(centres.back().x() * 16),
+                         static_cast<int>(centres.back().y() * 16)),
+               6 * 16, cv::Scalar(230), cv::FILLED, cv::LINE_AA, 4);
+  }
+  std::vector<Detection> found;
+  da.Detect(narrow, &found);
+  ASSERT_EQ(found.size(), centres.size());
+  for (const Eigen::Vector2d& c : centres) {
+    double best = 1e9;
+    for (const Detection& d : found) best = std::min(best, (d.uv_px - c).norm());
+    EXPECT_LT(best, 0.2) << c.transpose();
+  }
 }
 
 TEST(BlobDetector, NoAllocationPerFrameAfterWarmUp) {
