@@ -87,6 +87,7 @@ class ConstantAccelerationFilter {
       : q_(options.process_jerk_std * options.process_jerk_std),
         r_(options.measurement_std * options.measurement_std),
         time_s_(time_s),
+        first_time_s_(time_s),
         position_(first_position),
         velocity_(Vec::Zero()),
         acceleration_(Vec::Zero()),
@@ -135,19 +136,24 @@ class ConstantAccelerationFilter {
                      "measurement variance " << measurement_variance);
     const double r = measurement_variance;
     const double t = Interval(time_s);
-    if (num_updates_ == 0 && two_point_start_ && t > 0) {
+    // The differencing interval runs from the first measurement, not from the last
+    // coast: a track that missed the frames between its first two measurements would
+    // otherwise take their whole distance as one frame's motion (twice the speed after
+    // one missed frame, and a third frame predicted far off).
+    const double t_first = time_s - first_time_s_;
+    if (num_updates_ == 0 && two_point_start_ && t_first > 0) {
       // Two-point differencing: p = z2, v = (z2 - z1) / T; the first point's variance is
       // the one it was started with (covariance_(0, 0) before any coasting).
       const double r1 = first_variance_;
-      velocity_ = (measured_position - first_position_) / t;
+      prior_covariance_ = PredictedAxisCovariance(t);
+      velocity_ = (measured_position - first_position_) / t_first;
       position_ = measured_position;
       acceleration_.setZero();
       covariance_.setZero();
       covariance_(0, 0) = r;
-      covariance_(0, 1) = covariance_(1, 0) = r / t;
-      covariance_(1, 1) = (r + r1) / (t * t);
+      covariance_(0, 1) = covariance_(1, 0) = r / t_first;
+      covariance_(1, 1) = (r + r1) / (t_first * t_first);
       covariance_(2, 2) = initial_acceleration_var_;
-      prior_covariance_ = PredictedAxisCovariance(t);
       time_s_ = time_s;
       ++num_updates_;
       return;
@@ -221,6 +227,7 @@ class ConstantAccelerationFilter {
   double q_;  // jerk power spectral density
   double r_;  // measurement variance
   double time_s_;
+  double first_time_s_;  // of the first measurement
   Vec position_;
   Vec velocity_;
   Vec acceleration_;

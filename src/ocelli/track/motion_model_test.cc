@@ -136,6 +136,23 @@ TEST(ConstantAccelerationFilter, SecondPointStartsTheVelocity) {
   EXPECT_GT((prior_only.velocity() - v).norm(), 0.5 * v.norm());
 }
 
+// Truth: the same point, its first two measurements two frames apart (the frame between
+// missed: the filter coasts through it). The velocity is the difference over the two
+// frames, not over the one since the coast, so the next frame is predicted where it is;
+// taking the interval from the coast doubled the speed and put that frame 400 mm off.
+TEST(ConstantAccelerationFilter, SecondPointAfterAMissedFrameStartsTheVelocity) {
+  const Eigen::Vector3d v(10000, -2000, 500);  // mm/s
+  const double dt = 0.04;
+  ConstantAccelerationOptions options = ConstantAccelerationOptions::ForMillimetres();
+  ConstantAccelerationFilter3d filter(options, Eigen::Vector3d::Zero(), 0.0);
+  filter.Coast(dt);
+  filter.Update(2 * dt * v, 2 * dt);
+  EXPECT_LT((filter.velocity() - v).norm(), 1e-9);
+  EXPECT_LT((filter.Predict(3 * dt) - 3 * dt * v).norm(), 1e-9);
+  const double r = options.measurement_std * options.measurement_std;
+  EXPECT_NEAR(filter.axis_covariance()(1, 1), 2 * r / (4 * dt * dt), 1e-9);
+}
+
 // Truth: x = 1000 t px until t = 0.5 s, then the motion reverses (a bounce): x falls at
 // 1000 px/s; 100 Hz, N(0, 0.5 px) noise. Without inflation the filter overshoots and
 // drags behind for many frames; with it the first measurement past the bounce (far
