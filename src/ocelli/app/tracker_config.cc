@@ -172,8 +172,8 @@ std::vector<Key> Keys(TrackerOptions* o) {
        "sub-pixel centre: weighted centroid, an ellipse fitted to edge points, or chosen per "
        "blob (auto)"},
       {"detection.blob", "auto_lean_px", &blob.auto_lean_px, kNonNegative,
-       "auto: a blob whose weighted centroid leans this far (px) from its area centroid is "
-       "fitted by its edge"},
+       "auto: a blob of radius 3 px whose weighted centroid leans this far (px) from its area "
+       "centroid is fitted by its edge (the lean allowed falls as 1 / sqrt(radius))"},
       {"detection.blob", "auto_lean_fraction", &blob.auto_lean_fraction, kNonNegative,
        "auto: ... or this fraction of its radius, if larger"},
       {"detection.blob", "edge_level", &blob.edge_level, Range{0.01, 0.99},

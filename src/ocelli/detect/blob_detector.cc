@@ -1548,7 +1548,11 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
     if (options_.center_method == BlobCenterMethod::kAuto) {
       const Eigen::Vector2d area_centroid(comp.sx / comp.area, comp.sy / comp.area);
       const double lean = (ref.center - area_centroid).norm();
-      ellipse = lean > std::max(options_.auto_lean_px, options_.auto_lean_fraction * ref.radius);
+      // The pixelation lean of an even disc falls as 1 / sqrt(r) (its rim's ~2 pi r
+      // pixels each err by a fraction of a pixel), a lit ball's grows with r: a constant
+      // floor sat on the lit balls' lean at a radius of 4 px and missed some.
+      const double pixelation = options_.auto_lean_px * std::sqrt(3.0 / std::max(ref.radius, 0.5));
+      ellipse = lean > std::max(pixelation, options_.auto_lean_fraction * ref.radius);
     }
     if (round && ellipse) {
       // Each keeps the previous centre if its fit fails.

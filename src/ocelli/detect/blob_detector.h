@@ -57,8 +57,8 @@ enum class BlobCenterMethod {
   kEdgeEllipseFit,
   // Chosen per blob from its profile: the weighted centroid for an evenly bright disc
   // (retro-reflective markers), the edge ellipse where the brightness leans to one side
-  // (a ball lit by a lamp: its weighted centroid lies more than auto_lean_px, or
-  // auto_lean_fraction of the radius, from the centroid of its thresholded area), refined
+  // (a ball lit by a lamp: its weighted centroid lies further from the centroid of its
+  // thresholded area than an even disc's pixelation would put it), refined
   // by the shaded-sphere fit (shading_fit_iterations). The default: unbiased for both kinds
   // of target.
   kAuto,
@@ -104,10 +104,11 @@ struct BlobDetectorOptions {
 
   BlobCenterMethod center_method = BlobCenterMethod::kAuto;
   // kAuto: the lean (px) of the weighted centroid from the thresholded area's centroid
-  // above which a blob counts as unevenly lit: max(auto_lean_px, auto_lean_fraction *
-  // radius). An evenly bright disc leans by its noise and by the pixelation of its
-  // thresholded area (up to about 0.25 px at a radius of 3 px); the simulator's lit_ball
-  // leans by about 0.13 of its radius.
+  // above which a blob counts as unevenly lit: max(auto_lean_px * sqrt(3 / radius),
+  // auto_lean_fraction * radius). An evenly bright disc leans by its noise and by the
+  // pixelation of its thresholded area, which falls as 1 / sqrt(radius) (up to about
+  // 0.25 px at a radius of 3 px, 0.21 at 4-6 px, 0.11 at 10-16 px on the standard frames);
+  // the simulator's lit_ball leans by 0.07-0.13 of its radius (0.30 px at 4 px).
   double auto_lean_px = 0.3;
   // kEdgeEllipseFit (and kAuto's edge fits): each ray's edge point is where the grey
   // crosses background + edge_level * (grey 1.5 px inside - background). Below one half
