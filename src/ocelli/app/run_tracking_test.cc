@@ -15,6 +15,7 @@
 #include "ocelli/pipeline/evaluation.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/sim/synthetic.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {
@@ -206,7 +207,7 @@ std::tuple<EvaluationSummary, double, double> RunBall(const Rig& rig,
       std::vector<Detection> v;
       if (auto uv = cam.ImgFromWorld(truth[k]); uv && cam.InImage(*uv)) {
         Detection d;
-        d.uv_px = *uv + Eigen::Vector2d(noise(rng), noise(rng));
+        d.uv_px = *uv + DrawVector2(noise, rng);
         d.radius_px = 3;
         v.push_back(d);
       }

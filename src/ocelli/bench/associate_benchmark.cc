@@ -5,8 +5,8 @@
 #include <cmath>
 #include <random>
 
-#include "ocelli/sim/random_draws.h"
 #include "ocelli/util/check.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 

@@ -7,9 +7,9 @@
 #include <random>
 
 #include "ocelli/bodies/body_tracker.h"
-#include "ocelli/sim/random_draws.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/check.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {

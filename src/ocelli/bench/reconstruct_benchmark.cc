@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "ocelli/recon/marker_tracker.h"
-#include "ocelli/sim/random_draws.h"
 #include "ocelli/sim/synthetic.h"
 #include "ocelli/util/check.h"
+#include "ocelli/util/random_draws.h"
 #include "ocelli/util/stats.h"
 
 namespace ocelli {

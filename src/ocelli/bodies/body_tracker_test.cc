@@ -5,6 +5,7 @@
 #include <random>
 
 #include "ocelli/sim/scenario.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {
@@ -34,7 +35,7 @@ Synth Make(const Rig& rig, const std::vector<BodyDefinition>& bodies,
   auto add = [&](const Eigen::Vector3d& p) {
     Marker3d m;
     m.id = MarkerId(id++);
-    m.p_in_world = p + point_sd_mm * Eigen::Vector3d(n01(*rng), n01(*rng), n01(*rng));
+    m.p_in_world = p + point_sd_mm * DrawVector3(n01, *rng);
     m.covariance = point_sd_mm * point_sd_mm * Eigen::Matrix3d::Identity();
     m.n_cameras = 4;
     s.markers.push_back(m);
@@ -57,7 +58,7 @@ Synth Make(const Rig& rig, const std::vector<BodyDefinition>& bodies,
     co.camera_id = cam.camera_id;
     for (size_t i = 0; i < truth.size(); ++i) {
       Observation2d o;
-      o.uv_px = *cam.ImgFromWorld(truth[i]) + sigma_px * Eigen::Vector2d(n01(*rng), n01(*rng));
+      o.uv_px = *cam.ImgFromWorld(truth[i]) + sigma_px * DrawVector2(n01, *rng);
       o.marker_id = s.markers[i].id;
       co.observations.push_back(o);
     }
@@ -96,7 +97,8 @@ TEST(BodyTrackerTest, FindsBodiesAmongLooseMarkersWithSubTenthMillimetrePoses) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-200, 200);
   std::vector<Eigen::Vector3d> loose;
-  for (int i = 0; i < 30; ++i) loose.emplace_back(u(rng), u(rng), u(rng) * 0.5);
+  for (int i = 0; i < 30; ++i)
+    loose.push_back(DrawVector3(u, rng).cwiseProduct(Eigen::Vector3d(1, 1, 0.5)));
   double se_p = 0, se_r = 0, nees = 0;
   int n = 0;
   for (int f = 0; f < 30; ++f) {
@@ -176,7 +178,7 @@ TEST(BodyTrackerTest, ColdIdentificationWithoutIdsOrTwoDObservations) {
   for (int trial = 0; trial < 20; ++trial) {
     BodyTracker tracker(rig, bodies, {});  // no prior
     std::vector<Eigen::Vector3d> loose;
-    for (int i = 0; i < 100; ++i) loose.emplace_back(u(rng), u(rng), u(rng));
+    for (int i = 0; i < 100; ++i) loose.push_back(DrawVector3(u, rng));
     const std::vector<Rigid3d> poses = {PoseAt(0, trial), PoseAt(1, trial)};
     Synth s = Make(rig, bodies, poses, {}, loose, 0.05, 0.1, &rng);
     s.frame_set.cameras.clear();

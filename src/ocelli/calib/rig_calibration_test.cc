@@ -16,6 +16,7 @@
 #include "ocelli/sim/board_views.h"
 #include "ocelli/sim/render.h"
 #include "ocelli/sim/scenario.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {
@@ -188,7 +189,7 @@ void ProjectedCornersCase(double sigma, const Bounds& b) {
       for (int k = 0; k < board.num_corners(); ++k) {
         const Eigen::Vector2d uv =
             *truth.cameras[c].ImgFromWorld(f.world_from_board * board.CornerInBoard(k));
-        o.corners.push_back(uv + sigma * Eigen::Vector2d(noise(rng), noise(rng)));
+        o.corners.push_back(uv + sigma * DrawVector2(noise, rng));
       }
       obs.push_back(std::move(o));
     }

@@ -17,6 +17,7 @@
 #include "ocelli/calib/world_frame.h"
 #include "ocelli/sim/scenario.h"
 #include "ocelli/util/check.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {
@@ -32,7 +33,7 @@ std::vector<std::vector<Eigen::Vector2d>> Blobs(const Scenario& s, int k, std::m
   for (const SphereTruth2d& t : s.Truth2d(k)) {
     if (!t.visibility.visible || !t.uv_px) continue;
     const int c = s.rig.IndexOf(t.camera);
-    blobs[c].push_back(*t.uv_px + Eigen::Vector2d(noise(*rng), noise(*rng)));
+    blobs[c].push_back(*t.uv_px + DrawVector2(noise, *rng));
   }
   return blobs;
 }
@@ -162,7 +163,8 @@ TEST(WandCalibration, RoomWand2MatchesTheSimulatorsRigAfterTheLFrame) {
     std::shuffle(o.blobs_px.begin(), o.blobs_px.end(), rng);
     if (o.blobs_px.size() != 2) continue;
     const double r = u(rng);
-    const Eigen::Vector2d elsewhere(50 + 1180 * u(rng), 50 + 924 * u(rng));
+    const Eigen::Vector2d elsewhere =
+        Eigen::Vector2d(50, 50) + DrawVector2(u, rng).cwiseProduct(Eigen::Vector2d(1180, 924));
     if (r < 0.02) {
       o.blobs_px.push_back(elsewhere);
       ++stray;

@@ -12,6 +12,8 @@
 #include <random>
 #include <string>
 
+#include "ocelli/util/random_draws.h"
+
 namespace ocelli {
 namespace {
 
@@ -66,9 +68,10 @@ std::vector<ViewCorrespondences> SyntheticViews(const Camera& truth, int n_views
   std::uniform_real_distribution<double> ang(-0.6, 0.6);
   std::vector<ViewCorrespondences> views;
   for (int i = 0; i < n_views; ++i) {
-    Eigen::Vector3d axis(ang(rng), ang(rng), 0.2 * ang(rng));
+    Eigen::Vector3d axis = DrawVector3(ang, rng).cwiseProduct(Eigen::Vector3d(1, 1, 0.2));
     const Eigen::Matrix3d R = Eigen::AngleAxisd(axis.norm(), axis.normalized()).toRotationMatrix();
-    const Eigen::Vector3d t(-60 + 10 * ang(rng), -60 + 10 * ang(rng), 500 + 50 * ang(rng));
+    const Eigen::Vector3d t = Eigen::Vector3d(-60, -60, 500) +
+                              DrawVector3(ang, rng).cwiseProduct(Eigen::Vector3d(10, 10, 50));
     const Rigid3d pose(R, t);
     ViewCorrespondences v;
     v.view = i;
@@ -79,7 +82,7 @@ std::vector<ViewCorrespondences> SyntheticViews(const Camera& truth, int n_views
         const Eigen::Vector3d pc = pose * p;
         const Eigen::Vector2d uv = truth.ImgFromCam(pc);
         v.points.push_back(p);
-        v.pixels.push_back(uv + Eigen::Vector2d(noise(rng), noise(rng)));
+        v.pixels.push_back(uv + DrawVector2(noise, rng));
       }
     }
     views.push_back(v);

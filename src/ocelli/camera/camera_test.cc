@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "ocelli/camera/camera_models.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {
@@ -106,7 +107,8 @@ TEST(CameraModels, OpenCVModelAgreesWithProjectPoints) {
   std::vector<cv::Point3d> pts;
   for (int k = 0; k < 400; ++k) {
     const double z = depth(rng);
-    pts.emplace_back(xy(rng) * z, xy(rng) * z * 0.75, z);
+    const Eigen::Vector2d d = DrawVector2(xy, rng);
+    pts.emplace_back(d.x() * z, d.y() * z * 0.75, z);
   }
   // A non-trivial pose so OpenCV's rotation path is exercised too.
   const cv::Vec3d rvec(0.1, -0.2, 0.05), tvec(10.0, -20.0, 30.0);

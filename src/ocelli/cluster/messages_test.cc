@@ -10,6 +10,7 @@
 
 #include "ocelli/proto/ocelli.pb.h"
 #include "ocelli/util/check.h"
+#include "ocelli/util/random_draws.h"
 #include "ocelli/util/string_util.h"
 
 namespace ocelli {
@@ -26,7 +27,7 @@ ObservationsMsg MakeObservations(int n, uint64_t seed) {
   m.time_s = 41.1333333333;
   for (int i = 0; i < n; ++i) {
     Observation2d o;
-    o.uv_px = Eigen::Vector2d(uv(rng), uv(rng));
+    o.uv_px = DrawVector2(uv, rng);
     o.radius_px = r(rng);
     o.score = sc(rng);
     o.track_id = Track2dId(i);

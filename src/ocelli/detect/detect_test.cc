@@ -27,6 +27,7 @@
 #include "ocelli/detect/sphere_center.h"
 #include "ocelli/sim/synthetic.h"
 #include "ocelli/util/check.h"
+#include "ocelli/util/random_draws.h"
 
 // The replacement operator new/delete below pair malloc and free themselves; GCC cannot
 // see that through inlined allocators.
@@ -236,7 +237,7 @@ TEST(BlobDetector, ShadedSphereFitRemovesTheLitSidesBias) {
     const double R = 10;
     const int n = 120;
     for (int i = 0; i < n; ++i) {
-      const Eigen::Vector2d xy = cam.CamFromImg(Eigen::Vector2d(uu(rng), uv(rng)));
+      const Eigen::Vector2d xy = cam.CamFromImg(DrawVectors2(uu, uv, rng));
       const double D = o.focal_px * R / ur(rng);
       const Eigen::Vector3d c = D * Eigen::Vector3d(xy.x(), xy.y(), 1).normalized();
       const SyntheticFrame f = RenderSyntheticFrame(cam, {c}, R, ro, &rng);
@@ -578,7 +579,8 @@ TEST(BlobDetector, CoarseRowScanFindsExactlyWhatTheFullScanFinds) {
     cv::randn(img, 30, 2);
     std::uniform_real_distribution<double> ux(0, width - 1), uy(0, 239), ur(3.0, 14.0);
     for (int k = 0; k < 25; ++k) {
-      const cv::Point2d c(ux(rng), uy(rng));
+      const Eigen::Vector2d at = DrawVectors2(ux, uy, rng);
+      const cv::Point2d c(at.x(), at.y());
       cv::circle(img, cv::Point(static_cast<int>(c.x * 16), static_cast<int>(c.y * 16)),
                  static_cast<int>(ur(rng) * 16), cv::Scalar(200), cv::FILLED, cv::LINE_AA, 4);
     }
@@ -804,7 +806,7 @@ TEST(SphereCenterTable, AgreesWithTheExactSolveOverTheImage) {
     double worst = 0, largest_correction = 0;
     int n = 0;
     for (int k = 0; k < 3000; ++k) {
-      const Eigen::Vector2d at(uu(rng), vv(rng));
+      const Eigen::Vector2d at = DrawVectors2(uu, vv, rng);
       const double r_px = std::exp(log_r(rng));
       const Result<SphereCenterResult> exact = CorrectSphereCenter(*cam, 10, at, r_px);
       if (!exact.ok()) continue;

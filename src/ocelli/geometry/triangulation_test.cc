@@ -9,6 +9,8 @@
 #include <random>
 #include <vector>
 
+#include "ocelli/util/random_draws.h"
+
 namespace ocelli {
 namespace {
 
@@ -104,11 +106,11 @@ TEST(SolveSymmetric3, AgreesWithLdlt) {
   std::uniform_real_distribution<double> u(-1, 1);
   for (int k = 0; k < 1000; ++k) {
     const Eigen::Matrix3d Q =
-        Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
-    const Eigen::Vector3d ev(1.0, std::pow(10.0, 3 * (u(rng) + 1)),
-                             std::pow(10.0, 3 * (u(rng) + 1)));
+        Eigen::Quaterniond(DrawVector4(u, rng)).normalized().toRotationMatrix();
+    const Eigen::Vector2d e = DrawVector2(u, rng);
+    const Eigen::Vector3d ev(1.0, std::pow(10.0, 3 * (e.x() + 1)), std::pow(10.0, 3 * (e.y() + 1)));
     const Eigen::Matrix3d A = Q * ev.asDiagonal() * Q.transpose();
-    const Eigen::Vector3d b(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d b = DrawVector3(u, rng);
     const Eigen::Vector3d x = SolveSymmetric3(A, b);
     const Eigen::Vector3d ref = A.ldlt().solve(b);
     // Backward stable: the error is of the order of cond(A) * eps * |A^-1| |b|, where

@@ -5,6 +5,8 @@
 #include <Eigen/Geometry>
 #include <random>
 
+#include "ocelli/util/random_draws.h"
+
 namespace ocelli {
 namespace {
 
@@ -21,7 +23,7 @@ void SphereTouches(const Eigen::Vector3d& c, double R, int n, double noise, uint
     const double polar = 70 * M_PI / 180 * std::sqrt(u(rng)), az = 2 * M_PI * u(rng);
     const Eigen::Vector3d dir(std::sin(polar) * std::cos(az), std::sin(polar) * std::sin(az),
                               std::cos(polar));
-    p->push_back(c + (R + kTipR) * dir + Eigen::Vector3d(g(rng), g(rng), g(rng)));
+    p->push_back(c + (R + kTipR) * dir + DrawVector3(g, rng));
     shaft->push_back((dir + Eigen::Vector3d(0, 0, 0.5)).normalized());
   }
 }
@@ -162,7 +164,7 @@ TEST(FeatureFits, NoisyPlaneCylinderCircleWithinTheNoise) {
   std::mt19937 rng(7);
   const double sigma = 0.02;
   std::normal_distribution<double> g(0, sigma);
-  auto noise = [&] { return Eigen::Vector3d(g(rng), g(rng), g(rng)); };
+  auto noise = [&] { return DrawVector3(g, rng); };
 
   const Eigen::Vector3d n = Eigen::Vector3d(0.1, 0.2, 1).normalized();
   const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);

@@ -4,6 +4,8 @@
 
 #include <random>
 
+#include "ocelli/util/random_draws.h"
+
 namespace ocelli {
 namespace {
 
@@ -17,14 +19,16 @@ std::vector<StylusPose> PivotPoses(const Eigen::Vector3d& tip, const Eigen::Vect
   std::normal_distribution<double> g(0, 1);
   std::vector<StylusPose> poses;
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d axis(u(rng), u(rng), 0);
-    Eigen::Quaterniond R(Eigen::AngleAxisd(max_deg * M_PI / 180 * u(rng), axis.normalized()) *
-                         Eigen::AngleAxisd(M_PI * u(rng), Eigen::Vector3d::UnitZ()));
+    const Eigen::Vector2d a = DrawVector2(u, rng);
+    const Eigen::Vector3d axis(a.x(), a.y(), 0);
+    const Eigen::Vector2d angles = DrawVector2(u, rng);
+    Eigen::Quaterniond R(Eigen::AngleAxisd(max_deg * M_PI / 180 * angles.x(), axis.normalized()) *
+                         Eigen::AngleAxisd(M_PI * angles.y(), Eigen::Vector3d::UnitZ()));
     Eigen::Vector3d t = pivot - R * tip;
-    const Eigen::Vector3d w(g(rng), g(rng), g(rng));
+    const Eigen::Vector3d w = DrawVector3(g, rng);
     R = Eigen::Quaterniond(Eigen::AngleAxisd(r_noise_deg * M_PI / 180 * w.norm(), w.normalized())) *
         R;
-    t += t_noise_mm * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    t += t_noise_mm * DrawVector3(g, rng);
     poses.push_back({i, i / 30.0, Rigid3d(R, t)});
   }
   return poses;

@@ -4,6 +4,8 @@
 
 #include <random>
 
+#include "ocelli/util/random_draws.h"
+
 namespace ocelli {
 namespace {
 
@@ -26,7 +28,7 @@ Stream MakeStream(double noise_mm, uint32_t seed) {
   double t = 0;
   int frame = 0;
   auto emit = [&](const Eigen::Vector3d& tip_world, const Eigen::Quaterniond& R) {
-    const Eigen::Vector3d noisy = tip_world + Eigen::Vector3d(g(rng), g(rng), g(rng));
+    const Eigen::Vector3d noisy = tip_world + DrawVector3(g, rng);
     s.poses.push_back({frame++, t, Rigid3d(R, noisy - R * kTip)});
     t += 1 / fps;
   };

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "ocelli/sim/synthetic.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {
@@ -103,7 +104,7 @@ bool ObserveWithNoise(const Rig& rig, const std::vector<CameraProjector>& projec
     const auto p = rig.cameras[i].ImgFromWorld(X);
     if (!p) return false;
     views->push_back(&projectors[i]);
-    uv->push_back(*p + Eigen::Vector2d(noise(*rng), noise(*rng)));
+    uv->push_back(*p + DrawVector2(noise, *rng));
   }
   return true;
 }
@@ -125,7 +126,7 @@ TEST(TriangulatePoint, LmFromTheRaysEqualsLmFromTheDlt) {
   std::vector<const CameraProjector*> views;
   std::vector<Eigen::Vector2d> uv;
   for (int k = 0; k < 2000; ++k) {
-    const Eigen::Vector3d X(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d X = DrawVector3(u, rng);
     ASSERT_TRUE(ObserveWithNoise(rig, projectors, X, 0.5, &rng, &views, &uv));
     const auto a = TriangulatePoint(views, uv, from_dlt);
     const auto b = TriangulatePoint(views, uv, from_rays);
@@ -156,13 +157,13 @@ TEST(TriangulatePoint, AGivenStartReachesTheSameMinimumAndNamesTheWorstView) {
   std::vector<const CameraProjector*> views;
   std::vector<Eigen::Vector2d> uv, xy;
   for (int k = 0; k < 2000; ++k) {
-    const Eigen::Vector3d X(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d X = DrawVector3(u, rng);
     ASSERT_TRUE(ObserveWithNoise(rig, projectors, X, 0.5, &rng, &views, &uv));
     const int n = static_cast<int>(uv.size());
     if (k % 2 == 0) uv[rng() % n] += Eigen::Vector2d(6.0, -4.0);  // an outlier now and then
     xy.clear();
     for (int i = 0; i < n; ++i) xy.push_back(rig.cameras[i].CamFromImg(uv[i]));
-    const Eigen::Vector3d start = X + Eigen::Vector3d(off(rng), off(rng), off(rng));
+    const Eigen::Vector3d start = X + DrawVector3(off, rng);
     const auto a = TriangulatePoint(views, uv, xy, options);
     const auto b = TriangulatePoint(views, uv, xy, options, &start);
     ASSERT_EQ(a.ok(), b.ok()) << k;
@@ -223,7 +224,7 @@ TEST(TriangulatePoint, LmAttainsCramerRaoBound) {
     for (const auto& p : projectors) views.push_back(&p);
     // One point per rig (so the average runs over rigs); it must be in every image.
     for (int k = 0; k < 1 && done < kPoints; ++k) {
-      const Eigen::Vector3d X(u(rng), u(rng), u(rng));
+      const Eigen::Vector3d X = DrawVector3(u, rng);
       std::vector<Eigen::Vector2d> uv;
       bool visible = true;
       for (const Camera& c : rig.cameras) {
@@ -232,7 +233,7 @@ TEST(TriangulatePoint, LmAttainsCramerRaoBound) {
           visible = false;
           break;
         }
-        uv.push_back(*p + Eigen::Vector2d(noise(rng), noise(rng)));
+        uv.push_back(*p + DrawVector2(noise, rng));
       }
       if (!visible) continue;
       // A rig that triangulates at all: some pair of rays at 20..160 degrees. Below that

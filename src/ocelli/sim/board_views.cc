@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ocelli/util/random_draws.h"
+
 namespace ocelli {
 
 namespace {
@@ -68,9 +70,10 @@ std::vector<PlannedBoardView> PlanBoardViews(const Rig& rig, const ChessboardSpe
   const Rigid3d reference = WorldFromReferenceBoard(board);
   out.push_back({0, reference, seen_by(reference)});
   for (int k = 1, tries = 0; k < d.n_shared && tries < 100 * d.n_shared; ++tries) {
-    const Eigen::Vector3d at((2 * u(rng) - 1) * d.shared_lateral_mm,
-                             (2 * u(rng) - 1) * d.shared_lateral_mm,
-                             d.shared_z_min_mm + (d.shared_z_max_mm - d.shared_z_min_mm) * u(rng));
+    const Eigen::Vector3d s = DrawVector3(u, rng);
+    const Eigen::Vector3d at((2 * s.x() - 1) * d.shared_lateral_mm,
+                             (2 * s.y() - 1) * d.shared_lateral_mm,
+                             d.shared_z_min_mm + (d.shared_z_max_mm - d.shared_z_min_mm) * s.z());
     const Eigen::Quaterniond R =
         RandomBoardTilt(rng, 0, d.shared_tilt_deg) *
         Eigen::Quaterniond(Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()));
@@ -85,8 +88,9 @@ std::vector<PlannedBoardView> PlanBoardViews(const Rig& rig, const ChessboardSpe
     const double fx = cam.CalibrationMatrix()(0, 0);
     for (int k = 0, tries = 0; k < d.n_close && tries < 200 * d.n_close; ++tries) {
       const double z = d.close_min_mm + (d.close_max_mm - d.close_min_mm) * u(rng);
-      const Eigen::Vector3d at((u(rng) - 0.5) * cam.width * z / fx,
-                               (u(rng) - 0.5) * cam.height * z / fx, z);
+      const Eigen::Vector2d s = DrawVector2(u, rng);
+      const Eigen::Vector3d at((s.x() - 0.5) * cam.width * z / fx,
+                               (s.y() - 0.5) * cam.height * z / fx, z);
       // Board +z towards the camera: flip about x, turn, then tilt.
       const Eigen::Quaterniond R =
           RandomBoardTilt(rng, d.close_tilt_min_deg, d.close_tilt_max_deg) *

@@ -12,9 +12,9 @@
 #include "ocelli/camera/sphere_image.h"
 #include "ocelli/io/csv_tables.h"
 #include "ocelli/io/frame_folder.h"
-#include "ocelli/sim/random_draws.h"
 #include "ocelli/util/check.h"
 #include "ocelli/util/limits.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {

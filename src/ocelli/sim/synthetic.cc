@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "ocelli/sim/random_draws.h"
 #include "ocelli/util/check.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {
@@ -183,8 +183,9 @@ std::vector<SyntheticFrame> RenderSyntheticFrames(const Camera& camera,
       for (int attempt = 0; attempt < 200; ++attempt) {
         const double r_px = o.min_radius_px + (o.max_radius_px - o.min_radius_px) * uni(rng);
         const double margin = r_px + o.border_gap_px + 2;
-        const Eigen::Vector2d uv(margin + (o.width - 1 - 2 * margin) * uni(rng),
-                                 margin + (o.height - 1 - 2 * margin) * uni(rng));
+        const Eigen::Vector2d s = DrawVector2(uni, rng);
+        const Eigen::Vector2d uv(margin + (o.width - 1 - 2 * margin) * s.x(),
+                                 margin + (o.height - 1 - 2 * margin) * s.y());
         const Eigen::Vector2d xy = camera.CamFromImg(uv);
         const Eigen::Vector3d ray = Eigen::Vector3d(xy.x(), xy.y(), 1.0).normalized();
         const double dist = o.sphere_radius_mm * f / r_px;

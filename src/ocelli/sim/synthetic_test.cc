@@ -7,6 +7,8 @@
 #include <cmath>
 #include <random>
 
+#include "ocelli/util/random_draws.h"
+
 namespace ocelli {
 namespace {
 
@@ -39,7 +41,7 @@ TEST(Synthetic, ObservationsAreProjectionsPlusTheConfiguredNoise) {
   std::vector<Eigen::Vector3d> points;
   std::vector<int64_t> ids;
   for (int k = 0; k < 500; ++k) {
-    points.emplace_back(box(rng), box(rng), box(rng));
+    points.push_back(DrawVector3(box, rng));
     ids.push_back(100 + k);
   }
   SyntheticObservationOptions exact;

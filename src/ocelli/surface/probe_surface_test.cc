@@ -6,6 +6,7 @@
 
 #include "ocelli/sim/probe_parts.h"
 #include "ocelli/sim/scenario.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {
@@ -22,7 +23,7 @@ std::vector<Eigen::Vector3d> TrackedCentres(const std::string& name, uint64_t se
   for (int k = 0; k < s->NumFrames(); ++k) {
     const SimFrame f = s->Frame(k);
     for (const SphereInstance& sp : f.spheres)
-      out.push_back(sp.center_in_world + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+      out.push_back(sp.center_in_world + DrawVector3(noise, rng));
   }
   return out;
 }

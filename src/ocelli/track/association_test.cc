@@ -9,6 +9,7 @@
 #include <random>
 
 #include "ocelli/util/check.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {
@@ -31,14 +32,14 @@ Eigen::MatrixXd RandomInstance(std::mt19937_64& rng, int max_n, const Associatio
     const double sigma = 0.5 + 11.5 * unit(rng);
     std::normal_distribution<double> noise(0.0, sigma);
     std::vector<Eigen::Vector2d> objects(ne), detections;
-    for (auto& p : objects) p = Eigen::Vector2d(side * unit(rng), side * unit(rng));
+    for (auto& p : objects) p = side * DrawVector2(unit, rng);
     for (const auto& p : objects) {
       if (unit(rng) < 0.85 && static_cast<int>(detections.size()) < max_n) {
-        detections.push_back(p + Eigen::Vector2d(noise(rng), noise(rng)));
+        detections.push_back(p + DrawVector2(noise, rng));
       }
     }
     while (static_cast<int>(detections.size()) < max_n && unit(rng) < 0.3) {
-      detections.emplace_back(side * unit(rng), side * unit(rng));
+      detections.push_back(side * DrawVector2(unit, rng));
     }
     std::shuffle(detections.begin(), detections.end(), rng);
     Eigen::MatrixXd d(detections.size(), ne);
@@ -47,7 +48,8 @@ Eigen::MatrixXd RandomInstance(std::mt19937_64& rng, int max_n, const Associatio
     }
     return d;
   }
-  Eigen::MatrixXd d(count(rng), count(rng));
+  const int rows = count(rng);
+  Eigen::MatrixXd d(rows, count(rng));
   for (int i = 0; i < d.rows(); ++i) {
     for (int j = 0; j < d.cols(); ++j) {
       d(i, j) = unit(rng) < 0.2 ? kInf : 1.6 * o.d_max * unit(rng);
@@ -238,9 +240,9 @@ TEST(Association, ExactEqualsHungarianOnLargeScenes) {
   for (int trial = 0; trial < 5; ++trial) {
     const int n = 200;
     std::vector<Eigen::Vector2d> objects(n), detections;
-    for (auto& p : objects) p = Eigen::Vector2d(640 * unit(rng), 480 * unit(rng));
+    for (auto& p : objects) p = DrawVector2(unit, rng).cwiseProduct(Eigen::Vector2d(640, 480));
     for (const auto& p : objects) {
-      if (unit(rng) < 0.9) detections.push_back(p + Eigen::Vector2d(noise(rng), noise(rng)));
+      if (unit(rng) < 0.9) detections.push_back(p + DrawVector2(noise, rng));
     }
     Eigen::MatrixXd d(detections.size(), n);
     for (int i = 0; i < d.rows(); ++i) {
@@ -264,10 +266,10 @@ TEST(Association, CrowdedScenesFallBackToHungarianAndStayOptimal) {
   std::normal_distribution<double> noise(0.0, 4.0);
   for (int n : {30, 50}) {
     std::vector<Eigen::Vector2d> objects(n);
-    for (auto& p : objects) p = Eigen::Vector2d(40 * unit(rng), 40 * unit(rng));
+    for (auto& p : objects) p = 40 * DrawVector2(unit, rng);
     Eigen::MatrixXd d(n, n);
     for (int i = 0; i < n; ++i) {
-      const Eigen::Vector2d det = objects[i] + Eigen::Vector2d(noise(rng), noise(rng));
+      const Eigen::Vector2d det = objects[i] + DrawVector2(noise, rng);
       for (int j = 0; j < n; ++j) d(i, j) = (det - objects[j]).norm();
     }
     const AssociationResult exact = associator.Exact(d);

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <random>
 
+#include "ocelli/util/random_draws.h"
+
 namespace ocelli {
 namespace {
 
@@ -24,7 +26,7 @@ TEST(ConstantAccelerationFilter, FollowsNoisyConstantAccelerationIn2d) {
   options.measurement_std = 0.5;
   double t = 0;
   auto measure = [&](double time) {
-    return Eigen::Vector2d(truth(time) + Eigen::Vector2d(noise(rng), noise(rng)));
+    return Eigen::Vector2d(truth(time) + DrawVector2(noise, rng));
   };
   ConstantAccelerationFilter<2> filter(options, measure(t), t);
   double sq_pos = 0, sq_vel = 0, sq_acc = 0, nees = 0, sq_pred = 0;
@@ -73,9 +75,7 @@ TEST(ConstantAccelerationFilter, PredictsAFastCircleIn3d) {
   };
   std::mt19937 rng(7);
   std::normal_distribution<double> noise(0.0, 0.5);
-  auto measure = [&](double t) {
-    return Eigen::Vector3d(truth(t) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
-  };
+  auto measure = [&](double t) { return Eigen::Vector3d(truth(t) + DrawVector3(noise, rng)); };
   ConstantAccelerationFilter<3> filter(ConstantAccelerationOptions::ForMillimetres(), measure(0),
                                        0);
   double sq_pred = 0, max_pred = 0;
@@ -172,7 +172,8 @@ TEST(ConstantAccelerationFilter, InflationFollowsABounce) {
     int n = 0;
     for (int k = 1; k <= 80; ++k) {
       const double t = k * 0.01;
-      f.Update(Eigen::Vector2d(truth(t) + noise(rng), noise(rng)), t);
+      const Eigen::Vector2d e = DrawVector2(noise, rng);
+      f.Update(Eigen::Vector2d(truth(t) + e.x(), e.y()), t);
       if (t < 0.5) *inflations_before = f.num_inflations();
       if (t > 0.5 && t <= 0.6) {  // the ten frames after the bounce
         sq += std::pow(f.position().x() - truth(t), 2);

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <random>
 
+#include "ocelli/util/random_draws.h"
+
 namespace ocelli {
 namespace {
 
@@ -22,7 +24,7 @@ TEST(FilterAndSmooth, SmootherBeatsFilterBeatsRaw) {
   for (int k = 0; k < 50; ++k) {
     const double tk = k / 25.0;
     truth.push_back(p0 + v0 * tk + 0.5 * g * tk * tk);
-    z.push_back(truth.back() + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+    z.push_back(truth.back() + DrawVector3(noise, rng));
     t.push_back(tk);
     r.push_back(25.0);
   }

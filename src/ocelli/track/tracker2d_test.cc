@@ -10,6 +10,7 @@
 #include <set>
 
 #include "ocelli/util/check.h"
+#include "ocelli/util/random_draws.h"
 
 namespace ocelli {
 namespace {
@@ -44,7 +45,7 @@ SwitchCount RunScene(Tracker2d& tracker, const std::vector<Path>& paths, int fra
     for (size_t m = 0; m < paths.size(); ++m) {
       if (unit(rng) < drop) continue;
       Detection d;
-      d.uv_px = paths[m].At(t) + Eigen::Vector2d(noise(rng), noise(rng));
+      d.uv_px = paths[m].At(t) + DrawVector2(noise, rng);
       d.radius_px = 6;
       detections.push_back(d);
       truth.push_back(static_cast<int>(m));
@@ -145,7 +146,7 @@ TEST(Tracker2d, FastBouncingBallKeepsOneTrack) {
     std::set<int64_t> ids;
     for (size_t k = 0; k < positions.size(); ++k) {
       Detection d;
-      d.uv_px = positions[k] + Eigen::Vector2d(noise(rng), noise(rng));
+      d.uv_px = positions[k] + DrawVector2(noise, rng);
       d.radius_px = 4;
       const std::vector<Observation2d> obs = tracker.Update({d}, k * 0.04);
       ids.insert(obs[0].track_id.value);
