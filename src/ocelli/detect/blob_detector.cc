@@ -1290,8 +1290,18 @@ bool BlobDetector::RefineEdgeEllipse(const cv::Mat& image, const Component& comp
     if (!e) return false;
     if ((e->center - c_start).norm() > 1.5) return false;
   }
+  // The points' scatter about the ellipse (taken as the circle of its mean radius: the
+  // blob is round here), over sqrt(n / 2): a centre's standard error per axis.
+  const double rm = std::sqrt(e->semi_major * e->semi_minor);
+  double ss = 0;
+  for (const Eigen::Vector2d& p : edge_points_) {
+    const double d = (p - e->center).norm() - rm;
+    ss += d * d;
+  }
+  const double n = static_cast<double>(edge_points_.size());
+  r->center_se = std::sqrt(ss / std::max(1.0, n - 3.0)) * std::sqrt(2.0 / n);
   r->center = e->center;
-  r->radius = std::sqrt(e->semi_major * e->semi_minor) - edge_radius_offset_px_;
+  r->radius = rm - edge_radius_offset_px_;
   r->roundness = e->semi_minor / e->semi_major;
   return true;
 }
@@ -1552,7 +1562,21 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
       // pixels each err by a fraction of a pixel), a lit ball's grows with r: a constant
       // floor sat on the lit balls' lean at a radius of 4 px and missed some.
       const double pixelation = options_.auto_lean_px * std::sqrt(3.0 / std::max(ref.radius, 0.5));
-      ellipse = lean > std::max(pixelation, options_.auto_lean_fraction * ref.radius);
+      const double allowed = std::max(pixelation, options_.auto_lean_fraction * ref.radius);
+      ellipse = lean > allowed;
+      // Where the pixelation floor rules (small blobs) a lit ball's thresholded area leans
+      // with its weighted centroid, and its lean can fall below the floor (0.18 px at a
+      // radius of 3.6 px): within a factor of two of it, the edge fit decides, as a lit
+      // ball if its centre lies more than six of its standard errors from the weighted
+      // centroid (even discs of 4.3 px: 1.6; lit balls of 3.6-4.3 px: 14-17).
+      if (round && !ellipse && allowed == pixelation && lean > 0.5 * allowed) {
+        Refined edge = ref;
+        if (RefineEdgeEllipse(image, comp, &edge) &&
+            (edge.center - ref.center).norm() > 6.0 * edge.center_se) {
+          ref = edge;
+          if (options_.shading_fit_iterations > 0) RefineShadedSphere(image, &ref);
+        }
+      }
     }
     if (round && ellipse) {
       // Each keeps the previous centre if its fit fails.

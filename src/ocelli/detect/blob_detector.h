@@ -199,6 +199,9 @@ class BlobDetector final : public SphereDetector {
     double contrast = 0;
     bool window_clipped = false;
     bool ok = false;
+    // The edge fit's: the standard error of its centre per axis (px), from the scatter
+    // of its edge points about the fitted ellipse.
+    double center_se = 0;
   };
 
   void SizeForFrame(int width, int height);

@@ -174,23 +174,29 @@ TEST(BlobDetector, EllipseFitHandlesLitBalls) {
 
 // The default (kAuto) picks the edge fit and the shaded-sphere fit for lit balls, the centroid
 // for even discs.
+// Two lit scenes: seed 5 holds balls of 3.6-4.3 px whose lean falls below the even disc's
+// floor (there the edge fit decides); without that they kept their weighted centroids,
+// 0.46-0.52 px off, and the scene's RMSE was 0.053 px.
 TEST(BlobDetector, AutoCentreIsUnbiasedForLitAndRetroReflectiveBalls) {
-  SyntheticFramesOptions o;
-  o.render.appearance = Appearance::kLitBall;
-  o.seed = 11;
-  const Camera cam = SyntheticCamera(o);
-  const std::vector<SyntheticFrame> lit = RenderSyntheticFrames(cam, o, 60);
-  BlobDetectorOptions bo = StandardBlobOptions();
-  ASSERT_EQ(bo.center_method, BlobCenterMethod::kAuto);
-  BlobDetector det(bo);
-  const Score s = Evaluate(det, cam, lit, false, 10);
-  bo.center_method = BlobCenterMethod::kWeightedCentroid;
-  BlobDetector centroid(bo);
-  const Score sc = Evaluate(centroid, cam, lit, false, 10);
-  std::printf("lit ball: auto rmse %.4f px, centroid %.4f px\n", s.Rmse(), sc.Rmse());
-  // Measured 0.013 px (the edge fit alone: 0.049).
-  EXPECT_LE(s.Rmse(), 0.025);
-  EXPECT_GT(sc.Rmse(), 0.5);
+  for (const uint64_t seed : {11, 5}) {
+    SyntheticFramesOptions o;
+    o.render.appearance = Appearance::kLitBall;
+    o.seed = seed;
+    const Camera cam = SyntheticCamera(o);
+    const std::vector<SyntheticFrame> lit = RenderSyntheticFrames(cam, o, 60);
+    BlobDetectorOptions bo = StandardBlobOptions();
+    ASSERT_EQ(bo.center_method, BlobCenterMethod::kAuto);
+    BlobDetector det(bo);
+    const Score s = Evaluate(det, cam, lit, false, 10);
+    bo.center_method = BlobCenterMethod::kWeightedCentroid;
+    BlobDetector centroid(bo);
+    const Score sc = Evaluate(centroid, cam, lit, false, 10);
+    std::printf("lit ball (seed %d): auto rmse %.4f px, centroid %.4f px\n", static_cast<int>(seed),
+                s.Rmse(), sc.Rmse());
+    // Measured 0.013 px on both (the edge fit alone: 0.049; over seeds 1-20, 0.012-0.014).
+    EXPECT_LE(s.Rmse(), 0.025) << "seed " << seed;
+    EXPECT_GT(sc.Rmse(), 0.5);
+  }
 
   Camera rcam;
   const auto& frames = StandardFrames(&rcam);
