@@ -1555,6 +1555,7 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
     }
     const bool round = ref.roundness >= options_.min_roundness;
     bool ellipse = options_.center_method == BlobCenterMethod::kEdgeEllipseFit;
+    bool edge_fitted = false;  // ref already holds the edge fit's result
     if (options_.center_method == BlobCenterMethod::kAuto) {
       const Eigen::Vector2d area_centroid(comp.sx / comp.area, comp.sy / comp.area);
       const double lean = (ref.center - area_centroid).norm();
@@ -1574,13 +1575,13 @@ void BlobDetector::Detect(const cv::Mat& image, std::vector<Detection>* detectio
         if (RefineEdgeEllipse(image, comp, &edge) &&
             (edge.center - ref.center).norm() > 6.0 * edge.center_se) {
           ref = edge;
-          if (options_.shading_fit_iterations > 0) RefineShadedSphere(image, &ref);
+          ellipse = edge_fitted = true;
         }
       }
     }
     if (round && ellipse) {
       // Each keeps the previous centre if its fit fails.
-      if (RefineEdgeEllipse(image, comp, &ref) &&
+      if ((edge_fitted || RefineEdgeEllipse(image, comp, &ref)) &&
           options_.center_method == BlobCenterMethod::kAuto && options_.shading_fit_iterations > 0)
         RefineShadedSphere(image, &ref);
     }
